@@ -1,0 +1,753 @@
+//! The FMI 2.0 Co-Simulation API as generic functions over a model: raw C
+//! arguments are checked here (NULL, lengths, instance tag, state machine),
+//! every call runs under `catch_unwind`, and errors become a status plus a log
+//! line "<function>: <problem>". [`crate::export_fmu!`] emits the
+//! `extern "C"` symbols that forward to these.
+
+use std::ffi::{c_char, c_int, CStr};
+use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::path::PathBuf;
+
+use crate::ffi::*;
+use crate::instance::{CallResult, Instance, DEAD_MAGIC, INSTANCE_MAGIC};
+use crate::logger::Logger;
+use crate::model::FmuModel;
+use crate::phase::{self, Mask, Phase};
+use crate::snapshot::{self, StateBox, STATE_MAGIC};
+
+/// The text of a panic payload.
+fn panic_text(p: &(dyn std::any::Any + Send)) -> String {
+    if let Some(s) = p.downcast_ref::<&str>() {
+        s.to_string()
+    } else if let Some(s) = p.downcast_ref::<String>() {
+        s.clone()
+    } else {
+        "unknown panic".to_string()
+    }
+}
+
+/// The instance behind a component pointer, if it is a live one of ours.
+///
+/// # Safety
+/// `c` must be NULL or a pointer returned by our `fmi2Instantiate` (or, best
+/// effort, one already freed: the tag then refuses it).
+unsafe fn instance<'a, M: FmuModel>(c: fmi2Component) -> Option<&'a mut Instance<M>> {
+    if c.is_null() {
+        return None;
+    }
+    let inst = &mut *(c as *mut Instance<M>);
+    (inst.magic == INSTANCE_MAGIC).then_some(inst)
+}
+
+/// The common guard: instance check, state check, panic barrier, logging.
+///
+/// # Safety
+/// As for [`instance`].
+unsafe fn guarded<M: FmuModel>(
+    c: fmi2Component,
+    func: &str,
+    mask: Mask,
+    body: impl FnOnce(&mut Instance<M>) -> CallResult,
+) -> fmi2Status {
+    let Some(inst) = instance::<M>(c) else {
+        // Nothing to log through: there is no valid instance.
+        return fmi2Status::Error;
+    };
+    if !inst.phase.is_in(mask) {
+        inst.log_error(&format!(
+            "{func}: illegal call in state {}",
+            inst.phase.name()
+        ));
+        return fmi2Status::Error;
+    }
+    match catch_unwind(AssertUnwindSafe(|| body(&mut *inst))) {
+        Ok(Ok(status)) => status,
+        Ok(Err(message)) => {
+            inst.log_error(&format!("{func}: {message}"));
+            fmi2Status::Error
+        }
+        Err(p) => {
+            inst.phase = Phase::Fatal;
+            inst.logger.log(
+                fmi2Status::Fatal,
+                &format!("{func}: internal error (panic): {}", panic_text(&*p)),
+            );
+            fmi2Status::Fatal
+        }
+    }
+}
+
+/// A C array as a slice; `n == 0` accepts NULL.
+///
+/// # Safety
+/// A non-NULL `p` must point to `n` readable elements.
+unsafe fn slice<'a, T>(p: *const T, n: usize, what: &str) -> Result<&'a [T], String> {
+    if n == 0 {
+        return Ok(&[]);
+    }
+    if p.is_null() {
+        return Err(format!("{what} is NULL but its length is {n}"));
+    }
+    if n.checked_mul(size_of::<T>())
+        .is_none_or(|b| b > isize::MAX as usize)
+    {
+        return Err(format!("{what} length {n} is impossibly large"));
+    }
+    Ok(std::slice::from_raw_parts(p, n))
+}
+
+/// A writable C array as a slice; `n == 0` accepts NULL.
+///
+/// # Safety
+/// A non-NULL `p` must point to `n` writable elements.
+unsafe fn slice_mut<'a, T>(p: *mut T, n: usize, what: &str) -> Result<&'a mut [T], String> {
+    if n == 0 {
+        return Ok(&mut []);
+    }
+    if p.is_null() {
+        return Err(format!("{what} is NULL but its length is {n}"));
+    }
+    if n.checked_mul(size_of::<T>())
+        .is_none_or(|b| b > isize::MAX as usize)
+    {
+        return Err(format!("{what} length {n} is impossibly large"));
+    }
+    Ok(std::slice::from_raw_parts_mut(p, n))
+}
+
+/// A C string argument as UTF-8.
+///
+/// # Safety
+/// A non-NULL `p` must be NUL-terminated.
+unsafe fn text<'a>(p: *const c_char, what: &str) -> Result<&'a str, String> {
+    if p.is_null() {
+        return Err(format!("{what} is NULL"));
+    }
+    CStr::from_ptr(p)
+        .to_str()
+        .map_err(|_| format!("{what} is not valid UTF-8"))
+}
+
+/// Decode `%XX` escapes of a URI path.
+fn percent_decode(s: &str) -> Option<String> {
+    let b = s.as_bytes();
+    let mut out = Vec::with_capacity(b.len());
+    let mut i = 0;
+    while i < b.len() {
+        if b[i] == b'%' {
+            let hex = std::str::from_utf8(b.get(i + 1..i + 3)?).ok()?;
+            out.push(u8::from_str_radix(hex, 16).ok()?);
+            i += 3;
+        } else {
+            out.push(b[i]);
+            i += 1;
+        }
+    }
+    String::from_utf8(out).ok()
+}
+
+/// The folder a `fmuResourceLocation` URI names. Accepts `file:///p`,
+/// `file:/p` and `file://localhost/p` (FMI 2.0 §2.1.5 allows all three);
+/// other hosts and schemes give `None`.
+pub fn resource_path(uri: &str) -> Option<PathBuf> {
+    let path = if let Some(r) = uri.strip_prefix("file://localhost/") {
+        r
+    } else if let Some(r) = uri.strip_prefix("file:///") {
+        r
+    } else if uri.starts_with("file://") {
+        return None;
+    } else {
+        uri.strip_prefix("file:/")?
+    };
+    let decoded = percent_decode(path)?;
+    // "C:/dir" stays a drive path; everything else is absolute from the root.
+    let is_drive = decoded.len() >= 2 && decoded.as_bytes()[1] == b':';
+    Some(PathBuf::from(if is_drive {
+        decoded
+    } else {
+        format!("/{decoded}")
+    }))
+}
+
+pub fn get_types_platform() -> *const c_char {
+    c"default".as_ptr()
+}
+
+pub fn get_version() -> *const c_char {
+    c"2.0".as_ptr()
+}
+
+/// fmi2Instantiate: checks fmuType, GUID and the instance name; returns NULL
+/// (after logging why, when a logger was given) on any problem.
+///
+/// # Safety
+/// Pointer arguments must be NULL or valid for the documented C types.
+pub unsafe fn instantiate<M: FmuModel>(
+    instance_name: fmi2String,
+    fmu_type: c_int,
+    guid: fmi2String,
+    resource_location: fmi2String,
+    functions: *const fmi2CallbackFunctions,
+    _visible: fmi2Boolean,
+    logging_on: fmi2Boolean,
+) -> fmi2Component {
+    let result = catch_unwind(|| {
+        let (callback, env) = if functions.is_null() {
+            (None, std::ptr::null_mut())
+        } else {
+            ((*functions).logger, (*functions).component_environment)
+        };
+        let name = text(instance_name, "instanceName")
+            .ok()
+            .filter(|n| !n.is_empty());
+        let logger = Logger::new(
+            callback,
+            env,
+            name.unwrap_or("(unnamed)"),
+            logging_on != FMI2_FALSE,
+        );
+        let fail = |msg: String| {
+            logger.log(fmi2Status::Error, &format!("fmi2Instantiate: {msg}"));
+            std::ptr::null_mut()
+        };
+        if name.is_none() {
+            return fail("instanceName is NULL or empty".into());
+        }
+        if fmu_type != FMI2_CO_SIMULATION {
+            return fail(format!(
+                "fmuType {fmu_type} requested; this FMU implements only Co-Simulation \
+                 (fmi2CoSimulation = {FMI2_CO_SIMULATION})"
+            ));
+        }
+        let expected = M::table().guid();
+        match text(guid, "fmuGUID") {
+            Ok(g) if g == expected => {}
+            Ok(g) => {
+                return fail(format!(
+                    "fmuGUID {g} does not match this FMU's GUID {expected}: the \
+                     modelDescription.xml and the binary are from different builds"
+                ))
+            }
+            Err(e) => return fail(e),
+        }
+        let resource_dir = match text(resource_location, "fmuResourceLocation") {
+            Ok(uri) if !uri.is_empty() => {
+                let p = resource_path(uri);
+                if p.is_none() {
+                    logger.log(
+                        fmi2Status::Warning,
+                        &format!("fmi2Instantiate: fmuResourceLocation {uri:?} is not a local file URI; ignored"),
+                    );
+                }
+                p
+            }
+            _ => None,
+        };
+        let inst = Box::new(Instance::<M>::new(logger, resource_dir));
+        Box::into_raw(inst) as fmi2Component
+    });
+    result.unwrap_or(std::ptr::null_mut())
+}
+
+/// fmi2FreeInstance: legal in every state; NULL and already-freed instances
+/// are ignored.
+///
+/// # Safety
+/// As for the guard.
+pub unsafe fn free_instance<M: FmuModel>(c: fmi2Component) {
+    if let Some(inst) = instance::<M>(c) {
+        inst.magic = DEAD_MAGIC;
+        let boxed = Box::from_raw(inst as *mut Instance<M>);
+        let _ = catch_unwind(AssertUnwindSafe(move || drop(boxed)));
+    }
+}
+
+/// # Safety
+/// As for the guard; `categories` must hold `n` C strings.
+pub unsafe fn set_debug_logging<M: FmuModel>(
+    c: fmi2Component,
+    on: fmi2Boolean,
+    n: usize,
+    categories: *const fmi2String,
+) -> fmi2Status {
+    guarded::<M>(c, "fmi2SetDebugLogging", phase::NOT_FATAL, |inst| {
+        let cats = slice(categories, n, "categories")?;
+        let names = cats
+            .iter()
+            .map(|&p| text(p, "category"))
+            .collect::<Result<Vec<_>, _>>()?;
+        inst.logger
+            .set_debug_logging(on != FMI2_FALSE, names)
+            .map_err(|bad| format!("unknown log category {bad:?}"))?;
+        Ok(fmi2Status::OK)
+    })
+}
+
+/// # Safety
+/// As for the guard.
+pub unsafe fn setup_experiment<M: FmuModel>(
+    c: fmi2Component,
+    tolerance_defined: fmi2Boolean,
+    tolerance: f64,
+    start: f64,
+    stop_defined: fmi2Boolean,
+    stop: f64,
+) -> fmi2Status {
+    guarded::<M>(c, "fmi2SetupExperiment", phase::INSTANTIATED, |inst| {
+        inst.setup_experiment(
+            (tolerance_defined != FMI2_FALSE).then_some(tolerance),
+            start,
+            (stop_defined != FMI2_FALSE).then_some(stop),
+        )
+    })
+}
+
+/// # Safety
+/// As for the guard.
+pub unsafe fn enter_initialization_mode<M: FmuModel>(c: fmi2Component) -> fmi2Status {
+    guarded::<M>(c, "fmi2EnterInitializationMode", phase::INSTANTIATED, |i| {
+        i.enter_initialization()
+    })
+}
+
+/// # Safety
+/// As for the guard.
+pub unsafe fn exit_initialization_mode<M: FmuModel>(c: fmi2Component) -> fmi2Status {
+    guarded::<M>(c, "fmi2ExitInitializationMode", phase::INIT_MODE, |i| {
+        i.exit_initialization()
+    })
+}
+
+/// # Safety
+/// As for the guard.
+pub unsafe fn terminate<M: FmuModel>(c: fmi2Component) -> fmi2Status {
+    guarded::<M>(c, "fmi2Terminate", phase::TERMINATE, |i| i.terminate())
+}
+
+/// # Safety
+/// As for the guard.
+pub unsafe fn reset<M: FmuModel>(c: fmi2Component) -> fmi2Status {
+    guarded::<M>(c, "fmi2Reset", phase::NOT_FATAL, |i| i.reset())
+}
+
+/// # Safety
+/// As for the guard; arrays must hold `n` elements.
+pub unsafe fn get_real<M: FmuModel>(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    n: usize,
+    value: *mut f64,
+) -> fmi2Status {
+    guarded::<M>(c, "fmi2GetReal", phase::GET, |inst| {
+        let vr = slice(vr, n, "vr")?;
+        let out = slice_mut(value, n, "value")?;
+        inst.get_real(vr, out)
+    })
+}
+
+/// # Safety
+/// As for the guard; arrays must hold `n` elements.
+pub unsafe fn get_integer<M: FmuModel>(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    n: usize,
+    value: *mut fmi2Integer,
+) -> fmi2Status {
+    guarded::<M>(c, "fmi2GetInteger", phase::GET, |inst| {
+        let vr = slice(vr, n, "vr")?;
+        let out = slice_mut(value, n, "value")?;
+        inst.get_integer(vr, out)
+    })
+}
+
+/// # Safety
+/// As for the guard; arrays must hold `n` elements.
+pub unsafe fn get_boolean<M: FmuModel>(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    n: usize,
+    value: *mut fmi2Boolean,
+) -> fmi2Status {
+    guarded::<M>(c, "fmi2GetBoolean", phase::GET, |inst| {
+        let vr = slice(vr, n, "vr")?;
+        let out = slice_mut(value, n, "value")?;
+        inst.get_boolean(vr, out)
+    })
+}
+
+/// # Safety
+/// As for the guard; arrays must hold `n` elements.
+pub unsafe fn get_string<M: FmuModel>(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    n: usize,
+    value: *mut fmi2String,
+) -> fmi2Status {
+    guarded::<M>(c, "fmi2GetString", phase::GET, |inst| {
+        let vr = slice(vr, n, "vr")?;
+        let out = slice_mut(value, n, "value")?;
+        inst.get_string(vr, out)
+    })
+}
+
+/// # Safety
+/// As for the guard; arrays must hold `n` elements.
+pub unsafe fn set_real<M: FmuModel>(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    n: usize,
+    value: *const f64,
+) -> fmi2Status {
+    guarded::<M>(c, "fmi2SetReal", phase::SET, |inst| {
+        inst.set_real(slice(vr, n, "vr")?, slice(value, n, "value")?)
+    })
+}
+
+/// # Safety
+/// As for the guard; arrays must hold `n` elements.
+pub unsafe fn set_integer<M: FmuModel>(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    n: usize,
+    value: *const fmi2Integer,
+) -> fmi2Status {
+    guarded::<M>(c, "fmi2SetInteger", phase::SET, |inst| {
+        inst.set_integer(slice(vr, n, "vr")?, slice(value, n, "value")?)
+    })
+}
+
+/// # Safety
+/// As for the guard; arrays must hold `n` elements.
+pub unsafe fn set_boolean<M: FmuModel>(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    n: usize,
+    value: *const fmi2Boolean,
+) -> fmi2Status {
+    guarded::<M>(c, "fmi2SetBoolean", phase::SET, |inst| {
+        inst.set_boolean(slice(vr, n, "vr")?, slice(value, n, "value")?)
+    })
+}
+
+/// # Safety
+/// As for the guard; arrays must hold `n` elements.
+pub unsafe fn set_string<M: FmuModel>(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    n: usize,
+    value: *const fmi2String,
+) -> fmi2Status {
+    guarded::<M>(c, "fmi2SetString", phase::SET, |inst| {
+        let values = slice(value, n, "value")?
+            .iter()
+            .map(|&p| text(p, "string value"))
+            .collect::<Result<Vec<_>, _>>()?;
+        inst.set_string(slice(vr, n, "vr")?, &values)
+    })
+}
+
+/// The snapshot behind an FMU state pointer, if it is a live one of ours.
+unsafe fn state_box<'a, M: FmuModel>(s: fmi2FMUstate) -> Result<&'a mut StateBox<M>, String> {
+    if s.is_null() {
+        return Err("FMUstate is NULL".into());
+    }
+    let b = &mut *(s as *mut StateBox<M>);
+    if b.magic != STATE_MAGIC {
+        return Err("FMUstate is not a live state of this FMU".into());
+    }
+    Ok(b)
+}
+
+/// # Safety
+/// As for the guard; `state` must point to an `fmi2FMUstate` slot.
+pub unsafe fn get_fmu_state<M: FmuModel>(c: fmi2Component, state: *mut fmi2FMUstate) -> fmi2Status {
+    guarded::<M>(c, "fmi2GetFMUstate", phase::NOT_FATAL, |inst| {
+        if state.is_null() {
+            return Err("FMUstate pointer is NULL".into());
+        }
+        if (*state).is_null() {
+            let b = Box::new(StateBox {
+                magic: STATE_MAGIC,
+                snapshot: inst.snapshot(),
+            });
+            *state = Box::into_raw(b) as fmi2FMUstate;
+        } else {
+            state_box::<M>(*state)?.snapshot = inst.snapshot();
+        }
+        Ok(fmi2Status::OK)
+    })
+}
+
+/// # Safety
+/// As for the guard.
+pub unsafe fn set_fmu_state<M: FmuModel>(c: fmi2Component, state: fmi2FMUstate) -> fmi2Status {
+    guarded::<M>(c, "fmi2SetFMUstate", phase::NOT_FATAL, |inst| {
+        let b = state_box::<M>(state)?;
+        inst.restore(&b.snapshot);
+        Ok(fmi2Status::OK)
+    })
+}
+
+/// # Safety
+/// As for the guard; `state` must point to an `fmi2FMUstate` slot.
+pub unsafe fn free_fmu_state<M: FmuModel>(
+    c: fmi2Component,
+    state: *mut fmi2FMUstate,
+) -> fmi2Status {
+    guarded::<M>(c, "fmi2FreeFMUstate", phase::ANY, |_| {
+        if state.is_null() {
+            return Err("FMUstate pointer is NULL".into());
+        }
+        if (*state).is_null() {
+            return Ok(fmi2Status::OK);
+        }
+        let b = state_box::<M>(*state)?;
+        b.magic = DEAD_MAGIC;
+        drop(Box::from_raw(b as *mut StateBox<M>));
+        *state = std::ptr::null_mut();
+        Ok(fmi2Status::OK)
+    })
+}
+
+fn encode<M: FmuModel>(b: &StateBox<M>) -> Vec<u8> {
+    let t = M::table();
+    snapshot::encode(&b.snapshot, t.info.model_identifier, t.guid())
+}
+
+/// # Safety
+/// As for the guard; `size` must be writable.
+pub unsafe fn serialized_fmu_state_size<M: FmuModel>(
+    c: fmi2Component,
+    state: fmi2FMUstate,
+    size: *mut usize,
+) -> fmi2Status {
+    guarded::<M>(c, "fmi2SerializedFMUstateSize", phase::NOT_FATAL, |_| {
+        if size.is_null() {
+            return Err("size pointer is NULL".into());
+        }
+        *size = encode(state_box::<M>(state)?).len();
+        Ok(fmi2Status::OK)
+    })
+}
+
+/// # Safety
+/// As for the guard; `bytes` must hold `size` bytes.
+pub unsafe fn serialize_fmu_state<M: FmuModel>(
+    c: fmi2Component,
+    state: fmi2FMUstate,
+    bytes: *mut fmi2Byte,
+    size: usize,
+) -> fmi2Status {
+    guarded::<M>(c, "fmi2SerializeFMUstate", phase::NOT_FATAL, |_| {
+        let data = encode(state_box::<M>(state)?);
+        if size < data.len() {
+            return Err(format!(
+                "buffer of {size} bytes is too small; the state needs {} \
+                 (ask fmi2SerializedFMUstateSize)",
+                data.len()
+            ));
+        }
+        let out = slice_mut(bytes.cast::<u8>(), data.len(), "serializedState")?;
+        out.copy_from_slice(&data);
+        Ok(fmi2Status::OK)
+    })
+}
+
+/// # Safety
+/// As for the guard; `bytes` must hold `size` bytes, `state` must point to
+/// an `fmi2FMUstate` slot.
+pub unsafe fn deserialize_fmu_state<M: FmuModel>(
+    c: fmi2Component,
+    bytes: *const fmi2Byte,
+    size: usize,
+    state: *mut fmi2FMUstate,
+) -> fmi2Status {
+    guarded::<M>(c, "fmi2DeSerializeFMUstate", phase::NOT_FATAL, |_| {
+        if state.is_null() {
+            return Err("FMUstate pointer is NULL".into());
+        }
+        let data = slice(bytes.cast::<u8>(), size, "serializedState")?;
+        let t = M::table();
+        let snap: snapshot::Snapshot<M> =
+            snapshot::decode(data, t.info.model_identifier, t.guid())?;
+        if snap.phase == Phase::Fatal || !snap.time.is_finite() {
+            return Err("serialized state is not a resumable state".into());
+        }
+        snap.model
+            .check_restored()
+            .map_err(|e| format!("serialized state is invalid: {}", e.0))?;
+        if (*state).is_null() {
+            *state = Box::into_raw(Box::new(StateBox {
+                magic: STATE_MAGIC,
+                snapshot: snap,
+            })) as fmi2FMUstate;
+        } else {
+            state_box::<M>(*state)?.snapshot = snap;
+        }
+        Ok(fmi2Status::OK)
+    })
+}
+
+/// # Safety
+/// As for the guard.
+pub unsafe fn get_directional_derivative<M: FmuModel>(c: fmi2Component) -> fmi2Status {
+    guarded::<M>(
+        c,
+        "fmi2GetDirectionalDerivative",
+        phase::DIRECTIONAL,
+        |_| Err("not supported (providesDirectionalDerivative=\"false\")".into()),
+    )
+}
+
+/// # Safety
+/// As for the guard.
+pub unsafe fn set_real_input_derivatives<M: FmuModel>(c: fmi2Component) -> fmi2Status {
+    guarded::<M>(c, "fmi2SetRealInputDerivatives", phase::SET, |_| {
+        Err(
+            "not supported (canInterpolateInputs=\"false\"): inputs are held constant over a step"
+                .into(),
+        )
+    })
+}
+
+/// # Safety
+/// As for the guard.
+pub unsafe fn get_real_output_derivatives<M: FmuModel>(c: fmi2Component) -> fmi2Status {
+    guarded::<M>(
+        c,
+        "fmi2GetRealOutputDerivatives",
+        phase::OUTPUT_DERIVATIVES,
+        |_| Err("not supported (maxOutputDerivativeOrder=\"0\")".into()),
+    )
+}
+
+/// # Safety
+/// As for the guard.
+pub unsafe fn do_step<M: FmuModel>(
+    c: fmi2Component,
+    t: f64,
+    h: f64,
+    _no_set_prior: fmi2Boolean,
+) -> fmi2Status {
+    guarded::<M>(c, "fmi2DoStep", phase::STEP_COMPLETE, |i| i.do_step(t, h))
+}
+
+/// # Safety
+/// As for the guard.
+pub unsafe fn cancel_step<M: FmuModel>(c: fmi2Component) -> fmi2Status {
+    guarded::<M>(c, "fmi2CancelStep", phase::CANCEL, |_| Ok(fmi2Status::OK))
+}
+
+fn discard<M: FmuModel>(inst: &Instance<M>, func: &str, kind: c_int) -> CallResult {
+    inst.log_warning(&format!(
+        "{func}: status kind {kind} is not available from this FMU (steps never return fmi2Pending)"
+    ));
+    Ok(fmi2Status::Discard)
+}
+
+/// # Safety
+/// As for the guard; `value` must be writable.
+pub unsafe fn get_status<M: FmuModel>(
+    c: fmi2Component,
+    kind: c_int,
+    value: *mut fmi2Status,
+) -> fmi2Status {
+    guarded::<M>(c, "fmi2GetStatus", phase::STATUS, |inst| {
+        if value.is_null() {
+            return Err("value pointer is NULL".into());
+        }
+        discard(inst, "fmi2GetStatus", kind)
+    })
+}
+
+/// # Safety
+/// As for the guard; `value` must be writable.
+pub unsafe fn get_real_status<M: FmuModel>(
+    c: fmi2Component,
+    kind: c_int,
+    value: *mut f64,
+) -> fmi2Status {
+    guarded::<M>(c, "fmi2GetRealStatus", phase::STATUS, |inst| {
+        if value.is_null() {
+            return Err("value pointer is NULL".into());
+        }
+        if kind == FMI2_LAST_SUCCESSFUL_TIME {
+            *value = inst.time();
+            Ok(fmi2Status::OK)
+        } else {
+            discard(inst, "fmi2GetRealStatus", kind)
+        }
+    })
+}
+
+/// # Safety
+/// As for the guard; `value` must be writable.
+pub unsafe fn get_integer_status<M: FmuModel>(
+    c: fmi2Component,
+    kind: c_int,
+    value: *mut fmi2Integer,
+) -> fmi2Status {
+    guarded::<M>(c, "fmi2GetIntegerStatus", phase::STATUS, |inst| {
+        if value.is_null() {
+            return Err("value pointer is NULL".into());
+        }
+        discard(inst, "fmi2GetIntegerStatus", kind)
+    })
+}
+
+/// # Safety
+/// As for the guard; `value` must be writable.
+pub unsafe fn get_boolean_status<M: FmuModel>(
+    c: fmi2Component,
+    kind: c_int,
+    value: *mut fmi2Boolean,
+) -> fmi2Status {
+    guarded::<M>(c, "fmi2GetBooleanStatus", phase::STATUS, |inst| {
+        if value.is_null() {
+            return Err("value pointer is NULL".into());
+        }
+        if kind == FMI2_TERMINATED {
+            // The slave never asks to end the simulation.
+            *value = FMI2_FALSE;
+            Ok(fmi2Status::OK)
+        } else {
+            discard(inst, "fmi2GetBooleanStatus", kind)
+        }
+    })
+}
+
+/// # Safety
+/// As for the guard; `value` must be writable.
+pub unsafe fn get_string_status<M: FmuModel>(
+    c: fmi2Component,
+    kind: c_int,
+    value: *mut fmi2String,
+) -> fmi2Status {
+    guarded::<M>(c, "fmi2GetStringStatus", phase::STATUS, |inst| {
+        if value.is_null() {
+            return Err("value pointer is NULL".into());
+        }
+        discard(inst, "fmi2GetStringStatus", kind)
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::resource_path;
+    use std::path::PathBuf;
+
+    #[test]
+    fn resource_uris_in_every_form_the_standard_allows() {
+        let p = Some(PathBuf::from("/tmp/fmu x/resources"));
+        assert_eq!(resource_path("file:///tmp/fmu%20x/resources"), p);
+        assert_eq!(resource_path("file:/tmp/fmu%20x/resources"), p);
+        assert_eq!(resource_path("file://localhost/tmp/fmu%20x/resources"), p);
+        assert_eq!(
+            resource_path("file:///C:/fmu/resources"),
+            Some(PathBuf::from("C:/fmu/resources"))
+        );
+        assert_eq!(resource_path("file://server/share"), None);
+        assert_eq!(resource_path("http://example.com/x"), None);
+        assert_eq!(resource_path("file:///bad%zz"), None);
+    }
+}

@@ -1,0 +1,281 @@
+//! `modelDescription.xml` and `documentation/index.html`, both generated
+//! from a model's [`ModelTable`]: the variable table is the one source.
+
+use model_description as md;
+use model_description::{Causality, Initial};
+
+use crate::logger::LOG_CATEGORIES;
+use crate::variables::{Access, ModelTable};
+
+/// The SI decomposition of every unit a variable may declare. A unit missing
+/// here is a bug in the model table, caught by `describe`'s callers' tests.
+pub fn base_unit(unit: &str) -> Option<md::BaseUnit> {
+    let b = |kg, m, s, rad| md::BaseUnit {
+        kg,
+        m,
+        s,
+        rad,
+        ..Default::default()
+    };
+    Some(match unit {
+        "m" => b(0, 1, 0, 0),
+        "s" => b(0, 0, 1, 0),
+        "rad" => b(0, 0, 0, 1),
+        "kg" => b(1, 0, 0, 0),
+        "kg.m2" => b(1, 2, 0, 0),
+        "N.m" => b(1, 2, -2, 0),
+        "m/s" => b(0, 1, -1, 0),
+        "m/s2" => b(0, 1, -2, 0),
+        "rad/s" => b(0, 0, -1, 1),
+        "rad/s2" => b(0, 0, -2, 1),
+        "1/s" => b(0, 0, -1, 0),
+        _ => return None,
+    })
+}
+
+/// Namespace for the name-based (version 5) UUIDs of our model descriptions.
+const GUID_NAMESPACE: uuid::Uuid = uuid::Uuid::from_u128(0x6a1f_52e4_0c3b_4f7e_9d21_5be0_7a4c_c0de);
+
+/// The GUID: a UUIDv5 of the model description written with an empty GUID,
+/// so it is stable across builds and changes with any declared fact.
+pub(crate) fn guid_of<M>(table: &ModelTable<M>) -> String {
+    let xml = md::to_xml(&build(table, "")).expect("our own description serializes");
+    format!(
+        "{{{}}}",
+        uuid::Uuid::new_v5(&GUID_NAMESPACE, xml.as_bytes())
+    )
+}
+
+/// The typed model description of the table.
+pub fn model_description<M>(table: &ModelTable<M>) -> md::ModelDescription {
+    build(table, &table.guid)
+}
+
+/// `modelDescription.xml` as text.
+pub fn model_description_xml<M>(table: &ModelTable<M>) -> String {
+    md::to_xml(&model_description(table)).expect("our own description serializes")
+}
+
+fn build<M>(table: &ModelTable<M>, guid: &str) -> md::ModelDescription {
+    let info = &table.info;
+    let variables = table.vars.iter().map(scalar_variable).collect();
+
+    let mut units: Vec<&str> = table.vars.iter().filter_map(|v| v.unit).collect();
+    units.sort_unstable();
+    units.dedup();
+    let units = units
+        .into_iter()
+        .map(|u| md::Unit {
+            name: u.to_string(),
+            base_unit: Some(
+                base_unit(u).unwrap_or_else(|| panic!("unit {u:?} has no SI decomposition")),
+            ),
+            display_units: vec![],
+        })
+        .collect::<Vec<_>>();
+
+    let index_of = |name: &str| -> u32 {
+        let i = table
+            .vars
+            .iter()
+            .position(|v| v.name == name)
+            .expect("checked in ModelTable");
+        i as u32 + 1
+    };
+    let outputs: Vec<md::Unknown> = table
+        .vars
+        .iter()
+        .enumerate()
+        .filter(|(_, v)| v.causality == Causality::Output)
+        .map(|(i, v)| {
+            let deps: Option<Vec<u32>> = v
+                .depends_on
+                .map(|d| d.iter().map(|n| index_of(n)).collect());
+            md::Unknown {
+                index: i as u32 + 1,
+                dependencies_kind: deps
+                    .as_ref()
+                    .map(|d| md::KindList(vec![md::DependencyKind::Dependent; d.len()])),
+                dependencies: deps.map(md::IndexList),
+            }
+        })
+        .collect();
+    // InitialUnknowns (FMI 2.0 §2.2.8, CS): the outputs with initial
+    // approx/calculated and the calculated parameters. Their dependencies
+    // on parameters are not declared, i.e. they may depend on all knowns.
+    let initial_unknowns: Vec<md::Unknown> = table
+        .vars
+        .iter()
+        .enumerate()
+        .filter(|(_, v)| {
+            v.causality == Causality::CalculatedParameter
+                || (v.causality == Causality::Output
+                    && matches!(v.initial, Some(Initial::Approx | Initial::Calculated)))
+        })
+        .map(|(i, _)| md::Unknown {
+            index: i as u32 + 1,
+            ..Default::default()
+        })
+        .collect();
+
+    md::ModelDescription {
+        fmi_version: "2.0".into(),
+        model_name: info.model_name.into(),
+        guid: guid.into(),
+        description: Some(info.description.into()),
+        author: Some(info.author.into()),
+        version: Some(info.version.into()),
+        license: Some("MIT OR Apache-2.0".into()),
+        generation_tool: Some(format!("wmr-fmu fmi2-export {}", env!("CARGO_PKG_VERSION"))),
+        variable_naming_convention: Some("flat".into()),
+        number_of_event_indicators: Some(0),
+        co_simulation: Some(md::CoSimulation {
+            model_identifier: info.model_identifier.into(),
+            needs_execution_tool: false,
+            can_handle_variable_communication_step_size: true,
+            can_interpolate_inputs: false,
+            max_output_derivative_order: 0,
+            can_run_asynchronuously: false,
+            can_be_instantiated_only_once_per_process: false,
+            can_not_use_memory_management_functions: true,
+            can_get_and_set_fmu_state: true,
+            can_serialize_fmu_state: true,
+            provides_directional_derivative: false,
+        }),
+        unit_definitions: (!units.is_empty()).then_some(md::UnitDefinitions { units }),
+        log_categories: Some(md::LogCategories {
+            categories: LOG_CATEGORIES
+                .iter()
+                .map(|(n, d)| md::Category {
+                    name: n.to_string(),
+                    description: Some(d.to_string()),
+                })
+                .collect(),
+        }),
+        default_experiment: Some(md::DefaultExperiment {
+            start_time: Some(info.start_time),
+            stop_time: Some(info.stop_time),
+            tolerance: None,
+            step_size: Some(info.step_size),
+        }),
+        model_variables: md::ModelVariables { variables },
+        model_structure: md::ModelStructure {
+            outputs: Some(md::Unknowns { unknowns: outputs }),
+            derivatives: None,
+            initial_unknowns: Some(md::Unknowns {
+                unknowns: initial_unknowns,
+            }),
+        },
+        ..Default::default()
+    }
+}
+
+fn scalar_variable<M>(v: &crate::variables::Var<M>) -> md::ScalarVariable {
+    let mut sv = md::ScalarVariable {
+        name: v.name.into(),
+        value_reference: v.value_reference,
+        description: Some(v.description.into()),
+        causality: Some(v.causality),
+        variability: Some(v.variability),
+        initial: v.initial,
+        ..Default::default()
+    };
+    // Inputs and parameters carry a start value; calculated outputs must not.
+    match &v.access {
+        Access::Real { start, .. } => {
+            sv.real = Some(md::RealAttributes {
+                unit: v.unit.map(Into::into),
+                min: v.min,
+                max: v.max,
+                start: *start,
+                ..Default::default()
+            })
+        }
+        Access::Integer { start, .. } => {
+            sv.integer = Some(md::IntegerAttributes {
+                min: v.min.map(|m| m as i32),
+                max: v.max.map(|m| m as i32),
+                start: *start,
+                ..Default::default()
+            })
+        }
+        Access::Boolean { start, .. } => {
+            sv.boolean = Some(md::BooleanAttributes {
+                start: *start,
+                ..Default::default()
+            })
+        }
+        Access::String { start, .. } => {
+            sv.string = Some(md::StringAttributes {
+                start: start.map(Into::into),
+                ..Default::default()
+            })
+        }
+    }
+    sv
+}
+
+fn html_escape(s: &str) -> String {
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+        .replace('"', "&quot;")
+}
+
+/// `documentation/index.html`: the model, its capabilities and one table row
+/// per variable, from the same declaration as the model description.
+pub fn documentation_html<M>(table: &ModelTable<M>) -> String {
+    let info = &table.info;
+    let mut rows = String::new();
+    for v in &table.vars {
+        let deps = match v.depends_on {
+            None if v.causality == Causality::Output => "all inputs".to_string(),
+            None => String::new(),
+            Some([]) => "none".to_string(),
+            Some(d) => d.join(", "),
+        };
+        let range = match (v.min, v.max) {
+            (None, None) => String::new(),
+            (lo, hi) => format!(
+                "[{}, {}]",
+                lo.map_or("-∞".into(), |x| x.to_string()),
+                hi.map_or("∞".into(), |x| x.to_string())
+            ),
+        };
+        rows.push_str(&format!(
+            "<tr><td><code>{}</code></td><td>{}</td><td>{}</td><td>{:?}</td><td>{:?}</td>\
+             <td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>\n",
+            html_escape(v.name),
+            v.value_reference,
+            v.base_type(),
+            v.causality,
+            v.variability,
+            v.start_text().map(|s| html_escape(&s)).unwrap_or_default(),
+            html_escape(v.unit.unwrap_or("")),
+            html_escape(&range),
+            html_escape(&deps),
+            html_escape(v.description),
+        ));
+    }
+    format!(
+        "<!DOCTYPE html>\n<html lang=\"en\">\n<head><meta charset=\"utf-8\">\
+         <title>{name}</title>\n<style>body{{font-family:sans-serif;max-width:80em;margin:2em auto}}\
+         table{{border-collapse:collapse}}td,th{{border:1px solid #ccc;padding:.2em .5em;text-align:left}}</style>\
+         </head>\n<body>\n<h1>{name}</h1>\n<p>{desc}</p>\n\
+         <p>FMI 2.0 Co-Simulation, model identifier <code>{id}</code>, GUID <code>{guid}</code>, \
+         version {version}.</p>\n\
+         <p>Default experiment: {t0} s to {t1} s, communication step {h} s. Any step size is accepted; \
+         the FMU state can be saved, restored and serialized.</p>\n\
+         <h2>Variables</h2>\n<table>\n<tr><th>name</th><th>value reference</th><th>type</th>\
+         <th>causality</th><th>variability</th><th>start</th><th>unit</th><th>range</th>\
+         <th>direct dependencies</th><th>description</th></tr>\n{rows}</table>\n</body>\n</html>\n",
+        name = html_escape(info.model_name),
+        desc = html_escape(info.description),
+        id = html_escape(info.model_identifier),
+        guid = html_escape(&table.guid),
+        version = html_escape(info.version),
+        t0 = info.start_time,
+        t1 = info.stop_time,
+        h = info.step_size,
+    )
+}

@@ -1,0 +1,85 @@
+//! The C types of `fmi2TypesPlatform.h` and `fmi2FunctionTypes.h`, declared
+//! by hand so the FMU build needs no bindgen. Enum-typed arguments are taken
+//! as `c_int` and checked, because a C caller may pass any integer and a
+//! Rust enum with an unlisted value would be undefined behaviour.
+
+#![allow(non_camel_case_types)]
+
+use std::ffi::{c_char, c_int, c_void};
+
+pub type fmi2Component = *mut c_void;
+pub type fmi2ComponentEnvironment = *mut c_void;
+pub type fmi2FMUstate = *mut c_void;
+pub type fmi2ValueReference = u32;
+pub type fmi2Real = f64;
+pub type fmi2Integer = c_int;
+pub type fmi2Boolean = c_int;
+pub type fmi2Char = c_char;
+pub type fmi2String = *const fmi2Char;
+pub type fmi2Byte = c_char;
+
+pub const FMI2_TRUE: fmi2Boolean = 1;
+pub const FMI2_FALSE: fmi2Boolean = 0;
+
+/// `fmi2Status`.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+pub enum fmi2Status {
+    OK = 0,
+    Warning = 1,
+    Discard = 2,
+    Error = 3,
+    Fatal = 4,
+    Pending = 5,
+}
+
+impl fmi2Status {
+    /// The name the FMI 2.0 header gives the status.
+    pub fn name(self) -> &'static str {
+        match self {
+            fmi2Status::OK => "fmi2OK",
+            fmi2Status::Warning => "fmi2Warning",
+            fmi2Status::Discard => "fmi2Discard",
+            fmi2Status::Error => "fmi2Error",
+            fmi2Status::Fatal => "fmi2Fatal",
+            fmi2Status::Pending => "fmi2Pending",
+        }
+    }
+}
+
+/// `fmi2Type` values (passed as `c_int`).
+pub const FMI2_MODEL_EXCHANGE: c_int = 0;
+pub const FMI2_CO_SIMULATION: c_int = 1;
+
+/// `fmi2StatusKind` values (passed as `c_int`).
+pub const FMI2_DO_STEP_STATUS: c_int = 0;
+pub const FMI2_PENDING_STATUS: c_int = 1;
+pub const FMI2_LAST_SUCCESSFUL_TIME: c_int = 2;
+pub const FMI2_TERMINATED: c_int = 3;
+
+/// `fmi2CallbackLogger`: a printf-style variadic function. The message we
+/// pass has every `%` doubled so that no format directive is ever read.
+pub type fmi2CallbackLogger = Option<
+    unsafe extern "C" fn(
+        fmi2ComponentEnvironment,
+        fmi2String,
+        fmi2Status,
+        fmi2String,
+        fmi2String,
+        ...
+    ),
+>;
+pub type fmi2CallbackAllocateMemory = Option<unsafe extern "C" fn(usize, usize) -> *mut c_void>;
+pub type fmi2CallbackFreeMemory = Option<unsafe extern "C" fn(*mut c_void)>;
+pub type fmi2StepFinished = Option<unsafe extern "C" fn(fmi2ComponentEnvironment, fmi2Status)>;
+
+/// `fmi2CallbackFunctions`.
+#[repr(C)]
+#[derive(Clone, Copy)]
+pub struct fmi2CallbackFunctions {
+    pub logger: fmi2CallbackLogger,
+    pub allocate_memory: fmi2CallbackAllocateMemory,
+    pub free_memory: fmi2CallbackFreeMemory,
+    pub step_finished: fmi2StepFinished,
+    pub component_environment: fmi2ComponentEnvironment,
+}

@@ -1,0 +1,439 @@
+//! One FMU instance: the model, its time, its place in the state machine,
+//! and the safe implementation of every API call on checked Rust arguments.
+//! `api` turns raw C arguments into these calls.
+
+use std::ffi::{c_char, CString};
+use std::path::PathBuf;
+
+use model_description::{BaseType, Causality, Variability};
+
+use crate::ffi::fmi2Status;
+use crate::logger::Logger;
+use crate::model::{Context, FmuModel};
+use crate::phase::Phase;
+use crate::snapshot::Snapshot;
+use crate::variables::{Access, Var};
+
+/// Marks a live instance, so a stale or foreign pointer is refused instead
+/// of being used (best effort: it catches use after free and wrong handles).
+pub(crate) const INSTANCE_MAGIC: u64 = 0x574d_525f_464d_5532; // "WMR_FMU2"
+pub(crate) const DEAD_MAGIC: u64 = 0xdead_dead_dead_dead;
+
+/// Relative tolerance for matching `currentCommunicationPoint` against the
+/// instance time and a step's end against `stopTime`.
+pub const TIME_TOLERANCE: f64 = 1e-9;
+
+pub struct Instance<M: FmuModel> {
+    pub(crate) magic: u64,
+    pub(crate) logger: Logger,
+    pub(crate) phase: Phase,
+    pub(crate) model: M,
+    pub(crate) time: f64,
+    pub(crate) start_time: f64,
+    pub(crate) stop_time: Option<f64>,
+    outputs_stale: bool,
+    pub(crate) resource_dir: Option<PathBuf>,
+    /// Strings handed out by the last fmi2GetString, valid until the next call.
+    strings: Vec<CString>,
+}
+
+/// A call's outcome: `Ok(status)` or an error message for the log.
+pub type CallResult = Result<fmi2Status, String>;
+
+fn fresh_model<M: FmuModel>() -> M {
+    let mut m = M::blank();
+    M::table().apply_starts(&mut m);
+    m
+}
+
+impl<M: FmuModel> Instance<M> {
+    pub(crate) fn new(logger: Logger, resource_dir: Option<PathBuf>) -> Self {
+        Instance {
+            magic: INSTANCE_MAGIC,
+            logger,
+            phase: Phase::Instantiated,
+            model: fresh_model(),
+            time: 0.0,
+            start_time: 0.0,
+            stop_time: None,
+            outputs_stale: true,
+            resource_dir,
+            strings: Vec::new(),
+        }
+    }
+
+    /// The model (for tests and for models that need their resources).
+    pub fn model(&self) -> &M {
+        &self.model
+    }
+
+    /// The instance's current time.
+    pub fn time(&self) -> f64 {
+        self.time
+    }
+
+    /// The state-machine state.
+    pub fn phase(&self) -> Phase {
+        self.phase
+    }
+
+    /// The resource folder given at instantiation, if it was a file URI.
+    pub fn resource_dir(&self) -> Option<&std::path::Path> {
+        self.resource_dir.as_deref()
+    }
+
+    pub(crate) fn setup_experiment(
+        &mut self,
+        tolerance: Option<f64>,
+        start: f64,
+        stop: Option<f64>,
+    ) -> CallResult {
+        if !start.is_finite() {
+            return Err(format!("startTime {start} is not finite"));
+        }
+        if let Some(tol) = tolerance {
+            if !(tol.is_finite() && tol > 0.0) {
+                return Err(format!("tolerance {tol} is not a positive finite number"));
+            }
+        }
+        if let Some(stop) = stop {
+            if !stop.is_finite() || stop < start {
+                return Err(format!(
+                    "stopTime {stop} is not finite and >= startTime {start}"
+                ));
+            }
+        }
+        self.start_time = start;
+        self.time = start;
+        self.stop_time = stop;
+        Ok(fmi2Status::OK)
+    }
+
+    pub(crate) fn enter_initialization(&mut self) -> CallResult {
+        let (start, ctx) = (
+            self.start_time,
+            Context {
+                logger: &self.logger,
+            },
+        );
+        self.model
+            .enter_initialization(&ctx, start)
+            .map_err(|e| e.0)?;
+        self.phase = Phase::InitializationMode;
+        self.outputs_stale = true;
+        self.logger.log_in(
+            crate::logger::Category::Events,
+            fmi2Status::OK,
+            &format!("entered initialization mode at t = {start}"),
+        );
+        Ok(fmi2Status::OK)
+    }
+
+    pub(crate) fn exit_initialization(&mut self) -> CallResult {
+        let (start, ctx) = (
+            self.start_time,
+            Context {
+                logger: &self.logger,
+            },
+        );
+        self.model
+            .exit_initialization(&ctx, start)
+            .map_err(|e| e.0)?;
+        self.phase = Phase::StepComplete;
+        self.outputs_stale = true;
+        self.logger.log_in(
+            crate::logger::Category::Events,
+            fmi2Status::OK,
+            "initialization done",
+        );
+        Ok(fmi2Status::OK)
+    }
+
+    pub(crate) fn terminate(&mut self) -> CallResult {
+        self.phase = Phase::Terminated;
+        self.logger.log_in(
+            crate::logger::Category::Events,
+            fmi2Status::OK,
+            &format!("terminated at t = {}", self.time),
+        );
+        Ok(fmi2Status::OK)
+    }
+
+    /// Back to the just-instantiated state: start values, time 0, no
+    /// experiment set up. The logger settings stay as the importer set them.
+    pub(crate) fn reset(&mut self) -> CallResult {
+        self.model = fresh_model();
+        self.phase = Phase::Instantiated;
+        self.time = 0.0;
+        self.start_time = 0.0;
+        self.stop_time = None;
+        self.outputs_stale = true;
+        self.strings.clear();
+        self.logger
+            .log_in(crate::logger::Category::Events, fmi2Status::OK, "reset");
+        Ok(fmi2Status::OK)
+    }
+
+    fn var(&self, vr: u32) -> Result<&'static Var<M>, String> {
+        M::table()
+            .by_value_reference(vr)
+            .ok_or_else(|| format!("unknown value reference {vr}"))
+    }
+
+    fn refresh_outputs(&mut self) {
+        if self.outputs_stale {
+            let ctx = Context {
+                logger: &self.logger,
+            };
+            self.model.update_outputs(&ctx, self.time);
+            self.outputs_stale = false;
+        }
+    }
+
+    /// Whether the variable may be set in the current state (FMI 2.0 §4.2.4
+    /// with the causality/variability rules of §2.2.7).
+    fn check_settable(&self, v: &Var<M>) -> Result<(), String> {
+        if !v.is_settable() {
+            return Err(format!(
+                "variable {} (vr {}) has causality {:?} and cannot be set",
+                v.name, v.value_reference, v.causality
+            ));
+        }
+        let ok = match (v.causality, v.variability) {
+            (Causality::Input, _) => true,
+            (Causality::Parameter, Variability::Tunable) => true,
+            (Causality::Parameter, _) => {
+                matches!(self.phase, Phase::Instantiated | Phase::InitializationMode)
+            }
+            _ => false,
+        };
+        if ok {
+            Ok(())
+        } else {
+            Err(format!(
+                "variable {} (vr {}, {:?} {:?}) cannot be set in state {}",
+                v.name,
+                v.value_reference,
+                v.variability,
+                v.causality,
+                self.phase.name()
+            ))
+        }
+    }
+
+    fn check_range(v: &Var<M>, x: f64) -> Result<(), String> {
+        if !x.is_finite() {
+            return Err(format!(
+                "refused non-finite value {x} for variable {} (vr {}); it keeps its value",
+                v.name, v.value_reference
+            ));
+        }
+        if v.min.is_some_and(|m| x < m) || v.max.is_some_and(|m| x > m) {
+            return Err(format!(
+                "value {x} for variable {} (vr {}) is outside [{}, {}]",
+                v.name,
+                v.value_reference,
+                v.min.unwrap_or(f64::NEG_INFINITY),
+                v.max.unwrap_or(f64::INFINITY)
+            ));
+        }
+        Ok(())
+    }
+
+    /// The variable of a value reference of the expected base type.
+    fn typed(&self, vr: u32, kind: BaseType) -> Result<&'static Var<M>, String> {
+        let v = self.var(vr)?;
+        if v.base_type() == kind {
+            Ok(v)
+        } else {
+            Err(format!(
+                "value reference {vr} is {} {}, not a {kind}",
+                v.base_type(),
+                v.name
+            ))
+        }
+    }
+
+    /// Check every value reference first, so that a bad one in the middle of
+    /// the array changes and returns nothing. (No allocation: get and set
+    /// sit in every master's step loop.)
+    fn check_all(&self, vrs: &[u32], kind: BaseType) -> Result<(), String> {
+        vrs.iter()
+            .try_for_each(|&vr| self.typed(vr, kind).map(|_| ()))
+    }
+
+    fn checked(&self, vr: u32) -> &'static Var<M> {
+        self.var(vr).expect("value reference checked before")
+    }
+
+    pub(crate) fn get_real(&mut self, vrs: &[u32], out: &mut [f64]) -> CallResult {
+        self.check_all(vrs, BaseType::Real)?;
+        self.refresh_outputs();
+        for (&vr, o) in vrs.iter().zip(out.iter_mut()) {
+            if let Access::Real { get, .. } = self.checked(vr).access {
+                *o = get(&self.model);
+            }
+        }
+        Ok(fmi2Status::OK)
+    }
+
+    pub(crate) fn get_integer(&mut self, vrs: &[u32], out: &mut [i32]) -> CallResult {
+        self.check_all(vrs, BaseType::Integer)?;
+        self.refresh_outputs();
+        for (&vr, o) in vrs.iter().zip(out.iter_mut()) {
+            if let Access::Integer { get, .. } = self.checked(vr).access {
+                *o = get(&self.model);
+            }
+        }
+        Ok(fmi2Status::OK)
+    }
+
+    pub(crate) fn get_boolean(&mut self, vrs: &[u32], out: &mut [i32]) -> CallResult {
+        self.check_all(vrs, BaseType::Boolean)?;
+        self.refresh_outputs();
+        for (&vr, o) in vrs.iter().zip(out.iter_mut()) {
+            if let Access::Boolean { get, .. } = self.checked(vr).access {
+                *o = i32::from(get(&self.model));
+            }
+        }
+        Ok(fmi2Status::OK)
+    }
+
+    /// Returns pointers into strings owned by the instance until the next call.
+    pub(crate) fn get_string(&mut self, vrs: &[u32], out: &mut [*const c_char]) -> CallResult {
+        self.check_all(vrs, BaseType::String)?;
+        self.refresh_outputs();
+        self.strings.clear();
+        for &vr in vrs {
+            if let Access::String { get, .. } = self.checked(vr).access {
+                self.strings.push(crate::logger::c_string(get(&self.model)));
+            }
+        }
+        for (o, s) in out.iter_mut().zip(&self.strings) {
+            *o = s.as_ptr();
+        }
+        Ok(fmi2Status::OK)
+    }
+
+    pub(crate) fn set_real(&mut self, vrs: &[u32], values: &[f64]) -> CallResult {
+        for (&vr, &x) in vrs.iter().zip(values) {
+            let v = self.typed(vr, BaseType::Real)?;
+            self.check_settable(v)?;
+            Self::check_range(v, x)?;
+        }
+        for (&vr, &x) in vrs.iter().zip(values) {
+            if let Access::Real { set: Some(set), .. } = self.checked(vr).access {
+                set(&mut self.model, x);
+            }
+        }
+        self.outputs_stale = true;
+        Ok(fmi2Status::OK)
+    }
+
+    pub(crate) fn set_integer(&mut self, vrs: &[u32], values: &[i32]) -> CallResult {
+        for (&vr, &x) in vrs.iter().zip(values) {
+            let v = self.typed(vr, BaseType::Integer)?;
+            self.check_settable(v)?;
+            Self::check_range(v, f64::from(x))?;
+        }
+        for (&vr, &x) in vrs.iter().zip(values) {
+            if let Access::Integer { set: Some(set), .. } = self.checked(vr).access {
+                set(&mut self.model, x);
+            }
+        }
+        self.outputs_stale = true;
+        Ok(fmi2Status::OK)
+    }
+
+    pub(crate) fn set_boolean(&mut self, vrs: &[u32], values: &[i32]) -> CallResult {
+        for &vr in vrs {
+            self.check_settable(self.typed(vr, BaseType::Boolean)?)?;
+        }
+        for (&vr, &x) in vrs.iter().zip(values) {
+            if let Access::Boolean { set: Some(set), .. } = self.checked(vr).access {
+                set(&mut self.model, x != 0);
+            }
+        }
+        self.outputs_stale = true;
+        Ok(fmi2Status::OK)
+    }
+
+    pub(crate) fn set_string(&mut self, vrs: &[u32], values: &[&str]) -> CallResult {
+        for &vr in vrs {
+            self.check_settable(self.typed(vr, BaseType::String)?)?;
+        }
+        for (&vr, x) in vrs.iter().zip(values) {
+            if let Access::String { set: Some(set), .. } = self.checked(vr).access {
+                set(&mut self.model, x);
+            }
+        }
+        self.outputs_stale = true;
+        Ok(fmi2Status::OK)
+    }
+
+    /// fmi2DoStep (FMI 2.0 §4.2.2): checks the communication point and step
+    /// size, then lets the model advance. The new time is `t + h` exactly.
+    pub(crate) fn do_step(&mut self, t: f64, h: f64) -> CallResult {
+        if !t.is_finite() {
+            return Err(format!("currentCommunicationPoint {t} is not finite"));
+        }
+        if !(h.is_finite() && h > 0.0) {
+            return Err(format!("communicationStepSize {h} must be finite and > 0"));
+        }
+        let tol = TIME_TOLERANCE * self.time.abs().max(1.0);
+        if (t - self.time).abs() > tol {
+            return Err(format!(
+                "currentCommunicationPoint {t} does not match the FMU's time {}",
+                self.time
+            ));
+        }
+        if let Some(stop) = self.stop_time {
+            if t + h > stop + TIME_TOLERANCE * stop.abs().max(1.0) {
+                return Err(format!("step to {} would pass stopTime {stop}", t + h));
+            }
+        }
+        let ctx = Context {
+            logger: &self.logger,
+        };
+        match self.model.do_step(&ctx, t, h) {
+            Ok(()) => {
+                self.time = t + h;
+                self.outputs_stale = true;
+                Ok(fmi2Status::OK)
+            }
+            Err(e) => {
+                self.phase = Phase::Error;
+                Err(format!("step from t = {t} with h = {h} failed: {}", e.0))
+            }
+        }
+    }
+
+    pub(crate) fn snapshot(&self) -> Snapshot<M> {
+        Snapshot {
+            model: self.model.clone(),
+            time: self.time,
+            start_time: self.start_time,
+            stop_time: self.stop_time,
+            phase: self.phase,
+        }
+    }
+
+    pub(crate) fn restore(&mut self, s: &Snapshot<M>) {
+        self.model.clone_from(&s.model);
+        self.time = s.time;
+        self.start_time = s.start_time;
+        self.stop_time = s.stop_time;
+        self.phase = s.phase;
+        self.outputs_stale = true;
+    }
+
+    /// The instance's logger (for the API layer's messages).
+    pub(crate) fn log_error(&self, message: &str) {
+        self.logger.log(fmi2Status::Error, message);
+    }
+
+    /// Used by `api` for warnings about tolerated arguments.
+    pub(crate) fn log_warning(&self, message: &str) {
+        self.logger.log(fmi2Status::Warning, message);
+    }
+}

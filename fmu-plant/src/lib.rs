@@ -1,0 +1,102 @@
+//! `wmr_plant`: the slipping robot of MODEL.md §1–4 behind the shared FMI
+//! 2.0 Co-Simulation boundary. The math lives in `wmr-model`; this crate
+//! only declares the variables (MODEL.md §10) and adapts the life cycle.
+
+mod variables;
+
+use fmi2_export::{Context, FmuModel, ModelError, ModelTable};
+use serde::{Deserialize, Serialize};
+use wmr_model::params::RobotParams;
+use wmr_model::plant::{InitialCondition, Input, Outputs, Plant, State};
+use wmr_model::profiles::{DisturbanceProfile, SlipProfile};
+
+/// The plant FMU's complete state: parameters, inputs, the integrated state
+/// and the last computed outputs.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct PlantFmu {
+    robot: RobotParams,
+    slip: SlipProfile,
+    disturbance: DisturbanceProfile,
+    initial: InitialCondition,
+    /// Largest RK4 substep [s] (default 1e-4, issue: plant FMU).
+    solver_step: f64,
+    input: Input,
+    /// Built when initialization ends; parameters are frozen from then on.
+    plant: Option<Plant>,
+    state: State,
+    out: Outputs,
+}
+
+impl PlantFmu {
+    fn plant_from_parameters(&self) -> Plant {
+        Plant::new(self.robot, self.slip, self.disturbance, self.initial)
+    }
+}
+
+impl FmuModel for PlantFmu {
+    fn table() -> &'static ModelTable<Self> {
+        &variables::TABLE
+    }
+
+    fn blank() -> Self {
+        PlantFmu {
+            robot: RobotParams::default(),
+            slip: SlipProfile::default(),
+            disturbance: DisturbanceProfile::default(),
+            initial: InitialCondition::default(),
+            solver_step: 1e-4,
+            input: Input::default(),
+            plant: None,
+            state: State::zeros(),
+            out: Outputs::default(),
+        }
+    }
+
+    fn exit_initialization(&mut self, ctx: &Context, _start: f64) -> Result<(), ModelError> {
+        self.robot.check()?;
+        let plant = self.plant_from_parameters();
+        self.state = plant.initial_state();
+        ctx.debug(&format!("initial state {:?}", self.state.as_slice()));
+        self.plant = Some(plant);
+        Ok(())
+    }
+
+    fn update_outputs(&mut self, _ctx: &Context, time: f64) {
+        match &self.plant {
+            Some(p) => self.out = p.outputs(time, &self.state, &self.input),
+            None => {
+                // Initialization mode: outputs follow the parameters as set so far.
+                let p = self.plant_from_parameters();
+                self.state = p.initial_state();
+                self.out = p.outputs(time, &self.state, &self.input);
+            }
+        }
+    }
+
+    fn do_step(&mut self, _ctx: &Context, t: f64, h: f64) -> Result<(), ModelError> {
+        let plant = self
+            .plant
+            .as_ref()
+            .ok_or("plant used before initialization")?;
+        let next = plant.advance(t, h, &self.state, &self.input, self.solver_step);
+        if next.iter().any(|v| !v.is_finite()) {
+            return Err(ModelError(format!(
+                "the state became non-finite ({:?}); inputs {:?}",
+                next.as_slice(),
+                self.input
+            )));
+        }
+        self.state = next;
+        Ok(())
+    }
+
+    fn check_restored(&self) -> Result<(), ModelError> {
+        if self.state.iter().all(|v| v.is_finite()) && self.solver_step > 0.0 {
+            Ok(())
+        } else {
+            Err("restored plant state is not finite".into())
+        }
+    }
+}
+
+fmi2_export::export_fmu!(PlantFmu);

@@ -1,0 +1,208 @@
+//! The plant's variables (MODEL.md §10): the one declaration from which the
+//! model description, the get/set dispatch and the documentation come.
+//! Value references: inputs 0–99, outputs 100–199, parameters 200–299.
+
+use std::sync::LazyLock;
+
+use fmi2_export::{ModelInfo, ModelTable, Settable, Var};
+
+use crate::PlantFmu;
+
+type V = Var<PlantFmu>;
+
+/// External slip inputs: the outputs that see them directly.
+const EXT_SLIP: &[&str] = &["ext_slip_R", "ext_slip_L", "ext_slip_lat"];
+const EXT_SLIP_LONG: &[&str] = &["ext_slip_R", "ext_slip_L"];
+
+pub static TABLE: LazyLock<ModelTable<PlantFmu>> = LazyLock::new(|| {
+    ModelTable::new(
+        ModelInfo {
+            model_name: "wmr_plant",
+            model_identifier: "wmr_plant",
+            description: "Two-wheeled differential-drive robot with longitudinal and lateral \
+                          wheel slip, bounded torque disturbance (MODEL.md §1-4)",
+            author: "wmr-fmu developers",
+            version: env!("CARGO_PKG_VERSION"),
+            start_time: 0.0,
+            stop_time: 40.0,
+            step_size: 0.001,
+        },
+        vec![
+            // Inputs (MODEL.md §10).
+            V::real("tau_R", 0, |m| m.input.tau[0])
+                .input(|m, v| m.input.tau[0] = v, 0.0)
+                .unit("N.m")
+                .describe("Drive torque of the right wheel"),
+            V::real("tau_L", 1, |m| m.input.tau[1])
+                .input(|m, v| m.input.tau[1] = v, 0.0)
+                .unit("N.m")
+                .describe("Drive torque of the left wheel"),
+            V::real("ext_slip_R", 2, |m| m.input.ext_slip[0])
+                .input(|m, v| m.input.ext_slip[0] = v, 0.0)
+                .unit("m/s")
+                .describe("External longitudinal slip velocity of the right wheel, added to the profile"),
+            V::real("ext_slip_L", 3, |m| m.input.ext_slip[1])
+                .input(|m, v| m.input.ext_slip[1] = v, 0.0)
+                .unit("m/s")
+                .describe("External longitudinal slip velocity of the left wheel, added to the profile"),
+            V::real("ext_slip_lat", 4, |m| m.input.ext_slip[2])
+                .input(|m, v| m.input.ext_slip[2] = v, 0.0)
+                .unit("m/s")
+                .describe("External lateral slip velocity along the axle, added to the profile"),
+            V::real("ext_tau_d_R", 5, |m| m.input.ext_tau_d[0])
+                .input(|m, v| m.input.ext_tau_d[0] = v, 0.0)
+                .unit("N.m")
+                .describe("External disturbance torque on the right wheel, added to the profile"),
+            V::real("ext_tau_d_L", 6, |m| m.input.ext_tau_d[1])
+                .input(|m, v| m.input.ext_tau_d[1] = v, 0.0)
+                .unit("N.m")
+                .describe("External disturbance torque on the left wheel, added to the profile"),
+            // Outputs (MODEL.md §10); none depends on the torques.
+            V::real("x_M", 100, |m| m.out.x_m)
+                .output(&[])
+                .unit("m")
+                .describe("x of the axle midpoint M (world frame)"),
+            V::real("y_M", 101, |m| m.out.y_m)
+                .output(&[])
+                .unit("m")
+                .describe("y of the axle midpoint M (world frame)"),
+            V::real("theta", 102, |m| m.out.theta)
+                .output(&[])
+                .unit("rad")
+                .describe("Heading of the platform"),
+            V::real("dx_M", 103, |m| m.out.dx_m)
+                .output(EXT_SLIP)
+                .unit("m/s")
+                .describe("Velocity of M along x, including slip"),
+            V::real("dy_M", 104, |m| m.out.dy_m)
+                .output(EXT_SLIP)
+                .unit("m/s")
+                .describe("Velocity of M along y, including slip"),
+            V::real("dtheta", 105, |m| m.out.dtheta)
+                .output(EXT_SLIP_LONG)
+                .unit("rad/s")
+                .describe("Yaw rate, including slip"),
+            V::real("dphi_R", 106, |m| m.out.dphi_r)
+                .output(&[])
+                .unit("rad/s")
+                .describe("Angular velocity of the right wheel"),
+            V::real("dphi_L", 107, |m| m.out.dphi_l)
+                .output(&[])
+                .unit("rad/s")
+                .describe("Angular velocity of the left wheel"),
+            V::real("x_P", 108, |m| m.out.x_p)
+                .output(&[])
+                .unit("m")
+                .describe("x of the tracked point P, a distance C ahead of M"),
+            V::real("y_P", 109, |m| m.out.y_p)
+                .output(&[])
+                .unit("m")
+                .describe("y of the tracked point P, a distance C ahead of M"),
+            V::real("slip_R", 110, |m| m.out.slip_r)
+                .output(&["ext_slip_R"])
+                .unit("m/s")
+                .describe("Current longitudinal slip velocity of the right wheel (profile + external)"),
+            V::real("slip_L", 111, |m| m.out.slip_l)
+                .output(&["ext_slip_L"])
+                .unit("m/s")
+                .describe("Current longitudinal slip velocity of the left wheel (profile + external)"),
+            V::real("slip_lat", 112, |m| m.out.slip_lat)
+                .output(&["ext_slip_lat"])
+                .unit("m/s")
+                .describe("Current lateral slip velocity (profile + external)"),
+            // Robot parameters (MODEL.md §1).
+            V::real("m_G", 200, |m| m.robot.m_g)
+                .parameter(|m, v| m.robot.m_g = v, 10.0)
+                .unit("kg")
+                .min(0.0)
+                .describe("Platform mass"),
+            V::real("I_G", 201, |m| m.robot.i_g)
+                .parameter(|m, v| m.robot.i_g = v, 4.0)
+                .unit("kg.m2")
+                .min(0.0)
+                .describe("Platform inertia about the vertical axis through G"),
+            V::real("a", 202, |m| m.robot.a)
+                .parameter(|m, v| m.robot.a = v, 0.2)
+                .unit("m")
+                .describe("Distance from M to the centre of mass G"),
+            V::real("C", 203, |m| m.robot.c)
+                .parameter(|m, v| m.robot.c = v, 0.5)
+                .unit("m")
+                .describe("Distance from M to the tracked point P"),
+            V::real("m_W", 204, |m| m.robot.m_w)
+                .parameter(|m, v| m.robot.m_w = v, 2.0)
+                .unit("kg")
+                .min(0.0)
+                .describe("Mass of each driving wheel"),
+            V::real("I_W", 205, |m| m.robot.i_w)
+                .parameter(|m, v| m.robot.i_w = v, 0.1)
+                .unit("kg.m2")
+                .min(0.0)
+                .describe("Wheel inertia about its axle"),
+            V::real("I_D", 206, |m| m.robot.i_d)
+                .parameter(|m, v| m.robot.i_d = v, 0.05)
+                .unit("kg.m2")
+                .min(0.0)
+                .describe("Wheel inertia about a diameter"),
+            V::real("b", 207, |m| m.robot.b)
+                .parameter(|m, v| m.robot.b = v, 0.3)
+                .unit("m")
+                .min(0.0)
+                .describe("Half the distance between the driving wheels"),
+            V::real("r", 208, |m| m.robot.r)
+                .parameter(|m, v| m.robot.r = v, 0.15)
+                .unit("m")
+                .min(0.0)
+                .describe("Wheel radius"),
+            // Initial condition (MODEL.md §4).
+            V::real("x_P0", 210, |m| m.initial.x_p0)
+                .parameter(|m, v| m.initial.x_p0 = v, 0.5)
+                .unit("m")
+                .describe("Initial x of P; M starts at P0 - C (cos theta0, sin theta0)"),
+            V::real("y_P0", 211, |m| m.initial.y_p0)
+                .parameter(|m, v| m.initial.y_p0 = v, 0.0)
+                .unit("m")
+                .describe("Initial y of P"),
+            V::real("theta0", 212, |m| m.initial.theta0)
+                .parameter(|m, v| m.initial.theta0 = v, 0.1)
+                .unit("rad")
+                .describe("Initial heading"),
+            V::real("dphi_R0", 213, |m| m.initial.dphi_r0)
+                .parameter(|m, v| m.initial.dphi_r0 = v, 0.0)
+                .unit("rad/s")
+                .describe("Initial angular velocity of the right wheel"),
+            V::real("dphi_L0", 214, |m| m.initial.dphi_l0)
+                .parameter(|m, v| m.initial.dphi_l0 = v, 0.0)
+                .unit("rad/s")
+                .describe("Initial angular velocity of the left wheel"),
+            // Scenario profiles (MODEL.md §4).
+            V::integer("slip_profile", 220, |m| m.slip.kind)
+                .parameter(|m, v| m.slip.kind = v, 1)
+                .min(0.0)
+                .max(1.0)
+                .describe("Slip profile: 0 = none, 1 = the paper's (on for t > slip_onset)"),
+            V::real("slip_onset", 221, |m| m.slip.onset)
+                .parameter(|m, v| m.slip.onset = v, 2.0)
+                .unit("s")
+                .describe("The slip profile is on for t > slip_onset"),
+            V::integer("disturbance_profile", 222, |m| m.disturbance.kind)
+                .parameter(|m, v| m.disturbance.kind = v, 1)
+                .min(0.0)
+                .max(1.0)
+                .describe("Disturbance profile: 0 = none, 1 = the paper's tau_d(t)"),
+            V::real("slip_scale", 223, |m| m.slip.scale)
+                .parameter(|m, v| m.slip.scale = v, 1.0)
+                .describe("Multiplies the profile's slip velocities and accelerations"),
+            V::real("disturbance_scale", 224, |m| m.disturbance.scale)
+                .parameter(|m, v| m.disturbance.scale = v, 1.0)
+                .describe("Multiplies the profile's disturbance torque"),
+            // Solver setting (issue: plant FMU).
+            V::real("solver_step", 230, |m| m.solver_step)
+                .parameter(|m, v| m.solver_step = v, 1e-4)
+                .unit("s")
+                .min(1e-9)
+                .max(1.0)
+                .describe("Largest internal RK4 substep; each communication step is split into equal substeps"),
+        ],
+    )
+});

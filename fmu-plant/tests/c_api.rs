@@ -1,0 +1,622 @@
+//! The plant's exported C functions called in-process through raw pointers:
+//! the life cycle, illegal sequences, bad arguments, FMU state round trips.
+
+use std::ffi::{c_char, CString};
+use std::ptr::{null, null_mut};
+
+use fmi2_export::ffi::*;
+use fmi2_export::testing::LogCapture;
+use fmi2_export::FmuModel;
+use wmr_plant::*;
+
+fn vr(name: &str) -> u32 {
+    PlantFmu::table()
+        .by_name(name)
+        .unwrap_or_else(|| panic!("no {name}"))
+        .value_reference
+}
+
+fn guid() -> CString {
+    CString::new(PlantFmu::table().guid()).unwrap()
+}
+
+/// An instance with a log capture; freed on drop.
+struct Fmu {
+    c: fmi2Component,
+    log: Box<LogCapture>,
+}
+
+impl Fmu {
+    fn new() -> Fmu {
+        Self::with_resources(c"file:///tmp/wmr_plant/resources".as_ptr())
+    }
+
+    fn with_resources(resources: *const c_char) -> Fmu {
+        let log = Box::new(LogCapture::default());
+        let cb = log.callbacks();
+        let g = guid();
+        let c = unsafe {
+            fmi2Instantiate(
+                c"plant".as_ptr(),
+                FMI2_CO_SIMULATION,
+                g.as_ptr(),
+                resources,
+                &cb,
+                0,
+                0,
+            )
+        };
+        assert!(!c.is_null(), "instantiate failed: {}", log.dump());
+        Fmu { c, log }
+    }
+
+    fn initialized() -> Fmu {
+        let f = Fmu::new();
+        unsafe {
+            assert_eq!(
+                fmi2SetupExperiment(f.c, 0, 0.0, 0.0, 1, 40.0),
+                fmi2Status::OK
+            );
+            assert_eq!(fmi2EnterInitializationMode(f.c), fmi2Status::OK);
+            assert_eq!(fmi2ExitInitializationMode(f.c), fmi2Status::OK);
+        }
+        f
+    }
+
+    fn get(&self, name: &str) -> f64 {
+        let mut v = f64::NAN;
+        let status = unsafe { fmi2GetReal(self.c, &vr(name), 1, &mut v) };
+        assert_eq!(status, fmi2Status::OK, "{}", self.log.dump());
+        v
+    }
+
+    fn set(&self, name: &str, v: f64) -> fmi2Status {
+        unsafe { fmi2SetReal(self.c, &vr(name), 1, &v) }
+    }
+
+    fn step(&self, t: f64, h: f64) -> fmi2Status {
+        unsafe { fmi2DoStep(self.c, t, h, 1) }
+    }
+
+    fn outputs(&self) -> Vec<f64> {
+        let names = [
+            "x_M", "y_M", "theta", "dx_M", "dy_M", "dtheta", "dphi_R", "dphi_L",
+        ];
+        names.iter().map(|n| self.get(n)).collect()
+    }
+}
+
+impl Drop for Fmu {
+    fn drop(&mut self) {
+        unsafe { fmi2FreeInstance(self.c) };
+    }
+}
+
+#[test]
+fn version_and_platform() {
+    let s = |p: *const c_char| unsafe { std::ffi::CStr::from_ptr(p) }.to_str().unwrap();
+    assert_eq!(s(fmi2GetVersion()), "2.0");
+    assert_eq!(s(fmi2GetTypesPlatform()), "default");
+}
+
+#[test]
+fn whole_life_cycle_moves_the_robot_and_keeps_time_exact() {
+    let f = Fmu::initialized();
+    assert_eq!(f.get("x_P"), 0.5);
+    assert_eq!(f.set("tau_R", 2.0), fmi2Status::OK);
+    assert_eq!(f.set("tau_L", 2.5), fmi2Status::OK);
+    for k in 0..3000 {
+        let t = k as f64 * 1e-3;
+        assert_eq!(f.step(t, 1e-3), fmi2Status::OK, "{}", f.log.dump());
+    }
+    let mut t = 0.0;
+    unsafe { fmi2GetRealStatus(f.c, FMI2_LAST_SUCCESSFUL_TIME, &mut t) };
+    assert_eq!(
+        t,
+        2999.0 * 1e-3 + 1e-3,
+        "time is the last ccp + h, not a sum"
+    );
+    assert!(f.get("x_P") != 0.5, "the robot moved");
+    assert!(f.get("slip_lat") == 0.5, "slip is on after 2 s");
+    unsafe {
+        assert_eq!(fmi2Terminate(f.c), fmi2Status::OK);
+        assert_eq!(fmi2GetReal(f.c, &vr("x_P"), 1, &mut t), fmi2Status::OK);
+    }
+}
+
+#[test]
+fn instantiate_refuses_wrong_guid_type_and_name() {
+    let log = LogCapture::default();
+    let cb = log.callbacks();
+    let g = guid();
+    unsafe {
+        let c = fmi2Instantiate(
+            c"p".as_ptr(),
+            FMI2_CO_SIMULATION,
+            c"{bad}".as_ptr(),
+            null(),
+            &cb,
+            0,
+            0,
+        );
+        assert!(c.is_null());
+        assert!(
+            log.contains("fmuGUID {bad} does not match"),
+            "{}",
+            log.dump()
+        );
+        let c = fmi2Instantiate(
+            c"p".as_ptr(),
+            FMI2_MODEL_EXCHANGE,
+            g.as_ptr(),
+            null(),
+            &cb,
+            0,
+            0,
+        );
+        assert!(c.is_null());
+        assert!(log.contains("only Co-Simulation"), "{}", log.dump());
+        let c = fmi2Instantiate(null(), FMI2_CO_SIMULATION, g.as_ptr(), null(), &cb, 0, 0);
+        assert!(c.is_null());
+        assert!(log.contains("instanceName is NULL"), "{}", log.dump());
+        let c = fmi2Instantiate(c"p".as_ptr(), FMI2_CO_SIMULATION, null(), null(), &cb, 0, 0);
+        assert!(c.is_null());
+        assert!(log.contains("fmuGUID is NULL"), "{}", log.dump());
+        // No callbacks at all: tolerated, and the instance works.
+        let c = fmi2Instantiate(
+            c"p".as_ptr(),
+            FMI2_CO_SIMULATION,
+            g.as_ptr(),
+            null(),
+            null(),
+            0,
+            0,
+        );
+        assert!(!c.is_null());
+        assert_eq!(
+            fmi2DoStep(c, 0.0, 1.0, 0),
+            fmi2Status::Error,
+            "illegal, logged nowhere"
+        );
+        fmi2FreeInstance(c);
+    }
+}
+
+#[test]
+fn resource_locations_in_both_uri_forms_are_accepted() {
+    for uri in [
+        c"file:///tmp/x/resources",
+        c"file:/tmp/x/resources",
+        c"",
+        c"not a uri",
+    ] {
+        let f = Fmu::with_resources(uri.as_ptr());
+        drop(f);
+    }
+    let f = Fmu::with_resources(c"http://host/x".as_ptr());
+    assert!(f.log.contains("not a local file URI"), "{}", f.log.dump());
+}
+
+#[test]
+fn illegal_sequences_are_refused_and_logged() {
+    let f = Fmu::new();
+    let mut v = 0.0;
+    unsafe {
+        assert_eq!(fmi2DoStep(f.c, 0.0, 1e-3, 0), fmi2Status::Error);
+        assert!(
+            f.log
+                .contains("fmi2DoStep: illegal call in state instantiated"),
+            "{}",
+            f.log.dump()
+        );
+        assert_eq!(fmi2GetReal(f.c, &vr("x_P"), 1, &mut v), fmi2Status::Error);
+        assert!(f
+            .log
+            .contains("fmi2GetReal: illegal call in state instantiated"));
+        assert_eq!(fmi2ExitInitializationMode(f.c), fmi2Status::Error);
+        assert_eq!(fmi2Terminate(f.c), fmi2Status::Error);
+        assert_eq!(fmi2CancelStep(f.c), fmi2Status::Error);
+        assert_eq!(fmi2EnterInitializationMode(f.c), fmi2Status::OK);
+        assert_eq!(
+            fmi2SetupExperiment(f.c, 0, 0.0, 0.0, 0, 0.0),
+            fmi2Status::Error
+        );
+        assert!(f
+            .log
+            .contains("fmi2SetupExperiment: illegal call in state initializationMode"));
+        assert_eq!(fmi2EnterInitializationMode(f.c), fmi2Status::Error);
+        assert_eq!(fmi2ExitInitializationMode(f.c), fmi2Status::OK);
+        assert_eq!(fmi2Terminate(f.c), fmi2Status::OK);
+        assert_eq!(fmi2DoStep(f.c, 0.0, 1e-3, 0), fmi2Status::Error);
+        assert!(f.log.contains("illegal call in state terminated"));
+        // Reset brings it back to instantiated from anywhere.
+        assert_eq!(fmi2Reset(f.c), fmi2Status::OK);
+        assert_eq!(fmi2EnterInitializationMode(f.c), fmi2Status::OK);
+    }
+}
+
+#[test]
+fn null_instance_and_null_arrays_never_crash() {
+    let f = Fmu::initialized();
+    let mut v = [0.0; 2];
+    unsafe {
+        assert_eq!(fmi2DoStep(null_mut(), 0.0, 1e-3, 0), fmi2Status::Error);
+        assert_eq!(
+            fmi2GetReal(null_mut(), &0, 1, v.as_mut_ptr()),
+            fmi2Status::Error
+        );
+        fmi2FreeInstance(null_mut());
+        assert_eq!(
+            fmi2GetReal(f.c, null(), 2, v.as_mut_ptr()),
+            fmi2Status::Error
+        );
+        assert!(
+            f.log
+                .contains("fmi2GetReal: vr is NULL but its length is 2"),
+            "{}",
+            f.log.dump()
+        );
+        assert_eq!(
+            fmi2GetReal(f.c, &vr("x_P"), 1, null_mut()),
+            fmi2Status::Error
+        );
+        assert_eq!(fmi2SetReal(f.c, &vr("tau_R"), 1, null()), fmi2Status::Error);
+        // Zero-length arrays may be NULL.
+        assert_eq!(fmi2GetReal(f.c, null(), 0, null_mut()), fmi2Status::OK);
+        assert_eq!(fmi2SetDebugLogging(f.c, 1, 1, null()), fmi2Status::Error);
+        let mut s: fmi2FMUstate = null_mut();
+        assert_eq!(fmi2SetFMUstate(f.c, null_mut()), fmi2Status::Error);
+        assert_eq!(fmi2GetFMUstate(f.c, null_mut()), fmi2Status::Error);
+        assert_eq!(
+            fmi2FreeFMUstate(f.c, &mut s),
+            fmi2Status::OK,
+            "freeing NULL is a no-op"
+        );
+    }
+}
+
+#[test]
+fn bad_value_references_and_types_change_nothing() {
+    let f = Fmu::initialized();
+    unsafe {
+        let vrs = [vr("tau_R"), 9999];
+        let vals = [5.0, 1.0];
+        assert_eq!(
+            fmi2SetReal(f.c, vrs.as_ptr(), 2, vals.as_ptr()),
+            fmi2Status::Error
+        );
+        assert!(
+            f.log.contains("fmi2SetReal: unknown value reference 9999"),
+            "{}",
+            f.log.dump()
+        );
+        assert_eq!(
+            f.get("tau_R"),
+            0.0,
+            "the valid first element was not applied"
+        );
+        let mut i = 0;
+        assert_eq!(
+            fmi2GetInteger(f.c, &vr("x_P"), 1, &mut i),
+            fmi2Status::Error
+        );
+        assert!(
+            f.log.contains("is Real x_P, not a Integer"),
+            "{}",
+            f.log.dump()
+        );
+        let mut b = 0;
+        assert_eq!(
+            fmi2GetBoolean(f.c, &vr("x_P"), 1, &mut b),
+            fmi2Status::Error
+        );
+        let mut s: fmi2String = null();
+        assert_eq!(fmi2GetString(f.c, &vr("x_P"), 1, &mut s), fmi2Status::Error);
+        // Integer parameter out of its declared range, before initialization.
+        let g = Fmu::new();
+        assert_eq!(
+            fmi2SetInteger(g.c, &vr("slip_profile"), 1, &7),
+            fmi2Status::Error
+        );
+        assert!(g.log.contains("outside [0, 1]"), "{}", g.log.dump());
+        assert_eq!(
+            fmi2SetInteger(g.c, &vr("slip_profile"), 1, &0),
+            fmi2Status::OK
+        );
+    }
+}
+
+#[test]
+fn variables_that_may_not_be_set_now_are_refused() {
+    let f = Fmu::initialized();
+    assert_eq!(f.set("x_P", 1.0), fmi2Status::Error);
+    assert!(
+        f.log
+            .contains("x_P (vr 108) has causality Output and cannot be set"),
+        "{}",
+        f.log.dump()
+    );
+    assert_eq!(f.set("m_G", 11.0), fmi2Status::Error);
+    assert!(f
+        .log
+        .contains("m_G (vr 200, Fixed Parameter) cannot be set in state stepComplete"));
+    assert_eq!(f.get("m_G"), 10.0);
+    assert_eq!(
+        f.set("tau_R", 1.0),
+        fmi2Status::OK,
+        "inputs may be set between steps"
+    );
+}
+
+#[test]
+fn non_finite_inputs_are_refused_and_the_value_kept() {
+    let f = Fmu::initialized();
+    assert_eq!(f.set("tau_R", 1.5), fmi2Status::OK);
+    for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+        assert_eq!(f.set("tau_R", bad), fmi2Status::Error);
+        assert_eq!(f.get("tau_R"), 1.5);
+    }
+    assert!(
+        f.log
+            .contains("refused non-finite value NaN for variable tau_R"),
+        "{}",
+        f.log.dump()
+    );
+}
+
+#[test]
+fn do_step_checks_time_step_and_stop_time() {
+    let f = Fmu::initialized();
+    assert_eq!(f.step(0.5, 1e-3), fmi2Status::Error);
+    assert!(f
+        .log
+        .contains("currentCommunicationPoint 0.5 does not match the FMU's time 0"));
+    for h in [0.0, -1e-3, f64::NAN, f64::INFINITY] {
+        assert_eq!(f.step(0.0, h), fmi2Status::Error);
+    }
+    assert!(f
+        .log
+        .contains("communicationStepSize -0.001 must be finite and > 0"));
+    assert_eq!(f.step(0.0, 41.0), fmi2Status::Error);
+    assert!(f.log.contains("would pass stopTime 40"), "{}", f.log.dump());
+    // Variable step sizes are fine; tiny drift in ccp is tolerated.
+    assert_eq!(f.step(0.0, 0.1), fmi2Status::OK);
+    assert_eq!(f.step(0.1 + 1e-13, 0.37), fmi2Status::OK);
+    assert_eq!(f.step(0.47, 39.53), fmi2Status::OK, "{}", f.log.dump());
+}
+
+#[test]
+fn reset_restores_start_values_and_time() {
+    let f = Fmu::new();
+    assert_eq!(f.set("m_G", 12.0), fmi2Status::OK);
+    unsafe {
+        fmi2SetupExperiment(f.c, 0, 0.0, 1.0, 0, 0.0);
+        fmi2EnterInitializationMode(f.c);
+        fmi2ExitInitializationMode(f.c);
+    }
+    assert_eq!(f.step(1.0, 0.5), fmi2Status::OK);
+    unsafe {
+        assert_eq!(fmi2Reset(f.c), fmi2Status::OK);
+        fmi2EnterInitializationMode(f.c);
+    }
+    assert_eq!(f.get("m_G"), 10.0);
+    unsafe { fmi2ExitInitializationMode(f.c) };
+    assert_eq!(
+        f.step(0.0, 0.5),
+        fmi2Status::OK,
+        "time is back to 0: {}",
+        f.log.dump()
+    );
+}
+
+#[test]
+fn initialization_mode_outputs_follow_parameters() {
+    let f = Fmu::new();
+    assert_eq!(f.set("x_P0", 2.0), fmi2Status::OK);
+    unsafe { fmi2EnterInitializationMode(f.c) };
+    assert_eq!(f.get("x_P"), 2.0);
+    assert_eq!(f.set("theta0", 0.0), fmi2Status::OK);
+    assert_eq!(f.get("x_M"), 1.5);
+}
+
+#[test]
+fn fmu_state_save_restore_and_serialize_are_bit_exact() {
+    let f = Fmu::initialized();
+    f.set("tau_R", 3.0);
+    f.set("tau_L", 1.0);
+    for k in 0..2500 {
+        assert_eq!(f.step(k as f64 * 1e-3, 1e-3), fmi2Status::OK);
+    }
+    let mut state: fmi2FMUstate = null_mut();
+    let mut bytes = Vec::new();
+    unsafe {
+        assert_eq!(fmi2GetFMUstate(f.c, &mut state), fmi2Status::OK);
+        let mut size = 0;
+        assert_eq!(
+            fmi2SerializedFMUstateSize(f.c, state, &mut size),
+            fmi2Status::OK
+        );
+        bytes.resize(size, 0u8);
+        assert_eq!(
+            fmi2SerializeFMUstate(f.c, state, bytes.as_mut_ptr().cast(), size - 1),
+            fmi2Status::Error,
+            "a short buffer is refused"
+        );
+        assert_eq!(
+            fmi2SerializeFMUstate(f.c, state, bytes.as_mut_ptr().cast(), size),
+            fmi2Status::OK
+        );
+    }
+    let run = |from: usize| -> Vec<Vec<f64>> {
+        (from..from + 500)
+            .map(|k| {
+                assert_eq!(f.step(k as f64 * 1e-3, 1e-3), fmi2Status::OK);
+                f.outputs()
+            })
+            .collect()
+    };
+    let first = run(2500);
+    unsafe { assert_eq!(fmi2SetFMUstate(f.c, state), fmi2Status::OK) };
+    let again = run(2500);
+    assert_eq!(first, again, "set state replays bit-exactly");
+
+    // The serialized copy, restored into a fresh instance, too.
+    let g = Fmu::new();
+    let mut restored: fmi2FMUstate = null_mut();
+    unsafe {
+        assert_eq!(
+            fmi2DeSerializeFMUstate(g.c, bytes.as_ptr().cast(), bytes.len(), &mut restored),
+            fmi2Status::OK,
+            "{}",
+            g.log.dump()
+        );
+        assert_eq!(fmi2SetFMUstate(g.c, restored), fmi2Status::OK);
+    }
+    let third: Vec<Vec<f64>> = (2500..3000)
+        .map(|k| {
+            assert_eq!(g.step(k as f64 * 1e-3, 1e-3), fmi2Status::OK);
+            g.outputs()
+        })
+        .collect();
+    assert_eq!(first, third, "deserialized state replays bit-exactly");
+    unsafe {
+        assert_eq!(fmi2FreeFMUstate(f.c, &mut state), fmi2Status::OK);
+        assert!(state.is_null());
+        assert_eq!(fmi2FreeFMUstate(g.c, &mut restored), fmi2Status::OK);
+    }
+}
+
+#[test]
+fn garbage_and_damaged_serialized_states_are_refused() {
+    let f = Fmu::initialized();
+    let mut state: fmi2FMUstate = null_mut();
+    let mut bytes;
+    unsafe {
+        fmi2GetFMUstate(f.c, &mut state);
+        let mut size = 0;
+        fmi2SerializedFMUstateSize(f.c, state, &mut size);
+        bytes = vec![0u8; size];
+        fmi2SerializeFMUstate(f.c, state, bytes.as_mut_ptr().cast(), size);
+        fmi2FreeFMUstate(f.c, &mut state);
+    }
+    let try_bytes = |b: &[u8]| -> fmi2Status {
+        let mut s: fmi2FMUstate = null_mut();
+        let st = unsafe { fmi2DeSerializeFMUstate(f.c, b.as_ptr().cast(), b.len(), &mut s) };
+        if !s.is_null() {
+            unsafe { fmi2FreeFMUstate(f.c, &mut s) };
+        }
+        st
+    };
+    assert_eq!(try_bytes(&bytes), fmi2Status::OK);
+    assert_eq!(try_bytes(b"hello world, not a state"), fmi2Status::Error);
+    assert!(f.log.contains("bad magic"));
+    assert_eq!(try_bytes(&bytes[..bytes.len() / 2]), fmi2Status::Error);
+    assert!(f.log.contains("truncated"), "{}", f.log.dump());
+    let mut flipped = bytes.clone();
+    let mid = flipped.len() - 20;
+    flipped[mid] ^= 0x40;
+    assert_eq!(try_bytes(&flipped), fmi2Status::Error);
+    assert!(f.log.contains("checksum"), "{}", f.log.dump());
+    let mut other = bytes.clone();
+    other[12..21].copy_from_slice(b"wmr_other");
+    assert_eq!(try_bytes(&other), fmi2Status::Error);
+    assert!(
+        f.log.contains("belongs to model \"wmr_other\""),
+        "{}",
+        f.log.dump()
+    );
+    assert_eq!(try_bytes(&[]), fmi2Status::Error);
+    // A pointer that is not an FMU state of ours is refused, not used.
+    let mut fake = [0u64; 8];
+    unsafe {
+        assert_eq!(
+            fmi2SetFMUstate(f.c, fake.as_mut_ptr().cast()),
+            fmi2Status::Error
+        );
+    }
+    assert!(f.log.contains("not a live state"));
+}
+
+#[test]
+fn debug_logging_categories_are_honoured() {
+    let f = Fmu::new();
+    unsafe {
+        assert_eq!(
+            fmi2SetDebugLogging(f.c, 1, 1, [c"logNothing".as_ptr()].as_ptr()),
+            fmi2Status::Error
+        );
+        assert!(f.log.contains("unknown log category \"logNothing\""));
+        f.log.take();
+        fmi2EnterInitializationMode(f.c);
+        assert!(f.log.messages().is_empty(), "events are off by default");
+        assert_eq!(
+            fmi2SetDebugLogging(f.c, 1, 1, [c"logEvents".as_ptr()].as_ptr()),
+            fmi2Status::OK
+        );
+        fmi2ExitInitializationMode(f.c);
+        let m = f.log.take();
+        assert!(
+            m.iter()
+                .any(|l| l.category == "logEvents" && l.instance == "plant"),
+            "{m:?}"
+        );
+        assert_eq!(fmi2SetDebugLogging(f.c, 0, 0, null()), fmi2Status::OK);
+        assert_eq!(f.step(3.0, 1.0), fmi2Status::Error);
+        assert!(f.log.messages().is_empty(), "everything off");
+    }
+}
+
+#[test]
+fn unsupported_functions_return_error_with_reason() {
+    let f = Fmu::initialized();
+    let mut v = 0.0;
+    let mut st = fmi2Status::OK;
+    unsafe {
+        assert_eq!(
+            fmi2GetDirectionalDerivative(f.c, null(), 0, null(), 0, null(), null_mut()),
+            fmi2Status::Error
+        );
+        assert!(f.log.contains("providesDirectionalDerivative"));
+        assert_eq!(
+            fmi2SetRealInputDerivatives(f.c, null(), 0, null(), null()),
+            fmi2Status::Error
+        );
+        assert_eq!(
+            fmi2GetRealOutputDerivatives(f.c, null(), 0, null(), null_mut()),
+            fmi2Status::Error
+        );
+        assert_eq!(
+            fmi2GetStatus(f.c, FMI2_DO_STEP_STATUS, &mut st),
+            fmi2Status::Discard
+        );
+        assert_eq!(
+            fmi2GetRealStatus(f.c, FMI2_LAST_SUCCESSFUL_TIME, &mut v),
+            fmi2Status::OK
+        );
+        let mut b = 1;
+        assert_eq!(
+            fmi2GetBooleanStatus(f.c, FMI2_TERMINATED, &mut b),
+            fmi2Status::OK
+        );
+        assert_eq!(b, 0);
+    }
+}
+
+#[test]
+fn instances_on_many_threads_are_independent_and_deterministic() {
+    let run = |tau: f64| -> Vec<f64> {
+        let f = Fmu::initialized();
+        f.set("tau_R", tau);
+        for k in 0..2000 {
+            assert_eq!(f.step(k as f64 * 1e-3, 1e-3), fmi2Status::OK);
+        }
+        f.outputs()
+    };
+    let serial: Vec<Vec<f64>> = (0..8).map(|i| run(i as f64 * 0.25)).collect();
+    let threads: Vec<_> = (0..8)
+        .map(|i| std::thread::spawn(move || run(i as f64 * 0.25)))
+        .collect();
+    let parallel: Vec<Vec<f64>> = threads.into_iter().map(|t| t.join().unwrap()).collect();
+    assert_eq!(serial, parallel);
+    assert_ne!(serial[0], serial[1]);
+}

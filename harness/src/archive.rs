@@ -1,0 +1,78 @@
+//! Opening an FMU: a `.fmu` zip (extracted into a temporary folder that
+//! lives as long as the [`FmuArchive`]) or an already unzipped folder.
+
+use anyhow::{bail, Context, Result};
+use model_description::ModelDescription;
+use std::path::{Path, PathBuf};
+
+/// An opened FMU: its folder and its parsed model description.
+pub struct FmuArchive {
+    /// Keeps the extraction folder alive; `None` for an unzipped folder.
+    _temp: Option<tempfile::TempDir>,
+    pub dir: PathBuf,
+    pub description: ModelDescription,
+}
+
+impl FmuArchive {
+    /// Open `path` (a `.fmu` file or a folder with `modelDescription.xml`).
+    pub fn open(path: &Path) -> Result<FmuArchive> {
+        let meta = std::fs::metadata(path)
+            .with_context(|| format!("cannot open FMU {}", path.display()))?;
+        let (temp, dir) = if meta.is_dir() {
+            (None, path.to_path_buf())
+        } else {
+            let temp = tempfile::Builder::new().prefix("harness-fmu-").tempdir()?;
+            extract(path, temp.path())?;
+            let dir = temp.path().to_path_buf();
+            (Some(temp), dir)
+        };
+        let md_path = dir.join("modelDescription.xml");
+        let xml = std::fs::read_to_string(&md_path)
+            .with_context(|| format!("{}: no modelDescription.xml in the FMU", path.display()))?;
+        let description = model_description::from_xml(&xml)
+            .with_context(|| format!("{}: cannot read modelDescription.xml", path.display()))?;
+        Ok(FmuArchive {
+            _temp: temp,
+            dir,
+            description,
+        })
+    }
+}
+
+/// Extract a zip, refusing entries that would land outside `dest`
+/// (absolute paths, `..`) and symbolic links.
+fn extract(zip_path: &Path, dest: &Path) -> Result<()> {
+    let file = std::fs::File::open(zip_path)?;
+    let mut zip = zip::ZipArchive::new(file)
+        .with_context(|| format!("{} is not a valid zip archive", zip_path.display()))?;
+    for i in 0..zip.len() {
+        let mut entry = zip.by_index(i)?;
+        let Some(rel) = entry.enclosed_name() else {
+            bail!(
+                "{}: entry {:?} would be written outside the FMU folder",
+                zip_path.display(),
+                entry.name()
+            );
+        };
+        if entry.is_symlink() {
+            bail!(
+                "{}: entry {:?} is a symbolic link; refused",
+                zip_path.display(),
+                entry.name()
+            );
+        }
+        let out = dest.join(rel);
+        if entry.is_dir() {
+            std::fs::create_dir_all(&out)?;
+            continue;
+        }
+        if let Some(parent) = out.parent() {
+            std::fs::create_dir_all(parent)?;
+        }
+        let mut f = std::fs::File::create(&out)?;
+        std::io::copy(&mut entry, &mut f).with_context(|| {
+            format!("{}: cannot extract {:?}", zip_path.display(), entry.name())
+        })?;
+    }
+    Ok(())
+}

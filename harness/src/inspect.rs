@@ -1,0 +1,103 @@
+//! `harness inspect FMU`: variables, capabilities and model structure of
+//! any FMI 2.0 FMU.
+
+use model_description::{BaseType, ModelDescription, StartValue};
+use std::fmt::Write;
+
+/// A human-readable report of the model description.
+pub fn report(md: &ModelDescription) -> String {
+    let mut s = String::new();
+    let _ = writeln!(s, "model      {}", md.model_name);
+    let _ = writeln!(s, "FMI        {}", md.fmi_version);
+    let _ = writeln!(s, "GUID       {}", md.guid);
+    if let Some(d) = &md.description {
+        let _ = writeln!(s, "about      {d}");
+    }
+    if let Some(t) = &md.generation_tool {
+        let _ = writeln!(s, "generator  {t}");
+    }
+    match &md.co_simulation {
+        Some(cs) => {
+            let _ = writeln!(s, "co-simulation, modelIdentifier {}", cs.model_identifier);
+            let flags = [
+                (
+                    "canHandleVariableCommunicationStepSize",
+                    cs.can_handle_variable_communication_step_size,
+                ),
+                ("canGetAndSetFMUstate", cs.can_get_and_set_fmu_state),
+                ("canSerializeFMUstate", cs.can_serialize_fmu_state),
+                ("canInterpolateInputs", cs.can_interpolate_inputs),
+                (
+                    "providesDirectionalDerivative",
+                    cs.provides_directional_derivative,
+                ),
+                (
+                    "canBeInstantiatedOnlyOncePerProcess",
+                    cs.can_be_instantiated_only_once_per_process,
+                ),
+                ("needsExecutionTool", cs.needs_execution_tool),
+            ];
+            for (name, on) in flags {
+                let _ = writeln!(s, "  {name:<40} {on}");
+            }
+        }
+        None => {
+            let _ = writeln!(s, "no Co-Simulation interface (this master cannot run it)");
+        }
+    }
+    if let Some(de) = &md.default_experiment {
+        let _ = writeln!(
+            s,
+            "default experiment: start {:?}, stop {:?}, step {:?}",
+            de.start_time, de.stop_time, de.step_size
+        );
+    }
+    let _ = writeln!(
+        s,
+        "\n{:<24} {:>6} {:<8} {:<12} {:<11} {:<10} {:<8}  description",
+        "name", "vr", "type", "causality", "variability", "start", "unit"
+    );
+    for v in md.variables() {
+        let start = match v.start() {
+            Some(StartValue::Real(x)) => x.to_string(),
+            Some(StartValue::Integer(x)) => x.to_string(),
+            Some(StartValue::Boolean(x)) => x.to_string(),
+            Some(StartValue::String(x)) => format!("{x:?}"),
+            None => String::new(),
+        };
+        let _ = writeln!(
+            s,
+            "{:<24} {:>6} {:<8} {:<12} {:<11} {:<10} {:<8}  {}",
+            v.name,
+            v.value_reference,
+            v.base_type()
+                .map_or("?".to_string(), |t: BaseType| t.to_string()),
+            format!("{:?}", v.causality()),
+            format!("{:?}", v.variability()),
+            start,
+            v.unit().unwrap_or(""),
+            v.description.as_deref().unwrap_or("")
+        );
+    }
+    let _ = writeln!(s, "\noutputs and their direct dependencies:");
+    for u in md.model_structure.outputs() {
+        let name = md
+            .variable_by_index(u.index)
+            .map_or("?", |v| v.name.as_str());
+        let deps = match &u.dependencies {
+            None => "(all inputs)".to_string(),
+            Some(d) if d.0.is_empty() => "(none)".to_string(),
+            Some(d) => {
+                d.0.iter()
+                    .map(|&i| {
+                        md.variable_by_index(i)
+                            .map_or("?".to_string(), |v| v.name.clone())
+                    })
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            }
+        };
+        let _ = writeln!(s, "  {name:<22} <- {deps}");
+    }
+    s
+}

@@ -1,0 +1,94 @@
+//! Typed FMI 2.0 model description.
+//!
+//! The FMUs of this project fill these structs from their variable tables
+//! and serialize them ([`to_xml`]); the master reads any exporter's
+//! `modelDescription.xml` back into the same types ([`from_xml`]). Unknown
+//! elements and attributes (vendor annotations, `<SourceFiles>`, …) are
+//! skipped, never fatal; the attributes FMI 2.0 defines are all kept.
+
+use serde::Serialize as _;
+
+mod description;
+mod structure;
+mod units;
+mod variables;
+
+pub use description::{
+    Category, CoSimulation, DefaultExperiment, LogCategories, ModelDescription, ModelExchange,
+};
+pub use structure::{DependencyKind, IndexList, KindList, ModelStructure, Unknown, Unknowns};
+pub use units::{
+    BaseUnit, DisplayUnit, EnumerationItem, EnumerationType, IntegerType, NoAttributes, RealType,
+    SimpleType, TypeDefinitions, Unit, UnitDefinitions,
+};
+pub use variables::{
+    BaseType, BooleanAttributes, Causality, EnumerationAttributes, Initial, IntegerAttributes,
+    ModelVariables, RealAttributes, ScalarVariable, StartValue, StringAttributes, Variability,
+};
+
+/// What can go wrong reading or writing a model description.
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    #[error("malformed modelDescription.xml: {0}")]
+    Parse(#[from] quick_xml::DeError),
+    #[error("cannot write modelDescription.xml: {0}")]
+    Write(#[from] quick_xml::SeError),
+    #[error("not an FMI 2.0 model description: fmiVersion is {0:?}")]
+    Version(String),
+    #[error("modelDescription.xml is not valid: {0}")]
+    Invalid(String),
+}
+
+/// Parse a `modelDescription.xml`. Checks `fmiVersion` is 2.x and that every
+/// variable has a type element and every ModelStructure index exists, so that
+/// callers can index without further checks.
+pub fn from_xml(xml: &str) -> Result<ModelDescription, Error> {
+    if xml.contains("<!ENTITY") {
+        // quick-xml does not expand entities; refuse DTD entity tricks
+        // explicitly rather than silently reading something else.
+        return Err(Error::Invalid(
+            "DTD entity declarations are not allowed".into(),
+        ));
+    }
+    let md: ModelDescription = quick_xml::de::from_str(xml)?;
+    if !md.fmi_version.starts_with("2.") && md.fmi_version != "2" {
+        return Err(Error::Version(md.fmi_version));
+    }
+    for v in md.variables() {
+        if v.base_type().is_none() {
+            return Err(Error::Invalid(format!(
+                "variable {:?} has no Real, Integer, Boolean, String or Enumeration element",
+                v.name
+            )));
+        }
+    }
+    let n = md.variables().len() as u32;
+    let s = &md.model_structure;
+    for u in s
+        .outputs()
+        .iter()
+        .chain(s.derivatives())
+        .chain(s.initial_unknowns())
+    {
+        let deps = u.dependencies.as_ref().map_or(&[][..], |d| &d.0[..]);
+        for &i in std::iter::once(&u.index).chain(deps) {
+            if i == 0 || i > n {
+                return Err(Error::Invalid(format!(
+                    "ModelStructure refers to variable index {i}, but there are {n} variables"
+                )));
+            }
+        }
+    }
+    Ok(md)
+}
+
+/// Serialize to a complete `modelDescription.xml` (UTF-8, with declaration,
+/// two-space indentation).
+pub fn to_xml(md: &ModelDescription) -> Result<String, Error> {
+    let mut out = String::from("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n");
+    let mut ser = quick_xml::se::Serializer::new(&mut out);
+    ser.indent(' ', 2);
+    md.serialize(ser)?;
+    out.push('\n');
+    Ok(out)
+}

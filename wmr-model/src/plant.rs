@@ -1,0 +1,331 @@
+//! The slipping differential-drive robot: kinematics with slip (MODEL.md §2,
+//! paper eqs. 1–5) and dynamics (MODEL.md §3, paper eq. 11), integrated with
+//! fixed-step RK4 (MODEL.md §4 for the onset split).
+
+use nalgebra::{SVector, Vector2, Vector3};
+use serde::{Deserialize, Serialize};
+
+use crate::integrate::{rk4, substeps};
+use crate::params::{Dynamics, RobotParams};
+use crate::profiles::{DisturbanceProfile, Slip, SlipProfile};
+
+/// The plant state [x_M, y_M, θ, φ̇_R, φ̇_L] (m, m, rad, rad/s, rad/s).
+pub type State = SVector<f64, 5>;
+
+/// The plant's inputs, held constant over a communication step.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct Input {
+    /// Wheel torques [τ_R, τ_L] [N·m].
+    pub tau: Vector2<f64>,
+    /// Additive slip velocities [γ̇_R, γ̇_L, η̇] from an external slip model [m/s].
+    pub ext_slip: Vector3<f64>,
+    /// Additive disturbance torques [N·m].
+    pub ext_tau_d: Vector2<f64>,
+}
+
+/// Initial pose of the tracked point P and wheel speeds (MODEL.md §4 [choice]).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct InitialCondition {
+    pub x_p0: f64,
+    pub y_p0: f64,
+    pub theta0: f64,
+    pub dphi_r0: f64,
+    pub dphi_l0: f64,
+}
+
+impl Default for InitialCondition {
+    /// The paper's: P at (0.5, 0), θ = 0.1 rad, wheels at rest.
+    fn default() -> Self {
+        InitialCondition {
+            x_p0: 0.5,
+            y_p0: 0.0,
+            theta0: 0.1,
+            dphi_r0: 0.0,
+            dphi_l0: 0.0,
+        }
+    }
+}
+
+/// Everything the plant's right-hand side depends on besides state and input.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Plant {
+    pub robot: RobotParams,
+    pub slip: SlipProfile,
+    pub disturbance: DisturbanceProfile,
+    pub initial: InitialCondition,
+    dynamics: Dynamics,
+}
+
+/// The measurable quantities at one instant (MODEL.md §10 outputs).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct Outputs {
+    pub x_m: f64,
+    pub y_m: f64,
+    pub theta: f64,
+    pub dx_m: f64,
+    pub dy_m: f64,
+    pub dtheta: f64,
+    pub dphi_r: f64,
+    pub dphi_l: f64,
+    pub x_p: f64,
+    pub y_p: f64,
+    /// Total slip velocities (profile plus external input) [m/s].
+    pub slip_r: f64,
+    pub slip_l: f64,
+    pub slip_lat: f64,
+}
+
+impl Plant {
+    pub fn new(
+        robot: RobotParams,
+        slip: SlipProfile,
+        disturbance: DisturbanceProfile,
+        initial: InitialCondition,
+    ) -> Plant {
+        Plant {
+            robot,
+            slip,
+            disturbance,
+            initial,
+            dynamics: robot.dynamics(),
+        }
+    }
+
+    /// The dynamic matrices in use.
+    pub fn dynamics(&self) -> &Dynamics {
+        &self.dynamics
+    }
+
+    /// M starts at P0 − C (cos θ0, sin θ0) (MODEL.md §4 [choice]).
+    pub fn initial_state(&self) -> State {
+        let ic = &self.initial;
+        let c = self.robot.c;
+        State::from([
+            ic.x_p0 - c * ic.theta0.cos(),
+            ic.y_p0 - c * ic.theta0.sin(),
+            ic.theta0,
+            ic.dphi_r0,
+            ic.dphi_l0,
+        ])
+    }
+
+    /// Profile slip (when `slip_on`) plus the external slip velocities; an
+    /// external slip is held over the step, so it adds no acceleration.
+    fn total_slip(&self, t: f64, slip_on: bool, u: &Input) -> Slip {
+        let mut s = self.slip.slip(t, slip_on);
+        s.velocity += u.ext_slip;
+        s
+    }
+
+    /// ẋ = f(t, x, u) with the slip profile on or off (MODEL.md §2, §3).
+    pub fn derivative(&self, t: f64, x: &State, u: &Input, slip_on: bool) -> State {
+        let s = self.total_slip(t, slip_on, u);
+        let (pose_rate, v_dot) = self.rates(t, x, u, &s);
+        State::from([pose_rate[0], pose_rate[1], pose_rate[2], v_dot[0], v_dot[1]])
+    }
+
+    /// [ẋ_M, ẏ_M, θ̇] (MODEL.md §2) and v̇ (MODEL.md §3).
+    fn rates(&self, t: f64, x: &State, u: &Input, s: &Slip) -> (Vector3<f64>, Vector2<f64>) {
+        let RobotParams { r, b, .. } = self.robot;
+        let (theta, v) = (x[2], Vector2::new(x[3], x[4]));
+        let (gd_r, gd_l, eta_d) = (s.velocity[0], s.velocity[1], s.velocity[2]);
+        let big_theta = r * (v[0] + v[1]) / 2.0;
+        let mu = r * (v[0] - v[1]) / (2.0 * b);
+        let chi_d = (gd_r + gd_l) / 2.0;
+        let vartheta = (gd_r - gd_l) / (2.0 * b);
+        let big_omega = big_theta + chi_d;
+        let omega = mu + vartheta;
+        let (sin, cos) = theta.sin_cos();
+        let pose_rate = Vector3::new(
+            big_omega * cos - eta_d * sin,
+            big_omega * sin + eta_d * cos,
+            omega,
+        );
+        let d = &self.dynamics;
+        let b_v = Vector2::new(v[1], -v[0]) * (d.b_coeff * omega);
+        let q_g = d.q * Vector2::new(s.acceleration[0], s.acceleration[1]);
+        let c_eta = Vector2::new(1.0, 1.0) * (d.c_eta_coeff * omega * eta_d);
+        let g_eta = d.g * s.acceleration[2];
+        let tau_d = self.disturbance.torque(t) + u.ext_tau_d;
+        let v_dot = d.mass_inv * (u.tau - b_v - q_g - c_eta - g_eta - tau_d);
+        (pose_rate, v_dot)
+    }
+
+    /// The outputs at time `t` for state `x` and input `u`. At exactly
+    /// t = slip_onset the profile is still off (MODEL.md §4).
+    pub fn outputs(&self, t: f64, x: &State, u: &Input) -> Outputs {
+        let s = self.total_slip(t, self.slip.is_on_at(t), u);
+        let (rate, _) = self.rates(t, x, u, &s);
+        let c = self.robot.c;
+        Outputs {
+            x_m: x[0],
+            y_m: x[1],
+            theta: x[2],
+            dx_m: rate[0],
+            dy_m: rate[1],
+            dtheta: rate[2],
+            dphi_r: x[3],
+            dphi_l: x[4],
+            x_p: x[0] + c * x[2].cos(),
+            y_p: x[1] + c * x[2].sin(),
+            slip_r: s.velocity[0],
+            slip_l: s.velocity[1],
+            slip_lat: s.velocity[2],
+        }
+    }
+
+    /// Integrate from `t` over `h` with inputs held: RK4 in equal substeps
+    /// of at most `max_substep`, the interval split exactly at the slip
+    /// onset so that no substep straddles it.
+    pub fn advance(&self, t: f64, h: f64, x: &State, u: &Input, max_substep: f64) -> State {
+        let t_end = t + h;
+        let mut x = *x;
+        let mut seg_start = t;
+        let split = self.slip.onset_inside(t, t_end);
+        for seg_end in split.into_iter().chain(std::iter::once(t_end)) {
+            // On for the whole segment iff it starts at or after the onset.
+            let on = self.slip.kind != 0 && seg_start >= self.slip.onset;
+            let span = seg_end - seg_start;
+            let n = substeps(span, max_substep);
+            let dt = span / n as f64;
+            for k in 0..n {
+                let tk = seg_start + span * (k as f64) / (n as f64);
+                x = rk4(|tt, xx| self.derivative(tt, xx, u, on), tk, &x, dt);
+            }
+            seg_start = seg_end;
+        }
+        x
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn calm() -> Plant {
+        Plant::new(
+            RobotParams::default(),
+            SlipProfile {
+                kind: 0,
+                ..Default::default()
+            },
+            DisturbanceProfile {
+                kind: 0,
+                ..Default::default()
+            },
+            InitialCondition::default(),
+        )
+    }
+
+    fn paper() -> Plant {
+        Plant::new(
+            RobotParams::default(),
+            SlipProfile::default(),
+            DisturbanceProfile::default(),
+            InitialCondition::default(),
+        )
+    }
+
+    #[test]
+    fn initial_point_p_is_where_the_paper_puts_it() {
+        let p = calm();
+        let o = p.outputs(0.0, &p.initial_state(), &Input::default());
+        assert!((o.x_p - 0.5).abs() < 1e-15 && o.y_p.abs() < 1e-15);
+        assert_eq!(o.theta, 0.1);
+    }
+
+    #[test]
+    fn zero_torque_without_slip_or_disturbance_stays_at_rest() {
+        let p = calm();
+        let x0 = p.initial_state();
+        let mut x = x0;
+        for k in 0..1000 {
+            x = p.advance(k as f64 * 1e-3, 1e-3, &x, &Input::default(), 1e-4);
+        }
+        assert_eq!(x, x0);
+    }
+
+    #[test]
+    fn equal_torques_drive_straight_along_the_heading() {
+        let p = calm();
+        let u = Input {
+            tau: Vector2::new(0.3, 0.3),
+            ..Default::default()
+        };
+        let mut x = p.initial_state();
+        for k in 0..2000 {
+            x = p.advance(k as f64 * 1e-3, 1e-3, &x, &u, 1e-4);
+        }
+        let x0 = p.initial_state();
+        assert!((x[2] - 0.1).abs() < 1e-12, "heading changed to {}", x[2]);
+        assert!((x[3] - x[4]).abs() < 1e-12, "wheels differ");
+        assert!(x[3] > 0.0, "wheels spin forward");
+        let (dx, dy) = (x[0] - x0[0], x[1] - x0[1]);
+        assert!(
+            dx > 0.0 && (dy.atan2(dx) - 0.1).abs() < 1e-9,
+            "moved off the heading"
+        );
+        // With v̇ = M⁻¹ τ and equal wheels: v̇ = τ/(m11 + m12), wheels from rest.
+        let d = p.dynamics();
+        let expected = 0.3 / (d.mass[(0, 0)] + d.mass[(0, 1)]) * 2.0;
+        assert!((x[3] - expected).abs() < 1e-9, "{} vs {expected}", x[3]);
+    }
+
+    #[test]
+    fn rk4_converges_at_fourth_order_when_the_substep_halves() {
+        let p = paper();
+        let u = Input {
+            tau: Vector2::new(4.0, 2.0),
+            ..Default::default()
+        };
+        // One 0.8 s step across the slip onset, three substep sizes.
+        let run = |h: f64| p.advance(1.5, 0.8, &p.initial_state(), &u, h);
+        let (a, b, c) = (run(0.02), run(0.01), run(0.005));
+        let ratio = (a - b).norm() / (b - c).norm();
+        assert!(
+            (ratio - 16.0).abs() < 1.6,
+            "convergence ratio {ratio}, expected 16"
+        );
+    }
+
+    #[test]
+    fn slip_is_off_at_the_onset_and_on_just_after() {
+        let p = paper();
+        let x = p.initial_state();
+        let at = p.outputs(2.0, &x, &Input::default());
+        assert_eq!((at.slip_r, at.slip_l, at.slip_lat), (0.0, 0.0, 0.0));
+        let after = p.outputs(2.0 + 1e-9, &x, &Input::default());
+        assert!((after.slip_lat - 0.5).abs() < 1e-15);
+        assert!((after.slip_r - 2.0 * 2.0f64.sin()).abs() < 1e-8);
+    }
+
+    #[test]
+    fn step_split_at_the_onset_equals_two_steps_meeting_there() {
+        let p = paper();
+        let u = Input {
+            tau: Vector2::new(1.0, -1.0),
+            ..Default::default()
+        };
+        let x0 = p.initial_state();
+        let one = p.advance(1.95, 0.1, &x0, &u, 1e-3);
+        let mid = p.advance(1.95, 0.05, &x0, &u, 1e-3);
+        let two = p.advance(2.0, 0.05, &mid, &u, 1e-3);
+        assert!((one - two).norm() < 1e-14, "{}", (one - two).norm());
+    }
+
+    #[test]
+    fn external_slip_adds_to_pose_rates_directly() {
+        let p = calm();
+        let x = p.initial_state();
+        let u = Input {
+            ext_slip: Vector3::new(0.2, 0.2, 0.1),
+            ..Default::default()
+        };
+        let o = p.outputs(0.0, &x, &u);
+        let (s, c) = 0.1f64.sin_cos();
+        assert!((o.dx_m - (0.2 * c - 0.1 * s)).abs() < 1e-15);
+        assert!((o.dy_m - (0.2 * s + 0.1 * c)).abs() < 1e-15);
+        assert_eq!(o.dtheta, 0.0);
+        assert_eq!((o.slip_r, o.slip_lat), (0.2, 0.1));
+    }
+}
