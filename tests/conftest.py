@@ -24,3 +24,8 @@ def fmu_path(identifier: str) -> pathlib.Path:
 @pytest.fixture(scope="session")
 def plant_fmu() -> pathlib.Path:
     return fmu_path("wmr_plant")
+
+
+@pytest.fixture(scope="session")
+def controller_fmu() -> pathlib.Path:
+    return fmu_path("wmr_controller")

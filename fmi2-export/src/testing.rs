@@ -111,3 +111,233 @@ unsafe extern "C" fn capture(
         message: text(message),
     });
 }
+
+use crate::ffi::*;
+use std::ffi::{c_int, CString};
+
+/// The exported functions of one FMU crate, as function pointers, so that
+/// one test helper drives any of our FMUs through its real C symbols.
+/// Build it with [`crate::fmi2_api!`].
+#[derive(Clone, Copy)]
+pub struct Api {
+    pub instantiate: unsafe extern "C" fn(
+        fmi2String,
+        c_int,
+        fmi2String,
+        fmi2String,
+        *const fmi2CallbackFunctions,
+        fmi2Boolean,
+        fmi2Boolean,
+    ) -> fmi2Component,
+    pub free_instance: unsafe extern "C" fn(fmi2Component),
+    pub setup_experiment:
+        unsafe extern "C" fn(fmi2Component, fmi2Boolean, f64, f64, fmi2Boolean, f64) -> fmi2Status,
+    pub enter_initialization_mode: unsafe extern "C" fn(fmi2Component) -> fmi2Status,
+    pub exit_initialization_mode: unsafe extern "C" fn(fmi2Component) -> fmi2Status,
+    pub get_real: unsafe extern "C" fn(fmi2Component, *const u32, usize, *mut f64) -> fmi2Status,
+    pub set_real: unsafe extern "C" fn(fmi2Component, *const u32, usize, *const f64) -> fmi2Status,
+    pub get_integer:
+        unsafe extern "C" fn(fmi2Component, *const u32, usize, *mut c_int) -> fmi2Status,
+    pub set_integer:
+        unsafe extern "C" fn(fmi2Component, *const u32, usize, *const c_int) -> fmi2Status,
+    pub get_boolean:
+        unsafe extern "C" fn(fmi2Component, *const u32, usize, *mut c_int) -> fmi2Status,
+    pub do_step: unsafe extern "C" fn(fmi2Component, f64, f64, fmi2Boolean) -> fmi2Status,
+    pub get_fmu_state: unsafe extern "C" fn(fmi2Component, *mut fmi2FMUstate) -> fmi2Status,
+    pub set_fmu_state: unsafe extern "C" fn(fmi2Component, fmi2FMUstate) -> fmi2Status,
+    pub free_fmu_state: unsafe extern "C" fn(fmi2Component, *mut fmi2FMUstate) -> fmi2Status,
+    pub serialized_fmu_state_size:
+        unsafe extern "C" fn(fmi2Component, fmi2FMUstate, *mut usize) -> fmi2Status,
+    pub serialize_fmu_state:
+        unsafe extern "C" fn(fmi2Component, fmi2FMUstate, *mut fmi2Byte, usize) -> fmi2Status,
+    pub deserialize_fmu_state: unsafe extern "C" fn(
+        fmi2Component,
+        *const fmi2Byte,
+        usize,
+        *mut fmi2FMUstate,
+    ) -> fmi2Status,
+}
+
+/// The [`Api`] of the FMU crate whose exported functions are in scope.
+#[macro_export]
+macro_rules! fmi2_api {
+    () => {
+        $crate::testing::Api {
+            instantiate: fmi2Instantiate,
+            free_instance: fmi2FreeInstance,
+            setup_experiment: fmi2SetupExperiment,
+            enter_initialization_mode: fmi2EnterInitializationMode,
+            exit_initialization_mode: fmi2ExitInitializationMode,
+            get_real: fmi2GetReal,
+            set_real: fmi2SetReal,
+            get_integer: fmi2GetInteger,
+            set_integer: fmi2SetInteger,
+            get_boolean: fmi2GetBoolean,
+            do_step: fmi2DoStep,
+            get_fmu_state: fmi2GetFMUstate,
+            set_fmu_state: fmi2SetFMUstate,
+            free_fmu_state: fmi2FreeFMUstate,
+            serialized_fmu_state_size: fmi2SerializedFMUstateSize,
+            serialize_fmu_state: fmi2SerializeFMUstate,
+            deserialize_fmu_state: fmi2DeSerializeFMUstate,
+        }
+    };
+}
+
+/// One instance driven through an [`Api`], with a log capture; freed on drop.
+/// Getters and setters take variable names and panic with the FMU's log
+/// when a call fails, so tests read as the scenario they check.
+pub struct Slave<M: crate::FmuModel> {
+    pub api: Api,
+    pub c: fmi2Component,
+    pub log: Box<LogCapture>,
+    _model: std::marker::PhantomData<M>,
+}
+
+impl<M: crate::FmuModel> Slave<M> {
+    /// Instantiate as Co-Simulation with the model's own GUID.
+    pub fn new(api: Api, name: &str) -> Self {
+        let log = Box::new(LogCapture::default());
+        let cb = log.callbacks();
+        let guid = CString::new(M::table().guid()).unwrap();
+        let name = CString::new(name).unwrap();
+        let c = unsafe {
+            (api.instantiate)(
+                name.as_ptr(),
+                FMI2_CO_SIMULATION,
+                guid.as_ptr(),
+                c"file:///tmp/resources".as_ptr(),
+                &cb,
+                0,
+                0,
+            )
+        };
+        assert!(!c.is_null(), "instantiate failed: {}", log.dump());
+        Slave {
+            api,
+            c,
+            log,
+            _model: std::marker::PhantomData,
+        }
+    }
+
+    /// The value reference of a variable.
+    pub fn vr(name: &str) -> u32 {
+        M::table()
+            .by_name(name)
+            .unwrap_or_else(|| panic!("no variable {name}"))
+            .value_reference
+    }
+
+    /// Enter and exit initialization (after `setup` ran on the instantiated FMU).
+    pub fn initialize(&self) {
+        unsafe {
+            assert_eq!(
+                (self.api.setup_experiment)(self.c, 0, 0.0, 0.0, 0, 0.0),
+                fmi2Status::OK
+            );
+            assert_eq!((self.api.enter_initialization_mode)(self.c), fmi2Status::OK);
+            assert_eq!(
+                (self.api.exit_initialization_mode)(self.c),
+                fmi2Status::OK,
+                "{}",
+                self.log.dump()
+            );
+        }
+    }
+
+    pub fn get(&self, name: &str) -> f64 {
+        let mut v = f64::NAN;
+        let st = unsafe { (self.api.get_real)(self.c, &Self::vr(name), 1, &mut v) };
+        assert_eq!(st, fmi2Status::OK, "get {name}: {}", self.log.dump());
+        v
+    }
+
+    pub fn get_bool(&self, name: &str) -> bool {
+        let mut v = -1;
+        let st = unsafe { (self.api.get_boolean)(self.c, &Self::vr(name), 1, &mut v) };
+        assert_eq!(st, fmi2Status::OK, "get {name}: {}", self.log.dump());
+        v != 0
+    }
+
+    pub fn try_set(&self, name: &str, v: f64) -> fmi2Status {
+        unsafe { (self.api.set_real)(self.c, &Self::vr(name), 1, &v) }
+    }
+
+    pub fn set(&self, name: &str, v: f64) {
+        assert_eq!(
+            self.try_set(name, v),
+            fmi2Status::OK,
+            "set {name}: {}",
+            self.log.dump()
+        );
+    }
+
+    pub fn try_set_int(&self, name: &str, v: i32) -> fmi2Status {
+        unsafe { (self.api.set_integer)(self.c, &Self::vr(name), 1, &v) }
+    }
+
+    pub fn set_int(&self, name: &str, v: i32) {
+        assert_eq!(
+            self.try_set_int(name, v),
+            fmi2Status::OK,
+            "set {name}: {}",
+            self.log.dump()
+        );
+    }
+
+    pub fn step(&self, t: f64, h: f64) -> fmi2Status {
+        unsafe { (self.api.do_step)(self.c, t, h, 1) }
+    }
+
+    /// Save the FMU state and serialize it: (state handle, bytes).
+    pub fn save(&self) -> (fmi2FMUstate, Vec<u8>) {
+        let mut s: fmi2FMUstate = std::ptr::null_mut();
+        unsafe {
+            assert_eq!((self.api.get_fmu_state)(self.c, &mut s), fmi2Status::OK);
+            let mut n = 0;
+            assert_eq!(
+                (self.api.serialized_fmu_state_size)(self.c, s, &mut n),
+                fmi2Status::OK
+            );
+            let mut bytes = vec![0u8; n];
+            assert_eq!(
+                (self.api.serialize_fmu_state)(self.c, s, bytes.as_mut_ptr().cast(), n),
+                fmi2Status::OK
+            );
+            (s, bytes)
+        }
+    }
+
+    /// Deserialize bytes into a new state handle (status and handle).
+    pub fn deserialize(&self, bytes: &[u8]) -> (fmi2Status, fmi2FMUstate) {
+        let mut s: fmi2FMUstate = std::ptr::null_mut();
+        let st = unsafe {
+            (self.api.deserialize_fmu_state)(self.c, bytes.as_ptr().cast(), bytes.len(), &mut s)
+        };
+        (st, s)
+    }
+
+    /// Restore a state handle. The FMU checks the handle's tag itself, which
+    /// is what the tests rely on, so this is not `unsafe` for the caller.
+    #[allow(clippy::not_unsafe_ptr_arg_deref)]
+    pub fn restore(&self, s: fmi2FMUstate) {
+        assert_eq!(
+            unsafe { (self.api.set_fmu_state)(self.c, s) },
+            fmi2Status::OK
+        );
+    }
+
+    pub fn free_state(&self, mut s: fmi2FMUstate) {
+        assert_eq!(
+            unsafe { (self.api.free_fmu_state)(self.c, &mut s) },
+            fmi2Status::OK
+        );
+    }
+}
+
+impl<M: crate::FmuModel> Drop for Slave<M> {
+    fn drop(&mut self) {
+        unsafe { (self.api.free_instance)(self.c) };
+    }
+}

@@ -27,6 +27,15 @@ pub struct PlantFmu {
     out: Outputs,
 }
 
+impl fmu_common::HasRobot for PlantFmu {
+    fn robot(&self) -> &RobotParams {
+        &self.robot
+    }
+    fn robot_mut(&mut self) -> &mut RobotParams {
+        &mut self.robot
+    }
+}
+
 impl PlantFmu {
     fn plant_from_parameters(&self) -> Plant {
         Plant::new(self.robot, self.slip, self.disturbance, self.initial)

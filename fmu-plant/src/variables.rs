@@ -4,7 +4,7 @@
 
 use std::sync::LazyLock;
 
-use fmi2_export::{ModelInfo, ModelTable, Settable, Var};
+use fmi2_export::{ModelTable, Settable, Var};
 
 use crate::PlantFmu;
 
@@ -16,18 +16,13 @@ const EXT_SLIP_LONG: &[&str] = &["ext_slip_R", "ext_slip_L"];
 
 pub static TABLE: LazyLock<ModelTable<PlantFmu>> = LazyLock::new(|| {
     ModelTable::new(
-        ModelInfo {
-            model_name: "wmr_plant",
-            model_identifier: "wmr_plant",
-            description: "Two-wheeled differential-drive robot with longitudinal and lateral \
-                          wheel slip, bounded torque disturbance (MODEL.md §1-4)",
-            author: "wmr-fmu developers",
-            version: env!("CARGO_PKG_VERSION"),
-            start_time: 0.0,
-            stop_time: 40.0,
-            step_size: 0.001,
-        },
-        vec![
+        fmu_common::model_info(
+            "wmr_plant",
+            "Two-wheeled differential-drive robot with longitudinal and lateral \
+             wheel slip, bounded torque disturbance (MODEL.md §1-4)",
+        ),
+        [
+            vec![
             // Inputs (MODEL.md §10).
             V::real("tau_R", 0, |m| m.input.tau[0])
                 .input(|m, v| m.input.tau[0] = v, 0.0)
@@ -110,50 +105,6 @@ pub static TABLE: LazyLock<ModelTable<PlantFmu>> = LazyLock::new(|| {
                 .output(&["ext_slip_lat"])
                 .unit("m/s")
                 .describe("Current lateral slip velocity (profile + external)"),
-            // Robot parameters (MODEL.md §1).
-            V::real("m_G", 200, |m| m.robot.m_g)
-                .parameter(|m, v| m.robot.m_g = v, 10.0)
-                .unit("kg")
-                .min(0.0)
-                .describe("Platform mass"),
-            V::real("I_G", 201, |m| m.robot.i_g)
-                .parameter(|m, v| m.robot.i_g = v, 4.0)
-                .unit("kg.m2")
-                .min(0.0)
-                .describe("Platform inertia about the vertical axis through G"),
-            V::real("a", 202, |m| m.robot.a)
-                .parameter(|m, v| m.robot.a = v, 0.2)
-                .unit("m")
-                .describe("Distance from M to the centre of mass G"),
-            V::real("C", 203, |m| m.robot.c)
-                .parameter(|m, v| m.robot.c = v, 0.5)
-                .unit("m")
-                .describe("Distance from M to the tracked point P"),
-            V::real("m_W", 204, |m| m.robot.m_w)
-                .parameter(|m, v| m.robot.m_w = v, 2.0)
-                .unit("kg")
-                .min(0.0)
-                .describe("Mass of each driving wheel"),
-            V::real("I_W", 205, |m| m.robot.i_w)
-                .parameter(|m, v| m.robot.i_w = v, 0.1)
-                .unit("kg.m2")
-                .min(0.0)
-                .describe("Wheel inertia about its axle"),
-            V::real("I_D", 206, |m| m.robot.i_d)
-                .parameter(|m, v| m.robot.i_d = v, 0.05)
-                .unit("kg.m2")
-                .min(0.0)
-                .describe("Wheel inertia about a diameter"),
-            V::real("b", 207, |m| m.robot.b)
-                .parameter(|m, v| m.robot.b = v, 0.3)
-                .unit("m")
-                .min(0.0)
-                .describe("Half the distance between the driving wheels"),
-            V::real("r", 208, |m| m.robot.r)
-                .parameter(|m, v| m.robot.r = v, 0.15)
-                .unit("m")
-                .min(0.0)
-                .describe("Wheel radius"),
             // Initial condition (MODEL.md §4).
             V::real("x_P0", 210, |m| m.initial.x_p0)
                 .parameter(|m, v| m.initial.x_p0 = v, 0.5)
@@ -203,6 +154,11 @@ pub static TABLE: LazyLock<ModelTable<PlantFmu>> = LazyLock::new(|| {
                 .min(1e-9)
                 .max(1.0)
                 .describe("Largest internal RK4 substep; each communication step is split into equal substeps"),
-        ],
+            ],
+            fmu_common::robot_parameters(200, ""),
+        ]
+        .into_iter()
+        .flatten()
+        .collect(),
     )
 });

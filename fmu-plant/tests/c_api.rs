@@ -5,7 +5,7 @@ use std::ffi::{c_char, CString};
 use std::ptr::{null, null_mut};
 
 use fmi2_export::ffi::*;
-use fmi2_export::testing::LogCapture;
+use fmi2_export::testing::{LogCapture, Slave};
 use fmi2_export::FmuModel;
 use wmr_plant::*;
 
@@ -20,76 +20,52 @@ fn guid() -> CString {
     CString::new(PlantFmu::table().guid()).unwrap()
 }
 
-/// An instance with a log capture; freed on drop.
-struct Fmu {
-    c: fmi2Component,
-    log: Box<LogCapture>,
+type Fmu = Slave<PlantFmu>;
+
+fn new() -> Fmu {
+    Slave::new(fmi2_export::fmi2_api!(), "plant")
 }
 
-impl Fmu {
-    fn new() -> Fmu {
-        Self::with_resources(c"file:///tmp/wmr_plant/resources".as_ptr())
+/// Initialized with stopTime 40 s.
+fn initialized() -> Fmu {
+    let f = new();
+    unsafe {
+        assert_eq!(
+            fmi2SetupExperiment(f.c, 0, 0.0, 0.0, 1, 40.0),
+            fmi2Status::OK
+        );
+        assert_eq!(fmi2EnterInitializationMode(f.c), fmi2Status::OK);
+        assert_eq!(fmi2ExitInitializationMode(f.c), fmi2Status::OK);
     }
+    f
+}
 
-    fn with_resources(resources: *const c_char) -> Fmu {
-        let log = Box::new(LogCapture::default());
-        let cb = log.callbacks();
-        let g = guid();
-        let c = unsafe {
-            fmi2Instantiate(
-                c"plant".as_ptr(),
-                FMI2_CO_SIMULATION,
-                g.as_ptr(),
-                resources,
-                &cb,
-                0,
-                0,
-            )
-        };
+fn outputs(f: &Fmu) -> Vec<f64> {
+    let names = [
+        "x_M", "y_M", "theta", "dx_M", "dy_M", "dtheta", "dphi_R", "dphi_L",
+    ];
+    names.iter().map(|n| f.get(n)).collect()
+}
+
+/// Instantiate with a given resource location; the instance is freed.
+fn instantiate_with_resources(resources: *const c_char) -> LogCapture {
+    let log = LogCapture::default();
+    let cb = log.callbacks();
+    let g = guid();
+    unsafe {
+        let c = fmi2Instantiate(
+            c"plant".as_ptr(),
+            FMI2_CO_SIMULATION,
+            g.as_ptr(),
+            resources,
+            &cb,
+            0,
+            0,
+        );
         assert!(!c.is_null(), "instantiate failed: {}", log.dump());
-        Fmu { c, log }
+        fmi2FreeInstance(c);
     }
-
-    fn initialized() -> Fmu {
-        let f = Fmu::new();
-        unsafe {
-            assert_eq!(
-                fmi2SetupExperiment(f.c, 0, 0.0, 0.0, 1, 40.0),
-                fmi2Status::OK
-            );
-            assert_eq!(fmi2EnterInitializationMode(f.c), fmi2Status::OK);
-            assert_eq!(fmi2ExitInitializationMode(f.c), fmi2Status::OK);
-        }
-        f
-    }
-
-    fn get(&self, name: &str) -> f64 {
-        let mut v = f64::NAN;
-        let status = unsafe { fmi2GetReal(self.c, &vr(name), 1, &mut v) };
-        assert_eq!(status, fmi2Status::OK, "{}", self.log.dump());
-        v
-    }
-
-    fn set(&self, name: &str, v: f64) -> fmi2Status {
-        unsafe { fmi2SetReal(self.c, &vr(name), 1, &v) }
-    }
-
-    fn step(&self, t: f64, h: f64) -> fmi2Status {
-        unsafe { fmi2DoStep(self.c, t, h, 1) }
-    }
-
-    fn outputs(&self) -> Vec<f64> {
-        let names = [
-            "x_M", "y_M", "theta", "dx_M", "dy_M", "dtheta", "dphi_R", "dphi_L",
-        ];
-        names.iter().map(|n| self.get(n)).collect()
-    }
-}
-
-impl Drop for Fmu {
-    fn drop(&mut self) {
-        unsafe { fmi2FreeInstance(self.c) };
-    }
+    log
 }
 
 #[test]
@@ -101,10 +77,10 @@ fn version_and_platform() {
 
 #[test]
 fn whole_life_cycle_moves_the_robot_and_keeps_time_exact() {
-    let f = Fmu::initialized();
+    let f = initialized();
     assert_eq!(f.get("x_P"), 0.5);
-    assert_eq!(f.set("tau_R", 2.0), fmi2Status::OK);
-    assert_eq!(f.set("tau_L", 2.5), fmi2Status::OK);
+    assert_eq!(f.try_set("tau_R", 2.0), fmi2Status::OK);
+    assert_eq!(f.try_set("tau_L", 2.5), fmi2Status::OK);
     for k in 0..3000 {
         let t = k as f64 * 1e-3;
         assert_eq!(f.step(t, 1e-3), fmi2Status::OK, "{}", f.log.dump());
@@ -184,22 +160,17 @@ fn instantiate_refuses_wrong_guid_type_and_name() {
 
 #[test]
 fn resource_locations_in_both_uri_forms_are_accepted() {
-    for uri in [
-        c"file:///tmp/x/resources",
-        c"file:/tmp/x/resources",
-        c"",
-        c"not a uri",
-    ] {
-        let f = Fmu::with_resources(uri.as_ptr());
-        drop(f);
+    for uri in [c"file:///tmp/x/resources", c"file:/tmp/x/resources", c""] {
+        let log = instantiate_with_resources(uri.as_ptr());
+        assert!(log.messages().is_empty(), "{}", log.dump());
     }
-    let f = Fmu::with_resources(c"http://host/x".as_ptr());
-    assert!(f.log.contains("not a local file URI"), "{}", f.log.dump());
+    let log = instantiate_with_resources(c"http://host/x".as_ptr());
+    assert!(log.contains("not a local file URI"), "{}", log.dump());
 }
 
 #[test]
 fn illegal_sequences_are_refused_and_logged() {
-    let f = Fmu::new();
+    let f = new();
     let mut v = 0.0;
     unsafe {
         assert_eq!(fmi2DoStep(f.c, 0.0, 1e-3, 0), fmi2Status::Error);
@@ -237,7 +208,7 @@ fn illegal_sequences_are_refused_and_logged() {
 
 #[test]
 fn null_instance_and_null_arrays_never_crash() {
-    let f = Fmu::initialized();
+    let f = initialized();
     let mut v = [0.0; 2];
     unsafe {
         assert_eq!(fmi2DoStep(null_mut(), 0.0, 1e-3, 0), fmi2Status::Error);
@@ -277,7 +248,7 @@ fn null_instance_and_null_arrays_never_crash() {
 
 #[test]
 fn bad_value_references_and_types_change_nothing() {
-    let f = Fmu::initialized();
+    let f = initialized();
     unsafe {
         let vrs = [vr("tau_R"), 9999];
         let vals = [5.0, 1.0];
@@ -313,7 +284,7 @@ fn bad_value_references_and_types_change_nothing() {
         let mut s: fmi2String = null();
         assert_eq!(fmi2GetString(f.c, &vr("x_P"), 1, &mut s), fmi2Status::Error);
         // Integer parameter out of its declared range, before initialization.
-        let g = Fmu::new();
+        let g = new();
         assert_eq!(
             fmi2SetInteger(g.c, &vr("slip_profile"), 1, &7),
             fmi2Status::Error
@@ -328,21 +299,21 @@ fn bad_value_references_and_types_change_nothing() {
 
 #[test]
 fn variables_that_may_not_be_set_now_are_refused() {
-    let f = Fmu::initialized();
-    assert_eq!(f.set("x_P", 1.0), fmi2Status::Error);
+    let f = initialized();
+    assert_eq!(f.try_set("x_P", 1.0), fmi2Status::Error);
     assert!(
         f.log
             .contains("x_P (vr 108) has causality Output and cannot be set"),
         "{}",
         f.log.dump()
     );
-    assert_eq!(f.set("m_G", 11.0), fmi2Status::Error);
+    assert_eq!(f.try_set("m_G", 11.0), fmi2Status::Error);
     assert!(f
         .log
         .contains("m_G (vr 200, Fixed Parameter) cannot be set in state stepComplete"));
     assert_eq!(f.get("m_G"), 10.0);
     assert_eq!(
-        f.set("tau_R", 1.0),
+        f.try_set("tau_R", 1.0),
         fmi2Status::OK,
         "inputs may be set between steps"
     );
@@ -350,10 +321,10 @@ fn variables_that_may_not_be_set_now_are_refused() {
 
 #[test]
 fn non_finite_inputs_are_refused_and_the_value_kept() {
-    let f = Fmu::initialized();
-    assert_eq!(f.set("tau_R", 1.5), fmi2Status::OK);
+    let f = initialized();
+    assert_eq!(f.try_set("tau_R", 1.5), fmi2Status::OK);
     for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
-        assert_eq!(f.set("tau_R", bad), fmi2Status::Error);
+        assert_eq!(f.try_set("tau_R", bad), fmi2Status::Error);
         assert_eq!(f.get("tau_R"), 1.5);
     }
     assert!(
@@ -366,7 +337,7 @@ fn non_finite_inputs_are_refused_and_the_value_kept() {
 
 #[test]
 fn do_step_checks_time_step_and_stop_time() {
-    let f = Fmu::initialized();
+    let f = initialized();
     assert_eq!(f.step(0.5, 1e-3), fmi2Status::Error);
     assert!(f
         .log
@@ -387,8 +358,8 @@ fn do_step_checks_time_step_and_stop_time() {
 
 #[test]
 fn reset_restores_start_values_and_time() {
-    let f = Fmu::new();
-    assert_eq!(f.set("m_G", 12.0), fmi2Status::OK);
+    let f = new();
+    assert_eq!(f.try_set("m_G", 12.0), fmi2Status::OK);
     unsafe {
         fmi2SetupExperiment(f.c, 0, 0.0, 1.0, 0, 0.0);
         fmi2EnterInitializationMode(f.c);
@@ -411,19 +382,19 @@ fn reset_restores_start_values_and_time() {
 
 #[test]
 fn initialization_mode_outputs_follow_parameters() {
-    let f = Fmu::new();
-    assert_eq!(f.set("x_P0", 2.0), fmi2Status::OK);
+    let f = new();
+    assert_eq!(f.try_set("x_P0", 2.0), fmi2Status::OK);
     unsafe { fmi2EnterInitializationMode(f.c) };
     assert_eq!(f.get("x_P"), 2.0);
-    assert_eq!(f.set("theta0", 0.0), fmi2Status::OK);
+    assert_eq!(f.try_set("theta0", 0.0), fmi2Status::OK);
     assert_eq!(f.get("x_M"), 1.5);
 }
 
 #[test]
 fn fmu_state_save_restore_and_serialize_are_bit_exact() {
-    let f = Fmu::initialized();
-    f.set("tau_R", 3.0);
-    f.set("tau_L", 1.0);
+    let f = initialized();
+    f.try_set("tau_R", 3.0);
+    f.try_set("tau_L", 1.0);
     for k in 0..2500 {
         assert_eq!(f.step(k as f64 * 1e-3, 1e-3), fmi2Status::OK);
     }
@@ -451,7 +422,7 @@ fn fmu_state_save_restore_and_serialize_are_bit_exact() {
         (from..from + 500)
             .map(|k| {
                 assert_eq!(f.step(k as f64 * 1e-3, 1e-3), fmi2Status::OK);
-                f.outputs()
+                outputs(&f)
             })
             .collect()
     };
@@ -461,7 +432,7 @@ fn fmu_state_save_restore_and_serialize_are_bit_exact() {
     assert_eq!(first, again, "set state replays bit-exactly");
 
     // The serialized copy, restored into a fresh instance, too.
-    let g = Fmu::new();
+    let g = new();
     let mut restored: fmi2FMUstate = null_mut();
     unsafe {
         assert_eq!(
@@ -475,7 +446,7 @@ fn fmu_state_save_restore_and_serialize_are_bit_exact() {
     let third: Vec<Vec<f64>> = (2500..3000)
         .map(|k| {
             assert_eq!(g.step(k as f64 * 1e-3, 1e-3), fmi2Status::OK);
-            g.outputs()
+            outputs(&g)
         })
         .collect();
     assert_eq!(first, third, "deserialized state replays bit-exactly");
@@ -488,7 +459,7 @@ fn fmu_state_save_restore_and_serialize_are_bit_exact() {
 
 #[test]
 fn garbage_and_damaged_serialized_states_are_refused() {
-    let f = Fmu::initialized();
+    let f = initialized();
     let mut state: fmi2FMUstate = null_mut();
     let mut bytes;
     unsafe {
@@ -539,7 +510,7 @@ fn garbage_and_damaged_serialized_states_are_refused() {
 
 #[test]
 fn debug_logging_categories_are_honoured() {
-    let f = Fmu::new();
+    let f = new();
     unsafe {
         assert_eq!(
             fmi2SetDebugLogging(f.c, 1, 1, [c"logNothing".as_ptr()].as_ptr()),
@@ -568,7 +539,7 @@ fn debug_logging_categories_are_honoured() {
 
 #[test]
 fn unsupported_functions_return_error_with_reason() {
-    let f = Fmu::initialized();
+    let f = initialized();
     let mut v = 0.0;
     let mut st = fmi2Status::OK;
     unsafe {
@@ -605,12 +576,12 @@ fn unsupported_functions_return_error_with_reason() {
 #[test]
 fn instances_on_many_threads_are_independent_and_deterministic() {
     let run = |tau: f64| -> Vec<f64> {
-        let f = Fmu::initialized();
-        f.set("tau_R", tau);
+        let f = initialized();
+        f.try_set("tau_R", tau);
         for k in 0..2000 {
             assert_eq!(f.step(k as f64 * 1e-3, 1e-3), fmi2Status::OK);
         }
-        f.outputs()
+        outputs(&f)
     };
     let serial: Vec<Vec<f64>> = (0..8).map(|i| run(i as f64 * 0.25)).collect();
     let threads: Vec<_> = (0..8)

@@ -14,10 +14,16 @@ pub struct FmuCrate {
 }
 
 /// Every FMU this workspace ships.
-pub const FMUS: &[FmuCrate] = &[FmuCrate {
-    package: "fmu-plant",
-    identifier: "wmr_plant",
-}];
+pub const FMUS: &[FmuCrate] = &[
+    FmuCrate {
+        package: "fmu-plant",
+        identifier: "wmr_plant",
+    },
+    FmuCrate {
+        package: "fmu-controller",
+        identifier: "wmr_controller",
+    },
+];
 
 /// A packaged FMU.
 pub struct Packaged {

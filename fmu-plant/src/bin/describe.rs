@@ -3,15 +3,5 @@
 //! `cargo xtask fmu`).
 
 fn main() {
-    let Some(dir) = std::env::args_os().nth(1) else {
-        eprintln!("usage: wmr_plant-describe OUTPUT_DIR");
-        std::process::exit(2);
-    };
-    if let Err(e) = fmi2_export::write_description::<wmr_plant::PlantFmu>(dir.as_ref()) {
-        eprintln!(
-            "wmr_plant-describe: cannot write to {}: {e}",
-            dir.to_string_lossy()
-        );
-        std::process::exit(1);
-    }
+    fmu_common::describe_main::<wmr_plant::PlantFmu>();
 }

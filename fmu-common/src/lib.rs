@@ -1,0 +1,102 @@
+//! What the plant and the controller FMU declare alike: the robot
+//! parameters of MODEL.md §1 (the plant simulates them, the controller builds
+//! its model M̂ from its own copy), the model info, and the entry point of
+//! the `describe` binaries.
+
+use fmi2_export::{FmuModel, ModelInfo, Settable, Var};
+use wmr_model::params::RobotParams;
+
+/// A model that carries a copy of the robot parameters.
+pub trait HasRobot {
+    fn robot(&self) -> &RobotParams;
+    fn robot_mut(&mut self) -> &mut RobotParams;
+}
+
+/// The nine robot parameters (MODEL.md §1) with value references
+/// `first_vr ..= first_vr + 8`; `whose` ends each description ("of the
+/// robot", "in the controller's model").
+pub fn robot_parameters<M: HasRobot>(first_vr: u32, whose: &'static str) -> Vec<Var<M>> {
+    let d = RobotParams::default();
+    let describe = |text: &'static str| -> &'static str {
+        Box::leak(format!("{text}{whose}").into_boxed_str())
+    };
+    vec![
+        Var::real("m_G", first_vr, |m: &M| m.robot().m_g)
+            .parameter(|m, v| m.robot_mut().m_g = v, d.m_g)
+            .unit("kg")
+            .min(0.0)
+            .describe(describe("Platform mass")),
+        Var::real("I_G", first_vr + 1, |m: &M| m.robot().i_g)
+            .parameter(|m, v| m.robot_mut().i_g = v, d.i_g)
+            .unit("kg.m2")
+            .min(0.0)
+            .describe(describe(
+                "Platform inertia about the vertical axis through G",
+            )),
+        Var::real("a", first_vr + 2, |m: &M| m.robot().a)
+            .parameter(|m, v| m.robot_mut().a = v, d.a)
+            .unit("m")
+            .describe(describe("Distance from M to the centre of mass G")),
+        Var::real("C", first_vr + 3, |m: &M| m.robot().c)
+            .parameter(|m, v| m.robot_mut().c = v, d.c)
+            .unit("m")
+            .describe(describe("Distance from M to the tracked point P")),
+        Var::real("m_W", first_vr + 4, |m: &M| m.robot().m_w)
+            .parameter(|m, v| m.robot_mut().m_w = v, d.m_w)
+            .unit("kg")
+            .min(0.0)
+            .describe(describe("Mass of each driving wheel")),
+        Var::real("I_W", first_vr + 5, |m: &M| m.robot().i_w)
+            .parameter(|m, v| m.robot_mut().i_w = v, d.i_w)
+            .unit("kg.m2")
+            .min(0.0)
+            .describe(describe("Wheel inertia about its axle")),
+        Var::real("I_D", first_vr + 6, |m: &M| m.robot().i_d)
+            .parameter(|m, v| m.robot_mut().i_d = v, d.i_d)
+            .unit("kg.m2")
+            .min(0.0)
+            .describe(describe("Wheel inertia about a diameter")),
+        Var::real("b", first_vr + 7, |m: &M| m.robot().b)
+            .parameter(|m, v| m.robot_mut().b = v, d.b)
+            .unit("m")
+            .min(0.0)
+            .describe(describe("Half the distance between the driving wheels")),
+        Var::real("r", first_vr + 8, |m: &M| m.robot().r)
+            .parameter(|m, v| m.robot_mut().r = v, d.r)
+            .unit("m")
+            .min(0.0)
+            .describe(describe("Wheel radius")),
+    ]
+}
+
+/// Model info with the project's shared facts (MODEL.md §11 default
+/// experiment: 40 s at 1 ms).
+pub fn model_info(identifier: &'static str, description: &'static str) -> ModelInfo {
+    ModelInfo {
+        model_name: identifier,
+        model_identifier: identifier,
+        description,
+        author: "wmr-fmu developers",
+        version: env!("CARGO_PKG_VERSION"),
+        start_time: 0.0,
+        stop_time: 40.0,
+        step_size: 0.001,
+    }
+}
+
+/// `main` of an FMU's `describe` binary: writes `modelDescription.xml` and
+/// `documentation/index.html` into the folder given as the only argument.
+pub fn describe_main<M: FmuModel>() {
+    let id = M::table().info.model_identifier;
+    let Some(dir) = std::env::args_os().nth(1) else {
+        eprintln!("usage: {id}-describe OUTPUT_DIR");
+        std::process::exit(2);
+    };
+    if let Err(e) = fmi2_export::write_description::<M>(dir.as_ref()) {
+        eprintln!(
+            "{id}-describe: cannot write to {}: {e}",
+            dir.to_string_lossy()
+        );
+        std::process::exit(1);
+    }
+}

@@ -1,0 +1,236 @@
+//! `wmr_controller`: the tracking controller of MODEL.md §5–9 behind the
+//! shared FMI 2.0 Co-Simulation boundary. Law 0 is the NN adaptive law whose
+//! weights are continuous states integrated inside `fmi2DoStep`; law 1 the
+//! feedback-linearization baseline. The math lives in `wmr-model`.
+
+mod variables;
+
+use fmi2_export::{Context, FmuModel, ModelError, ModelTable};
+use serde::{Deserialize, Serialize};
+use wmr_model::controller::{
+    Circle, Controller, ControllerConfig, Evaluation, Gains, Law, Line, Measurement, Target,
+    Trajectory, Weights,
+};
+use wmr_model::params::RobotParams;
+
+/// The controller FMU's complete state.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct ControllerFmu {
+    /// 0 = NN adaptive, 1 = feedback linearization.
+    law: i32,
+    /// 0 = line, 1 = circle, 2 = external.
+    trajectory: i32,
+    gains: Gains,
+    robot: RobotParams,
+    line: Line,
+    circle: Circle,
+    m_hat_scale: f64,
+    zeta1_min: f64,
+    tau_max: f64,
+    n_hidden: i32,
+    w_init_min: f64,
+    w_init_max: f64,
+    seed: i32,
+    /// Largest RK4 substep of the weight integration [s].
+    ctrl_substep: f64,
+    measurement: Measurement,
+    /// The `*_D_in` inputs (used in external-trajectory mode).
+    external: Target,
+    /// Built when initialization ends.
+    controller: Option<Controller>,
+    weights: Option<Weights>,
+    out: Out,
+    /// The ζ1-guard warning is logged once per instance.
+    warned_clamp: bool,
+}
+
+/// Outputs computed from the inputs just set and the current weights.
+#[derive(Debug, Clone, Copy, Default, Serialize, Deserialize)]
+struct Out {
+    tau: [f64; 2],
+    target: [f64; 2],
+    e: [f64; 2],
+    phi: [f64; 2],
+    pos_error: f64,
+    w_norm: f64,
+    v_norm: f64,
+    w: [f64; 4],
+    v: [f64; 4],
+    h_clamped: bool,
+}
+
+impl fmu_common::HasRobot for ControllerFmu {
+    fn robot(&self) -> &RobotParams {
+        &self.robot
+    }
+    fn robot_mut(&mut self) -> &mut RobotParams {
+        &mut self.robot
+    }
+}
+
+impl ControllerFmu {
+    fn config(&self) -> Result<ControllerConfig, ModelError> {
+        let law = match self.law {
+            0 => Law::NeuralNetwork,
+            1 => Law::FeedbackLinearization,
+            other => return Err(format!("law = {other}; 0 (NN) or 1 (FL)").into()),
+        };
+        let trajectory = match self.trajectory {
+            0 => Trajectory::Line(self.line),
+            1 => Trajectory::Circle(self.circle),
+            2 => Trajectory::External,
+            other => return Err(format!("trajectory = {other}; 0, 1 or 2").into()),
+        };
+        Ok(ControllerConfig {
+            law,
+            trajectory,
+            gains: self.gains,
+            robot: self.robot,
+            m_hat_scale: self.m_hat_scale,
+            zeta1_min: self.zeta1_min,
+            tau_max: self.tau_max,
+        })
+    }
+
+    fn initial_weights(&self) -> Result<Weights, ModelError> {
+        if self.w_init_min > self.w_init_max {
+            return Err(format!(
+                "w_init_min = {} exceeds w_init_max = {}",
+                self.w_init_min, self.w_init_max
+            )
+            .into());
+        }
+        let n = usize::try_from(self.n_hidden).map_err(|_| "n_hidden must be >= 1")?;
+        Ok(Weights::init(
+            n,
+            self.w_init_min,
+            self.w_init_max,
+            self.seed as u64,
+        ))
+    }
+}
+
+impl Out {
+    fn of(ev: &Evaluation, weights: &Weights) -> Out {
+        let (w, v) = (&weights.w, &weights.v);
+        Out {
+            tau: [ev.tau[0], ev.tau[1]],
+            target: [ev.target.p[0], ev.target.p[1]],
+            e: [ev.ec.e[0], ev.ec.e[1]],
+            phi: [ev.ec.phi[0], ev.ec.phi[1]],
+            pos_error: ev.pos_error,
+            w_norm: w.norm(),
+            v_norm: v.norm(),
+            w: [w[(0, 0)], w[(1, 0)], w[(0, 1)], w[(1, 1)]],
+            v: [v[(0, 0)], v[(1, 0)], v[(3, 0)], v[(4, 0)]],
+            h_clamped: ev.ec.clamped,
+        }
+    }
+}
+
+impl FmuModel for ControllerFmu {
+    fn table() -> &'static ModelTable<Self> {
+        &variables::TABLE
+    }
+
+    fn blank() -> Self {
+        ControllerFmu {
+            law: 0,
+            trajectory: 0,
+            gains: Gains::default(),
+            robot: RobotParams::default(),
+            line: Line::default(),
+            circle: Circle::default(),
+            m_hat_scale: 0.7,
+            zeta1_min: 0.05,
+            tau_max: 0.0,
+            n_hidden: 10,
+            w_init_min: 0.0,
+            w_init_max: 1.0,
+            seed: 1,
+            ctrl_substep: 1e-4,
+            measurement: Measurement::default(),
+            external: Target::default(),
+            controller: None,
+            weights: None,
+            out: Out::default(),
+            warned_clamp: false,
+        }
+    }
+
+    fn exit_initialization(&mut self, ctx: &Context, _start: f64) -> Result<(), ModelError> {
+        self.robot.check()?;
+        let controller = Controller::new(self.config()?);
+        let weights = self.initial_weights()?;
+        ctx.debug(&format!(
+            "initial weights: |W| = {}, |V| = {}",
+            weights.w.norm(),
+            weights.v.norm()
+        ));
+        self.controller = Some(controller);
+        self.weights = Some(weights);
+        Ok(())
+    }
+
+    fn update_outputs(&mut self, ctx: &Context, time: f64) {
+        let (out, zeta1) = match (&self.controller, &self.weights) {
+            (Some(c), Some(w)) => {
+                let ev = c.evaluate(time, &self.measurement, &self.external, w);
+                (Out::of(&ev, w), ev.ec.zeta[0])
+            }
+            _ => {
+                // Initialization mode: outputs follow the parameters set so far.
+                let (Ok(cfg), Ok(w)) = (self.config(), self.initial_weights()) else {
+                    return;
+                };
+                let ev = Controller::new(cfg).evaluate(time, &self.measurement, &self.external, &w);
+                (Out::of(&ev, &w), ev.ec.zeta[0])
+            }
+        };
+        if out.h_clamped && !self.warned_clamp {
+            self.warned_clamp = true;
+            ctx.warning(&format!(
+                "t = {time}: zeta1 = {zeta1} is within zeta1_min = {} of the singularity of h \
+                 (MODEL.md §6); h uses the clamped value (reported once; see output h_clamped)",
+                self.zeta1_min
+            ));
+        }
+        self.out = out;
+    }
+
+    fn do_step(&mut self, _ctx: &Context, t: f64, h: f64) -> Result<(), ModelError> {
+        let (Some(c), Some(w)) = (&self.controller, &self.weights) else {
+            return Err("controller used before initialization".into());
+        };
+        let next = c.advance(
+            t,
+            h,
+            &self.measurement,
+            &self.external,
+            w,
+            self.ctrl_substep,
+        );
+        if !next.is_finite() {
+            return Err(ModelError(format!(
+                "the NN weights became non-finite between t = {t} and {}; the last finite \
+                 weights are kept (inputs: {:?})",
+                t + h,
+                self.measurement
+            )));
+        }
+        self.weights = Some(next);
+        Ok(())
+    }
+
+    fn check_restored(&self) -> Result<(), ModelError> {
+        match &self.weights {
+            Some(w) if !w.shapes_match() || w.n_hidden() != self.n_hidden as usize => {
+                Err("weight matrices do not match n_hidden".into())
+            }
+            Some(w) if !w.is_finite() => Err("weights are not finite".into()),
+            _ => Ok(()),
+        }
+    }
+}
+
+fmi2_export::export_fmu!(ControllerFmu);

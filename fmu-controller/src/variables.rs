@@ -1,0 +1,276 @@
+//! The controller's variables (MODEL.md §10): the one declaration from
+//! which the model description, the get/set dispatch and the documentation
+//! come. Value references: inputs 0–99, outputs 100–199, parameters 200–299.
+
+use std::sync::LazyLock;
+
+use fmi2_export::{ModelTable, Settable, Var};
+
+use crate::ControllerFmu;
+
+type V = Var<ControllerFmu>;
+
+/// Every input: the torques depend on all of them (the `*_D_in` ones in
+/// external-trajectory mode).
+const ALL_INPUTS: &[&str] = &[
+    "x_M", "y_M", "theta", "dx_M", "dy_M", "dtheta", "dphi_R", "dphi_L", "x_D_in", "y_D_in",
+    "dx_D_in", "dy_D_in", "ddx_D_in", "ddy_D_in",
+];
+/// What ζ and e depend on: the pose and the desired position.
+const POSITION: &[&str] = &["x_M", "y_M", "theta", "x_D_in", "y_D_in"];
+/// What φ = ζ̇ + Λ e depends on: pose, pose rates, desired position and velocity.
+const PHI: &[&str] = &[
+    "x_M", "y_M", "theta", "dx_M", "dy_M", "dtheta", "x_D_in", "y_D_in", "dx_D_in", "dy_D_in",
+];
+
+fn measurement(name: &'static str, vr: u32, unit: &'static str, what: &'static str) -> V {
+    type Get = fn(&ControllerFmu) -> f64;
+    type Set = fn(&mut ControllerFmu, f64);
+    let (get, set): (Get, Set) = match name {
+        "x_M" => (|m| m.measurement.x_m, |m, v| m.measurement.x_m = v),
+        "y_M" => (|m| m.measurement.y_m, |m, v| m.measurement.y_m = v),
+        "theta" => (|m| m.measurement.theta, |m, v| m.measurement.theta = v),
+        "dx_M" => (|m| m.measurement.dx_m, |m, v| m.measurement.dx_m = v),
+        "dy_M" => (|m| m.measurement.dy_m, |m, v| m.measurement.dy_m = v),
+        "dtheta" => (|m| m.measurement.dtheta, |m, v| m.measurement.dtheta = v),
+        "dphi_R" => (|m| m.measurement.dphi_r, |m, v| m.measurement.dphi_r = v),
+        "dphi_L" => (|m| m.measurement.dphi_l, |m, v| m.measurement.dphi_l = v),
+        _ => unreachable!("not a measurement: {name}"),
+    };
+    V::real(name, vr, get)
+        .input(set, 0.0)
+        .unit(unit)
+        .describe(what)
+}
+
+pub static TABLE: LazyLock<ModelTable<ControllerFmu>> = LazyLock::new(|| {
+    ModelTable::new(
+        fmu_common::model_info(
+            "wmr_controller",
+            "Three-layer NN adaptive tracking controller with e-modified weight tuning, and \
+             the feedback-linearization baseline, for a slipping two-wheeled robot (MODEL.md §5-9)",
+        ),
+        [
+            vec![
+                // Measurement inputs (MODEL.md §6, §10).
+                measurement("x_M", 0, "m", "Measured x of the axle midpoint M"),
+                measurement("y_M", 1, "m", "Measured y of the axle midpoint M"),
+                measurement("theta", 2, "rad", "Measured heading"),
+                measurement("dx_M", 3, "m/s", "Measured velocity of M along x"),
+                measurement("dy_M", 4, "m/s", "Measured velocity of M along y"),
+                measurement("dtheta", 5, "rad/s", "Measured yaw rate"),
+                measurement("dphi_R", 6, "rad/s", "Measured right wheel speed (encoder)"),
+                measurement("dphi_L", 7, "rad/s", "Measured left wheel speed (encoder)"),
+                // External trajectory (MODEL.md §5, trajectory = 2).
+                V::real("x_D_in", 8, |m| m.external.p[0])
+                    .input(|m, v| m.external.p[0] = v, 0.0)
+                    .unit("m")
+                    .describe("Desired x of P (used when trajectory = 2)"),
+                V::real("y_D_in", 9, |m| m.external.p[1])
+                    .input(|m, v| m.external.p[1] = v, 0.0)
+                    .unit("m")
+                    .describe("Desired y of P (used when trajectory = 2)"),
+                V::real("dx_D_in", 10, |m| m.external.dp[0])
+                    .input(|m, v| m.external.dp[0] = v, 0.0)
+                    .unit("m/s")
+                    .describe("Desired velocity of P along x (trajectory = 2)"),
+                V::real("dy_D_in", 11, |m| m.external.dp[1])
+                    .input(|m, v| m.external.dp[1] = v, 0.0)
+                    .unit("m/s")
+                    .describe("Desired velocity of P along y (trajectory = 2)"),
+                V::real("ddx_D_in", 12, |m| m.external.ddp[0])
+                    .input(|m, v| m.external.ddp[0] = v, 0.0)
+                    .unit("m/s2")
+                    .describe("Desired acceleration of P along x (trajectory = 2)"),
+                V::real("ddy_D_in", 13, |m| m.external.ddp[1])
+                    .input(|m, v| m.external.ddp[1] = v, 0.0)
+                    .unit("m/s2")
+                    .describe("Desired acceleration of P along y (trajectory = 2)"),
+                // Outputs (MODEL.md §10).
+                V::real("tau_R", 100, |m| m.out.tau[0])
+                    .output(ALL_INPUTS)
+                    .unit("N.m")
+                    .describe("Torque command for the right wheel (after the tau_max clip)"),
+                V::real("tau_L", 101, |m| m.out.tau[1])
+                    .output(ALL_INPUTS)
+                    .unit("N.m")
+                    .describe("Torque command for the left wheel (after the tau_max clip)"),
+                V::real("x_D", 102, |m| m.out.target[0])
+                    .output(&["x_D_in"])
+                    .unit("m")
+                    .describe("Desired x of P now"),
+                V::real("y_D", 103, |m| m.out.target[1])
+                    .output(&["y_D_in"])
+                    .unit("m")
+                    .describe("Desired y of P now"),
+                V::real("e_1", 104, |m| m.out.e[0])
+                    .output(POSITION)
+                    .unit("m")
+                    .describe("Tracking error e = zeta - [C, 0], body x component (MODEL.md §6)"),
+                V::real("e_2", 105, |m| m.out.e[1])
+                    .output(POSITION)
+                    .unit("m")
+                    .describe("Tracking error e, body y component"),
+                V::real("phi_1", 106, |m| m.out.phi[0])
+                    .output(PHI)
+                    .unit("m/s")
+                    .describe("Filtered error phi = de/dt + Lambda e, first component"),
+                V::real("phi_2", 107, |m| m.out.phi[1])
+                    .output(PHI)
+                    .unit("m/s")
+                    .describe("Filtered error phi, second component"),
+                V::real("pos_error", 108, |m| m.out.pos_error)
+                    .output(POSITION)
+                    .unit("m")
+                    .describe("Distance between P (from the measured pose) and the desired point D"),
+                V::real("W_norm", 109, |m| m.out.w_norm)
+                    .output(&[])
+                    .describe("Frobenius norm of the output-layer weights W"),
+                V::real("V_norm", 110, |m| m.out.v_norm)
+                    .output(&[])
+                    .describe("Frobenius norm of the hidden-layer weights V"),
+                V::real("W_1_1", 111, |m| m.out.w[0])
+                    .output(&[])
+                    .describe("Output-layer weight W[1,1] (bias row, first output)"),
+                V::real("W_2_1", 112, |m| m.out.w[1])
+                    .output(&[])
+                    .describe("Output-layer weight W[2,1] (first hidden unit, first output)"),
+                V::real("W_1_2", 113, |m| m.out.w[2])
+                    .output(&[])
+                    .describe("Output-layer weight W[1,2] (bias row, second output)"),
+                V::real("W_2_2", 114, |m| m.out.w[3])
+                    .output(&[])
+                    .describe("Output-layer weight W[2,2] (first hidden unit, second output)"),
+                V::real("V_1_1", 115, |m| m.out.v[0])
+                    .output(&[])
+                    .describe("Hidden-layer weight V[1,1] (bias input, first hidden unit)"),
+                V::real("V_2_1", 116, |m| m.out.v[1])
+                    .output(&[])
+                    .describe("Hidden-layer weight V[2,1] (dphi_R input, first hidden unit)"),
+                V::real("V_4_1", 117, |m| m.out.v[2])
+                    .output(&[])
+                    .describe("Hidden-layer weight V[4,1] (kappa_1 input, first hidden unit)"),
+                V::real("V_5_1", 118, |m| m.out.v[3])
+                    .output(&[])
+                    .describe("Hidden-layer weight V[5,1] (kappa_2 input, first hidden unit)"),
+                V::boolean("h_clamped", 119, |m| m.out.h_clamped)
+                    .output(POSITION)
+                    .describe("True while the zeta1 guard of h is active (MODEL.md §6)"),
+                // Law and trajectory (MODEL.md §5, §7, §8).
+                V::integer("law", 210, |m| m.law)
+                    .parameter(|m, v| m.law = v, 0)
+                    .min(0.0)
+                    .max(1.0)
+                    .describe("Control law: 0 = NN adaptive (MODEL.md §7), 1 = feedback linearization (§8)"),
+                V::integer("trajectory", 211, |m| m.trajectory)
+                    .parameter(|m, v| m.trajectory = v, 0)
+                    .min(0.0)
+                    .max(2.0)
+                    .describe("Desired trajectory: 0 = line (Example 1), 1 = circle (Example 2), 2 = external inputs"),
+                V::real("K1", 212, |m| m.gains.k[0])
+                    .parameter(|m, v| m.gains.k[0] = v, 6.0)
+                    .unit("1/s")
+                    .min(0.0)
+                    .describe("Gain K = diag(K1, K2): decay rate of phi"),
+                V::real("K2", 213, |m| m.gains.k[1])
+                    .parameter(|m, v| m.gains.k[1] = v, 6.0)
+                    .unit("1/s")
+                    .min(0.0)
+                    .describe("Gain K, second component"),
+                V::real("Lambda1", 214, |m| m.gains.lambda[0])
+                    .parameter(|m, v| m.gains.lambda[0] = v, 2.0)
+                    .unit("1/s")
+                    .min(0.0)
+                    .describe("Gain Lambda = diag(Lambda1, Lambda2) of phi = de/dt + Lambda e"),
+                V::real("Lambda2", 215, |m| m.gains.lambda[1])
+                    .parameter(|m, v| m.gains.lambda[1] = v, 2.0)
+                    .unit("1/s")
+                    .min(0.0)
+                    .describe("Gain Lambda, second component"),
+                V::integer("n_hidden", 216, |m| m.n_hidden)
+                    .parameter(|m, v| m.n_hidden = v, 10)
+                    .min(1.0)
+                    .max(1000.0)
+                    .describe("Number of hidden sigmoid units N2 (sizes W and V; fixed before initialization ends)"),
+                V::real("H1", 217, |m| m.gains.h1)
+                    .parameter(|m, v| m.gains.h1 = v, 10.0)
+                    .min(0.0)
+                    .describe("Learning rate of the output-layer weights W"),
+                V::real("H2", 218, |m| m.gains.h2)
+                    .parameter(|m, v| m.gains.h2 = v, 10.0)
+                    .min(0.0)
+                    .describe("Learning rate of the hidden-layer weights V"),
+                V::real("alpha", 219, |m| m.gains.alpha)
+                    .parameter(|m, v| m.gains.alpha = v, 0.5)
+                    .min(0.0)
+                    .describe("e-modification gain of the weight tuning"),
+                V::real("M_hat_scale", 220, |m| m.m_hat_scale)
+                    .parameter(|m, v| m.m_hat_scale = v, 0.7)
+                    .min(0.0)
+                    .describe("The controller's inertia model: M_hat = M_hat_scale * M (and B_hat for law 1)"),
+                V::real("w_init_min", 221, |m| m.w_init_min)
+                    .parameter(|m, v| m.w_init_min = v, 0.0)
+                    .describe("Lower bound of the uniform initial weights"),
+                V::real("w_init_max", 222, |m| m.w_init_max)
+                    .parameter(|m, v| m.w_init_max = v, 1.0)
+                    .describe("Upper bound of the uniform initial weights (equal bounds: constant weights)"),
+                V::integer("seed", 223, |m| m.seed)
+                    .parameter(|m, v| m.seed = v, 1)
+                    .min(0.0)
+                    .describe("Seed of the ChaCha8 generator of the initial weights"),
+                V::real("zeta1_min", 224, |m| m.zeta1_min)
+                    .parameter(|m, v| m.zeta1_min = v, 0.05)
+                    .unit("m")
+                    .min(1e-9)
+                    .describe("Floor of |zeta1| inside h, against its singularity (MODEL.md §6)"),
+                V::real("tau_max", 225, |m| m.tau_max)
+                    .parameter(|m, v| m.tau_max = v, 0.0)
+                    .unit("N.m")
+                    .min(0.0)
+                    .describe("Torque limit applied after the law; 0 = no limit (MODEL.md §9)"),
+                V::real("ctrl_substep", 226, |m| m.ctrl_substep)
+                    .parameter(|m, v| m.ctrl_substep = v, 1e-4)
+                    .unit("s")
+                    .min(1e-9)
+                    .max(1.0)
+                    .describe("Largest RK4 substep of the weight integration inside a step (MODEL.md §7)"),
+                V::real("line_x0", 230, |m| m.line.x0)
+                    .parameter(|m, v| m.line.x0 = v, 3.0)
+                    .unit("m")
+                    .describe("Line trajectory: x_D = line_x0 + line_vx t"),
+                V::real("line_y0", 231, |m| m.line.y0)
+                    .parameter(|m, v| m.line.y0 = v, -2.0)
+                    .unit("m")
+                    .describe("Line trajectory: y_D = line_y0 + line_vy t"),
+                V::real("line_vx", 232, |m| m.line.vx)
+                    .parameter(|m, v| m.line.vx = v, 0.75)
+                    .unit("m/s")
+                    .describe("Line trajectory velocity along x"),
+                V::real("line_vy", 233, |m| m.line.vy)
+                    .parameter(|m, v| m.line.vy = v, 0.5)
+                    .unit("m/s")
+                    .describe("Line trajectory velocity along y"),
+                V::real("circle_cx", 240, |m| m.circle.cx)
+                    .parameter(|m, v| m.circle.cx = v, 5.0)
+                    .unit("m")
+                    .describe("Circle trajectory: x_D = circle_cx - circle_R cos(circle_w t)"),
+                V::real("circle_cy", 241, |m| m.circle.cy)
+                    .parameter(|m, v| m.circle.cy = v, 2.0)
+                    .unit("m")
+                    .describe("Circle trajectory: y_D = circle_cy + circle_R sin(circle_w t)"),
+                V::real("circle_R", 242, |m| m.circle.radius)
+                    .parameter(|m, v| m.circle.radius = v, 3.0)
+                    .unit("m")
+                    .describe("Circle trajectory radius"),
+                V::real("circle_w", 243, |m| m.circle.w)
+                    .parameter(|m, v| m.circle.w = v, 0.25)
+                    .unit("rad/s")
+                    .describe("Circle trajectory angular rate"),
+            ],
+            fmu_common::robot_parameters(200, ", in the controller's own model of the robot"),
+        ]
+        .into_iter()
+        .flatten()
+        .collect(),
+    )
+});

@@ -1,0 +1,215 @@
+//! The controller's exported C functions called in-process: feedthrough,
+//! n_hidden before initialization, the weights in the FMU state, the h
+//! guard, non-finite inputs and weights.
+
+use fmi2_export::ffi::*;
+use fmi2_export::testing::Slave;
+use wmr_controller::*;
+use wmr_model::controller::{Controller, ControllerConfig, Law, Measurement, Target, Weights};
+
+type Fmu = Slave<ControllerFmu>;
+
+fn new() -> Fmu {
+    Slave::new(fmi2_export::fmi2_api!(), "controller")
+}
+
+/// A fixed measurement, the one the unit tests and the Python test use.
+const MEAS: [(&str, f64); 8] = [
+    ("x_M", 0.2),
+    ("y_M", 0.1),
+    ("theta", 0.3),
+    ("dx_M", 0.4),
+    ("dy_M", -0.1),
+    ("dtheta", 0.2),
+    ("dphi_R", 3.0),
+    ("dphi_L", 2.0),
+];
+
+fn measurement() -> Measurement {
+    let v = |i: usize| MEAS[i].1;
+    Measurement {
+        x_m: v(0),
+        y_m: v(1),
+        theta: v(2),
+        dx_m: v(3),
+        dy_m: v(4),
+        dtheta: v(5),
+        dphi_r: v(6),
+        dphi_l: v(7),
+    }
+}
+
+fn set_measurement(f: &Fmu) {
+    for (n, v) in MEAS {
+        f.set(n, v);
+    }
+}
+
+#[test]
+fn torques_are_direct_feedthrough_of_the_inputs_just_set() {
+    for law in [0, 1] {
+        let f = new();
+        f.set_int("law", law);
+        f.set("w_init_min", 0.5);
+        f.set("w_init_max", 0.5);
+        f.initialize();
+        set_measurement(&f);
+        let cfg = ControllerConfig {
+            law: if law == 0 {
+                Law::NeuralNetwork
+            } else {
+                Law::FeedbackLinearization
+            },
+            ..Default::default()
+        };
+        let w = Weights::init(10, 0.5, 0.5, 0);
+        let expected = Controller::new(cfg).evaluate(0.0, &measurement(), &Target::default(), &w);
+        assert_eq!(f.get("tau_R"), expected.tau[0]);
+        assert_eq!(f.get("tau_L"), expected.tau[1]);
+        assert_eq!(f.get("pos_error"), expected.pos_error);
+        // Change one input: the torques follow at once, without a step.
+        f.set("theta", 0.5);
+        assert_ne!(f.get("tau_R"), expected.tau[0]);
+    }
+}
+
+#[test]
+fn n_hidden_is_set_before_initialization_and_fixed_after() {
+    let f = new();
+    f.set_int("n_hidden", 3);
+    f.set_int("seed", 42);
+    f.initialize();
+    assert_eq!(f.try_set_int("n_hidden", 5), fmi2Status::Error);
+    assert!(f
+        .log
+        .contains("n_hidden (vr 216, Fixed Parameter) cannot be set in state stepComplete"));
+    let w = Weights::init(3, 0.0, 1.0, 42);
+    assert_eq!(f.get("W_norm"), w.w.norm());
+    assert_eq!(f.get("V_norm"), w.v.norm());
+    assert_eq!(f.get("V_5_1"), w.v[(4, 0)]);
+    assert_eq!(f.try_set_int("n_hidden", 0), fmi2Status::Error, "min is 1");
+}
+
+#[test]
+fn weights_learn_and_the_fmu_state_restores_them_exactly() {
+    let f = new();
+    f.initialize();
+    set_measurement(&f);
+    let w0 = f.get("W_norm");
+    for k in 0..200 {
+        assert_eq!(
+            f.step(k as f64 * 1e-3, 1e-3),
+            fmi2Status::OK,
+            "{}",
+            f.log.dump()
+        );
+    }
+    assert_ne!(f.get("W_norm"), w0, "the NN law tunes its weights");
+    let (state, bytes) = f.save();
+    let record = |f: &Fmu| -> Vec<f64> {
+        (200..400)
+            .flat_map(|k| {
+                assert_eq!(f.step(k as f64 * 1e-3, 1e-3), fmi2Status::OK);
+                ["tau_R", "tau_L", "W_norm", "V_norm", "W_2_1", "V_4_1"].map(|n| f.get(n))
+            })
+            .collect()
+    };
+    let first = record(&f);
+    f.restore(state);
+    assert_eq!(
+        record(&f),
+        first,
+        "FMU state replays the learning bit-exactly"
+    );
+    let g = new();
+    let (st, restored) = g.deserialize(&bytes);
+    assert_eq!(st, fmi2Status::OK, "{}", g.log.dump());
+    g.restore(restored);
+    assert_eq!(
+        record(&g),
+        first,
+        "serialized state too, in another instance"
+    );
+    f.free_state(state);
+    g.free_state(restored);
+    // A damaged (truncated) state is refused.
+    let (st, _) = g.deserialize(&bytes[..bytes.len() - 1]);
+    assert_eq!(st, fmi2Status::Error);
+}
+
+#[test]
+fn the_h_singularity_is_guarded_warned_once_and_reported() {
+    let f = new();
+    f.set_int("trajectory", 2);
+    f.initialize();
+    // P's target straight ahead at exactly C: ζ = (C, 0)... then at ζ1 = 0.
+    f.set("x_D_in", 0.0);
+    f.set("y_D_in", 1.0);
+    let tau = f.get("tau_R");
+    assert!(tau.is_finite());
+    assert!(f.get_bool("h_clamped"));
+    for k in 0..5 {
+        assert_eq!(f.step(k as f64 * 1e-3, 1e-3), fmi2Status::OK);
+        assert!(f.get("tau_L").is_finite());
+    }
+    let warnings: Vec<_> = f
+        .log
+        .messages()
+        .into_iter()
+        .filter(|m| m.message.contains("zeta1"))
+        .collect();
+    assert_eq!(warnings.len(), 1, "{warnings:?}");
+    assert_eq!(warnings[0].status, fmi2Status::Warning);
+    f.set("x_D_in", 3.0);
+    assert!(!f.get_bool("h_clamped"));
+}
+
+#[test]
+fn non_finite_inputs_are_refused() {
+    let f = new();
+    f.initialize();
+    f.set("x_M", 1.0);
+    assert_eq!(f.try_set("x_M", f64::NAN), fmi2Status::Error);
+    assert!(f
+        .log
+        .contains("refused non-finite value NaN for variable x_M"));
+    assert_eq!(f.get("x_M"), 1.0);
+}
+
+#[test]
+fn non_finite_weights_fail_the_step_and_keep_the_last_good_ones() {
+    let f = new();
+    f.set("H1", 1e308);
+    f.set("H2", 1e308);
+    f.initialize();
+    set_measurement(&f);
+    let before = (f.get("W_norm"), f.get("V_norm"), f.get("tau_R"));
+    assert_eq!(f.step(0.0, 1e-3), fmi2Status::Error);
+    assert!(
+        f.log.contains("weights became non-finite"),
+        "{}",
+        f.log.dump()
+    );
+    assert_eq!((f.get("W_norm"), f.get("V_norm"), f.get("tau_R")), before);
+    assert_eq!(
+        f.step(0.0, 1e-3),
+        fmi2Status::Error,
+        "error state until reset"
+    );
+}
+
+#[test]
+fn inconsistent_weight_bounds_fail_initialization() {
+    let f = new();
+    f.set("w_init_min", 2.0);
+    f.set("w_init_max", 1.0);
+    unsafe {
+        (f.api.enter_initialization_mode)(f.c);
+        assert_eq!((f.api.exit_initialization_mode)(f.c), fmi2Status::Error);
+    }
+    assert!(
+        f.log.contains("w_init_min = 2 exceeds w_init_max = 1"),
+        "{}",
+        f.log.dump()
+    );
+}

@@ -1,0 +1,194 @@
+//! The tracking controller of MODEL.md §5–9: error coordinates, the NN
+//! adaptive law with its weight tuning, the feedback-linearization
+//! baseline, and the RK4 integration of the weights inside a step.
+
+pub mod errors;
+pub mod law;
+pub mod nn;
+pub mod trajectory;
+
+use nalgebra::{Matrix2, Vector2};
+use serde::{Deserialize, Serialize};
+
+use crate::integrate::substeps;
+use crate::params::RobotParams;
+pub use errors::{ErrorCoordinates, Measurement};
+pub use nn::Weights;
+pub use trajectory::{Circle, Line, Target, Trajectory};
+
+/// `law` (MODEL.md §7, §8).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Law {
+    /// 0: the three-layer NN adaptive law.
+    NeuralNetwork,
+    /// 1: feedback linearization on the nominal model.
+    FeedbackLinearization,
+}
+
+/// Gains (MODEL.md §7 defaults in brackets).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Gains {
+    /// K = diag(K1, K2) [6, 6] 1/s: decay rate of φ.
+    pub k: Vector2<f64>,
+    /// Λ = diag(Λ1, Λ2) [2, 2] 1/s: φ = ė + Λ e.
+    pub lambda: Vector2<f64>,
+    /// H1 [10]: learning rate of Ŵ.
+    pub h1: f64,
+    /// H2 [10]: learning rate of V̂.
+    pub h2: f64,
+    /// α [0.5]: e-modification damping.
+    pub alpha: f64,
+}
+
+impl Default for Gains {
+    fn default() -> Self {
+        Gains {
+            k: Vector2::new(6.0, 6.0),
+            lambda: Vector2::new(2.0, 2.0),
+            h1: 10.0,
+            h2: 10.0,
+            alpha: 0.5,
+        }
+    }
+}
+
+/// Everything fixed about a controller run.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct ControllerConfig {
+    pub law: Law,
+    pub trajectory: Trajectory,
+    pub gains: Gains,
+    /// The controller's own copy of the robot parameters.
+    pub robot: RobotParams,
+    /// M̂ = scale · M and B̂ = scale · B [0.7].
+    pub m_hat_scale: f64,
+    /// Floor of |ζ1| inside h [0.05 m] (MODEL.md §6).
+    pub zeta1_min: f64,
+    /// Torque limit [0 = none] (MODEL.md §9).
+    pub tau_max: f64,
+}
+
+impl Default for ControllerConfig {
+    fn default() -> Self {
+        ControllerConfig {
+            law: Law::NeuralNetwork,
+            trajectory: Trajectory::Line(Line::default()),
+            gains: Gains::default(),
+            robot: RobotParams::default(),
+            m_hat_scale: 0.7,
+            zeta1_min: 0.05,
+            tau_max: 0.0,
+        }
+    }
+}
+
+/// The controller's outputs at one instant.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Evaluation {
+    pub target: Target,
+    pub ec: ErrorCoordinates,
+    /// Torques after the optional clip.
+    pub tau: Vector2<f64>,
+    /// ‖P − D‖ with P from the measured pose.
+    pub pos_error: f64,
+}
+
+/// A configured controller with its model matrices computed once.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Controller {
+    pub config: ControllerConfig,
+    m_hat: Matrix2<f64>,
+    b_hat_coeff: f64,
+}
+
+impl Controller {
+    pub fn new(config: ControllerConfig) -> Controller {
+        let d = config.robot.dynamics();
+        Controller {
+            m_hat: d.mass * config.m_hat_scale,
+            b_hat_coeff: d.b_coeff * config.m_hat_scale,
+            config,
+        }
+    }
+
+    /// M̂.
+    pub fn m_hat(&self) -> &Matrix2<f64> {
+        &self.m_hat
+    }
+
+    fn coordinates(&self, t: f64, m: &Measurement, ext: &Target) -> (Target, ErrorCoordinates) {
+        let c = &self.config;
+        let target = c.trajectory.at(t, ext);
+        let ec = ErrorCoordinates::new(&c.robot, &c.gains.lambda, c.zeta1_min, m, &target);
+        (target, ec)
+    }
+
+    /// Torques and diagnostics at `t` for the measurement `m` (MODEL.md §6–9).
+    pub fn evaluate(&self, t: f64, m: &Measurement, ext: &Target, weights: &Weights) -> Evaluation {
+        let c = &self.config;
+        let (target, ec) = self.coordinates(t, m, ext);
+        let tau = match c.law {
+            Law::NeuralNetwork => {
+                let x = nn::xbar(&m.wheels(), &ec.kappa);
+                let f_hat = weights.forward(&x).f_hat;
+                law::nn_torque(&self.m_hat, &ec, &c.gains.k, &f_hat)
+            }
+            Law::FeedbackLinearization => {
+                law::fl_torque(&self.m_hat, self.b_hat_coeff, &ec, &c.gains.k, &m.wheels())
+            }
+        };
+        let pos_error = (m.point_p(&c.robot) - target.p).norm();
+        Evaluation {
+            target,
+            ec,
+            tau: law::clip(tau, c.tau_max),
+            pos_error,
+        }
+    }
+
+    /// d(Ŵ, V̂)/dt at `t` with the measurement held (MODEL.md §7).
+    pub fn weight_rate(&self, t: f64, m: &Measurement, ext: &Target, weights: &Weights) -> Weights {
+        let g = &self.config.gains;
+        let (_, ec) = self.coordinates(t, m, ext);
+        let x = nn::xbar(&m.wheels(), &ec.kappa);
+        let fwd = weights.forward(&x);
+        weights.derivative(&fwd, &x, &ec.phi, g.h1, g.h2, g.alpha)
+    }
+
+    /// The weights after a step from `t` over `h`: classical RK4 in equal
+    /// substeps of at most `max_substep`, measurement and external target
+    /// held, the internal trajectory evaluated at the stage times (MODEL.md
+    /// §7). The FL law learns nothing: its weights stay as they are.
+    pub fn advance(
+        &self,
+        t: f64,
+        h: f64,
+        m: &Measurement,
+        ext: &Target,
+        weights: &Weights,
+        max_substep: f64,
+    ) -> Weights {
+        if self.config.law != Law::NeuralNetwork {
+            return weights.clone();
+        }
+        let n = substeps(h, max_substep);
+        let dt = h / n as f64;
+        let mut w = weights.clone();
+        for k in 0..n {
+            let tk = t + h * (k as f64) / (n as f64);
+            let k1 = self.weight_rate(tk, m, ext, &w);
+            let k2 = self.weight_rate(tk + 0.5 * dt, m, ext, &w.plus_scaled(&k1, 0.5 * dt));
+            let k3 = self.weight_rate(tk + 0.5 * dt, m, ext, &w.plus_scaled(&k2, 0.5 * dt));
+            let k4 = self.weight_rate(tk + dt, m, ext, &w.plus_scaled(&k3, dt));
+            let sum = k1
+                .plus_scaled(&k2, 2.0)
+                .plus_scaled(&k3, 2.0)
+                .plus_scaled(&k4, 1.0);
+            w = w.plus_scaled(&sum, dt / 6.0);
+        }
+        w
+    }
+}
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,230 @@
+//! The three-layer neural network of MODEL.md §7 (paper eqs. 15, 23, 27, 28):
+//! input x̄ (5), hidden layer of N2 sigmoids plus bias, output f̂ (2), and the
+//! e-modified back-propagation tuning laws of Ŵ and V̂.
+
+use nalgebra::{DMatrix, DVector, SVector, Vector2};
+use rand_chacha::ChaCha8Rng;
+use rand_core::{RngCore, SeedableRng};
+use serde::{Deserialize, Serialize};
+
+/// x̄ = [1, φ̇_R, φ̇_L, κ1, κ2]ᵀ (MODEL.md §7).
+pub type Xbar = SVector<f64, 5>;
+
+/// Ŵ ((N2+1)×2) and V̂ (5×N2): the learning state, a continuous state of
+/// the controller (MODEL.md §7).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Weights {
+    pub w: DMatrix<f64>,
+    pub v: DMatrix<f64>,
+}
+
+/// The forward pass at one x̄.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Forward {
+    /// z = V̂ᵀ x̄ (N2).
+    pub z: DVector<f64>,
+    /// σ̂ = [1, sig(z1), …, sig(zN2)] (N2+1).
+    pub sigma: DVector<f64>,
+    /// The diagonal of σ̂′ below its zero first row: sig(zj)(1 − sig(zj)) (N2).
+    pub dsigma: DVector<f64>,
+    /// f̂ = Ŵᵀ σ̂.
+    pub f_hat: Vector2<f64>,
+}
+
+/// The logistic function sig(z) = 1/(1 + e^−z).
+pub fn sig(z: f64) -> f64 {
+    1.0 / (1.0 + (-z).exp())
+}
+
+/// x̄ from the wheel speeds and κ.
+pub fn xbar(wheels: &Vector2<f64>, kappa: &Vector2<f64>) -> Xbar {
+    Xbar::from([1.0, wheels[0], wheels[1], kappa[0], kappa[1]])
+}
+
+impl Weights {
+    /// Initial weights uniform in [lo, hi] from ChaCha8 seeded with `seed`
+    /// (`seed_from_u64`, rand_chacha 0.9: the same numbers on every platform).
+    /// Each draw is the top 53 bits of a `u64` scaled to [0, 1). Order: Ŵ
+    /// row by row, then V̂ row by row. With lo = hi every weight is lo.
+    pub fn init(n_hidden: usize, lo: f64, hi: f64, seed: u64) -> Weights {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let mut draw = || lo + (hi - lo) * ((rng.next_u64() >> 11) as f64 / (1u64 << 53) as f64);
+        let mut w = DMatrix::zeros(n_hidden + 1, 2);
+        for i in 0..n_hidden + 1 {
+            for j in 0..2 {
+                w[(i, j)] = draw();
+            }
+        }
+        let mut v = DMatrix::zeros(5, n_hidden);
+        for i in 0..5 {
+            for j in 0..n_hidden {
+                v[(i, j)] = draw();
+            }
+        }
+        Weights { w, v }
+    }
+
+    /// N2.
+    pub fn n_hidden(&self) -> usize {
+        self.v.ncols()
+    }
+
+    /// Whether the shapes belong together ((N2+1)×2 and 5×N2).
+    pub fn shapes_match(&self) -> bool {
+        self.w.ncols() == 2 && self.v.nrows() == 5 && self.w.nrows() == self.v.ncols() + 1
+    }
+
+    pub fn is_finite(&self) -> bool {
+        self.w.iter().chain(self.v.iter()).all(|x| x.is_finite())
+    }
+
+    /// The forward pass (MODEL.md §7).
+    pub fn forward(&self, x: &Xbar) -> Forward {
+        let z = self.v.tr_mul(x);
+        let n = z.len();
+        let mut sigma = DVector::zeros(n + 1);
+        let mut dsigma = DVector::zeros(n);
+        sigma[0] = 1.0;
+        for j in 0..n {
+            let s = sig(z[j]);
+            sigma[j + 1] = s;
+            dsigma[j] = s * (1.0 - s);
+        }
+        let f = self.w.tr_mul(&sigma);
+        Forward {
+            z,
+            sigma,
+            dsigma,
+            f_hat: Vector2::new(f[0], f[1]),
+        }
+    }
+
+    /// dŴ/dt = H1 (σ̂ φᵀ − σ̂′ V̂ᵀ x̄ φᵀ − α ‖φ‖ Ŵ) and
+    /// dV̂/dt = H2 (x̄ φᵀ Ŵᵀ σ̂′ − α ‖φ‖ V̂) (MODEL.md §7, paper eqs. 27, 28).
+    pub fn derivative(
+        &self,
+        fwd: &Forward,
+        x: &Xbar,
+        phi: &Vector2<f64>,
+        h1: f64,
+        h2: f64,
+        alpha: f64,
+    ) -> Weights {
+        let n = self.n_hidden();
+        let damp = alpha * phi.norm();
+        let mut w = DMatrix::zeros(n + 1, 2);
+        for i in 0..n + 1 {
+            // (σ̂′ V̂ᵀ x̄)_i = (σ̂′ z)_i: 0 for the bias row.
+            let sz = if i == 0 {
+                0.0
+            } else {
+                fwd.dsigma[i - 1] * fwd.z[i - 1]
+            };
+            for j in 0..2 {
+                w[(i, j)] = h1 * ((fwd.sigma[i] - sz) * phi[j] - damp * self.w[(i, j)]);
+            }
+        }
+        let mut v = DMatrix::zeros(5, n);
+        for j in 0..n {
+            // (φᵀ Ŵᵀ σ̂′)_j = (Ŵ φ)_{j+1} σ̂′_{j+1, j}
+            let g = (self.w[(j + 1, 0)] * phi[0] + self.w[(j + 1, 1)] * phi[1]) * fwd.dsigma[j];
+            for i in 0..5 {
+                v[(i, j)] = h2 * (x[i] * g - damp * self.v[(i, j)]);
+            }
+        }
+        Weights { w, v }
+    }
+
+    /// self + k · d.
+    pub fn plus_scaled(&self, d: &Weights, k: f64) -> Weights {
+        Weights {
+            w: &self.w + &d.w * k,
+            v: &self.v + &d.v * k,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn shapes_and_constant_initialization() {
+        let w = Weights::init(10, 0.5, 0.5, 7);
+        assert_eq!((w.w.nrows(), w.w.ncols()), (11, 2));
+        assert_eq!((w.v.nrows(), w.v.ncols()), (5, 10));
+        assert!(w.w.iter().chain(w.v.iter()).all(|&x| x == 0.5));
+        assert!(w.shapes_match());
+        let fwd = w.forward(&Xbar::from([1.0, 2.0, 3.0, 0.1, -0.2]));
+        let d = w.derivative(
+            &fwd,
+            &Xbar::zeros(),
+            &Vector2::new(1.0, 2.0),
+            10.0,
+            10.0,
+            0.5,
+        );
+        assert_eq!(
+            (d.w.nrows(), d.w.ncols(), d.v.nrows(), d.v.ncols()),
+            (11, 2, 5, 10)
+        );
+    }
+
+    #[test]
+    fn seeded_weights_are_reproducible_and_in_range() {
+        let a = Weights::init(10, 0.0, 1.0, 1);
+        assert_eq!(a, Weights::init(10, 0.0, 1.0, 1));
+        assert_ne!(a, Weights::init(10, 0.0, 1.0, 2));
+        assert!(a
+            .w
+            .iter()
+            .chain(a.v.iter())
+            .all(|&x| (0.0..1.0).contains(&x)));
+        // Pin the generator: the first draw of seed 1 never changes.
+        let first = a.w[(0, 0)];
+        let mut rng = ChaCha8Rng::seed_from_u64(1);
+        assert_eq!(first, (rng.next_u64() >> 11) as f64 / (1u64 << 53) as f64);
+    }
+
+    /// f̂ with constant weights c: every hidden unit is sig(c·Σx̄), so
+    /// f̂_k = c (1 + N2 sig(c Σ x̄)).
+    #[test]
+    fn f_hat_with_constant_weights_by_hand() {
+        let c = 0.3;
+        let w = Weights::init(4, c, c, 0);
+        let x = Xbar::from([1.0, 2.0, -1.0, 0.5, 0.25]);
+        let s = sig(c * x.sum());
+        let fwd = w.forward(&x);
+        let expected = c * (1.0 + 4.0 * s);
+        assert!((fwd.f_hat[0] - expected).abs() < 1e-14);
+        assert!((fwd.f_hat[1] - expected).abs() < 1e-14);
+        assert!((fwd.dsigma[2] - s * (1.0 - s)).abs() < 1e-15);
+    }
+
+    /// The tuning laws against a direct matrix evaluation of eqs. 27, 28.
+    #[test]
+    fn derivative_matches_the_matrix_formulas() {
+        let w = Weights::init(3, -0.5, 0.5, 11);
+        let x = Xbar::from([1.0, 0.4, -0.7, 1.5, -2.0]);
+        let phi = Vector2::new(0.3, -0.8);
+        let (h1, h2, alpha) = (10.0, 7.0, 0.5);
+        let fwd = w.forward(&x);
+        let d = w.derivative(&fwd, &x, &phi, h1, h2, alpha);
+        let n = 3;
+        let mut sp = DMatrix::zeros(n + 1, n);
+        for j in 0..n {
+            sp[(j + 1, j)] = fwd.dsigma[j];
+        }
+        let xd = DMatrix::from_column_slice(5, 1, x.as_slice());
+        let phid = DMatrix::from_column_slice(2, 1, phi.as_slice());
+        let sig = DMatrix::from_column_slice(n + 1, 1, fwd.sigma.as_slice());
+        let nphi = phi.norm();
+        let dw = (&sig * phid.transpose()
+            - &sp * w.v.transpose() * &xd * phid.transpose()
+            - &w.w * (alpha * nphi))
+            * h1;
+        let dv = (&xd * phid.transpose() * w.w.transpose() * &sp - &w.v * (alpha * nphi)) * h2;
+        assert!((dw - d.w).norm() < 1e-13);
+        assert!((dv - d.v).norm() < 1e-13);
+    }
+}

@@ -1,0 +1,122 @@
+//! Desired trajectories of the tracked point (MODEL.md §5, paper eqs. 39, 40).
+
+use nalgebra::Vector2;
+use serde::{Deserialize, Serialize};
+
+/// Desired position, velocity and acceleration of P at one instant.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct Target {
+    pub p: Vector2<f64>,
+    pub dp: Vector2<f64>,
+    pub ddp: Vector2<f64>,
+}
+
+/// `trajectory` = 0: the line of Example 1, `x_D = x0 + vx t`, `y_D = y0 + vy t`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Line {
+    pub x0: f64,
+    pub y0: f64,
+    pub vx: f64,
+    pub vy: f64,
+}
+
+impl Default for Line {
+    fn default() -> Self {
+        Line {
+            x0: 3.0,
+            y0: -2.0,
+            vx: 0.75,
+            vy: 0.5,
+        }
+    }
+}
+
+/// `trajectory` = 1: the circle of Example 2,
+/// `x_D = cx − R cos wt`, `y_D = cy + R sin wt`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Circle {
+    pub cx: f64,
+    pub cy: f64,
+    pub radius: f64,
+    pub w: f64,
+}
+
+impl Default for Circle {
+    fn default() -> Self {
+        Circle {
+            cx: 5.0,
+            cy: 2.0,
+            radius: 3.0,
+            w: 0.25,
+        }
+    }
+}
+
+/// Which trajectory the controller follows.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub enum Trajectory {
+    Line(Line),
+    Circle(Circle),
+    /// `trajectory` = 2: read from the `*_D_in` inputs.
+    External,
+}
+
+impl Line {
+    pub fn at(&self, t: f64) -> Target {
+        Target {
+            p: Vector2::new(self.x0 + self.vx * t, self.y0 + self.vy * t),
+            dp: Vector2::new(self.vx, self.vy),
+            ddp: Vector2::zeros(),
+        }
+    }
+}
+
+impl Circle {
+    pub fn at(&self, t: f64) -> Target {
+        let (s, c) = (self.w * t).sin_cos();
+        let (r, w) = (self.radius, self.w);
+        Target {
+            p: Vector2::new(self.cx - r * c, self.cy + r * s),
+            dp: Vector2::new(r * w * s, r * w * c),
+            ddp: Vector2::new(r * w * w * c, -r * w * w * s),
+        }
+    }
+}
+
+impl Trajectory {
+    /// The target at `t`; `external` is what the inputs say (used only in
+    /// external mode, where it is held over a communication step).
+    pub fn at(&self, t: f64, external: &Target) -> Target {
+        match self {
+            Trajectory::Line(l) => l.at(t),
+            Trajectory::Circle(c) => c.at(t),
+            Trajectory::External => *external,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Central differences of p and dp agree with dp and ddp.
+    #[test]
+    fn derivatives_are_consistent() {
+        let d = 1e-5;
+        let check = |f: &dyn Fn(f64) -> Target, t: f64| {
+            let (a, b, m) = (f(t - d), f(t + d), f(t));
+            assert!(((b.p - a.p) / (2.0 * d) - m.dp).norm() < 1e-8);
+            assert!(((b.dp - a.dp) / (2.0 * d) - m.ddp).norm() < 1e-8);
+        };
+        for t in [0.0, 1.3, 17.0] {
+            check(&|t| Line::default().at(t), t);
+            check(&|t| Circle::default().at(t), t);
+        }
+        let c = Circle::default().at(0.0);
+        assert_eq!(
+            c.p,
+            Vector2::new(2.0, 2.0),
+            "the paper's circle starts at (2, 2)"
+        );
+    }
+}
