@@ -1,10 +1,24 @@
 //! `harness`: the command-line co-simulation master.
+//!
+//! Exit codes: 0 success; 1 bad input (scenario, FMU, option); 2 command-line
+//! usage; 3 the simulation failed mid-run (results so far are kept).
 
-use anyhow::Result;
-use clap::{Parser, Subcommand};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use anyhow::{anyhow, Context, Result};
+use clap::{Args, Parser, Subcommand};
 
 use harness::archive::FmuArchive;
+use harness::metrics::Metrics;
+use harness::record::{Recorder, Results};
+use harness::report::{self, RunRecord};
+use harness::scenario::{Overrides, Scenario};
+use harness::slave::Verbosity;
+use harness::system::{RunError, System};
+use harness::{builtin, plot};
 
 #[derive(Parser)]
 #[command(
@@ -13,33 +27,314 @@ use harness::archive::FmuArchive;
     about = "Co-simulation master for FMI 2.0 Co-Simulation FMUs"
 )]
 struct Cli {
+    /// Print nothing but errors.
+    #[arg(short, long, global = true)]
+    quiet: bool,
+    /// Show every FMU log message and switch the FMUs' debug logging on.
+    #[arg(short, long, global = true)]
+    verbose: bool,
     #[command(subcommand)]
     command: Command,
 }
 
+#[derive(Args)]
+struct RunArgs {
+    /// A scenario file (TOML).
+    #[arg(required_unless_present = "builtin", conflicts_with = "builtin")]
+    scenario: Option<PathBuf>,
+    /// Run a built-in scenario instead (see list-builtins).
+    #[arg(long)]
+    builtin: Option<String>,
+    /// Output folder (default: results/<scenario name>).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Override the stop time [s].
+    #[arg(long)]
+    stop: Option<f64>,
+    /// Override the communication step [s].
+    #[arg(long)]
+    step: Option<f64>,
+    /// Override a parameter or start value: instance.variable=value (repeatable).
+    #[arg(long = "set", value_name = "INST.VAR=VALUE")]
+    set: Vec<String>,
+    /// Skip the plots.
+    #[arg(long)]
+    no_plots: bool,
+}
+
 #[derive(Subcommand)]
 enum Command {
+    /// Run a scenario: results.csv, plots and report.md in the output folder.
+    Run(RunArgs),
+    /// List the built-in scenarios.
+    ListBuiltins,
     /// Show the variables, capabilities and model structure of an FMU.
     Inspect {
         /// A .fmu file or an unzipped FMU folder.
         fmu: PathBuf,
     },
+    /// Plot a results CSV written by `run`.
+    Plot {
+        results: PathBuf,
+        /// Output folder (default: next to the CSV).
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
+    /// The main job: all four built-in runs, plots and results/report.md.
+    Demo {
+        #[arg(long, default_value = "results")]
+        out: PathBuf,
+    },
+}
+
+/// Why the program stops.
+enum Failure {
+    Input(anyhow::Error),
+    Run(RunError),
+}
+
+impl From<anyhow::Error> for Failure {
+    fn from(e: anyhow::Error) -> Self {
+        Failure::Input(e)
+    }
 }
 
 fn main() {
     let cli = Cli::parse();
-    if let Err(e) = run(cli) {
-        eprintln!("harness: error: {e:#}");
-        std::process::exit(1);
-    }
+    let verbosity = if cli.quiet {
+        Verbosity::Quiet
+    } else if cli.verbose {
+        Verbosity::Debug
+    } else {
+        Verbosity::Normal
+    };
+    let code = match dispatch(cli, verbosity) {
+        Ok(()) => 0,
+        Err(Failure::Input(e)) => {
+            eprintln!("harness: error: {e:#}");
+            1
+        }
+        Err(Failure::Run(e)) => {
+            eprintln!("harness: simulation failed: {e}");
+            3
+        }
+    };
+    std::process::exit(code);
 }
 
-fn run(cli: Cli) -> Result<()> {
+fn dispatch(cli: Cli, verbosity: Verbosity) -> Result<(), Failure> {
+    let quiet = cli.quiet;
     match cli.command {
+        Command::Run(args) => {
+            let ov = Overrides {
+                stop_time: args.stop,
+                step: args.step,
+                set: args.set.clone(),
+            };
+            let scenario = match (&args.scenario, &args.builtin) {
+                (Some(p), _) => Scenario::load(p, &ov)?,
+                (None, Some(name)) => builtin_scenario(name, &ov)?,
+                (None, None) => unreachable!("clap requires one"),
+            };
+            let out = args
+                .out
+                .clone()
+                .unwrap_or_else(|| Path::new("results").join(&scenario.name));
+            let record = run(scenario, &out, verbosity, quiet, !args.no_plots)?;
+            if !quiet {
+                println!("{}", report::table(std::slice::from_ref(&record)));
+                println!("results in {}", out.display());
+            }
+        }
+        Command::ListBuiltins => {
+            for (name, text) in builtin::BUILTINS {
+                println!("{name:<14} {}", builtin::summary(text));
+            }
+        }
         Command::Inspect { fmu } => {
             let archive = FmuArchive::open(&fmu)?;
             print!("{}", harness::inspect::report(&archive.description));
         }
+        Command::Plot { results, out } => {
+            let r = Results::read(&results)?;
+            let dir =
+                out.unwrap_or_else(|| results.parent().unwrap_or(Path::new(".")).to_path_buf());
+            let title = results
+                .file_stem()
+                .map(|s| s.to_string_lossy().into_owned())
+                .unwrap_or_default();
+            for p in plot::run_plots(&r, &dir, &title)? {
+                if !quiet {
+                    println!("wrote {} (and .svg)", p.display());
+                }
+            }
+        }
+        Command::Demo { out } => {
+            let mut runs = Vec::new();
+            for (name, _) in builtin::BUILTINS {
+                let scenario = builtin_scenario(name, &Overrides::default())?;
+                runs.push(run(scenario, &out.join(name), verbosity, quiet, true)?);
+            }
+            let text = report::write(&out, &runs).context("writing the report")?;
+            if !quiet {
+                println!("{}", report::table(&runs));
+                println!(
+                    "{}",
+                    text.lines()
+                        .filter(|l| l.starts_with("- "))
+                        .collect::<Vec<_>>()
+                        .join("\n")
+                );
+                println!("\nreport: {}", out.join("report.md").display());
+            }
+        }
     }
     Ok(())
+}
+
+fn builtin_scenario(name: &str, ov: &Overrides) -> Result<Scenario> {
+    let text = builtin::get(name).ok_or_else(|| {
+        let names: Vec<&str> = builtin::BUILTINS.iter().map(|(n, _)| *n).collect();
+        anyhow!(
+            "no built-in scenario {name:?}; there are {}",
+            names.join(", ")
+        )
+    })?;
+    Scenario::parse(text, &format!("built-in {name}"), None, ov)
+}
+
+/// Shows a progress bar once a run has taken more than a second. The step
+/// loop only stores a counter; drawing happens on this thread.
+struct Progress {
+    done: Arc<AtomicBool>,
+    thread: Option<std::thread::JoinHandle<()>>,
+}
+
+impl Progress {
+    fn start(counter: Arc<AtomicU64>, total: u64, label: String, quiet: bool) -> Progress {
+        let done = Arc::new(AtomicBool::new(false));
+        let flag = done.clone();
+        let thread = (!quiet).then(|| {
+            std::thread::spawn(move || {
+                let start = Instant::now();
+                while start.elapsed() < Duration::from_secs(1) {
+                    if flag.load(Ordering::Relaxed) {
+                        return;
+                    }
+                    std::thread::sleep(Duration::from_millis(20));
+                }
+                let bar = indicatif::ProgressBar::new(total);
+                bar.set_style(
+                    indicatif::ProgressStyle::with_template(
+                        "{msg} [{bar:40}] {pos}/{len} steps ({eta})",
+                    )
+                    .expect("valid template")
+                    .progress_chars("=> "),
+                );
+                bar.set_message(label);
+                while !flag.load(Ordering::Relaxed) {
+                    bar.set_position(counter.load(Ordering::Relaxed));
+                    std::thread::sleep(Duration::from_millis(100));
+                }
+                bar.finish_and_clear();
+            })
+        });
+        Progress { done, thread }
+    }
+
+    fn stop(mut self) {
+        self.done.store(true, Ordering::Relaxed);
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+    }
+}
+
+/// Build, run, record, plot; returns the run's record for reports.
+fn run(
+    scenario: Scenario,
+    out: &Path,
+    verbosity: Verbosity,
+    quiet: bool,
+    plots: bool,
+) -> Result<RunRecord, Failure> {
+    let name = scenario.name.clone();
+    let description = scenario.description.clone().unwrap_or_default();
+    let metrics_spec = scenario.metrics.clone();
+    let total = ((scenario.stop_time - scenario.start_time) / scenario.step).ceil() as u64;
+    let mut system = System::build(scenario, verbosity)?;
+    let csv = out.join("results.csv");
+    let mut rec = Recorder::create(&csv, &system.columns())?;
+    let counter = Arc::new(AtomicU64::new(0));
+    let progress = Progress::start(counter.clone(), total, name.clone(), quiet);
+    let started = Instant::now();
+    let result = system.run(&mut rec, &counter);
+    progress.stop();
+    drop(rec);
+    let summary = match result {
+        Ok(s) => s,
+        Err(e) => {
+            drop(system);
+            eprintln!(
+                "harness: results up to t = {} kept in {}",
+                e.time,
+                csv.display()
+            );
+            return Err(Failure::Run(e));
+        }
+    };
+    system.finish()?;
+    let elapsed = started.elapsed().as_secs_f64();
+    if !quiet {
+        eprintln!(
+            "{name}: {} steps to t = {} in {elapsed:.2} s ({:.0} steps/s), {} rows",
+            summary.steps,
+            summary.end_time,
+            summary.steps as f64 / elapsed,
+            summary.rows
+        );
+    }
+    let results = Results::read(&csv)?;
+    if plots {
+        plot::run_plots(&results, out, &name)?;
+    }
+    let metrics = match &metrics_spec {
+        Some(spec) => Some(Metrics::compute(&results, spec)?),
+        None => default_metrics(&results)?,
+    };
+    let record = RunRecord {
+        name,
+        description,
+        results,
+        metrics,
+    };
+    std::fs::write(
+        out.join("report.md"),
+        format!(
+            "# {}\n\n{}\n\n{}",
+            record.name,
+            record.description,
+            report::table(std::slice::from_ref(&record))
+        ),
+    )
+    .context("writing report.md")?;
+    Ok(record)
+}
+
+/// Without a `[metrics]` table: use the first `*.pos_error` column and the
+/// `*.tau_R`/`*.tau_L` columns if there are any; no metrics otherwise.
+fn default_metrics(r: &Results) -> Result<Option<Metrics>> {
+    let Some((error, _)) = r.find("pos_error") else {
+        return Ok(None);
+    };
+    let torques = ["tau_R", "tau_L"]
+        .iter()
+        .filter_map(|s| r.find(s).map(|(n, _)| n.to_string()))
+        .collect();
+    let spec = harness::scenario::MetricsSpec {
+        error: error.to_string(),
+        torques,
+        finals: vec![],
+    };
+    Metrics::compute(r, &spec).map(Some)
 }

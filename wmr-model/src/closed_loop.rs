@@ -69,9 +69,12 @@ impl ClosedLoop {
         Exchange { plant, control }
     }
 
-    /// Exchange, then advance both over `h`; returns the exchange at the
-    /// start of the step (what a master records at that time).
-    pub fn step(&mut self, h: f64) -> Exchange {
+    /// Exchange, then advance both from the communication point `ccp` over
+    /// `h`; returns the exchange at the start of the step (what a master
+    /// records there). As in the FMUs, the time after the step is `ccp + h`
+    /// and the next exchange is evaluated at that time, which can differ in
+    /// the last bit from the master's next communication point.
+    pub fn step(&mut self, ccp: f64, h: f64) -> Exchange {
         let x = self.exchange();
         let input = Input {
             tau: x.control.tau,
@@ -79,7 +82,7 @@ impl ClosedLoop {
         };
         let m = measurement(&x.plant);
         self.weights = self.controller.advance(
-            self.time,
+            ccp,
             h,
             &m,
             &Target::default(),
@@ -88,18 +91,19 @@ impl ClosedLoop {
         );
         self.state = self
             .plant
-            .advance(self.time, h, &self.state, &input, self.plant_substep);
+            .advance(ccp, h, &self.state, &input, self.plant_substep);
+        self.time = ccp + h;
         x
     }
 
-    /// Run `n` steps of `h` from t = 0 (time is n·h exactly, not a sum).
+    /// Run `n` steps of `h` from t = 0 with communication points k·h (not a
+    /// sum); `record` gets each communication point and its exchange.
     pub fn run(&mut self, h: f64, n: usize, mut record: impl FnMut(f64, &Exchange)) {
         for k in 0..n {
-            self.time = k as f64 * h;
-            let x = self.step(h);
-            record(self.time, &x);
+            let ccp = k as f64 * h;
+            let x = self.step(ccp, h);
+            record(ccp, &x);
         }
-        self.time = n as f64 * h;
     }
 }
 

@@ -50,6 +50,8 @@ pub fn cargo() -> Command {
     Command::new(std::env::var("CARGO").unwrap_or_else(|_| "cargo".into()))
 }
 
+/// Everything CI runs. The FMUs are packaged before the Rust tests because
+/// the master's integration tests load them.
 fn test() -> Result<()> {
     run(cargo().args(["fmt", "--all", "--", "--check"]))?;
     run(cargo().args([
@@ -60,26 +62,32 @@ fn test() -> Result<()> {
         "-D",
         "warnings",
     ]))?;
-    run(cargo().args(["test", "--workspace"]))?;
     let fmus = fmu::package_all()?;
+    let fmu_dir = root().join("target/fmu");
+    run(cargo()
+        .args(["test", "--workspace"])
+        .env("WMR_FMU_DIR", &fmu_dir))?;
     let venv = python::venv()?;
     let mut pytest = Command::new(python::bin(&venv, "python"));
-    pytest.args(["-m", "pytest", "-q", "tests"]);
+    pytest
+        .args(["-m", "pytest", "-q", "tests"])
+        .env("WMR_FMU_DIR", &fmu_dir);
     for f in &fmus {
         pytest.env(format!("WMR_FMU_{}", f.identifier.to_uppercase()), &f.path);
     }
     run(&mut pytest)
 }
 
+/// The main job: package the FMUs, build the master, run the paper's four
+/// built-in scenarios into `results/` with plots and `results/report.md`.
 fn demo() -> Result<()> {
-    let fmus = fmu::package_all()?;
-    let venv = python::venv()?;
-    let out = root().join("results");
-    std::fs::create_dir_all(&out)?;
-    let mut cmd = Command::new(python::bin(&venv, "python"));
-    cmd.arg(root().join("tests/plant_demo.py")).arg(&out);
-    for f in &fmus {
-        cmd.env(format!("WMR_FMU_{}", f.identifier.to_uppercase()), &f.path);
-    }
-    run(&mut cmd)
+    fmu::package_all()?;
+    run(cargo().args(["build", "--release", "-p", "harness"]))?;
+    let harness = root()
+        .join("target/release")
+        .join(format!("harness{}", std::env::consts::EXE_SUFFIX));
+    run(Command::new(harness)
+        .args(["demo", "--out"])
+        .arg(root().join("results"))
+        .env("WMR_FMU_DIR", root().join("target/fmu")))
 }

@@ -1,0 +1,571 @@
+//! The exchange plan at a communication point, derived from the FMUs'
+//! declared direct dependencies (ModelStructure/Outputs): Gauss–Seidel along
+//! the dependency graph. An FMU's outputs are read only after the inputs
+//! they depend on have been set; FMUs without feedthrough feed first; inputs
+//! no output depends on are set last, before the step. A cycle of direct
+//! feedthrough is an algebraic loop and is refused, naming its variables.
+
+use std::collections::{BTreeSet, HashMap};
+
+use anyhow::{bail, Result};
+use model_description::{BaseType, Causality, ModelDescription};
+
+/// One instance as the planner sees it.
+pub struct PlanInstance<'a> {
+    pub name: &'a str,
+    pub md: &'a ModelDescription,
+}
+
+/// `instance.variable` resolved to indices.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub struct VarRef {
+    pub inst: usize,
+    /// 0-based index into the instance's ModelVariables.
+    pub var: usize,
+}
+
+/// A checked connection output → input.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Connection {
+    pub from: VarRef,
+    pub to: VarRef,
+}
+
+/// A value the master holds: one output of one instance.
+#[derive(Debug, Clone)]
+pub struct Slot {
+    pub var: VarRef,
+    pub vr: u32,
+    pub ty: BaseType,
+    /// `instance.variable`.
+    pub name: String,
+    pub unit: Option<String>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ActionKind {
+    /// Read outputs into their slots.
+    Get,
+    /// Write inputs from the slots of their sources.
+    Set,
+}
+
+/// One batched FMI call.
+#[derive(Debug, Clone)]
+pub struct Action {
+    pub kind: ActionKind,
+    pub inst: usize,
+    pub ty: BaseType,
+    pub vrs: Vec<u32>,
+    /// Get: the slots written; Set: the source slots read.
+    pub slots: Vec<usize>,
+    /// Set: `instance.variable` of each input (for error messages).
+    pub targets: Vec<String>,
+}
+
+/// Everything the stepping loop needs, computed once before the run.
+#[derive(Debug, Clone)]
+pub struct Plan {
+    pub slots: Vec<Slot>,
+    pub actions: Vec<Action>,
+}
+
+fn exchangeable(ty: BaseType) -> bool {
+    !matches!(ty, BaseType::String)
+}
+
+/// The inputs output `o` of `md` depends on directly (0-based indices);
+/// no dependency information means all inputs.
+fn output_dependencies(md: &ModelDescription, o: usize) -> Vec<usize> {
+    let all_inputs = || {
+        md.variables()
+            .iter()
+            .enumerate()
+            .filter(|(_, v)| v.causality() == Causality::Input)
+            .map(|(i, _)| i)
+            .collect::<Vec<_>>()
+    };
+    let entry = md
+        .model_structure
+        .outputs()
+        .iter()
+        .find(|u| u.index as usize == o + 1);
+    match entry.and_then(|u| u.dependencies.as_ref()) {
+        Some(list) => list
+            .0
+            .iter()
+            .map(|&i| i as usize - 1)
+            .filter(|&i| md.variables()[i].causality() == Causality::Input)
+            .collect(),
+        None => all_inputs(),
+    }
+}
+
+fn name_of(instances: &[PlanInstance], v: VarRef) -> String {
+    format!(
+        "{}.{}",
+        instances[v.inst].name,
+        instances[v.inst].md.variables()[v.var].name
+    )
+}
+
+/// Build the plan for these instances and (already type-checked) connections.
+pub fn plan(instances: &[PlanInstance], connections: &[Connection]) -> Result<Plan> {
+    // Slots: every exchangeable output, instance by instance, in file order.
+    let mut slots = Vec::new();
+    let mut slot_of: HashMap<VarRef, usize> = HashMap::new();
+    for (inst, pi) in instances.iter().enumerate() {
+        for (var, v) in pi.md.variables().iter().enumerate() {
+            let ty = v
+                .base_type()
+                .expect("checked when reading the model description");
+            if v.causality() == Causality::Output && exchangeable(ty) {
+                let r = VarRef { inst, var };
+                slot_of.insert(r, slots.len());
+                slots.push(Slot {
+                    var: r,
+                    vr: v.value_reference,
+                    ty,
+                    name: name_of(instances, r),
+                    unit: v.unit().map(str::to_string),
+                });
+            }
+        }
+    }
+    let source: HashMap<VarRef, usize> = connections
+        .iter()
+        .map(|c| {
+            (
+                c.to,
+                *slot_of.get(&c.from).expect("connections start at outputs"),
+            )
+        })
+        .collect();
+    // deps[s] = connected inputs slot s's output depends on directly.
+    let deps: Vec<Vec<VarRef>> = slots
+        .iter()
+        .map(|s| {
+            output_dependencies(instances[s.var.inst].md, s.var.var)
+                .into_iter()
+                .map(|var| VarRef {
+                    inst: s.var.inst,
+                    var,
+                })
+                .filter(|r| source.contains_key(r))
+                .collect()
+        })
+        .collect();
+
+    let order = variable_order(instances, &slots, &deps, &source)?;
+    let actions = match instance_order(instances, &slots, &deps, &source) {
+        Some(inst_order) => instance_plan(instances, &slots, &deps, &source, &inst_order),
+        None => variable_plan(instances, &slots, &deps, &source, &order),
+    };
+    Ok(Plan { slots, actions })
+}
+
+/// Topological order of the output slots; an error naming a cycle if any.
+fn variable_order(
+    instances: &[PlanInstance],
+    slots: &[Slot],
+    deps: &[Vec<VarRef>],
+    source: &HashMap<VarRef, usize>,
+) -> Result<Vec<usize>> {
+    let n = slots.len();
+    let mut indegree = vec![0usize; n];
+    let mut succ: Vec<Vec<usize>> = vec![Vec::new(); n];
+    for (s, d) in deps.iter().enumerate() {
+        for input in d {
+            let src = source[input];
+            succ[src].push(s);
+            indegree[s] += 1;
+        }
+    }
+    let mut ready: BTreeSet<usize> = (0..n).filter(|&s| indegree[s] == 0).collect();
+    let mut order = Vec::with_capacity(n);
+    while let Some(s) = ready.pop_first() {
+        order.push(s);
+        for &t in &succ[s] {
+            indegree[t] -= 1;
+            if indegree[t] == 0 {
+                ready.insert(t);
+            }
+        }
+    }
+    if order.len() == n {
+        return Ok(order);
+    }
+    // Walk predecessors among the unresolved slots until one repeats.
+    let stuck: BTreeSet<usize> = (0..n).filter(|&s| indegree[s] > 0).collect();
+    let mut path = vec![*stuck.first().expect("some slot is stuck")];
+    loop {
+        let s = *path.last().unwrap();
+        let (input, pred) = deps[s]
+            .iter()
+            .map(|i| (i, source[i]))
+            .find(|(_, p)| stuck.contains(p))
+            .expect("a stuck slot has a stuck predecessor");
+        let _ = input;
+        if let Some(pos) = path.iter().position(|&p| p == pred) {
+            let cycle: Vec<usize> = path[pos..].iter().rev().copied().collect();
+            let text: Vec<String> = cycle
+                .iter()
+                .map(|&s| {
+                    let feeds = deps[s]
+                        .iter()
+                        .filter(|i| cycle.contains(&source[i]))
+                        .map(|i| name_of(instances, *i))
+                        .collect::<Vec<_>>()
+                        .join(", ");
+                    format!("{} (depends on {feeds})", slots[s].name)
+                })
+                .collect();
+            bail!(
+                "algebraic loop: these outputs depend directly on each other through the \
+                 connections: {}",
+                text.join(" -> ")
+            );
+        }
+        path.push(pred);
+    }
+}
+
+/// Instance-level topological order (B after A when a connection A → B
+/// feeds an input some output of B depends on); `None` if that graph has a
+/// cycle even though the variables do not.
+fn instance_order(
+    instances: &[PlanInstance],
+    slots: &[Slot],
+    deps: &[Vec<VarRef>],
+    source: &HashMap<VarRef, usize>,
+) -> Option<Vec<usize>> {
+    let n = instances.len();
+    let mut edges = BTreeSet::new();
+    for (s, d) in deps.iter().enumerate() {
+        for input in d {
+            let from = slots[source[input]].var.inst;
+            let to = slots[s].var.inst;
+            if from != to {
+                edges.insert((from, to));
+            } else {
+                return None;
+            }
+        }
+    }
+    let mut indegree = vec![0usize; n];
+    for &(_, b) in &edges {
+        indegree[b] += 1;
+    }
+    let mut ready: BTreeSet<usize> = (0..n).filter(|&i| indegree[i] == 0).collect();
+    let mut order = Vec::with_capacity(n);
+    while let Some(i) = ready.pop_first() {
+        order.push(i);
+        for &(a, b) in &edges {
+            if a == i {
+                indegree[b] -= 1;
+                if indegree[b] == 0 {
+                    ready.insert(b);
+                }
+            }
+        }
+    }
+    (order.len() == n).then_some(order)
+}
+
+/// Append a variable to the plan, merging it into the last action when
+/// that is the same kind of call on the same instance and type.
+fn push(
+    actions: &mut Vec<Action>,
+    kind: ActionKind,
+    inst: usize,
+    ty: BaseType,
+    vr: u32,
+    slot: usize,
+    target: String,
+) {
+    if let Some(a) = actions.last_mut() {
+        if a.kind == kind && a.inst == inst && a.ty == ty {
+            a.vrs.push(vr);
+            a.slots.push(slot);
+            a.targets.push(target);
+            return;
+        }
+    }
+    actions.push(Action {
+        kind,
+        inst,
+        ty,
+        vrs: vec![vr],
+        slots: vec![slot],
+        targets: vec![target],
+    });
+}
+
+fn input_info(instances: &[PlanInstance], r: VarRef) -> (BaseType, u32) {
+    let v = &instances[r.inst].md.variables()[r.var];
+    (v.base_type().expect("checked"), v.value_reference)
+}
+
+/// Per instance in order: set the inputs its outputs depend on, read all
+/// its outputs; at the end set every other connected input.
+fn instance_plan(
+    instances: &[PlanInstance],
+    slots: &[Slot],
+    deps: &[Vec<VarRef>],
+    source: &HashMap<VarRef, usize>,
+    order: &[usize],
+) -> Vec<Action> {
+    let mut actions = Vec::new();
+    let mut set: BTreeSet<VarRef> = BTreeSet::new();
+    for &inst in order {
+        let needed: BTreeSet<VarRef> = slots
+            .iter()
+            .enumerate()
+            .filter(|(_, s)| s.var.inst == inst)
+            .flat_map(|(i, _)| deps[i].iter().copied())
+            .collect();
+        for r in needed {
+            let (ty, vr) = input_info(instances, r);
+            push(
+                &mut actions,
+                ActionKind::Set,
+                inst,
+                ty,
+                vr,
+                source[&r],
+                name_of(instances, r),
+            );
+            set.insert(r);
+        }
+        for (i, s) in slots.iter().enumerate().filter(|(_, s)| s.var.inst == inst) {
+            push(
+                &mut actions,
+                ActionKind::Get,
+                inst,
+                s.ty,
+                s.vr,
+                i,
+                String::new(),
+            );
+        }
+    }
+    set_remaining(instances, source, &mut set, &mut actions);
+    actions
+}
+
+/// The general case: outputs in dependency order, each preceded by the
+/// inputs it needs.
+fn variable_plan(
+    instances: &[PlanInstance],
+    slots: &[Slot],
+    deps: &[Vec<VarRef>],
+    source: &HashMap<VarRef, usize>,
+    order: &[usize],
+) -> Vec<Action> {
+    let mut actions = Vec::new();
+    let mut set: BTreeSet<VarRef> = BTreeSet::new();
+    for &s in order {
+        for r in &deps[s] {
+            if set.insert(*r) {
+                let (ty, vr) = input_info(instances, *r);
+                push(
+                    &mut actions,
+                    ActionKind::Set,
+                    r.inst,
+                    ty,
+                    vr,
+                    source[r],
+                    name_of(instances, *r),
+                );
+            }
+        }
+        let slot = &slots[s];
+        push(
+            &mut actions,
+            ActionKind::Get,
+            slot.var.inst,
+            slot.ty,
+            slot.vr,
+            s,
+            String::new(),
+        );
+    }
+    set_remaining(instances, source, &mut set, &mut actions);
+    actions
+}
+
+fn set_remaining(
+    instances: &[PlanInstance],
+    source: &HashMap<VarRef, usize>,
+    set: &mut BTreeSet<VarRef>,
+    actions: &mut Vec<Action>,
+) {
+    let mut rest: Vec<VarRef> = source
+        .keys()
+        .filter(|r| !set.contains(r))
+        .copied()
+        .collect();
+    rest.sort();
+    for r in rest {
+        let (ty, vr) = input_info(instances, r);
+        push(
+            actions,
+            ActionKind::Set,
+            r.inst,
+            ty,
+            vr,
+            source[&r],
+            name_of(instances, r),
+        );
+        set.insert(r);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A model description with inputs `u*`, outputs `y*` and the given
+    /// dependencies (`None` = attribute absent).
+    fn md(inputs: &[&str], outputs: &[(&str, Option<&[&str]>)]) -> ModelDescription {
+        let mut xml = String::from(
+            "<fmiModelDescription fmiVersion=\"2.0\" modelName=\"m\" guid=\"g\">\
+             <CoSimulation modelIdentifier=\"m\"/><ModelVariables>",
+        );
+        let mut vr = 0;
+        for i in inputs {
+            xml += &format!("<ScalarVariable name=\"{i}\" valueReference=\"{vr}\" causality=\"input\"><Real start=\"0\"/></ScalarVariable>");
+            vr += 1;
+        }
+        for (o, _) in outputs {
+            xml += &format!("<ScalarVariable name=\"{o}\" valueReference=\"{vr}\" causality=\"output\"><Real/></ScalarVariable>");
+            vr += 1;
+        }
+        xml += "</ModelVariables><ModelStructure><Outputs>";
+        for (k, (_, deps)) in outputs.iter().enumerate() {
+            let idx = inputs.len() + k + 1;
+            match deps {
+                None => xml += &format!("<Unknown index=\"{idx}\"/>"),
+                Some(d) => {
+                    let list: Vec<String> = d
+                        .iter()
+                        .map(|n| (inputs.iter().position(|i| i == n).unwrap() + 1).to_string())
+                        .collect();
+                    xml += &format!(
+                        "<Unknown index=\"{idx}\" dependencies=\"{}\"/>",
+                        list.join(" ")
+                    );
+                }
+            }
+        }
+        xml += "</Outputs></ModelStructure></fmiModelDescription>";
+        model_description::from_xml(&xml).unwrap()
+    }
+
+    fn conn(mds: &[(&str, &ModelDescription)], from: &str, to: &str) -> Connection {
+        let find = |s: &str| {
+            let (i, v) = s.split_once('.').unwrap();
+            let inst = mds.iter().position(|(n, _)| *n == i).unwrap();
+            VarRef {
+                inst,
+                var: mds[inst]
+                    .1
+                    .variables()
+                    .iter()
+                    .position(|x| x.name == v)
+                    .unwrap(),
+            }
+        };
+        Connection {
+            from: find(from),
+            to: find(to),
+        }
+    }
+
+    fn describe(p: &Plan, inst: &[&str]) -> Vec<String> {
+        p.actions
+            .iter()
+            .map(|a| {
+                format!(
+                    "{:?} {} {:?}",
+                    a.kind,
+                    inst[a.inst],
+                    a.slots
+                        .iter()
+                        .map(|&s| p.slots[s].name.clone())
+                        .collect::<Vec<_>>()
+                )
+            })
+            .collect()
+    }
+
+    #[test]
+    fn plant_without_feedthrough_feeds_first_and_torques_are_set_last() {
+        // Declared second, evaluated first: the plant has no feedthrough.
+        let ctrl = md(&["x"], &[("tau", Some(&["x"])), ("norm", Some(&[]))]);
+        let plant = md(&["tau"], &[("x", Some(&[]))]);
+        let mds = [("ctrl", &ctrl), ("plant", &plant)];
+        let inst: Vec<PlanInstance> = mds
+            .iter()
+            .map(|(n, m)| PlanInstance { name: n, md: m })
+            .collect();
+        let c = [
+            conn(&mds, "plant.x", "ctrl.x"),
+            conn(&mds, "ctrl.tau", "plant.tau"),
+        ];
+        let p = plan(&inst, &c).unwrap();
+        assert_eq!(
+            describe(&p, &["ctrl", "plant"]),
+            vec![
+                "Get plant [\"plant.x\"]",
+                "Set ctrl [\"plant.x\"]",
+                "Get ctrl [\"ctrl.tau\", \"ctrl.norm\"]",
+                "Set plant [\"ctrl.tau\"]",
+            ]
+        );
+    }
+
+    #[test]
+    fn algebraic_loop_is_named() {
+        let a = md(&["u"], &[("y", None)]);
+        let b = md(&["u"], &[("y", Some(&["u"]))]);
+        let mds = [("a", &a), ("b", &b)];
+        let inst: Vec<PlanInstance> = mds
+            .iter()
+            .map(|(n, m)| PlanInstance { name: n, md: m })
+            .collect();
+        let c = [conn(&mds, "a.y", "b.u"), conn(&mds, "b.y", "a.u")];
+        let err = plan(&inst, &c).unwrap_err().to_string();
+        assert!(err.contains("algebraic loop"), "{err}");
+        assert!(
+            err.contains("a.y (depends on a.u)") && err.contains("b.y (depends on b.u)"),
+            "{err}"
+        );
+    }
+
+    /// Two instances that feed each other through different variables
+    /// without a variable-level loop: the instance graph is cyclic, so the
+    /// plan interleaves per variable.
+    #[test]
+    fn interleaved_plan_when_only_instances_form_a_cycle() {
+        let a = md(&["u1", "u2"], &[("y1", Some(&[])), ("y2", Some(&["u2"]))]);
+        let b = md(&["v"], &[("z", Some(&["v"]))]);
+        let mds = [("a", &a), ("b", &b)];
+        let inst: Vec<PlanInstance> = mds
+            .iter()
+            .map(|(n, m)| PlanInstance { name: n, md: m })
+            .collect();
+        let c = [conn(&mds, "a.y1", "b.v"), conn(&mds, "b.z", "a.u2")];
+        let p = plan(&inst, &c).unwrap();
+        assert_eq!(
+            describe(&p, &["a", "b"]),
+            vec![
+                "Get a [\"a.y1\"]",
+                "Set b [\"a.y1\"]",
+                "Get b [\"b.z\"]",
+                "Set a [\"b.z\"]",
+                "Get a [\"a.y2\"]",
+            ]
+        );
+    }
+}

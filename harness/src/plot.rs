@@ -1,0 +1,234 @@
+//! PNG and SVG plots of results (plotters, DejaVu Sans embedded so that no
+//! system font is needed): the paper's figures in kind — P against the
+//! target in the plane, errors against time, torques, weights.
+
+use std::path::{Path, PathBuf};
+use std::sync::Once;
+
+use anyhow::{anyhow, Result};
+use plotters::coord::Shift;
+use plotters::prelude::*;
+
+use crate::record::Results;
+
+/// One line of a chart.
+pub struct Series {
+    pub label: String,
+    pub xs: Vec<f64>,
+    pub ys: Vec<f64>,
+}
+
+/// A chart: title, axis labels, lines; `equal` keeps one metre the same
+/// length on both axes (for paths in the plane).
+pub struct Chart {
+    pub title: String,
+    pub x_label: String,
+    pub y_label: String,
+    pub series: Vec<Series>,
+    pub equal: bool,
+}
+
+const MAX_POINTS: usize = 4000;
+
+/// Every n-th point, so plots stay small; the last point is kept.
+fn thin(xs: &[f64], ys: &[f64]) -> Vec<(f64, f64)> {
+    let n = xs.len().min(ys.len());
+    let stride = n.div_ceil(MAX_POINTS).max(1);
+    let mut pts: Vec<(f64, f64)> = (0..n).step_by(stride).map(|i| (xs[i], ys[i])).collect();
+    if n > 0 && !(n - 1).is_multiple_of(stride) {
+        pts.push((xs[n - 1], ys[n - 1]));
+    }
+    pts
+}
+
+static FONT: Once = Once::new();
+
+fn register_font() {
+    FONT.call_once(|| {
+        let _ = plotters::style::register_font(
+            "sans-serif",
+            FontStyle::Normal,
+            dejavu::sans::regular(),
+        );
+    });
+}
+
+fn range(vals: impl Iterator<Item = f64>) -> (f64, f64) {
+    let (lo, hi) = vals
+        .filter(|v| v.is_finite())
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+            (a.min(v), b.max(v))
+        });
+    if !lo.is_finite() {
+        return (0.0, 1.0);
+    }
+    let pad = ((hi - lo) * 0.05).max(1e-9);
+    (lo - pad, hi + pad)
+}
+
+fn draw<DB: DrawingBackend>(area: DrawingArea<DB, Shift>, chart: &Chart) -> Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    area.fill(&WHITE).map_err(|e| anyhow!("{e:?}"))?;
+    let (mut x0, mut x1) = range(chart.series.iter().flat_map(|s| s.xs.iter().copied()));
+    let (mut y0, mut y1) = range(chart.series.iter().flat_map(|s| s.ys.iter().copied()));
+    if chart.equal {
+        let (w, h) = area.dim_in_pixel();
+        let scale = ((x1 - x0) / w as f64).max((y1 - y0) / h as f64);
+        let (cx, cy) = ((x0 + x1) / 2.0, (y0 + y1) / 2.0);
+        (x0, x1) = (cx - scale * w as f64 / 2.0, cx + scale * w as f64 / 2.0);
+        (y0, y1) = (cy - scale * h as f64 / 2.0, cy + scale * h as f64 / 2.0);
+    }
+    let mut ctx = ChartBuilder::on(&area)
+        .caption(&chart.title, ("sans-serif", 22))
+        .margin(12)
+        .x_label_area_size(40)
+        .y_label_area_size(60)
+        .build_cartesian_2d(x0..x1, y0..y1)
+        .map_err(|e| anyhow!("{e:?}"))?;
+    ctx.configure_mesh()
+        .x_desc(&chart.x_label)
+        .y_desc(&chart.y_label)
+        .label_style(("sans-serif", 14))
+        .draw()
+        .map_err(|e| anyhow!("{e:?}"))?;
+    for (i, s) in chart.series.iter().enumerate() {
+        let color = Palette99::pick(i).to_rgba();
+        ctx.draw_series(LineSeries::new(thin(&s.xs, &s.ys), color.stroke_width(2)))
+            .map_err(|e| anyhow!("{e:?}"))?
+            .label(&s.label)
+            .legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
+            });
+    }
+    ctx.configure_series_labels()
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .label_font(("sans-serif", 14))
+        .draw()
+        .map_err(|e| anyhow!("{e:?}"))?;
+    area.present().map_err(|e| anyhow!("{e:?}"))?;
+    Ok(())
+}
+
+/// Write `<stem>.png` and `<stem>.svg` into `dir`; returns the PNG path.
+pub fn write(chart: &Chart, dir: &Path, stem: &str) -> Result<PathBuf> {
+    register_font();
+    std::fs::create_dir_all(dir)?;
+    let png = dir.join(format!("{stem}.png"));
+    let svg = dir.join(format!("{stem}.svg"));
+    draw(
+        BitMapBackend::new(&png, (960, 640)).into_drawing_area(),
+        chart,
+    )?;
+    draw(SVGBackend::new(&svg, (960, 640)).into_drawing_area(), chart)?;
+    Ok(png)
+}
+
+fn series(r: &Results, suffix: &str, label: &str) -> Option<Series> {
+    r.find(suffix).map(|(_, ys)| Series {
+        label: label.into(),
+        xs: r.time().to_vec(),
+        ys: ys.to_vec(),
+    })
+}
+
+/// The standard plots of one run (whatever columns it has): `trajectory`,
+/// `errors`, `torques`, `weights`. Returns the PNG paths written.
+pub fn run_plots(r: &Results, dir: &Path, title: &str) -> Result<Vec<PathBuf>> {
+    let mut out = Vec::new();
+    let mut plane = Vec::new();
+    if let (Some((_, xd)), Some((_, yd))) = (r.find("x_D"), r.find("y_D")) {
+        plane.push(Series {
+            label: "desired D".into(),
+            xs: xd.to_vec(),
+            ys: yd.to_vec(),
+        });
+    }
+    if let (Some((_, xp)), Some((_, yp))) = (r.find("x_P"), r.find("y_P")) {
+        plane.push(Series {
+            label: "robot point P".into(),
+            xs: xp.to_vec(),
+            ys: yp.to_vec(),
+        });
+    }
+    if !plane.is_empty() {
+        let c = Chart {
+            title: format!("{title}: path in the plane"),
+            x_label: "x [m]".into(),
+            y_label: "y [m]".into(),
+            series: plane,
+            equal: true,
+        };
+        out.push(write(&c, dir, "trajectory")?);
+    }
+    let errors: Vec<Series> = [("pos_error", "|P - D|"), ("e_1", "e_1"), ("e_2", "e_2")]
+        .iter()
+        .filter_map(|(s, l)| series(r, s, l))
+        .collect();
+    if !errors.is_empty() {
+        let c = Chart {
+            title: format!("{title}: tracking errors"),
+            x_label: "t [s]".into(),
+            y_label: "error [m]".into(),
+            series: errors,
+            equal: false,
+        };
+        out.push(write(&c, dir, "errors")?);
+    }
+    let torques: Vec<Series> = [("tau_R", "tau_R"), ("tau_L", "tau_L")]
+        .iter()
+        .filter_map(|(s, l)| {
+            // The controller's torques (the plant's inputs are not recorded).
+            series(r, s, l)
+        })
+        .collect();
+    if !torques.is_empty() {
+        let c = Chart {
+            title: format!("{title}: wheel torques"),
+            x_label: "t [s]".into(),
+            y_label: "torque [N m]".into(),
+            series: torques,
+            equal: false,
+        };
+        out.push(write(&c, dir, "torques")?);
+    }
+    let weights: Vec<Series> = [
+        "W_norm", "V_norm", "W_1_1", "W_2_1", "W_1_2", "W_2_2", "V_1_1", "V_2_1", "V_4_1", "V_5_1",
+    ]
+    .iter()
+    .filter_map(|s| series(r, s, s))
+    .collect();
+    if !weights.is_empty() {
+        let c = Chart {
+            title: format!("{title}: NN weights"),
+            x_label: "t [s]".into(),
+            y_label: "weight".into(),
+            series: weights,
+            equal: false,
+        };
+        out.push(write(&c, dir, "weights")?);
+    }
+    if out.is_empty() {
+        // Anything else: every column against time.
+        let all: Vec<Series> = r.names[1..]
+            .iter()
+            .zip(&r.columns[1..])
+            .map(|(n, ys)| Series {
+                label: n.clone(),
+                xs: r.time().to_vec(),
+                ys: ys.clone(),
+            })
+            .collect();
+        let c = Chart {
+            title: title.into(),
+            x_label: "t [s]".into(),
+            y_label: "value".into(),
+            series: all,
+            equal: false,
+        };
+        out.push(write(&c, dir, "all")?);
+    }
+    Ok(out)
+}

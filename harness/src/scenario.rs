@@ -1,0 +1,422 @@
+//! Scenario files (TOML): which FMUs, their parameters, the connections,
+//! the experiment, what to record. Parsing is strict — unknown keys and
+//! wrong types are errors that name the key and line.
+//!
+//! ```toml
+//! name = "example1-nn"
+//! stop_time = 40.0
+//! step = 0.001
+//! record_interval = 0.01      # optional, default: every step
+//! auto_connect = true         # outputs to inputs of the same name
+//! connections = ["ctrl.tau_R -> plant.tau_R"]   # explicit, with any names
+//! record = ["ctrl.pos_error"] # optional, default: all outputs
+//!
+//! [[instance]]
+//! name = "plant"
+//! fmu = "wmr_plant.fmu"       # relative to this file, else the FMU search path
+//! parameters = { slip_profile = 1 }
+//! ```
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use anyhow::{anyhow, bail, Context, Result};
+use serde::Deserialize;
+
+/// A parameter or start value as written in the scenario.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(untagged)]
+pub enum Value {
+    Bool(bool),
+    Int(i64),
+    Float(f64),
+    Text(String),
+}
+
+impl Value {
+    /// `--set` values: integer, float, bool, else text.
+    pub fn parse(s: &str) -> Value {
+        if let Ok(i) = s.parse::<i64>() {
+            Value::Int(i)
+        } else if let Ok(f) = s.parse::<f64>() {
+            Value::Float(f)
+        } else if let Ok(b) = s.parse::<bool>() {
+            Value::Bool(b)
+        } else {
+            Value::Text(s.to_string())
+        }
+    }
+}
+
+impl std::fmt::Display for Value {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Value::Bool(b) => write!(f, "{b}"),
+            Value::Int(i) => write!(f, "{i}"),
+            Value::Float(x) => write!(f, "{x}"),
+            Value::Text(s) => write!(f, "{s:?}"),
+        }
+    }
+}
+
+/// `[[instance]]`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct InstanceSpec {
+    pub name: String,
+    pub fmu: String,
+    #[serde(default)]
+    pub parameters: BTreeMap<String, Value>,
+}
+
+/// `[metrics]`: which recorded columns the report's metrics use.
+#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct MetricsSpec {
+    /// The tracking error ‖P − D‖, e.g. "controller.pos_error".
+    pub error: String,
+    /// The torque columns, e.g. ["controller.tau_R", "controller.tau_L"].
+    #[serde(default)]
+    pub torques: Vec<String>,
+    /// Weight norms to report at the final time.
+    #[serde(default)]
+    pub finals: Vec<String>,
+}
+
+/// The file as written.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ScenarioFile {
+    pub name: Option<String>,
+    pub description: Option<String>,
+    #[serde(default)]
+    pub start_time: f64,
+    pub stop_time: f64,
+    pub step: f64,
+    pub record_interval: Option<f64>,
+    #[serde(default)]
+    pub auto_connect: bool,
+    #[serde(rename = "instance")]
+    pub instances: Vec<InstanceSpec>,
+    #[serde(default)]
+    pub connections: Vec<String>,
+    pub record: Option<Vec<String>>,
+    pub metrics: Option<MetricsSpec>,
+}
+
+/// `instance.variable` as written.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Endpoint {
+    pub instance: String,
+    pub variable: String,
+}
+
+impl std::fmt::Display for Endpoint {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}.{}", self.instance, self.variable)
+    }
+}
+
+impl Endpoint {
+    /// Split at the first dot: instance names have none, variable names may.
+    pub fn parse(s: &str) -> Result<Endpoint> {
+        let (i, v) = s
+            .trim()
+            .split_once('.')
+            .ok_or_else(|| anyhow!("{s:?} is not of the form instance.variable"))?;
+        if i.is_empty() || v.is_empty() {
+            bail!("{s:?} is not of the form instance.variable");
+        }
+        Ok(Endpoint {
+            instance: i.to_string(),
+            variable: v.to_string(),
+        })
+    }
+}
+
+/// A scenario after parsing and the checks that need no FMU.
+#[derive(Debug, Clone)]
+pub struct Scenario {
+    pub name: String,
+    pub description: Option<String>,
+    pub start_time: f64,
+    pub stop_time: f64,
+    pub step: f64,
+    pub record_interval: Option<f64>,
+    pub auto_connect: bool,
+    pub instances: Vec<InstanceSpec>,
+    /// Where each instance's FMU was found.
+    pub fmu_paths: Vec<PathBuf>,
+    pub connections: Vec<(Endpoint, Endpoint)>,
+    pub record: Option<Vec<Endpoint>>,
+    pub metrics: Option<MetricsSpec>,
+}
+
+/// Overrides from the command line.
+#[derive(Debug, Clone, Default)]
+pub struct Overrides {
+    pub stop_time: Option<f64>,
+    pub step: Option<f64>,
+    /// `instance.variable=value`.
+    pub set: Vec<String>,
+}
+
+/// Folders searched for an FMU named by a relative path that is not found
+/// next to the scenario: `$WMR_FMU_DIR`, `<exe>/../fmu` (target/fmu next to
+/// target/release/harness), `./target/fmu`.
+pub fn fmu_search_path() -> Vec<PathBuf> {
+    let mut dirs = Vec::new();
+    if let Some(d) = std::env::var_os("WMR_FMU_DIR") {
+        dirs.push(PathBuf::from(d));
+    }
+    if let Ok(exe) = std::env::current_exe() {
+        if let Some(p) = exe.parent().and_then(Path::parent) {
+            dirs.push(p.join("fmu"));
+        }
+    }
+    dirs.push(PathBuf::from("target/fmu"));
+    dirs
+}
+
+fn resolve_fmu(fmu: &str, base: Option<&Path>) -> Result<PathBuf> {
+    let p = Path::new(fmu);
+    if p.is_absolute() {
+        return if p.exists() {
+            Ok(p.to_path_buf())
+        } else {
+            bail!("FMU {fmu} does not exist")
+        };
+    }
+    let mut tried = Vec::new();
+    if let Some(b) = base {
+        let c = b.join(p);
+        if c.exists() {
+            return Ok(c);
+        }
+        tried.push(c);
+    }
+    for d in fmu_search_path() {
+        let c = d.join(p);
+        if c.exists() {
+            return Ok(c);
+        }
+        tried.push(c);
+    }
+    let tried: Vec<String> = tried.iter().map(|t| t.display().to_string()).collect();
+    bail!(
+        "FMU {fmu} not found (looked at {}); build ours with `cargo xtask fmu` or set WMR_FMU_DIR",
+        tried.join(", ")
+    )
+}
+
+impl Scenario {
+    /// Parse TOML text; `base` is the folder relative FMU paths start from.
+    pub fn parse(
+        text: &str,
+        origin: &str,
+        base: Option<&Path>,
+        ov: &Overrides,
+    ) -> Result<Scenario> {
+        let file: ScenarioFile =
+            toml::from_str(text).map_err(|e| anyhow!("{origin}: {}", e.to_string().trim_end()))?;
+        Self::check(file, origin, base, ov)
+    }
+
+    /// Read a scenario file.
+    pub fn load(path: &Path, ov: &Overrides) -> Result<Scenario> {
+        let text = std::fs::read_to_string(path)
+            .with_context(|| format!("cannot read scenario {}", path.display()))?;
+        Self::parse(&text, &path.display().to_string(), path.parent(), ov)
+    }
+
+    fn check(
+        f: ScenarioFile,
+        origin: &str,
+        base: Option<&Path>,
+        ov: &Overrides,
+    ) -> Result<Scenario> {
+        let err = |what: String| anyhow!("{origin}: {what}");
+        let start = f.start_time;
+        let stop = ov.stop_time.unwrap_or(f.stop_time);
+        let step = ov.step.unwrap_or(f.step);
+        if !start.is_finite() || !stop.is_finite() || stop <= start {
+            return Err(err(format!(
+                "stop_time {stop} must be finite and after start_time {start}"
+            )));
+        }
+        if !(step.is_finite() && step > 0.0) {
+            return Err(err(format!("step {step} must be a positive number")));
+        }
+        if let Some(r) = f.record_interval {
+            if !(r.is_finite() && r >= step) {
+                return Err(err(format!(
+                    "record_interval {r} must be at least the step {step}"
+                )));
+            }
+        }
+        if f.instances.is_empty() {
+            return Err(err("no [[instance]]".into()));
+        }
+        let mut instances = f.instances;
+        for (k, i) in instances.iter().enumerate() {
+            if i.name.is_empty() || i.name.contains('.') {
+                return Err(err(format!(
+                    "instance[{k}]: name {:?} must be non-empty without dots",
+                    i.name
+                )));
+            }
+            if instances[..k].iter().any(|j| j.name == i.name) {
+                return Err(err(format!(
+                    "instance[{k}]: duplicate instance name {:?}",
+                    i.name
+                )));
+            }
+        }
+        for s in &ov.set {
+            let (target, value) = s
+                .split_once('=')
+                .ok_or_else(|| anyhow!("--set {s:?}: expected instance.variable=value"))?;
+            let e = Endpoint::parse(target).with_context(|| format!("--set {s:?}"))?;
+            let inst = instances
+                .iter_mut()
+                .find(|i| i.name == e.instance)
+                .ok_or_else(|| {
+                    anyhow!("--set {s:?}: no instance {:?} in the scenario", e.instance)
+                })?;
+            inst.parameters
+                .insert(e.variable, Value::parse(value.trim()));
+        }
+        let fmu_paths = instances
+            .iter()
+            .map(|i| {
+                resolve_fmu(&i.fmu, base).map_err(|e| err(format!("instance {}: {e}", i.name)))
+            })
+            .collect::<Result<Vec<_>>>()?;
+        let known = |e: &Endpoint, what: &str| -> Result<()> {
+            if instances.iter().any(|i| i.name == e.instance) {
+                Ok(())
+            } else {
+                Err(err(format!("{what}: unknown instance {:?}", e.instance)))
+            }
+        };
+        let mut connections = Vec::new();
+        for (k, c) in f.connections.iter().enumerate() {
+            let what = format!("connections[{k}] {c:?}");
+            let (a, b) = c.split_once("->").ok_or_else(|| {
+                err(format!(
+                    "{what}: expected \"instance.output -> instance.input\""
+                ))
+            })?;
+            let (a, b) = (
+                Endpoint::parse(a).map_err(|e| err(format!("{what}: {e}")))?,
+                Endpoint::parse(b).map_err(|e| err(format!("{what}: {e}")))?,
+            );
+            known(&a, &what)?;
+            known(&b, &what)?;
+            connections.push((a, b));
+        }
+        let record = match f.record {
+            None => None,
+            Some(list) => Some(
+                list.iter()
+                    .enumerate()
+                    .map(|(k, r)| {
+                        let what = format!("record[{k}] {r:?}");
+                        let e = Endpoint::parse(r).map_err(|e| err(format!("{what}: {e}")))?;
+                        known(&e, &what)?;
+                        Ok(e)
+                    })
+                    .collect::<Result<Vec<_>>>()?,
+            ),
+        };
+        Ok(Scenario {
+            name: f.name.unwrap_or_else(|| "scenario".into()),
+            description: f.description,
+            start_time: start,
+            stop_time: stop,
+            step,
+            record_interval: f.record_interval,
+            auto_connect: f.auto_connect,
+            instances,
+            fmu_paths,
+            connections,
+            record,
+            metrics: f.metrics,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn parse(text: &str) -> Result<Scenario> {
+        let dir = tempfile::tempdir().unwrap();
+        std::fs::write(dir.path().join("a.fmu"), b"").unwrap();
+        Scenario::parse(text, "test.toml", Some(dir.path()), &Overrides::default())
+    }
+
+    const OK: &str = r#"
+        stop_time = 1.0
+        step = 0.1
+        connections = ["a.y -> b.u"]
+        [[instance]]
+        name = "a"
+        fmu = "a.fmu"
+        parameters = { k = 2, g = 0.5, on = true, label = "x" }
+        [[instance]]
+        name = "b"
+        fmu = "a.fmu"
+    "#;
+
+    #[test]
+    fn a_valid_file_parses() {
+        let s = parse(OK).unwrap();
+        assert_eq!(s.instances.len(), 2);
+        assert_eq!(s.instances[0].parameters["k"], Value::Int(2));
+        assert_eq!(s.instances[0].parameters["label"], Value::Text("x".into()));
+        assert_eq!(s.connections[0].1.to_string(), "b.u");
+    }
+
+    #[test]
+    fn errors_name_the_key_or_line() {
+        let cases = [
+            ("stop_time = 1.0\nstep = 0.1\nbogus = 3\n[[instance]]\nname=\"a\"\nfmu=\"a.fmu\"", "bogus"),
+            ("stop_time = \"soon\"\nstep = 0.1", "line 1"),
+            ("stop_time = 1.0\nstep = 0.1\n[[instance]]\nname=\"a\"\nfmu=\"a.fmu\"\ncolour=1", "colour"),
+            ("stop_time = 1.0\nstep = 0.1\nconnections=[\"a.y -> c.u\"]\n[[instance]]\nname=\"a\"\nfmu=\"a.fmu\"", "unknown instance \"c\""),
+            ("stop_time = 1.0\nstep = 0.1\nconnections=[\"a.y => a.u\"]\n[[instance]]\nname=\"a\"\nfmu=\"a.fmu\"", "connections[0]"),
+            ("stop_time = 1.0\nstep = 0.1\n[[instance]]\nname=\"a\"\nfmu=\"missing.fmu\"", "FMU missing.fmu not found"),
+            ("stop_time = 1.0\nstep = -0.1\n[[instance]]\nname=\"a\"\nfmu=\"a.fmu\"", "step -0.1"),
+            ("stop_time = [1\n", "line 1"),
+            ("stop_time = 1.0\nstep = 0.1\n[[instance]]\nname=\"a\"\nfmu=\"a.fmu\"\n[[instance]]\nname=\"a\"\nfmu=\"a.fmu\"", "duplicate instance name"),
+        ];
+        for (text, needle) in cases {
+            let e = format!("{:#}", parse(text).unwrap_err());
+            assert!(e.contains(needle), "{e:?} should mention {needle:?}");
+        }
+    }
+
+    #[test]
+    fn command_line_overrides_apply() {
+        let dir = tempfile::tempdir().unwrap();
+        std::fs::write(dir.path().join("a.fmu"), b"").unwrap();
+        let ov = Overrides {
+            stop_time: Some(5.0),
+            step: None,
+            set: vec!["a.k=7".into(), "b.g=1e-3".into()],
+        };
+        let s = Scenario::parse(OK, "t", Some(dir.path()), &ov).unwrap();
+        assert_eq!(s.stop_time, 5.0);
+        assert_eq!(s.instances[0].parameters["k"], Value::Int(7));
+        assert_eq!(s.instances[1].parameters["g"], Value::Float(1e-3));
+        let bad = Overrides {
+            set: vec!["zz.k=1".into()],
+            ..Default::default()
+        };
+        let e = Scenario::parse(OK, "t", Some(dir.path()), &bad)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("no instance \"zz\""), "{e}");
+    }
+}

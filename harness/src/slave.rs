@@ -1,0 +1,483 @@
+//! One FMU instance loaded from its shared library: every symbol the master
+//! needs resolved up front, a logger that captures and prints messages, and
+//! typed calls whose failures name the instance, the call and the time.
+
+use std::collections::VecDeque;
+use std::ffi::{c_char, c_int, c_void, CStr, CString};
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+
+use anyhow::{anyhow, bail, Context, Result};
+use fmi2_export::ffi::*;
+use model_description::ModelDescription;
+
+use crate::archive::FmuArchive;
+
+extern "C" {
+    /// The variadic logger in csrc/logger.c.
+    fn harness_fmi2_logger(
+        env: *mut c_void,
+        instance: *const c_char,
+        status: c_int,
+        category: *const c_char,
+        message: *const c_char,
+        ...
+    );
+    fn calloc(n: usize, size: usize) -> *mut c_void;
+    fn free(p: *mut c_void);
+}
+
+unsafe extern "C" fn allocate(n: usize, size: usize) -> *mut c_void {
+    calloc(n, size)
+}
+
+unsafe extern "C" fn release(p: *mut c_void) {
+    free(p)
+}
+
+/// How much of the FMUs' logging reaches the terminal.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+pub enum Verbosity {
+    /// Nothing (errors still end up in the error report).
+    Quiet,
+    /// Warnings, errors, fatal.
+    Normal,
+    /// Everything, with the FMUs' debug logging switched on.
+    Debug,
+}
+
+/// Per-instance log: the last lines (for error reports) and the print filter.
+pub struct LogSink {
+    verbosity: Verbosity,
+    lines: Mutex<VecDeque<String>>,
+}
+
+const LOG_KEEP: usize = 200;
+
+impl LogSink {
+    fn new(verbosity: Verbosity) -> LogSink {
+        LogSink {
+            verbosity,
+            lines: Mutex::new(VecDeque::new()),
+        }
+    }
+
+    /// The last lines the FMU logged.
+    pub fn tail(&self) -> Vec<String> {
+        self.lines
+            .lock()
+            .map(|l| l.iter().cloned().collect())
+            .unwrap_or_default()
+    }
+}
+
+fn status_name(status: c_int) -> &'static str {
+    match status {
+        0 => "ok",
+        1 => "warning",
+        2 => "discard",
+        3 => "error",
+        4 => "fatal",
+        5 => "pending",
+        _ => "unknown-status",
+    }
+}
+
+/// Called by the C shim with the formatted message.
+#[no_mangle]
+unsafe extern "C" fn harness_log_sink(
+    env: *mut c_void,
+    instance: *const c_char,
+    status: c_int,
+    category: *const c_char,
+    message: *const c_char,
+) {
+    if env.is_null() {
+        return;
+    }
+    let text = |p: *const c_char| {
+        if p.is_null() {
+            String::new()
+        } else {
+            CStr::from_ptr(p).to_string_lossy().into_owned()
+        }
+    };
+    let sink = &*(env as *const LogSink);
+    let line = format!(
+        "[{}] {} ({}): {}",
+        text(instance),
+        status_name(status),
+        text(category),
+        text(message)
+    );
+    let show = match sink.verbosity {
+        Verbosity::Quiet => false,
+        Verbosity::Normal => status != 0,
+        Verbosity::Debug => true,
+    };
+    if show {
+        eprintln!("{line}");
+    }
+    if let Ok(mut lines) = sink.lines.lock() {
+        if lines.len() == LOG_KEEP {
+            lines.pop_front();
+        }
+        lines.push_back(line);
+    }
+}
+
+macro_rules! fmi_functions {
+    ($( $field:ident : $sym:literal : $ty:ty ),* $(,)?) => {
+        /// Every FMI 2.0 function the master calls, resolved from the library.
+        #[derive(Clone, Copy)]
+        struct Functions { $( $field: $ty, )* }
+
+        impl Functions {
+            /// Resolve all symbols; the first missing one is named in the error.
+            unsafe fn load(lib: &libloading::Library, path: &Path) -> Result<Functions> {
+                Ok(Functions { $(
+                    $field: *lib.get::<$ty>(concat!($sym, "\0").as_bytes()).map_err(|_| {
+                        anyhow!("{}: the shared library does not export {}", path.display(), $sym)
+                    })?,
+                )* })
+            }
+        }
+    };
+}
+
+type Vrs = *const fmi2ValueReference;
+
+fmi_functions! {
+    get_types_platform: "fmi2GetTypesPlatform": unsafe extern "C" fn() -> *const c_char,
+    get_version: "fmi2GetVersion": unsafe extern "C" fn() -> *const c_char,
+    set_debug_logging: "fmi2SetDebugLogging":
+        unsafe extern "C" fn(fmi2Component, fmi2Boolean, usize, *const fmi2String) -> c_int,
+    instantiate: "fmi2Instantiate": unsafe extern "C" fn(
+        fmi2String, c_int, fmi2String, fmi2String, *const fmi2CallbackFunctions, fmi2Boolean,
+        fmi2Boolean) -> fmi2Component,
+    free_instance: "fmi2FreeInstance": unsafe extern "C" fn(fmi2Component),
+    setup_experiment: "fmi2SetupExperiment":
+        unsafe extern "C" fn(fmi2Component, fmi2Boolean, f64, f64, fmi2Boolean, f64) -> c_int,
+    enter_initialization_mode: "fmi2EnterInitializationMode":
+        unsafe extern "C" fn(fmi2Component) -> c_int,
+    exit_initialization_mode: "fmi2ExitInitializationMode":
+        unsafe extern "C" fn(fmi2Component) -> c_int,
+    terminate: "fmi2Terminate": unsafe extern "C" fn(fmi2Component) -> c_int,
+    get_real: "fmi2GetReal": unsafe extern "C" fn(fmi2Component, Vrs, usize, *mut f64) -> c_int,
+    get_integer: "fmi2GetInteger":
+        unsafe extern "C" fn(fmi2Component, Vrs, usize, *mut c_int) -> c_int,
+    get_boolean: "fmi2GetBoolean":
+        unsafe extern "C" fn(fmi2Component, Vrs, usize, *mut c_int) -> c_int,
+    set_real: "fmi2SetReal": unsafe extern "C" fn(fmi2Component, Vrs, usize, *const f64) -> c_int,
+    set_integer: "fmi2SetInteger":
+        unsafe extern "C" fn(fmi2Component, Vrs, usize, *const c_int) -> c_int,
+    set_boolean: "fmi2SetBoolean":
+        unsafe extern "C" fn(fmi2Component, Vrs, usize, *const c_int) -> c_int,
+    set_string: "fmi2SetString":
+        unsafe extern "C" fn(fmi2Component, Vrs, usize, *const fmi2String) -> c_int,
+    do_step: "fmi2DoStep": unsafe extern "C" fn(fmi2Component, f64, f64, fmi2Boolean) -> c_int,
+}
+
+/// A failed FMI call: which instance, which call, at what time, with what
+/// status. Carries no heap data, so the step loop can return it freely.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CallError {
+    pub call: &'static str,
+    pub status: c_int,
+    pub time: f64,
+}
+
+impl CallError {
+    pub fn status_name(&self) -> &'static str {
+        status_name(self.status)
+    }
+
+    /// Whether the FMU reported fmi2Fatal (no further calls allowed).
+    pub fn is_fatal(&self) -> bool {
+        self.status >= 4
+    }
+}
+
+/// Where the platform's binaries live inside an FMU (FMI 2.0 §2.4).
+pub fn platform_folder() -> &'static str {
+    match (std::env::consts::OS, std::env::consts::ARCH) {
+        ("linux", "x86_64") => "linux64",
+        ("linux", "x86") => "linux32",
+        ("windows", "x86_64") => "win64",
+        ("windows", "x86") => "win32",
+        ("macos", _) => "darwin64",
+        _ => "unsupported-platform",
+    }
+}
+
+/// A live FMU instance. Dropping it frees the instance (and terminates it
+/// first when that is still legal), then unloads the library.
+pub struct Slave {
+    pub name: String,
+    pub description: ModelDescription,
+    f: Functions,
+    c: fmi2Component,
+    sink: Box<LogSink>,
+    /// Whether fmi2Terminate is still due / further calls are allowed.
+    initialized: bool,
+    fatal: bool,
+    /// Owned; freed after fmi2FreeInstance.
+    callbacks: *mut fmi2CallbackFunctions,
+    _lib: libloading::Library,
+    _archive: FmuArchive,
+}
+
+impl Slave {
+    /// Load the archive's binary and instantiate it as Co-Simulation.
+    pub fn instantiate(archive: FmuArchive, name: &str, verbosity: Verbosity) -> Result<Slave> {
+        let md = &archive.description;
+        let cs = md
+            .co_simulation
+            .as_ref()
+            .ok_or_else(|| anyhow!("{}: the FMU has no Co-Simulation interface", md.model_name))?;
+        let lib_path: PathBuf = archive
+            .dir
+            .join("binaries")
+            .join(platform_folder())
+            .join(format!(
+                "{}{}",
+                cs.model_identifier,
+                std::env::consts::DLL_SUFFIX
+            ));
+        if !lib_path.is_file() {
+            bail!(
+                "instance {name}: the FMU has no binary for this platform (expected {})",
+                lib_path
+                    .strip_prefix(&archive.dir)
+                    .unwrap_or(&lib_path)
+                    .display()
+            );
+        }
+        // SAFETY: loading a shared library runs its initializers; that is the
+        // point of importing an FMU.
+        let lib = unsafe { libloading::Library::new(&lib_path) }
+            .with_context(|| format!("instance {name}: cannot load {}", lib_path.display()))?;
+        let f = unsafe { Functions::load(&lib, &lib_path) }
+            .with_context(|| format!("instance {name}"))?;
+        let version = unsafe { CStr::from_ptr((f.get_version)()) }
+            .to_string_lossy()
+            .into_owned();
+        if !version.starts_with("2.") {
+            bail!("instance {name}: fmi2GetVersion returned {version:?}, not 2.0");
+        }
+        let platform = unsafe { CStr::from_ptr((f.get_types_platform)()) }.to_string_lossy();
+        if platform != "default" {
+            bail!("instance {name}: fmi2GetTypesPlatform returned {platform:?}, not \"default\"");
+        }
+        let sink = Box::new(LogSink::new(verbosity));
+        let callbacks = fmi2CallbackFunctions {
+            // SAFETY: same signature as fmi2CallbackLogger; the status is
+            // passed by value as an int either way.
+            logger: Some(unsafe {
+                std::mem::transmute::<
+                    unsafe extern "C" fn(
+                        *mut c_void,
+                        *const c_char,
+                        c_int,
+                        *const c_char,
+                        *const c_char,
+                        ...
+                    ),
+                    unsafe extern "C" fn(
+                        fmi2ComponentEnvironment,
+                        fmi2String,
+                        fmi2Status,
+                        fmi2String,
+                        fmi2String,
+                        ...
+                    ),
+                >(harness_fmi2_logger)
+            }),
+            allocate_memory: Some(allocate),
+            free_memory: Some(release),
+            step_finished: None,
+            component_environment: &*sink as *const LogSink as *mut c_void,
+        };
+        let c_name = CString::new(name)?;
+        let guid = CString::new(md.guid.as_str())?;
+        let resources = CString::new(resource_uri(&archive.dir.join("resources")))?;
+        let debug = i32::from(verbosity == Verbosity::Debug);
+        // The callbacks struct must stay valid for the instance's life (FMI
+        // 2.0 lets the FMU keep the pointer); the Slave frees it after
+        // fmi2FreeInstance.
+        let callbacks = Box::into_raw(Box::new(callbacks));
+        let c = unsafe {
+            (f.instantiate)(
+                c_name.as_ptr(),
+                FMI2_CO_SIMULATION,
+                guid.as_ptr(),
+                resources.as_ptr(),
+                callbacks,
+                FMI2_FALSE,
+                debug,
+            )
+        };
+        if c.is_null() {
+            drop(unsafe { Box::from_raw(callbacks) });
+            let log = sink.tail().join("\n  ");
+            bail!("instance {name}: fmi2Instantiate failed (returned NULL); FMU log:\n  {log}");
+        }
+        Ok(Slave {
+            name: name.to_string(),
+            description: archive.description.clone(),
+            f,
+            c,
+            sink,
+            initialized: false,
+            fatal: false,
+            callbacks,
+            _lib: lib,
+            _archive: archive,
+        })
+    }
+
+    /// The last lines the FMU logged.
+    pub fn log_tail(&self) -> Vec<String> {
+        self.sink.tail()
+    }
+
+    fn check(&mut self, call: &'static str, status: c_int, time: f64) -> Result<(), CallError> {
+        match status {
+            0 | 1 => Ok(()),
+            s => {
+                if s >= 4 {
+                    self.fatal = true;
+                }
+                if s >= 3 {
+                    self.initialized = false;
+                }
+                Err(CallError {
+                    call,
+                    status: s,
+                    time,
+                })
+            }
+        }
+    }
+
+    pub fn set_debug_logging(&mut self, on: bool) -> Result<(), CallError> {
+        let s = unsafe { (self.f.set_debug_logging)(self.c, i32::from(on), 0, std::ptr::null()) };
+        self.check("fmi2SetDebugLogging", s, 0.0)
+    }
+
+    pub fn setup_experiment(&mut self, start: f64, stop: Option<f64>) -> Result<(), CallError> {
+        let (defined, stop) = match stop {
+            Some(t) => (FMI2_TRUE, t),
+            None => (FMI2_FALSE, 0.0),
+        };
+        let s = unsafe { (self.f.setup_experiment)(self.c, FMI2_FALSE, 0.0, start, defined, stop) };
+        self.check("fmi2SetupExperiment", s, start)
+    }
+
+    pub fn enter_initialization_mode(&mut self, t: f64) -> Result<(), CallError> {
+        let s = unsafe { (self.f.enter_initialization_mode)(self.c) };
+        self.check("fmi2EnterInitializationMode", s, t)
+    }
+
+    pub fn exit_initialization_mode(&mut self, t: f64) -> Result<(), CallError> {
+        let s = unsafe { (self.f.exit_initialization_mode)(self.c) };
+        self.check("fmi2ExitInitializationMode", s, t)?;
+        self.initialized = true;
+        Ok(())
+    }
+
+    pub fn get_real(&mut self, vr: &[u32], out: &mut [f64], t: f64) -> Result<(), CallError> {
+        debug_assert_eq!(vr.len(), out.len());
+        let s = unsafe { (self.f.get_real)(self.c, vr.as_ptr(), vr.len(), out.as_mut_ptr()) };
+        self.check("fmi2GetReal", s, t)
+    }
+
+    pub fn get_integer(&mut self, vr: &[u32], out: &mut [i32], t: f64) -> Result<(), CallError> {
+        let s = unsafe { (self.f.get_integer)(self.c, vr.as_ptr(), vr.len(), out.as_mut_ptr()) };
+        self.check("fmi2GetInteger", s, t)
+    }
+
+    pub fn get_boolean(&mut self, vr: &[u32], out: &mut [i32], t: f64) -> Result<(), CallError> {
+        let s = unsafe { (self.f.get_boolean)(self.c, vr.as_ptr(), vr.len(), out.as_mut_ptr()) };
+        self.check("fmi2GetBoolean", s, t)
+    }
+
+    pub fn set_real(&mut self, vr: &[u32], v: &[f64], t: f64) -> Result<(), CallError> {
+        let s = unsafe { (self.f.set_real)(self.c, vr.as_ptr(), vr.len(), v.as_ptr()) };
+        self.check("fmi2SetReal", s, t)
+    }
+
+    pub fn set_integer(&mut self, vr: &[u32], v: &[i32], t: f64) -> Result<(), CallError> {
+        let s = unsafe { (self.f.set_integer)(self.c, vr.as_ptr(), vr.len(), v.as_ptr()) };
+        self.check("fmi2SetInteger", s, t)
+    }
+
+    pub fn set_boolean(&mut self, vr: &[u32], v: &[i32], t: f64) -> Result<(), CallError> {
+        let s = unsafe { (self.f.set_boolean)(self.c, vr.as_ptr(), vr.len(), v.as_ptr()) };
+        self.check("fmi2SetBoolean", s, t)
+    }
+
+    pub fn set_string(&mut self, vr: u32, v: &str, t: f64) -> Result<(), CallError> {
+        let text = CString::new(v).map_err(|_| CallError {
+            call: "fmi2SetString",
+            status: 3,
+            time: t,
+        })?;
+        let p = text.as_ptr();
+        let s = unsafe { (self.f.set_string)(self.c, &vr, 1, &p) };
+        self.check("fmi2SetString", s, t)
+    }
+
+    pub fn do_step(&mut self, t: f64, h: f64) -> Result<(), CallError> {
+        let s = unsafe { (self.f.do_step)(self.c, t, h, FMI2_TRUE) };
+        self.check("fmi2DoStep", s, t)
+    }
+
+    /// Terminate (when still legal) and free now, rather than on drop.
+    pub fn finish(mut self) -> Result<(), CallError> {
+        let r = self.terminate();
+        drop(self);
+        r
+    }
+
+    fn terminate(&mut self) -> Result<(), CallError> {
+        if self.initialized && !self.fatal {
+            self.initialized = false;
+            let s = unsafe { (self.f.terminate)(self.c) };
+            return self.check("fmi2Terminate", s, f64::NAN);
+        }
+        Ok(())
+    }
+}
+
+impl Drop for Slave {
+    fn drop(&mut self) {
+        let _ = self.terminate();
+        // After fmi2Fatal no call is allowed, not even fmi2FreeInstance
+        // (FMI 2.0 §2.1.3); the instance is leaked deliberately.
+        if !self.fatal {
+            unsafe {
+                (self.f.free_instance)(self.c);
+                drop(Box::from_raw(self.callbacks));
+            }
+        }
+    }
+}
+
+/// `file:///…` URI of a folder, percent-encoding what is not safe in a path.
+pub fn resource_uri(dir: &Path) -> String {
+    let path = dir.to_string_lossy().replace('\\', "/");
+    let mut out = String::from("file://");
+    if !path.starts_with('/') {
+        out.push('/');
+    }
+    for b in path.bytes() {
+        match b {
+            b'A'..=b'Z' | b'a'..=b'z' | b'0'..=b'9' | b'/' | b'-' | b'_' | b'.' | b'~' | b':' => {
+                out.push(b as char)
+            }
+            _ => out.push_str(&format!("%{b:02X}")),
+        }
+    }
+    out
+}

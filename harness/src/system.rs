@@ -1,0 +1,504 @@
+//! A system of FMU instances ready to run: FMUs opened, parameters and
+//! connections checked against their model descriptions, the exchange plan
+//! derived, the instances created. [`System::run`] is the stepping loop.
+
+use std::sync::atomic::{AtomicU64, Ordering};
+
+use anyhow::{anyhow, bail, Context, Result};
+use model_description::{BaseType, Causality, ModelDescription};
+
+use crate::archive::FmuArchive;
+use crate::plan::{self, ActionKind, Connection, Plan, PlanInstance, VarRef};
+use crate::record::Recorder;
+use crate::scenario::{Endpoint, Scenario, Value};
+use crate::slave::{CallError, Slave, Verbosity};
+
+/// A failure during the run, with everything needed to understand it.
+#[derive(Debug)]
+pub struct RunError {
+    pub instance: String,
+    pub call: &'static str,
+    pub time: f64,
+    pub problem: String,
+    pub log: Vec<String>,
+}
+
+impl std::fmt::Display for RunError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "instance {} failed in {} at t = {}: {}",
+            self.instance, self.call, self.time, self.problem
+        )?;
+        if !self.log.is_empty() {
+            write!(f, "\nlast messages of {}:", self.instance)?;
+            for l in &self.log {
+                write!(f, "\n  {l}")?;
+            }
+        }
+        Ok(())
+    }
+}
+
+impl std::error::Error for RunError {}
+
+/// What a finished run did.
+#[derive(Debug, Clone, Copy)]
+pub struct Summary {
+    pub steps: u64,
+    pub rows: u64,
+    pub end_time: f64,
+}
+
+/// Scratch buffers of one planned call, allocated once before the run.
+struct Buffers {
+    real: Vec<f64>,
+    int: Vec<i32>,
+}
+
+pub struct System {
+    pub scenario: Scenario,
+    pub slaves: Vec<Slave>,
+    pub plan: Plan,
+    /// Slot indices recorded, in column order.
+    pub recorded: Vec<usize>,
+    buffers: Vec<Buffers>,
+    values: Vec<f64>,
+}
+
+fn find_var(md: &ModelDescription, inst: &str, var: &str) -> Result<usize> {
+    md.variables()
+        .iter()
+        .position(|v| v.name == var)
+        .ok_or_else(|| {
+            anyhow!(
+                "{inst}.{var}: {} ({}) has no variable {var:?}",
+                inst,
+                md.model_name
+            )
+        })
+}
+
+fn compatible(a: BaseType, b: BaseType) -> bool {
+    use BaseType::*;
+    a == b || matches!((a, b), (Integer, Enumeration) | (Enumeration, Integer))
+}
+
+/// Check and resolve the connections (explicit ones, then the same-name rule).
+fn connections(s: &Scenario, mds: &[&ModelDescription]) -> Result<Vec<Connection>> {
+    let idx = |name: &str| {
+        s.instances
+            .iter()
+            .position(|i| i.name == name)
+            .expect("checked")
+    };
+    let mut out: Vec<Connection> = Vec::new();
+    let check = |out: &mut Vec<Connection>, from: VarRef, to: VarRef, text: &str| -> Result<()> {
+        let (a, b) = (
+            &mds[from.inst].variables()[from.var],
+            &mds[to.inst].variables()[to.var],
+        );
+        if a.causality() != Causality::Output {
+            bail!(
+                "connection {text}: {} is {:?}, not an output",
+                a.name,
+                a.causality()
+            );
+        }
+        if b.causality() != Causality::Input {
+            bail!(
+                "connection {text}: {} is {:?}, not an input",
+                b.name,
+                b.causality()
+            );
+        }
+        let (ta, tb) = (
+            a.base_type().expect("checked"),
+            b.base_type().expect("checked"),
+        );
+        if !compatible(ta, tb) || ta == BaseType::String {
+            bail!("connection {text}: type {ta} cannot feed type {tb}");
+        }
+        if let (Some(ua), Some(ub)) = (a.unit(), b.unit()) {
+            if ua != ub {
+                bail!("connection {text}: unit {ua:?} does not match {ub:?}");
+            }
+        }
+        if let Some(prev) = out.iter().find(|c| c.to == to) {
+            let p = &mds[prev.from.inst].variables()[prev.from.var].name;
+            bail!(
+                "connection {text}: the input is already fed by {}.{p}",
+                s.instances[prev.from.inst].name
+            );
+        }
+        out.push(Connection { from, to });
+        Ok(())
+    };
+    for (a, b) in &s.connections {
+        let text = format!("{a} -> {b}");
+        let from = VarRef {
+            inst: idx(&a.instance),
+            var: find_var(mds[idx(&a.instance)], &a.instance, &a.variable)?,
+        };
+        let to = VarRef {
+            inst: idx(&b.instance),
+            var: find_var(mds[idx(&b.instance)], &b.instance, &b.variable)?,
+        };
+        check(&mut out, from, to, &text)?;
+    }
+    if s.auto_connect {
+        for (bi, b) in mds.iter().enumerate() {
+            for (vi, v) in b.variables().iter().enumerate() {
+                let to = VarRef { inst: bi, var: vi };
+                if v.causality() != Causality::Input || out.iter().any(|c| c.to == to) {
+                    continue;
+                }
+                let sources: Vec<VarRef> = mds
+                    .iter()
+                    .enumerate()
+                    .filter(|(ai, _)| *ai != bi)
+                    .filter_map(|(ai, a)| {
+                        a.variables()
+                            .iter()
+                            .position(|x| x.name == v.name && x.causality() == Causality::Output)
+                            .map(|var| VarRef { inst: ai, var })
+                    })
+                    .collect();
+                match sources.as_slice() {
+                    [] => {}
+                    [from] => {
+                        let text = format!(
+                            "{}.{} -> {}.{} (auto_connect)",
+                            s.instances[from.inst].name, v.name, s.instances[bi].name, v.name
+                        );
+                        check(&mut out, *from, to, &text)?;
+                    }
+                    many => {
+                        let names: Vec<String> = many
+                            .iter()
+                            .map(|r| format!("{}.{}", s.instances[r.inst].name, v.name))
+                            .collect();
+                        bail!(
+                            "auto_connect: input {}.{} could come from {}; connect it explicitly",
+                            s.instances[bi].name,
+                            v.name,
+                            names.join(" or ")
+                        );
+                    }
+                }
+            }
+        }
+    }
+    Ok(out)
+}
+
+fn apply_parameter(slave: &mut Slave, name: &str, value: &Value) -> Result<()> {
+    let inst = slave.name.clone();
+    let md = &slave.description;
+    let v = md
+        .variable(name)
+        .ok_or_else(|| {
+            anyhow!(
+                "parameter {inst}.{name}: {} has no variable {name:?}",
+                md.model_name
+            )
+        })?
+        .clone();
+    if !matches!(v.causality(), Causality::Parameter | Causality::Input) {
+        bail!(
+            "parameter {inst}.{name}: it is {:?}, only parameters and inputs can be set",
+            v.causality()
+        );
+    }
+    let bad = || {
+        anyhow!(
+            "parameter {inst}.{name}: value {value} does not fit its type {}",
+            v.base_type().unwrap()
+        )
+    };
+    let vr = v.value_reference;
+    let r = match (v.base_type().expect("checked"), value) {
+        (BaseType::Real, Value::Float(x)) => slave.set_real(&[vr], &[*x], 0.0),
+        (BaseType::Real, Value::Int(i)) => slave.set_real(&[vr], &[*i as f64], 0.0),
+        (BaseType::Integer | BaseType::Enumeration, Value::Int(i)) => {
+            let i = i32::try_from(*i).map_err(|_| bad())?;
+            slave.set_integer(&[vr], &[i], 0.0)
+        }
+        (BaseType::Boolean, Value::Bool(b)) => slave.set_boolean(&[vr], &[i32::from(*b)], 0.0),
+        (BaseType::String, Value::Text(t)) => slave.set_string(vr, t, 0.0),
+        _ => return Err(bad()),
+    };
+    r.map_err(|e| {
+        anyhow!(
+            "parameter {inst}.{name} = {value}: {} returned {}; FMU log:\n  {}",
+            e.call,
+            e.status_name(),
+            slave.log_tail().join("\n  ")
+        )
+    })
+}
+
+impl System {
+    /// Open, check, plan and instantiate (instances are set up and
+    /// initialized; the first exchange happens in [`System::run`]).
+    pub fn build(scenario: Scenario, verbosity: Verbosity) -> Result<System> {
+        let archives = scenario
+            .instances
+            .iter()
+            .zip(&scenario.fmu_paths)
+            .map(|(i, p)| FmuArchive::open(p).with_context(|| format!("instance {}", i.name)))
+            .collect::<Result<Vec<_>>>()?;
+        for (i, a) in scenario.instances.iter().zip(&archives) {
+            if a.description.co_simulation.is_none() {
+                bail!(
+                    "instance {}: {} has no Co-Simulation interface",
+                    i.name,
+                    a.description.model_name
+                );
+            }
+        }
+        let mds: Vec<&ModelDescription> = archives.iter().map(|a| &a.description).collect();
+        let conns = connections(&scenario, &mds)?;
+        let plan_instances: Vec<PlanInstance> = scenario
+            .instances
+            .iter()
+            .zip(&mds)
+            .map(|(i, md)| PlanInstance { name: &i.name, md })
+            .collect();
+        let plan = plan::plan(&plan_instances, &conns)?;
+        let recorded = match &scenario.record {
+            None => (0..plan.slots.len()).collect(),
+            Some(list) => list
+                .iter()
+                .map(|e: &Endpoint| {
+                    let name = e.to_string();
+                    plan.slots
+                        .iter()
+                        .position(|s| s.name == name)
+                        .ok_or_else(|| {
+                            anyhow!("record: {name} is not an output of instance {}", e.instance)
+                        })
+                })
+                .collect::<Result<Vec<_>>>()?,
+        };
+        let needs_variable_steps = {
+            let span = (scenario.stop_time - scenario.start_time) / scenario.step;
+            (span - span.round()).abs() > 1e-9 * span.max(1.0)
+        };
+        if needs_variable_steps {
+            for (i, md) in scenario.instances.iter().zip(&mds) {
+                let cs = md.co_simulation.as_ref().expect("checked");
+                if !cs.can_handle_variable_communication_step_size {
+                    bail!(
+                        "the run ends with a shorter step ({} s is not a multiple of {} s), but \
+                         instance {} cannot handle variable communication steps",
+                        scenario.stop_time - scenario.start_time,
+                        scenario.step,
+                        i.name
+                    );
+                }
+            }
+        }
+        let mut slaves = Vec::new();
+        for (spec, archive) in scenario.instances.iter().zip(archives) {
+            let mut slave = Slave::instantiate(archive, &spec.name, verbosity)?;
+            for (name, value) in &spec.parameters {
+                apply_parameter(&mut slave, name, value)?;
+            }
+            let fail = |s: &Slave, e: CallError| {
+                anyhow!(
+                    "instance {}: {} returned {}; FMU log:\n  {}",
+                    s.name,
+                    e.call,
+                    e.status_name(),
+                    s.log_tail().join("\n  ")
+                )
+            };
+            let t0 = scenario.start_time;
+            slave
+                .setup_experiment(t0, Some(scenario.stop_time))
+                .map_err(|e| fail(&slave, e))?;
+            slave
+                .enter_initialization_mode(t0)
+                .map_err(|e| fail(&slave, e))?;
+            slave
+                .exit_initialization_mode(t0)
+                .map_err(|e| fail(&slave, e))?;
+            slaves.push(slave);
+        }
+        let buffers = plan
+            .actions
+            .iter()
+            .map(|a| Buffers {
+                real: vec![0.0; a.vrs.len()],
+                int: vec![0; a.vrs.len()],
+            })
+            .collect();
+        let values = vec![0.0; plan.slots.len()];
+        Ok(System {
+            scenario,
+            slaves,
+            plan,
+            recorded,
+            buffers,
+            values,
+        })
+    }
+
+    /// Column names (`instance.variable`) and units of the recorded values.
+    pub fn columns(&self) -> Vec<(String, Option<String>)> {
+        self.recorded
+            .iter()
+            .map(|&s| {
+                (
+                    self.plan.slots[s].name.clone(),
+                    self.plan.slots[s].unit.clone(),
+                )
+            })
+            .collect()
+    }
+
+    fn error(&self, inst: usize, e: CallError, problem: String) -> RunError {
+        RunError {
+            instance: self.slaves[inst].name.clone(),
+            call: e.call,
+            time: e.time,
+            problem,
+            log: self.slaves[inst].log_tail(),
+        }
+    }
+
+    /// One exchange at time `t` following the plan.
+    fn exchange(&mut self, t: f64) -> Result<(), RunError> {
+        for (a, buf) in self.plan.actions.iter().zip(self.buffers.iter_mut()) {
+            let slave = &mut self.slaves[a.inst];
+            let r = match (a.kind, a.ty) {
+                (ActionKind::Get, BaseType::Real) => slave.get_real(&a.vrs, &mut buf.real, t),
+                (ActionKind::Get, BaseType::Boolean) => slave.get_boolean(&a.vrs, &mut buf.int, t),
+                (ActionKind::Get, _) => slave.get_integer(&a.vrs, &mut buf.int, t),
+                (ActionKind::Set, ty) => {
+                    for (k, &src) in a.slots.iter().enumerate() {
+                        buf.real[k] = self.values[src];
+                        buf.int[k] = self.values[src] as i32;
+                    }
+                    match ty {
+                        BaseType::Real => slave.set_real(&a.vrs, &buf.real, t),
+                        BaseType::Boolean => slave.set_boolean(&a.vrs, &buf.int, t),
+                        _ => slave.set_integer(&a.vrs, &buf.int, t),
+                    }
+                }
+            };
+            if let Err(e) = r {
+                let what = if a.kind == ActionKind::Set {
+                    a.targets.join(", ")
+                } else {
+                    a.slots
+                        .iter()
+                        .map(|&s| self.plan.slots[s].name.as_str())
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                };
+                return Err(self.error(
+                    a.inst,
+                    e,
+                    format!("returned {} ({what})", e.status_name()),
+                ));
+            }
+            if a.kind == ActionKind::Get {
+                for (k, &slot) in a.slots.iter().enumerate() {
+                    let v = if a.ty == BaseType::Real {
+                        buf.real[k]
+                    } else {
+                        f64::from(buf.int[k])
+                    };
+                    if !v.is_finite() {
+                        let e = CallError {
+                            call: "fmi2GetReal",
+                            status: 3,
+                            time: t,
+                        };
+                        let name = &self.plan.slots[slot].name;
+                        return Err(self.error(
+                            a.inst,
+                            e,
+                            format!("returned a non-finite output {name} = {v}"),
+                        ));
+                    }
+                    self.values[slot] = v;
+                }
+            }
+        }
+        Ok(())
+    }
+
+    fn record(&self, rec: &mut Recorder, t: f64) -> std::io::Result<()> {
+        rec.row(t, self.recorded.iter().map(|&s| self.values[s]))
+    }
+
+    /// The stepping loop: exchange, record, step every instance, from
+    /// start to stop. Time of step k is start + k·h (no summed drift); a
+    /// last, shorter step ends exactly at stop. `progress` counts steps.
+    /// No heap allocation happens here on the success path.
+    pub fn run(&mut self, rec: &mut Recorder, progress: &AtomicU64) -> Result<Summary, RunError> {
+        let (t0, t1, h) = (
+            self.scenario.start_time,
+            self.scenario.stop_time,
+            self.scenario.step,
+        );
+        let span = (t1 - t0) / h;
+        let full = (span + 1e-9 * span.max(1.0)).floor() as u64;
+        let last = t1 - (t0 + full as f64 * h);
+        let steps = if last > 1e-9 * h { full + 1 } else { full };
+        let every = self
+            .scenario
+            .record_interval
+            .map_or(1, |r| ((r / h).round() as u64).max(1));
+        let io_error = |t: f64, e: std::io::Error| RunError {
+            instance: "(master)".into(),
+            call: "write results",
+            time: t,
+            problem: e.to_string(),
+            log: vec![],
+        };
+        let mut rows = 0;
+        for k in 0..steps {
+            let t = t0 + k as f64 * h;
+            let hk = if k == full { t1 - t } else { h };
+            self.exchange(t)?;
+            if k % every == 0 {
+                self.record(rec, t).map_err(|e| io_error(t, e))?;
+                rows += 1;
+            }
+            for i in 0..self.slaves.len() {
+                if let Err(e) = self.slaves[i].do_step(t, hk) {
+                    return Err(self.error(i, e, format!("returned {}", e.status_name())));
+                }
+            }
+            progress.store(k + 1, Ordering::Relaxed);
+        }
+        self.exchange(t1)?;
+        self.record(rec, t1).map_err(|e| io_error(t1, e))?;
+        rec.flush().map_err(|e| io_error(t1, e))?;
+        Ok(Summary {
+            steps,
+            rows: rows + 1,
+            end_time: t1,
+        })
+    }
+
+    /// Terminate and free every instance, in reverse order of creation.
+    pub fn finish(mut self) -> Result<()> {
+        let mut problems = Vec::new();
+        while let Some(s) = self.slaves.pop() {
+            let name = s.name.clone();
+            if let Err(e) = s.finish() {
+                problems.push(format!("{name}: {} returned {}", e.call, e.status_name()));
+            }
+        }
+        if problems.is_empty() {
+            Ok(())
+        } else {
+            bail!("terminating: {}", problems.join("; "))
+        }
+    }
+}

@@ -1,0 +1,32 @@
+<?xml version="1.0" encoding="UTF-8"?>
+<!-- A hand-written description in the style of another exporter, for the
+     test FMU gain.c: vendor annotations, annotations inside variables. -->
+<fmiModelDescription fmiVersion="2.0" modelName="Gain" guid="GUID_PLACEHOLDER"
+    generationTool="hand-written test fixture" variableNamingConvention="flat">
+  <CoSimulation modelIdentifier="gain" canHandleVariableCommunicationStepSize="true"/>
+  <LogCategories><Category name="logStatusError"/></LogCategories>
+  <DefaultExperiment startTime="0" stopTime="2" stepSize="0.01"/>
+  <VendorAnnotations><Tool name="Other"><Whatever a="1"/></Tool></VendorAnnotations>
+  <ModelVariables>
+    <ScalarVariable name="u" valueReference="0" causality="input" variability="continuous">
+      <Real start="0" unit="N.m"/>
+      <Annotations><Tool name="Other"><Hint/></Tool></Annotations>
+    </ScalarVariable>
+    <ScalarVariable name="y" valueReference="1" causality="output" variability="continuous" initial="calculated">
+      <Real unit="N.m"/>
+    </ScalarVariable>
+    <ScalarVariable name="k" valueReference="2" causality="parameter" variability="fixed" initial="exact">
+      <Real start="2"/>
+    </ScalarVariable>
+    <ScalarVariable name="fail_time" valueReference="3" causality="parameter" variability="fixed">
+      <Real start="1" unit="s"/>
+    </ScalarVariable>
+    <ScalarVariable name="mode" valueReference="4" causality="parameter" variability="fixed">
+      <Integer start="0"/>
+    </ScalarVariable>
+  </ModelVariables>
+  <ModelStructure>
+    <Outputs><Unknown index="2" dependencies="1" dependenciesKind="dependent"/></Outputs>
+    <InitialUnknowns><Unknown index="2" dependencies="1"/></InitialUnknowns>
+  </ModelStructure>
+</fmiModelDescription>

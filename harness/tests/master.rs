@@ -1,0 +1,485 @@
+//! The master on our packaged FMUs and on third-party FMUs built here:
+//! the paper's examples, wiring with name mapping, and every error path the
+//! master issue lists.
+
+mod support;
+
+use std::sync::atomic::AtomicU64;
+
+use harness::metrics::Metrics;
+use harness::record::{Recorder, Results};
+use harness::scenario::{MetricsSpec, Overrides, Scenario};
+use harness::slave::Verbosity;
+use harness::system::System;
+use support::*;
+
+/// Run a scenario in-process; results in `dir/results.csv`.
+fn run_in(dir: &std::path::Path, s: Scenario) -> Result<Results, String> {
+    let mut sys = System::build(s, Verbosity::Quiet).map_err(|e| format!("{e:#}"))?;
+    let csv = dir.join("results.csv");
+    let mut rec = Recorder::create(&csv, &sys.columns()).unwrap();
+    let r = sys.run(&mut rec, &AtomicU64::new(0));
+    drop(rec);
+    match r {
+        Ok(_) => {
+            sys.finish().unwrap();
+            Ok(Results::read(&csv).unwrap())
+        }
+        Err(e) => Err(e.to_string()),
+    }
+}
+
+/// A built-in scenario, its FMUs found through WMR_FMU_DIR.
+fn builtin_with(name: &str, ov: &Overrides) -> Scenario {
+    static ENV: std::sync::Once = std::sync::Once::new();
+    ENV.call_once(|| std::env::set_var("WMR_FMU_DIR", our_fmu("wmr_plant").parent().unwrap()));
+    let mut s = Scenario::parse(harness::builtin::get(name).unwrap(), name, None, ov).unwrap();
+    if ov.stop_time.is_some() {
+        s.record_interval = None; // every step, for exact comparisons
+    }
+    s
+}
+
+fn builtin(name: &str) -> Scenario {
+    builtin_with(name, &Overrides::default())
+}
+
+fn final_error(r: &Results) -> Metrics {
+    let spec = MetricsSpec {
+        error: "controller.pos_error".into(),
+        torques: vec!["controller.tau_R".into(), "controller.tau_L".into()],
+        finals: vec![],
+    };
+    Metrics::compute(r, &spec).unwrap()
+}
+
+#[test]
+fn builtin_examples_nn_tracks_and_fl_is_five_times_worse() {
+    for ex in ["example1", "example2"] {
+        let dir = tempfile::tempdir().unwrap();
+        let nn = final_error(&run_in(dir.path(), builtin(&format!("{ex}-nn"))).unwrap());
+        let fl = final_error(&run_in(dir.path(), builtin(&format!("{ex}-fl"))).unwrap());
+        eprintln!("{ex}: NN {nn:?}\n{ex}: FL {fl:?}");
+        assert!(
+            nn.final_error < 0.05,
+            "{ex} NN final error {}",
+            nn.final_error
+        );
+        assert!(
+            fl.final_error >= 5.0 * nn.final_error,
+            "{ex}: FL {} vs NN {}",
+            fl.final_error,
+            nn.final_error
+        );
+    }
+}
+
+#[test]
+fn master_matches_the_monolithic_closed_loop_bit_for_bit() {
+    use wmr_model::closed_loop::ClosedLoop;
+    use wmr_model::controller::{Controller, ControllerConfig, Weights};
+    use wmr_model::plant::{InitialCondition, Plant};
+    let dir = tempfile::tempdir().unwrap();
+    let ov = Overrides {
+        stop_time: Some(3.0),
+        ..Default::default()
+    };
+    let r = run_in(dir.path(), builtin_with("example1-nn", &ov)).unwrap();
+    let plant = Plant::new(
+        Default::default(),
+        Default::default(),
+        Default::default(),
+        InitialCondition::default(),
+    );
+    let mut cl = ClosedLoop::new(
+        plant,
+        Controller::new(ControllerConfig::default()),
+        Weights::init(10, 0.0, 1.0, 1),
+    );
+    let (mut taus, mut xs) = (Vec::new(), Vec::new());
+    cl.run(1e-3, 3000, |_, x| {
+        taus.push(x.control.tau[0]);
+        xs.push(x.plant.x_p);
+    });
+    let first_difference = |a: &[f64], b: &[f64]| a.iter().zip(b).position(|(x, y)| x != y);
+    let tau = r.column("controller.tau_R").unwrap();
+    let xp = r.column("plant.x_P").unwrap();
+    assert_eq!(tau.len(), 3001);
+    if let Some(k) = first_difference(tau, &taus) {
+        panic!(
+            "tau_R differs first at step {k}: master {} vs monolithic {}",
+            tau[k], taus[k]
+        );
+    }
+    if let Some(k) = first_difference(xp, &xs) {
+        panic!(
+            "x_P differs first at step {k}: master {} vs monolithic {}",
+            xp[k], xs[k]
+        );
+    }
+}
+
+#[test]
+fn a_third_party_fmu_in_the_loop_with_name_mapping() {
+    // A torque amplifier with k = 1 between controller and plant: the same
+    // run, bit for bit, through explicit, renamed connections.
+    let dir = tempfile::tempdir().unwrap();
+    let gain = gain_fmu(dir.path(), "gain", &Gain::default());
+    let plant = our_fmu("wmr_plant");
+    let ctrl = our_fmu("wmr_controller");
+    let text = format!(
+        r#"
+        stop_time = 2.0
+        step = 0.001
+        auto_connect = true
+        connections = ["controller.tau_R -> amp.u", "amp.y -> plant.tau_R"]
+        [[instance]]
+        name = "plant"
+        fmu = "{}"
+        [[instance]]
+        name = "controller"
+        fmu = "{}"
+        [[instance]]
+        name = "amp"
+        fmu = "{}"
+        parameters = {{ k = 1 }}
+        "#,
+        plant.display(),
+        ctrl.display(),
+        gain.display()
+    );
+    let s = Scenario::parse(&text, "swap", Some(dir.path()), &Overrides::default()).unwrap();
+    let with_amp = run_in(dir.path(), s).unwrap();
+    let ov = Overrides {
+        stop_time: Some(2.0),
+        ..Default::default()
+    };
+    let direct = run_in(dir.path(), builtin_with("example1-nn", &ov)).unwrap();
+    assert_eq!(with_amp.column("plant.x_P"), direct.column("plant.x_P"));
+    assert_eq!(with_amp.column("amp.y"), direct.column("controller.tau_R"));
+}
+
+#[test]
+fn inspect_works_on_a_third_party_fmu() {
+    let dir = tempfile::tempdir().unwrap();
+    let gain = gain_fmu(dir.path(), "gain", &Gain::default());
+    let out = harness(&["inspect", gain.to_str().unwrap()], dir.path());
+    assert!(out.status.success(), "{}", stderr(&out));
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        text.contains("model      Gain") && text.contains("fail_time"),
+        "{text}"
+    );
+    assert!(text.contains("y                      <- u"), "{text}");
+}
+
+fn one_gain(
+    dir: &std::path::Path,
+    fmu: &std::path::Path,
+    extra: &str,
+    params: &str,
+) -> std::path::PathBuf {
+    scenario(
+        dir,
+        "s.toml",
+        &format!(
+            "stop_time = 2.0\nstep = 0.01\n{extra}\n[[instance]]\nname = \"g\"\nfmu = \"{}\"\nparameters = {{ {params} }}\n",
+            fmu.display()
+        ),
+    )
+}
+
+fn expect_failure(args: &[&str], dir: &std::path::Path, code: i32, needles: &[&str]) {
+    let out = harness(args, dir);
+    let err = stderr(&out);
+    assert_eq!(out.status.code(), Some(code), "{err}");
+    for n in needles {
+        assert!(err.contains(n), "stderr should mention {n:?}:\n{err}");
+    }
+}
+
+#[test]
+fn missing_files_and_broken_archives_are_clear_errors() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    expect_failure(
+        &["run", "nope.toml"],
+        d,
+        1,
+        &["cannot read scenario nope.toml"],
+    );
+    let s = one_gain(d, &d.join("absent.fmu"), "", "");
+    expect_failure(
+        &["run", s.to_str().unwrap()],
+        d,
+        1,
+        &["absent.fmu", "does not exist"],
+    );
+    let no_md = gain_fmu(
+        d,
+        "nomd",
+        &Gain {
+            no_description: true,
+            ..Default::default()
+        },
+    );
+    let s = one_gain(d, &no_md, "", "");
+    expect_failure(
+        &["run", s.to_str().unwrap()],
+        d,
+        1,
+        &["no modelDescription.xml"],
+    );
+    let no_bin = gain_fmu(
+        d,
+        "nobin",
+        &Gain {
+            no_binary: true,
+            ..Default::default()
+        },
+    );
+    let s = one_gain(d, &no_bin, "", "");
+    expect_failure(
+        &["run", s.to_str().unwrap()],
+        d,
+        1,
+        &["no binary for this platform", "binaries/linux64/gain.so"],
+    );
+    std::fs::write(d.join("trunc.fmu"), b"PK\x03\x04 truncated").unwrap();
+    let s = one_gain(d, &d.join("trunc.fmu"), "", "");
+    expect_failure(
+        &["run", s.to_str().unwrap()],
+        d,
+        1,
+        &["not a valid zip archive"],
+    );
+}
+
+#[test]
+fn wrong_guid_and_missing_symbol_are_named() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let bad = gain_fmu(
+        d,
+        "badguid",
+        &Gain {
+            binary_guid: Some("{another-build}"),
+            ..Default::default()
+        },
+    );
+    let s = one_gain(d, &bad, "", "");
+    expect_failure(
+        &["run", s.to_str().unwrap()],
+        d,
+        1,
+        &[
+            "fmi2Instantiate failed",
+            "wrong GUID {3rd-party-gain-0001}, expected {another-build}",
+        ],
+    );
+    let nostep = gain_fmu(
+        d,
+        "nostep",
+        &Gain {
+            omit_do_step: true,
+            ..Default::default()
+        },
+    );
+    let s = one_gain(d, &nostep, "", "");
+    expect_failure(
+        &["run", s.to_str().unwrap()],
+        d,
+        1,
+        &["does not export fmi2DoStep"],
+    );
+}
+
+#[test]
+fn wiring_errors_are_named() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let g = gain_fmu(d, "gain", &Gain::default());
+    let two = |conn: &str| {
+        scenario(
+            d,
+            "two.toml",
+            &format!(
+                "stop_time = 1.0\nstep = 0.01\nconnections = [{conn}]\n[[instance]]\nname = \"a\"\nfmu = \"{0}\"\n[[instance]]\nname = \"b\"\nfmu = \"{0}\"\n",
+                g.display()
+            ),
+        )
+    };
+    let s = two("\"a.yy -> b.u\"");
+    expect_failure(
+        &["run", s.to_str().unwrap()],
+        d,
+        1,
+        &["a.yy", "has no variable \"yy\""],
+    );
+    let s = two("\"a.u -> b.u\"");
+    expect_failure(
+        &["run", s.to_str().unwrap()],
+        d,
+        1,
+        &["connection a.u -> b.u: u is Input, not an output"],
+    );
+    let s = two("\"a.y -> b.u\", \"b.y -> a.u\"");
+    expect_failure(
+        &["run", s.to_str().unwrap()],
+        d,
+        1,
+        &[
+            "algebraic loop",
+            "a.y (depends on a.u)",
+            "b.y (depends on b.u)",
+        ],
+    );
+    let s = two("\"a.y -> b.k\"");
+    expect_failure(
+        &["run", s.to_str().unwrap()],
+        d,
+        1,
+        &["k is Parameter, not an input"],
+    );
+    // Units: the plant's wheel speed (rad/s) cannot drive a torque input (N.m).
+    let s = scenario(
+        d,
+        "units.toml",
+        &format!(
+            "stop_time = 1.0\nstep = 0.01\nconnections = [\"p.dphi_R -> a.u\"]\n[[instance]]\nname = \"p\"\nfmu = \"{}\"\n[[instance]]\nname = \"a\"\nfmu = \"{}\"\n",
+            our_fmu("wmr_plant").display(),
+            g.display()
+        ),
+    );
+    expect_failure(
+        &["run", s.to_str().unwrap()],
+        d,
+        1,
+        &["unit \"rad/s\" does not match \"N.m\""],
+    );
+    let s = one_gain(d, &g, "", "kk = 1");
+    expect_failure(
+        &["run", s.to_str().unwrap()],
+        d,
+        1,
+        &["parameter g.kk", "no variable \"kk\""],
+    );
+    let s = one_gain(d, &g, "", "mode = 0.5");
+    expect_failure(
+        &["run", s.to_str().unwrap()],
+        d,
+        1,
+        &["parameter g.mode", "does not fit its type Integer"],
+    );
+}
+
+#[test]
+fn an_fmu_failing_at_one_second_stops_the_run_cleanly_keeping_rows_to_one_second() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let g = gain_fmu(d, "gain", &Gain::default());
+    for (mode, needle) in [
+        (1, "returned error"),
+        (2, "non-finite output g.y = NaN"),
+        (3, "returned fatal"),
+    ] {
+        let s = one_gain(d, &g, "", &format!("mode = {mode}, u = 1.5"));
+        let out_dir = d.join(format!("out{mode}"));
+        expect_failure(
+            &[
+                "run",
+                s.to_str().unwrap(),
+                "--out",
+                out_dir.to_str().unwrap(),
+                "--no-plots",
+            ],
+            d,
+            3,
+            &[
+                "instance g failed",
+                "at t = 1",
+                needle,
+                "results up to t = 1",
+            ],
+        );
+        let r = Results::read(&out_dir.join("results.csv")).unwrap();
+        let last = *r.time().last().unwrap();
+        let expected_last = if mode == 2 { 0.99 } else { 1.0 };
+        assert!(
+            (last - expected_last).abs() < 1e-9,
+            "mode {mode}: last row at {last}"
+        );
+        assert!(r.column("g.y").unwrap().iter().all(|y| *y == 3.0));
+        if mode == 1 {
+            let err = stderr(&harness(
+                &[
+                    "run",
+                    s.to_str().unwrap(),
+                    "--no-plots",
+                    "--out",
+                    out_dir.to_str().unwrap(),
+                ],
+                d,
+            ));
+            assert!(
+                err.contains("step at t = 1 failed on purpose (mode 1, fail_time 1)"),
+                "FMU log with its format arguments: {err}"
+            );
+        }
+    }
+}
+
+#[test]
+fn cli_run_list_and_plot() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let out = harness(&["list-builtins"], d);
+    let text = String::from_utf8_lossy(&out.stdout);
+    for n in ["example1-nn", "example1-fl", "example2-nn", "example2-fl"] {
+        assert!(text.contains(n), "{text}");
+    }
+    let o = d.join("run");
+    let out = harness(
+        &[
+            "run",
+            "--builtin",
+            "example2-fl",
+            "--stop",
+            "6",
+            "--set",
+            "controller.K1=5",
+            "--out",
+            o.to_str().unwrap(),
+            "-q",
+        ],
+        d,
+    );
+    assert!(out.status.success(), "{}", stderr(&out));
+    for f in [
+        "results.csv",
+        "report.md",
+        "trajectory.png",
+        "trajectory.svg",
+        "errors.png",
+        "torques.png",
+        "weights.svg",
+    ] {
+        assert!(o.join(f).is_file(), "{f} missing");
+    }
+    let r = Results::read(&o.join("results.csv")).unwrap();
+    assert!((r.time().last().unwrap() - 6.0).abs() < 1e-12);
+    let out = harness(
+        &[
+            "plot",
+            o.join("results.csv").to_str().unwrap(),
+            "--out",
+            d.join("p").to_str().unwrap(),
+        ],
+        d,
+    );
+    assert!(out.status.success(), "{}", stderr(&out));
+    assert!(d.join("p/errors.png").is_file());
+    let out = harness(&["run", "--builtin", "example9"], d);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(stderr(&out).contains("no built-in scenario \"example9\""));
+}

@@ -1,0 +1,101 @@
+//! Test support: our packaged FMUs, and third-party FMUs built here from C
+//! (tests/fmus/gain.c) with hand-written model descriptions.
+
+#![allow(dead_code)]
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+/// A packaged FMU of this workspace (built by `cargo xtask fmu`).
+pub fn our_fmu(id: &str) -> PathBuf {
+    let dir = std::env::var_os("WMR_FMU_DIR")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("../target/fmu"));
+    let p = dir.join(format!("{id}.fmu"));
+    assert!(
+        p.is_file(),
+        "{} is missing: run `cargo xtask fmu` (or `cargo xtask test`) first",
+        p.display()
+    );
+    p
+}
+
+/// How to build the test gain FMU.
+#[derive(Default, Clone)]
+pub struct Gain<'a> {
+    /// GUID compiled into the binary (default: the one in gain.xml).
+    pub binary_guid: Option<&'a str>,
+    /// Leave fmi2DoStep out of the library.
+    pub omit_do_step: bool,
+    /// Leave modelDescription.xml out of the archive.
+    pub no_description: bool,
+    /// Leave the binary out of the archive.
+    pub no_binary: bool,
+}
+
+pub const GAIN_GUID: &str = "{3rd-party-gain-0001}";
+
+/// Build `dir/<name>.fmu` from tests/fmus/gain.c.
+pub fn gain_fmu(dir: &Path, name: &str, opts: &Gain) -> PathBuf {
+    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fmus");
+    let so = dir.join(format!("{name}.so"));
+    let cc = std::env::var("CC").unwrap_or_else(|_| "cc".into());
+    let mut cmd = Command::new(cc);
+    cmd.args(["-shared", "-fPIC", "-O1", "-fvisibility=hidden", "-o"])
+        .arg(&so)
+        .arg(src.join("gain.c"))
+        .arg(format!(
+            "-DGUID=\"{}\"",
+            opts.binary_guid.unwrap_or(GAIN_GUID)
+        ))
+        .arg("-lm");
+    if opts.omit_do_step {
+        cmd.arg("-DOMIT_DOSTEP");
+    }
+    let out = cmd
+        .output()
+        .expect("a C compiler (cc) is needed to build the test FMU");
+    assert!(
+        out.status.success(),
+        "cc failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let xml = std::fs::read_to_string(src.join("gain.xml"))
+        .unwrap()
+        .replace("GUID_PLACEHOLDER", GAIN_GUID);
+    let fmu = dir.join(format!("{name}.fmu"));
+    let mut zip = zip::ZipWriter::new(std::fs::File::create(&fmu).unwrap());
+    let o = zip::write::SimpleFileOptions::default();
+    if !opts.no_description {
+        zip.start_file("modelDescription.xml", o).unwrap();
+        zip.write_all(xml.as_bytes()).unwrap();
+    }
+    if !opts.no_binary {
+        zip.start_file("binaries/linux64/gain.so", o).unwrap();
+        zip.write_all(&std::fs::read(&so).unwrap()).unwrap();
+    }
+    zip.finish().unwrap();
+    fmu
+}
+
+/// Run the harness binary.
+pub fn harness(args: &[&str], cwd: &Path) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_harness"))
+        .args(args)
+        .current_dir(cwd)
+        .env("WMR_FMU_DIR", our_fmu("wmr_plant").parent().unwrap())
+        .output()
+        .expect("harness runs")
+}
+
+pub fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+/// A scenario file in `dir`.
+pub fn scenario(dir: &Path, name: &str, text: &str) -> PathBuf {
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    p
+}
