@@ -29,3 +29,11 @@ def plant_fmu() -> pathlib.Path:
 @pytest.fixture(scope="session")
 def controller_fmu() -> pathlib.Path:
     return fmu_path("wmr_controller")
+
+
+@pytest.fixture(scope="session")
+def harness_bin() -> pathlib.Path:
+    path = pathlib.Path(os.environ.get("WMR_HARNESS", ROOT / "target" / "release" / "harness"))
+    if not path.is_file():
+        pytest.fail(f"{path} does not exist: run `cargo build --release -p harness` first")
+    return path

@@ -1,7 +1,10 @@
 """A minimal closed loop of the two FMUs driven by FMPy's FMU2Slave, in the
-same order as the Rust master: at each communication point the plant's
-outputs (no direct feedthrough) go to the controller, the controller's
-torques (direct feedthrough) go back to the plant, then both step."""
+order the Rust master documents (README, "Order of evaluation"): at each
+communication point t_k = k h, get all plant outputs (no direct
+feedthrough), set the controller's measurement inputs, get all controller
+outputs (the torques are direct feedthrough), set the plant's torques, then
+step the plant and the controller from t_k over h. A last exchange happens at
+the stop time."""
 
 import numpy as np
 from fmpy import extract, read_model_description
@@ -11,29 +14,46 @@ MEASURED = ["x_M", "y_M", "theta", "dx_M", "dy_M", "dtheta", "dphi_R", "dphi_L"]
 
 
 class Slave:
-    """An instantiated FMU with name-based access."""
+    """An instantiated, initialized FMU with name-based access."""
 
     def __init__(self, path, name, parameters=None):
+        self.name = name
         self.md = read_model_description(str(path))
-        self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
-        self.type = {v.name: v.type for v in self.md.modelVariables}
+        self.vars = {v.name: v for v in self.md.modelVariables}
         self.dir = extract(str(path))
         self.fmu = FMU2Slave(
             guid=self.md.guid, unzipDirectory=self.dir,
             modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=name,
         )
         self.fmu.instantiate()
-        self.fmu.setupExperiment(startTime=0.0)
         for k, v in (parameters or {}).items():
-            if self.type[k] == "Integer":
-                self.fmu.setInteger([self.vr[k]], [int(v)])
+            var = self.vars[k]
+            if var.type in ("Integer", "Enumeration"):
+                self.fmu.setInteger([var.valueReference], [int(v)])
+            elif var.type == "Boolean":
+                self.fmu.setBoolean([var.valueReference], [bool(v)])
             else:
-                self.fmu.setReal([self.vr[k]], [float(v)])
+                self.fmu.setReal([var.valueReference], [float(v)])
+        self.fmu.setupExperiment(startTime=0.0)
         self.fmu.enterInitializationMode()
         self.fmu.exitInitializationMode()
+        self.real_out = [v for v in self.md.modelVariables if v.causality == "output" and v.type == "Real"]
+        self.bool_out = [v for v in self.md.modelVariables if v.causality == "output" and v.type == "Boolean"]
+        self.real_vrs = [v.valueReference for v in self.real_out]
+        self.bool_vrs = [v.valueReference for v in self.bool_out]
 
     def refs(self, names):
-        return [self.vr[n] for n in names]
+        return [self.vars[n].valueReference for n in names]
+
+    def outputs(self):
+        """All outputs, Real then Boolean (as 0/1)."""
+        vals = list(self.fmu.getReal(self.real_vrs))
+        if self.bool_vrs:
+            vals += [float(b) for b in self.fmu.getBoolean(self.bool_vrs)]
+        return vals
+
+    def output_names(self):
+        return [f"{self.name}.{v.name}" for v in self.real_out + self.bool_out]
 
     def close(self):
         self.fmu.terminate()
@@ -41,34 +61,33 @@ class Slave:
 
 
 def closed_loop(plant_fmu, ctrl_fmu, stop, step=1e-3, plant_params=None, ctrl_params=None,
-                record=("pos_error", "tau_R", "tau_L")):
-    """Run the loop from 0 to `stop`; returns times and a dict of recorded
-    controller outputs plus the plant's x_P, y_P, at each communication
-    point before the step."""
-    plant = Slave(plant_fmu, "plant", plant_params)
+                plant_names=None, plant_instance="plant"):
+    """Run the loop; returns (times, {"instance.output": values}) with a row
+    per communication point and one at the stop time. `plant_names` maps
+    the controller's names (x_M, ..., tau_R, tau_L) to another plant's."""
+    names = plant_names or {}
+    rename = lambda n: names.get(n, n)
+    plant = Slave(plant_fmu, plant_instance, plant_params)
     ctrl = Slave(ctrl_fmu, "controller", ctrl_params)
-    p_out = plant.refs(MEASURED + ["x_P", "y_P"])
-    c_in = ctrl.refs(MEASURED)
-    c_out = ctrl.refs(["tau_R", "tau_L"] + [r for r in record if r not in ("tau_R", "tau_L")])
-    c_names = ["tau_R", "tau_L"] + [r for r in record if r not in ("tau_R", "tau_L")]
-    p_in = plant.refs(["tau_R", "tau_L"])
+    p_meas = plant.refs([rename(n) for n in MEASURED])
+    c_meas = ctrl.refs(MEASURED)
+    c_tau = ctrl.refs(["tau_R", "tau_L"])
+    p_tau = plant.refs([rename("tau_R"), rename("tau_L")])
     n = int(round(stop / step))
-    times = np.arange(n) * step
-    rows = np.empty((n, len(c_names) + 2))
+    names = plant.output_names() + ctrl.output_names()
+    rows = np.empty((n + 1, len(names)))
     try:
-        for k in range(n):
+        for k in range(n + 1):
             t = k * step
-            y = plant.fmu.getReal(p_out)
-            ctrl.fmu.setReal(c_in, y[:8])
-            u = ctrl.fmu.getReal(c_out)
-            plant.fmu.setReal(p_in, u[:2])
-            rows[k, :len(c_names)] = u
-            rows[k, len(c_names):] = y[8:]
-            plant.fmu.doStep(currentCommunicationPoint=t, communicationStepSize=step)
-            ctrl.fmu.doStep(currentCommunicationPoint=t, communicationStepSize=step)
+            p_out = plant.outputs()
+            ctrl.fmu.setReal(c_meas, plant.fmu.getReal(p_meas))
+            c_out = ctrl.outputs()
+            plant.fmu.setReal(p_tau, ctrl.fmu.getReal(c_tau))
+            rows[k] = p_out + c_out
+            if k < n:
+                plant.fmu.doStep(currentCommunicationPoint=t, communicationStepSize=step)
+                ctrl.fmu.doStep(currentCommunicationPoint=t, communicationStepSize=step)
     finally:
         plant.close()
         ctrl.close()
-    out = {name: rows[:, i] for i, name in enumerate(c_names)}
-    out["x_P"], out["y_P"] = rows[:, -2], rows[:, -1]
-    return times, out
+    return np.arange(n + 1) * step, {name: rows[:, i] for i, name in enumerate(names)}

@@ -80,7 +80,7 @@ def test_fmpy_drives_the_controller_alone_with_constant_inputs(controller_fmu, l
 
 def run_example_1(plant_fmu, controller_fmu, law, stop=20.0):
     t, out = closed_loop(plant_fmu, controller_fmu, stop, ctrl_params={"law": law, "trajectory": 0})
-    return t, out["pos_error"]
+    return t, out["controller.pos_error"]
 
 
 def test_closed_loop_nn_tracks_example_1_and_fl_is_visibly_worse(plant_fmu, controller_fmu):

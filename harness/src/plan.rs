@@ -14,6 +14,9 @@ use model_description::{BaseType, Causality, ModelDescription};
 pub struct PlanInstance<'a> {
     pub name: &'a str,
     pub md: &'a ModelDescription,
+    /// The user asserts no output depends directly on an input, whatever
+    /// ModelStructure says (see `direct_feedthrough` in scenario files).
+    pub no_feedthrough: bool,
 }
 
 /// `instance.variable` resolved to indices.
@@ -145,7 +148,11 @@ pub fn plan(instances: &[PlanInstance], connections: &[Connection]) -> Result<Pl
     let deps: Vec<Vec<VarRef>> = slots
         .iter()
         .map(|s| {
-            output_dependencies(instances[s.var.inst].md, s.var.var)
+            let pi = &instances[s.var.inst];
+            if pi.no_feedthrough {
+                return Vec::new();
+            }
+            output_dependencies(pi.md, s.var.var)
                 .into_iter()
                 .map(|var| VarRef {
                     inst: s.var.inst,
@@ -507,7 +514,11 @@ mod tests {
         let mds = [("ctrl", &ctrl), ("plant", &plant)];
         let inst: Vec<PlanInstance> = mds
             .iter()
-            .map(|(n, m)| PlanInstance { name: n, md: m })
+            .map(|(n, m)| PlanInstance {
+                name: n,
+                md: m,
+                no_feedthrough: false,
+            })
             .collect();
         let c = [
             conn(&mds, "plant.x", "ctrl.x"),
@@ -532,7 +543,11 @@ mod tests {
         let mds = [("a", &a), ("b", &b)];
         let inst: Vec<PlanInstance> = mds
             .iter()
-            .map(|(n, m)| PlanInstance { name: n, md: m })
+            .map(|(n, m)| PlanInstance {
+                name: n,
+                md: m,
+                no_feedthrough: false,
+            })
             .collect();
         let c = [conn(&mds, "a.y", "b.u"), conn(&mds, "b.y", "a.u")];
         let err = plan(&inst, &c).unwrap_err().to_string();
@@ -553,7 +568,11 @@ mod tests {
         let mds = [("a", &a), ("b", &b)];
         let inst: Vec<PlanInstance> = mds
             .iter()
-            .map(|(n, m)| PlanInstance { name: n, md: m })
+            .map(|(n, m)| PlanInstance {
+                name: n,
+                md: m,
+                no_feedthrough: false,
+            })
             .collect();
         let c = [conn(&mds, "a.y1", "b.v"), conn(&mds, "b.z", "a.u2")];
         let p = plan(&inst, &c).unwrap();

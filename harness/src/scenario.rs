@@ -15,6 +15,8 @@
 //! name = "plant"
 //! fmu = "wmr_plant.fmu"       # relative to this file, else the FMU search path
 //! parameters = { slip_profile = 1 }
+//! direct_feedthrough = false  # optional: override a ModelStructure that
+//!                             # declares no dependencies
 //! ```
 
 use std::collections::BTreeMap;
@@ -67,6 +69,10 @@ pub struct InstanceSpec {
     pub fmu: String,
     #[serde(default)]
     pub parameters: BTreeMap<String, Value>,
+    /// `false` asserts that no output depends directly on an input, for
+    /// FMUs whose ModelStructure omits dependencies (FMI then means "may
+    /// depend on all inputs", e.g. pythonfmu's). Default: as declared.
+    pub direct_feedthrough: Option<bool>,
 }
 
 /// `[metrics]`: which recorded columns the report's metrics use.

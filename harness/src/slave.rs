@@ -255,8 +255,16 @@ impl Slave {
         }
         // SAFETY: loading a shared library runs its initializers; that is the
         // point of importing an FMU.
-        let lib = unsafe { libloading::Library::new(&lib_path) }
-            .with_context(|| format!("instance {name}: cannot load {}", lib_path.display()))?;
+        let lib = unsafe { libloading::Library::new(&lib_path) }.map_err(|e| {
+            let hint = if e.to_string().contains("undefined symbol: _Py") || e.to_string().contains("undefined symbol: Py") {
+                "\nhint: the FMU expects a Python interpreter in the process (a pythonfmu FMU?); \
+                 start the master with libpython preloaded, e.g. LD_PRELOAD=$(python3 -c \
+                 \"import sysconfig as s; print(s.get_config_var('LIBDIR') + '/' + s.get_config_var('INSTSONAME'))\")"
+            } else {
+                ""
+            };
+            anyhow!("instance {name}: cannot load {}: {e}{hint}", lib_path.display())
+        })?;
         let f = unsafe { Functions::load(&lib, &lib_path) }
             .with_context(|| format!("instance {name}"))?;
         let version = unsafe { CStr::from_ptr((f.get_version)()) }

@@ -263,7 +263,11 @@ impl System {
             .instances
             .iter()
             .zip(&mds)
-            .map(|(i, md)| PlanInstance { name: &i.name, md })
+            .map(|(i, md)| PlanInstance {
+                name: &i.name,
+                md,
+                no_feedthrough: i.direct_feedthrough == Some(false),
+            })
             .collect();
         let plan = plan::plan(&plan_instances, &conns)?;
         let recorded = match &scenario.record {

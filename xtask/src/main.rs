@@ -67,8 +67,16 @@ fn test() -> Result<()> {
     run(cargo()
         .args(["test", "--workspace"])
         .env("WMR_FMU_DIR", &fmu_dir))?;
+    // The Python suite compares other tools with the master's results.
+    run(cargo().args(["build", "--release", "-p", "harness"]))?;
     let venv = python::venv()?;
     let mut pytest = Command::new(python::bin(&venv, "python"));
+    pytest.env(
+        "WMR_HARNESS",
+        root()
+            .join("target/release")
+            .join(format!("harness{}", std::env::consts::EXE_SUFFIX)),
+    );
     pytest
         .args(["-m", "pytest", "-q", "tests"])
         .env("WMR_FMU_DIR", &fmu_dir);

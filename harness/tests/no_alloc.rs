@@ -1,0 +1,72 @@
+//! The master's step loop allocates nothing: a counting global allocator
+//! around `System::run` on the paper's loop (the FMUs' own allocations happen
+//! in their libraries' allocators and are theirs to account for).
+
+mod support;
+
+use std::alloc::{GlobalAlloc, Layout, System as Sys};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+
+use harness::record::Recorder;
+use harness::scenario::{Overrides, Scenario};
+use harness::slave::Verbosity;
+use harness::system::System;
+
+struct Counting;
+
+static COUNTING: AtomicBool = AtomicBool::new(false);
+static ALLOCATIONS: AtomicU64 = AtomicU64::new(0);
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        if COUNTING.load(Ordering::Relaxed) {
+            ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        }
+        Sys.alloc(layout)
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        Sys.dealloc(ptr, layout)
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new: usize) -> *mut u8 {
+        if COUNTING.load(Ordering::Relaxed) {
+            ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        }
+        Sys.realloc(ptr, layout, new)
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+#[test]
+fn the_step_loop_allocates_nothing() {
+    std::env::set_var(
+        "WMR_FMU_DIR",
+        support::our_fmu("wmr_plant").parent().unwrap(),
+    );
+    let ov = Overrides {
+        stop_time: Some(3.0),
+        ..Default::default()
+    };
+    let text = harness::builtin::get("example1-nn").unwrap();
+    let s = Scenario::parse(text, "example1-nn", None, &ov).unwrap();
+    let mut sys = System::build(s, Verbosity::Quiet).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let mut rec = Recorder::create(&dir.path().join("r.csv"), &sys.columns()).unwrap();
+    let progress = AtomicU64::new(0);
+    // The counter sees allocations (so a zero below means something).
+    COUNTING.store(true, Ordering::SeqCst);
+    drop(std::hint::black_box(vec![1u8; 16]));
+    COUNTING.store(false, Ordering::SeqCst);
+    assert_eq!(ALLOCATIONS.swap(0, Ordering::SeqCst), 1);
+    COUNTING.store(true, Ordering::SeqCst);
+    let summary = sys.run(&mut rec, &progress).unwrap();
+    COUNTING.store(false, Ordering::SeqCst);
+    assert_eq!(summary.steps, 3000);
+    assert_eq!(
+        ALLOCATIONS.load(Ordering::SeqCst),
+        0,
+        "allocations during 3000 steps"
+    );
+    sys.finish().unwrap();
+}
