@@ -41,7 +41,7 @@ impl FmuArchive {
 
 /// Extract a zip, refusing entries that would land outside `dest`
 /// (absolute paths, `..`) and symbolic links.
-fn extract(zip_path: &Path, dest: &Path) -> Result<()> {
+pub fn extract(zip_path: &Path, dest: &Path) -> Result<()> {
     let file = std::fs::File::open(zip_path)?;
     let mut zip = zip::ZipArchive::new(file)
         .with_context(|| format!("{} is not a valid zip archive", zip_path.display()))?;

@@ -39,7 +39,7 @@ struct Cli {
 
 #[derive(Args)]
 struct RunArgs {
-    /// A scenario file (TOML).
+    /// A scenario: TOML, or SSP (.ssp archive or .ssd file).
     #[arg(required_unless_present = "builtin", conflicts_with = "builtin")]
     scenario: Option<PathBuf>,
     /// Run a built-in scenario instead (see list-builtins).
@@ -79,6 +79,19 @@ enum Command {
         /// Output folder (default: next to the CSV).
         #[arg(long)]
         out: Option<PathBuf>,
+    },
+    /// Write a scenario (TOML or built-in) as an SSP 1.0 archive with its FMUs.
+    ExportSsp {
+        #[arg(required_unless_present = "builtin", conflicts_with = "builtin")]
+        scenario: Option<PathBuf>,
+        #[arg(long)]
+        builtin: Option<String>,
+        /// The .ssp file to write.
+        #[arg(long)]
+        out: PathBuf,
+        /// Override a parameter: instance.variable=value (repeatable).
+        #[arg(long = "set", value_name = "INST.VAR=VALUE")]
+        set: Vec<String>,
     },
     /// The main job: all four built-in runs, plots and results/report.md.
     Demo {
@@ -144,6 +157,33 @@ fn dispatch(cli: Cli, verbosity: Verbosity) -> Result<(), Failure> {
             if !quiet {
                 println!("{}", report::table(std::slice::from_ref(&record)));
                 println!("results in {}", out.display());
+            }
+        }
+        Command::ExportSsp {
+            scenario,
+            builtin,
+            out,
+            set,
+        } => {
+            let ov = Overrides {
+                set,
+                ..Default::default()
+            };
+            let s = match (&scenario, &builtin) {
+                (Some(p), _) => Scenario::load(p, &ov)?,
+                (None, Some(name)) => builtin_scenario(name, &ov)?,
+                (None, None) => unreachable!("clap requires one"),
+            };
+            let (archives, connections) = harness::system::resolved_connections(&s)?;
+            let mds: Vec<_> = archives.iter().map(|a| &a.description).collect();
+            harness::ssp::write_archive(&out, &s, &mds, &connections)?;
+            if !quiet {
+                println!(
+                    "wrote {} ({} components, {} connections)",
+                    out.display(),
+                    mds.len(),
+                    connections.len()
+                );
             }
         }
         Command::ListBuiltins => {

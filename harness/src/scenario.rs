@@ -156,6 +156,8 @@ pub struct Scenario {
     pub connections: Vec<(Endpoint, Endpoint)>,
     pub record: Option<Vec<Endpoint>>,
     pub metrics: Option<MetricsSpec>,
+    /// Keeps an extracted `.ssp` alive while its FMUs are in use.
+    pub extracted: Option<std::sync::Arc<tempfile::TempDir>>,
 }
 
 /// Overrides from the command line.
@@ -225,17 +227,41 @@ impl Scenario {
     ) -> Result<Scenario> {
         let file: ScenarioFile =
             toml::from_str(text).map_err(|e| anyhow!("{origin}: {}", e.to_string().trim_end()))?;
-        Self::check(file, origin, base, ov)
+        Self::from_file(file, origin, base, ov)
     }
 
-    /// Read a scenario file.
+    /// Read a scenario: TOML, or SSP (`.ssp` archive, `.ssd` file).
     pub fn load(path: &Path, ov: &Overrides) -> Result<Scenario> {
-        let text = std::fs::read_to_string(path)
-            .with_context(|| format!("cannot read scenario {}", path.display()))?;
-        Self::parse(&text, &path.display().to_string(), path.parent(), ov)
+        let origin = path.display().to_string();
+        match path.extension().and_then(|e| e.to_str()) {
+            Some("ssp") => {
+                let dir = tempfile::Builder::new().prefix("harness-ssp-").tempdir()?;
+                crate::archive::extract(path, dir.path())?;
+                let ssd_path = dir.path().join("SystemStructure.ssd");
+                let xml = std::fs::read_to_string(&ssd_path)
+                    .with_context(|| format!("{origin}: no SystemStructure.ssd in the archive"))?;
+                let ssd = crate::ssp::Ssd::from_xml(&xml).with_context(|| origin.clone())?;
+                let mut s = crate::ssp::scenario_of(&ssd, dir.path(), &origin, ov)?;
+                s.extracted = Some(std::sync::Arc::new(dir));
+                Ok(s)
+            }
+            Some("ssd") => {
+                let xml = std::fs::read_to_string(path)
+                    .with_context(|| format!("cannot read {origin}"))?;
+                let ssd = crate::ssp::Ssd::from_xml(&xml).with_context(|| origin.clone())?;
+                let dir = path.parent().unwrap_or(Path::new("."));
+                crate::ssp::scenario_of(&ssd, dir, &origin, ov)
+            }
+            _ => {
+                let text = std::fs::read_to_string(path)
+                    .with_context(|| format!("cannot read scenario {origin}"))?;
+                Self::parse(&text, &origin, path.parent(), ov)
+            }
+        }
     }
 
-    fn check(
+    /// Check a parsed file (and apply the overrides).
+    pub fn from_file(
         f: ScenarioFile,
         origin: &str,
         base: Option<&Path>,
@@ -348,6 +374,7 @@ impl Scenario {
             connections,
             record,
             metrics: f.metrics,
+            extracted: None,
         })
     }
 }

@@ -192,6 +192,30 @@ fn connections(s: &Scenario, mds: &[&ModelDescription]) -> Result<Vec<Connection
     Ok(out)
 }
 
+/// A connection as `(from, to)` endpoints.
+pub type NamedConnection = (Endpoint, Endpoint);
+
+/// Open the scenario's FMUs and resolve its connections (explicit and
+/// auto) to names, checked as for a run (for `export-ssp`).
+pub fn resolved_connections(s: &Scenario) -> Result<(Vec<FmuArchive>, Vec<NamedConnection>)> {
+    let archives = s
+        .instances
+        .iter()
+        .zip(&s.fmu_paths)
+        .map(|(i, p)| FmuArchive::open(p).with_context(|| format!("instance {}", i.name)))
+        .collect::<Result<Vec<_>>>()?;
+    let mds: Vec<&ModelDescription> = archives.iter().map(|a| &a.description).collect();
+    let endpoint = |r: VarRef| Endpoint {
+        instance: s.instances[r.inst].name.clone(),
+        variable: mds[r.inst].variables()[r.var].name.clone(),
+    };
+    let named = connections(s, &mds)?
+        .into_iter()
+        .map(|c| (endpoint(c.from), endpoint(c.to)))
+        .collect();
+    Ok((archives, named))
+}
+
 fn apply_parameter(slave: &mut Slave, name: &str, value: &Value) -> Result<()> {
     let inst = slave.name.clone();
     let md = &slave.description;

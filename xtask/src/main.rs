@@ -6,6 +6,7 @@
 //! - `demo`: the main job (the paper's examples)
 
 mod fmu;
+mod libclang;
 mod python;
 
 use anyhow::{bail, Context, Result};
@@ -67,6 +68,36 @@ fn test() -> Result<()> {
     run(cargo()
         .args(["test", "--workspace"])
         .env("WMR_FMU_DIR", &fmu_dir))?;
+    // rust-fmi as an independent importer: its bindgen build needs libclang.
+    if libclang::ensure() {
+        run(cargo().args([
+            "clippy",
+            "-p",
+            "harness",
+            "--features",
+            "rust-fmi",
+            "--all-targets",
+            "--",
+            "-D",
+            "warnings",
+        ]))?;
+        run(cargo()
+            .args([
+                "test",
+                "-p",
+                "harness",
+                "--features",
+                "rust-fmi",
+                "--test",
+                "rust_fmi",
+            ])
+            .env("WMR_FMU_DIR", &fmu_dir))?;
+    } else {
+        eprintln!(
+            "xtask: NOTE: the rust-fmi import test did not run: libclang is missing and \
+             `apt-get install libclang-dev` failed (see above)"
+        );
+    }
     // The Python suite compares other tools with the master's results.
     run(cargo().args(["build", "--release", "-p", "harness"]))?;
     let venv = python::venv()?;

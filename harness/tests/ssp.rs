@@ -1,0 +1,180 @@
+//! SSP: scenarios exported as `.ssp` archives run the same as the scenario
+//! itself; `.ssd` files shaped like other tools' are read and run.
+
+mod support;
+
+use std::sync::atomic::AtomicU64;
+
+use harness::record::{Recorder, Results};
+use harness::scenario::{Overrides, Scenario};
+use harness::slave::Verbosity;
+use harness::system::{resolved_connections, System};
+use support::*;
+
+fn run(dir: &std::path::Path, s: Scenario) -> Results {
+    let mut sys = System::build(s, Verbosity::Quiet).unwrap();
+    static RUN: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+    let k = RUN.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let csv = dir.join(format!("run{k}.csv"));
+    let mut rec = Recorder::create(&csv, &sys.columns()).unwrap();
+    sys.run(&mut rec, &AtomicU64::new(0)).unwrap();
+    drop(rec);
+    sys.finish().unwrap();
+    Results::read(&csv).unwrap()
+}
+
+fn example(stop: f64) -> Scenario {
+    std::env::set_var("WMR_FMU_DIR", our_fmu("wmr_plant").parent().unwrap());
+    let ov = Overrides {
+        stop_time: Some(stop),
+        set: vec!["controller.K1=5.5".into()],
+        ..Default::default()
+    };
+    let mut s = Scenario::parse(
+        harness::builtin::get("example1-nn").unwrap(),
+        "b",
+        None,
+        &ov,
+    )
+    .unwrap();
+    s.record_interval = None;
+    s
+}
+
+#[test]
+fn an_exported_ssp_runs_exactly_like_its_scenario() {
+    let dir = tempfile::tempdir().unwrap();
+    let s = example(2.0);
+    let direct = run(dir.path(), s.clone());
+    let (archives, conns) = resolved_connections(&s).unwrap();
+    let mds: Vec<_> = archives.iter().map(|a| &a.description).collect();
+    assert_eq!(conns.len(), 10, "8 measurements + 2 torques");
+    let ssp = dir.path().join("example.ssp");
+    harness::ssp::write_archive(&ssp, &s, &mds, &conns).unwrap();
+    let from_ssp = Scenario::load(&ssp, &Overrides::default()).unwrap();
+    assert_eq!((from_ssp.stop_time, from_ssp.step), (2.0, 0.001));
+    assert!(
+        from_ssp.instances[1].parameters.contains_key("K1"),
+        "parameter bindings kept"
+    );
+    let via_ssp = run(dir.path(), from_ssp);
+    assert_eq!(direct.names, via_ssp.names);
+    assert_eq!(direct.columns, via_ssp.columns, "bit-identical through SSP");
+
+    // The unpacked .ssd reads the same.
+    let unpacked = dir.path().join("unpacked");
+    harness::archive::extract(&ssp, &unpacked).unwrap();
+    let from_ssd =
+        Scenario::load(&unpacked.join("SystemStructure.ssd"), &Overrides::default()).unwrap();
+    assert_eq!(run(dir.path(), from_ssd).columns, direct.columns);
+}
+
+#[test]
+fn an_ssd_written_by_another_tool_runs() {
+    let dir = tempfile::tempdir().unwrap();
+    let res = dir.path().join("resources");
+    std::fs::create_dir_all(&res).unwrap();
+    gain_fmu(&res, "gain", &Gain::default());
+    let ssd = r#"<?xml version="1.0" encoding="UTF-8"?>
+<ssd:SystemStructureDescription xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription"
+    xmlns:ssc="http://ssp-standard.org/SSP1/SystemStructureCommon"
+    xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues"
+    xmlns:oms="https://raw.githubusercontent.com/OpenModelica/OMSimulator/master/schema/oms.xsd"
+    name="chain" version="1.0">
+  <ssd:System name="chain">
+    <ssd:Elements>
+      <ssd:Component name="a" type="application/x-fmu-sharedlibrary" source="resources/gain.fmu">
+        <ssd:Connectors>
+          <ssd:Connector name="u" kind="input"><ssc:Real/></ssd:Connector>
+          <ssd:Connector name="y" kind="output"><ssc:Real/></ssd:Connector>
+        </ssd:Connectors>
+        <ssd:ParameterBindings><ssd:ParameterBinding><ssd:ParameterValues>
+          <ssv:ParameterSet version="1.0" name="a">
+            <ssv:Parameters>
+              <ssv:Parameter name="k"><ssv:Real value="0.5"/></ssv:Parameter>
+              <ssv:Parameter name="u"><ssv:Real value="1.5"/></ssv:Parameter>
+            </ssv:Parameters>
+          </ssv:ParameterSet>
+        </ssd:ParameterValues></ssd:ParameterBinding></ssd:ParameterBindings>
+      </ssd:Component>
+      <ssd:Component name="b" type="application/x-fmu-sharedlibrary" source="resources/gain.fmu">
+        <ssd:Connectors>
+          <ssd:Connector name="u" kind="input"><ssc:Real/></ssd:Connector>
+          <ssd:Connector name="y" kind="output"><ssc:Real/></ssd:Connector>
+        </ssd:Connectors>
+      </ssd:Component>
+    </ssd:Elements>
+    <ssd:Connections>
+      <ssd:Connection startElement="a" startConnector="y" endElement="b" endConnector="u"/>
+    </ssd:Connections>
+    <ssd:Annotations><ssc:Annotation type="org.openmodelica"><oms:Annotations/></ssc:Annotation></ssd:Annotations>
+  </ssd:System>
+  <ssd:DefaultExperiment startTime="0" stopTime="0.5"/>
+</ssd:SystemStructureDescription>
+"#;
+    let path = dir.path().join("chain.ssd");
+    std::fs::write(&path, ssd).unwrap();
+    let err = Scenario::load(&path, &Overrides::default())
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("no fixed step") && err.contains("--step"),
+        "{err}"
+    );
+    let s = Scenario::load(
+        &path,
+        &Overrides {
+            step: Some(0.1),
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    let r = run(dir.path(), s);
+    assert!(r.column("a.y").unwrap().iter().all(|&y| y == 0.75));
+    assert!(r.column("b.y").unwrap().iter().all(|&y| y == 1.5));
+    assert_eq!(r.time().len(), 6);
+}
+
+#[test]
+fn export_ssp_and_run_it_from_the_command_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let ssp = d.join("e2.ssp");
+    let out = harness(
+        &[
+            "export-ssp",
+            "--builtin",
+            "example2-fl",
+            "--out",
+            ssp.to_str().unwrap(),
+        ],
+        d,
+    );
+    assert!(out.status.success(), "{}", stderr(&out));
+    assert!(String::from_utf8_lossy(&out.stdout).contains("2 components, 10 connections"));
+    let o = d.join("run");
+    let out = harness(
+        &[
+            "-q",
+            "run",
+            ssp.to_str().unwrap(),
+            "--stop",
+            "1",
+            "--out",
+            o.to_str().unwrap(),
+            "--no-plots",
+        ],
+        d,
+    );
+    assert!(out.status.success(), "{}", stderr(&out));
+    let r = Results::read(&o.join("results.csv")).unwrap();
+    assert_eq!(r.time().len(), 1001);
+    std::fs::write(d.join("bad.ssp"), b"not a zip").unwrap();
+    let out = harness(&["run", d.join("bad.ssp").to_str().unwrap()], d);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(
+        stderr(&out).contains("not a valid zip archive"),
+        "{}",
+        stderr(&out)
+    );
+}

@@ -1,0 +1,93 @@
+"""libcosim (libcosimpy) runs the SSP that the Rust master exports, with
+its own fixed-step algorithm, and our FMUs load as libcosim local slaves.
+
+libcosim's fixed-step algorithm steps every slave and then transfers all
+connections (a Jacobi exchange): the torques the plant holds over
+[t_k, t_k+1] were read from the controller before it received the
+measurements of t_k, i.e. one 1 ms step late, while the Rust master's
+Gauss–Seidel order gives the controller the measurements of t_k first. The
+trajectories therefore differ by the effect of a 1 ms delay in the loop: a
+few millimetres in the first seconds, below 2 mm after 5 s. The tolerances
+below are those, with margin."""
+
+import subprocess
+
+import numpy as np
+import pytest
+from libcosimpy.CosimEnums import CosimVariableType
+from libcosimpy.CosimExecution import CosimExecution
+from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+from libcosimpy.CosimObserver import CosimObserver
+from libcosimpy.CosimSlave import CosimLocalSlave
+
+import results
+
+log_output_level(CosimLogLevel.WARNING)
+
+MAX_DIFF_M = 8e-3
+MAX_DIFF_AFTER_5S_M = 2e-3
+FINAL_ERROR_REL = 0.10
+
+
+def export(harness_bin, tmp_path, builtin):
+    ssp = tmp_path / f"{builtin}.ssp"
+    p = subprocess.run([str(harness_bin), "-q", "export-ssp", "--builtin", builtin, "--out", str(ssp)],
+                       capture_output=True, text=True)
+    assert p.returncode == 0, p.stderr
+    out = tmp_path / "master"
+    p = subprocess.run([str(harness_bin), "-q", "run", str(ssp), "--out", str(out), "--no-plots"],
+                       capture_output=True, text=True)
+    assert p.returncode == 0, p.stderr
+    return ssp, results.read(out / "results.csv")
+
+
+def variables(ex, index):
+    return {v.name.decode(): v.reference for v in ex.slave_variables(index)}
+
+
+@pytest.mark.parametrize("builtin", ["example1-nn", "example1-fl", "example2-nn", "example2-fl"])
+def test_libcosim_runs_the_exported_ssp_close_to_the_master(harness_bin, tmp_path, builtin):
+    ssp, master = export(harness_bin, tmp_path, builtin)
+    ex = CosimExecution.from_ssp_file(str(ssp))  # step size from the SSD's osp annotation
+    assert ex.num_slaves() == 2
+    ci = ex.slave_index_from_instance_name("controller")
+    vr = variables(ex, ci)
+    obs = CosimObserver.create_last_value()
+    ex.add_observer(obs)
+    t, err = [], []
+    for k in range(1, 40001):
+        ex.step(1)
+        if k % 10 == 0:
+            t.append(k * 1e-3)
+            err.append(obs.last_real_values(ci, [vr["pos_error"]])[0])
+    t, err = np.array(t), np.array(err)
+    ref = master["controller.pos_error"][np.rint(t / 1e-3).astype(int)]
+    d = np.abs(err - ref)
+    last5 = t >= 35.0
+    final_lc, final_m = err[last5].mean(), ref[last5].mean()
+    print(f"{builtin}: max |difference| {d.max():.2e} m, after 5 s {d[t > 5].max():.2e} m; "
+          f"final error libcosim {final_lc:.4f} m, master {final_m:.4f} m")
+    assert d.max() < MAX_DIFF_M
+    assert d[t > 5].max() < MAX_DIFF_AFTER_5S_M
+    assert abs(final_lc - final_m) <= FINAL_ERROR_REL * final_m
+
+
+def test_our_fmus_load_as_libcosim_local_slaves(plant_fmu, controller_fmu):
+    ex = CosimExecution.from_step_size(step_size=1_000_000)  # ns
+    slaves = {}
+    for name, fmu in [("plant", plant_fmu), ("controller", controller_fmu)]:
+        s = CosimLocalSlave(fmu_path=str(fmu), instance_name=name)
+        # libcosimpy returns a NULL slave silently when loading fails, and
+        # add_local_slave would then crash: check before use.
+        assert s.ptr() is not None and bool(s.ptr()), f"{name}: libcosim could not load {fmu}"
+        slaves[name] = ex.add_local_slave(s)
+    p, c = variables(ex, slaves["plant"]), variables(ex, slaves["controller"])
+    for n in ["x_M", "y_M", "theta", "dx_M", "dy_M", "dtheta", "dphi_R", "dphi_L"]:
+        ex.connect_real_variables(slaves["plant"], p[n], slaves["controller"], c[n])
+    for n in ["tau_R", "tau_L"]:
+        ex.connect_real_variables(slaves["controller"], c[n], slaves["plant"], p[n])
+    obs = CosimObserver.create_last_value()
+    ex.add_observer(obs)
+    ex.step(5000)
+    e = obs.last_real_values(slaves["controller"], [c["pos_error"]])[0]
+    assert np.isfinite(e) and e < 0.5, e
