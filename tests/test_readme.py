@@ -1,0 +1,41 @@
+"""The README's "Using the FMUs elsewhere" snippets, run as a user would
+paste them (from the repository root), so they cannot go stale."""
+
+import pathlib
+import re
+import subprocess
+import sys
+
+import pytest
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+
+
+def snippet(name):
+    text = (ROOT / "README.md").read_text()
+    m = re.search(r"<!-- snippet: " + re.escape(name) + r" -->\n```\w*\n(.*?)```", text, re.S)
+    assert m, f"README has no snippet {name!r}"
+    return m.group(1)
+
+
+@pytest.mark.parametrize("name", ["fmpy", "libcosim"])
+def test_python_snippets_run(name, plant_fmu, controller_fmu, harness_bin):
+    p = subprocess.run([sys.executable, "-c", snippet(name)], cwd=ROOT, capture_output=True, text=True)
+    assert p.returncode == 0, p.stdout + p.stderr
+
+
+def test_omsimulator_snippet_writes_the_ssp(harness_bin, plant_fmu):
+    first = snippet("omsimulator").splitlines()[0]
+    p = subprocess.run(first, shell=True, cwd=ROOT, capture_output=True, text=True)
+    assert p.returncode == 0, p.stderr
+    assert (ROOT / "target" / "example2-nn.ssp").is_file()
+
+
+def test_swap_scenario_in_readme_is_the_tested_file():
+    assert snippet("swap-scenario") == (ROOT / "tests" / "thirdparty" / "swap-unicycle.toml").read_text()
+
+
+def test_pythonfmu_host_snippet_sets_a_loadable_libpython():
+    cmd = snippet("pythonfmu-host").split("target/release/harness")[0] + "python3 -c 'import ctypes, os; ctypes.CDLL(os.environ[\"LD_PRELOAD\"])'"
+    p = subprocess.run(cmd.replace("\\\n", " "), shell=True, cwd=ROOT, capture_output=True, text=True)
+    assert p.returncode == 0, p.stderr
