@@ -39,3 +39,17 @@ def test_pythonfmu_host_snippet_sets_a_loadable_libpython():
     cmd = snippet("pythonfmu-host").split("target/release/harness")[0] + "python3 -c 'import ctypes, os; ctypes.CDLL(os.environ[\"LD_PRELOAD\"])'"
     p = subprocess.run(cmd.replace("\\\n", " "), shell=True, cwd=ROOT, capture_output=True, text=True)
     assert p.returncode == 0, p.stderr
+
+
+def test_readme_results_table_is_what_the_code_produces(harness_bin, plant_fmu, tmp_path):
+    p = subprocess.run([str(harness_bin), "-q", "demo", "--no-sweep", "--out", str(tmp_path)],
+                       capture_output=True, text=True)
+    assert p.returncode == 0, p.stderr
+    report = (tmp_path / "report.md").read_text()
+    fresh = report[report.index("| run |"):report.index("\n\n**The paper")] + "\n"
+    readme = (ROOT / "README.md").read_text()
+    m = re.search(r"<!-- results-table -->\n(.*?)<!-- /results-table -->", readme, re.S)
+    assert m, "README has no results table"
+    assert m.group(1) == fresh, "README's table is stale: run `cargo xtask demo` and copy results/report.md's table"
+    for line in (l for l in report.splitlines() if l.startswith("- example")):
+        assert line in readme, f"README misses the claim line: {line}"

@@ -6,6 +6,7 @@ mod variables;
 
 use fmi2_export::{Context, FmuModel, ModelError, ModelTable};
 use serde::{Deserialize, Serialize};
+use wmr_model::noise::SensorNoise;
 use wmr_model::params::RobotParams;
 use wmr_model::plant::{InitialCondition, Input, Outputs, Plant, State};
 use wmr_model::profiles::{DisturbanceProfile, SlipProfile};
@@ -20,6 +21,12 @@ pub struct PlantFmu {
     initial: InitialCondition,
     /// Largest RK4 substep [s] (default 1e-4, issue: plant FMU).
     solver_step: f64,
+    /// Sensor-noise parameters: std devs on pose and rates, seed.
+    noise_pos: f64,
+    noise_rate: f64,
+    noise_seed: i32,
+    /// The noise stream, created when initialization ends.
+    noise: Option<SensorNoise>,
     input: Input,
     /// Built when initialization ends; parameters are frozen from then on.
     plant: Option<Plant>,
@@ -54,6 +61,10 @@ impl FmuModel for PlantFmu {
             disturbance: DisturbanceProfile::default(),
             initial: InitialCondition::default(),
             solver_step: 1e-4,
+            noise_pos: 0.0,
+            noise_rate: 0.0,
+            noise_seed: 1,
+            noise: None,
             input: Input::default(),
             plant: None,
             state: State::zeros(),
@@ -67,12 +78,22 @@ impl FmuModel for PlantFmu {
         self.state = plant.initial_state();
         ctx.debug(&format!("initial state {:?}", self.state.as_slice()));
         self.plant = Some(plant);
+        self.noise = Some(SensorNoise::new(
+            self.noise_pos,
+            self.noise_rate,
+            self.noise_seed as u64,
+        ));
         Ok(())
     }
 
     fn update_outputs(&mut self, _ctx: &Context, time: f64) {
         match &self.plant {
-            Some(p) => self.out = p.outputs(time, &self.state, &self.input),
+            Some(p) => {
+                self.out = p.outputs(time, &self.state, &self.input);
+                if let Some(n) = &self.noise {
+                    n.apply(&mut self.out);
+                }
+            }
             None => {
                 // Initialization mode: outputs follow the parameters as set so far.
                 let p = self.plant_from_parameters();
@@ -96,6 +117,9 @@ impl FmuModel for PlantFmu {
             )));
         }
         self.state = next;
+        if let Some(n) = &mut self.noise {
+            n.advance();
+        }
         Ok(())
     }
 

@@ -147,6 +147,19 @@ pub static TABLE: LazyLock<ModelTable<PlantFmu>> = LazyLock::new(|| {
             V::real("disturbance_scale", 224, |m| m.disturbance.scale)
                 .parameter(|m, v| m.disturbance.scale = v, 1.0)
                 .describe("Multiplies the profile's disturbance torque"),
+            // Sensor noise (beyond the paper; default off).
+            V::real("noise_pos", 231, |m| m.noise_pos)
+                .parameter(|m, v| m.noise_pos = v, 0.0)
+                .min(0.0)
+                .describe("Std dev of Gaussian noise on the measured x_M, y_M [m] and theta [rad]; one sample per communication step"),
+            V::real("noise_rate", 232, |m| m.noise_rate)
+                .parameter(|m, v| m.noise_rate = v, 0.0)
+                .min(0.0)
+                .describe("Std dev of Gaussian noise on dx_M, dy_M [m/s], dtheta, dphi_R, dphi_L [rad/s]"),
+            V::integer("noise_seed", 233, |m| m.noise_seed)
+                .parameter(|m, v| m.noise_seed = v, 1)
+                .min(0.0)
+                .describe("Seed of the ChaCha8 noise stream"),
             // Solver setting (issue: plant FMU).
             V::real("solver_step", 230, |m| m.solver_step)
                 .parameter(|m, v| m.solver_step = v, 1e-4)

@@ -591,3 +591,37 @@ fn instances_on_many_threads_are_independent_and_deterministic() {
     assert_eq!(serial, parallel);
     assert_ne!(serial[0], serial[1]);
 }
+
+#[test]
+fn sensor_noise_is_seeded_per_step_and_leaves_p_true() {
+    let run = |noise: f64, seed: i32| -> Vec<(f64, f64, f64)> {
+        let f = new();
+        f.try_set("noise_pos", noise);
+        f.try_set("noise_rate", noise);
+        f.try_set_int("noise_seed", seed);
+        f.try_set("tau_R", 1.0);
+        unsafe {
+            fmi2EnterInitializationMode(f.c);
+            fmi2ExitInitializationMode(f.c);
+        }
+        (0..50)
+            .map(|k| {
+                assert_eq!(f.step(k as f64 * 1e-3, 1e-3), fmi2Status::OK);
+                (f.get("x_M"), f.get("x_P"), f.get("dphi_R"))
+            })
+            .collect()
+    };
+    let clean = run(0.0, 1);
+    let noisy = run(0.01, 1);
+    assert_eq!(noisy, run(0.01, 1), "same seed, same noise");
+    assert_ne!(noisy, run(0.01, 2), "another seed, other noise");
+    let dx: Vec<f64> = clean.iter().zip(&noisy).map(|(a, b)| b.0 - a.0).collect();
+    assert!(
+        dx.iter().all(|d| d.abs() < 0.05) && dx.iter().any(|d| d.abs() > 1e-3),
+        "{dx:?}"
+    );
+    assert!(
+        clean.iter().zip(&noisy).all(|(a, b)| a.1 == b.1),
+        "x_P is the true point"
+    );
+}

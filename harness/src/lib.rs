@@ -16,4 +16,5 @@ pub mod report;
 pub mod scenario;
 pub mod slave;
 pub mod ssp;
+pub mod sweep;
 pub mod system;

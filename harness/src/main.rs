@@ -93,10 +93,38 @@ enum Command {
         #[arg(long = "set", value_name = "INST.VAR=VALUE")]
         set: Vec<String>,
     },
+    /// Run a grid / Monte-Carlo set of variations in parallel: sweep.csv,
+    /// heat maps and findings.md in the output folder.
+    Sweep {
+        /// A sweep file (TOML).
+        #[arg(required_unless_present = "builtin", conflicts_with = "builtin")]
+        sweep: Option<PathBuf>,
+        /// Run the built-in sweep (slip × disturbance on Example 2, both laws, 10 seeds).
+        #[arg(long)]
+        builtin: bool,
+        /// Output folder (default: results/sweep-<name>).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Worker threads (default: all cores).
+        #[arg(long, default_value_t = 0)]
+        jobs: usize,
+        /// Print the number of runs and exit.
+        #[arg(long)]
+        count: bool,
+        /// Print the CSV header and exit.
+        #[arg(long)]
+        header: bool,
+        /// Run only this run (0-based) and print its CSV row (for distributed sweeps).
+        #[arg(long)]
+        run: Option<usize>,
+    },
     /// The main job: all four built-in runs, plots and results/report.md.
     Demo {
         #[arg(long, default_value = "results")]
         out: PathBuf,
+        /// Skip the built-in sweep (about 980 runs; minutes on two cores).
+        #[arg(long)]
+        no_sweep: bool,
     },
 }
 
@@ -186,6 +214,37 @@ fn dispatch(cli: Cli, verbosity: Verbosity) -> Result<(), Failure> {
                 );
             }
         }
+        Command::Sweep {
+            sweep,
+            builtin,
+            out,
+            jobs,
+            count,
+            header,
+            run,
+        } => {
+            let sw = match (&sweep, builtin) {
+                (Some(p), _) => harness::sweep::Sweep::load(p)?,
+                (None, _) => {
+                    harness::sweep::Sweep::parse(harness::sweep::BUILTIN, "built-in sweep", None)?
+                }
+            };
+            let runs = sw.runs();
+            if count {
+                println!("{}", runs.len());
+            } else if header {
+                println!("{}", sw.header());
+            } else if let Some(k) = run {
+                let r = runs
+                    .get(k)
+                    .ok_or_else(|| anyhow!("--run {k}: the sweep has {} runs", runs.len()))?;
+                println!("{}", sw.row_text(&sw.execute(r)));
+            } else {
+                let out =
+                    out.unwrap_or_else(|| Path::new("results").join(format!("sweep-{}", sw.name)));
+                sweep_all(&sw, &out, jobs, quiet)?;
+            }
+        }
         Command::ListBuiltins => {
             for (name, text) in builtin::BUILTINS {
                 println!("{name:<14} {}", builtin::summary(text));
@@ -209,13 +268,29 @@ fn dispatch(cli: Cli, verbosity: Verbosity) -> Result<(), Failure> {
                 }
             }
         }
-        Command::Demo { out } => {
+        Command::Demo { out, no_sweep } => {
             let mut runs = Vec::new();
-            for (name, _) in builtin::BUILTINS {
-                let scenario = builtin_scenario(name, &Overrides::default())?;
-                runs.push(run(scenario, &out.join(name), verbosity, quiet, true)?);
+            for d in report::DEMO_RUNS {
+                let ov = Overrides {
+                    set: d.set.iter().map(|x| x.to_string()).collect(),
+                    ..Default::default()
+                };
+                let mut scenario = builtin_scenario(d.builtin, &ov)?;
+                scenario.name = d.name.to_string();
+                let mut r = run(scenario, &out.join(d.name), verbosity, quiet, true)?;
+                r.example = d.example.to_string();
+                r.label = d.label.to_string();
+                runs.push(r);
             }
-            let text = report::write(&out, &runs).context("writing the report")?;
+            let findings = if no_sweep {
+                None
+            } else {
+                let sw =
+                    harness::sweep::Sweep::parse(harness::sweep::BUILTIN, "built-in sweep", None)?;
+                Some(sweep_all(&sw, &out.join("sweep"), 0, true)?)
+            };
+            let text =
+                report::write(&out, &runs, findings.as_deref()).context("writing the report")?;
             if !quiet {
                 println!("{}", report::table(&runs));
                 println!(
@@ -230,6 +305,33 @@ fn dispatch(cli: Cli, verbosity: Verbosity) -> Result<(), Failure> {
         }
     }
     Ok(())
+}
+
+/// Run a whole sweep with a progress bar; write the table, heat maps and findings.
+fn sweep_all(sw: &harness::sweep::Sweep, out: &Path, jobs: usize, quiet: bool) -> Result<String> {
+    let n = sw.runs().len() as u64;
+    let done = Arc::new(AtomicU64::new(0));
+    let progress = Progress::start(done.clone(), n, format!("sweep {}", sw.name), quiet);
+    let started = Instant::now();
+    let rows = sw.run_all(jobs, &done);
+    progress.stop();
+    let rows = rows?;
+    std::fs::create_dir_all(out)?;
+    std::fs::write(out.join("sweep.csv"), sw.table(&rows)).context("writing sweep.csv")?;
+    let findings = sw.findings(&rows, out)?;
+    std::fs::write(out.join("findings.md"), &findings).context("writing findings.md")?;
+    let failed = rows.iter().filter(|r| r.outcome.is_err()).count();
+    if !quiet {
+        eprintln!(
+            "sweep {}: {} runs ({failed} failed) in {:.1} s; {}",
+            sw.name,
+            rows.len(),
+            started.elapsed().as_secs_f64(),
+            out.join("sweep.csv").display()
+        );
+        println!("{findings}");
+    }
+    Ok(findings)
 }
 
 fn builtin_scenario(name: &str, ov: &Overrides) -> Result<Scenario> {
@@ -343,6 +445,8 @@ fn run(
         None => default_metrics(&results)?,
     };
     let record = RunRecord {
+        example: name.clone(),
+        label: name.clone(),
         name,
         description,
         results,

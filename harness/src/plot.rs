@@ -232,3 +232,137 @@ pub fn run_plots(r: &Results, dir: &Path, title: &str) -> Result<Vec<PathBuf>> {
     }
     Ok(out)
 }
+
+/// A heat map of `values[iy][ix]` over two parameter axes, log-scaled
+/// colours, each cell labelled; cells above `threshold` are outlined in red.
+pub fn heatmap(
+    dir: &Path,
+    stem: &str,
+    title: &str,
+    x: (&str, &[f64]),
+    y: (&str, &[f64]),
+    values: &[Vec<f64>],
+    threshold: f64,
+) -> Result<PathBuf> {
+    register_font();
+    std::fs::create_dir_all(dir)?;
+    let png = dir.join(format!("{stem}.png"));
+    let svg = dir.join(format!("{stem}.svg"));
+    draw_heatmap(
+        BitMapBackend::new(&png, (900, 760)).into_drawing_area(),
+        title,
+        x,
+        y,
+        values,
+        threshold,
+    )?;
+    draw_heatmap(
+        SVGBackend::new(&svg, (900, 760)).into_drawing_area(),
+        title,
+        x,
+        y,
+        values,
+        threshold,
+    )?;
+    Ok(png)
+}
+
+fn draw_heatmap<DB: DrawingBackend>(
+    area: DrawingArea<DB, Shift>,
+    title: &str,
+    (x_name, xs): (&str, &[f64]),
+    (y_name, ys): (&str, &[f64]),
+    values: &[Vec<f64>],
+    threshold: f64,
+) -> Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    let e = |e: plotters::drawing::DrawingAreaErrorKind<DB::ErrorType>| anyhow!("{e:?}");
+    area.fill(&WHITE).map_err(e)?;
+    let logs: Vec<f64> = values
+        .iter()
+        .flatten()
+        .filter(|v| v.is_finite() && **v > 0.0)
+        .map(|v| v.log10())
+        .collect();
+    let (lo, hi) = logs
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+            (a.min(*v), b.max(*v))
+        });
+    let (nx, ny) = (xs.len(), ys.len());
+    let mut ctx = ChartBuilder::on(&area)
+        .caption(title, ("sans-serif", 20))
+        .margin(14)
+        .x_label_area_size(50)
+        .y_label_area_size(70)
+        .build_cartesian_2d(0.0..nx as f64, 0.0..ny as f64)
+        .map_err(e)?;
+    let fmt = |v: &[f64], p: &f64| {
+        let i = p.floor() as usize;
+        if (*p - i as f64 - 0.5).abs() < 1e-6 && i < v.len() {
+            format!("{}", v[i])
+        } else {
+            String::new()
+        }
+    };
+    ctx.configure_mesh()
+        .disable_mesh()
+        .x_desc(x_name)
+        .y_desc(y_name)
+        .x_labels(nx * 2 + 1)
+        .y_labels(ny * 2 + 1)
+        .x_label_formatter(&|p| fmt(xs, p))
+        .y_label_formatter(&|p| fmt(ys, p))
+        .label_style(("sans-serif", 14))
+        .draw()
+        .map_err(e)?;
+    for (iy, row) in values.iter().enumerate() {
+        for (ix, v) in row.iter().enumerate() {
+            let (x0, y0) = (ix as f64, iy as f64);
+            let color = if v.is_finite() && *v > 0.0 {
+                let t = if hi > lo {
+                    (v.log10() - lo) / (hi - lo)
+                } else {
+                    0.5
+                };
+                ViridisRGB::get_color(t)
+            } else {
+                RGBColor(200, 200, 200)
+            };
+            ctx.draw_series(std::iter::once(Rectangle::new(
+                [(x0, y0), (x0 + 1.0, y0 + 1.0)],
+                color.filled(),
+            )))
+            .map_err(e)?;
+            if *v > threshold {
+                ctx.draw_series(std::iter::once(Rectangle::new(
+                    [(x0 + 0.04, y0 + 0.04), (x0 + 0.96, y0 + 0.96)],
+                    RED.stroke_width(3),
+                )))
+                .map_err(e)?;
+            }
+            let text = if v.is_finite() {
+                format!("{v:.3}")
+            } else {
+                "—".into()
+            };
+            let style = ("sans-serif", 13).into_font().color(
+                if v.is_finite() && hi > lo && (v.log10() - lo) / (hi - lo) > 0.6 {
+                    &BLACK
+                } else {
+                    &WHITE
+                },
+            );
+            ctx.draw_series(std::iter::once(Text::new(
+                text,
+                (x0 + 0.25, y0 + 0.55),
+                style,
+            )))
+            .map_err(e)?;
+        }
+    }
+    area.present().map_err(e)?;
+    Ok(())
+}

@@ -1,5 +1,7 @@
-//! `report.md` and the comparison figures of the paper's examples: NN and
-//! FL side by side per example, and the metrics table.
+//! The main job's report: the paper's two examples with both laws (and the
+//! NN law from constant initial weights), comparison figures in the kind of
+//! the paper's, the metrics table, the paper's claim beside our numbers,
+//! and the sweep's findings.
 
 use std::fmt::Write as _;
 use std::path::Path;
@@ -10,10 +12,69 @@ use crate::metrics::Metrics;
 use crate::plot::{self, Chart, Series};
 use crate::record::Results;
 
+/// One run of the main job: which built-in, what it overrides, how the
+/// report groups and labels it.
+pub struct DemoRun {
+    pub name: &'static str,
+    pub builtin: &'static str,
+    pub set: &'static [&'static str],
+    pub example: &'static str,
+    pub label: &'static str,
+}
+
+/// The main job's runs (MODEL.md §11; constant initial weights 0.5 make the
+/// NN runs comparable across implementations, MODEL.md §7).
+pub const DEMO_RUNS: &[DemoRun] = &[
+    DemoRun {
+        name: "example1-nn",
+        builtin: "example1-nn",
+        set: &[],
+        example: "example1",
+        label: "NN (seed 1)",
+    },
+    DemoRun {
+        name: "example1-nn-const",
+        builtin: "example1-nn",
+        set: &["controller.w_init_min=0.5", "controller.w_init_max=0.5"],
+        example: "example1",
+        label: "NN (weights 0.5)",
+    },
+    DemoRun {
+        name: "example1-fl",
+        builtin: "example1-fl",
+        set: &[],
+        example: "example1",
+        label: "FL",
+    },
+    DemoRun {
+        name: "example2-nn",
+        builtin: "example2-nn",
+        set: &[],
+        example: "example2",
+        label: "NN (seed 1)",
+    },
+    DemoRun {
+        name: "example2-nn-const",
+        builtin: "example2-nn",
+        set: &["controller.w_init_min=0.5", "controller.w_init_max=0.5"],
+        example: "example2",
+        label: "NN (weights 0.5)",
+    },
+    DemoRun {
+        name: "example2-fl",
+        builtin: "example2-fl",
+        set: &[],
+        example: "example2",
+        label: "FL",
+    },
+];
+
 /// One finished run for the report.
 pub struct RunRecord {
     pub name: String,
     pub description: String,
+    pub example: String,
+    pub label: String,
     pub results: Results,
     pub metrics: Option<Metrics>,
 }
@@ -21,7 +82,7 @@ pub struct RunRecord {
 /// The metrics as a Markdown table.
 pub fn table(runs: &[RunRecord]) -> String {
     let mut s = String::from(
-        "| run | final error [m] (mean, last 5 s) | max error after 5 s [m] | RMS error [10 s, end] [m] | max abs torque [N m] | final values |\n|---|---|---|---|---|---|\n",
+        "| run | final error [m] | max error after 5 s [m] | RMS error [10 s, end] [m] | max abs torque [N m] | final values |\n|---|---|---|---|---|---|\n",
     );
     for r in runs {
         let Some(m) = &r.metrics else {
@@ -35,7 +96,7 @@ pub fn table(runs: &[RunRecord]) -> String {
         let finals: Vec<String> = m
             .finals
             .iter()
-            .map(|(n, v)| format!("{n} = {v:.4}"))
+            .map(|(n, v)| format!("{} = {v:.4}", n.rsplit('.').next().unwrap_or(n)))
             .collect();
         let _ = writeln!(
             s,
@@ -51,106 +112,136 @@ pub fn table(runs: &[RunRecord]) -> String {
     s
 }
 
-/// Comparison plots of runs that share an example (name prefix before the
-/// last `-`): paths in the plane and ‖P − D‖ over time.
+fn xy(r: &Results, x: &str, y: &str) -> Option<(Vec<f64>, Vec<f64>)> {
+    Some((r.find(x)?.1.to_vec(), r.find(y)?.1.to_vec()))
+}
+
+/// The comparison figures of one example: paths in the plane (Figs. 4, 7
+/// in kind) and the error components over time (Figs. 5, 8).
 fn comparison(dir: &Path, example: &str, runs: &[&RunRecord]) -> Result<Vec<String>> {
     let mut plane = Vec::new();
-    if let Some(first) = runs.first() {
-        if let (Some((_, xd)), Some((_, yd))) =
-            (first.results.find("x_D"), first.results.find("y_D"))
-        {
-            plane.push(Series {
-                label: "desired D".into(),
-                xs: xd.to_vec(),
-                ys: yd.to_vec(),
-            });
-        }
+    if let Some((xs, ys)) = runs.first().and_then(|r| xy(&r.results, "x_D", "y_D")) {
+        plane.push(Series {
+            label: "desired D".into(),
+            xs,
+            ys,
+        });
     }
     let mut err = Vec::new();
+    let mut comps = Vec::new();
     for r in runs {
-        let law = r.name.rsplit('-').next().unwrap_or(&r.name).to_uppercase();
-        if let (Some((_, xp)), Some((_, yp))) = (r.results.find("x_P"), r.results.find("y_P")) {
+        if let Some((xs, ys)) = xy(&r.results, "x_P", "y_P") {
             plane.push(Series {
-                label: format!("P, {law}"),
-                xs: xp.to_vec(),
-                ys: yp.to_vec(),
+                label: format!("P, {}", r.label),
+                xs,
+                ys,
             });
         }
+        let t = r.results.time().to_vec();
         if let Some((_, e)) = r.results.find("pos_error") {
             err.push(Series {
-                label: format!("|P - D|, {law}"),
-                xs: r.results.time().to_vec(),
+                label: format!("|P - D|, {}", r.label),
+                xs: t.clone(),
                 ys: e.to_vec(),
             });
         }
+        for c in ["e_1", "e_2"] {
+            if let Some((_, e)) = r.results.find(c) {
+                comps.push(Series {
+                    label: format!("{c}, {}", r.label),
+                    xs: t.clone(),
+                    ys: e.to_vec(),
+                });
+            }
+        }
     }
+    let charts = [
+        (
+            "trajectory",
+            Chart {
+                title: format!("{example}: paths in the plane"),
+                x_label: "x [m]".into(),
+                y_label: "y [m]".into(),
+                series: plane,
+                equal: true,
+            },
+        ),
+        (
+            "error",
+            Chart {
+                title: format!("{example}: tracking error"),
+                x_label: "t [s]".into(),
+                y_label: "|P - D| [m]".into(),
+                series: err,
+                equal: false,
+            },
+        ),
+        (
+            "error-components",
+            Chart {
+                title: format!("{example}: error components e = zeta - [C, 0]"),
+                x_label: "t [s]".into(),
+                y_label: "e [m]".into(),
+                series: comps,
+                equal: false,
+            },
+        ),
+    ];
     let mut files = Vec::new();
-    let c = Chart {
-        title: format!("{example}: paths in the plane"),
-        x_label: "x [m]".into(),
-        y_label: "y [m]".into(),
-        series: plane,
-        equal: true,
-    };
-    plot::write(&c, dir, &format!("{example}-trajectory"))?;
-    files.push(format!("{example}-trajectory.png"));
-    let c = Chart {
-        title: format!("{example}: tracking error"),
-        x_label: "t [s]".into(),
-        y_label: "|P - D| [m]".into(),
-        series: err,
-        equal: false,
-    };
-    plot::write(&c, dir, &format!("{example}-error"))?;
-    files.push(format!("{example}-error.png"));
+    for (stem, c) in charts {
+        let stem = format!("{example}-{stem}");
+        plot::write(&c, dir, &stem)?;
+        files.push(format!("{stem}.png"));
+    }
     Ok(files)
 }
 
-/// Write `dir/report.md` with the table, the paper's claim beside our
-/// numbers, and the figures; returns the report text.
-pub fn write(dir: &Path, runs: &[RunRecord]) -> Result<String> {
+/// Write `dir/report.md`; returns its text.
+pub fn write(dir: &Path, runs: &[RunRecord], sweep_findings: Option<&str>) -> Result<String> {
     let mut s = String::from("# Results: the paper's examples\n\n");
-    s += "Generated by `harness demo` (run `cargo xtask demo`). Each run: 40 s at a 1 ms \
+    s += "Generated by `cargo xtask demo` (`harness demo`). Each run: 40 s at a 1 ms \
           communication step, the paper's slip from t = 2 s and its torque disturbance \
-          (MODEL.md §4, §11). Error = ‖P − D‖ with P from the measured pose.\n\n";
+          (MODEL.md §4, §11). Error = ‖P − D‖ with P from the measured pose; final error = \
+          its mean over the last 5 s.\n\n";
     s += &table(runs);
     s += "\n**The paper's claim** (MODEL.md §11): the NN law drives the position error of P \
           to a small neighbourhood of zero, while the feedback-linearization baseline keeps a \
           visibly larger error once the slips start.\n\n**Our numbers:**\n\n";
-    let mut examples: Vec<String> = runs
-        .iter()
-        .map(|r| {
-            r.name
-                .rsplit_once('-')
-                .map_or(r.name.clone(), |(e, _)| e.to_string())
-        })
-        .collect();
+    let mut examples: Vec<&str> = runs.iter().map(|r| r.example.as_str()).collect();
     examples.dedup();
     for ex in &examples {
-        let of = |law: &str| runs.iter().find(|r| r.name == format!("{ex}-{law}"));
-        let metrics = |r: Option<&RunRecord>| r.and_then(|r| r.metrics.clone());
-        if let (Some(nn), Some(fl)) = (metrics(of("nn")), metrics(of("fl"))) {
-            let _ = writeln!(
+        let of = |label: &str| {
+            runs.iter()
+                .find(|r| r.example == *ex && r.label == label)
+                .and_then(|r| r.metrics.clone())
+        };
+        if let (Some(nn), Some(fl)) = (of("NN (seed 1)"), of("FL")) {
+            let _ = write!(
                 s,
-                "- {ex}: NN final error {:.4} m, FL {:.4} m ({:.0}× larger); NN max error after 5 s {:.4} m.",
+                "- {ex}: NN final error {:.4} m, FL {:.4} m ({:.0}× larger); NN max error after 5 s {:.4} m",
                 nn.final_error,
                 fl.final_error,
                 fl.final_error / nn.final_error,
                 nn.max_error_after_5s
             );
+            if let Some(c) = of("NN (weights 0.5)") {
+                let _ = write!(
+                    s,
+                    "; from constant initial weights 0.5 the NN final error is {:.4} m",
+                    c.final_error
+                );
+            }
+            s += ".\n";
         }
     }
     s += "\n## Figures\n\n";
     for ex in &examples {
-        let group: Vec<&RunRecord> = runs
-            .iter()
-            .filter(|r| r.name.starts_with(&format!("{ex}-")))
-            .collect();
+        let group: Vec<&RunRecord> = runs.iter().filter(|r| r.example == *ex).collect();
         for f in comparison(dir, ex, &group)? {
             let _ = writeln!(s, "![{f}]({f})\n");
         }
         for r in &group {
-            let _ = writeln!(s, "{}: {} — `{}/`: ", r.name, r.description, r.name);
+            let _ = write!(s, "{} ({}): ", r.name, r.description);
             for f in ["trajectory", "errors", "torques", "weights"] {
                 if dir.join(&r.name).join(format!("{f}.png")).exists() {
                     let _ = write!(s, "[{f}]({}/{f}.png) ", r.name);
@@ -158,6 +249,10 @@ pub fn write(dir: &Path, runs: &[RunRecord]) -> Result<String> {
             }
             s += "\n\n";
         }
+    }
+    if let Some(f) = sweep_findings {
+        s += "\n";
+        s += &f.replace("](heatmap", "](sweep/heatmap");
     }
     std::fs::write(dir.join("report.md"), &s)?;
     Ok(s)

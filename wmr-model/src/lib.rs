@@ -9,6 +9,7 @@
 pub mod closed_loop;
 pub mod controller;
 pub mod integrate;
+pub mod noise;
 pub mod params;
 pub mod plant;
 pub mod profiles;

@@ -87,3 +87,26 @@ impl DisturbanceProfile {
         Vector2::new(3.0 + (0.5 * t).sin(), 2.5 + (0.4 * t).cos()) * self.scale
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn scales_multiply_the_profiles() {
+        let base = SlipProfile::default();
+        let twice = SlipProfile { scale: 2.0, ..base };
+        let (a, b) = (base.slip(3.0, true), twice.slip(3.0, true));
+        assert_eq!(b.velocity, a.velocity * 2.0);
+        assert_eq!(b.acceleration, a.acceleration * 2.0);
+        let off = SlipProfile { scale: 0.0, ..base };
+        assert_eq!(off.slip(3.0, true), Slip::default());
+        let d = DisturbanceProfile::default();
+        let d3 = DisturbanceProfile { scale: 3.0, ..d };
+        assert_eq!(d3.torque(1.0), d.torque(1.0) * 3.0);
+        assert_eq!(
+            DisturbanceProfile { kind: 0, ..d }.torque(1.0),
+            Vector2::zeros()
+        );
+    }
+}

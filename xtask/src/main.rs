@@ -128,5 +128,12 @@ fn demo() -> Result<()> {
     run(Command::new(harness)
         .args(["demo", "--out"])
         .arg(root().join("results"))
-        .env("WMR_FMU_DIR", root().join("target/fmu")))
+        .env("WMR_FMU_DIR", root().join("target/fmu")))?;
+    // The README's figure.
+    std::fs::create_dir_all(root().join("docs"))?;
+    std::fs::copy(
+        root().join("results/example2-trajectory.png"),
+        root().join("docs/example2-trajectory.png"),
+    )?;
+    Ok(())
 }

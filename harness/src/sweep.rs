@@ -1,0 +1,541 @@
+//! Sweeps: a grid (and optionally Monte-Carlo samples) of scenario
+//! variations, run in parallel on all cores, one CSV row of parameters and
+//! metrics per run, heat maps of the final error over two swept parameters,
+//! and the findings (where tracking is lost).
+//!
+//! ```toml
+//! name = "slip-disturbance"
+//! base = "builtin:example2-nn"     # or a scenario file relative to this one
+//! [grid]                           # first key varies slowest
+//! "controller.law" = [0, 1]
+//! "plant.slip_scale" = [0.0, 1.5, 3.0]
+//! [random]                         # optional: uniform samples per grid point
+//! samples = 4
+//! seed = 1
+//! "plant.noise_pos" = { min = 0.0, max = 0.01 }
+//! [heatmap]
+//! x = "plant.slip_scale"
+//! y = "plant.disturbance_scale"
+//! per = "controller.law"
+//! threshold = 0.1                  # error above which tracking counts as lost
+//! ```
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicU64, Ordering};
+
+use anyhow::{anyhow, bail, Context, Result};
+use rand_chacha::ChaCha8Rng;
+use rand_core::{RngCore, SeedableRng};
+use rayon::prelude::*;
+use serde::Deserialize;
+
+use crate::metrics::Metrics;
+use crate::record::{Recorder, Results};
+use crate::scenario::{Endpoint, MetricsSpec, Overrides, Scenario, Value};
+use crate::slave::Verbosity;
+use crate::system::System;
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct HeatmapSpec {
+    x: String,
+    y: String,
+    per: Option<String>,
+    #[serde(default = "default_threshold")]
+    threshold: f64,
+}
+
+fn default_threshold() -> f64 {
+    0.1
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SweepFile {
+    name: String,
+    base: String,
+    stop_time: Option<f64>,
+    #[serde(default)]
+    grid: toml::Table,
+    random: Option<toml::Table>,
+    heatmap: Option<HeatmapSpec>,
+}
+
+/// A varied parameter: `instance.variable`.
+#[derive(Debug, Clone)]
+pub struct Axis {
+    pub name: String,
+    pub values: Vec<Value>,
+}
+
+#[derive(Debug, Clone)]
+struct RandomAxis {
+    name: String,
+    min: f64,
+    max: f64,
+}
+
+/// A parsed, checked sweep.
+#[derive(Debug, Clone)]
+pub struct Sweep {
+    pub name: String,
+    base_text: String,
+    base_origin: String,
+    base_dir: Option<PathBuf>,
+    stop_time: Option<f64>,
+    pub grid: Vec<Axis>,
+    random: Vec<RandomAxis>,
+    samples: usize,
+    random_seed: u64,
+    heatmap: Option<HeatmapSpec>,
+    metrics: MetricsSpec,
+}
+
+/// One run: its index and the parameter values it sets.
+#[derive(Debug, Clone)]
+pub struct Run {
+    pub index: usize,
+    pub sets: Vec<(String, Value)>,
+}
+
+/// A run's outcome.
+#[derive(Debug, Clone)]
+pub struct Row {
+    pub run: Run,
+    pub outcome: Result<Metrics, String>,
+}
+
+/// The built-in sweep: slip × disturbance scales 0…3 for both laws on
+/// Example 2, 10 seeds each.
+pub const BUILTIN: &str = include_str!("../sweeps/slip-disturbance.toml");
+
+fn value(v: &toml::Value, what: &str) -> Result<Value> {
+    Ok(match v {
+        toml::Value::Integer(i) => Value::Int(*i),
+        toml::Value::Float(f) => Value::Float(*f),
+        toml::Value::Boolean(b) => Value::Bool(*b),
+        toml::Value::String(s) => Value::Text(s.clone()),
+        other => bail!("{what}: {other} is not a parameter value"),
+    })
+}
+
+fn axis_values(name: &str, v: &toml::Value) -> Result<Vec<Value>> {
+    match v {
+        toml::Value::Array(a) if !a.is_empty() => a
+            .iter()
+            .map(|x| value(x, &format!("grid.{name:?}")))
+            .collect(),
+        toml::Value::Table(t) => {
+            // { from, to, steps }: evenly spaced floats, ends included.
+            let get = |k: &str| {
+                t.get(k)
+                    .and_then(|x| x.as_float().or(x.as_integer().map(|i| i as f64)))
+                    .ok_or_else(|| anyhow!("grid.{name:?}: needs numeric {k:?}"))
+            };
+            let (from, to, steps) = (get("from")?, get("to")?, get("steps")? as usize);
+            if steps < 1 {
+                bail!("grid.{name:?}: steps must be at least 1");
+            }
+            Ok((0..steps)
+                .map(|k| {
+                    if steps == 1 {
+                        Value::Float(from)
+                    } else {
+                        Value::Float(from + (to - from) * k as f64 / (steps - 1) as f64)
+                    }
+                })
+                .collect())
+        }
+        _ => bail!("grid.{name:?}: expected a non-empty list or {{ from, to, steps }}"),
+    }
+}
+
+impl Sweep {
+    /// Parse a sweep file's text; `dir` is where a relative `base` is.
+    pub fn parse(text: &str, origin: &str, dir: Option<&Path>) -> Result<Sweep> {
+        let f: SweepFile =
+            toml::from_str(text).map_err(|e| anyhow!("{origin}: {}", e.to_string().trim_end()))?;
+        let (base_text, base_origin, base_dir) = match f.base.strip_prefix("builtin:") {
+            Some(b) => (
+                crate::builtin::get(b)
+                    .ok_or_else(|| anyhow!("{origin}: base: no built-in scenario {b:?}"))?
+                    .to_string(),
+                format!("built-in {b}"),
+                None,
+            ),
+            None => {
+                let p = dir.map_or_else(|| PathBuf::from(&f.base), |d| d.join(&f.base));
+                let text = std::fs::read_to_string(&p)
+                    .with_context(|| format!("{origin}: base scenario {}", p.display()))?;
+                (
+                    text,
+                    p.display().to_string(),
+                    p.parent().map(Path::to_path_buf),
+                )
+            }
+        };
+        let grid = f
+            .grid
+            .iter()
+            .map(|(k, v)| {
+                Endpoint::parse(k).with_context(|| format!("{origin}: grid key"))?;
+                Ok(Axis {
+                    name: k.clone(),
+                    values: axis_values(k, v).with_context(|| origin.to_string())?,
+                })
+            })
+            .collect::<Result<Vec<_>>>()?;
+        let (mut random, mut samples, mut random_seed) = (Vec::new(), 1, 1);
+        if let Some(r) = &f.random {
+            for (k, v) in r {
+                match (k.as_str(), v) {
+                    ("samples", toml::Value::Integer(n)) if *n >= 1 => samples = *n as usize,
+                    ("seed", toml::Value::Integer(n)) if *n >= 0 => random_seed = *n as u64,
+                    (_, toml::Value::Table(t)) => {
+                        Endpoint::parse(k).with_context(|| format!("{origin}: random key"))?;
+                        let num = |n: &str| {
+                            t.get(n)
+                                .and_then(|x| x.as_float().or(x.as_integer().map(|i| i as f64)))
+                                .ok_or_else(|| {
+                                    anyhow!("{origin}: random.{k:?} needs numeric {n:?}")
+                                })
+                        };
+                        random.push(RandomAxis {
+                            name: k.clone(),
+                            min: num("min")?,
+                            max: num("max")?,
+                        });
+                    }
+                    _ => bail!(
+                        "{origin}: random.{k}: expected samples = N, seed = N or {{ min, max }}"
+                    ),
+                }
+            }
+        }
+        let sweep = Sweep {
+            name: f.name,
+            base_text,
+            base_origin,
+            base_dir,
+            stop_time: f.stop_time,
+            grid,
+            random,
+            samples,
+            random_seed,
+            heatmap: f.heatmap,
+            metrics: MetricsSpec {
+                error: String::new(),
+                torques: vec![],
+                finals: vec![],
+            },
+        };
+        // The base must parse, and say which columns the metrics use.
+        let base = sweep.base(&Overrides::default())?;
+        let metrics = base
+            .metrics
+            .clone()
+            .ok_or_else(|| anyhow!("{origin}: the base scenario has no [metrics]"))?;
+        let mut sweep = sweep;
+        sweep.metrics = metrics;
+        if let Some(h) = &sweep.heatmap {
+            for a in [Some(&h.x), Some(&h.y), h.per.as_ref()]
+                .into_iter()
+                .flatten()
+            {
+                if !sweep.grid.iter().any(|g| &g.name == a) {
+                    bail!("{origin}: heatmap axis {a:?} is not a grid key");
+                }
+            }
+        }
+        Ok(sweep)
+    }
+
+    pub fn load(path: &Path) -> Result<Sweep> {
+        let text = std::fs::read_to_string(path)
+            .with_context(|| format!("cannot read sweep {}", path.display()))?;
+        Self::parse(&text, &path.display().to_string(), path.parent())
+    }
+
+    fn base(&self, ov: &Overrides) -> Result<Scenario> {
+        let ov = Overrides {
+            stop_time: self.stop_time,
+            ..ov.clone()
+        };
+        Scenario::parse(
+            &self.base_text,
+            &self.base_origin,
+            self.base_dir.as_deref(),
+            &ov,
+        )
+    }
+
+    /// Every run, grid points in order (first key slowest), samples inside.
+    pub fn runs(&self) -> Vec<Run> {
+        let mut runs = Vec::new();
+        let total: usize = self.grid.iter().map(|a| a.values.len()).product();
+        let mut rng = ChaCha8Rng::seed_from_u64(self.random_seed);
+        for flat in 0..total {
+            let mut rest = flat;
+            let mut sets = vec![(String::new(), Value::Int(0)); self.grid.len()];
+            for (i, a) in self.grid.iter().enumerate().rev() {
+                sets[i] = (a.name.clone(), a.values[rest % a.values.len()].clone());
+                rest /= a.values.len();
+            }
+            for _ in 0..self.samples {
+                let mut s = sets.clone();
+                for r in &self.random {
+                    let u = (rng.next_u64() >> 11) as f64 / (1u64 << 53) as f64;
+                    s.push((r.name.clone(), Value::Float(r.min + (r.max - r.min) * u)));
+                }
+                runs.push(Run {
+                    index: runs.len(),
+                    sets: s,
+                });
+            }
+        }
+        runs
+    }
+
+    /// The varied parameters' names, in column order.
+    pub fn parameter_names(&self) -> Vec<String> {
+        self.grid
+            .iter()
+            .map(|a| a.name.clone())
+            .chain(self.random.iter().map(|r| r.name.clone()))
+            .collect()
+    }
+
+    /// The CSV header of the sweep table.
+    pub fn header(&self) -> String {
+        let mut h = vec!["run".to_string()];
+        h.extend(self.parameter_names());
+        h.extend(
+            [
+                "final_error",
+                "max_error_after_5s",
+                "rms_error_after_10s",
+                "max_abs_torque",
+            ]
+            .map(String::from),
+        );
+        h.extend(self.metrics.finals.iter().map(|f| format!("final_{f}")));
+        h.push("status".into());
+        h.join(",")
+    }
+
+    /// One CSV row (the same text whoever runs it: `harness sweep` or Dask).
+    pub fn row_text(&self, row: &Row) -> String {
+        let mut s = row.run.index.to_string();
+        for (_, v) in &row.run.sets {
+            let _ = write!(
+                s,
+                ",{}",
+                match v {
+                    Value::Text(t) => t.clone(),
+                    other => other.to_string(),
+                }
+            );
+        }
+        match &row.outcome {
+            Ok(m) => {
+                let _ = write!(
+                    s,
+                    ",{},{},{},{}",
+                    m.final_error, m.max_error_after_5s, m.rms_error_after_10s, m.max_abs_torque
+                );
+                for (_, v) in &m.finals {
+                    let _ = write!(s, ",{v}");
+                }
+                s.push_str(",ok");
+            }
+            Err(e) => {
+                for _ in 0..4 + self.metrics.finals.len() {
+                    s.push_str(",NaN");
+                }
+                let _ = write!(s, ",\"failed: {}\"", e.replace('"', "'").replace('\n', " "));
+            }
+        }
+        s
+    }
+
+    /// Run one variation in its own instances; results go to a temporary
+    /// file that is removed afterwards.
+    pub fn execute(&self, run: &Run) -> Row {
+        let outcome = (|| -> Result<Metrics, String> {
+            let set = run
+                .sets
+                .iter()
+                .map(|(k, v)| {
+                    format!(
+                        "{k}={}",
+                        match v {
+                            Value::Text(t) => t.clone(),
+                            other => other.to_string(),
+                        }
+                    )
+                })
+                .collect();
+            let mut s = self
+                .base(&Overrides {
+                    set,
+                    ..Default::default()
+                })
+                .map_err(|e| format!("{e:#}"))?;
+            let m = &self.metrics;
+            let mut cols: Vec<&String> = vec![&m.error];
+            cols.extend(&m.torques);
+            cols.extend(&m.finals);
+            s.record = Some(
+                cols.iter()
+                    .map(|c| Endpoint::parse(c))
+                    .collect::<Result<Vec<_>>>()
+                    .map_err(|e| e.to_string())?,
+            );
+            let mut sys = System::build(s, Verbosity::Quiet).map_err(|e| format!("{e:#}"))?;
+            let dir = tempfile::tempdir().map_err(|e| e.to_string())?;
+            let csv = dir.path().join("run.csv");
+            let mut rec = Recorder::create(&csv, &sys.columns()).map_err(|e| e.to_string())?;
+            let r = sys.run(&mut rec, &AtomicU64::new(0));
+            drop(rec);
+            match r {
+                Ok(_) => sys.finish().map_err(|e| e.to_string())?,
+                Err(e) => return Err(e.to_string()),
+            }
+            let results = Results::read(&csv).map_err(|e| e.to_string())?;
+            Metrics::compute(&results, m).map_err(|e| e.to_string())
+        })();
+        Row {
+            run: run.clone(),
+            outcome,
+        }
+    }
+
+    /// Run everything on `jobs` threads (0 = all cores); `done` counts runs.
+    pub fn run_all(&self, jobs: usize, done: &AtomicU64) -> Result<Vec<Row>> {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(jobs).build()?;
+        let runs = self.runs();
+        Ok(pool.install(|| {
+            runs.par_iter()
+                .map(|r| {
+                    let row = self.execute(r);
+                    done.fetch_add(1, Ordering::Relaxed);
+                    row
+                })
+                .collect()
+        }))
+    }
+
+    /// The table as CSV text.
+    pub fn table(&self, rows: &[Row]) -> String {
+        let mut s = self.header();
+        s.push('\n');
+        for r in rows {
+            s.push_str(&self.row_text(r));
+            s.push('\n');
+        }
+        s
+    }
+
+    /// Heat maps (one per value of `per`) and the findings, in Markdown.
+    pub fn findings(&self, rows: &[Row], dir: &Path) -> Result<String> {
+        let Some(h) = &self.heatmap else {
+            return Ok(String::new());
+        };
+        let pos = |name: &str| {
+            self.grid
+                .iter()
+                .position(|a| a.name == name)
+                .expect("checked")
+        };
+        let (xi, yi) = (pos(&h.x), pos(&h.y));
+        let per_i = h.per.as_deref().map(pos);
+        let groups: Vec<Option<Value>> = match per_i {
+            Some(p) => self.grid[p].values.iter().cloned().map(Some).collect(),
+            None => vec![None],
+        };
+        let (xs, ys) = (&self.grid[xi].values, &self.grid[yi].values);
+        let num = |v: &Value| match v {
+            Value::Float(f) => *f,
+            Value::Int(i) => *i as f64,
+            _ => f64::NAN,
+        };
+        let mut md = format!(
+            "## Sweep {}: where tracking is lost\n\nMean final error (mean ‖P − D‖ over the last 5 s, averaged over every other swept \
+             parameter) over {} × {}; tracking counts as lost above {} m. {} runs.\n\n",
+            self.name, h.x, h.y, h.threshold, rows.len()
+        );
+        for g in &groups {
+            let mut grid = vec![vec![f64::NAN; xs.len()]; ys.len()];
+            let mut failed = 0;
+            for (iy, yv) in ys.iter().enumerate() {
+                for (ix, xv) in xs.iter().enumerate() {
+                    let sel: Vec<&Row> = rows
+                        .iter()
+                        .filter(|r| r.run.sets[xi].1 == *xv && r.run.sets[yi].1 == *yv)
+                        .filter(|r| per_i.is_none_or(|p| Some(&r.run.sets[p].1) == g.as_ref()))
+                        .collect();
+                    let errs: Vec<f64> = sel
+                        .iter()
+                        .filter_map(|r| r.outcome.as_ref().ok().map(|m| m.final_error))
+                        .collect();
+                    failed += sel.len() - errs.len();
+                    if !errs.is_empty() {
+                        grid[iy][ix] = errs.iter().sum::<f64>() / errs.len() as f64;
+                    }
+                }
+            }
+            let label = match (&h.per, g) {
+                (Some(p), Some(v)) => format!("{p} = {v}"),
+                _ => "all runs".into(),
+            };
+            let stem = match g {
+                Some(v) => format!("heatmap-{}", v.to_string().replace('"', "")),
+                None => "heatmap".into(),
+            };
+            crate::plot::heatmap(
+                dir,
+                &stem,
+                &format!("{}: mean final error, {label}", self.name),
+                (&h.x, &xs.iter().map(num).collect::<Vec<_>>()),
+                (&h.y, &ys.iter().map(num).collect::<Vec<_>>()),
+                &grid,
+                h.threshold,
+            )?;
+            let lost: usize = grid.iter().flatten().filter(|e| **e > h.threshold).count();
+            let _ = writeln!(md, "### {label}\n\n![{stem}]({stem}.png)\n");
+            let _ = writeln!(
+                md,
+                "Tracking lost at {lost} of {} grid points{}.\n",
+                xs.len() * ys.len(),
+                if failed > 0 {
+                    format!(" ({failed} runs failed and are left out)")
+                } else {
+                    String::new()
+                }
+            );
+            let _ = writeln!(
+                md,
+                "| {} | smallest {} with error > {} m | error there [m] |\n|---|---|---|",
+                h.y, h.x, h.threshold
+            );
+            for (iy, yv) in ys.iter().enumerate() {
+                match grid[iy].iter().position(|e| *e > h.threshold) {
+                    Some(ix) => {
+                        let _ = writeln!(md, "| {yv} | {} | {:.4} |", xs[ix], grid[iy][ix]);
+                    }
+                    None => {
+                        let max = grid[iy].iter().cloned().fold(f64::NAN, f64::max);
+                        let _ = writeln!(
+                            md,
+                            "| {yv} | none up to {} (max error {max:.4}) | |",
+                            xs[xs.len() - 1]
+                        );
+                    }
+                }
+            }
+            md.push('\n');
+        }
+        Ok(md)
+    }
+}

@@ -1,0 +1,104 @@
+//! Sweeps: run order, grid forms, Monte-Carlo reproducibility, parallel
+//! runs equal to one-by-one runs, and clear errors.
+
+mod support;
+
+use std::sync::atomic::AtomicU64;
+
+use harness::scenario::Value;
+use harness::sweep::Sweep;
+
+fn sweep(extra: &str) -> Result<Sweep, String> {
+    std::env::set_var(
+        "WMR_FMU_DIR",
+        support::our_fmu("wmr_plant").parent().unwrap(),
+    );
+    let text = format!("name = \"t\"\nbase = \"builtin:example1-nn\"\nstop_time = 1.0\n{extra}");
+    Sweep::parse(&text, "t.toml", None).map_err(|e| format!("{e:#}"))
+}
+
+#[test]
+fn runs_are_the_grid_in_order_with_reproducible_samples() {
+    let s = sweep(
+        "[grid]\n\"controller.law\" = [0, 1]\n\"plant.slip_scale\" = { from = 0.0, to = 1.0, steps = 3 }\n\
+         [random]\nsamples = 2\nseed = 7\n\"plant.noise_pos\" = { min = 0.0, max = 0.01 }\n",
+    )
+    .unwrap();
+    let runs = s.runs();
+    assert_eq!(runs.len(), 2 * 3 * 2);
+    assert_eq!(runs[0].sets[0], ("controller.law".into(), Value::Int(0)));
+    assert_eq!(
+        runs[2].sets[1],
+        ("plant.slip_scale".into(), Value::Float(0.5))
+    );
+    assert_eq!(runs[11].sets[0].1, Value::Int(1));
+    assert_eq!(runs[11].sets[1].1, Value::Float(1.0));
+    let noise: Vec<f64> = runs
+        .iter()
+        .map(|r| match r.sets[2].1 {
+            Value::Float(x) => x,
+            _ => panic!(),
+        })
+        .collect();
+    assert!(noise.iter().all(|x| (0.0..0.01).contains(x)));
+    assert_eq!(noise, sweep_noise_again(), "same seed, same samples");
+    assert_eq!(s.header(), "run,controller.law,plant.slip_scale,plant.noise_pos,final_error,max_error_after_5s,rms_error_after_10s,max_abs_torque,final_controller.W_norm,final_controller.V_norm,status");
+}
+
+fn sweep_noise_again() -> Vec<f64> {
+    sweep(
+        "[grid]\n\"controller.law\" = [0, 1]\n\"plant.slip_scale\" = { from = 0.0, to = 1.0, steps = 3 }\n\
+         [random]\nsamples = 2\nseed = 7\n\"plant.noise_pos\" = { min = 0.0, max = 0.01 }\n",
+    )
+    .unwrap()
+    .runs()
+    .iter()
+    .map(|r| match r.sets[2].1 {
+        Value::Float(x) => x,
+        _ => panic!(),
+    })
+    .collect()
+}
+
+#[test]
+fn parallel_rows_equal_one_by_one_rows_and_failures_are_rows_too() {
+    let s = sweep("[grid]\n\"controller.law\" = [0, 1]\n\"plant.disturbance_scale\" = [0.0, 2.0]\n\"controller.K1\" = [6.0, 1e308]\n").unwrap();
+    let rows = s.run_all(2, &AtomicU64::new(0)).unwrap();
+    assert_eq!(rows.len(), 8);
+    for r in &rows {
+        assert_eq!(
+            s.row_text(r),
+            s.row_text(&s.execute(&r.run)),
+            "run {}",
+            r.run.index
+        );
+    }
+    let table = s.table(&rows);
+    let lines: Vec<&str> = table.lines().collect();
+    assert_eq!(lines.len(), 9);
+    assert!(lines[1].ends_with(",ok"), "{}", lines[1]);
+    // K1 = 1e308 makes the torques overflow: the run fails, the sweep goes on.
+    assert!(
+        lines[2].contains("failed:") && lines[2].contains("non-finite"),
+        "{}",
+        lines[2]
+    );
+}
+
+#[test]
+fn sweep_errors_are_clear() {
+    for (extra, needle) in [
+        ("[grid]\n\"nodot\" = [1]\n", "instance.variable"),
+        ("[grid]\n\"plant.slip_scale\" = []\n", "non-empty list"),
+        ("[grid]\n\"plant.slip_scale\" = [1.0]\n[heatmap]\nx = \"plant.slip_scale\"\ny = \"plant.zz\"\n", "heatmap axis \"plant.zz\""),
+        ("bogus = 1\n", "bogus"),
+        ("[random]\nsamples = 0\n", "samples"),
+    ] {
+        let e = sweep(extra).unwrap_err();
+        assert!(e.contains(needle), "{e:?} should mention {needle:?}");
+    }
+    let e = Sweep::parse("name = \"x\"\nbase = \"builtin:nope\"\n", "t", None)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("no built-in scenario \"nope\""), "{e}");
+}
