@@ -32,11 +32,15 @@ fn panic_text(p: &(dyn std::any::Any + Send)) -> String {
 /// `c` must be NULL or a pointer returned by our `fmi2Instantiate` (or, best
 /// effort, one already freed: the tag then refuses it).
 unsafe fn instance<'a, M: FmuModel>(c: fmi2Component) -> Option<&'a mut Instance<M>> {
-    if c.is_null() {
-        return None;
-    }
-    let inst = &mut *(c as *mut Instance<M>);
-    (inst.magic == INSTANCE_MAGIC).then_some(inst)
+    tagged::<Instance<M>>(c, INSTANCE_MAGIC).then(|| &mut *(c as *mut Instance<M>))
+}
+
+/// Whether `p` is aligned for `T` and starts with the tag `magic` (both tagged
+/// types are `repr(C)` with the tag first). Only the tag's 8 bytes are read
+/// before that, so a stray pointer into other readable memory is refused
+/// without forming a reference to it.
+unsafe fn tagged<T>(p: *const std::ffi::c_void, magic: u64) -> bool {
+    !p.is_null() && (p as usize).is_multiple_of(align_of::<T>()) && (p as *const u64).read() == magic
 }
 
 /// The common guard: instance check, state check, panic barrier, logging.
@@ -451,11 +455,10 @@ unsafe fn state_box<'a, M: FmuModel>(s: fmi2FMUstate) -> Result<&'a mut StateBox
     if s.is_null() {
         return Err("FMUstate is NULL".into());
     }
-    let b = &mut *(s as *mut StateBox<M>);
-    if b.magic != STATE_MAGIC {
+    if !tagged::<StateBox<M>>(s, STATE_MAGIC) {
         return Err("FMUstate is not a live state of this FMU".into());
     }
-    Ok(b)
+    Ok(&mut *(s as *mut StateBox<M>))
 }
 
 /// # Safety

@@ -23,6 +23,9 @@ pub(crate) const DEAD_MAGIC: u64 = 0xdead_dead_dead_dead;
 /// instance time and a step's end against `stopTime`.
 pub const TIME_TOLERANCE: f64 = 1e-9;
 
+/// `repr(C)` with the tag first: `api` reads the tag alone before trusting a
+/// component pointer.
+#[repr(C)]
 pub struct Instance<M: FmuModel> {
     pub(crate) magic: u64,
     pub(crate) logger: Logger,

@@ -12,6 +12,8 @@
 pub mod api;
 pub mod describe;
 pub mod ffi;
+#[doc(hidden)]
+pub mod fuzz;
 mod instance;
 pub mod logger;
 mod model;

@@ -34,7 +34,9 @@ pub(crate) struct Snapshot<M> {
 }
 
 /// A snapshot behind an `fmi2FMUstate` pointer, tagged so that a pointer
-/// that is not one of ours (or of another model) is refused.
+/// that is not one of ours (or of another model) is refused. `repr(C)` with
+/// the tag first: `api` reads the tag alone before trusting the pointer.
+#[repr(C)]
 pub(crate) struct StateBox<M> {
     pub magic: u64,
     pub snapshot: Snapshot<M>,

@@ -156,6 +156,29 @@ pub struct Api {
         usize,
         *mut fmi2FMUstate,
     ) -> fmi2Status,
+    pub set_debug_logging:
+        unsafe extern "C" fn(fmi2Component, fmi2Boolean, usize, *const fmi2String) -> fmi2Status,
+    pub terminate: unsafe extern "C" fn(fmi2Component) -> fmi2Status,
+    pub reset: unsafe extern "C" fn(fmi2Component) -> fmi2Status,
+    pub set_boolean:
+        unsafe extern "C" fn(fmi2Component, *const u32, usize, *const c_int) -> fmi2Status,
+    pub get_string:
+        unsafe extern "C" fn(fmi2Component, *const u32, usize, *mut fmi2String) -> fmi2Status,
+    pub set_string:
+        unsafe extern "C" fn(fmi2Component, *const u32, usize, *const fmi2String) -> fmi2Status,
+    pub cancel_step: unsafe extern "C" fn(fmi2Component) -> fmi2Status,
+    pub get_status: unsafe extern "C" fn(fmi2Component, c_int, *mut fmi2Status) -> fmi2Status,
+    pub get_real_status: unsafe extern "C" fn(fmi2Component, c_int, *mut f64) -> fmi2Status,
+    pub get_boolean_status: unsafe extern "C" fn(fmi2Component, c_int, *mut c_int) -> fmi2Status,
+    pub get_directional_derivative: unsafe extern "C" fn(
+        fmi2Component,
+        *const u32,
+        usize,
+        *const u32,
+        usize,
+        *const f64,
+        *mut f64,
+    ) -> fmi2Status,
 }
 
 /// The [`Api`] of the FMU crate whose exported functions are in scope.
@@ -180,6 +203,17 @@ macro_rules! fmi2_api {
             serialized_fmu_state_size: fmi2SerializedFMUstateSize,
             serialize_fmu_state: fmi2SerializeFMUstate,
             deserialize_fmu_state: fmi2DeSerializeFMUstate,
+            set_debug_logging: fmi2SetDebugLogging,
+            terminate: fmi2Terminate,
+            reset: fmi2Reset,
+            set_boolean: fmi2SetBoolean,
+            get_string: fmi2GetString,
+            set_string: fmi2SetString,
+            cancel_step: fmi2CancelStep,
+            get_status: fmi2GetStatus,
+            get_real_status: fmi2GetRealStatus,
+            get_boolean_status: fmi2GetBooleanStatus,
+            get_directional_derivative: fmi2GetDirectionalDerivative,
         }
     };
 }

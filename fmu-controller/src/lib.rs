@@ -173,7 +173,7 @@ impl FmuModel for ControllerFmu {
     }
 
     fn update_outputs(&mut self, ctx: &Context, time: f64) {
-        let (out, zeta1) = match (&self.controller, &self.weights) {
+        let (out, zeta1) = match (&mut self.controller, &self.weights) {
             (Some(c), Some(w)) => {
                 let ev = c.evaluate(time, &self.measurement, &self.external, w);
                 (Out::of(&ev, w), ev.ec.zeta[0])
@@ -199,18 +199,18 @@ impl FmuModel for ControllerFmu {
     }
 
     fn do_step(&mut self, _ctx: &Context, t: f64, h: f64) -> Result<(), ModelError> {
-        let (Some(c), Some(w)) = (&self.controller, &self.weights) else {
+        let (Some(c), Some(w)) = (&mut self.controller, &mut self.weights) else {
             return Err("controller used before initialization".into());
         };
-        let next = c.advance(
+        wmr_model::integrate::check_substeps(h, self.ctrl_substep)?;
+        if !c.advance(
             t,
             h,
             &self.measurement,
             &self.external,
             w,
             self.ctrl_substep,
-        );
-        if !next.is_finite() {
+        ) {
             return Err(ModelError(format!(
                 "the NN weights became non-finite between t = {t} and {}; the last finite \
                  weights are kept (inputs: {:?})",
@@ -218,7 +218,6 @@ impl FmuModel for ControllerFmu {
                 self.measurement
             )));
         }
-        self.weights = Some(next);
         Ok(())
     }
 

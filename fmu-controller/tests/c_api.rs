@@ -213,3 +213,13 @@ fn inconsistent_weight_bounds_fail_initialization() {
         f.log.dump()
     );
 }
+
+/// Regression (found by the fuzzer): fmi2DoStep with h = 1e300 and no
+/// stopTime asked for 1e304 weight substeps and never returned.
+#[test]
+fn huge_steps_are_refused_instead_of_running_forever() {
+    let f = new();
+    f.initialize();
+    assert_eq!(f.step(0.0, 1e300), fmi2Status::Error);
+    assert!(f.log.contains("RK4 substeps"), "{}", f.log.dump());
+}

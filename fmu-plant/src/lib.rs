@@ -108,6 +108,7 @@ impl FmuModel for PlantFmu {
             .plant
             .as_ref()
             .ok_or("plant used before initialization")?;
+        wmr_model::integrate::check_substeps(h, self.solver_step)?;
         let next = plant.advance(t, h, &self.state, &self.input, self.solver_step);
         if next.iter().any(|v| !v.is_finite()) {
             return Err(ModelError(format!(

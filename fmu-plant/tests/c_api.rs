@@ -625,3 +625,36 @@ fn sensor_noise_is_seeded_per_step_and_leaves_p_true() {
         "x_P is the true point"
     );
 }
+
+/// Regression: a huge communication step (no stopTime set) used to mean
+/// 1e300 / 1e-4 substeps, i.e. an FMU that never returns.
+#[test]
+fn huge_steps_are_refused_instead_of_running_forever() {
+    let f = new();
+    unsafe {
+        fmi2EnterInitializationMode(f.c);
+        fmi2ExitInitializationMode(f.c);
+    }
+    assert_eq!(f.step(0.0, 1e300), fmi2Status::Error);
+    assert!(f.log.contains("RK4 substeps"), "{}", f.log.dump());
+}
+
+/// Regression (found by the fuzzer): a stray FMU state pointer that was not
+/// 16-byte aligned was dereferenced as a state, undefined behaviour that
+/// debug builds trap. Alignment and tag are now checked before any use.
+#[test]
+fn misaligned_stray_state_and_instance_pointers_are_refused() {
+    let f = initialized();
+    let mut junk = [0u64; 64];
+    let stray = unsafe { junk.as_mut_ptr().add(1) }.cast();
+    unsafe {
+        assert_eq!(fmi2SetFMUstate(f.c, stray), fmi2Status::Error);
+        assert_eq!(fmi2DoStep(stray, 0.0, 1e-3, 0), fmi2Status::Error);
+        let mut size = 0;
+        assert_eq!(
+            fmi2SerializedFMUstateSize(f.c, stray, &mut size),
+            fmi2Status::Error
+        );
+    }
+    assert!(f.log.contains("not a live state"));
+}

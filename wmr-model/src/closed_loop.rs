@@ -59,7 +59,7 @@ impl ClosedLoop {
     }
 
     /// Exchange values at the current time (plant first: it has no feedthrough).
-    pub fn exchange(&self) -> Exchange {
+    pub fn exchange(&mut self) -> Exchange {
         let input = Input::default();
         let plant = self.plant.outputs(self.time, &self.state, &input);
         let m = measurement(&plant);
@@ -81,12 +81,12 @@ impl ClosedLoop {
             ..Default::default()
         };
         let m = measurement(&x.plant);
-        self.weights = self.controller.advance(
+        self.controller.advance(
             ccp,
             h,
             &m,
             &Target::default(),
-            &self.weights,
+            &mut self.weights,
             self.ctrl_substep,
         );
         self.state = self

@@ -30,6 +30,24 @@ pub fn substeps(span: f64, max_substep: f64) -> usize {
     }
 }
 
+/// The most substeps one communication step may take: a larger request
+/// (a huge step, or a tiny substep) is refused rather than computed for
+/// hours inside an importer's process.
+pub const MAX_SUBSTEPS: f64 = 1e7;
+
+/// Refuse a step of `h` that would need more than [`MAX_SUBSTEPS`] substeps.
+pub fn check_substeps(h: f64, max_substep: f64) -> Result<(), String> {
+    let n = h / max_substep;
+    if n.is_finite() && n <= MAX_SUBSTEPS {
+        Ok(())
+    } else {
+        Err(format!(
+            "a step of {h} s would take {n:.3e} RK4 substeps of at most {max_substep} s (the limit \
+             is {MAX_SUBSTEPS:e}); take smaller communication steps or a larger substep"
+        ))
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -4,6 +4,7 @@
 //! - `test`: everything CI runs — fmt, clippy, Rust tests, packaging,
 //!   the Python suite in a venv it creates itself
 //! - `demo`: the main job (the paper's examples)
+//! - `bench`: the benchmark table of PERFORMANCE.md
 
 mod fmu;
 mod libclang;
@@ -19,8 +20,9 @@ fn main() -> Result<()> {
         Some("fmu") => fmu::package_all().map(|_| ()),
         Some("test") => test(),
         Some("demo") => demo(),
+        Some("bench") => bench(&args[1..]),
         _ => {
-            eprintln!("usage: cargo xtask <fmu|test|demo>");
+            eprintln!("usage: cargo xtask <fmu|test|demo|bench [--repeat N]>");
             std::process::exit(2);
         }
     }
@@ -136,4 +138,21 @@ fn demo() -> Result<()> {
         root().join("docs/example2-trajectory.png"),
     )?;
     Ok(())
+}
+
+/// The benchmarks: package, build the bench binary in release, run it with
+/// the venv's Python for the FMPy and libcosim rows.
+fn bench(extra: &[String]) -> Result<()> {
+    fmu::package_all()?;
+    let venv = python::venv()?;
+    run(cargo().args(["build", "--release", "-p", "wmr-bench"]))?;
+    let bin = root()
+        .join("target/release")
+        .join(format!("wmr-bench{}", std::env::consts::EXE_SUFFIX));
+    run(Command::new(bin)
+        .arg("--fmu-dir")
+        .arg(root().join("target/fmu"))
+        .arg("--python")
+        .arg(python::bin(&venv, "python"))
+        .args(extra))
 }

@@ -93,12 +93,21 @@ pub struct Evaluation {
     pub pos_error: f64,
 }
 
-/// A configured controller with its model matrices computed once.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+/// A configured controller with its model matrices computed once, and the
+/// buffers of its weight integration (not part of its state).
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Controller {
     pub config: ControllerConfig,
     m_hat: Matrix2<f64>,
     b_hat_coeff: f64,
+    #[serde(skip)]
+    scratch: nn::Scratch,
+}
+
+impl PartialEq for Controller {
+    fn eq(&self, o: &Self) -> bool {
+        self.config == o.config && self.m_hat == o.m_hat && self.b_hat_coeff == o.b_hat_coeff
+    }
 }
 
 impl Controller {
@@ -108,6 +117,7 @@ impl Controller {
             m_hat: d.mass * config.m_hat_scale,
             b_hat_coeff: d.b_coeff * config.m_hat_scale,
             config,
+            scratch: nn::Scratch::default(),
         }
     }
 
@@ -124,14 +134,20 @@ impl Controller {
     }
 
     /// Torques and diagnostics at `t` for the measurement `m` (MODEL.md §6–9).
-    pub fn evaluate(&self, t: f64, m: &Measurement, ext: &Target, weights: &Weights) -> Evaluation {
-        let c = &self.config;
+    pub fn evaluate(
+        &mut self,
+        t: f64,
+        m: &Measurement,
+        ext: &Target,
+        weights: &Weights,
+    ) -> Evaluation {
         let (target, ec) = self.coordinates(t, m, ext);
+        let c = &self.config;
         let tau = match c.law {
             Law::NeuralNetwork => {
                 let x = nn::xbar(&m.wheels(), &ec.kappa);
-                let f_hat = weights.forward(&x).f_hat;
-                law::nn_torque(&self.m_hat, &ec, &c.gains.k, &f_hat)
+                weights.forward_into(&x, &mut self.scratch.fwd);
+                law::nn_torque(&self.m_hat, &ec, &c.gains.k, &self.scratch.fwd.f_hat)
             }
             Law::FeedbackLinearization => {
                 law::fl_torque(&self.m_hat, self.b_hat_coeff, &ec, &c.gains.k, &m.wheels())
@@ -148,45 +164,79 @@ impl Controller {
 
     /// d(Ŵ, V̂)/dt at `t` with the measurement held (MODEL.md §7).
     pub fn weight_rate(&self, t: f64, m: &Measurement, ext: &Target, weights: &Weights) -> Weights {
+        let mut out = weights.clone();
+        let mut fwd = nn::Forward::default();
+        self.weight_rate_into(t, m, ext, weights, &mut fwd, &mut out);
+        out
+    }
+
+    fn weight_rate_into(
+        &self,
+        t: f64,
+        m: &Measurement,
+        ext: &Target,
+        weights: &Weights,
+        fwd: &mut nn::Forward,
+        out: &mut Weights,
+    ) {
         let g = &self.config.gains;
         let (_, ec) = self.coordinates(t, m, ext);
         let x = nn::xbar(&m.wheels(), &ec.kappa);
-        let fwd = weights.forward(&x);
-        weights.derivative(&fwd, &x, &ec.phi, g.h1, g.h2, g.alpha)
+        weights.forward_into(&x, fwd);
+        weights.derivative_into(fwd, &x, &ec.phi, g.h1, g.h2, g.alpha, out);
     }
 
     /// The weights after a step from `t` over `h`: classical RK4 in equal
     /// substeps of at most `max_substep`, measurement and external target
     /// held, the internal trajectory evaluated at the stage times (MODEL.md
     /// §7). The FL law learns nothing: its weights stay as they are.
+    /// `weights` is updated only when the result is finite; the return value
+    /// says whether it was. No allocation after the first call.
     pub fn advance(
-        &self,
+        &mut self,
         t: f64,
         h: f64,
         m: &Measurement,
         ext: &Target,
-        weights: &Weights,
+        weights: &mut Weights,
         max_substep: f64,
-    ) -> Weights {
+    ) -> bool {
         if self.config.law != Law::NeuralNetwork {
-            return weights.clone();
+            return true;
         }
         let n = substeps(h, max_substep);
         let dt = h / n as f64;
-        let mut w = weights.clone();
-        for k in 0..n {
-            let tk = t + h * (k as f64) / (n as f64);
-            let k1 = self.weight_rate(tk, m, ext, &w);
-            let k2 = self.weight_rate(tk + 0.5 * dt, m, ext, &w.plus_scaled(&k1, 0.5 * dt));
-            let k3 = self.weight_rate(tk + 0.5 * dt, m, ext, &w.plus_scaled(&k2, 0.5 * dt));
-            let k4 = self.weight_rate(tk + dt, m, ext, &w.plus_scaled(&k3, dt));
-            let sum = k1
-                .plus_scaled(&k2, 2.0)
-                .plus_scaled(&k3, 2.0)
-                .plus_scaled(&k4, 1.0);
-            w = w.plus_scaled(&sum, dt / 6.0);
+        let mut scratch = std::mem::take(&mut self.scratch);
+        scratch.fit(weights);
+        let (fwd, bufs) = scratch.parts();
+        let [k1, k2, k3, k4, stage, saved] = bufs else {
+            unreachable!("fit makes six buffers")
+        };
+        saved.w.copy_from(&weights.w);
+        saved.v.copy_from(&weights.v);
+        let w = weights;
+        for j in 0..n {
+            let tk = t + h * (j as f64) / (n as f64);
+            self.weight_rate_into(tk, m, ext, w, fwd, k1);
+            w.plus_scaled_into(k1, 0.5 * dt, stage);
+            self.weight_rate_into(tk + 0.5 * dt, m, ext, stage, fwd, k2);
+            w.plus_scaled_into(k2, 0.5 * dt, stage);
+            self.weight_rate_into(tk + 0.5 * dt, m, ext, stage, fwd, k3);
+            w.plus_scaled_into(k3, dt, stage);
+            self.weight_rate_into(tk + dt, m, ext, stage, fwd, k4);
+            // sum = ((k1 + 2 k2) + 2 k3) + k4, then w += sum · dt/6.
+            k1.add_scaled(k2, 2.0);
+            k1.add_scaled(k3, 2.0);
+            k1.add_scaled(k4, 1.0);
+            w.add_scaled(k1, dt / 6.0);
         }
-        w
+        let finite = w.is_finite();
+        if !finite {
+            w.w.copy_from(&saved.w);
+            w.v.copy_from(&saved.v);
+        }
+        self.scratch = scratch;
+        finite
     }
 }
 

@@ -142,6 +142,120 @@ impl Weights {
             v: &self.v + &d.v * k,
         }
     }
+
+    /// out = self + k · d, elementwise in the same order as
+    /// [`Weights::plus_scaled`], into existing storage.
+    pub fn plus_scaled_into(&self, d: &Weights, k: f64, out: &mut Weights) {
+        for ((o, a), b) in out.w.iter_mut().zip(self.w.iter()).zip(d.w.iter()) {
+            *o = a + b * k;
+        }
+        for ((o, a), b) in out.v.iter_mut().zip(self.v.iter()).zip(d.v.iter()) {
+            *o = a + b * k;
+        }
+    }
+
+    /// self += k · d (same arithmetic as `self.plus_scaled(d, k)`).
+    pub fn add_scaled(&mut self, d: &Weights, k: f64) {
+        for (a, b) in self.w.iter_mut().zip(d.w.iter()) {
+            *a += b * k;
+        }
+        for (a, b) in self.v.iter_mut().zip(d.v.iter()) {
+            *a += b * k;
+        }
+    }
+
+    /// The forward pass into `f`'s existing buffers (no allocation once
+    /// they have the right size); same arithmetic as [`Weights::forward`].
+    pub fn forward_into(&self, x: &Xbar, f: &mut Forward) {
+        let n = self.n_hidden();
+        if f.z.len() != n {
+            *f = Forward {
+                z: DVector::zeros(n),
+                sigma: DVector::zeros(n + 1),
+                dsigma: DVector::zeros(n),
+                f_hat: Vector2::zeros(),
+            };
+        }
+        self.v.tr_mul_to(x, &mut f.z);
+        f.sigma[0] = 1.0;
+        for j in 0..n {
+            let s = sig(f.z[j]);
+            f.sigma[j + 1] = s;
+            f.dsigma[j] = s * (1.0 - s);
+        }
+        self.w.tr_mul_to(&f.sigma, &mut f.f_hat);
+    }
+
+    /// [`Weights::derivative`] into `out` (shaped like `self`).
+    #[allow(clippy::too_many_arguments)]
+    pub fn derivative_into(
+        &self,
+        fwd: &Forward,
+        x: &Xbar,
+        phi: &Vector2<f64>,
+        h1: f64,
+        h2: f64,
+        alpha: f64,
+        out: &mut Weights,
+    ) {
+        let n = self.n_hidden();
+        let damp = alpha * phi.norm();
+        for i in 0..n + 1 {
+            let sz = if i == 0 {
+                0.0
+            } else {
+                fwd.dsigma[i - 1] * fwd.z[i - 1]
+            };
+            for j in 0..2 {
+                out.w[(i, j)] = h1 * ((fwd.sigma[i] - sz) * phi[j] - damp * self.w[(i, j)]);
+            }
+        }
+        for j in 0..n {
+            let g = (self.w[(j + 1, 0)] * phi[0] + self.w[(j + 1, 1)] * phi[1]) * fwd.dsigma[j];
+            for i in 0..5 {
+                out.v[(i, j)] = h2 * (x[i] * g - damp * self.v[(i, j)]);
+            }
+        }
+    }
+}
+
+impl Default for Forward {
+    fn default() -> Self {
+        Forward {
+            z: DVector::zeros(0),
+            sigma: DVector::zeros(1),
+            dsigma: DVector::zeros(0),
+            f_hat: Vector2::zeros(),
+        }
+    }
+}
+
+/// Buffers of the weight integration, sized once: the forward pass, the
+/// four RK4 stage derivatives, the stage point and a copy of the weights
+/// at the start of the step (to keep them if the step goes non-finite).
+#[derive(Debug, Clone, Default)]
+pub struct Scratch {
+    pub fwd: Forward,
+    /// k1, k2, k3, k4, stage, saved.
+    bufs: Vec<Weights>,
+}
+
+impl Scratch {
+    /// Make the buffers fit weights shaped like `w`.
+    pub fn fit(&mut self, w: &Weights) {
+        let fits = self
+            .bufs
+            .first()
+            .is_some_and(|s| s.w.shape() == w.w.shape() && s.v.shape() == w.v.shape());
+        if !fits {
+            self.bufs = vec![w.clone(); 6];
+        }
+    }
+
+    /// The forward buffers and [k1, k2, k3, k4, stage, saved], after [`Scratch::fit`].
+    pub fn parts(&mut self) -> (&mut Forward, &mut [Weights]) {
+        (&mut self.fwd, &mut self.bufs)
+    }
 }
 
 #[cfg(test)]

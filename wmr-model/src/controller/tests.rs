@@ -35,14 +35,14 @@ fn torques_of_both_laws_at_a_fixed_input() {
 
     let c = 0.5;
     let weights = Weights::init(10, c, c, 0);
-    let nn = Controller::new(ControllerConfig::default());
+    let mut nn = Controller::new(ControllerConfig::default());
     let xsum = 1.0 + 3.0 + 2.0 + ec.kappa[0] + ec.kappa[1];
     let f = c * (1.0 + 10.0 * nn::sig(c * xsum));
     let tau_nn = m_hat * hinv * (-k.component_mul(&ec.phi) - Vector2::new(f, f));
     let got = nn.evaluate(1.0, &m, &Target::default(), &weights).tau;
     assert!((got - tau_nn).norm() < 1e-10, "{got} vs {tau_nn}");
 
-    let fl = Controller::new(ControllerConfig {
+    let mut fl = Controller::new(ControllerConfig {
         law: Law::FeedbackLinearization,
         ..Default::default()
     });
@@ -60,7 +60,7 @@ fn tau_max_clips_the_law() {
     let free =
         Controller::new(ControllerConfig::default()).evaluate(1.0, &m, &Target::default(), &w);
     let lim = free.tau.amax() / 2.0;
-    let c = Controller::new(ControllerConfig {
+    let mut c = Controller::new(ControllerConfig {
         tau_max: lim,
         ..Default::default()
     });

@@ -1,0 +1,488 @@
+//! `cargo xtask bench`: what the FMI boundary costs. Example 1 with the NN
+//! law, 40 s at 1 ms (40 000 steps), measured in one run on this machine:
+//!
+//! - (a) monolithic: the plant and controller math stepped in one process
+//!   (`wmr_model::closed_loop`), same zero-order hold, no FMI — the floor;
+//! - (b) the Rust master with the two packaged FMUs;
+//! - (c) a minimal FMPy `FMU2Slave` loop on the same FMUs;
+//! - (d) libcosim (libcosimpy) on the exported SSP;
+//! - (e) one FMU through the master's `Slave` (doStep + getReal) vs (f) the
+//!   same calls on the raw dlopen'ed symbols.
+//!
+//! Each figure is the median of `--repeat` runs (default 5) with min–max.
+//! (a) and (b) must produce identical torques, which is checked. Then a
+//! breakdown of where the time goes and an accuracy study of the substeps.
+//!
+//! Usage: wmr-bench --fmu-dir target/fmu --python .venv/bin/python [--repeat 5]
+
+use std::ffi::c_void;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::sync::atomic::AtomicU64;
+use std::time::Instant;
+
+use anyhow::{anyhow, bail, Context, Result};
+use harness::archive::FmuArchive;
+use harness::record::{Recorder, Results};
+use harness::scenario::{Endpoint, Overrides, Scenario};
+use harness::slave::{Slave, Verbosity};
+use harness::system::System;
+use wmr_model::closed_loop::{measurement, ClosedLoop};
+use wmr_model::controller::{Controller, ControllerConfig, Target, Weights};
+use wmr_model::plant::{InitialCondition, Input, Plant};
+
+const STEPS: usize = 40_000;
+const H: f64 = 1e-3;
+
+/// Median and spread of repeated timings [s].
+#[derive(Clone, Copy)]
+struct Stat {
+    median: f64,
+    min: f64,
+    max: f64,
+}
+
+fn stat(mut v: Vec<f64>) -> Stat {
+    v.sort_by(f64::total_cmp);
+    let n = v.len();
+    let median = if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        (v[n / 2 - 1] + v[n / 2]) / 2.0
+    };
+    Stat {
+        median,
+        min: v[0],
+        max: v[n - 1],
+    }
+}
+
+fn repeat<R>(n: usize, mut f: impl FnMut() -> Result<(f64, R)>) -> Result<(Stat, R)> {
+    let mut times = Vec::new();
+    let mut last = None;
+    for _ in 0..n {
+        let (t, r) = f()?;
+        times.push(t);
+        last = Some(r);
+    }
+    Ok((stat(times), last.expect("n >= 1")))
+}
+
+fn paper_plant() -> Plant {
+    Plant::new(
+        Default::default(),
+        Default::default(),
+        Default::default(),
+        InitialCondition::default(),
+    )
+}
+
+/// (a) The monolithic loop; returns its τ_R at every communication point.
+fn monolithic() -> Result<(f64, Vec<f64>)> {
+    let mut cl = ClosedLoop::new(
+        paper_plant(),
+        Controller::new(ControllerConfig::default()),
+        Weights::init(10, 0.0, 1.0, 1),
+    );
+    let mut taus = Vec::with_capacity(STEPS);
+    let t0 = Instant::now();
+    cl.run(H, STEPS, |_, x| taus.push(x.control.tau[0]));
+    Ok((t0.elapsed().as_secs_f64(), taus))
+}
+
+fn example1(record: Option<Vec<&str>>) -> Result<Scenario> {
+    let mut s = Scenario::parse(
+        harness::builtin::get("example1-nn").expect("built-in"),
+        "example1-nn",
+        None,
+        &Overrides::default(),
+    )?;
+    s.record_interval = None;
+    s.record = record
+        .map(|r| r.iter().map(|e| Endpoint::parse(e)).collect::<Result<_>>())
+        .transpose()?;
+    Ok(s)
+}
+
+/// (b) The master; returns the recorded columns.
+fn master(record: Option<Vec<&str>>, dir: &Path) -> Result<(f64, Results)> {
+    let mut sys = System::build(example1(record)?, Verbosity::Quiet)?;
+    let csv = dir.join("master.csv");
+    let mut rec = Recorder::create(&csv, &sys.columns())?;
+    let t0 = Instant::now();
+    sys.run(&mut rec, &AtomicU64::new(0))
+        .map_err(|e| anyhow!("{e}"))?;
+    let dt = t0.elapsed().as_secs_f64();
+    drop(rec);
+    sys.finish()?;
+    Ok((dt, Results::read(&csv)?))
+}
+
+const PLANT_OUTPUTS: [&str; 13] = [
+    "x_M", "y_M", "theta", "dx_M", "dy_M", "dtheta", "dphi_R", "dphi_L", "x_P", "y_P", "slip_R",
+    "slip_L", "slip_lat",
+];
+
+fn plant_vrs(archive: &FmuArchive) -> Vec<u32> {
+    PLANT_OUTPUTS
+        .iter()
+        .map(|n| {
+            archive
+                .description
+                .variable(n)
+                .expect("plant output")
+                .value_reference
+        })
+        .collect()
+}
+
+/// (e) One FMU (the plant) stepped through the master's `Slave`.
+fn one_fmu_master(fmu: &Path) -> Result<(f64, f64)> {
+    let archive = FmuArchive::open(fmu)?;
+    let vrs = plant_vrs(&archive);
+    let mut s = Slave::instantiate(archive, "plant", Verbosity::Quiet)?;
+    s.setup_experiment(0.0, None)
+        .map_err(|e| anyhow!("{e:?}"))?;
+    s.enter_initialization_mode(0.0)
+        .map_err(|e| anyhow!("{e:?}"))?;
+    s.exit_initialization_mode(0.0)
+        .map_err(|e| anyhow!("{e:?}"))?;
+    s.set_real(&[0, 1], &[1.0, 0.8], 0.0)
+        .map_err(|e| anyhow!("{e:?}"))?;
+    let mut out = vec![0.0; vrs.len()];
+    let t0 = Instant::now();
+    for k in 0..STEPS {
+        let t = k as f64 * H;
+        s.do_step(t, H).map_err(|e| anyhow!("{e:?}"))?;
+        s.get_real(&vrs, &mut out, t)
+            .map_err(|e| anyhow!("{e:?}"))?;
+    }
+    let dt = t0.elapsed().as_secs_f64();
+    Ok((dt, out[8]))
+}
+
+/// (f) The same calls on the raw symbols of the dlopen'ed library.
+fn one_fmu_raw(fmu: &Path) -> Result<(f64, f64)> {
+    use fmi2_export::ffi::*;
+    let archive = FmuArchive::open(fmu)?;
+    let vrs = plant_vrs(&archive);
+    let so = archive.dir.join("binaries/linux64/wmr_plant.so");
+    type Inst = unsafe extern "C" fn(
+        fmi2String,
+        i32,
+        fmi2String,
+        fmi2String,
+        *const fmi2CallbackFunctions,
+        i32,
+        i32,
+    ) -> fmi2Component;
+    type Simple = unsafe extern "C" fn(fmi2Component) -> i32;
+    type Setup = unsafe extern "C" fn(fmi2Component, i32, f64, f64, i32, f64) -> i32;
+    type Real = unsafe extern "C" fn(fmi2Component, *const u32, usize, *mut f64) -> i32;
+    type SetReal = unsafe extern "C" fn(fmi2Component, *const u32, usize, *const f64) -> i32;
+    type Step = unsafe extern "C" fn(fmi2Component, f64, f64, i32) -> i32;
+    type Free = unsafe extern "C" fn(fmi2Component);
+    unsafe {
+        let lib = libloading::Library::new(&so)?;
+        let inst: Inst = *lib.get(b"fmi2Instantiate\0")?;
+        let setup: Setup = *lib.get(b"fmi2SetupExperiment\0")?;
+        let enter: Simple = *lib.get(b"fmi2EnterInitializationMode\0")?;
+        let exit: Simple = *lib.get(b"fmi2ExitInitializationMode\0")?;
+        let get: Real = *lib.get(b"fmi2GetReal\0")?;
+        let set: SetReal = *lib.get(b"fmi2SetReal\0")?;
+        let step: Step = *lib.get(b"fmi2DoStep\0")?;
+        let free: Free = *lib.get(b"fmi2FreeInstance\0")?;
+        let guid = std::ffi::CString::new(archive.description.guid.clone())?;
+        let cb = fmi2CallbackFunctions {
+            logger: None,
+            allocate_memory: None,
+            free_memory: None,
+            step_finished: None,
+            component_environment: std::ptr::null_mut::<c_void>(),
+        };
+        let c = inst(
+            c"raw".as_ptr(),
+            FMI2_CO_SIMULATION,
+            guid.as_ptr(),
+            std::ptr::null(),
+            &cb,
+            0,
+            0,
+        );
+        if c.is_null() {
+            bail!("raw fmi2Instantiate failed");
+        }
+        setup(c, 0, 0.0, 0.0, 0, 0.0);
+        enter(c);
+        exit(c);
+        set(c, [0u32, 1].as_ptr(), 2, [1.0, 0.8].as_ptr());
+        let mut out = vec![0.0; vrs.len()];
+        let t0 = Instant::now();
+        for k in 0..STEPS {
+            let t = k as f64 * H;
+            if step(c, t, H, 1) > 1 || get(c, vrs.as_ptr(), vrs.len(), out.as_mut_ptr()) > 1 {
+                bail!("raw call failed at t = {t}");
+            }
+        }
+        let dt = t0.elapsed().as_secs_f64();
+        free(c);
+        Ok((dt, out[8]))
+    }
+}
+
+/// Where the time of (a) goes: each part of the loop alone, 40 000 times.
+fn breakdown() -> Vec<(&'static str, f64)> {
+    let plant = paper_plant();
+    let x0 = plant.initial_state();
+    let u = Input {
+        tau: wmr_model::nalgebra::Vector2::new(2.0, 1.5),
+        ..Default::default()
+    };
+    let t0 = Instant::now();
+    let mut x = x0;
+    for k in 0..STEPS {
+        x = plant.advance(k as f64 * H, H, &x, &u, 1e-4);
+    }
+    let plant_rk4 = t0.elapsed().as_secs_f64();
+    let t0 = Instant::now();
+    let mut o = plant.outputs(0.0, &x0, &u);
+    for k in 0..STEPS {
+        o = plant.outputs(k as f64 * H, &x, &u);
+    }
+    let plant_out = t0.elapsed().as_secs_f64();
+    std::hint::black_box((x, o));
+    let mut ctrl = Controller::new(ControllerConfig::default());
+    let mut w = Weights::init(10, 0.0, 1.0, 1);
+    let m = measurement(&plant.outputs(0.0, &x0, &u));
+    let t0 = Instant::now();
+    for k in 0..STEPS {
+        ctrl.advance(k as f64 * H, H, &m, &Target::default(), &mut w, 1e-4);
+    }
+    let nn_update = t0.elapsed().as_secs_f64();
+    let t0 = Instant::now();
+    let mut tau = 0.0;
+    for k in 0..STEPS {
+        tau += ctrl.evaluate(k as f64 * H, &m, &Target::default(), &w).tau[0];
+    }
+    let nn_eval = t0.elapsed().as_secs_f64();
+    std::hint::black_box(tau);
+    vec![
+        ("plant RK4 (10 substeps per step)", plant_rk4),
+        ("plant outputs", plant_out),
+        ("controller NN weight update (RK4, 10 substeps)", nn_update),
+        ("controller law evaluation (outputs)", nn_eval),
+    ]
+}
+
+/// Richardson estimate of the error of a substep size h: |y(h) − y(h/2)|·16/15
+/// for a 4th-order method, on P after 40 s of the closed loop.
+fn accuracy() -> Vec<(String, f64, f64)> {
+    let run = |plant_h: f64, ctrl_h: f64| {
+        let mut cl = ClosedLoop::new(
+            paper_plant(),
+            Controller::new(ControllerConfig::default()),
+            Weights::init(10, 0.0, 1.0, 1),
+        );
+        cl.plant_substep = plant_h;
+        cl.ctrl_substep = ctrl_h;
+        let mut last = (0.0, 0.0, 0.0);
+        cl.run(H, STEPS, |_, x| {
+            last = (x.plant.x_p, x.plant.y_p, x.control.tau[0])
+        });
+        (last, cl.weights.w.norm())
+    };
+    let (base, wn) = run(1e-4, 1e-4);
+    let (p2, wp) = run(5e-5, 1e-4);
+    let (c2, wc) = run(1e-4, 5e-5);
+    let d = |a: (f64, f64, f64), b: (f64, f64, f64)| ((a.0 - b.0).hypot(a.1 - b.1)) * 16.0 / 15.0;
+    vec![
+        (
+            "solver_step = 1e-4 s (plant)".into(),
+            d(base, p2),
+            (wn - wp).abs() * 16.0 / 15.0,
+        ),
+        (
+            "ctrl_substep = 1e-4 s (controller)".into(),
+            d(base, c2),
+            (wn - wc).abs() * 16.0 / 15.0,
+        ),
+    ]
+}
+
+fn python_tools(python: &Path, fmu_dir: &Path, ssp: &Path, n: usize) -> Result<(Stat, Stat)> {
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("../python/bench_tools.py");
+    let out = Command::new(python)
+        .arg(&script)
+        .arg(fmu_dir.join("wmr_plant.fmu"))
+        .arg(fmu_dir.join("wmr_controller.fmu"))
+        .arg(ssp)
+        .arg(n.to_string())
+        .output()
+        .with_context(|| format!("cannot run {}", python.display()))?;
+    if !out.status.success() {
+        bail!(
+            "bench_tools.py failed: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
+    #[derive(serde::Deserialize)]
+    struct Py {
+        fmpy: Vec<f64>,
+        libcosim: Vec<f64>,
+    }
+    let py: Py = serde_json::from_slice(&out.stdout).context("reading bench_tools.py output")?;
+    Ok((stat(py.fmpy), stat(py.libcosim)))
+}
+
+fn main() -> Result<()> {
+    let args: Vec<String> = std::env::args().collect();
+    let arg = |name: &str| {
+        args.iter()
+            .position(|a| a == name)
+            .and_then(|i| args.get(i + 1))
+            .cloned()
+    };
+    let n: usize = arg("--repeat")
+        .map_or(Ok(5), |s| s.parse())
+        .context("--repeat")?;
+    let fmu_dir = PathBuf::from(arg("--fmu-dir").unwrap_or_else(|| "target/fmu".into()));
+    let python = arg("--python").map(PathBuf::from);
+    std::env::set_var("WMR_FMU_DIR", &fmu_dir);
+    let dir = tempfile::tempdir()?;
+
+    eprintln!("bench: (a) monolithic ×{n}");
+    let (a, taus) = repeat(n, monolithic)?;
+    eprintln!("bench: (b) Rust master ×{n}");
+    let (b, res) = repeat(n, || master(Some(vec!["controller.tau_R"]), dir.path()))?;
+    let master_taus = &res.column("controller.tau_R").expect("recorded")[..STEPS];
+    if master_taus != taus.as_slice() {
+        let k = master_taus
+            .iter()
+            .zip(&taus)
+            .position(|(x, y)| x != y)
+            .unwrap_or(0);
+        bail!(
+            "(a) and (b) differ first at step {k}: {} vs {}",
+            taus[k],
+            master_taus[k]
+        );
+    }
+    let (b_all, _) = repeat(n, || master(None, dir.path()))?;
+    eprintln!("bench: (e)/(f) one FMU ×{n}");
+    let plant_fmu = fmu_dir.join("wmr_plant.fmu");
+    let (e, pe) = repeat(n, || one_fmu_master(&plant_fmu))?;
+    let (f, pf) = repeat(n, || one_fmu_raw(&plant_fmu))?;
+    if pe != pf {
+        bail!("(e) and (f) differ: {pe} vs {pf}");
+    }
+    let tools = match &python {
+        Some(py) => {
+            eprintln!("bench: (c) FMPy and (d) libcosim ×{n} (Python)");
+            let s = example1(None)?;
+            let (archives, conns) = harness::system::resolved_connections(&s)?;
+            let mds: Vec<_> = archives.iter().map(|a| &a.description).collect();
+            let ssp = dir.path().join("example1-nn.ssp");
+            harness::ssp::write_archive(&ssp, &s, &mds, &conns)?;
+            Some(python_tools(py, &fmu_dir, &ssp, n)?)
+        }
+        None => None,
+    };
+
+    let rt = |s: &Stat| 40.0 / s.median;
+    let sps = |s: &Stat| STEPS as f64 / s.median;
+    let row = |name: &str, s: &Stat| {
+        format!(
+            "| {name} | {:.3} s ({:.3}–{:.3}) | {:.0} | {:.0}× |\n",
+            s.median,
+            s.min,
+            s.max,
+            sps(s),
+            rt(s)
+        )
+    };
+    let mut md = format!(
+        "Example 1, NN law, 40 s at 1 ms ({STEPS} steps); median of {n} runs (min–max).\n\n\
+         | case | time | steps/s | real-time factor |\n|---|---|---|---|\n"
+    );
+    md += &row("(a) monolithic (no FMI)", &a);
+    md += &row("(b) Rust master, 2 FMUs, τ_R recorded every step", &b);
+    md += &row(
+        "(b') Rust master, all 33 outputs recorded every step",
+        &b_all,
+    );
+    if let Some((c, d)) = &tools {
+        md += &row("(c) FMPy FMU2Slave loop", c);
+        md += &row("(d) libcosim (libcosimpy) on the exported SSP", d);
+    }
+    md += &row(
+        "(e) one FMU: doStep + getReal through the master's Slave",
+        &e,
+    );
+    md += &row("(f) one FMU: doStep + getReal on raw dlopen symbols", &f);
+    md += "\n| ratio | value | target |\n|---|---|---|\n";
+    let check = |ok: bool| if ok { "met" } else { "NOT met" };
+    let ba = b.median / a.median;
+    let _ = writeln!(
+        md,
+        "| b/a (cost of the FMI boundary) | {ba:.3} | ≤ 1.10: {} |",
+        check(ba <= 1.10)
+    );
+    if let Some((c, d)) = &tools {
+        let (cb, db) = (c.median / b.median, d.median / b.median);
+        let _ = writeln!(
+            md,
+            "| c/b (FMPy vs Rust master) | {cb:.1} | ≥ 20: {} |",
+            check(cb >= 20.0)
+        );
+        let _ = writeln!(
+            md,
+            "| d/b (libcosim vs Rust master) | {db:.1} | ≥ 5: {} |",
+            check(db >= 5.0)
+        );
+    }
+    let ef = e.median / f.median;
+    let _ = writeln!(
+        md,
+        "| e/f (master's call path vs raw calls) | {ef:.3} | ≤ 3: {} |",
+        check(ef <= 3.0)
+    );
+    md += "\n(a) and (b) produced identical torques at every step (checked).\n";
+
+    md += "\nWhere the time goes (each part alone, 40 000 times):\n\n| part | time |\n|---|---|\n";
+    let parts = breakdown();
+    for (name, t) in &parts {
+        let _ = writeln!(md, "| {name} | {t:.3} s |");
+    }
+    let sum: f64 = parts.iter().map(|p| p.1).sum();
+    let _ = writeln!(
+        md,
+        "| FMI calls, exchange and master loop (b − a) | {:.3} s |",
+        b.median - a.median
+    );
+    let _ = writeln!(
+        md,
+        "| recording 33 columns every step (b' − b) | {:.3} s |",
+        b_all.median - b.median
+    );
+    let _ = writeln!(
+        md,
+        "| sum of the model parts vs (a) | {sum:.3} s vs {:.3} s |",
+        a.median
+    );
+
+    md += "\nAccuracy of the substeps (Richardson: |y(h) − y(h/2)| · 16/15 after 40 s of Example 1):\n\n\
+           | substep | error of P [m] | error of ‖Ŵ‖ |\n|---|---|---|\n";
+    for (name, ep, ew) in accuracy() {
+        let _ = writeln!(md, "| {name} | {ep:.2e} | {ew:.2e} |");
+    }
+    if tools.is_none() {
+        md += "\n(c) and (d) were skipped: no --python given.\n";
+    }
+    println!("{md}");
+    let out = Path::new(env!("CARGO_MANIFEST_DIR")).join("../target/bench");
+    std::fs::create_dir_all(&out)?;
+    std::fs::write(out.join("report.md"), &md)?;
+    eprintln!("bench: wrote {}", out.join("report.md").display());
+    Ok(())
+}
