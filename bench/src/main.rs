@@ -231,46 +231,51 @@ fn one_fmu_raw(fmu: &Path) -> Result<(f64, f64)> {
     }
 }
 
-/// Where the time of (a) goes: each part of the loop alone, 40 000 times.
+/// Where the time of (a) goes: each part alone, replaying the inputs it
+/// saw in the closed loop (so the weights learn as they do there).
 fn breakdown() -> Vec<(&'static str, f64)> {
+    use wmr_model::controller::Measurement;
     let plant = paper_plant();
-    let x0 = plant.initial_state();
-    let u = Input {
-        tau: wmr_model::nalgebra::Vector2::new(2.0, 1.5),
-        ..Default::default()
-    };
+    let mut cl = ClosedLoop::new(
+        paper_plant(),
+        Controller::new(ControllerConfig::default()),
+        Weights::init(10, 0.0, 1.0, 1),
+    );
+    let mut seen: Vec<(Measurement, wmr_model::nalgebra::Vector2<f64>)> = Vec::with_capacity(STEPS);
+    cl.run(H, STEPS, |_, x| seen.push((measurement(&x.plant), x.control.tau)));
     let t0 = Instant::now();
-    let mut x = x0;
-    for k in 0..STEPS {
+    let mut x = plant.initial_state();
+    for (k, (_, tau)) in seen.iter().enumerate() {
+        let u = Input { tau: *tau, ..Default::default() };
         x = plant.advance(k as f64 * H, H, &x, &u, 1e-4);
     }
     let plant_rk4 = t0.elapsed().as_secs_f64();
+    let u = Input::default();
     let t0 = Instant::now();
-    let mut o = plant.outputs(0.0, &x0, &u);
+    let mut acc = 0.0;
     for k in 0..STEPS {
-        o = plant.outputs(k as f64 * H, &x, &u);
+        acc += plant.outputs(k as f64 * H, &x, &u).x_p;
     }
     let plant_out = t0.elapsed().as_secs_f64();
-    std::hint::black_box((x, o));
+    std::hint::black_box((x, acc));
     let mut ctrl = Controller::new(ControllerConfig::default());
     let mut w = Weights::init(10, 0.0, 1.0, 1);
-    let m = measurement(&plant.outputs(0.0, &x0, &u));
     let t0 = Instant::now();
-    for k in 0..STEPS {
-        ctrl.advance(k as f64 * H, H, &m, &Target::default(), &mut w, 1e-4);
+    for (k, (m, _)) in seen.iter().enumerate() {
+        ctrl.advance(k as f64 * H, H, m, &Target::default(), &mut w, 1e-4);
     }
     let nn_update = t0.elapsed().as_secs_f64();
     let t0 = Instant::now();
     let mut tau = 0.0;
-    for k in 0..STEPS {
-        tau += ctrl.evaluate(k as f64 * H, &m, &Target::default(), &w).tau[0];
+    for (k, (m, _)) in seen.iter().enumerate() {
+        tau += ctrl.evaluate(k as f64 * H, m, &Target::default(), &w).tau[0];
     }
     let nn_eval = t0.elapsed().as_secs_f64();
     std::hint::black_box(tau);
     vec![
         ("plant RK4 (10 substeps per step)", plant_rk4),
         ("plant outputs", plant_out),
-        ("controller NN weight update (RK4, 10 substeps)", nn_update),
+        ("controller NN weight update (RK4, 10 substeps of 4 NN evaluations)", nn_update),
         ("controller law evaluation (outputs)", nn_eval),
     ]
 }
@@ -448,6 +453,21 @@ fn main() -> Result<()> {
         check(ef <= 3.0)
     );
     md += "\n(a) and (b) produced identical torques at every step (checked).\n";
+    let per_step = |x: f64| x / STEPS as f64 * 1e6;
+    let _ = writeln!(
+        md,
+        "\nPer step: the model math costs {:.1} µs (a); the Rust master adds {:.2} µs (b − a){}.",
+        per_step(a.median),
+        per_step(b.median - a.median),
+        match &tools {
+            Some((c, d)) => format!(
+                ", FMPy's loop adds {:.2} µs (c − a) and libcosim {:.2} µs (d − a)",
+                per_step(c.median - a.median),
+                per_step(d.median - a.median)
+            ),
+            None => String::new(),
+        }
+    );
 
     md += "\nWhere the time goes (each part alone, 40 000 times):\n\n| part | time |\n|---|---|\n";
     let parts = breakdown();
