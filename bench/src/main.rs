@@ -242,11 +242,16 @@ fn breakdown() -> Vec<(&'static str, f64)> {
         Weights::init(10, 0.0, 1.0, 1),
     );
     let mut seen: Vec<(Measurement, wmr_model::nalgebra::Vector2<f64>)> = Vec::with_capacity(STEPS);
-    cl.run(H, STEPS, |_, x| seen.push((measurement(&x.plant), x.control.tau)));
+    cl.run(H, STEPS, |_, x| {
+        seen.push((measurement(&x.plant), x.control.tau))
+    });
     let t0 = Instant::now();
     let mut x = plant.initial_state();
     for (k, (_, tau)) in seen.iter().enumerate() {
-        let u = Input { tau: *tau, ..Default::default() };
+        let u = Input {
+            tau: *tau,
+            ..Default::default()
+        };
         x = plant.advance(k as f64 * H, H, &x, &u, 1e-4);
     }
     let plant_rk4 = t0.elapsed().as_secs_f64();
@@ -275,7 +280,10 @@ fn breakdown() -> Vec<(&'static str, f64)> {
     vec![
         ("plant RK4 (10 substeps per step)", plant_rk4),
         ("plant outputs", plant_out),
-        ("controller NN weight update (RK4, 10 substeps of 4 NN evaluations)", nn_update),
+        (
+            "controller NN weight update (RK4, 10 substeps of 4 NN evaluations)",
+            nn_update,
+        ),
         ("controller law evaluation (outputs)", nn_eval),
     ]
 }

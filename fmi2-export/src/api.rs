@@ -40,7 +40,9 @@ unsafe fn instance<'a, M: FmuModel>(c: fmi2Component) -> Option<&'a mut Instance
 /// before that, so a stray pointer into other readable memory is refused
 /// without forming a reference to it.
 unsafe fn tagged<T>(p: *const std::ffi::c_void, magic: u64) -> bool {
-    !p.is_null() && (p as usize).is_multiple_of(align_of::<T>()) && (p as *const u64).read() == magic
+    !p.is_null()
+        && (p as usize).is_multiple_of(align_of::<T>())
+        && (p as *const u64).read() == magic
 }
 
 /// The common guard: instance check, state check, panic barrier, logging.

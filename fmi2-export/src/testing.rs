@@ -375,3 +375,28 @@ impl<M: crate::FmuModel> Drop for Slave<M> {
         unsafe { (self.api.free_instance)(self.c) };
     }
 }
+
+/// Resident set size of this process in KiB (Linux; `None` elsewhere).
+pub fn rss_kib() -> Option<u64> {
+    let statm = std::fs::read_to_string("/proc/self/statm").ok()?;
+    let pages: u64 = statm.split_whitespace().nth(1)?.parse().ok()?;
+    Some(pages * 4)
+}
+
+/// `cycles` × (instantiate → initialize → `steps` steps of 1 ms → free);
+/// returns the RSS growth in KiB between the first 10 % and the end.
+pub fn instance_cycles<M: crate::FmuModel>(api: Api, cycles: usize, steps: usize) -> Option<i64> {
+    let mut base = None;
+    for k in 0..cycles {
+        let s = Slave::<M>::new(api, "cycle");
+        s.initialize();
+        for j in 0..steps {
+            assert_eq!(s.step(j as f64 * 1e-3, 1e-3), fmi2Status::OK);
+        }
+        drop(s);
+        if k == cycles / 10 {
+            base = rss_kib();
+        }
+    }
+    Some(rss_kib()? as i64 - base? as i64)
+}

@@ -60,6 +60,10 @@ struct RunArgs {
     /// Skip the plots.
     #[arg(long)]
     no_plots: bool,
+    /// Stop (exit 3, results kept) if no communication step completes for
+    /// this many seconds: an FMU call that never returns.
+    #[arg(long, value_name = "SECONDS")]
+    timeout: Option<f64>,
 }
 
 #[derive(Subcommand)]
@@ -181,7 +185,14 @@ fn dispatch(cli: Cli, verbosity: Verbosity) -> Result<(), Failure> {
                 .out
                 .clone()
                 .unwrap_or_else(|| Path::new("results").join(&scenario.name));
-            let record = run(scenario, &out, verbosity, quiet, !args.no_plots)?;
+            let record = run_with(
+                scenario,
+                &out,
+                verbosity,
+                quiet,
+                !args.no_plots,
+                args.timeout,
+            )?;
             if !quiet {
                 println!("{}", report::table(std::slice::from_ref(&record)));
                 println!("results in {}", out.display());
@@ -287,7 +298,12 @@ fn dispatch(cli: Cli, verbosity: Verbosity) -> Result<(), Failure> {
             } else {
                 let sw =
                     harness::sweep::Sweep::parse(harness::sweep::BUILTIN, "built-in sweep", None)?;
-                Some(sweep_all(&sw, &out.join("sweep"), 0, true)?)
+                let mut f = sweep_all(&sw, &out.join("sweep"), 0, true)?;
+                let limit =
+                    harness::sweep::Sweep::parse(harness::sweep::NN_LIMIT, "nn-limit sweep", None)?;
+                let g = sweep_all(&limit, &out.join("sweep-nn-limit"), 0, true)?;
+                f.push_str(&g.replace("](heatmap", "](sweep-nn-limit/heatmap"));
+                Some(f)
             };
             let text =
                 report::write(&out, &runs, findings.as_deref()).context("writing the report")?;
@@ -400,6 +416,58 @@ fn run(
     quiet: bool,
     plots: bool,
 ) -> Result<RunRecord, Failure> {
+    run_with(scenario, out, verbosity, quiet, plots, None)
+}
+
+/// Exits the process (code 3) after flushing the results when no step
+/// completes within `timeout`: an FMU call cannot be cancelled from outside,
+/// so the process is the unit that can be stopped.
+#[allow(clippy::too_many_arguments)]
+fn watchdog(
+    timeout: f64,
+    counter: Arc<AtomicU64>,
+    busy: Arc<std::sync::atomic::AtomicUsize>,
+    names: Vec<String>,
+    flusher: harness::record::Flusher,
+    csv: PathBuf,
+    step: f64,
+    done: Arc<AtomicBool>,
+) {
+    std::thread::spawn(move || {
+        let mut last = (counter.load(Ordering::Relaxed), Instant::now());
+        while !done.load(Ordering::Relaxed) {
+            std::thread::sleep(Duration::from_millis(20));
+            let now = counter.load(Ordering::Relaxed);
+            if now != last.0 {
+                last = (now, Instant::now());
+            } else if last.1.elapsed().as_secs_f64() > timeout {
+                let who = busy.load(Ordering::Relaxed);
+                let inst = who
+                    .checked_sub(1)
+                    .and_then(|i| names.get(i))
+                    .map_or("(master)", |s| s.as_str());
+                flusher.flush();
+                eprintln!(
+                    "harness: simulation failed: instance {inst} did not return from an FMI call within {timeout} s \
+                     (step {now}, t = {}); the process stops, results so far are kept in {}",
+                    now as f64 * step,
+                    csv.display()
+                );
+                std::process::exit(3);
+            }
+        }
+    });
+}
+
+/// Build, run, record, plot, with an optional watchdog.
+fn run_with(
+    scenario: Scenario,
+    out: &Path,
+    verbosity: Verbosity,
+    quiet: bool,
+    plots: bool,
+    timeout: Option<f64>,
+) -> Result<RunRecord, Failure> {
     let name = scenario.name.clone();
     let description = scenario.description.clone().unwrap_or_default();
     let metrics_spec = scenario.metrics.clone();
@@ -409,8 +477,24 @@ fn run(
     let mut rec = Recorder::create(&csv, &system.columns())?;
     let counter = Arc::new(AtomicU64::new(0));
     let progress = Progress::start(counter.clone(), total, name.clone(), quiet);
+    let watching = Arc::new(AtomicBool::new(false));
+    if let Some(t) = timeout {
+        let names = system.slaves.iter().map(|s| s.name.clone()).collect();
+        let step = system.scenario.step;
+        watchdog(
+            t,
+            counter.clone(),
+            system.busy.clone(),
+            names,
+            rec.flusher(),
+            csv.clone(),
+            step,
+            watching.clone(),
+        );
+    }
     let started = Instant::now();
     let result = system.run(&mut rec, &counter);
+    watching.store(true, Ordering::Relaxed);
     progress.stop();
     drop(rec);
     let summary = match result {

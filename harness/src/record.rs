@@ -7,9 +7,22 @@ use std::path::Path;
 
 use anyhow::{anyhow, bail, Context, Result};
 
-/// Writes result rows.
+/// Writes result rows. The writer is shared (behind an uncontended mutex)
+/// so that a watchdog can flush the rows so far if an FMU call hangs.
 pub struct Recorder {
-    out: BufWriter<std::fs::File>,
+    out: std::sync::Arc<std::sync::Mutex<BufWriter<std::fs::File>>>,
+}
+
+/// A handle that flushes a recorder from another thread.
+#[derive(Clone)]
+pub struct Flusher(std::sync::Arc<std::sync::Mutex<BufWriter<std::fs::File>>>);
+
+impl Flusher {
+    pub fn flush(&self) {
+        if let Ok(mut w) = self.0.try_lock() {
+            let _ = w.flush();
+        }
+    }
 }
 
 fn header_name(name: &str, unit: Option<&str>) -> String {
@@ -32,27 +45,43 @@ impl Recorder {
         let mut header = vec!["time [s]".to_string()];
         header.extend(columns.iter().map(|(n, u)| header_name(n, u.as_deref())));
         writeln!(out, "{}", header.join(","))?;
-        Ok(Recorder { out })
+        Ok(Recorder {
+            out: std::sync::Arc::new(std::sync::Mutex::new(out)),
+        })
+    }
+
+    /// A handle for a watchdog.
+    pub fn flusher(&self) -> Flusher {
+        Flusher(self.out.clone())
     }
 
     /// One row. Floats are written in Rust's shortest round-trip form, so
     /// reading the file back gives the recorded values bit for bit.
     pub fn row(&mut self, t: f64, values: impl Iterator<Item = f64>) -> std::io::Result<()> {
-        write!(self.out, "{t}")?;
+        let mut out = self
+            .out
+            .lock()
+            .map_err(|_| std::io::Error::other("results writer poisoned"))?;
+        write!(out, "{t}")?;
         for v in values {
-            write!(self.out, ",{v}")?;
+            write!(out, ",{v}")?;
         }
-        self.out.write_all(b"\n")
+        out.write_all(b"\n")
     }
 
     pub fn flush(&mut self) -> std::io::Result<()> {
-        self.out.flush()
+        self.out
+            .lock()
+            .map_err(|_| std::io::Error::other("results writer poisoned"))?
+            .flush()
     }
 }
 
 impl Drop for Recorder {
     fn drop(&mut self) {
-        let _ = self.out.flush();
+        if let Ok(mut w) = self.out.lock() {
+            let _ = w.flush();
+        }
     }
 }
 

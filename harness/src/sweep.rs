@@ -110,6 +110,10 @@ pub struct Row {
 /// Example 2, 10 seeds each.
 pub const BUILTIN: &str = include_str!("../sweeps/slip-disturbance.toml");
 
+/// The follow-up sweep of the main job: slip 3 … 5 × the paper's, to find
+/// where the NN law itself loses tracking.
+pub const NN_LIMIT: &str = include_str!("../sweeps/nn-limit.toml");
+
 fn value(v: &toml::Value, what: &str) -> Result<Value> {
     Ok(match v {
         toml::Value::Integer(i) => Value::Int(*i),

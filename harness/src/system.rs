@@ -64,6 +64,8 @@ pub struct System {
     pub recorded: Vec<usize>,
     buffers: Vec<Buffers>,
     values: Vec<f64>,
+    /// The instance being called (index + 1; 0 = none), for a watchdog.
+    pub busy: std::sync::Arc<std::sync::atomic::AtomicUsize>,
 }
 
 fn find_var(md: &ModelDescription, inst: &str, var: &str) -> Result<usize> {
@@ -370,6 +372,7 @@ impl System {
             recorded,
             buffers,
             values,
+            busy: Default::default(),
         })
     }
 
@@ -399,6 +402,7 @@ impl System {
     /// One exchange at time `t` following the plan.
     fn exchange(&mut self, t: f64) -> Result<(), RunError> {
         for (a, buf) in self.plan.actions.iter().zip(self.buffers.iter_mut()) {
+            self.busy.store(a.inst + 1, Ordering::Relaxed);
             let slave = &mut self.slaves[a.inst];
             let r = match (a.kind, a.ty) {
                 (ActionKind::Get, BaseType::Real) => slave.get_real(&a.vrs, &mut buf.real, t),
@@ -498,6 +502,7 @@ impl System {
                 rows += 1;
             }
             for i in 0..self.slaves.len() {
+                self.busy.store(i + 1, Ordering::Relaxed);
                 if let Err(e) = self.slaves[i].do_step(t, hk) {
                     return Err(self.error(i, e, format!("returned {}", e.status_name())));
                 }

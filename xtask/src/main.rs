@@ -70,6 +70,20 @@ fn test() -> Result<()> {
     run(cargo()
         .args(["test", "--workspace"])
         .env("WMR_FMU_DIR", &fmu_dir))?;
+    // One memcheck run of the C life cycle (no host but the FMU's own symbols).
+    run(cargo().args(["build", "-p", "fmu-plant", "--example", "lifecycle"]))?;
+    if Command::new("valgrind").arg("--version").output().is_ok() {
+        run(Command::new("valgrind")
+            .args([
+                "-q",
+                "--error-exitcode=1",
+                "--leak-check=full",
+                "--errors-for-leak-kinds=definite",
+            ])
+            .arg(root().join("target/debug/examples/lifecycle")))?;
+    } else {
+        eprintln!("xtask: NOTE: valgrind is not installed; the memcheck run of the life cycle was skipped");
+    }
     // rust-fmi as an independent importer: its bindgen build needs libclang.
     if libclang::ensure() {
         run(cargo().args([

@@ -1,7 +1,8 @@
 /* A small third-party-style FMI 2.0 Co-Simulation FMU written in C, for the
  * master's tests: y = k * u (direct feedthrough). Parameter `mode` makes it
  * misbehave from t >= fail_time: 1 = fmi2DoStep returns fmi2Error, 2 = the
- * output becomes NaN, 3 = fmi2DoStep returns fmi2Fatal. Build with
+ * output becomes NaN, 3 = fmi2DoStep returns fmi2Fatal, 4 = fmi2DoStep never
+ * returns. Build with
  * -DOMIT_DOSTEP to get a library that lacks fmi2DoStep. It logs through the
  * importer's printf-style logger with real format arguments. */
 #include <math.h>
@@ -154,6 +155,11 @@ EXPORT fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolea
         g->cb.logger(g->cb.componentEnvironment, g->name, fmi2Error, "logStatusError",
                      "step at t = %g failed on purpose (mode %d, fail_time %g)", t, g->mode, g->fail_time);
         return fmi2Error;
+    }
+    if (g->mode == 4 && t + 0.5 * h >= g->fail_time) {
+        volatile int spin = 1;
+        while (spin) {
+        }
     }
     if (g->mode == 3 && t + 0.5 * h >= g->fail_time) {
         g->cb.logger(g->cb.componentEnvironment, g->name, fmi2Fatal, "logStatusFatal",
