@@ -276,35 +276,9 @@ pub struct DefaultExperiment {
     pub annotations: Option<Annotations>,
 }
 
-/// `ssc:BaseUnit` (SI exponents, factor, offset), as in FMI's BaseUnit.
-#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
-#[serde(default)]
-pub struct BaseUnit {
-    #[serde(rename = "@kg", skip_serializing_if = "is_zero")]
-    pub kg: i32,
-    #[serde(rename = "@m", skip_serializing_if = "is_zero")]
-    pub m: i32,
-    #[serde(rename = "@s", skip_serializing_if = "is_zero")]
-    pub s: i32,
-    #[serde(rename = "@A", skip_serializing_if = "is_zero")]
-    pub a: i32,
-    #[serde(rename = "@K", skip_serializing_if = "is_zero")]
-    pub k: i32,
-    #[serde(rename = "@mol", skip_serializing_if = "is_zero")]
-    pub mol: i32,
-    #[serde(rename = "@cd", skip_serializing_if = "is_zero")]
-    pub cd: i32,
-    #[serde(rename = "@rad", skip_serializing_if = "is_zero")]
-    pub rad: i32,
-    #[serde(rename = "@factor", skip_serializing_if = "Option::is_none")]
-    pub factor: Option<f64>,
-    #[serde(rename = "@offset", skip_serializing_if = "Option::is_none")]
-    pub offset: Option<f64>,
-}
-
-fn is_zero(v: &i32) -> bool {
-    *v == 0
-}
+/// `ssc:BaseUnit`: the same attributes as FMI's `<BaseUnit>`, so the
+/// model-description type serves.
+pub use model_description::BaseUnit;
 
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 #[serde(default)]
@@ -415,21 +389,9 @@ fn unit_definition(md: &ModelDescription, name: &str) -> Option<Unit> {
         .units
         .iter()
         .find(|u| u.name == name)?;
-    let b = u.base_unit.as_ref()?;
     Some(Unit {
         name: name.into(),
-        base_unit: BaseUnit {
-            kg: b.kg,
-            m: b.m,
-            s: b.s,
-            a: b.a,
-            k: b.k,
-            mol: b.mol,
-            cd: b.cd,
-            rad: b.rad,
-            factor: b.factor,
-            offset: b.offset,
-        },
+        base_unit: u.base_unit.clone()?,
     })
 }
 

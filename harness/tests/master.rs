@@ -4,30 +4,10 @@
 
 mod support;
 
-use std::sync::atomic::AtomicU64;
-
 use harness::metrics::Metrics;
-use harness::record::{Recorder, Results};
+use harness::record::Results;
 use harness::scenario::{MetricsSpec, Overrides, Scenario};
-use harness::slave::Verbosity;
-use harness::system::System;
 use support::*;
-
-/// Run a scenario in-process; results in `dir/results.csv`.
-fn run_in(dir: &std::path::Path, s: Scenario) -> Result<Results, String> {
-    let mut sys = System::build(s, Verbosity::Quiet).map_err(|e| format!("{e:#}"))?;
-    let csv = dir.join("results.csv");
-    let mut rec = Recorder::create(&csv, &sys.columns()).unwrap();
-    let r = sys.run(&mut rec, &AtomicU64::new(0));
-    drop(rec);
-    match r {
-        Ok(_) => {
-            sys.finish().unwrap();
-            Ok(Results::read(&csv).unwrap())
-        }
-        Err(e) => Err(e.to_string()),
-    }
-}
 
 /// A built-in scenario, its FMUs found through WMR_FMU_DIR.
 fn builtin_with(name: &str, ov: &Overrides) -> Scenario {

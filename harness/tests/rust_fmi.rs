@@ -6,15 +6,10 @@
 
 mod support;
 
-use std::sync::atomic::AtomicU64;
-
 use fmi::fmi2::import::Fmi2Import;
 use fmi::fmi2::instance::{CoSimulation, Common};
 use harness::archive::FmuArchive;
-use harness::record::{Recorder, Results};
 use harness::scenario::{Overrides, Scenario};
-use harness::slave::Verbosity;
-use harness::system::System;
 use support::our_fmu;
 
 const MEASURED: [&str; 8] = [
@@ -81,13 +76,7 @@ fn rust_fmi_runs_example_1_like_the_master() {
     .unwrap();
     s.record_interval = None;
     let dir = tempfile::tempdir().unwrap();
-    let mut sys = System::build(s, Verbosity::Quiet).unwrap();
-    let csv = dir.path().join("r.csv");
-    let mut rec = Recorder::create(&csv, &sys.columns()).unwrap();
-    sys.run(&mut rec, &AtomicU64::new(0)).unwrap();
-    drop(rec);
-    sys.finish().unwrap();
-    let r = Results::read(&csv).unwrap();
+    let r = support::run_in(dir.path(), s).unwrap();
     let (tau, err, x) = (
         r.column("controller.tau_R").unwrap(),
         r.column("controller.pos_error").unwrap(),

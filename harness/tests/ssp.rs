@@ -3,24 +3,13 @@
 
 mod support;
 
-use std::sync::atomic::AtomicU64;
-
-use harness::record::{Recorder, Results};
+use harness::record::Results;
 use harness::scenario::{Overrides, Scenario};
-use harness::slave::Verbosity;
-use harness::system::{resolved_connections, System};
+use harness::system::resolved_connections;
 use support::*;
 
 fn run(dir: &std::path::Path, s: Scenario) -> Results {
-    let mut sys = System::build(s, Verbosity::Quiet).unwrap();
-    static RUN: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
-    let k = RUN.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-    let csv = dir.join(format!("run{k}.csv"));
-    let mut rec = Recorder::create(&csv, &sys.columns()).unwrap();
-    sys.run(&mut rec, &AtomicU64::new(0)).unwrap();
-    drop(rec);
-    sys.finish().unwrap();
-    Results::read(&csv).unwrap()
+    run_in(dir, s).unwrap()
 }
 
 fn example(stop: f64) -> Scenario {

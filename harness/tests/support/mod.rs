@@ -99,3 +99,26 @@ pub fn scenario(dir: &Path, name: &str, text: &str) -> PathBuf {
     std::fs::write(&p, text).unwrap();
     p
 }
+
+/// Run a scenario in-process to completion; its results (written to a
+/// fresh CSV in `dir`), or the run's error as text.
+pub fn run_in(
+    dir: &Path,
+    s: harness::scenario::Scenario,
+) -> Result<harness::record::Results, String> {
+    use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
+    static RUN: AtomicUsize = AtomicUsize::new(0);
+    let mut sys = harness::system::System::build(s, harness::slave::Verbosity::Quiet)
+        .map_err(|e| format!("{e:#}"))?;
+    let csv = dir.join(format!("run{}.csv", RUN.fetch_add(1, Ordering::Relaxed)));
+    let mut rec = harness::record::Recorder::create(&csv, &sys.columns()).unwrap();
+    let r = sys.run(&mut rec, &AtomicU64::new(0));
+    drop(rec);
+    match r {
+        Ok(_) => {
+            sys.finish().unwrap();
+            Ok(harness::record::Results::read(&csv).unwrap())
+        }
+        Err(e) => Err(e.to_string()),
+    }
+}
