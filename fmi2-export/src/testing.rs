@@ -400,3 +400,68 @@ pub fn instance_cycles<M: crate::FmuModel>(api: Api, cycles: usize, steps: usize
     }
     Some(rss_kib()? as i64 - base? as i64)
 }
+
+/// The robustness tests every FMU crate runs against its own exported
+/// symbols (glob-import the crate in the test file): the fuzzer (short run;
+/// `WMR_FUZZ_SEQUENCES` / `WMR_FUZZ_SEED` for long ones), 10 000 instance
+/// cycles with flat resident memory, and eight instances on eight threads
+/// matching one-by-one runs bit for bit (`input` is set per instance,
+/// `output` compared).
+#[macro_export]
+macro_rules! robustness_tests {
+    ($model:ty, input = $input:literal, output = $output:literal) => {
+        #[test]
+        fn random_call_sequences_never_crash_and_errors_change_nothing() {
+            let var = |k: &str, d: u64| {
+                std::env::var(k)
+                    .ok()
+                    .and_then(|s| s.parse().ok())
+                    .unwrap_or(d)
+            };
+            let (n, seed) = (var("WMR_FUZZ_SEQUENCES", 100_000), var("WMR_FUZZ_SEED", 1));
+            let t0 = std::time::Instant::now();
+            let report = $crate::fuzz::run::<$model>(&$crate::fmi2_api!(), n, seed);
+            let id = <$model as $crate::FmuModel>::table().info.model_identifier;
+            eprintln!(
+                "fuzz {id}: {report:?} in {:.1} s",
+                t0.elapsed().as_secs_f64()
+            );
+            assert_eq!(report.sequences, n);
+            assert!(
+                report.statuses[0] > 0 && report.statuses[3] > 0,
+                "successes and errors exercised"
+            );
+        }
+
+        #[test]
+        fn ten_thousand_instance_cycles_keep_resident_memory_flat() {
+            let growth =
+                $crate::testing::instance_cycles::<$model>($crate::fmi2_api!(), 10_000, 100);
+            let id = <$model as $crate::FmuModel>::table().info.model_identifier;
+            eprintln!("{id}: RSS growth over 9,000 cycles after warm-up: {growth:?} KiB");
+            if let Some(kib) = growth {
+                assert!(kib < 2048, "resident memory grew by {kib} KiB");
+            }
+        }
+
+        #[test]
+        fn eight_instances_on_threads_match_one_by_one_bit_for_bit() {
+            let run = |k: usize| -> Vec<f64> {
+                let f = $crate::testing::Slave::<$model>::new($crate::fmi2_api!(), "thread");
+                f.initialize();
+                f.set($input, 0.3 * k as f64);
+                (0..1500)
+                    .map(|j| {
+                        assert_eq!(f.step(j as f64 * 1e-3, 1e-3), $crate::ffi::fmi2Status::OK);
+                        f.get($output)
+                    })
+                    .collect()
+            };
+            let serial: Vec<Vec<f64>> = (0..8).map(run).collect();
+            let handles: Vec<_> = (0..8).map(|k| std::thread::spawn(move || run(k))).collect();
+            let parallel: Vec<Vec<f64>> = handles.into_iter().map(|h| h.join().unwrap()).collect();
+            assert_eq!(serial, parallel);
+            assert_ne!(serial[0], serial[1]);
+        }
+    };
+}
