@@ -16,11 +16,11 @@ use crate::archive::FmuArchive;
 extern "C" {
     /// The variadic logger in csrc/logger.c.
     fn harness_fmi2_logger(
-        env: *mut c_void,
-        instance: *const c_char,
-        status: c_int,
-        category: *const c_char,
-        message: *const c_char,
+        env: fmi2ComponentEnvironment,
+        instance: fmi2String,
+        status: fmi2Status,
+        category: fmi2String,
+        message: fmi2String,
         ...
     );
     fn calloc(n: usize, size: usize) -> *mut c_void;
@@ -281,26 +281,8 @@ impl Slave {
         let callbacks = fmi2CallbackFunctions {
             // SAFETY: same signature as fmi2CallbackLogger; the status is
             // passed by value as an int either way.
-            logger: Some(unsafe {
-                std::mem::transmute::<
-                    unsafe extern "C" fn(
-                        *mut c_void,
-                        *const c_char,
-                        c_int,
-                        *const c_char,
-                        *const c_char,
-                        ...
-                    ),
-                    unsafe extern "C" fn(
-                        fmi2ComponentEnvironment,
-                        fmi2String,
-                        fmi2Status,
-                        fmi2String,
-                        fmi2String,
-                        ...
-                    ),
-                >(harness_fmi2_logger)
-            }),
+            // The shim takes the status as `int`; fmi2Status is a repr(C) enum.
+            logger: Some(harness_fmi2_logger),
             allocate_memory: Some(allocate),
             free_memory: Some(release),
             step_finished: None,

@@ -9,17 +9,6 @@ use harness::record::Results;
 use harness::scenario::{MetricsSpec, Overrides, Scenario};
 use support::*;
 
-/// A built-in scenario, its FMUs found through WMR_FMU_DIR.
-fn builtin_with(name: &str, ov: &Overrides) -> Scenario {
-    static ENV: std::sync::Once = std::sync::Once::new();
-    ENV.call_once(|| std::env::set_var("WMR_FMU_DIR", our_fmu("wmr_plant").parent().unwrap()));
-    let mut s = Scenario::parse(harness::builtin::get(name).unwrap(), name, None, ov).unwrap();
-    if ov.stop_time.is_some() {
-        s.record_interval = None; // every step, for exact comparisons
-    }
-    s
-}
-
 fn builtin(name: &str) -> Scenario {
     builtin_with(name, &Overrides::default())
 }

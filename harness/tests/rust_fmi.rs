@@ -9,7 +9,7 @@ mod support;
 use fmi::fmi2::import::Fmi2Import;
 use fmi::fmi2::instance::{CoSimulation, Common};
 use harness::archive::FmuArchive;
-use harness::scenario::{Overrides, Scenario};
+use harness::scenario::Overrides;
 use support::our_fmu;
 
 const MEASURED: [&str; 8] = [
@@ -62,19 +62,11 @@ fn rust_fmi_runs_example_1_like_the_master() {
         }
     }
 
-    std::env::set_var("WMR_FMU_DIR", plant_path.parent().unwrap());
     let ov = Overrides {
         stop_time: Some(3.0),
         ..Default::default()
     };
-    let mut s = Scenario::parse(
-        harness::builtin::get("example1-nn").unwrap(),
-        "b",
-        None,
-        &ov,
-    )
-    .unwrap();
-    s.record_interval = None;
+    let s = support::builtin_with("example1-nn", &ov);
     let dir = tempfile::tempdir().unwrap();
     let r = support::run_in(dir.path(), s).unwrap();
     let (tau, err, x) = (

@@ -13,21 +13,12 @@ fn run(dir: &std::path::Path, s: Scenario) -> Results {
 }
 
 fn example(stop: f64) -> Scenario {
-    std::env::set_var("WMR_FMU_DIR", our_fmu("wmr_plant").parent().unwrap());
     let ov = Overrides {
         stop_time: Some(stop),
         set: vec!["controller.K1=5.5".into()],
         ..Default::default()
     };
-    let mut s = Scenario::parse(
-        harness::builtin::get("example1-nn").unwrap(),
-        "b",
-        None,
-        &ov,
-    )
-    .unwrap();
-    s.record_interval = None;
-    s
+    builtin_with("example1-nn", &ov)
 }
 
 #[test]

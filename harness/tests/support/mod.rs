@@ -122,3 +122,17 @@ pub fn run_in(
         Err(e) => Err(e.to_string()),
     }
 }
+
+/// A built-in scenario with our FMUs found through WMR_FMU_DIR; with a stop
+/// override it records every step, for exact comparisons.
+pub fn builtin_with(name: &str, ov: &harness::scenario::Overrides) -> harness::scenario::Scenario {
+    static ENV: std::sync::Once = std::sync::Once::new();
+    ENV.call_once(|| std::env::set_var("WMR_FMU_DIR", our_fmu("wmr_plant").parent().unwrap()));
+    let mut s =
+        harness::scenario::Scenario::parse(harness::builtin::get(name).unwrap(), name, None, ov)
+            .unwrap();
+    if ov.stop_time.is_some() {
+        s.record_interval = None;
+    }
+    s
+}

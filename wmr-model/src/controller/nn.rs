@@ -80,23 +80,9 @@ impl Weights {
 
     /// The forward pass (MODEL.md §7).
     pub fn forward(&self, x: &Xbar) -> Forward {
-        let z = self.v.tr_mul(x);
-        let n = z.len();
-        let mut sigma = DVector::zeros(n + 1);
-        let mut dsigma = DVector::zeros(n);
-        sigma[0] = 1.0;
-        for j in 0..n {
-            let s = sig(z[j]);
-            sigma[j + 1] = s;
-            dsigma[j] = s * (1.0 - s);
-        }
-        let f = self.w.tr_mul(&sigma);
-        Forward {
-            z,
-            sigma,
-            dsigma,
-            f_hat: Vector2::new(f[0], f[1]),
-        }
+        let mut f = Forward::default();
+        self.forward_into(x, &mut f);
+        f
     }
 
     /// dŴ/dt = H1 (σ̂ φᵀ − σ̂′ V̂ᵀ x̄ φᵀ − α ‖φ‖ Ŵ) and
@@ -110,41 +96,19 @@ impl Weights {
         h2: f64,
         alpha: f64,
     ) -> Weights {
-        let n = self.n_hidden();
-        let damp = alpha * phi.norm();
-        let mut w = DMatrix::zeros(n + 1, 2);
-        for i in 0..n + 1 {
-            // (σ̂′ V̂ᵀ x̄)_i = (σ̂′ z)_i: 0 for the bias row.
-            let sz = if i == 0 {
-                0.0
-            } else {
-                fwd.dsigma[i - 1] * fwd.z[i - 1]
-            };
-            for j in 0..2 {
-                w[(i, j)] = h1 * ((fwd.sigma[i] - sz) * phi[j] - damp * self.w[(i, j)]);
-            }
-        }
-        let mut v = DMatrix::zeros(5, n);
-        for j in 0..n {
-            // (φᵀ Ŵᵀ σ̂′)_j = (Ŵ φ)_{j+1} σ̂′_{j+1, j}
-            let g = (self.w[(j + 1, 0)] * phi[0] + self.w[(j + 1, 1)] * phi[1]) * fwd.dsigma[j];
-            for i in 0..5 {
-                v[(i, j)] = h2 * (x[i] * g - damp * self.v[(i, j)]);
-            }
-        }
-        Weights { w, v }
+        let mut out = self.clone();
+        self.derivative_into(fwd, x, phi, h1, h2, alpha, &mut out);
+        out
     }
 
     /// self + k · d.
     pub fn plus_scaled(&self, d: &Weights, k: f64) -> Weights {
-        Weights {
-            w: &self.w + &d.w * k,
-            v: &self.v + &d.v * k,
-        }
+        let mut out = self.clone();
+        self.plus_scaled_into(d, k, &mut out);
+        out
     }
 
-    /// out = self + k · d, elementwise in the same order as
-    /// [`Weights::plus_scaled`], into existing storage.
+    /// out = self + k · d, elementwise, into existing storage.
     pub fn plus_scaled_into(&self, d: &Weights, k: f64, out: &mut Weights) {
         for ((o, a), b) in out.w.iter_mut().zip(self.w.iter()).zip(d.w.iter()) {
             *o = a + b * k;
@@ -165,7 +129,7 @@ impl Weights {
     }
 
     /// The forward pass into `f`'s existing buffers (no allocation once
-    /// they have the right size); same arithmetic as [`Weights::forward`].
+    /// they have the right size); the arithmetic of MODEL.md §7.
     pub fn forward_into(&self, x: &Xbar, f: &mut Forward) {
         let n = self.n_hidden();
         if f.z.len() != n {
