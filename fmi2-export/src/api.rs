@@ -9,11 +9,12 @@ use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::path::PathBuf;
 
 use crate::ffi::*;
-use crate::instance::{CallResult, Instance, DEAD_MAGIC, INSTANCE_MAGIC};
+use crate::handle::Handle;
+use crate::instance::{CallResult, Instance};
 use crate::logger::Logger;
 use crate::model::FmuModel;
 use crate::phase::{self, Mask, Phase};
-use crate::snapshot::{self, StateBox, STATE_MAGIC};
+use crate::snapshot::{self, StateBox};
 
 /// The text of a panic payload.
 fn panic_text(p: &(dyn std::any::Any + Send)) -> String {
@@ -26,61 +27,53 @@ fn panic_text(p: &(dyn std::any::Any + Send)) -> String {
     }
 }
 
-/// The instance behind a component pointer, if it is a live one of ours.
+/// The common guard: handle check, busy flag (re-entrant and concurrent
+/// calls are refused), state check, panic barrier, logging.
 ///
 /// # Safety
-/// `c` must be NULL or a pointer returned by our `fmi2Instantiate` (or, best
-/// effort, one already freed: the tag then refuses it).
-unsafe fn instance<'a, M: FmuModel>(c: fmi2Component) -> Option<&'a mut Instance<M>> {
-    tagged::<Instance<M>>(c, INSTANCE_MAGIC).then(|| &mut *(c as *mut Instance<M>))
-}
-
-/// Whether `p` is aligned for `T` and starts with the tag `magic` (both tagged
-/// types are `repr(C)` with the tag first). Only the tag's 8 bytes are read
-/// before that, so a stray pointer into other readable memory is refused
-/// without forming a reference to it.
-unsafe fn tagged<T>(p: *const std::ffi::c_void, magic: u64) -> bool {
-    !p.is_null()
-        && (p as usize).is_multiple_of(align_of::<T>())
-        && (p as *const u64).read() == magic
-}
-
-/// The common guard: instance check, state check, panic barrier, logging.
-///
-/// # Safety
-/// As for [`instance`].
+/// `c` must be NULL or point to at least 8 readable bytes (see
+/// [`Handle::from_component`]).
 unsafe fn guarded<M: FmuModel>(
     c: fmi2Component,
-    func: &str,
+    func: &'static str,
     mask: Mask,
     body: impl FnOnce(&mut Instance<M>) -> CallResult,
 ) -> fmi2Status {
-    let Some(inst) = instance::<M>(c) else {
+    // SAFETY: forwarded contract.
+    let Some(handle) = (unsafe { Handle::<M>::from_component(c) }) else {
         // Nothing to log through: there is no valid instance.
         return fmi2Status::Error;
     };
-    if !inst.phase.is_in(mask) {
+    // SAFETY: a live handle; the borrow ends before `leave`.
+    let Ok(inst) = (unsafe { handle.enter(func) }) else {
+        return fmi2Status::Error;
+    };
+    let status = if !inst.phase.is_in(mask) {
         inst.log_error(&format!(
             "{func}: illegal call in state {}",
             inst.phase.name()
         ));
-        return fmi2Status::Error;
-    }
-    match catch_unwind(AssertUnwindSafe(|| body(&mut *inst))) {
-        Ok(Ok(status)) => status,
-        Ok(Err(message)) => {
-            inst.log_error(&format!("{func}: {message}"));
-            fmi2Status::Error
+        fmi2Status::Error
+    } else {
+        match catch_unwind(AssertUnwindSafe(|| body(&mut *inst))) {
+            Ok(Ok(status)) => status,
+            Ok(Err(message)) => {
+                inst.log_error(&format!("{func}: {message}"));
+                fmi2Status::Error
+            }
+            Err(p) => {
+                inst.phase = Phase::Fatal;
+                inst.logger.log(
+                    fmi2Status::Fatal,
+                    &format!("{func}: internal error (panic): {}", panic_text(&*p)),
+                );
+                fmi2Status::Fatal
+            }
         }
-        Err(p) => {
-            inst.phase = Phase::Fatal;
-            inst.logger.log(
-                fmi2Status::Fatal,
-                &format!("{func}: internal error (panic): {}", panic_text(&*p)),
-            );
-            fmi2Status::Fatal
-        }
-    }
+    };
+    // SAFETY: `inst` and `handle` are not used after this point.
+    unsafe { Handle::<M>::leave(c) };
+    status
 }
 
 /// A C array as a slice; `n == 0` accepts NULL.
@@ -249,23 +242,21 @@ pub unsafe fn instantiate<M: FmuModel>(
             }
             _ => None,
         };
-        let inst = Box::new(Instance::<M>::new(logger, resource_dir));
-        Box::into_raw(inst) as fmi2Component
+        Handle::create(Instance::<M>::new(logger, resource_dir))
     });
     result.unwrap_or(std::ptr::null_mut())
 }
 
-/// fmi2FreeInstance: legal in every state; NULL and already-freed instances
-/// are ignored.
+/// fmi2FreeInstance: legal in every state; NULL, foreign and already-freed
+/// (not yet reused) handles are ignored. Outstanding FMU states are freed
+/// with the instance. Called from inside another call of the same instance
+/// (the importer's logger), the free is deferred until that call returns.
 ///
 /// # Safety
 /// As for the guard.
 pub unsafe fn free_instance<M: FmuModel>(c: fmi2Component) {
-    if let Some(inst) = instance::<M>(c) {
-        inst.magic = DEAD_MAGIC;
-        let boxed = Box::from_raw(inst as *mut Instance<M>);
-        let _ = catch_unwind(AssertUnwindSafe(move || drop(boxed)));
-    }
+    // SAFETY: forwarded contract.
+    unsafe { Handle::<M>::free(c) }
 }
 
 /// # Safety
@@ -452,17 +443,6 @@ pub unsafe fn set_string<M: FmuModel>(
     })
 }
 
-/// The snapshot behind an FMU state pointer, if it is a live one of ours.
-unsafe fn state_box<'a, M: FmuModel>(s: fmi2FMUstate) -> Result<&'a mut StateBox<M>, String> {
-    if s.is_null() {
-        return Err("FMUstate is NULL".into());
-    }
-    if !tagged::<StateBox<M>>(s, STATE_MAGIC) {
-        return Err("FMUstate is not a live state of this FMU".into());
-    }
-    Ok(&mut *(s as *mut StateBox<M>))
-}
-
 /// # Safety
 /// As for the guard; `state` must point to an `fmi2FMUstate` slot.
 pub unsafe fn get_fmu_state<M: FmuModel>(c: fmi2Component, state: *mut fmi2FMUstate) -> fmi2Status {
@@ -471,13 +451,11 @@ pub unsafe fn get_fmu_state<M: FmuModel>(c: fmi2Component, state: *mut fmi2FMUst
             return Err("FMUstate pointer is NULL".into());
         }
         if (*state).is_null() {
-            let b = Box::new(StateBox {
-                magic: STATE_MAGIC,
-                snapshot: inst.snapshot(),
-            });
-            *state = Box::into_raw(b) as fmi2FMUstate;
+            let snapshot = inst.snapshot();
+            *state = inst.adopt_state(snapshot).cast();
         } else {
-            state_box::<M>(*state)?.snapshot = inst.snapshot();
+            let snapshot = inst.snapshot();
+            inst.state(*state)?.snapshot = snapshot;
         }
         Ok(fmi2Status::OK)
     })
@@ -487,8 +465,8 @@ pub unsafe fn get_fmu_state<M: FmuModel>(c: fmi2Component, state: *mut fmi2FMUst
 /// As for the guard.
 pub unsafe fn set_fmu_state<M: FmuModel>(c: fmi2Component, state: fmi2FMUstate) -> fmi2Status {
     guarded::<M>(c, "fmi2SetFMUstate", phase::NOT_FATAL, |inst| {
-        let b = state_box::<M>(state)?;
-        inst.restore(&b.snapshot);
+        let snapshot = inst.state(state)?.snapshot.clone();
+        inst.restore(&snapshot);
         Ok(fmi2Status::OK)
     })
 }
@@ -499,16 +477,14 @@ pub unsafe fn free_fmu_state<M: FmuModel>(
     c: fmi2Component,
     state: *mut fmi2FMUstate,
 ) -> fmi2Status {
-    guarded::<M>(c, "fmi2FreeFMUstate", phase::ANY, |_| {
+    guarded::<M>(c, "fmi2FreeFMUstate", phase::ANY, |inst| {
         if state.is_null() {
             return Err("FMUstate pointer is NULL".into());
         }
         if (*state).is_null() {
             return Ok(fmi2Status::OK);
         }
-        let b = state_box::<M>(*state)?;
-        b.magic = DEAD_MAGIC;
-        drop(Box::from_raw(b as *mut StateBox<M>));
+        inst.free_state(*state)?;
         *state = std::ptr::null_mut();
         Ok(fmi2Status::OK)
     })
@@ -526,11 +502,11 @@ pub unsafe fn serialized_fmu_state_size<M: FmuModel>(
     state: fmi2FMUstate,
     size: *mut usize,
 ) -> fmi2Status {
-    guarded::<M>(c, "fmi2SerializedFMUstateSize", phase::NOT_FATAL, |_| {
+    guarded::<M>(c, "fmi2SerializedFMUstateSize", phase::NOT_FATAL, |inst| {
         if size.is_null() {
             return Err("size pointer is NULL".into());
         }
-        *size = encode(state_box::<M>(state)?).len();
+        *size = encode(inst.state(state)?).len();
         Ok(fmi2Status::OK)
     })
 }
@@ -543,8 +519,8 @@ pub unsafe fn serialize_fmu_state<M: FmuModel>(
     bytes: *mut fmi2Byte,
     size: usize,
 ) -> fmi2Status {
-    guarded::<M>(c, "fmi2SerializeFMUstate", phase::NOT_FATAL, |_| {
-        let data = encode(state_box::<M>(state)?);
+    guarded::<M>(c, "fmi2SerializeFMUstate", phase::NOT_FATAL, |inst| {
+        let data = encode(inst.state(state)?);
         if size < data.len() {
             return Err(format!(
                 "buffer of {size} bytes is too small; the state needs {} \
@@ -567,7 +543,7 @@ pub unsafe fn deserialize_fmu_state<M: FmuModel>(
     size: usize,
     state: *mut fmi2FMUstate,
 ) -> fmi2Status {
-    guarded::<M>(c, "fmi2DeSerializeFMUstate", phase::NOT_FATAL, |_| {
+    guarded::<M>(c, "fmi2DeSerializeFMUstate", phase::NOT_FATAL, |inst| {
         if state.is_null() {
             return Err("FMUstate pointer is NULL".into());
         }
@@ -582,12 +558,9 @@ pub unsafe fn deserialize_fmu_state<M: FmuModel>(
             .check_restored()
             .map_err(|e| format!("serialized state is invalid: {}", e.0))?;
         if (*state).is_null() {
-            *state = Box::into_raw(Box::new(StateBox {
-                magic: STATE_MAGIC,
-                snapshot: snap,
-            })) as fmi2FMUstate;
+            *state = inst.adopt_state(snap).cast();
         } else {
-            state_box::<M>(*state)?.snapshot = snap;
+            inst.state(*state)?.snapshot = snap;
         }
         Ok(fmi2Status::OK)
     })

@@ -11,23 +11,16 @@ use crate::ffi::fmi2Status;
 use crate::logger::Logger;
 use crate::model::{Context, FmuModel};
 use crate::phase::Phase;
-use crate::snapshot::Snapshot;
+use crate::snapshot::{Snapshot, StateBox};
 use crate::variables::{Access, Var};
-
-/// Marks a live instance, so a stale or foreign pointer is refused instead
-/// of being used (best effort: it catches use after free and wrong handles).
-pub(crate) const INSTANCE_MAGIC: u64 = 0x574d_525f_464d_5532; // "WMR_FMU2"
-pub(crate) const DEAD_MAGIC: u64 = 0xdead_dead_dead_dead;
 
 /// Relative tolerance for matching `currentCommunicationPoint` against the
 /// instance time and a step's end against `stopTime`.
 pub const TIME_TOLERANCE: f64 = 1e-9;
 
-/// `repr(C)` with the tag first: `api` reads the tag alone before trusting a
-/// component pointer.
-#[repr(C)]
+/// The instance proper; the importer's pointer is to the
+/// [`Handle`](crate::handle::Handle) around it.
 pub struct Instance<M: FmuModel> {
-    pub(crate) magic: u64,
     pub(crate) logger: Logger,
     pub(crate) phase: Phase,
     pub(crate) model: M,
@@ -38,6 +31,9 @@ pub struct Instance<M: FmuModel> {
     pub(crate) resource_dir: Option<PathBuf>,
     /// Strings handed out by the last fmi2GetString, valid until the next call.
     strings: Vec<CString>,
+    /// The FMU states this instance handed out and has not freed yet: a
+    /// state pointer is recognised by membership here, never by reading it.
+    states: Vec<*mut StateBox<M>>,
 }
 
 /// A call's outcome: `Ok(status)` or an error message for the log.
@@ -52,7 +48,6 @@ fn fresh_model<M: FmuModel>() -> M {
 impl<M: FmuModel> Instance<M> {
     pub(crate) fn new(logger: Logger, resource_dir: Option<PathBuf>) -> Self {
         Instance {
-            magic: INSTANCE_MAGIC,
             logger,
             phase: Phase::Instantiated,
             model: fresh_model(),
@@ -62,6 +57,7 @@ impl<M: FmuModel> Instance<M> {
             outputs_stale: true,
             resource_dir,
             strings: Vec::new(),
+            states: Vec::new(),
         }
     }
 
@@ -428,6 +424,51 @@ impl<M: FmuModel> Instance<M> {
         self.stop_time = s.stop_time;
         self.phase = s.phase;
         self.outputs_stale = true;
+    }
+
+    /// Hand out a new FMU state owned by this instance.
+    pub(crate) fn adopt_state(&mut self, snapshot: Snapshot<M>) -> *mut StateBox<M> {
+        let p = Box::into_raw(Box::new(StateBox { snapshot }));
+        self.states.push(p);
+        p
+    }
+
+    /// The state behind a pointer, if this instance handed it out and has
+    /// not freed it (the pointer itself is only compared, never read).
+    pub(crate) fn state(&mut self, p: *mut std::ffi::c_void) -> Result<&mut StateBox<M>, String> {
+        if p.is_null() {
+            return Err("FMUstate is NULL".into());
+        }
+        let p = p.cast::<StateBox<M>>();
+        if !self.states.contains(&p) {
+            return Err(
+                "FMUstate is not a live state of this instance (freed, made by another \
+                 instance or model, or not a state at all)"
+                    .into(),
+            );
+        }
+        // SAFETY: `p` came from `adopt_state` (Box::into_raw) and is still in
+        // the list, so it is live; `&mut self` makes the borrow unique.
+        Ok(unsafe { &mut *p })
+    }
+
+    /// Free one state this instance owns.
+    pub(crate) fn free_state(&mut self, p: *mut std::ffi::c_void) -> Result<(), String> {
+        self.state(p)?;
+        let p = p.cast::<StateBox<M>>();
+        self.states.retain(|&q| q != p);
+        // SAFETY: live (checked above), from Box::into_raw, now unlisted.
+        drop(unsafe { Box::from_raw(p) });
+        Ok(())
+    }
+
+    /// Free every state still outstanding (at fmi2FreeInstance).
+    pub(crate) fn free_states(&mut self) {
+        for p in self.states.drain(..) {
+            // SAFETY: every listed pointer came from Box::into_raw and is
+            // freed exactly once, here or in `free_state`.
+            drop(unsafe { Box::from_raw(p) });
+        }
     }
 
     /// The instance's logger (for the API layer's messages).

@@ -12,13 +12,16 @@
 pub mod api;
 pub mod describe;
 pub mod ffi;
+#[cfg(feature = "testing")]
 #[doc(hidden)]
 pub mod fuzz;
+mod handle;
 mod instance;
 pub mod logger;
 mod model;
 pub mod phase;
 mod snapshot;
+#[cfg(feature = "testing")]
 #[doc(hidden)]
 pub mod testing;
 mod variables;

@@ -48,6 +48,7 @@ impl Category {
 
 /// Sends messages to the importer's `fmi2CallbackLogger` with its
 /// `componentEnvironment` and the instance name. A NULL logger drops them.
+#[derive(Clone)]
 pub struct Logger {
     callback: fmi2CallbackLogger,
     environment: fmi2ComponentEnvironment,

@@ -33,18 +33,13 @@ pub(crate) struct Snapshot<M> {
     pub phase: Phase,
 }
 
-/// A snapshot behind an `fmi2FMUstate` pointer, tagged so that a pointer
-/// that is not one of ours (or of another model) is refused. `repr(C)` with
-/// the tag first: `api` reads the tag alone before trusting the pointer.
-#[repr(C)]
+/// A snapshot behind an `fmi2FMUstate` pointer. The instance that made it
+/// keeps the pointer in its list and recognises it by that alone.
 pub(crate) struct StateBox<M> {
-    pub magic: u64,
     pub snapshot: Snapshot<M>,
 }
 
-pub(crate) const STATE_MAGIC: u64 = 0x574d_525f_5354_4154; // "WMR_STAT"
-
-fn fnv1a(bytes: &[u8]) -> u64 {
+pub(crate) fn fnv1a(bytes: &[u8]) -> u64 {
     let mut h: u64 = 0xcbf2_9ce4_8422_2325;
     for &b in bytes {
         h ^= u64::from(b);

@@ -15,10 +15,15 @@ pub struct Logged {
     pub message: String,
 }
 
+/// A one-shot action run from inside the logger callback (for tests of
+/// re-entrant calls).
+pub type Hook = Box<dyn FnOnce(&Logged) + Send>;
+
 /// Collects log messages; pass [`LogCapture::callbacks`] to fmi2Instantiate.
 #[derive(Default)]
 pub struct LogCapture {
     messages: Mutex<Vec<Logged>>,
+    hook: Mutex<Option<Hook>>,
 }
 
 impl LogCapture {
@@ -53,6 +58,12 @@ impl LogCapture {
             step_finished: None,
             component_environment: self as *const Self as *mut _,
         }
+    }
+
+    /// Run `hook` from inside the callback on the next message (once),
+    /// as an importer whose logger calls back into the FMU would.
+    pub fn on_next_message(&self, hook: Hook) {
+        *self.hook.lock().unwrap() = Some(hook);
     }
 
     /// All messages so far.
@@ -104,12 +115,17 @@ unsafe extern "C" fn capture(
         }
     };
     let capture = &*(env as *const LogCapture);
-    capture.messages.lock().unwrap().push(Logged {
+    let logged = Logged {
         instance: text(instance),
         status,
         category: text(category),
         message: text(message),
-    });
+    };
+    capture.messages.lock().unwrap().push(logged.clone());
+    let hook = capture.hook.lock().unwrap().take();
+    if let Some(hook) = hook {
+        hook(&logged);
+    }
 }
 
 use crate::ffi::*;

@@ -330,8 +330,56 @@ pub struct ModelInfo {
 pub struct ModelTable<M> {
     pub info: ModelInfo,
     pub vars: Vec<Var<M>>,
-    by_vr: HashMap<u32, usize>,
+    /// Value reference → index into `vars`, resolved by position (no
+    /// hashing on the get/set path that every master's step loop calls).
+    by_vr: VrIndex,
     pub(crate) guid: String,
+    /// A number derived from the GUID that tags this model's instances, so
+    /// that a handle of another model (or of another build) is refused.
+    pub(crate) tag: u64,
+}
+
+/// Value reference → variable index: a dense array when the value
+/// references are small numbers (ours are 0…n), else a sorted list.
+enum VrIndex {
+    Dense(Vec<u32>),
+    Sorted(Vec<(u32, u32)>),
+}
+
+impl VrIndex {
+    const NONE: u32 = u32::MAX;
+    /// Dense up to this many slots (value references are 32-bit numbers an
+    /// exporter chooses; ours are dense from 0).
+    const DENSE_LIMIT: u32 = 1 << 16;
+
+    fn new(vrs: impl Iterator<Item = u32> + Clone) -> VrIndex {
+        let max = vrs.clone().max().unwrap_or(0);
+        if max < Self::DENSE_LIMIT {
+            let mut dense = vec![Self::NONE; max as usize + 1];
+            for (i, vr) in vrs.enumerate() {
+                dense[vr as usize] = i as u32;
+            }
+            VrIndex::Dense(dense)
+        } else {
+            let mut sorted: Vec<(u32, u32)> = vrs.enumerate().map(|(i, v)| (v, i as u32)).collect();
+            sorted.sort_unstable();
+            VrIndex::Sorted(sorted)
+        }
+    }
+
+    #[inline]
+    fn get(&self, vr: u32) -> Option<usize> {
+        match self {
+            VrIndex::Dense(d) => d
+                .get(vr as usize)
+                .filter(|&&i| i != Self::NONE)
+                .map(|&i| i as usize),
+            VrIndex::Sorted(s) => s
+                .binary_search_by_key(&vr, |&(v, _)| v)
+                .ok()
+                .map(|k| s[k].1 as usize),
+        }
+    }
 }
 
 impl<M> ModelTable<M> {
@@ -340,11 +388,11 @@ impl<M> ModelTable<M> {
     /// settable, start inside [min, max]) and index it. A bad table is a bug
     /// in the model crate, caught by its unit tests, hence the panic.
     pub fn new(info: ModelInfo, vars: Vec<Var<M>>) -> Self {
-        let mut by_vr = HashMap::new();
+        let mut vrs = std::collections::HashSet::new();
         let mut names = HashMap::new();
         for (i, v) in vars.iter().enumerate() {
             assert!(
-                by_vr.insert(v.value_reference, i).is_none(),
+                vrs.insert(v.value_reference),
                 "duplicate value reference {} ({})",
                 v.value_reference,
                 v.name
@@ -394,19 +442,22 @@ impl<M> ModelTable<M> {
                 );
             }
         }
+        let by_vr = VrIndex::new(vars.iter().map(|v| v.value_reference));
         let mut table = ModelTable {
             info,
             vars,
             by_vr,
             guid: String::new(),
+            tag: 0,
         };
         table.guid = crate::describe::guid_of(&table);
+        table.tag = crate::snapshot::fnv1a(table.guid.as_bytes());
         table
     }
 
     /// The variable with that value reference.
     pub fn by_value_reference(&self, vr: u32) -> Option<&Var<M>> {
-        self.by_vr.get(&vr).map(|&i| &self.vars[i])
+        self.by_vr.get(vr).map(|i| &self.vars[i])
     }
 
     /// The variable with that name.

@@ -21,6 +21,21 @@ struct Toy {
     mode: i32,
 }
 
+thread_local! {
+    /// Toy models dropped on this thread (instances and FMU states).
+    static DROPS: std::cell::Cell<usize> = const { std::cell::Cell::new(0) };
+}
+
+impl Drop for Toy {
+    fn drop(&mut self) {
+        DROPS.with(|d| d.set(d.get() + 1));
+    }
+}
+
+fn drops() -> usize {
+    DROPS.with(|d| d.get())
+}
+
 static TABLE: LazyLock<ModelTable<Toy>> = LazyLock::new(|| {
     ModelTable::new(
         ModelInfo {
@@ -198,16 +213,131 @@ fn strings_booleans_tunables_and_feedthrough() {
 #[test]
 fn fmu_state_pointer_of_another_kind_is_refused() {
     let log = LogCapture::default();
-    let c = instantiate(&log);
+    let (a, b) = (instantiate(&log), instantiate(&log));
     let mut state: fmi2FMUstate = null_mut();
+    let mut junk = [0u64; 8];
     unsafe {
-        assert_eq!(api::get_fmu_state::<Toy>(c, &mut state), fmi2Status::OK);
+        assert_eq!(api::get_fmu_state::<Toy>(a, &mut state), fmi2Status::OK);
         // Getting into an existing state overwrites it in place.
         let before = state;
-        assert_eq!(api::get_fmu_state::<Toy>(c, &mut state), fmi2Status::OK);
+        assert_eq!(api::get_fmu_state::<Toy>(a, &mut state), fmi2Status::OK);
         assert_eq!(before, state);
-        assert_eq!(api::free_fmu_state::<Toy>(c, &mut state), fmi2Status::OK);
+        // Another instance's state, and memory that is no state at all, are
+        // refused without being read.
+        assert_eq!(api::set_fmu_state::<Toy>(b, state), fmi2Status::Error);
+        let stray: fmi2FMUstate = junk.as_mut_ptr().cast();
+        assert_eq!(api::set_fmu_state::<Toy>(a, stray), fmi2Status::Error);
+        assert!(
+            log.contains("not a live state of this instance"),
+            "{}",
+            log.dump()
+        );
+        assert_eq!(api::free_fmu_state::<Toy>(a, &mut state), fmi2Status::OK);
         assert!(state.is_null());
+        api::free_instance::<Toy>(a);
+        api::free_instance::<Toy>(b);
+    }
+}
+
+/// Regression (outside review, item 12): FMU states that the importer did
+/// not free before fmi2FreeInstance leaked (valgrind: definitely lost).
+#[test]
+fn fmu_states_still_outstanding_are_freed_with_the_instance() {
+    let log = LogCapture::default();
+    let c = instantiate(&log);
+    let before = drops();
+    unsafe {
+        for _ in 0..3 {
+            let mut s: fmi2FMUstate = null_mut();
+            assert_eq!(api::get_fmu_state::<Toy>(c, &mut s), fmi2Status::OK);
+        }
+        let mut bytes = Vec::new();
+        let mut s: fmi2FMUstate = null_mut();
+        assert_eq!(api::get_fmu_state::<Toy>(c, &mut s), fmi2Status::OK);
+        let mut n = 0;
+        assert_eq!(
+            api::serialized_fmu_state_size::<Toy>(c, s, &mut n),
+            fmi2Status::OK
+        );
+        bytes.resize(n, 0);
+        assert_eq!(
+            api::serialize_fmu_state::<Toy>(c, s, bytes.as_mut_ptr(), n),
+            fmi2Status::OK
+        );
+        let mut restored: fmi2FMUstate = null_mut();
+        assert_eq!(
+            api::deserialize_fmu_state::<Toy>(c, bytes.as_ptr(), n, &mut restored),
+            fmi2Status::OK
+        );
+        assert_eq!(drops(), before, "nothing dropped yet");
+        api::free_instance::<Toy>(c);
+    }
+    // The instance's model and its five states.
+    assert_eq!(drops() - before, 6);
+}
+
+/// Regression (outside review, item 8): a logger that called
+/// fmi2FreeInstance freed the instance while the call that was logging still
+/// used it (valgrind: invalid write after free). The free is now deferred
+/// until the running call returns.
+#[test]
+fn reentrant_free_from_the_logger_is_deferred_until_the_call_returns() {
+    let log = LogCapture::default();
+    let c = instantiate(&log);
+    unsafe { init(c) };
+    let before = drops();
+    let handle = c as usize;
+    log.on_next_message(Box::new(move |_| unsafe {
+        api::free_instance::<Toy>(handle as fmi2Component)
+    }));
+    // The toy model logs a warning in every step: the hook frees from there.
+    let status = unsafe { api::do_step::<Toy>(c, 0.0, 0.1, 0) };
+    assert_eq!(status, fmi2Status::OK, "the step itself completes");
+    assert!(
+        log.contains("fmi2FreeInstance: called while fmi2DoStep of this instance is running"),
+        "{}",
+        log.dump()
+    );
+    assert_eq!(drops() - before, 1, "freed when fmi2DoStep returned");
+}
+
+/// Regression (outside review, item 8): fmi2Reset from inside the logger
+/// was silently undone by the call that was logging. Re-entrant calls are
+/// now refused with fmi2Error and a log line, and the outer call is intact.
+#[test]
+fn reentrant_calls_from_the_logger_are_refused() {
+    let log = LogCapture::default();
+    let c = instantiate(&log);
+    unsafe { init(c) };
+    let handle = c as usize;
+    let seen = std::sync::Arc::new(std::sync::Mutex::new(None));
+    let s2 = seen.clone();
+    log.on_next_message(Box::new(move |_| {
+        let c = handle as fmi2Component;
+        let mut y = 0.0;
+        let r = unsafe { (api::reset::<Toy>(c), api::get_real::<Toy>(c, &1, 1, &mut y)) };
+        *s2.lock().unwrap() = Some(r);
+    }));
+    unsafe {
+        assert_eq!(api::do_step::<Toy>(c, 0.0, 0.1, 0), fmi2Status::OK);
+        assert_eq!(
+            *seen.lock().unwrap(),
+            Some((fmi2Status::Error, fmi2Status::Error))
+        );
+        assert!(
+            log.contains("fmi2Reset: refused: fmi2DoStep of this instance has not returned yet"),
+            "{}",
+            log.dump()
+        );
+        // Not reset: the step happened and time moved on.
+        let mut t = 0.0;
+        assert_eq!(
+            api::get_real_status::<Toy>(c, FMI2_LAST_SUCCESSFUL_TIME, &mut t),
+            fmi2Status::OK
+        );
+        assert_eq!(t, 0.1);
+        // And the instance answers again once the call has returned.
+        assert_eq!(api::do_step::<Toy>(c, 0.1, 0.1, 0), fmi2Status::OK);
         api::free_instance::<Toy>(c);
     }
 }

@@ -641,12 +641,18 @@ fn huge_steps_are_refused_instead_of_running_forever() {
 
 /// Regression (found by the fuzzer): a stray FMU state pointer that was not
 /// 16-byte aligned was dereferenced as a state, undefined behaviour that
-/// debug builds trap. Alignment and tag are now checked before any use.
+/// debug builds trap. Instance pointers are now checked for alignment before
+/// their tag is read, and state pointers are only compared with the
+/// instance's own list, never read. The pointers here are misaligned for
+/// certain: one byte into a 16-byte aligned buffer.
 #[test]
 fn misaligned_stray_state_and_instance_pointers_are_refused() {
+    #[repr(C, align(16))]
+    struct Aligned([u8; 256]);
     let f = initialized();
-    let mut junk = [0u64; 64];
-    let stray = unsafe { junk.as_mut_ptr().add(1) }.cast();
+    let mut junk = Aligned([0; 256]);
+    let stray: *mut std::ffi::c_void = unsafe { junk.0.as_mut_ptr().add(1) }.cast();
+    assert_ne!(stray as usize % 8, 0, "the stray pointer is misaligned");
     unsafe {
         assert_eq!(fmi2SetFMUstate(f.c, stray), fmi2Status::Error);
         assert_eq!(fmi2DoStep(stray, 0.0, 1e-3, 0), fmi2Status::Error);
