@@ -39,6 +39,29 @@ impl FmuArchive {
     }
 }
 
+/// Only the model description of an FMU (a `.fmu` file or a folder),
+/// without extracting anything else.
+pub fn read_description(path: &Path) -> Result<ModelDescription> {
+    let xml = if path.is_dir() {
+        std::fs::read_to_string(path.join("modelDescription.xml"))
+            .with_context(|| format!("{}: no modelDescription.xml in the FMU", path.display()))?
+    } else {
+        let file = std::fs::File::open(path)
+            .with_context(|| format!("cannot open FMU {}", path.display()))?;
+        let mut zip = zip::ZipArchive::new(file)
+            .with_context(|| format!("{} is not a valid zip archive", path.display()))?;
+        let mut entry = zip
+            .by_name("modelDescription.xml")
+            .with_context(|| format!("{}: no modelDescription.xml in the FMU", path.display()))?;
+        let mut xml = String::new();
+        std::io::Read::read_to_string(&mut entry, &mut xml)
+            .with_context(|| format!("{}: cannot read modelDescription.xml", path.display()))?;
+        xml
+    };
+    model_description::from_xml(&xml)
+        .with_context(|| format!("{}: cannot read modelDescription.xml", path.display()))
+}
+
 /// Extract a zip, refusing entries that would land outside `dest`
 /// (absolute paths, `..`) and symbolic links.
 pub fn extract(zip_path: &Path, dest: &Path) -> Result<()> {

@@ -1,7 +1,9 @@
 //! `harness`: the command-line co-simulation master.
 //!
-//! Exit codes: 0 success; 1 bad input (scenario, FMU, option); 2 command-line
-//! usage; 3 the simulation failed mid-run (results so far are kept).
+//! Exit codes: 0 success (also when an FMU ends the simulation early by
+//! terminating); 1 bad input (scenario, FMU, option); 2 command-line usage;
+//! 3 the simulation failed mid-run (results so far are kept); 130
+//! interrupted by SIGINT/SIGTERM (results, report and plots so far written).
 
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
@@ -17,7 +19,7 @@ use harness::record::{Recorder, Results};
 use harness::report::{self, RunRecord};
 use harness::scenario::{Overrides, Scenario};
 use harness::slave::Verbosity;
-use harness::system::{RunError, System};
+use harness::system::{Ending, RunError, System};
 use harness::{builtin, plot};
 
 #[derive(Parser)]
@@ -64,6 +66,11 @@ struct RunArgs {
     /// this many seconds: an FMU call that never returns.
     #[arg(long, value_name = "SECONDS")]
     timeout: Option<f64>,
+    /// Also write `<out>/<name>_out.csv` with plain variable names (time
+    /// first, no units), the layout of FMI cross-check results that
+    /// `fmpy.validate_result` and other tools read as they are.
+    #[arg(long)]
+    cross_check_csv: bool,
 }
 
 #[derive(Subcommand)]
@@ -136,6 +143,8 @@ enum Command {
 enum Failure {
     Input(anyhow::Error),
     Run(RunError),
+    /// SIGINT/SIGTERM: what was computed is written.
+    Interrupted,
 }
 
 impl From<anyhow::Error> for Failure {
@@ -163,6 +172,7 @@ fn main() {
             eprintln!("harness: simulation failed: {e}");
             3
         }
+        Err(Failure::Interrupted) => 130,
     };
     std::process::exit(code);
 }
@@ -190,8 +200,11 @@ fn dispatch(cli: Cli, verbosity: Verbosity) -> Result<(), Failure> {
                 &out,
                 verbosity,
                 quiet,
-                !args.no_plots,
-                args.timeout,
+                RunOptions {
+                    plots: !args.no_plots,
+                    timeout: args.timeout,
+                    cross_check_csv: args.cross_check_csv,
+                },
             )?;
             if !quiet {
                 println!("{}", report::table(std::slice::from_ref(&record)));
@@ -280,6 +293,7 @@ fn dispatch(cli: Cli, verbosity: Verbosity) -> Result<(), Failure> {
             }
         }
         Command::Demo { out, no_sweep } => {
+            harness::outdir::prepare(&out)?;
             let mut runs = Vec::new();
             for d in report::DEMO_RUNS {
                 let ov = Overrides {
@@ -332,7 +346,7 @@ fn sweep_all(sw: &harness::sweep::Sweep, out: &Path, jobs: usize, quiet: bool) -
     let rows = sw.run_all(jobs, &done);
     progress.stop();
     let rows = rows?;
-    std::fs::create_dir_all(out)?;
+    harness::outdir::prepare(out)?;
     std::fs::write(out.join("sweep.csv"), sw.table(&rows)).context("writing sweep.csv")?;
     let findings = sw.findings(&rows, out)?;
     std::fs::write(out.join("findings.md"), &findings).context("writing findings.md")?;
@@ -416,7 +430,46 @@ fn run(
     quiet: bool,
     plots: bool,
 ) -> Result<RunRecord, Failure> {
-    run_with(scenario, out, verbosity, quiet, plots, None)
+    let opts = RunOptions {
+        plots,
+        ..Default::default()
+    };
+    run_with(scenario, out, verbosity, quiet, opts)
+}
+
+/// What a run writes besides the CSV.
+#[derive(Default)]
+struct RunOptions {
+    plots: bool,
+    timeout: Option<f64>,
+    cross_check_csv: bool,
+}
+
+/// Set by SIGINT/SIGTERM; a second signal exits at once.
+static INTERRUPTED: std::sync::OnceLock<Arc<AtomicBool>> = std::sync::OnceLock::new();
+
+/// The flag a run polls after every step. The handler is installed once:
+/// the first signal asks the run to stop after the running step (the
+/// results, report and plots so far are written, exit 130); a second one
+/// ends the process at once.
+fn interrupt_flag() -> Arc<AtomicBool> {
+    INTERRUPTED
+        .get_or_init(|| {
+            let flag = Arc::new(AtomicBool::new(false));
+            let f = flag.clone();
+            let installed = ctrlc::set_handler(move || {
+                if f.swap(true, Ordering::SeqCst) {
+                    eprintln!("harness: interrupted again; stopping now");
+                    std::process::exit(130);
+                }
+                eprintln!("harness: interrupted; stopping after the current step");
+            });
+            if let Err(e) = installed {
+                eprintln!("harness: warning: cannot handle SIGINT/SIGTERM ({e}); Ctrl-C ends the run without a report");
+            }
+            flag
+        })
+        .clone()
 }
 
 /// Exits the process (code 3) after flushing the results when no step
@@ -465,20 +518,31 @@ fn run_with(
     out: &Path,
     verbosity: Verbosity,
     quiet: bool,
-    plots: bool,
-    timeout: Option<f64>,
+    opts: RunOptions,
 ) -> Result<RunRecord, Failure> {
     let name = scenario.name.clone();
     let description = scenario.description.clone().unwrap_or_default();
     let metrics_spec = scenario.metrics.clone();
-    let total = ((scenario.stop_time - scenario.start_time) / scenario.step).ceil() as u64;
+    if !quiet {
+        for note in &scenario.notes {
+            eprintln!("{name}: {note}");
+        }
+    }
     let mut system = System::build(scenario, verbosity)?;
+    // Everything the run will need is checked before step one.
+    let names: Vec<String> = system.columns().into_iter().map(|(n, _)| n).collect();
+    if let Some(spec) = &metrics_spec {
+        Metrics::check(spec, &names).map_err(Failure::Input)?;
+    }
+    harness::outdir::prepare(out)?;
+    let total = system.timeline.steps;
     let csv = out.join("results.csv");
     let mut rec = Recorder::create(&csv, &system.columns())?;
+    rec.flush_every(Duration::from_secs(1));
     let counter = Arc::new(AtomicU64::new(0));
     let progress = Progress::start(counter.clone(), total, name.clone(), quiet);
     let watching = Arc::new(AtomicBool::new(false));
-    if let Some(t) = timeout {
+    if let Some(t) = opts.timeout {
         let names = system.slaves.iter().map(|s| s.name.clone()).collect();
         let step = system.scenario.step;
         watchdog(
@@ -492,6 +556,7 @@ fn run_with(
             watching.clone(),
         );
     }
+    system.interrupt = interrupt_flag();
     let started = Instant::now();
     let result = system.run(&mut rec, &counter);
     watching.store(true, Ordering::Relaxed);
@@ -511,6 +576,18 @@ fn run_with(
     };
     system.finish()?;
     let elapsed = started.elapsed().as_secs_f64();
+    match &summary.ending {
+        Ending::Completed => {}
+        Ending::Terminated { instance } => eprintln!(
+            "{name}: instance {instance} ended the simulation at t = {} (fmi2DoStep returned \
+             fmi2Discard with fmi2Terminated = true); the results up to there are complete",
+            summary.end_time
+        ),
+        Ending::Interrupted => eprintln!(
+            "{name}: interrupted at t = {}; writing the results, report and plots computed so far",
+            summary.end_time
+        ),
+    }
     if !quiet {
         eprintln!(
             "{name}: {} steps to t = {} in {elapsed:.2} s ({:.0} steps/s), {} rows",
@@ -521,7 +598,14 @@ fn run_with(
         );
     }
     let results = Results::read(&csv)?;
-    if plots {
+    if opts.cross_check_csv {
+        let path = out.join(format!("{name}_out.csv"));
+        write_cross_check_csv(&results, &path)?;
+        if !quiet {
+            eprintln!("{name}: cross-check results in {}", path.display());
+        }
+    }
+    if opts.plots {
         plot::run_plots(&results, out, &name)?;
     }
     let metrics = match &metrics_spec {
@@ -536,17 +620,43 @@ fn run_with(
         results,
         metrics,
     };
-    std::fs::write(
-        out.join("report.md"),
-        format!(
-            "# {}\n\n{}\n\n{}",
-            record.name,
-            record.description,
-            report::table(std::slice::from_ref(&record))
-        ),
-    )
-    .context("writing report.md")?;
+    std::fs::write(out.join("report.md"), report::run_report(&record))
+        .context("writing report.md")?;
+    if summary.ending == Ending::Interrupted {
+        eprintln!("harness: interrupted; what was computed is in {}", out.display());
+        return Err(Failure::Interrupted);
+    }
     Ok(record)
+}
+
+/// The results with plain variable names (the instance prefix only where
+/// two instances record a variable of the same name), `time` first.
+fn write_cross_check_csv(r: &Results, path: &Path) -> Result<()> {
+    let plain = |n: &str| n.split_once('.').map_or(n, |(_, v)| v).to_string();
+    let names: Vec<String> = r.names[1..]
+        .iter()
+        .map(|n| {
+            let p = plain(n);
+            let clash = r.names[1..].iter().filter(|m| plain(m) == p).count() > 1;
+            if clash {
+                n.clone()
+            } else {
+                p
+            }
+        })
+        .collect();
+    let mut rec = Recorder::create_plain(path, &names)?;
+    for row in 0..r.time().len() {
+        rec.row(
+            r.time()[row],
+            (1..r.names.len()).map(|k| match &r.texts[k] {
+                Some(t) => harness::record::Field::Text(t[row].as_bytes()),
+                None => harness::record::Field::Num(r.columns[k][row]),
+            }),
+        )?;
+    }
+    rec.flush()?;
+    Ok(())
 }
 
 /// Without a `[metrics]` table: use the first `*.pos_error` column and the

@@ -27,6 +27,29 @@ fn mean(v: impl Iterator<Item = f64>) -> f64 {
 }
 
 impl Metrics {
+    /// Check before a run that every column the spec names will be
+    /// recorded (`names`: the recorded columns, `instance.variable`).
+    pub fn check(spec: &MetricsSpec, names: &[String]) -> Result<()> {
+        let wanted = std::iter::once(&spec.error)
+            .chain(&spec.torques)
+            .chain(&spec.finals);
+        let missing: Vec<&str> = wanted
+            .filter(|n| !names.iter().any(|c| c == *n))
+            .map(String::as_str)
+            .collect();
+        if missing.is_empty() {
+            Ok(())
+        } else {
+            Err(anyhow!(
+                "[metrics] names {} but the run does not record {}; add {} to `record` \
+                 (or remove it from [metrics])",
+                missing.join(", "),
+                if missing.len() == 1 { "it" } else { "them" },
+                if missing.len() == 1 { "it" } else { "them" }
+            ))
+        }
+    }
+
     /// Compute from recorded results, with the columns the spec names.
     pub fn compute(r: &Results, spec: &MetricsSpec) -> Result<Metrics> {
         let col = |n: &str| {
@@ -81,6 +104,7 @@ mod tests {
             names: vec!["time".into(), "c.e".into(), "c.tau".into()],
             units: vec![None; 3],
             columns: vec![t, e, tau],
+            texts: vec![None; 3],
         };
         let spec = MetricsSpec {
             error: "c.e".into(),

@@ -34,7 +34,8 @@ pub struct Connection {
     pub to: VarRef,
 }
 
-/// A value the master holds: one output of one instance.
+/// A value the master holds: one output of one instance, or a probe (any
+/// other variable that is recorded, read after every exchange).
 #[derive(Debug, Clone)]
 pub struct Slot {
     pub var: VarRef,
@@ -64,6 +65,8 @@ pub struct Action {
     pub slots: Vec<usize>,
     /// Set: `instance.variable` of each input (for error messages).
     pub targets: Vec<String>,
+    /// A Get of probes (after every Set of the exchange).
+    pub probes: bool,
 }
 
 /// Everything the stepping loop needs, computed once before the run.
@@ -71,10 +74,6 @@ pub struct Action {
 pub struct Plan {
     pub slots: Vec<Slot>,
     pub actions: Vec<Action>,
-}
-
-fn exchangeable(ty: BaseType) -> bool {
-    !matches!(ty, BaseType::String)
 }
 
 /// The inputs output `o` of `md` depends on directly (0-based indices);
@@ -122,7 +121,7 @@ pub fn plan(instances: &[PlanInstance], connections: &[Connection]) -> Result<Pl
             let ty = v
                 .base_type()
                 .expect("checked when reading the model description");
-            if v.causality() == Causality::Output && exchangeable(ty) {
+            if v.causality() == Causality::Output {
                 let r = VarRef { inst, var };
                 slot_of.insert(r, slots.len());
                 slots.push(Slot {
@@ -169,6 +168,53 @@ pub fn plan(instances: &[PlanInstance], connections: &[Connection]) -> Result<Pl
         None => variable_plan(instances, &slots, &deps, &source, &order),
     };
     Ok(Plan { slots, actions })
+}
+
+impl Plan {
+    /// The slot of `instance.variable`, if the plan has one.
+    pub fn slot(&self, name: &str) -> Option<usize> {
+        self.slots.iter().position(|s| s.name == name)
+    }
+
+    /// Add a probe: a slot for a variable that is not an output (a
+    /// parameter, local, state or derivative), read at the end of every
+    /// exchange, after all inputs are set, as FMPy's `output=` does.
+    pub fn add_probe(&mut self, instances: &[PlanInstance], r: VarRef) -> usize {
+        let v = &instances[r.inst].md.variables()[r.var];
+        let ty = v
+            .base_type()
+            .expect("checked when reading the model description");
+        let slot = self.slots.len();
+        self.slots.push(Slot {
+            var: r,
+            vr: v.value_reference,
+            ty,
+            name: name_of(instances, r),
+            unit: v.unit().map(str::to_string),
+        });
+        if let Some(a) = self
+            .actions
+            .iter_mut()
+            .rev()
+            .take_while(|a| a.kind == ActionKind::Get && a.probes)
+            .find(|a| a.inst == r.inst && a.ty == ty)
+        {
+            a.vrs.push(v.value_reference);
+            a.slots.push(slot);
+            a.targets.push(String::new());
+        } else {
+            self.actions.push(Action {
+                kind: ActionKind::Get,
+                inst: r.inst,
+                ty,
+                vrs: vec![v.value_reference],
+                slots: vec![slot],
+                targets: vec![String::new()],
+                probes: true,
+            });
+        }
+        slot
+    }
 }
 
 /// Topological order of the output slots; an error naming a cycle if any.
@@ -305,6 +351,7 @@ fn push(
         vrs: vec![vr],
         slots: vec![slot],
         targets: vec![target],
+        probes: false,
     });
 }
 

@@ -210,12 +210,14 @@ pub fn run_plots(r: &Results, dir: &Path, title: &str) -> Result<Vec<PathBuf>> {
         };
         out.push(write(&c, dir, "weights")?);
     }
-    if out.is_empty() {
-        // Anything else: every column against time.
+    if out.is_empty() && (1..r.names.len()).any(|k| r.is_numeric(k)) {
+        // Anything else: every numeric column against time.
         let all: Vec<Series> = r.names[1..]
             .iter()
             .zip(&r.columns[1..])
-            .map(|(n, ys)| Series {
+            .enumerate()
+            .filter(|(k, _)| r.is_numeric(k + 1))
+            .map(|(_, (n, ys))| Series {
                 label: n.clone(),
                 xs: r.time().to_vec(),
                 ys: ys.clone(),

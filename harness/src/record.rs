@@ -1,28 +1,45 @@
 //! Results as CSV: a header `time [s],instance.variable [unit],…`, one row
 //! per recorded communication point, written as the run goes (buffered,
-//! flushed at the end and whenever the run stops on an error).
+//! flushed at least once a second of wall time with
+//! [`Recorder::flush_every`], at the end, and whenever the run stops).
+//! Numbers are written in the shortest form that reads back bit for bit,
+//! with an exponent where that is shorter (ryu); strings are quoted.
 
-use std::io::{BufRead, BufWriter, Write};
+use std::io::{BufWriter, Write};
 use std::path::Path;
+use std::sync::{Arc, Mutex, Weak};
+use std::time::Duration;
 
 use anyhow::{anyhow, bail, Context, Result};
 
+type Shared = Arc<Mutex<BufWriter<std::fs::File>>>;
+
 /// Writes result rows. The writer is shared (behind an uncontended mutex)
-/// so that a watchdog can flush the rows so far if an FMU call hangs.
+/// so that a watchdog or a timer can flush the rows so far.
 pub struct Recorder {
-    out: std::sync::Arc<std::sync::Mutex<BufWriter<std::fs::File>>>,
+    out: Shared,
 }
 
 /// A handle that flushes a recorder from another thread.
 #[derive(Clone)]
-pub struct Flusher(std::sync::Arc<std::sync::Mutex<BufWriter<std::fs::File>>>);
+pub struct Flusher(Shared);
 
 impl Flusher {
+    /// Flush complete rows (a row is written under the lock, so a flush
+    /// never ends inside one).
     pub fn flush(&self) {
         if let Ok(mut w) = self.0.try_lock() {
             let _ = w.flush();
         }
     }
+}
+
+/// One recorded value.
+#[derive(Debug, Clone, Copy)]
+pub enum Field<'a> {
+    Num(f64),
+    /// A String variable's bytes (UTF-8 as the FMU gave them).
+    Text(&'a [u8]),
 }
 
 fn header_name(name: &str, unit: Option<&str>) -> String {
@@ -32,9 +49,50 @@ fn header_name(name: &str, unit: Option<&str>) -> String {
     }
 }
 
+/// A header field, quoted when it holds a comma, quote or line break.
+pub fn csv_name(name: &str) -> String {
+    if name.contains([',', '"', '\n', '\r']) {
+        format!("\"{}\"", name.replace('"', "\"\""))
+    } else {
+        name.to_string()
+    }
+}
+
+/// The shortest text that parses back to exactly `v` (exponent form where
+/// it is shorter: 2.2250738585072014e-308, not 326 digits).
+pub fn write_number(out: &mut impl Write, v: f64) -> std::io::Result<()> {
+    let mut b = ryu::Buffer::new();
+    out.write_all(b.format(v).as_bytes())
+}
+
+fn write_text(out: &mut impl Write, t: &[u8]) -> std::io::Result<()> {
+    out.write_all(b"\"")?;
+    for part in t.split_inclusive(|&c| c == b'"') {
+        out.write_all(part)?;
+        if part.last() == Some(&b'"') {
+            out.write_all(b"\"")?;
+        }
+    }
+    out.write_all(b"\"")
+}
+
 impl Recorder {
     /// Create the file and write the header.
     pub fn create(path: &Path, columns: &[(String, Option<String>)]) -> Result<Recorder> {
+        Self::create_with_header(path, "time [s]", columns.iter().map(|(n, u)| header_name(n, u.as_deref())))
+    }
+
+    /// Create the file with the plain names of an FMI cross-check result
+    /// (`time`, then the variable names without units).
+    pub fn create_plain(path: &Path, names: &[String]) -> Result<Recorder> {
+        Self::create_with_header(path, "time", names.iter().cloned())
+    }
+
+    fn create_with_header(
+        path: &Path,
+        time: &str,
+        names: impl Iterator<Item = String>,
+    ) -> Result<Recorder> {
         if let Some(dir) = path.parent() {
             std::fs::create_dir_all(dir)
                 .with_context(|| format!("cannot create folder {}", dir.display()))?;
@@ -42,11 +100,11 @@ impl Recorder {
         let file = std::fs::File::create(path)
             .with_context(|| format!("cannot create results file {}", path.display()))?;
         let mut out = BufWriter::with_capacity(1 << 16, file);
-        let mut header = vec!["time [s]".to_string()];
-        header.extend(columns.iter().map(|(n, u)| header_name(n, u.as_deref())));
+        let mut header = vec![time.to_string()];
+        header.extend(names.map(|n| csv_name(&n)));
         writeln!(out, "{}", header.join(","))?;
         Ok(Recorder {
-            out: std::sync::Arc::new(std::sync::Mutex::new(out)),
+            out: Arc::new(Mutex::new(out)),
         })
     }
 
@@ -55,16 +113,39 @@ impl Recorder {
         Flusher(self.out.clone())
     }
 
-    /// One row. Floats are written in Rust's shortest round-trip form, so
+    /// Flush complete rows every `period` of wall time from a background
+    /// thread, which ends by itself once the recorder is dropped.
+    pub fn flush_every(&self, period: Duration) {
+        let weak: Weak<Mutex<BufWriter<std::fs::File>>> = Arc::downgrade(&self.out);
+        let tick = Duration::from_millis(50).min(period);
+        std::thread::spawn(move || {
+            let mut waited = Duration::ZERO;
+            loop {
+                std::thread::sleep(tick);
+                waited += tick;
+                let Some(out) = weak.upgrade() else { return };
+                if waited >= period {
+                    waited = Duration::ZERO;
+                    Flusher(out).flush();
+                }
+            }
+        });
+    }
+
+    /// One row. Floats are written in their shortest round-trip form, so
     /// reading the file back gives the recorded values bit for bit.
-    pub fn row(&mut self, t: f64, values: impl Iterator<Item = f64>) -> std::io::Result<()> {
+    pub fn row<'a>(&mut self, t: f64, values: impl Iterator<Item = Field<'a>>) -> std::io::Result<()> {
         let mut out = self
             .out
             .lock()
             .map_err(|_| std::io::Error::other("results writer poisoned"))?;
-        write!(out, "{t}")?;
+        write_number(&mut *out, t)?;
         for v in values {
-            write!(out, ",{v}")?;
+            out.write_all(b",")?;
+            match v {
+                Field::Num(x) => write_number(&mut *out, x)?,
+                Field::Text(b) => write_text(&mut *out, b)?,
+            }
         }
         out.write_all(b"\n")
     }
@@ -86,23 +167,30 @@ impl Drop for Recorder {
 }
 
 /// A results file read back: column names without units, units, and data
-/// column by column (column 0 is time).
+/// column by column (column 0 is time). A column whose fields are not all
+/// numbers is a text column: its values are in `texts`, its numbers NaN.
 pub struct Results {
     pub names: Vec<String>,
     pub units: Vec<Option<String>>,
     pub columns: Vec<Vec<f64>>,
+    /// Per column: the text values of a text column, `None` for numbers.
+    pub texts: Vec<Option<Vec<String>>>,
 }
 
 impl Results {
     pub fn read(path: &Path) -> Result<Results> {
         let file = std::fs::File::open(path)
             .with_context(|| format!("cannot open results {}", path.display()))?;
-        let mut lines = std::io::BufReader::new(file).lines();
-        let header = lines
-            .next()
-            .ok_or_else(|| anyhow!("{}: empty file", path.display()))??;
+        let mut reader = csv::ReaderBuilder::new().has_headers(true).from_reader(file);
+        let header = reader
+            .headers()
+            .map_err(|e| anyhow!("{}: {e}", path.display()))?
+            .clone();
+        if header.is_empty() {
+            bail!("{}: empty file", path.display());
+        }
         let (mut names, mut units) = (Vec::new(), Vec::new());
-        for h in header.split(',') {
+        for h in header.iter() {
             match h.split_once(" [") {
                 Some((n, u)) => {
                     names.push(n.to_string());
@@ -117,30 +205,56 @@ impl Results {
         if names.first().map(String::as_str) != Some("time") {
             bail!("{}: the first column is not time", path.display());
         }
-        let mut columns = vec![Vec::new(); names.len()];
-        for (k, line) in lines.enumerate() {
-            let line = line?;
-            let fields: Vec<&str> = line.split(',').collect();
-            if fields.len() != names.len() {
+        let mut raw: Vec<Vec<String>> = vec![Vec::new(); names.len()];
+        for (k, rec) in reader.records().enumerate() {
+            let rec = rec.map_err(|e| anyhow!("{} line {}: {e}", path.display(), k + 2))?;
+            if rec.len() != names.len() {
                 bail!(
                     "{} line {}: {} fields, expected {}",
                     path.display(),
                     k + 2,
-                    fields.len(),
+                    rec.len(),
                     names.len()
                 );
             }
-            for (c, f) in fields.iter().enumerate() {
-                columns[c].push(f.parse().map_err(|_| {
-                    anyhow!("{} line {}: {f:?} is not a number", path.display(), k + 2)
-                })?);
+            for (c, f) in rec.iter().enumerate() {
+                raw[c].push(f.to_string());
+            }
+        }
+        let mut columns = Vec::with_capacity(names.len());
+        let mut texts = Vec::with_capacity(names.len());
+        for (c, fields) in raw.into_iter().enumerate() {
+            let nums: Option<Vec<f64>> = fields.iter().map(|f| f.parse().ok()).collect();
+            match nums {
+                Some(v) => {
+                    columns.push(v);
+                    texts.push(None);
+                }
+                None if c == 0 => {
+                    let (k, bad) = fields
+                        .iter()
+                        .enumerate()
+                        .find(|(_, f)| f.parse::<f64>().is_err())
+                        .expect("some field is not a number");
+                    bail!("{} line {}: time {bad:?} is not a number", path.display(), k + 2);
+                }
+                None => {
+                    columns.push(vec![f64::NAN; fields.len()]);
+                    texts.push(Some(fields));
+                }
             }
         }
         Ok(Results {
             names,
             units,
             columns,
+            texts,
         })
+    }
+
+    /// Whether column `k` holds numbers.
+    pub fn is_numeric(&self, k: usize) -> bool {
+        self.texts.get(k).is_none_or(Option::is_none)
     }
 
     /// The column of that name.

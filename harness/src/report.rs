@@ -112,6 +112,38 @@ pub fn table(runs: &[RunRecord]) -> String {
     s
 }
 
+/// A summary of any results (a scenario without the robot's metrics): per
+/// recorded variable its final value, minimum and maximum.
+pub fn summary_table(r: &Results) -> String {
+    let mut s = String::from("| variable | unit | final | min | max |\n|---|---|---|---|---|\n");
+    for k in 1..r.names.len() {
+        let unit = r.units[k].as_deref().unwrap_or("");
+        if let Some(texts) = &r.texts[k] {
+            let last = texts.last().map_or("", String::as_str);
+            let _ = writeln!(s, "| {} | {unit} | {last:?} | | |", r.names[k]);
+            continue;
+        }
+        let col = &r.columns[k];
+        let (lo, hi) = col
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| (a.min(x), b.max(x)));
+        let last = col.last().copied().unwrap_or(f64::NAN);
+        let _ = writeln!(s, "| {} | {unit} | {last} | {lo} | {hi} |", r.names[k]);
+    }
+    s
+}
+
+/// The Markdown of one run's report: the robot's metrics when the run has
+/// them, else the summary of every recorded variable.
+pub fn run_report(r: &RunRecord) -> String {
+    let body = if r.metrics.is_some() {
+        table(std::slice::from_ref(r))
+    } else {
+        summary_table(&r.results)
+    };
+    format!("# {}\n\n{}\n\n{}", r.name, r.description, body)
+}
+
 fn xy(r: &Results, x: &str, y: &str) -> Option<(Vec<f64>, Vec<f64>)> {
     Some((r.find(x)?.1.to_vec(), r.find(y)?.1.to_vec()))
 }

@@ -95,10 +95,11 @@ pub struct MetricsSpec {
 pub struct ScenarioFile {
     pub name: Option<String>,
     pub description: Option<String>,
-    #[serde(default)]
-    pub start_time: f64,
-    pub stop_time: f64,
-    pub step: f64,
+    /// Start, stop and step default to the first FMU's DefaultExperiment
+    /// that gives them (start: 0).
+    pub start_time: Option<f64>,
+    pub stop_time: Option<f64>,
+    pub step: Option<f64>,
     pub record_interval: Option<f64>,
     #[serde(default)]
     pub auto_connect: bool,
@@ -158,6 +159,8 @@ pub struct Scenario {
     pub metrics: Option<MetricsSpec>,
     /// Keeps an extracted `.ssp` alive while its FMUs are in use.
     pub extracted: Option<std::sync::Arc<tempfile::TempDir>>,
+    /// What was taken from the FMUs rather than the file (for the log).
+    pub notes: Vec<String>,
 }
 
 /// Overrides from the command line.
@@ -268,23 +271,8 @@ impl Scenario {
         ov: &Overrides,
     ) -> Result<Scenario> {
         let err = |what: String| anyhow!("{origin}: {what}");
-        let start = f.start_time;
-        let stop = ov.stop_time.unwrap_or(f.stop_time);
-        let step = ov.step.unwrap_or(f.step);
-        if !start.is_finite() || !stop.is_finite() || stop <= start {
-            return Err(err(format!(
-                "stop_time {stop} must be finite and after start_time {start}"
-            )));
-        }
-        if !(step.is_finite() && step > 0.0) {
-            return Err(err(format!("step {step} must be a positive number")));
-        }
-        if let Some(r) = f.record_interval {
-            if !(r.is_finite() && r >= step) {
-                return Err(err(format!(
-                    "record_interval {r} must be at least the step {step}"
-                )));
-            }
+        if f.instances.is_empty() {
+            return Err(err("no [[instance]]".into()));
         }
         if f.instances.is_empty() {
             return Err(err("no [[instance]]".into()));
@@ -324,6 +312,24 @@ impl Scenario {
                 resolve_fmu(&i.fmu, base).map_err(|e| err(format!("instance {}: {e}", i.name)))
             })
             .collect::<Result<Vec<_>>>()?;
+        let mut notes = Vec::new();
+        let (start, stop, step) = experiment([f.start_time, f.stop_time, f.step], ov, &instances, &fmu_paths, &mut notes)
+            .map_err(|e| err(format!("{e:#}")))?;
+        if !start.is_finite() || !stop.is_finite() || stop <= start {
+            return Err(err(format!(
+                "stop_time {stop} must be finite and after start_time {start}"
+            )));
+        }
+        if !(step.is_finite() && step > 0.0) {
+            return Err(err(format!("step {step} must be a positive number")));
+        }
+        if let Some(r) = f.record_interval {
+            if !(r.is_finite() && r >= step) {
+                return Err(err(format!(
+                    "record_interval {r} must be at least the step {step}"
+                )));
+            }
+        }
         let known = |e: &Endpoint, what: &str| -> Result<()> {
             if instances.iter().any(|i| i.name == e.instance) {
                 Ok(())
@@ -375,18 +381,107 @@ impl Scenario {
             record,
             metrics: f.metrics,
             extracted: None,
+            notes,
         })
     }
+}
+
+/// Start, stop and step: the command line, else the file, else the first
+/// FMU (in instance order) whose DefaultExperiment gives the value (as FMPy
+/// does); start defaults to 0 where no FMU gives one. What came from an
+/// FMU is noted.
+fn experiment(
+    [start, stop, step]: [Option<f64>; 3],
+    ov: &Overrides,
+    instances: &[InstanceSpec],
+    fmu_paths: &[PathBuf],
+    notes: &mut Vec<String>,
+) -> Result<(f64, f64, f64)> {
+    let stop = ov.stop_time.or(stop);
+    let step = ov.step.or(step);
+    if let (Some(start), Some(stop), Some(step)) = (start, stop, step) {
+        return Ok((start, stop, step));
+    }
+    let mut experiments = Vec::new();
+    for (i, p) in instances.iter().zip(fmu_paths) {
+        let md = crate::archive::read_description(p)
+            .with_context(|| format!("instance {}", i.name))?;
+        experiments.push((i.name.as_str(), md.default_experiment));
+    }
+    let mut pick = |key: &str, given: Option<f64>, get: fn(&model_description::DefaultExperiment) -> Option<f64>| {
+        given.or_else(|| {
+            experiments.iter().find_map(|(inst, de)| {
+                let v = get(de.as_ref()?)?;
+                notes.push(format!(
+                    "{key} = {v} from the DefaultExperiment of instance {inst}"
+                ));
+                Some(v)
+            })
+        })
+    };
+    let start = pick("start_time", start, |d| d.start_time).unwrap_or(0.0);
+    let stop = pick("stop_time", stop, |d| d.stop_time).ok_or_else(|| {
+        anyhow!("no stop_time: the scenario gives none and no FMU's DefaultExperiment has a stopTime (pass --stop)")
+    })?;
+    let step = pick("step", step, |d| d.step_size).ok_or_else(|| {
+        anyhow!("no step: the scenario gives none and no FMU's DefaultExperiment has a stepSize (pass --step)")
+    })?;
+    Ok((start, stop, step))
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
 
+    /// An FMU file with only a model description (enough for parsing).
+    fn fake_fmu(path: &Path, experiment: &str) {
+        use std::io::Write;
+        let md = format!(
+            r#"<?xml version="1.0"?>
+<fmiModelDescription fmiVersion="2.0" modelName="a" guid="{{a}}">
+  <CoSimulation modelIdentifier="a"/>
+  {experiment}
+  <ModelVariables/>
+  <ModelStructure/>
+</fmiModelDescription>"#
+        );
+        let mut zip = zip::ZipWriter::new(std::fs::File::create(path).unwrap());
+        zip.start_file("modelDescription.xml", zip::write::SimpleFileOptions::default())
+            .unwrap();
+        zip.write_all(md.as_bytes()).unwrap();
+        zip.finish().unwrap();
+    }
+
     fn parse(text: &str) -> Result<Scenario> {
         let dir = tempfile::tempdir().unwrap();
-        std::fs::write(dir.path().join("a.fmu"), b"").unwrap();
+        fake_fmu(&dir.path().join("a.fmu"), "");
         Scenario::parse(text, "test.toml", Some(dir.path()), &Overrides::default())
+    }
+
+    /// Outside review, item 15: without a stop time or step in the scenario
+    /// (or on the command line), the FMU's DefaultExperiment gives them.
+    #[test]
+    fn the_default_experiment_fills_what_the_scenario_leaves_out() {
+        let dir = tempfile::tempdir().unwrap();
+        fake_fmu(
+            &dir.path().join("a.fmu"),
+            r#"<DefaultExperiment startTime="0.5" stopTime="9" stepSize="0.1"/>"#,
+        );
+        let text = "[[instance]]\nname = \"a\"\nfmu = \"a.fmu\"\n";
+        let s = Scenario::parse(text, "t", Some(dir.path()), &Overrides::default()).unwrap();
+        assert_eq!((s.start_time, s.stop_time, s.step), (0.5, 9.0, 0.1));
+        assert_eq!(s.notes.len(), 3, "{:?}", s.notes);
+        let ov = Overrides {
+            stop_time: Some(2.0),
+            ..Default::default()
+        };
+        let s = Scenario::parse(&format!("step = 0.25\n{text}"), "t", Some(dir.path()), &ov).unwrap();
+        assert_eq!((s.start_time, s.stop_time, s.step), (0.5, 2.0, 0.25));
+        fake_fmu(&dir.path().join("a.fmu"), "");
+        let e = Scenario::parse(text, "t", Some(dir.path()), &Overrides::default())
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("no stop_time") && e.contains("--stop"), "{e}");
     }
 
     const OK: &str = r#"
@@ -433,7 +528,7 @@ mod tests {
     #[test]
     fn command_line_overrides_apply() {
         let dir = tempfile::tempdir().unwrap();
-        std::fs::write(dir.path().join("a.fmu"), b"").unwrap();
+        fake_fmu(&dir.path().join("a.fmu"), "");
         let ov = Overrides {
             stop_time: Some(5.0),
             step: None,

@@ -127,19 +127,36 @@ unsafe extern "C" fn harness_log_sink(
 }
 
 macro_rules! fmi_functions {
-    ($( $field:ident : $sym:literal : $ty:ty ),* $(,)?) => {
+    ($( $field:ident : $sym:literal : $ty:ty ),* $(,)?
+     ; optional: $( $ofield:ident : $osym:literal : $oty:ty ),* $(,)?) => {
         /// Every FMI 2.0 function the master calls, resolved from the library.
+        /// The optional ones are only needed in rare situations (a step
+        /// that returns fmi2Discard), and some exporters leave them out.
         #[derive(Clone, Copy)]
-        struct Functions { $( $field: $ty, )* }
+        struct Functions { $( $field: $ty, )* $( $ofield: Option<$oty>, )* }
 
         impl Functions {
             /// Resolve all symbols; the first missing one is named in the error.
+            ///
+            /// # Safety
+            /// The library must be an FMI 2.0 library: each symbol is
+            /// taken to have the type the standard gives it.
             unsafe fn load(lib: &libloading::Library, path: &Path) -> Result<Functions> {
-                Ok(Functions { $(
-                    $field: *lib.get::<$ty>(concat!($sym, "\0").as_bytes()).map_err(|_| {
-                        anyhow!("{}: the shared library does not export {}", path.display(), $sym)
-                    })?,
-                )* })
+                Ok(Functions {
+                    $(
+                        // SAFETY: the caller's contract (FMI 2.0 prototypes).
+                        $field: *unsafe { lib.get::<$ty>(concat!($sym, "\0").as_bytes()) }
+                            .map_err(|_| {
+                                anyhow!("{}: the shared library does not export {}", path.display(), $sym)
+                            })?,
+                    )*
+                    $(
+                        // SAFETY: as above.
+                        $ofield: unsafe { lib.get::<$oty>(concat!($osym, "\0").as_bytes()) }
+                            .ok()
+                            .map(|s| *s),
+                    )*
+                })
             }
         }
     };
@@ -175,7 +192,13 @@ fmi_functions! {
         unsafe extern "C" fn(fmi2Component, Vrs, usize, *const c_int) -> c_int,
     set_string: "fmi2SetString":
         unsafe extern "C" fn(fmi2Component, Vrs, usize, *const fmi2String) -> c_int,
-    do_step: "fmi2DoStep": unsafe extern "C" fn(fmi2Component, f64, f64, fmi2Boolean) -> c_int,
+    get_string: "fmi2GetString":
+        unsafe extern "C" fn(fmi2Component, Vrs, usize, *mut fmi2String) -> c_int,
+    do_step: "fmi2DoStep": unsafe extern "C" fn(fmi2Component, f64, f64, fmi2Boolean) -> c_int;
+    optional:
+    get_real_status: "fmi2GetRealStatus": unsafe extern "C" fn(fmi2Component, c_int, *mut f64) -> c_int,
+    get_boolean_status: "fmi2GetBooleanStatus":
+        unsafe extern "C" fn(fmi2Component, c_int, *mut c_int) -> c_int,
 }
 
 /// A failed FMI call: which instance, which call, at what time, with what
@@ -185,17 +208,71 @@ pub struct CallError {
     pub call: &'static str,
     pub status: c_int,
     pub time: f64,
+    /// Set when the master refused the call before making it (the status
+    /// is then fmi2Error): why.
+    pub refused: Option<&'static str>,
 }
 
+/// fmi2Discard.
+pub const DISCARD: c_int = 2;
+
 impl CallError {
+    fn new(call: &'static str, status: c_int, time: f64) -> CallError {
+        CallError {
+            call,
+            status,
+            time,
+            refused: None,
+        }
+    }
+
+    /// The master refused to make the call (the arguments were wrong).
+    pub fn refused(call: &'static str, time: f64, why: &'static str) -> CallError {
+        CallError {
+            call,
+            status: 3,
+            time,
+            refused: Some(why),
+        }
+    }
+
     pub fn status_name(&self) -> &'static str {
-        status_name(self.status)
+        match self.refused {
+            Some(why) => why,
+            None => status_name(self.status),
+        }
     }
 
     /// Whether the FMU reported fmi2Fatal (no further calls allowed).
+    /// fmi2Pending (5) is not fatal; it is simply not expected here, since
+    /// the master never asks for asynchronous steps.
     pub fn is_fatal(&self) -> bool {
-        self.status >= 4
+        self.status == 4
     }
+}
+
+/// How a step ended that did not end normally but did not fail either.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Discarded {
+    /// The FMU reports fmi2Terminated = true: it has finished, at this
+    /// (last successful) time.
+    Terminated { last_successful_time: f64 },
+    /// A discard that is not a termination (the FMU could not complete the
+    /// step and does not say it has finished).
+    NotTerminated { last_successful_time: Option<f64> },
+}
+
+/// The C string an FMU returned, or an error naming the function when it
+/// returned NULL.
+///
+/// # Safety
+/// `p` must be NULL or point to a NUL-terminated string.
+unsafe fn returned_text(p: *const c_char, func: &str, name: &str) -> Result<String> {
+    if p.is_null() {
+        bail!("instance {name}: {func} returned NULL instead of a string");
+    }
+    // SAFETY: non-NULL and NUL-terminated by the caller's contract.
+    Ok(unsafe { CStr::from_ptr(p) }.to_string_lossy().into_owned())
 }
 
 /// Where the platform's binaries live inside an FMU (FMI 2.0 §2.4).
@@ -267,13 +344,14 @@ impl Slave {
         })?;
         let f = unsafe { Functions::load(&lib, &lib_path) }
             .with_context(|| format!("instance {name}"))?;
-        let version = unsafe { CStr::from_ptr((f.get_version)()) }
-            .to_string_lossy()
-            .into_owned();
+        // SAFETY: FMI 2.0 prototypes; the result may be NULL (checked).
+        let version = unsafe { returned_text((f.get_version)(), "fmi2GetVersion", name) }?;
         if !version.starts_with("2.") {
             bail!("instance {name}: fmi2GetVersion returned {version:?}, not 2.0");
         }
-        let platform = unsafe { CStr::from_ptr((f.get_types_platform)()) }.to_string_lossy();
+        // SAFETY: as above.
+        let platform =
+            unsafe { returned_text((f.get_types_platform)(), "fmi2GetTypesPlatform", name) }?;
         if platform != "default" {
             bail!("instance {name}: fmi2GetTypesPlatform returned {platform:?}, not \"default\"");
         }
@@ -335,17 +413,17 @@ impl Slave {
         match status {
             0 | 1 => Ok(()),
             s => {
-                if s >= 4 {
-                    self.fatal = true;
+                // Fatal: no call at all any more. Error (or an unknown
+                // status): only fmi2Reset/fmi2FreeInstance may follow, so no
+                // fmi2Terminate either. Discard and Pending leave the
+                // instance usable.
+                if s == 4 || !(0..=5).contains(&s) {
+                    self.fatal = s == 4;
                 }
-                if s >= 3 {
+                if s == 3 || s == 4 || !(0..=5).contains(&s) {
                     self.initialized = false;
                 }
-                Err(CallError {
-                    call,
-                    status: s,
-                    time,
-                })
+                Err(CallError::new(call, s, time))
             }
         }
     }
@@ -376,50 +454,162 @@ impl Slave {
         Ok(())
     }
 
+    /// Refuse a call whose value slice does not match its value references:
+    /// the FMU would read or write past the slice.
+    fn same_length(call: &'static str, vrs: usize, values: usize, t: f64) -> Result<(), CallError> {
+        if vrs == values {
+            Ok(())
+        } else {
+            Err(CallError::refused(
+                call,
+                t,
+                "refused by the master: the value array's length differs from the value references'",
+            ))
+        }
+    }
+
     pub fn get_real(&mut self, vr: &[u32], out: &mut [f64], t: f64) -> Result<(), CallError> {
-        debug_assert_eq!(vr.len(), out.len());
+        Self::same_length("fmi2GetReal", vr.len(), out.len(), t)?;
+        // SAFETY: live instance; both arrays hold vr.len() elements.
         let s = unsafe { (self.f.get_real)(self.c, vr.as_ptr(), vr.len(), out.as_mut_ptr()) };
         self.check("fmi2GetReal", s, t)
     }
 
     pub fn get_integer(&mut self, vr: &[u32], out: &mut [i32], t: f64) -> Result<(), CallError> {
+        Self::same_length("fmi2GetInteger", vr.len(), out.len(), t)?;
+        // SAFETY: live instance; both arrays hold vr.len() elements.
         let s = unsafe { (self.f.get_integer)(self.c, vr.as_ptr(), vr.len(), out.as_mut_ptr()) };
         self.check("fmi2GetInteger", s, t)
     }
 
     pub fn get_boolean(&mut self, vr: &[u32], out: &mut [i32], t: f64) -> Result<(), CallError> {
+        Self::same_length("fmi2GetBoolean", vr.len(), out.len(), t)?;
+        // SAFETY: live instance; both arrays hold vr.len() elements.
         let s = unsafe { (self.f.get_boolean)(self.c, vr.as_ptr(), vr.len(), out.as_mut_ptr()) };
         self.check("fmi2GetBoolean", s, t)
     }
 
+    /// Read strings into `out`, each as its bytes plus a terminating NUL
+    /// (the buffers are reused: no allocation once they are large enough).
+    pub fn get_strings(
+        &mut self,
+        vr: &[u32],
+        ptrs: &mut [fmi2String],
+        out: &mut [Vec<u8>],
+        t: f64,
+    ) -> Result<(), CallError> {
+        Self::same_length("fmi2GetString", vr.len(), ptrs.len(), t)?;
+        Self::same_length("fmi2GetString", vr.len(), out.len(), t)?;
+        ptrs.fill(std::ptr::null());
+        // SAFETY: live instance; both arrays hold vr.len() elements.
+        let s = unsafe { (self.f.get_string)(self.c, vr.as_ptr(), vr.len(), ptrs.as_mut_ptr()) };
+        self.check("fmi2GetString", s, t)?;
+        for (p, o) in ptrs.iter().zip(out.iter_mut()) {
+            o.clear();
+            if p.is_null() {
+                return Err(CallError::refused(
+                    "fmi2GetString",
+                    t,
+                    "returned a NULL string",
+                ));
+            }
+            // SAFETY: the FMU returned a NUL-terminated string, valid until
+            // its next call; it is copied before that.
+            o.extend_from_slice(unsafe { CStr::from_ptr(*p) }.to_bytes_with_nul());
+        }
+        Ok(())
+    }
+
     pub fn set_real(&mut self, vr: &[u32], v: &[f64], t: f64) -> Result<(), CallError> {
+        Self::same_length("fmi2SetReal", vr.len(), v.len(), t)?;
+        // SAFETY: live instance; both arrays hold vr.len() elements.
         let s = unsafe { (self.f.set_real)(self.c, vr.as_ptr(), vr.len(), v.as_ptr()) };
         self.check("fmi2SetReal", s, t)
     }
 
     pub fn set_integer(&mut self, vr: &[u32], v: &[i32], t: f64) -> Result<(), CallError> {
+        Self::same_length("fmi2SetInteger", vr.len(), v.len(), t)?;
+        // SAFETY: live instance; both arrays hold vr.len() elements.
         let s = unsafe { (self.f.set_integer)(self.c, vr.as_ptr(), vr.len(), v.as_ptr()) };
         self.check("fmi2SetInteger", s, t)
     }
 
     pub fn set_boolean(&mut self, vr: &[u32], v: &[i32], t: f64) -> Result<(), CallError> {
+        Self::same_length("fmi2SetBoolean", vr.len(), v.len(), t)?;
+        // SAFETY: live instance; both arrays hold vr.len() elements.
         let s = unsafe { (self.f.set_boolean)(self.c, vr.as_ptr(), vr.len(), v.as_ptr()) };
         self.check("fmi2SetBoolean", s, t)
     }
 
     pub fn set_string(&mut self, vr: u32, v: &str, t: f64) -> Result<(), CallError> {
-        let text = CString::new(v).map_err(|_| CallError {
-            call: "fmi2SetString",
-            status: 3,
-            time: t,
+        let text = CString::new(v).map_err(|_| {
+            CallError::refused("fmi2SetString", t, "the text contains a NUL character")
         })?;
         let p = text.as_ptr();
+        // SAFETY: live instance; one value reference, one NUL-terminated string.
         let s = unsafe { (self.f.set_string)(self.c, &vr, 1, &p) };
         self.check("fmi2SetString", s, t)
     }
 
+    /// Set strings held as bytes with a terminating NUL (as
+    /// [`Slave::get_strings`] fills them); `ptrs` is scratch space.
+    pub fn set_strings(
+        &mut self,
+        vr: &[u32],
+        values: &[Vec<u8>],
+        ptrs: &mut [fmi2String],
+        t: f64,
+    ) -> Result<(), CallError> {
+        Self::same_length("fmi2SetString", vr.len(), values.len(), t)?;
+        Self::same_length("fmi2SetString", vr.len(), ptrs.len(), t)?;
+        for (p, v) in ptrs.iter_mut().zip(values) {
+            if v.last() != Some(&0) || v[..v.len() - 1].contains(&0) {
+                return Err(CallError::refused(
+                    "fmi2SetString",
+                    t,
+                    "refused by the master: a string is not NUL-terminated exactly once",
+                ));
+            }
+            *p = v.as_ptr().cast();
+        }
+        // SAFETY: live instance; both arrays hold vr.len() elements, each
+        // string NUL-terminated (checked) and alive for the call.
+        let s = unsafe { (self.f.set_string)(self.c, vr.as_ptr(), vr.len(), ptrs.as_ptr()) };
+        self.check("fmi2SetString", s, t)
+    }
+
+    /// After a step returned fmi2Discard: ask the FMU whether it has
+    /// terminated (FMI 2.0 §4.2.3) and at what time it stopped.
+    pub fn discarded(&mut self) -> Discarded {
+        let mut terminated = 0;
+        // SAFETY: live instance; the out-pointer is a local.
+        let asked = self.f.get_boolean_status.map(|f| unsafe {
+            f(self.c, FMI2_TERMINATED, &mut terminated)
+        });
+        let mut last = f64::NAN;
+        // SAFETY: as above.
+        let time = self.f.get_real_status.and_then(|f| {
+            let s = unsafe { f(self.c, FMI2_LAST_SUCCESSFUL_TIME, &mut last) };
+            (s <= 1 && last.is_finite()).then_some(last)
+        });
+        match (asked, time) {
+            (Some(0 | 1), Some(t)) if terminated != 0 => Discarded::Terminated {
+                last_successful_time: t,
+            },
+            _ => Discarded::NotTerminated {
+                last_successful_time: time,
+            },
+        }
+    }
+
+    /// One step. A fmi2Discard comes back as an error with status
+    /// [`DISCARD`]; ask [`Slave::discarded`] what it means.
     pub fn do_step(&mut self, t: f64, h: f64) -> Result<(), CallError> {
+        // SAFETY: live instance.
         let s = unsafe { (self.f.do_step)(self.c, t, h, FMI2_TRUE) };
+        if s == DISCARD {
+            return Err(CallError::new("fmi2DoStep", s, t));
+        }
         self.check("fmi2DoStep", s, t)
     }
 

@@ -689,9 +689,9 @@ pub fn scenario_of(
     let file = crate::scenario::ScenarioFile {
         name: Some(ssd.name.clone()),
         description: ssd.system.description.clone(),
-        start_time: de.start_time.unwrap_or(0.0),
-        stop_time: stop,
-        step,
+        start_time: Some(de.start_time.unwrap_or(0.0)),
+        stop_time: Some(stop),
+        step: Some(step),
         record_interval: None,
         auto_connect: false,
         instances,

@@ -2,16 +2,19 @@
 //! connections checked against their model descriptions, the exchange plan
 //! derived, the instances created. [`System::run`] is the stepping loop.
 
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::Arc;
 
 use anyhow::{anyhow, bail, Context, Result};
+use fmi2_export::ffi::fmi2String;
 use model_description::{BaseType, Causality, ModelDescription};
 
 use crate::archive::FmuArchive;
 use crate::plan::{self, ActionKind, Connection, Plan, PlanInstance, VarRef};
-use crate::record::Recorder;
+use crate::record::{Field, Recorder};
 use crate::scenario::{Endpoint, Scenario, Value};
-use crate::slave::{CallError, Slave, Verbosity};
+use crate::slave::{CallError, Discarded, Slave, Verbosity, DISCARD};
+use crate::timeline::Timeline;
 
 /// A failure during the run, with everything needed to understand it.
 #[derive(Debug)]
@@ -42,18 +45,33 @@ impl std::fmt::Display for RunError {
 
 impl std::error::Error for RunError {}
 
+/// How a run that did not fail ended.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Ending {
+    /// At the stop time.
+    Completed,
+    /// An FMU reported that it has finished (fmi2Discard from fmi2DoStep
+    /// with fmi2Terminated = true) at its last successful time.
+    Terminated { instance: String },
+    /// SIGINT/SIGTERM: stopped after the step that was running.
+    Interrupted,
+}
+
 /// What a finished run did.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone)]
 pub struct Summary {
     pub steps: u64,
     pub rows: u64,
     pub end_time: f64,
+    pub ending: Ending,
 }
 
 /// Scratch buffers of one planned call, allocated once before the run.
 struct Buffers {
     real: Vec<f64>,
     int: Vec<i32>,
+    ptrs: Vec<fmi2String>,
+    text: Vec<Vec<u8>>,
 }
 
 pub struct System {
@@ -62,10 +80,15 @@ pub struct System {
     pub plan: Plan,
     /// Slot indices recorded, in column order.
     pub recorded: Vec<usize>,
+    pub timeline: Timeline,
     buffers: Vec<Buffers>,
     values: Vec<f64>,
+    /// String slots: the bytes with a terminating NUL (empty for others).
+    texts: Vec<Vec<u8>>,
     /// The instance being called (index + 1; 0 = none), for a watchdog.
-    pub busy: std::sync::Arc<std::sync::atomic::AtomicUsize>,
+    pub busy: Arc<std::sync::atomic::AtomicUsize>,
+    /// Set (by a signal handler) to stop after the step that is running.
+    pub interrupt: Arc<AtomicBool>,
 }
 
 fn find_var(md: &ModelDescription, inst: &str, var: &str) -> Result<usize> {
@@ -118,7 +141,7 @@ fn connections(s: &Scenario, mds: &[&ModelDescription]) -> Result<Vec<Connection
             a.base_type().expect("checked"),
             b.base_type().expect("checked"),
         );
-        if !compatible(ta, tb) || ta == BaseType::String {
+        if !compatible(ta, tb) {
             bail!("connection {text}: type {ta} cannot feed type {tb}");
         }
         if let (Some(ua), Some(ub)) = (a.unit(), b.unit()) {
@@ -295,27 +318,34 @@ impl System {
                 no_feedthrough: i.direct_feedthrough == Some(false),
             })
             .collect();
-        let plan = plan::plan(&plan_instances, &conns)?;
+        let mut plan = plan::plan(&plan_instances, &conns)?;
         let recorded = match &scenario.record {
             None => (0..plan.slots.len()).collect(),
-            Some(list) => list
-                .iter()
-                .map(|e: &Endpoint| {
+            Some(list) => {
+                let mut cols = Vec::new();
+                for e in list {
                     let name = e.to_string();
-                    plan.slots
-                        .iter()
-                        .position(|s| s.name == name)
-                        .ok_or_else(|| {
-                            anyhow!("record: {name} is not an output of instance {}", e.instance)
-                        })
-                })
-                .collect::<Result<Vec<_>>>()?,
+                    let slot = match plan.slot(&name) {
+                        Some(s) => s,
+                        None => {
+                            let inst = scenario
+                                .instances
+                                .iter()
+                                .position(|i| i.name == e.instance)
+                                .expect("checked when parsing");
+                            let var = find_var(mds[inst], &e.instance, &e.variable)
+                                .context("record")?;
+                            plan.add_probe(&plan_instances, VarRef { inst, var })
+                        }
+                    };
+                    cols.push(slot);
+                }
+                cols
+            }
         };
-        let needs_variable_steps = {
-            let span = (scenario.stop_time - scenario.start_time) / scenario.step;
-            (span - span.round()).abs() > 1e-9 * span.max(1.0)
-        };
-        if needs_variable_steps {
+        let timeline = Timeline::new(scenario.start_time, scenario.stop_time, scenario.step)
+            .map_err(|e| anyhow!("{}: {e}", scenario.name))?;
+        if timeline.has_short_last_step() {
             for (i, md) in scenario.instances.iter().zip(&mds) {
                 let cs = md.co_simulation.as_ref().expect("checked");
                 if !cs.can_handle_variable_communication_step_size {
@@ -362,18 +392,41 @@ impl System {
             .map(|a| Buffers {
                 real: vec![0.0; a.vrs.len()],
                 int: vec![0; a.vrs.len()],
+                ptrs: vec![std::ptr::null(); a.vrs.len()],
+                text: vec![Vec::new(); a.vrs.len()],
             })
             .collect();
         let values = vec![0.0; plan.slots.len()];
+        let texts = plan
+            .slots
+            .iter()
+            .map(|s| {
+                if s.ty == BaseType::String {
+                    let mut empty = Vec::with_capacity(64);
+                    empty.push(0);
+                    empty
+                } else {
+                    Vec::new()
+                }
+            })
+            .collect();
         Ok(System {
             scenario,
             slaves,
             plan,
             recorded,
+            timeline,
             buffers,
             values,
+            texts,
             busy: Default::default(),
+            interrupt: Default::default(),
         })
+    }
+
+    /// Whether recorded column `k` holds text (a String variable).
+    pub fn is_text_column(&self, k: usize) -> bool {
+        self.plan.slots[self.recorded[k]].ty == BaseType::String
     }
 
     /// Column names (`instance.variable`) and units of the recorded values.
@@ -399,15 +452,29 @@ impl System {
         }
     }
 
-    /// One exchange at time `t` following the plan.
-    fn exchange(&mut self, t: f64) -> Result<(), RunError> {
+    /// One exchange at time `t` following the plan (with `outputs_only`,
+    /// only the reads: after an FMU has terminated, nothing is set).
+    fn exchange(&mut self, t: f64, outputs_only: bool) -> Result<(), RunError> {
         for (a, buf) in self.plan.actions.iter().zip(self.buffers.iter_mut()) {
+            if outputs_only && a.kind == ActionKind::Set {
+                continue;
+            }
             self.busy.store(a.inst + 1, Ordering::Relaxed);
             let slave = &mut self.slaves[a.inst];
             let r = match (a.kind, a.ty) {
                 (ActionKind::Get, BaseType::Real) => slave.get_real(&a.vrs, &mut buf.real, t),
                 (ActionKind::Get, BaseType::Boolean) => slave.get_boolean(&a.vrs, &mut buf.int, t),
+                (ActionKind::Get, BaseType::String) => {
+                    slave.get_strings(&a.vrs, &mut buf.ptrs, &mut buf.text, t)
+                }
                 (ActionKind::Get, _) => slave.get_integer(&a.vrs, &mut buf.int, t),
+                (ActionKind::Set, BaseType::String) => {
+                    for (k, &src) in a.slots.iter().enumerate() {
+                        buf.text[k].clear();
+                        buf.text[k].extend_from_slice(&self.texts[src]);
+                    }
+                    slave.set_strings(&a.vrs, &buf.text, &mut buf.ptrs, t)
+                }
                 (ActionKind::Set, ty) => {
                     for (k, &src) in a.slots.iter().enumerate() {
                         buf.real[k] = self.values[src];
@@ -438,17 +505,18 @@ impl System {
             }
             if a.kind == ActionKind::Get {
                 for (k, &slot) in a.slots.iter().enumerate() {
-                    let v = if a.ty == BaseType::Real {
-                        buf.real[k]
-                    } else {
-                        f64::from(buf.int[k])
+                    let v = match a.ty {
+                        BaseType::Real => buf.real[k],
+                        BaseType::String => {
+                            let dst = &mut self.texts[slot];
+                            dst.clear();
+                            dst.extend_from_slice(&buf.text[k]);
+                            continue;
+                        }
+                        _ => f64::from(buf.int[k]),
                     };
                     if !v.is_finite() {
-                        let e = CallError {
-                            call: "fmi2GetReal",
-                            status: 3,
-                            time: t,
-                        };
+                        let e = CallError::refused("fmi2GetReal", t, "a non-finite value");
                         let name = &self.plan.slots[slot].name;
                         return Err(self.error(
                             a.inst,
@@ -464,27 +532,34 @@ impl System {
     }
 
     fn record(&self, rec: &mut Recorder, t: f64) -> std::io::Result<()> {
-        rec.row(t, self.recorded.iter().map(|&s| self.values[s]))
+        rec.row(
+            t,
+            self.recorded.iter().map(|&s| {
+                if self.plan.slots[s].ty == BaseType::String {
+                    let b = &self.texts[s];
+                    Field::Text(b.strip_suffix(&[0]).unwrap_or(b))
+                } else {
+                    Field::Num(self.values[s])
+                }
+            }),
+        )
     }
 
     /// The stepping loop: exchange, record, step every instance, from
-    /// start to stop. Time of step k is start + k·h (no summed drift); a
-    /// last, shorter step ends exactly at stop. `progress` counts steps.
-    /// No heap allocation happens here on the success path.
+    /// start to stop (see [`Timeline`]). `progress` counts steps. No heap
+    /// allocation happens here on the success path.
+    ///
+    /// A step that returns fmi2Discard from an FMU that reports
+    /// fmi2Terminated ends the run cleanly at that FMU's last successful
+    /// time, with a last row of the outputs there; any other Discard is an
+    /// error. [`System::interrupt`] ends the run after the running step,
+    /// with a last row at the time reached.
     pub fn run(&mut self, rec: &mut Recorder, progress: &AtomicU64) -> Result<Summary, RunError> {
-        let (t0, t1, h) = (
-            self.scenario.start_time,
-            self.scenario.stop_time,
-            self.scenario.step,
-        );
-        let span = (t1 - t0) / h;
-        let full = (span + 1e-9 * span.max(1.0)).floor() as u64;
-        let last = t1 - (t0 + full as f64 * h);
-        let steps = if last > 1e-9 * h { full + 1 } else { full };
+        let tl = self.timeline;
         let every = self
             .scenario
             .record_interval
-            .map_or(1, |r| ((r / h).round() as u64).max(1));
+            .map_or(1, |r| ((r / tl.step).round() as u64).max(1));
         let io_error = |t: f64, e: std::io::Error| RunError {
             instance: "(master)".into(),
             call: "write results",
@@ -493,29 +568,85 @@ impl System {
             log: vec![],
         };
         let mut rows = 0;
-        for k in 0..steps {
-            let t = t0 + k as f64 * h;
-            let hk = if k == full { t1 - t } else { h };
-            self.exchange(t)?;
+        for k in 0..tl.steps {
+            let t = tl.time(k);
+            let hk = tl.step_size(k);
+            self.exchange(t, false)?;
+            let mut last_row = f64::NAN;
             if k % every == 0 {
                 self.record(rec, t).map_err(|e| io_error(t, e))?;
                 rows += 1;
+                last_row = t;
             }
             for i in 0..self.slaves.len() {
                 self.busy.store(i + 1, Ordering::Relaxed);
-                if let Err(e) = self.slaves[i].do_step(t, hk) {
+                let Err(e) = self.slaves[i].do_step(t, hk) else {
+                    continue;
+                };
+                if e.status != DISCARD {
                     return Err(self.error(i, e, format!("returned {}", e.status_name())));
+                }
+                match self.slaves[i].discarded() {
+                    Discarded::Terminated {
+                        last_successful_time: ts,
+                    } => {
+                        if ts != last_row {
+                            self.exchange(ts, true)?;
+                            self.record(rec, ts).map_err(|e| io_error(ts, e))?;
+                            rows += 1;
+                        }
+                        rec.flush().map_err(|e| io_error(ts, e))?;
+                        progress.store(k + 1, Ordering::Relaxed);
+                        return Ok(Summary {
+                            steps: k + 1,
+                            rows,
+                            end_time: ts,
+                            ending: Ending::Terminated {
+                                instance: self.slaves[i].name.clone(),
+                            },
+                        });
+                    }
+                    Discarded::NotTerminated {
+                        last_successful_time,
+                    } => {
+                        let reached = last_successful_time
+                            .map_or(String::new(), |ts| format!("; its last successful time is {ts} s"));
+                        return Err(self.error(
+                            i,
+                            e,
+                            format!(
+                                "returned fmi2Discard for the step from t = {t} s to {} s without \
+                                 terminating (fmi2Terminated is false){reached}; the master does \
+                                 not repeat steps with a smaller size",
+                                t + hk
+                            ),
+                        ));
+                    }
                 }
             }
             progress.store(k + 1, Ordering::Relaxed);
+            if self.interrupt.load(Ordering::Relaxed) && k + 1 < tl.steps {
+                let t = tl.time(k + 1);
+                self.exchange(t, false)?;
+                self.record(rec, t).map_err(|e| io_error(t, e))?;
+                rec.flush().map_err(|e| io_error(t, e))?;
+                return Ok(Summary {
+                    steps: k + 1,
+                    rows: rows + 1,
+                    end_time: t,
+                    ending: Ending::Interrupted,
+                });
+            }
         }
-        self.exchange(t1)?;
+        let t1 = tl.stop;
+        self.exchange(t1, false)?;
         self.record(rec, t1).map_err(|e| io_error(t1, e))?;
         rec.flush().map_err(|e| io_error(t1, e))?;
         Ok(Summary {
-            steps,
+            steps: tl.steps,
             rows: rows + 1,
             end_time: t1,
+            ending: Ending::Completed,
         })
     }
 
