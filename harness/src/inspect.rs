@@ -46,11 +46,16 @@ pub fn report(md: &ModelDescription) -> String {
         }
     }
     if let Some(de) = &md.default_experiment {
-        let _ = writeln!(
-            s,
-            "default experiment: start {:?}, stop {:?}, step {:?}",
-            de.start_time, de.stop_time, de.step_size
-        );
+        let attrs: Vec<String> = [
+            ("startTime", de.start_time),
+            ("stopTime", de.stop_time),
+            ("tolerance", de.tolerance),
+            ("stepSize", de.step_size),
+        ]
+        .iter()
+        .filter_map(|(n, v)| v.map(|v| format!("{n}=\"{v:?}\"")))
+        .collect();
+        let _ = writeln!(s, "default experiment: {}", attrs.join(" "));
     }
     let _ = writeln!(
         s,
@@ -59,7 +64,7 @@ pub fn report(md: &ModelDescription) -> String {
     );
     for v in md.variables() {
         let start = match v.start() {
-            Some(StartValue::Real(x)) => x.to_string(),
+            Some(StartValue::Real(x)) => format!("{x:?}"),
             Some(StartValue::Integer(x)) => x.to_string(),
             Some(StartValue::Boolean(x)) => x.to_string(),
             Some(StartValue::String(x)) => format!("{x:?}"),
@@ -72,8 +77,8 @@ pub fn report(md: &ModelDescription) -> String {
             v.value_reference,
             v.base_type()
                 .map_or("?".to_string(), |t: BaseType| t.to_string()),
-            format!("{:?}", v.causality()),
-            format!("{:?}", v.variability()),
+            v.causality().to_string(),
+            v.variability().to_string(),
             start,
             v.unit().unwrap_or(""),
             v.description.as_deref().unwrap_or("")

@@ -207,7 +207,11 @@ fn dispatch(cli: Cli, verbosity: Verbosity) -> Result<(), Failure> {
                 },
             )?;
             if !quiet {
-                println!("{}", report::table(std::slice::from_ref(&record)));
+                if record.metrics.is_some() {
+                    println!("{}", report::table(std::slice::from_ref(&record)));
+                } else {
+                    println!("{}", report::summary_table(&record.results));
+                }
                 println!("results in {}", out.display());
             }
         }
@@ -623,7 +627,10 @@ fn run_with(
     std::fs::write(out.join("report.md"), report::run_report(&record))
         .context("writing report.md")?;
     if summary.ending == Ending::Interrupted {
-        eprintln!("harness: interrupted; what was computed is in {}", out.display());
+        eprintln!(
+            "harness: interrupted; what was computed is in {}",
+            out.display()
+        );
         return Err(Failure::Interrupted);
     }
     Ok(record)

@@ -88,7 +88,13 @@ mod tests {
         let d = tempfile::tempdir().unwrap();
         let out = d.path().join("run");
         prepare(&out).unwrap();
-        for f in ["results.csv", "weights.png", "weights.svg", "report.md", "notes.txt"] {
+        for f in [
+            "results.csv",
+            "weights.png",
+            "weights.svg",
+            "report.md",
+            "notes.txt",
+        ] {
             std::fs::write(out.join(f), "old").unwrap();
         }
         let sub = out.join("example1");

@@ -79,7 +79,11 @@ fn write_text(out: &mut impl Write, t: &[u8]) -> std::io::Result<()> {
 impl Recorder {
     /// Create the file and write the header.
     pub fn create(path: &Path, columns: &[(String, Option<String>)]) -> Result<Recorder> {
-        Self::create_with_header(path, "time [s]", columns.iter().map(|(n, u)| header_name(n, u.as_deref())))
+        Self::create_with_header(
+            path,
+            "time [s]",
+            columns.iter().map(|(n, u)| header_name(n, u.as_deref())),
+        )
     }
 
     /// Create the file with the plain names of an FMI cross-check result
@@ -134,7 +138,11 @@ impl Recorder {
 
     /// One row. Floats are written in their shortest round-trip form, so
     /// reading the file back gives the recorded values bit for bit.
-    pub fn row<'a>(&mut self, t: f64, values: impl Iterator<Item = Field<'a>>) -> std::io::Result<()> {
+    pub fn row<'a>(
+        &mut self,
+        t: f64,
+        values: impl Iterator<Item = Field<'a>>,
+    ) -> std::io::Result<()> {
         let mut out = self
             .out
             .lock()
@@ -181,7 +189,9 @@ impl Results {
     pub fn read(path: &Path) -> Result<Results> {
         let file = std::fs::File::open(path)
             .with_context(|| format!("cannot open results {}", path.display()))?;
-        let mut reader = csv::ReaderBuilder::new().has_headers(true).from_reader(file);
+        let mut reader = csv::ReaderBuilder::new()
+            .has_headers(true)
+            .from_reader(file);
         let header = reader
             .headers()
             .map_err(|e| anyhow!("{}: {e}", path.display()))?
@@ -236,7 +246,11 @@ impl Results {
                         .enumerate()
                         .find(|(_, f)| f.parse::<f64>().is_err())
                         .expect("some field is not a number");
-                    bail!("{} line {}: time {bad:?} is not a number", path.display(), k + 2);
+                    bail!(
+                        "{} line {}: time {bad:?} is not a number",
+                        path.display(),
+                        k + 2
+                    );
                 }
                 None => {
                     columns.push(vec![f64::NAN; fields.len()]);
@@ -275,5 +289,70 @@ impl Results {
             .iter()
             .position(|n| n.ends_with(&format!(".{suffix}")))
             .map(|i| (self.names[i].as_str(), self.columns[i].as_slice()))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn text(v: f64) -> String {
+        let mut out = Vec::new();
+        write_number(&mut out, v).unwrap();
+        String::from_utf8(out).unwrap()
+    }
+
+    /// Regression (outside review, item 3): 2.2250738585072014e-308 was
+    /// written as a 326-character decimal.
+    #[test]
+    fn csv_numbers_take_the_exponent_form_where_it_is_shorter_and_read_back_exactly() {
+        assert_eq!(text(2.2250738585072014e-308), "2.2250738585072014e-308");
+        assert_eq!(text(1e300), "1e300");
+        assert_eq!(text(0.001), "0.001");
+        assert_eq!(text(-3.5), "-3.5");
+        let mut x: u64 = 0x9e37_79b9_7f4a_7c15;
+        for _ in 0..100_000 {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            let v = f64::from_bits(x);
+            if !v.is_finite() {
+                continue;
+            }
+            let t = text(v);
+            assert!(t.len() <= 24, "{t}");
+            assert_eq!(t.parse::<f64>().unwrap().to_bits(), v.to_bits(), "{t}");
+        }
+    }
+
+    #[test]
+    fn strings_are_quoted_and_read_back() {
+        let d = tempfile::tempdir().unwrap();
+        let p = d.path().join("r.csv");
+        let mut rec = Recorder::create(
+            &p,
+            &[("a.s".into(), None), ("a.x".into(), Some("m".into()))],
+        )
+        .unwrap();
+        rec.row(
+            0.0,
+            [Field::Text(b"say \"hi\", twice"), Field::Num(1.5)].into_iter(),
+        )
+        .unwrap();
+        rec.row(0.5, [Field::Text(b""), Field::Num(2.0)].into_iter())
+            .unwrap();
+        drop(rec);
+        let text = std::fs::read_to_string(&p).unwrap();
+        assert!(
+            text.contains("0.0,\"say \"\"hi\"\", twice\",1.5\n"),
+            "{text}"
+        );
+        let r = Results::read(&p).unwrap();
+        assert_eq!(
+            r.texts[1].as_deref(),
+            Some(&["say \"hi\", twice".to_string(), String::new()][..])
+        );
+        assert_eq!(r.column("a.x").unwrap(), &[1.5, 2.0]);
+        assert!(r.is_numeric(2) && !r.is_numeric(1));
     }
 }

@@ -126,7 +126,9 @@ pub fn summary_table(r: &Results) -> String {
         let col = &r.columns[k];
         let (lo, hi) = col
             .iter()
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| (a.min(x), b.max(x)));
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| {
+                (a.min(x), b.max(x))
+            });
         let last = col.last().copied().unwrap_or(f64::NAN);
         let _ = writeln!(s, "| {} | {unit} | {last} | {lo} | {hi} |", r.names[k]);
     }

@@ -313,8 +313,14 @@ impl Scenario {
             })
             .collect::<Result<Vec<_>>>()?;
         let mut notes = Vec::new();
-        let (start, stop, step) = experiment([f.start_time, f.stop_time, f.step], ov, &instances, &fmu_paths, &mut notes)
-            .map_err(|e| err(format!("{e:#}")))?;
+        let (start, stop, step) = experiment(
+            [f.start_time, f.stop_time, f.step],
+            ov,
+            &instances,
+            &fmu_paths,
+            &mut notes,
+        )
+        .map_err(|e| err(format!("{e:#}")))?;
         if !start.is_finite() || !stop.is_finite() || stop <= start {
             return Err(err(format!(
                 "stop_time {stop} must be finite and after start_time {start}"
@@ -404,21 +410,27 @@ fn experiment(
     }
     let mut experiments = Vec::new();
     for (i, p) in instances.iter().zip(fmu_paths) {
-        let md = crate::archive::read_description(p)
-            .with_context(|| format!("instance {}", i.name))?;
+        let md =
+            crate::archive::read_description(p).with_context(|| format!("instance {}", i.name))?;
         experiments.push((i.name.as_str(), md.default_experiment));
     }
-    let mut pick = |key: &str, given: Option<f64>, get: fn(&model_description::DefaultExperiment) -> Option<f64>| {
-        given.or_else(|| {
-            experiments.iter().find_map(|(inst, de)| {
-                let v = get(de.as_ref()?)?;
-                notes.push(format!(
-                    "{key} = {v} from the DefaultExperiment of instance {inst}"
-                ));
-                Some(v)
+    let mut pick =
+        |key: &str,
+         given: Option<f64>,
+         get: fn(&model_description::DefaultExperiment) -> Option<f64>| {
+            given.or_else(|| {
+                experiments.iter().find_map(|(inst, de)| {
+                    let v = get(de.as_ref()?)?;
+                    // A start at 0 is what everyone assumes: not worth a line.
+                    if key != "start_time" || v != 0.0 {
+                        notes.push(format!(
+                            "{key} = {v} from the DefaultExperiment of instance {inst}"
+                        ));
+                    }
+                    Some(v)
+                })
             })
-        })
-    };
+        };
     let start = pick("start_time", start, |d| d.start_time).unwrap_or(0.0);
     let stop = pick("stop_time", stop, |d| d.stop_time).ok_or_else(|| {
         anyhow!("no stop_time: the scenario gives none and no FMU's DefaultExperiment has a stopTime (pass --stop)")
@@ -446,8 +458,11 @@ mod tests {
 </fmiModelDescription>"#
         );
         let mut zip = zip::ZipWriter::new(std::fs::File::create(path).unwrap());
-        zip.start_file("modelDescription.xml", zip::write::SimpleFileOptions::default())
-            .unwrap();
+        zip.start_file(
+            "modelDescription.xml",
+            zip::write::SimpleFileOptions::default(),
+        )
+        .unwrap();
         zip.write_all(md.as_bytes()).unwrap();
         zip.finish().unwrap();
     }
@@ -475,7 +490,8 @@ mod tests {
             stop_time: Some(2.0),
             ..Default::default()
         };
-        let s = Scenario::parse(&format!("step = 0.25\n{text}"), "t", Some(dir.path()), &ov).unwrap();
+        let s =
+            Scenario::parse(&format!("step = 0.25\n{text}"), "t", Some(dir.path()), &ov).unwrap();
         assert_eq!((s.start_time, s.stop_time, s.step), (0.5, 2.0, 0.25));
         fake_fmu(&dir.path().join("a.fmu"), "");
         let e = Scenario::parse(text, "t", Some(dir.path()), &Overrides::default())

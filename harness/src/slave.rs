@@ -583,9 +583,10 @@ impl Slave {
     pub fn discarded(&mut self) -> Discarded {
         let mut terminated = 0;
         // SAFETY: live instance; the out-pointer is a local.
-        let asked = self.f.get_boolean_status.map(|f| unsafe {
-            f(self.c, FMI2_TERMINATED, &mut terminated)
-        });
+        let asked = self
+            .f
+            .get_boolean_status
+            .map(|f| unsafe { f(self.c, FMI2_TERMINATED, &mut terminated) });
         let mut last = f64::NAN;
         // SAFETY: as above.
         let time = self.f.get_real_status.and_then(|f| {

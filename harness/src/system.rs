@@ -125,14 +125,14 @@ fn connections(s: &Scenario, mds: &[&ModelDescription]) -> Result<Vec<Connection
         );
         if a.causality() != Causality::Output {
             bail!(
-                "connection {text}: {} is {:?}, not an output",
+                "connection {text}: {} has causality=\"{}\", not an output",
                 a.name,
                 a.causality()
             );
         }
         if b.causality() != Causality::Input {
             bail!(
-                "connection {text}: {} is {:?}, not an input",
+                "connection {text}: {} has causality=\"{}\", not an input",
                 b.name,
                 b.causality()
             );
@@ -255,7 +255,7 @@ fn apply_parameter(slave: &mut Slave, name: &str, value: &Value) -> Result<()> {
         .clone();
     if !matches!(v.causality(), Causality::Parameter | Causality::Input) {
         bail!(
-            "parameter {inst}.{name}: it is {:?}, only parameters and inputs can be set",
+            "parameter {inst}.{name}: it has causality=\"{}\"; only parameters and inputs can be set",
             v.causality()
         );
     }
@@ -333,8 +333,8 @@ impl System {
                                 .iter()
                                 .position(|i| i.name == e.instance)
                                 .expect("checked when parsing");
-                            let var = find_var(mds[inst], &e.instance, &e.variable)
-                                .context("record")?;
+                            let var =
+                                find_var(mds[inst], &e.instance, &e.variable).context("record")?;
                             plan.add_probe(&plan_instances, VarRef { inst, var })
                         }
                     };
@@ -609,8 +609,9 @@ impl System {
                     Discarded::NotTerminated {
                         last_successful_time,
                     } => {
-                        let reached = last_successful_time
-                            .map_or(String::new(), |ts| format!("; its last successful time is {ts} s"));
+                        let reached = last_successful_time.map_or(String::new(), |ts| {
+                            format!("; its last successful time is {ts} s")
+                        });
                         return Err(self.error(
                             i,
                             e,

@@ -20,7 +20,13 @@ pub enum TimelineError {
         "a step of {h} s from {t0} s to {t1} s needs {steps:.3e} steps, more than the {max} \
          (2^53) that can be counted exactly; use a larger step or a shorter run"
     )]
-    TooManySteps { t0: f64, t1: f64, h: f64, steps: f64, max: u64 },
+    TooManySteps {
+        t0: f64,
+        t1: f64,
+        h: f64,
+        steps: f64,
+        max: u64,
+    },
     #[error(
         "a step of {h} s cannot be represented at t = {at} s: consecutive times would be \
          equal in double precision (their spacing there is {spacing:e} s); use a larger step"
@@ -75,7 +81,11 @@ impl Timeline {
         // span < 2^53, so the conversion is exact and cannot overflow.
         let full = (span + DIVIDES * span.max(1.0)).floor() as u64;
         let last = stop - (start + full as f64 * step);
-        let steps = if last > DIVIDES * step { full + 1 } else { full };
+        let steps = if last > DIVIDES * step {
+            full + 1
+        } else {
+            full
+        };
         Ok(Timeline {
             start,
             stop,

@@ -290,7 +290,7 @@ fn wiring_errors_are_named() {
         &["run", s.to_str().unwrap()],
         d,
         1,
-        &["connection a.u -> b.u: u is Input, not an output"],
+        &["connection a.u -> b.u: u has causality=\"input\", not an output"],
     );
     let s = two("\"a.y -> b.u\", \"b.y -> a.u\"");
     expect_failure(
@@ -308,7 +308,7 @@ fn wiring_errors_are_named() {
         &["run", s.to_str().unwrap()],
         d,
         1,
-        &["k is Parameter, not an input"],
+        &["k has causality=\"parameter\", not an input"],
     );
     // Units: the plant's wheel speed (rad/s) cannot drive a torque input (N.m).
     let s = scenario(

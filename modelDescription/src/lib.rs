@@ -29,14 +29,47 @@ pub use variables::{
 /// What can go wrong reading or writing a model description.
 #[derive(Debug, thiserror::Error)]
 pub enum Error {
+    /// The XML is not well-formed or does not have the FMI 2.0 shape; the
+    /// message says where (line and column) when the XML itself is broken.
     #[error("malformed modelDescription.xml: {0}")]
-    Parse(#[from] quick_xml::DeError),
+    Parse(String),
     #[error("cannot write modelDescription.xml: {0}")]
     Write(#[from] quick_xml::SeError),
     #[error("not an FMI 2.0 model description: fmiVersion is {0:?}")]
     Version(String),
     #[error("modelDescription.xml is not valid: {0}")]
     Invalid(String),
+}
+
+/// One message for a failed parse: the first syntax error with its line and
+/// column when the XML is not well-formed, else the deserializer's message.
+/// (quick-xml's error repeats its cause in its own text, so it is turned
+/// into a plain message rather than kept as a source.)
+fn parse_error(xml: &str, e: &quick_xml::DeError) -> String {
+    let mut reader = quick_xml::Reader::from_str(xml);
+    reader.config_mut().check_end_names = true;
+    loop {
+        match reader.read_event() {
+            Ok(quick_xml::events::Event::Eof) => break,
+            Ok(_) => {}
+            Err(syntax) => {
+                let at = (reader.error_position() as usize).min(xml.len());
+                let before = &xml.as_bytes()[..at];
+                let line = before.iter().filter(|&&b| b == b'\n').count() + 1;
+                let column = at
+                    - before
+                        .iter()
+                        .rposition(|&b| b == b'\n')
+                        .map_or(0, |p| p + 1)
+                    + 1;
+                return format!("line {line}, column {column}: {syntax}");
+            }
+        }
+    }
+    match e {
+        quick_xml::DeError::InvalidXml(inner) => inner.to_string(),
+        other => other.to_string(),
+    }
 }
 
 /// Parse a `modelDescription.xml`. Checks `fmiVersion` is 2.x and that every
@@ -50,7 +83,8 @@ pub fn from_xml(xml: &str) -> Result<ModelDescription, Error> {
             "DTD entity declarations are not allowed".into(),
         ));
     }
-    let md: ModelDescription = quick_xml::de::from_str(xml)?;
+    let md: ModelDescription =
+        quick_xml::de::from_str(xml).map_err(|e| Error::Parse(parse_error(xml, &e)))?;
     if !md.fmi_version.starts_with("2.") && md.fmi_version != "2" {
         return Err(Error::Version(md.fmi_version));
     }

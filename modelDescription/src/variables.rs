@@ -16,6 +16,20 @@ pub enum Causality {
     Independent,
 }
 
+impl std::fmt::Display for Causality {
+    /// The attribute value as FMI 2.0 spells it (`input`, `calculatedParameter`).
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Causality::Parameter => "parameter",
+            Causality::CalculatedParameter => "calculatedParameter",
+            Causality::Input => "input",
+            Causality::Output => "output",
+            Causality::Local => "local",
+            Causality::Independent => "independent",
+        })
+    }
+}
+
 /// `variability` of a scalar variable (FMI 2.0 §2.2.7, default `continuous`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, Default)]
 #[serde(rename_all = "camelCase")]
@@ -26,6 +40,19 @@ pub enum Variability {
     Discrete,
     #[default]
     Continuous,
+}
+
+impl std::fmt::Display for Variability {
+    /// The attribute value as FMI 2.0 spells it.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Variability::Constant => "constant",
+            Variability::Fixed => "fixed",
+            Variability::Tunable => "tunable",
+            Variability::Discrete => "discrete",
+            Variability::Continuous => "continuous",
+        })
+    }
 }
 
 /// `initial` of a scalar variable (FMI 2.0 §2.2.7; when absent it follows

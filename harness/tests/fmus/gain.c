@@ -2,8 +2,14 @@
  * master's tests: y = k * u (direct feedthrough). Parameter `mode` makes it
  * misbehave from t >= fail_time: 1 = fmi2DoStep returns fmi2Error, 2 = the
  * output becomes NaN, 3 = fmi2DoStep returns fmi2Fatal, 4 = fmi2DoStep never
- * returns. Build with
- * -DOMIT_DOSTEP to get a library that lacks fmi2DoStep. It logs through the
+ * returns, 5 = the FMU finishes: fmi2DoStep returns fmi2Discard halfway
+ * through the step and fmi2GetBooleanStatus(fmi2Terminated) says true (as
+ * the Reference-FMUs' Stair does), 6 = fmi2Discard without terminating.
+ * Strings: parameter `label` and output `label_out` (= label), input
+ * `text_in` and output `echo` (= text_in, direct feedthrough); a local
+ * `steps` counts the steps. Build with -DOMIT_DOSTEP to get a library that
+ * lacks fmi2DoStep, -DNULL_VERSION / -DNULL_PLATFORM for one whose
+ * fmi2GetVersion / fmi2GetTypesPlatform returns NULL. It logs through the
  * importer's printf-style logger with real format arguments. */
 #include <math.h>
 #include <stdlib.h>
@@ -34,15 +40,25 @@ typedef struct {
 
 typedef struct {
     double u, k, fail_time, time;
-    int mode;
+    int mode, terminated, steps;
     fmi2CallbackFunctions cb;
     char name[64];
+    char label[64];
+    char text_in[64];
 } Gain;
 
 #define EXPORT __attribute__((visibility("default")))
 
+#ifdef NULL_PLATFORM
+EXPORT const char *fmi2GetTypesPlatform(void) { return NULL; }
+#else
 EXPORT const char *fmi2GetTypesPlatform(void) { return "default"; }
+#endif
+#ifdef NULL_VERSION
+EXPORT const char *fmi2GetVersion(void) { return NULL; }
+#else
 EXPORT const char *fmi2GetVersion(void) { return "2.0"; }
+#endif
 
 EXPORT fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean on, size_t n, const fmi2String cats[]) {
     (void)c; (void)on; (void)n; (void)cats;
@@ -63,6 +79,7 @@ EXPORT fmi2Component fmi2Instantiate(fmi2String name, int type, fmi2String guid,
     Gain *g = (Gain *)calloc(1, sizeof(Gain));
     g->k = 2.0;
     g->fail_time = 1.0;
+    strcpy(g->label, "gain");
     g->cb = *cb;
     strncpy(g->name, name ? name : "gain", sizeof g->name - 1);
     return g;
@@ -116,8 +133,9 @@ EXPORT fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], si
 
 EXPORT fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Integer v[]) {
     for (size_t i = 0; i < n; i++) {
-        if (vr[i] != 4) return fmi2Error;
-        v[i] = ((Gain *)c)->mode;
+        if (vr[i] == 4) v[i] = ((Gain *)c)->mode;
+        else if (vr[i] == 9) v[i] = ((Gain *)c)->steps;
+        else return fmi2Error;
     }
     return fmi2OK;
 }
@@ -139,12 +157,34 @@ EXPORT fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[],
     return n == 0 ? fmi2OK : fmi2Error;
 }
 EXPORT fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2String v[]) {
-    (void)c; (void)vr; (void)v;
-    return n == 0 ? fmi2OK : fmi2Error;
+    Gain *g = (Gain *)c;
+    for (size_t i = 0; i < n; i++) {
+        if (vr[i] == 5 || vr[i] == 6) v[i] = g->label;
+        else if (vr[i] == 7 || vr[i] == 8) v[i] = g->text_in;
+        else return fmi2Error;
+    }
+    return fmi2OK;
 }
 EXPORT fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2String v[]) {
-    (void)c; (void)vr; (void)v;
-    return n == 0 ? fmi2OK : fmi2Error;
+    Gain *g = (Gain *)c;
+    for (size_t i = 0; i < n; i++) {
+        if (!v[i]) return fmi2Error;
+        if (vr[i] == 5) { strncpy(g->label, v[i], sizeof g->label - 1); }
+        else if (vr[i] == 7) { strncpy(g->text_in, v[i], sizeof g->text_in - 1); }
+        else return fmi2Error;
+    }
+    return fmi2OK;
+}
+
+EXPORT fmi2Status fmi2GetBooleanStatus(fmi2Component c, int kind, fmi2Boolean *v) {
+    if (kind != 3) return fmi2Discard;
+    *v = ((Gain *)c)->terminated;
+    return fmi2OK;
+}
+EXPORT fmi2Status fmi2GetRealStatus(fmi2Component c, int kind, fmi2Real *v) {
+    if (kind != 2) return fmi2Discard;
+    *v = ((Gain *)c)->time;
+    return fmi2OK;
 }
 
 #ifndef OMIT_DOSTEP
@@ -166,7 +206,13 @@ EXPORT fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolea
                      "fatal at t = %g", t);
         return fmi2Fatal;
     }
+    if ((g->mode == 5 || g->mode == 6) && t + 0.5 * h >= g->fail_time) {
+        g->time = t + 0.5 * h;
+        g->terminated = g->mode == 5;
+        return fmi2Discard;
+    }
     g->time = t + h;
+    g->steps++;
     return fmi2OK;
 }
 #endif

@@ -24,9 +24,32 @@
     <ScalarVariable name="mode" valueReference="4" causality="parameter" variability="fixed">
       <Integer start="0"/>
     </ScalarVariable>
+    <ScalarVariable name="label" valueReference="5" causality="parameter" variability="fixed">
+      <String start="gain"/>
+    </ScalarVariable>
+    <ScalarVariable name="label_out" valueReference="6" causality="output" variability="discrete" initial="calculated">
+      <String/>
+    </ScalarVariable>
+    <ScalarVariable name="text_in" valueReference="7" causality="input" variability="discrete">
+      <String start=""/>
+    </ScalarVariable>
+    <ScalarVariable name="echo" valueReference="8" causality="output" variability="discrete" initial="calculated">
+      <String/>
+    </ScalarVariable>
+    <ScalarVariable name="steps" valueReference="9" causality="local" variability="discrete" initial="calculated">
+      <Integer/>
+    </ScalarVariable>
   </ModelVariables>
   <ModelStructure>
-    <Outputs><Unknown index="2" dependencies="1" dependenciesKind="dependent"/></Outputs>
-    <InitialUnknowns><Unknown index="2" dependencies="1"/></InitialUnknowns>
+    <Outputs>
+      <Unknown index="2" dependencies="1" dependenciesKind="dependent"/>
+      <Unknown index="7" dependencies=""/>
+      <Unknown index="9" dependencies="8"/>
+    </Outputs>
+    <InitialUnknowns>
+      <Unknown index="2" dependencies="1"/>
+      <Unknown index="7" dependencies=""/>
+      <Unknown index="9" dependencies="8"/>
+    </InitialUnknowns>
   </ModelStructure>
 </fmiModelDescription>

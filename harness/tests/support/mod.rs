@@ -32,6 +32,8 @@ pub struct Gain<'a> {
     pub no_description: bool,
     /// Leave the binary out of the archive.
     pub no_binary: bool,
+    /// Extra preprocessor symbols (NULL_VERSION, NULL_PLATFORM).
+    pub defines: &'a [&'a str],
 }
 
 pub const GAIN_GUID: &str = "{3rd-party-gain-0001}";
@@ -52,6 +54,9 @@ pub fn gain_fmu(dir: &Path, name: &str, opts: &Gain) -> PathBuf {
         .arg("-lm");
     if opts.omit_do_step {
         cmd.arg("-DOMIT_DOSTEP");
+    }
+    for d in opts.defines {
+        cmd.arg(format!("-D{d}"));
     }
     let out = cmd
         .output()

@@ -1,0 +1,465 @@
+//! Regression tests for the defects found by outside review, each named for
+//! what it checks (ROBUSTNESS.md lists them with the review's item numbers).
+
+mod support;
+
+use std::path::Path;
+use std::time::{Duration, Instant};
+
+use harness::archive::FmuArchive;
+use harness::record::Results;
+use harness::slave::{Slave, Verbosity};
+use support::*;
+
+fn run_gain(
+    dir: &Path,
+    extra: &str,
+    params: &str,
+    args: &[&str],
+) -> (std::process::Output, std::path::PathBuf) {
+    let g = gain_fmu(dir, "gain", &Gain::default());
+    let s = scenario(
+        dir,
+        "s.toml",
+        &format!(
+            "{extra}\n[[instance]]\nname = \"g\"\nfmu = \"{}\"\nparameters = {{ {params} }}\n",
+            g.display()
+        ),
+    );
+    let out = dir.join("out");
+    let mut a = vec!["run", s.to_str().unwrap(), "--out", out.to_str().unwrap()];
+    a.extend_from_slice(args);
+    (harness(&a, dir), out)
+}
+
+/// Item 1.
+#[test]
+fn step_counts_that_overflow_are_refused_before_anything_runs() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    for args in [
+        &["--stop", "1e20"][..],
+        &["--step", "1e-300", "--stop", "0.1"][..],
+    ] {
+        let out = d.join("o");
+        let mut a = vec![
+            "run",
+            "--builtin",
+            "example1-nn",
+            "--out",
+            out.to_str().unwrap(),
+        ];
+        a.extend_from_slice(args);
+        let o = harness(&a, d);
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(1), "{args:?}: {err}");
+        assert!(
+            err.contains("more than the") && err.contains("2^53"),
+            "{err}"
+        );
+        assert!(!out.join("results.csv").exists(), "nothing ran");
+    }
+}
+
+/// Item 2: the Reference-FMUs' Stair returns fmi2Discard near the end and
+/// reports fmi2Terminated; the run must end cleanly there.
+#[test]
+fn a_terminating_discard_ends_the_run_cleanly_at_the_last_successful_time() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let (o, out) = run_gain(
+        d,
+        "stop_time = 2.0\nstep = 0.1",
+        "mode = 5, u = 1.0",
+        &["--no-plots"],
+    );
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(0), "{err}");
+    assert!(
+        err.contains("instance g ended the simulation at t = 1.05"),
+        "{err}"
+    );
+    let r = Results::read(&out.join("results.csv")).unwrap();
+    let t = r.time();
+    assert_eq!(t[t.len() - 2], 1.0);
+    assert_eq!(*t.last().unwrap(), 1.05, "the row the FMU computed is kept");
+    assert!(out.join("report.md").is_file());
+    // A discard that is not a termination is an error naming the time.
+    let (o, _) = run_gain(
+        d,
+        "stop_time = 2.0\nstep = 0.1",
+        "mode = 6, u = 1.0",
+        &["--no-plots"],
+    );
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(3), "{err}");
+    assert!(
+        err.contains("fmi2Discard for the step from t = 1 s")
+            && err.contains("without terminating"),
+        "{err}"
+    );
+}
+
+/// Item 4: Ctrl-C killed the master with the last CSV row cut, no report,
+/// no plots; the CSV sat in a buffer for many seconds.
+#[test]
+fn sigint_stops_after_the_step_and_writes_results_report_and_plots() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let text = harness::builtin::get("example1-nn")
+        .unwrap()
+        .replace("record_interval = 0.01", "record_interval = 0.5")
+        .replace("stop_time = 40.0", "stop_time = 4000.0");
+    let s = scenario(d, "long.toml", &text);
+    let out = d.join("out");
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_harness"))
+        .args([
+            "-q",
+            "run",
+            s.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .env("WMR_FMU_DIR", our_fmu("wmr_plant").parent().unwrap())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Rows reach the file within about a second although the buffer is far
+    // from full (a row every 0.5 s of simulated time).
+    let csv = out.join("results.csv");
+    let started = Instant::now();
+    let rows = || std::fs::read_to_string(&csv).map_or(0, |t| t.lines().count());
+    while rows() < 3 {
+        assert!(
+            started.elapsed() < Duration::from_secs(60),
+            "no rows flushed"
+        );
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    let kill = std::process::Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(kill.success());
+    let o = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(130), "{err}");
+    assert!(err.contains("interrupted"), "{err}");
+    let r = Results::read(&csv).expect("every row complete");
+    assert!(r.time().len() >= 3);
+    for f in ["report.md", "errors.png", "trajectory.svg"] {
+        assert!(out.join(f).is_file(), "{f} missing after the interrupt");
+    }
+}
+
+/// Item 5.
+#[test]
+fn metrics_naming_an_unrecorded_column_fail_before_step_one() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let text = harness::builtin::get("example1-nn").unwrap().replace(
+        "auto_connect = true",
+        "auto_connect = true\nrecord = [\"controller.pos_error\"]",
+    );
+    let s = scenario(d, "m.toml", &text);
+    let out = d.join("out");
+    let started = Instant::now();
+    let o = harness(
+        &["run", s.to_str().unwrap(), "--out", out.to_str().unwrap()],
+        d,
+    );
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("[metrics] names controller.tau_R, controller.tau_L, controller.W_norm"),
+        "{err}"
+    );
+    assert!(!out.join("results.csv").exists(), "nothing ran");
+    assert!(started.elapsed() < Duration::from_secs(20));
+}
+
+/// Item 6 (the folder logic itself is unit-tested in `outdir`).
+#[test]
+fn a_run_into_a_folder_of_someone_elses_files_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    std::fs::create_dir(d.join("out")).unwrap();
+    std::fs::write(d.join("out/old.png"), "not ours").unwrap();
+    let (o, out) = run_gain(d, "stop_time = 1.0\nstep = 0.1", "", &[]);
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(err.contains("not written by harness"), "{err}");
+    assert!(out.join("old.png").is_file());
+    std::fs::remove_file(out.join("old.png")).unwrap();
+    // Our own folder is reused, its old figures replaced.
+    let (o, out) = run_gain(d, "stop_time = 1.0\nstep = 0.1", "", &[]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    std::fs::write(out.join("stale.png"), "old figure").unwrap();
+    let (o, out) = run_gain(d, "stop_time = 1.0\nstep = 0.1", "", &["--no-plots"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(!out.join("stale.png").exists());
+    assert!(
+        !out.join("all.png").exists(),
+        "no figures of the earlier run"
+    );
+}
+
+/// Item 7: `set_real(&[0..7], &[0.5])` read past the slice (valgrind:
+/// invalid read in the FMU).
+#[test]
+fn slave_calls_whose_value_slice_does_not_match_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let g = gain_fmu(dir.path(), "gain", &Gain::default());
+    let mut s = Slave::instantiate(FmuArchive::open(&g).unwrap(), "g", Verbosity::Quiet).unwrap();
+    let e = s.set_real(&[0, 2, 3], &[0.5], 0.0).unwrap_err();
+    assert!(e.status_name().contains("length"), "{}", e.status_name());
+    let mut out = [0.0; 1];
+    assert!(s.get_real(&[0, 1], &mut out, 0.0).is_err());
+    assert!(s.set_integer(&[4, 4], &[1], 0.0).is_err());
+    assert!(s.get_integer(&[4], &mut [], 0.0).is_err());
+    assert!(s.set_boolean(&[], &[1], 0.0).is_err());
+    assert!(s.get_boolean(&[], &mut [0], 0.0).is_err());
+    // Matching lengths work.
+    s.set_real(&[0], &[0.5], 0.0).unwrap();
+}
+
+/// Item 11: `CStr::from_ptr` on a NULL fmi2GetVersion/TypesPlatform (exit 139).
+#[test]
+fn an_fmu_returning_null_version_or_platform_is_an_error_not_a_crash() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    for (define, func) in [
+        ("NULL_VERSION", "fmi2GetVersion"),
+        ("NULL_PLATFORM", "fmi2GetTypesPlatform"),
+    ] {
+        let g = gain_fmu(
+            d,
+            define,
+            &Gain {
+                defines: &[define],
+                ..Default::default()
+            },
+        );
+        let s = one(d, &g, "stop_time = 1.0\nstep = 0.1");
+        let o = harness(
+            &[
+                "run",
+                s.to_str().unwrap(),
+                "--out",
+                d.join(define).to_str().unwrap(),
+            ],
+            d,
+        );
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(1), "{err}");
+        assert!(err.contains(&format!("{func} returned NULL")), "{err}");
+    }
+}
+
+fn one(dir: &Path, fmu: &Path, head: &str) -> std::path::PathBuf {
+    scenario(
+        dir,
+        "one.toml",
+        &format!(
+            "{head}\n[[instance]]\nname = \"g\"\nfmu = \"{}\"\n",
+            fmu.display()
+        ),
+    )
+}
+
+/// Items 13 and 14: String outputs were "not an output" and dropped from
+/// the default record; only outputs could be recorded.
+#[test]
+fn strings_are_recorded_connected_and_set_and_any_variable_can_be_recorded() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let g = gain_fmu(d, "gain", &Gain::default());
+    let s = scenario(
+        d,
+        "s.toml",
+        &format!(
+            r#"stop_time = 0.3
+step = 0.1
+connections = ["a.label_out -> b.text_in"]
+record = ["a.label_out", "b.echo", "b.steps", "a.k", "b.u"]
+[[instance]]
+name = "a"
+fmu = "{0}"
+parameters = {{ label = 'say "hi", twice', k = 3.0 }}
+[[instance]]
+name = "b"
+fmu = "{0}"
+parameters = {{ u = 0.25 }}
+"#,
+            g.display()
+        ),
+    );
+    let out = d.join("out");
+    let o = harness(
+        &[
+            "run",
+            s.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--no-plots",
+        ],
+        d,
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = std::fs::read_to_string(out.join("results.csv")).unwrap();
+    assert!(
+        text.starts_with("time [s],a.label_out,b.echo,b.steps,a.k,b.u [N.m]\n"),
+        "{text}"
+    );
+    assert!(
+        text.contains(r#","say ""hi"", twice","say ""hi"", twice",0.0,3.0,0.25"#),
+        "{text}"
+    );
+    let r = Results::read(&out.join("results.csv")).unwrap();
+    assert_eq!(r.texts[2].as_ref().unwrap()[3], "say \"hi\", twice");
+    assert_eq!(r.column("b.steps").unwrap(), &[0.0, 1.0, 2.0, 3.0]);
+    // The default record has String outputs too.
+    let s = one(d, &g, "stop_time = 0.2\nstep = 0.1");
+    let out2 = d.join("out2");
+    let o = harness(
+        &[
+            "run",
+            s.to_str().unwrap(),
+            "--out",
+            out2.to_str().unwrap(),
+            "--no-plots",
+        ],
+        d,
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = std::fs::read_to_string(out2.join("results.csv")).unwrap();
+    assert!(
+        text.starts_with("time [s],g.y [N.m],g.label_out,g.echo\n"),
+        "{text}"
+    );
+    // Unknown variables in `record` are named.
+    let s = scenario(
+        d,
+        "bad.toml",
+        &format!(
+            "stop_time = 0.2\nstep = 0.1\nrecord = [\"g.nope\"]\n[[instance]]\nname = \"g\"\nfmu = \"{}\"\n",
+            g.display()
+        ),
+    );
+    let o = harness(
+        &[
+            "run",
+            s.to_str().unwrap(),
+            "--out",
+            d.join("o3").to_str().unwrap(),
+        ],
+        d,
+    );
+    assert_eq!(o.status.code(), Some(1));
+    assert!(
+        stderr(&o).contains("has no variable \"nope\""),
+        "{}",
+        stderr(&o)
+    );
+}
+
+/// Items 15 and 16: the DefaultExperiment gives stop time and step; a
+/// scenario without the robot's metrics gets a summary of what it recorded
+/// and a plot of it.
+#[test]
+fn default_experiment_and_reports_for_any_fmu() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let g = gain_fmu(d, "gain", &Gain::default());
+    let s = one(d, &g, "");
+    let out = d.join("out");
+    let o = harness(
+        &[
+            "run",
+            s.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--set",
+            "g.u=1.5",
+        ],
+        d,
+    );
+    let err = stderr(&o);
+    assert!(o.status.success(), "{err}");
+    assert!(
+        err.contains("stop_time = 2 from the DefaultExperiment of instance g"),
+        "{err}"
+    );
+    let r = Results::read(&out.join("results.csv")).unwrap();
+    assert_eq!(*r.time().last().unwrap(), 2.0);
+    assert_eq!(
+        r.time().len(),
+        201,
+        "stepSize 0.01 from the DefaultExperiment"
+    );
+    let report = std::fs::read_to_string(out.join("report.md")).unwrap();
+    assert!(report.contains("| g.y | N.m | 3 | 3 | 3 |"), "{report}");
+    assert!(!report.contains("no metrics"), "{report}");
+    assert!(out.join("all.png").is_file());
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(stdout.contains("| g.y |"), "{stdout}");
+}
+
+/// Item 17.
+#[test]
+fn inspect_speaks_fmi_and_names_a_broken_line_once() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let g = gain_fmu(d, "gain", &Gain::default());
+    let o = harness(&["inspect", g.to_str().unwrap()], d);
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success());
+    for debug_text in [
+        "Some(",
+        " Input ",
+        " Parameter ",
+        " Continuous ",
+        " Output ",
+    ] {
+        assert!(!text.contains(debug_text), "{debug_text} in\n{text}");
+    }
+    assert!(
+        text.contains(r#"startTime="0.0" stopTime="2.0" stepSize="0.01""#),
+        "{text}"
+    );
+    assert!(
+        text.contains(" input ") && text.contains(" continuous "),
+        "{text}"
+    );
+    let broken = d.join("broken");
+    std::fs::create_dir(&broken).unwrap();
+    std::fs::write(
+        broken.join("modelDescription.xml"),
+        "<fmiModelDescription fmiVersion=\"2.0\" modelName=\"a\" guid=\"g\">\n<ModelVariables>\n<ScalarVariable name=\"x\" valueReference=\"0\"><Real></ScalarVariable>\n</ModelVariables></fmiModelDescription>",
+    )
+    .unwrap();
+    let o = harness(&["inspect", broken.to_str().unwrap()], d);
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(err.contains("line 3, column"), "{err}");
+    assert_eq!(err.matches("expected `</Real>`").count(), 1, "{err}");
+}
+
+/// Item 18.
+#[test]
+fn results_as_a_cross_check_csv_with_plain_names() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let (o, out) = run_gain(
+        d,
+        "name = \"Gain\"\nstop_time = 0.2\nstep = 0.1",
+        "u = 2.0",
+        &["--cross-check-csv", "--no-plots"],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = std::fs::read_to_string(out.join("Gain_out.csv")).unwrap();
+    assert!(
+        text.starts_with("time,y,label_out,echo\n0.0,4.0,\"gain\",\"\"\n"),
+        "{text}"
+    );
+}
