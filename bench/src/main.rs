@@ -15,6 +15,9 @@
 //!
 //! Usage: wmr-bench --fmu-dir target/fmu --python .venv/bin/python [--repeat 5]
 
+#![deny(unsafe_op_in_unsafe_fn)]
+#![deny(clippy::undocumented_unsafe_blocks)]
+
 use std::ffi::c_void;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -183,6 +186,8 @@ fn one_fmu_raw(fmu: &Path) -> Result<(f64, f64)> {
     type SetReal = unsafe extern "C" fn(fmi2Component, *const u32, usize, *const f64) -> i32;
     type Step = unsafe extern "C" fn(fmi2Component, f64, f64, i32) -> i32;
     type Free = unsafe extern "C" fn(fmi2Component);
+    // SAFETY: the FMU's exported functions, resolved with their FMI 2.0 types, called with
+    // live instances and arrays of the lengths passed.
     unsafe {
         let lib = libloading::Library::new(&so)?;
         let inst: Inst = *lib.get(b"fmi2Instantiate\0")?;

@@ -92,7 +92,8 @@ unsafe fn slice<'a, T>(p: *const T, n: usize, what: &str) -> Result<&'a [T], Str
     {
         return Err(format!("{what} length {n} is impossibly large"));
     }
-    Ok(std::slice::from_raw_parts(p, n))
+    // SAFETY: non-NULL, `n` elements readable (caller), size checked above.
+    Ok(unsafe { std::slice::from_raw_parts(p, n) })
 }
 
 /// A writable C array as a slice; `n == 0` accepts NULL.
@@ -111,7 +112,8 @@ unsafe fn slice_mut<'a, T>(p: *mut T, n: usize, what: &str) -> Result<&'a mut [T
     {
         return Err(format!("{what} length {n} is impossibly large"));
     }
-    Ok(std::slice::from_raw_parts_mut(p, n))
+    // SAFETY: non-NULL, `n` elements writable (caller), size checked above.
+    Ok(unsafe { std::slice::from_raw_parts_mut(p, n) })
 }
 
 /// A C string argument as UTF-8.
@@ -122,7 +124,8 @@ unsafe fn text<'a>(p: *const c_char, what: &str) -> Result<&'a str, String> {
     if p.is_null() {
         return Err(format!("{what} is NULL"));
     }
-    CStr::from_ptr(p)
+    // SAFETY: non-NULL and NUL-terminated (caller).
+    unsafe { CStr::from_ptr(p) }
         .to_str()
         .map_err(|_| format!("{what} is not valid UTF-8"))
 }
@@ -190,7 +193,10 @@ pub unsafe fn instantiate<M: FmuModel>(
     _visible: fmi2Boolean,
     logging_on: fmi2Boolean,
 ) -> fmi2Component {
-    let result = catch_unwind(|| {
+    // SAFETY: the pointer arguments are NULL or valid C objects of their
+    // FMI 2.0 types (caller); `functions` is read only when non-NULL and the
+    // strings only through `text`, which checks for NULL.
+    let result = catch_unwind(|| unsafe {
         let (callback, env) = if functions.is_null() {
             (None, std::ptr::null_mut())
         } else {
@@ -267,17 +273,22 @@ pub unsafe fn set_debug_logging<M: FmuModel>(
     n: usize,
     categories: *const fmi2String,
 ) -> fmi2Status {
-    guarded::<M>(c, "fmi2SetDebugLogging", phase::NOT_FATAL, |inst| {
-        let cats = slice(categories, n, "categories")?;
-        let names = cats
-            .iter()
-            .map(|&p| text(p, "category"))
-            .collect::<Result<Vec<_>, _>>()?;
-        inst.logger
-            .set_debug_logging(on != FMI2_FALSE, names)
-            .map_err(|bad| format!("unknown log category {bad:?}"))?;
-        Ok(fmi2Status::OK)
-    })
+    // SAFETY: the caller's contract (the FMI 2.0 argument types) is
+    // forwarded to the guard; inside, pointers are dereferenced only after
+    // their NULL checks, and arrays are read with the lengths given.
+    unsafe {
+        guarded::<M>(c, "fmi2SetDebugLogging", phase::NOT_FATAL, |inst| {
+            let cats = slice(categories, n, "categories")?;
+            let names = cats
+                .iter()
+                .map(|&p| text(p, "category"))
+                .collect::<Result<Vec<_>, _>>()?;
+            inst.logger
+                .set_debug_logging(on != FMI2_FALSE, names)
+                .map_err(|bad| format!("unknown log category {bad:?}"))?;
+            Ok(fmi2Status::OK)
+        })
+    }
 }
 
 /// # Safety
@@ -290,41 +301,62 @@ pub unsafe fn setup_experiment<M: FmuModel>(
     stop_defined: fmi2Boolean,
     stop: f64,
 ) -> fmi2Status {
-    guarded::<M>(c, "fmi2SetupExperiment", phase::INSTANTIATED, |inst| {
-        inst.setup_experiment(
-            (tolerance_defined != FMI2_FALSE).then_some(tolerance),
-            start,
-            (stop_defined != FMI2_FALSE).then_some(stop),
-        )
-    })
+    // SAFETY: the caller's contract (the FMI 2.0 argument types) is
+    // forwarded to the guard; inside, pointers are dereferenced only after
+    // their NULL checks, and arrays are read with the lengths given.
+    unsafe {
+        guarded::<M>(c, "fmi2SetupExperiment", phase::INSTANTIATED, |inst| {
+            inst.setup_experiment(
+                (tolerance_defined != FMI2_FALSE).then_some(tolerance),
+                start,
+                (stop_defined != FMI2_FALSE).then_some(stop),
+            )
+        })
+    }
 }
 
 /// # Safety
 /// As for the guard.
 pub unsafe fn enter_initialization_mode<M: FmuModel>(c: fmi2Component) -> fmi2Status {
-    guarded::<M>(c, "fmi2EnterInitializationMode", phase::INSTANTIATED, |i| {
-        i.enter_initialization()
-    })
+    // SAFETY: the caller's contract (the FMI 2.0 argument types) is
+    // forwarded to the guard; inside, pointers are dereferenced only after
+    // their NULL checks, and arrays are read with the lengths given.
+    unsafe {
+        guarded::<M>(c, "fmi2EnterInitializationMode", phase::INSTANTIATED, |i| {
+            i.enter_initialization()
+        })
+    }
 }
 
 /// # Safety
 /// As for the guard.
 pub unsafe fn exit_initialization_mode<M: FmuModel>(c: fmi2Component) -> fmi2Status {
-    guarded::<M>(c, "fmi2ExitInitializationMode", phase::INIT_MODE, |i| {
-        i.exit_initialization()
-    })
+    // SAFETY: the caller's contract (the FMI 2.0 argument types) is
+    // forwarded to the guard; inside, pointers are dereferenced only after
+    // their NULL checks, and arrays are read with the lengths given.
+    unsafe {
+        guarded::<M>(c, "fmi2ExitInitializationMode", phase::INIT_MODE, |i| {
+            i.exit_initialization()
+        })
+    }
 }
 
 /// # Safety
 /// As for the guard.
 pub unsafe fn terminate<M: FmuModel>(c: fmi2Component) -> fmi2Status {
-    guarded::<M>(c, "fmi2Terminate", phase::TERMINATE, |i| i.terminate())
+    // SAFETY: the caller's contract (the FMI 2.0 argument types) is
+    // forwarded to the guard; inside, pointers are dereferenced only after
+    // their NULL checks, and arrays are read with the lengths given.
+    unsafe { guarded::<M>(c, "fmi2Terminate", phase::TERMINATE, |i| i.terminate()) }
 }
 
 /// # Safety
 /// As for the guard.
 pub unsafe fn reset<M: FmuModel>(c: fmi2Component) -> fmi2Status {
-    guarded::<M>(c, "fmi2Reset", phase::NOT_FATAL, |i| i.reset())
+    // SAFETY: the caller's contract (the FMI 2.0 argument types) is
+    // forwarded to the guard; inside, pointers are dereferenced only after
+    // their NULL checks, and arrays are read with the lengths given.
+    unsafe { guarded::<M>(c, "fmi2Reset", phase::NOT_FATAL, |i| i.reset()) }
 }
 
 /// # Safety
@@ -335,11 +367,16 @@ pub unsafe fn get_real<M: FmuModel>(
     n: usize,
     value: *mut f64,
 ) -> fmi2Status {
-    guarded::<M>(c, "fmi2GetReal", phase::GET, |inst| {
-        let vr = slice(vr, n, "vr")?;
-        let out = slice_mut(value, n, "value")?;
-        inst.get_real(vr, out)
-    })
+    // SAFETY: the caller's contract (the FMI 2.0 argument types) is
+    // forwarded to the guard; inside, pointers are dereferenced only after
+    // their NULL checks, and arrays are read with the lengths given.
+    unsafe {
+        guarded::<M>(c, "fmi2GetReal", phase::GET, |inst| {
+            let vr = slice(vr, n, "vr")?;
+            let out = slice_mut(value, n, "value")?;
+            inst.get_real(vr, out)
+        })
+    }
 }
 
 /// # Safety
@@ -350,11 +387,16 @@ pub unsafe fn get_integer<M: FmuModel>(
     n: usize,
     value: *mut fmi2Integer,
 ) -> fmi2Status {
-    guarded::<M>(c, "fmi2GetInteger", phase::GET, |inst| {
-        let vr = slice(vr, n, "vr")?;
-        let out = slice_mut(value, n, "value")?;
-        inst.get_integer(vr, out)
-    })
+    // SAFETY: the caller's contract (the FMI 2.0 argument types) is
+    // forwarded to the guard; inside, pointers are dereferenced only after
+    // their NULL checks, and arrays are read with the lengths given.
+    unsafe {
+        guarded::<M>(c, "fmi2GetInteger", phase::GET, |inst| {
+            let vr = slice(vr, n, "vr")?;
+            let out = slice_mut(value, n, "value")?;
+            inst.get_integer(vr, out)
+        })
+    }
 }
 
 /// # Safety
@@ -365,11 +407,16 @@ pub unsafe fn get_boolean<M: FmuModel>(
     n: usize,
     value: *mut fmi2Boolean,
 ) -> fmi2Status {
-    guarded::<M>(c, "fmi2GetBoolean", phase::GET, |inst| {
-        let vr = slice(vr, n, "vr")?;
-        let out = slice_mut(value, n, "value")?;
-        inst.get_boolean(vr, out)
-    })
+    // SAFETY: the caller's contract (the FMI 2.0 argument types) is
+    // forwarded to the guard; inside, pointers are dereferenced only after
+    // their NULL checks, and arrays are read with the lengths given.
+    unsafe {
+        guarded::<M>(c, "fmi2GetBoolean", phase::GET, |inst| {
+            let vr = slice(vr, n, "vr")?;
+            let out = slice_mut(value, n, "value")?;
+            inst.get_boolean(vr, out)
+        })
+    }
 }
 
 /// # Safety
@@ -380,11 +427,16 @@ pub unsafe fn get_string<M: FmuModel>(
     n: usize,
     value: *mut fmi2String,
 ) -> fmi2Status {
-    guarded::<M>(c, "fmi2GetString", phase::GET, |inst| {
-        let vr = slice(vr, n, "vr")?;
-        let out = slice_mut(value, n, "value")?;
-        inst.get_string(vr, out)
-    })
+    // SAFETY: the caller's contract (the FMI 2.0 argument types) is
+    // forwarded to the guard; inside, pointers are dereferenced only after
+    // their NULL checks, and arrays are read with the lengths given.
+    unsafe {
+        guarded::<M>(c, "fmi2GetString", phase::GET, |inst| {
+            let vr = slice(vr, n, "vr")?;
+            let out = slice_mut(value, n, "value")?;
+            inst.get_string(vr, out)
+        })
+    }
 }
 
 /// # Safety
@@ -395,9 +447,14 @@ pub unsafe fn set_real<M: FmuModel>(
     n: usize,
     value: *const f64,
 ) -> fmi2Status {
-    guarded::<M>(c, "fmi2SetReal", phase::SET, |inst| {
-        inst.set_real(slice(vr, n, "vr")?, slice(value, n, "value")?)
-    })
+    // SAFETY: the caller's contract (the FMI 2.0 argument types) is
+    // forwarded to the guard; inside, pointers are dereferenced only after
+    // their NULL checks, and arrays are read with the lengths given.
+    unsafe {
+        guarded::<M>(c, "fmi2SetReal", phase::SET, |inst| {
+            inst.set_real(slice(vr, n, "vr")?, slice(value, n, "value")?)
+        })
+    }
 }
 
 /// # Safety
@@ -408,9 +465,14 @@ pub unsafe fn set_integer<M: FmuModel>(
     n: usize,
     value: *const fmi2Integer,
 ) -> fmi2Status {
-    guarded::<M>(c, "fmi2SetInteger", phase::SET, |inst| {
-        inst.set_integer(slice(vr, n, "vr")?, slice(value, n, "value")?)
-    })
+    // SAFETY: the caller's contract (the FMI 2.0 argument types) is
+    // forwarded to the guard; inside, pointers are dereferenced only after
+    // their NULL checks, and arrays are read with the lengths given.
+    unsafe {
+        guarded::<M>(c, "fmi2SetInteger", phase::SET, |inst| {
+            inst.set_integer(slice(vr, n, "vr")?, slice(value, n, "value")?)
+        })
+    }
 }
 
 /// # Safety
@@ -421,9 +483,14 @@ pub unsafe fn set_boolean<M: FmuModel>(
     n: usize,
     value: *const fmi2Boolean,
 ) -> fmi2Status {
-    guarded::<M>(c, "fmi2SetBoolean", phase::SET, |inst| {
-        inst.set_boolean(slice(vr, n, "vr")?, slice(value, n, "value")?)
-    })
+    // SAFETY: the caller's contract (the FMI 2.0 argument types) is
+    // forwarded to the guard; inside, pointers are dereferenced only after
+    // their NULL checks, and arrays are read with the lengths given.
+    unsafe {
+        guarded::<M>(c, "fmi2SetBoolean", phase::SET, |inst| {
+            inst.set_boolean(slice(vr, n, "vr")?, slice(value, n, "value")?)
+        })
+    }
 }
 
 /// # Safety
@@ -434,41 +501,56 @@ pub unsafe fn set_string<M: FmuModel>(
     n: usize,
     value: *const fmi2String,
 ) -> fmi2Status {
-    guarded::<M>(c, "fmi2SetString", phase::SET, |inst| {
-        let values = slice(value, n, "value")?
-            .iter()
-            .map(|&p| text(p, "string value"))
-            .collect::<Result<Vec<_>, _>>()?;
-        inst.set_string(slice(vr, n, "vr")?, &values)
-    })
+    // SAFETY: the caller's contract (the FMI 2.0 argument types) is
+    // forwarded to the guard; inside, pointers are dereferenced only after
+    // their NULL checks, and arrays are read with the lengths given.
+    unsafe {
+        guarded::<M>(c, "fmi2SetString", phase::SET, |inst| {
+            let values = slice(value, n, "value")?
+                .iter()
+                .map(|&p| text(p, "string value"))
+                .collect::<Result<Vec<_>, _>>()?;
+            inst.set_string(slice(vr, n, "vr")?, &values)
+        })
+    }
 }
 
 /// # Safety
 /// As for the guard; `state` must point to an `fmi2FMUstate` slot.
 pub unsafe fn get_fmu_state<M: FmuModel>(c: fmi2Component, state: *mut fmi2FMUstate) -> fmi2Status {
-    guarded::<M>(c, "fmi2GetFMUstate", phase::NOT_FATAL, |inst| {
-        if state.is_null() {
-            return Err("FMUstate pointer is NULL".into());
-        }
-        if (*state).is_null() {
-            let snapshot = inst.snapshot();
-            *state = inst.adopt_state(snapshot).cast();
-        } else {
-            let snapshot = inst.snapshot();
-            inst.state(*state)?.snapshot = snapshot;
-        }
-        Ok(fmi2Status::OK)
-    })
+    // SAFETY: the caller's contract (the FMI 2.0 argument types) is
+    // forwarded to the guard; inside, pointers are dereferenced only after
+    // their NULL checks, and arrays are read with the lengths given.
+    unsafe {
+        guarded::<M>(c, "fmi2GetFMUstate", phase::NOT_FATAL, |inst| {
+            if state.is_null() {
+                return Err("FMUstate pointer is NULL".into());
+            }
+            if (*state).is_null() {
+                let snapshot = inst.snapshot();
+                *state = inst.adopt_state(snapshot).cast();
+            } else {
+                let snapshot = inst.snapshot();
+                inst.state(*state)?.snapshot = snapshot;
+            }
+            Ok(fmi2Status::OK)
+        })
+    }
 }
 
 /// # Safety
 /// As for the guard.
 pub unsafe fn set_fmu_state<M: FmuModel>(c: fmi2Component, state: fmi2FMUstate) -> fmi2Status {
-    guarded::<M>(c, "fmi2SetFMUstate", phase::NOT_FATAL, |inst| {
-        let snapshot = inst.state(state)?.snapshot.clone();
-        inst.restore(&snapshot);
-        Ok(fmi2Status::OK)
-    })
+    // SAFETY: the caller's contract (the FMI 2.0 argument types) is
+    // forwarded to the guard; inside, pointers are dereferenced only after
+    // their NULL checks, and arrays are read with the lengths given.
+    unsafe {
+        guarded::<M>(c, "fmi2SetFMUstate", phase::NOT_FATAL, |inst| {
+            let snapshot = inst.state(state)?.snapshot.clone();
+            inst.restore(&snapshot);
+            Ok(fmi2Status::OK)
+        })
+    }
 }
 
 /// # Safety
@@ -477,17 +559,22 @@ pub unsafe fn free_fmu_state<M: FmuModel>(
     c: fmi2Component,
     state: *mut fmi2FMUstate,
 ) -> fmi2Status {
-    guarded::<M>(c, "fmi2FreeFMUstate", phase::ANY, |inst| {
-        if state.is_null() {
-            return Err("FMUstate pointer is NULL".into());
-        }
-        if (*state).is_null() {
-            return Ok(fmi2Status::OK);
-        }
-        inst.free_state(*state)?;
-        *state = std::ptr::null_mut();
-        Ok(fmi2Status::OK)
-    })
+    // SAFETY: the caller's contract (the FMI 2.0 argument types) is
+    // forwarded to the guard; inside, pointers are dereferenced only after
+    // their NULL checks, and arrays are read with the lengths given.
+    unsafe {
+        guarded::<M>(c, "fmi2FreeFMUstate", phase::ANY, |inst| {
+            if state.is_null() {
+                return Err("FMUstate pointer is NULL".into());
+            }
+            if (*state).is_null() {
+                return Ok(fmi2Status::OK);
+            }
+            inst.free_state(*state)?;
+            *state = std::ptr::null_mut();
+            Ok(fmi2Status::OK)
+        })
+    }
 }
 
 fn encode<M: FmuModel>(b: &StateBox<M>) -> Vec<u8> {
@@ -502,13 +589,18 @@ pub unsafe fn serialized_fmu_state_size<M: FmuModel>(
     state: fmi2FMUstate,
     size: *mut usize,
 ) -> fmi2Status {
-    guarded::<M>(c, "fmi2SerializedFMUstateSize", phase::NOT_FATAL, |inst| {
-        if size.is_null() {
-            return Err("size pointer is NULL".into());
-        }
-        *size = encode(inst.state(state)?).len();
-        Ok(fmi2Status::OK)
-    })
+    // SAFETY: the caller's contract (the FMI 2.0 argument types) is
+    // forwarded to the guard; inside, pointers are dereferenced only after
+    // their NULL checks, and arrays are read with the lengths given.
+    unsafe {
+        guarded::<M>(c, "fmi2SerializedFMUstateSize", phase::NOT_FATAL, |inst| {
+            if size.is_null() {
+                return Err("size pointer is NULL".into());
+            }
+            *size = encode(inst.state(state)?).len();
+            Ok(fmi2Status::OK)
+        })
+    }
 }
 
 /// # Safety
@@ -519,19 +611,24 @@ pub unsafe fn serialize_fmu_state<M: FmuModel>(
     bytes: *mut fmi2Byte,
     size: usize,
 ) -> fmi2Status {
-    guarded::<M>(c, "fmi2SerializeFMUstate", phase::NOT_FATAL, |inst| {
-        let data = encode(inst.state(state)?);
-        if size < data.len() {
-            return Err(format!(
-                "buffer of {size} bytes is too small; the state needs {} \
+    // SAFETY: the caller's contract (the FMI 2.0 argument types) is
+    // forwarded to the guard; inside, pointers are dereferenced only after
+    // their NULL checks, and arrays are read with the lengths given.
+    unsafe {
+        guarded::<M>(c, "fmi2SerializeFMUstate", phase::NOT_FATAL, |inst| {
+            let data = encode(inst.state(state)?);
+            if size < data.len() {
+                return Err(format!(
+                    "buffer of {size} bytes is too small; the state needs {} \
                  (ask fmi2SerializedFMUstateSize)",
-                data.len()
-            ));
-        }
-        let out = slice_mut(bytes.cast::<u8>(), data.len(), "serializedState")?;
-        out.copy_from_slice(&data);
-        Ok(fmi2Status::OK)
-    })
+                    data.len()
+                ));
+            }
+            let out = slice_mut(bytes.cast::<u8>(), data.len(), "serializedState")?;
+            out.copy_from_slice(&data);
+            Ok(fmi2Status::OK)
+        })
+    }
 }
 
 /// # Safety
@@ -543,60 +640,80 @@ pub unsafe fn deserialize_fmu_state<M: FmuModel>(
     size: usize,
     state: *mut fmi2FMUstate,
 ) -> fmi2Status {
-    guarded::<M>(c, "fmi2DeSerializeFMUstate", phase::NOT_FATAL, |inst| {
-        if state.is_null() {
-            return Err("FMUstate pointer is NULL".into());
-        }
-        let data = slice(bytes.cast::<u8>(), size, "serializedState")?;
-        let t = M::table();
-        let snap: snapshot::Snapshot<M> =
-            snapshot::decode(data, t.info.model_identifier, t.guid())?;
-        if snap.phase == Phase::Fatal || !snap.time.is_finite() {
-            return Err("serialized state is not a resumable state".into());
-        }
-        snap.model
-            .check_restored()
-            .map_err(|e| format!("serialized state is invalid: {}", e.0))?;
-        if (*state).is_null() {
-            *state = inst.adopt_state(snap).cast();
-        } else {
-            inst.state(*state)?.snapshot = snap;
-        }
-        Ok(fmi2Status::OK)
-    })
+    // SAFETY: the caller's contract (the FMI 2.0 argument types) is
+    // forwarded to the guard; inside, pointers are dereferenced only after
+    // their NULL checks, and arrays are read with the lengths given.
+    unsafe {
+        guarded::<M>(c, "fmi2DeSerializeFMUstate", phase::NOT_FATAL, |inst| {
+            if state.is_null() {
+                return Err("FMUstate pointer is NULL".into());
+            }
+            let data = slice(bytes.cast::<u8>(), size, "serializedState")?;
+            let t = M::table();
+            let snap: snapshot::Snapshot<M> =
+                snapshot::decode(data, t.info.model_identifier, t.guid())?;
+            if snap.phase == Phase::Fatal || !snap.time.is_finite() {
+                return Err("serialized state is not a resumable state".into());
+            }
+            snap.model
+                .check_restored()
+                .map_err(|e| format!("serialized state is invalid: {}", e.0))?;
+            if (*state).is_null() {
+                *state = inst.adopt_state(snap).cast();
+            } else {
+                inst.state(*state)?.snapshot = snap;
+            }
+            Ok(fmi2Status::OK)
+        })
+    }
 }
 
 /// # Safety
 /// As for the guard.
 pub unsafe fn get_directional_derivative<M: FmuModel>(c: fmi2Component) -> fmi2Status {
-    guarded::<M>(
-        c,
-        "fmi2GetDirectionalDerivative",
-        phase::DIRECTIONAL,
-        |_| Err("not supported (providesDirectionalDerivative=\"false\")".into()),
-    )
+    // SAFETY: the caller's contract (the FMI 2.0 argument types) is
+    // forwarded to the guard; inside, pointers are dereferenced only after
+    // their NULL checks, and arrays are read with the lengths given.
+    unsafe {
+        guarded::<M>(
+            c,
+            "fmi2GetDirectionalDerivative",
+            phase::DIRECTIONAL,
+            |_| Err("not supported (providesDirectionalDerivative=\"false\")".into()),
+        )
+    }
 }
 
 /// # Safety
 /// As for the guard.
 pub unsafe fn set_real_input_derivatives<M: FmuModel>(c: fmi2Component) -> fmi2Status {
-    guarded::<M>(c, "fmi2SetRealInputDerivatives", phase::SET, |_| {
-        Err(
+    // SAFETY: the caller's contract (the FMI 2.0 argument types) is
+    // forwarded to the guard; inside, pointers are dereferenced only after
+    // their NULL checks, and arrays are read with the lengths given.
+    unsafe {
+        guarded::<M>(c, "fmi2SetRealInputDerivatives", phase::SET, |_| {
+            Err(
             "not supported (canInterpolateInputs=\"false\"): inputs are held constant over a step"
                 .into(),
         )
-    })
+        })
+    }
 }
 
 /// # Safety
 /// As for the guard.
 pub unsafe fn get_real_output_derivatives<M: FmuModel>(c: fmi2Component) -> fmi2Status {
-    guarded::<M>(
-        c,
-        "fmi2GetRealOutputDerivatives",
-        phase::OUTPUT_DERIVATIVES,
-        |_| Err("not supported (maxOutputDerivativeOrder=\"0\")".into()),
-    )
+    // SAFETY: the caller's contract (the FMI 2.0 argument types) is
+    // forwarded to the guard; inside, pointers are dereferenced only after
+    // their NULL checks, and arrays are read with the lengths given.
+    unsafe {
+        guarded::<M>(
+            c,
+            "fmi2GetRealOutputDerivatives",
+            phase::OUTPUT_DERIVATIVES,
+            |_| Err("not supported (maxOutputDerivativeOrder=\"0\")".into()),
+        )
+    }
 }
 
 /// # Safety
@@ -607,13 +724,19 @@ pub unsafe fn do_step<M: FmuModel>(
     h: f64,
     _no_set_prior: fmi2Boolean,
 ) -> fmi2Status {
-    guarded::<M>(c, "fmi2DoStep", phase::STEP_COMPLETE, |i| i.do_step(t, h))
+    // SAFETY: the caller's contract (the FMI 2.0 argument types) is
+    // forwarded to the guard; inside, pointers are dereferenced only after
+    // their NULL checks, and arrays are read with the lengths given.
+    unsafe { guarded::<M>(c, "fmi2DoStep", phase::STEP_COMPLETE, |i| i.do_step(t, h)) }
 }
 
 /// # Safety
 /// As for the guard.
 pub unsafe fn cancel_step<M: FmuModel>(c: fmi2Component) -> fmi2Status {
-    guarded::<M>(c, "fmi2CancelStep", phase::CANCEL, |_| Ok(fmi2Status::OK))
+    // SAFETY: the caller's contract (the FMI 2.0 argument types) is
+    // forwarded to the guard; inside, pointers are dereferenced only after
+    // their NULL checks, and arrays are read with the lengths given.
+    unsafe { guarded::<M>(c, "fmi2CancelStep", phase::CANCEL, |_| Ok(fmi2Status::OK)) }
 }
 
 fn discard<M: FmuModel>(inst: &Instance<M>, func: &str, kind: c_int) -> CallResult {
@@ -630,12 +753,17 @@ pub unsafe fn get_status<M: FmuModel>(
     kind: c_int,
     value: *mut fmi2Status,
 ) -> fmi2Status {
-    guarded::<M>(c, "fmi2GetStatus", phase::STATUS, |inst| {
-        if value.is_null() {
-            return Err("value pointer is NULL".into());
-        }
-        discard(inst, "fmi2GetStatus", kind)
-    })
+    // SAFETY: the caller's contract (the FMI 2.0 argument types) is
+    // forwarded to the guard; inside, pointers are dereferenced only after
+    // their NULL checks, and arrays are read with the lengths given.
+    unsafe {
+        guarded::<M>(c, "fmi2GetStatus", phase::STATUS, |inst| {
+            if value.is_null() {
+                return Err("value pointer is NULL".into());
+            }
+            discard(inst, "fmi2GetStatus", kind)
+        })
+    }
 }
 
 /// # Safety
@@ -645,17 +773,22 @@ pub unsafe fn get_real_status<M: FmuModel>(
     kind: c_int,
     value: *mut f64,
 ) -> fmi2Status {
-    guarded::<M>(c, "fmi2GetRealStatus", phase::STATUS, |inst| {
-        if value.is_null() {
-            return Err("value pointer is NULL".into());
-        }
-        if kind == FMI2_LAST_SUCCESSFUL_TIME {
-            *value = inst.time();
-            Ok(fmi2Status::OK)
-        } else {
-            discard(inst, "fmi2GetRealStatus", kind)
-        }
-    })
+    // SAFETY: the caller's contract (the FMI 2.0 argument types) is
+    // forwarded to the guard; inside, pointers are dereferenced only after
+    // their NULL checks, and arrays are read with the lengths given.
+    unsafe {
+        guarded::<M>(c, "fmi2GetRealStatus", phase::STATUS, |inst| {
+            if value.is_null() {
+                return Err("value pointer is NULL".into());
+            }
+            if kind == FMI2_LAST_SUCCESSFUL_TIME {
+                *value = inst.time();
+                Ok(fmi2Status::OK)
+            } else {
+                discard(inst, "fmi2GetRealStatus", kind)
+            }
+        })
+    }
 }
 
 /// # Safety
@@ -665,12 +798,17 @@ pub unsafe fn get_integer_status<M: FmuModel>(
     kind: c_int,
     value: *mut fmi2Integer,
 ) -> fmi2Status {
-    guarded::<M>(c, "fmi2GetIntegerStatus", phase::STATUS, |inst| {
-        if value.is_null() {
-            return Err("value pointer is NULL".into());
-        }
-        discard(inst, "fmi2GetIntegerStatus", kind)
-    })
+    // SAFETY: the caller's contract (the FMI 2.0 argument types) is
+    // forwarded to the guard; inside, pointers are dereferenced only after
+    // their NULL checks, and arrays are read with the lengths given.
+    unsafe {
+        guarded::<M>(c, "fmi2GetIntegerStatus", phase::STATUS, |inst| {
+            if value.is_null() {
+                return Err("value pointer is NULL".into());
+            }
+            discard(inst, "fmi2GetIntegerStatus", kind)
+        })
+    }
 }
 
 /// # Safety
@@ -680,18 +818,23 @@ pub unsafe fn get_boolean_status<M: FmuModel>(
     kind: c_int,
     value: *mut fmi2Boolean,
 ) -> fmi2Status {
-    guarded::<M>(c, "fmi2GetBooleanStatus", phase::STATUS, |inst| {
-        if value.is_null() {
-            return Err("value pointer is NULL".into());
-        }
-        if kind == FMI2_TERMINATED {
-            // The slave never asks to end the simulation.
-            *value = FMI2_FALSE;
-            Ok(fmi2Status::OK)
-        } else {
-            discard(inst, "fmi2GetBooleanStatus", kind)
-        }
-    })
+    // SAFETY: the caller's contract (the FMI 2.0 argument types) is
+    // forwarded to the guard; inside, pointers are dereferenced only after
+    // their NULL checks, and arrays are read with the lengths given.
+    unsafe {
+        guarded::<M>(c, "fmi2GetBooleanStatus", phase::STATUS, |inst| {
+            if value.is_null() {
+                return Err("value pointer is NULL".into());
+            }
+            if kind == FMI2_TERMINATED {
+                // The slave never asks to end the simulation.
+                *value = FMI2_FALSE;
+                Ok(fmi2Status::OK)
+            } else {
+                discard(inst, "fmi2GetBooleanStatus", kind)
+            }
+        })
+    }
 }
 
 /// # Safety
@@ -701,12 +844,17 @@ pub unsafe fn get_string_status<M: FmuModel>(
     kind: c_int,
     value: *mut fmi2String,
 ) -> fmi2Status {
-    guarded::<M>(c, "fmi2GetStringStatus", phase::STATUS, |inst| {
-        if value.is_null() {
-            return Err("value pointer is NULL".into());
-        }
-        discard(inst, "fmi2GetStringStatus", kind)
-    })
+    // SAFETY: the caller's contract (the FMI 2.0 argument types) is
+    // forwarded to the guard; inside, pointers are dereferenced only after
+    // their NULL checks, and arrays are read with the lengths given.
+    unsafe {
+        guarded::<M>(c, "fmi2GetStringStatus", phase::STATUS, |inst| {
+            if value.is_null() {
+                return Err("value pointer is NULL".into());
+            }
+            discard(inst, "fmi2GetStringStatus", kind)
+        })
+    }
 }
 
 #[cfg(test)]

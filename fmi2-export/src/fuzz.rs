@@ -121,6 +121,8 @@ pub fn run<M: FmuModel>(api: &Api, sequences: u64, seed: u64) -> Report {
             2 => (c"x".as_ptr(), FMI2_CO_SIMULATION, c"{wrong}".as_ptr()),
             _ => (c"fuzz".as_ptr(), FMI2_CO_SIMULATION, guid.as_ptr()),
         };
+        // SAFETY: the fuzzer calls the FMU's exported functions with live instance pointers,
+        // or the stray ones it means to test, and arrays of at least the lengths it passes.
         let c = unsafe {
             (api.instantiate)(
                 name,
@@ -151,6 +153,9 @@ pub fn run<M: FmuModel>(api: &Api, sequences: u64, seed: u64) -> Report {
                     })
                     .collect()
             };
+            // SAFETY: the fuzzer calls the FMU's exported functions with live instance
+            // pointers, or the stray ones it means to test, and arrays of at least the lengths
+            // it passes.
             unsafe {
                 match rng.below(22) {
                     0 => {
@@ -428,6 +433,8 @@ pub fn run<M: FmuModel>(api: &Api, sequences: u64, seed: u64) -> Report {
                 }
             }
         }
+        // SAFETY: the fuzzer calls the FMU's exported functions with live instance pointers,
+        // or the stray ones it means to test, and arrays of at least the lengths it passes.
         unsafe {
             for mut s in states {
                 status(&mut report, (api.free_fmu_state)(c, &mut s));

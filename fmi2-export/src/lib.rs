@@ -9,6 +9,9 @@
 //! through the importer's logger. [`describe`] writes the model description
 //! and the documentation from the same table.
 
+#![deny(unsafe_op_in_unsafe_fn)]
+#![deny(clippy::undocumented_unsafe_blocks)]
+
 pub mod api;
 pub mod describe;
 pub mod ffi;

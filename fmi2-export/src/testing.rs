@@ -50,6 +50,8 @@ impl LogCapture {
             *const c_char,
             ...
         );
+        // SAFETY: a test helper calling the FMU's exported functions on its live instance,
+        // with arrays of the lengths passed.
         let logger = unsafe { std::mem::transmute::<Plain, Variadic>(plain) };
         fmi2CallbackFunctions {
             logger: Some(logger),
@@ -111,10 +113,15 @@ unsafe extern "C" fn capture(
         if p.is_null() {
             String::new()
         } else {
-            CStr::from_ptr(p).to_string_lossy().replace("%%", "%")
+            // SAFETY: the FMU passes NUL-terminated strings.
+            unsafe { CStr::from_ptr(p) }
+                .to_string_lossy()
+                .replace("%%", "%")
         }
     };
-    let capture = &*(env as *const LogCapture);
+    // SAFETY: the environment is the LogCapture that made these callbacks,
+    // which outlives the instance (documented on `callbacks`).
+    let capture = unsafe { &*(env as *const LogCapture) };
     let logged = Logged {
         instance: text(instance),
         status,
@@ -251,6 +258,8 @@ impl<M: crate::FmuModel> Slave<M> {
         let cb = log.callbacks();
         let guid = CString::new(M::table().guid()).unwrap();
         let name = CString::new(name).unwrap();
+        // SAFETY: a test helper calling the FMU's exported functions on its live instance,
+        // with arrays of the lengths passed.
         let c = unsafe {
             (api.instantiate)(
                 name.as_ptr(),
@@ -281,6 +290,8 @@ impl<M: crate::FmuModel> Slave<M> {
 
     /// Enter and exit initialization (after `setup` ran on the instantiated FMU).
     pub fn initialize(&self) {
+        // SAFETY: a test helper calling the FMU's exported functions on its live instance,
+        // with arrays of the lengths passed.
         unsafe {
             assert_eq!(
                 (self.api.setup_experiment)(self.c, 0, 0.0, 0.0, 0, 0.0),
@@ -298,6 +309,8 @@ impl<M: crate::FmuModel> Slave<M> {
 
     pub fn get(&self, name: &str) -> f64 {
         let mut v = f64::NAN;
+        // SAFETY: a test helper calling the FMU's exported functions on its live instance,
+        // with arrays of the lengths passed.
         let st = unsafe { (self.api.get_real)(self.c, &Self::vr(name), 1, &mut v) };
         assert_eq!(st, fmi2Status::OK, "get {name}: {}", self.log.dump());
         v
@@ -305,12 +318,16 @@ impl<M: crate::FmuModel> Slave<M> {
 
     pub fn get_bool(&self, name: &str) -> bool {
         let mut v = -1;
+        // SAFETY: a test helper calling the FMU's exported functions on its live instance,
+        // with arrays of the lengths passed.
         let st = unsafe { (self.api.get_boolean)(self.c, &Self::vr(name), 1, &mut v) };
         assert_eq!(st, fmi2Status::OK, "get {name}: {}", self.log.dump());
         v != 0
     }
 
     pub fn try_set(&self, name: &str, v: f64) -> fmi2Status {
+        // SAFETY: a test helper calling the FMU's exported functions on its live instance,
+        // with arrays of the lengths passed.
         unsafe { (self.api.set_real)(self.c, &Self::vr(name), 1, &v) }
     }
 
@@ -324,6 +341,8 @@ impl<M: crate::FmuModel> Slave<M> {
     }
 
     pub fn try_set_int(&self, name: &str, v: i32) -> fmi2Status {
+        // SAFETY: a test helper calling the FMU's exported functions on its live instance,
+        // with arrays of the lengths passed.
         unsafe { (self.api.set_integer)(self.c, &Self::vr(name), 1, &v) }
     }
 
@@ -337,12 +356,16 @@ impl<M: crate::FmuModel> Slave<M> {
     }
 
     pub fn step(&self, t: f64, h: f64) -> fmi2Status {
+        // SAFETY: a test helper calling the FMU's exported functions on its live instance,
+        // with arrays of the lengths passed.
         unsafe { (self.api.do_step)(self.c, t, h, 1) }
     }
 
     /// Save the FMU state and serialize it: (state handle, bytes).
     pub fn save(&self) -> (fmi2FMUstate, Vec<u8>) {
         let mut s: fmi2FMUstate = std::ptr::null_mut();
+        // SAFETY: a test helper calling the FMU's exported functions on its live instance,
+        // with arrays of the lengths passed.
         unsafe {
             assert_eq!((self.api.get_fmu_state)(self.c, &mut s), fmi2Status::OK);
             let mut n = 0;
@@ -362,6 +385,8 @@ impl<M: crate::FmuModel> Slave<M> {
     /// Deserialize bytes into a new state handle (status and handle).
     pub fn deserialize(&self, bytes: &[u8]) -> (fmi2Status, fmi2FMUstate) {
         let mut s: fmi2FMUstate = std::ptr::null_mut();
+        // SAFETY: a test helper calling the FMU's exported functions on its live instance,
+        // with arrays of the lengths passed.
         let st = unsafe {
             (self.api.deserialize_fmu_state)(self.c, bytes.as_ptr().cast(), bytes.len(), &mut s)
         };
@@ -373,6 +398,8 @@ impl<M: crate::FmuModel> Slave<M> {
     #[allow(clippy::not_unsafe_ptr_arg_deref)]
     pub fn restore(&self, s: fmi2FMUstate) {
         assert_eq!(
+            // SAFETY: a test helper calling the FMU's exported functions on its live instance,
+            // with arrays of the lengths passed.
             unsafe { (self.api.set_fmu_state)(self.c, s) },
             fmi2Status::OK
         );
@@ -380,6 +407,8 @@ impl<M: crate::FmuModel> Slave<M> {
 
     pub fn free_state(&self, mut s: fmi2FMUstate) {
         assert_eq!(
+            // SAFETY: a test helper calling the FMU's exported functions on its live instance,
+            // with arrays of the lengths passed.
             unsafe { (self.api.free_fmu_state)(self.c, &mut s) },
             fmi2Status::OK
         );
@@ -388,6 +417,8 @@ impl<M: crate::FmuModel> Slave<M> {
 
 impl<M: crate::FmuModel> Drop for Slave<M> {
     fn drop(&mut self) {
+        // SAFETY: a test helper calling the FMU's exported functions on its live instance,
+        // with arrays of the lengths passed.
         unsafe { (self.api.free_instance)(self.c) };
     }
 }

@@ -3,6 +3,9 @@
 //! weights are continuous states integrated inside `fmi2DoStep`; law 1 the
 //! feedback-linearization baseline. The math lives in `wmr-model`.
 
+#![deny(unsafe_op_in_unsafe_fn)]
+#![deny(clippy::undocumented_unsafe_blocks)]
+
 mod variables;
 
 use fmi2_export::{Context, FmuModel, ModelError, ModelTable};

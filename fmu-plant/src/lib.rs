@@ -2,6 +2,9 @@
 //! 2.0 Co-Simulation boundary. The math lives in `wmr-model`; this crate
 //! only declares the variables (MODEL.md §10) and adapts the life cycle.
 
+#![deny(unsafe_op_in_unsafe_fn)]
+#![deny(clippy::undocumented_unsafe_blocks)]
+
 mod variables;
 
 use fmi2_export::{Context, FmuModel, ModelError, ModelTable};

@@ -5,6 +5,9 @@
 //! Input handling ([`scenario`]), stepping ([`system`], [`plan`], [`slave`])
 //! and recording ([`record`], [`plot`], [`metrics`], [`report`]) are kept apart.
 
+#![deny(unsafe_op_in_unsafe_fn)]
+#![deny(clippy::undocumented_unsafe_blocks)]
+
 pub mod archive;
 pub mod builtin;
 pub mod inspect;

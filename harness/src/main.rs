@@ -5,6 +5,9 @@
 //! 3 the simulation failed mid-run (results so far are kept); 130
 //! interrupted by SIGINT/SIGTERM (results, report and plots so far written).
 
+#![deny(unsafe_op_in_unsafe_fn)]
+#![deny(clippy::undocumented_unsafe_blocks)]
+
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::Arc;

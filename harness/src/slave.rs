@@ -27,12 +27,19 @@ extern "C" {
     fn free(p: *mut c_void);
 }
 
+/// `allocateMemory` for the FMU: C's calloc.
 unsafe extern "C" fn allocate(n: usize, size: usize) -> *mut c_void {
-    calloc(n, size)
+    // SAFETY: calloc accepts any sizes (it returns NULL when it cannot).
+    unsafe { calloc(n, size) }
 }
 
+/// `freeMemory` for the FMU: C's free.
+///
+/// # Safety
+/// `p` is NULL or came from `allocate`.
 unsafe extern "C" fn release(p: *mut c_void) {
-    free(p)
+    // SAFETY: the caller's contract.
+    unsafe { free(p) }
 }
 
 /// How much of the FMUs' logging reaches the terminal.
@@ -99,10 +106,13 @@ unsafe extern "C" fn harness_log_sink(
         if p.is_null() {
             String::new()
         } else {
-            CStr::from_ptr(p).to_string_lossy().into_owned()
+            // SAFETY: the shim passes NUL-terminated strings.
+            unsafe { CStr::from_ptr(p) }.to_string_lossy().into_owned()
         }
     };
-    let sink = &*(env as *const LogSink);
+    // SAFETY: the environment we gave every instance is its boxed LogSink,
+    // which outlives the instance (the Slave frees the instance first).
+    let sink = unsafe { &*(env as *const LogSink) };
     let line = format!(
         "[{}] {} ({}): {}",
         text(instance),
@@ -342,6 +352,7 @@ impl Slave {
             };
             anyhow!("instance {name}: cannot load {}: {e}{hint}", lib_path.display())
         })?;
+        // SAFETY: a live instance of this library; arrays of the lengths passed.
         let f = unsafe { Functions::load(&lib, &lib_path) }
             .with_context(|| format!("instance {name}"))?;
         // SAFETY: FMI 2.0 prototypes; the result may be NULL (checked).
@@ -374,6 +385,7 @@ impl Slave {
         // 2.0 lets the FMU keep the pointer); the Slave frees it after
         // fmi2FreeInstance.
         let callbacks = Box::into_raw(Box::new(callbacks));
+        // SAFETY: a live instance of this library; arrays of the lengths passed.
         let c = unsafe {
             (f.instantiate)(
                 c_name.as_ptr(),
@@ -386,6 +398,7 @@ impl Slave {
             )
         };
         if c.is_null() {
+            // SAFETY: a live instance of this library; arrays of the lengths passed.
             drop(unsafe { Box::from_raw(callbacks) });
             let log = sink.tail().join("\n  ");
             bail!("instance {name}: fmi2Instantiate failed (returned NULL); FMU log:\n  {log}");
@@ -429,6 +442,7 @@ impl Slave {
     }
 
     pub fn set_debug_logging(&mut self, on: bool) -> Result<(), CallError> {
+        // SAFETY: a live instance of this library; arrays of the lengths passed.
         let s = unsafe { (self.f.set_debug_logging)(self.c, i32::from(on), 0, std::ptr::null()) };
         self.check("fmi2SetDebugLogging", s, 0.0)
     }
@@ -438,16 +452,19 @@ impl Slave {
             Some(t) => (FMI2_TRUE, t),
             None => (FMI2_FALSE, 0.0),
         };
+        // SAFETY: a live instance of this library; arrays of the lengths passed.
         let s = unsafe { (self.f.setup_experiment)(self.c, FMI2_FALSE, 0.0, start, defined, stop) };
         self.check("fmi2SetupExperiment", s, start)
     }
 
     pub fn enter_initialization_mode(&mut self, t: f64) -> Result<(), CallError> {
+        // SAFETY: a live instance of this library; arrays of the lengths passed.
         let s = unsafe { (self.f.enter_initialization_mode)(self.c) };
         self.check("fmi2EnterInitializationMode", s, t)
     }
 
     pub fn exit_initialization_mode(&mut self, t: f64) -> Result<(), CallError> {
+        // SAFETY: a live instance of this library; arrays of the lengths passed.
         let s = unsafe { (self.f.exit_initialization_mode)(self.c) };
         self.check("fmi2ExitInitializationMode", s, t)?;
         self.initialized = true;
@@ -590,6 +607,7 @@ impl Slave {
         let mut last = f64::NAN;
         // SAFETY: as above.
         let time = self.f.get_real_status.and_then(|f| {
+            // SAFETY: a live instance of this library; arrays of the lengths passed.
             let s = unsafe { f(self.c, FMI2_LAST_SUCCESSFUL_TIME, &mut last) };
             (s <= 1 && last.is_finite()).then_some(last)
         });
@@ -624,6 +642,7 @@ impl Slave {
     fn terminate(&mut self) -> Result<(), CallError> {
         if self.initialized && !self.fatal {
             self.initialized = false;
+            // SAFETY: a live instance of this library; arrays of the lengths passed.
             let s = unsafe { (self.f.terminate)(self.c) };
             return self.check("fmi2Terminate", s, f64::NAN);
         }
@@ -637,6 +656,7 @@ impl Drop for Slave {
         // After fmi2Fatal no call is allowed, not even fmi2FreeInstance
         // (FMI 2.0 §2.1.3); the instance is leaked deliberately.
         if !self.fatal {
+            // SAFETY: a live instance of this library; arrays of the lengths passed.
             unsafe {
                 (self.f.free_instance)(self.c);
                 drop(Box::from_raw(self.callbacks));

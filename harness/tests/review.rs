@@ -112,7 +112,7 @@ fn sigint_stops_after_the_step_and_writes_results_report_and_plots() {
         .replace("stop_time = 40.0", "stop_time = 4000.0");
     let s = scenario(d, "long.toml", &text);
     let out = d.join("out");
-    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_harness"))
+    let child = std::process::Command::new(env!("CARGO_BIN_EXE_harness"))
         .args([
             "-q",
             "run",

@@ -61,14 +61,18 @@ fn test() -> Result<()> {
         "clippy",
         "--workspace",
         "--all-targets",
+        "--features",
+        "fmi2-export/testing",
         "--",
         "-D",
         "warnings",
     ]))?;
     let fmus = fmu::package_all()?;
     let fmu_dir = root().join("target/fmu");
+    // The FMU crates' test helpers and fuzzer are behind a feature so that
+    // the shipped FMUs do not carry them; the tests switch it on.
     run(cargo()
-        .args(["test", "--workspace"])
+        .args(["test", "--workspace", "--features", "fmi2-export/testing"])
         .env("WMR_FMU_DIR", &fmu_dir))?;
     // One memcheck run of the C life cycle (no host but the FMU's own symbols).
     run(cargo().args(["build", "-p", "fmu-plant", "--example", "lifecycle"]))?;
