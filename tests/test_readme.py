@@ -26,9 +26,16 @@ def test_python_snippets_run(name, plant_fmu, controller_fmu, harness_bin):
 
 def test_omsimulator_snippet_writes_the_ssp(harness_bin, plant_fmu):
     first = snippet("omsimulator").splitlines()[0]
+    ssp = ROOT / "target" / "example2-nn.ssp"
+    # A file left by an earlier run must not make the test pass.
+    ssp.unlink(missing_ok=True)
     p = subprocess.run(first, shell=True, cwd=ROOT, capture_output=True, text=True)
     assert p.returncode == 0, p.stderr
-    assert (ROOT / "target" / "example2-nn.ssp").is_file()
+    assert ssp.is_file()
+    import zipfile
+    with zipfile.ZipFile(ssp) as z:
+        names = z.namelist()
+    assert "SystemStructure.ssd" in names and any(n.endswith(".fmu") for n in names), names
 
 
 def test_swap_scenario_in_readme_is_the_tested_file():

@@ -423,11 +423,15 @@ impl<M: crate::FmuModel> Drop for Slave<M> {
     }
 }
 
-/// Resident set size of this process in KiB (Linux; `None` elsewhere).
+/// Resident set size of this process in KiB, from `VmRSS` in
+/// `/proc/self/status` (which the kernel gives in kB, whatever the page
+/// size); `None` where there is no such file (not Linux).
 pub fn rss_kib() -> Option<u64> {
-    let statm = std::fs::read_to_string("/proc/self/statm").ok()?;
-    let pages: u64 = statm.split_whitespace().nth(1)?.parse().ok()?;
-    Some(pages * 4)
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmRSS:"))?;
+    let mut words = line.split_whitespace().skip(1);
+    let kib: u64 = words.next()?.parse().ok()?;
+    (words.next() == Some("kB")).then_some(kib)
 }
 
 /// `cycles` × (instantiate → initialize → `steps` steps of 1 ms → free);
@@ -485,9 +489,19 @@ macro_rules! robustness_tests {
             let growth =
                 $crate::testing::instance_cycles::<$model>($crate::fmi2_api!(), 10_000, 100);
             let id = <$model as $crate::FmuModel>::table().info.model_identifier;
-            eprintln!("{id}: RSS growth over 9,000 cycles after warm-up: {growth:?} KiB");
-            if let Some(kib) = growth {
-                assert!(kib < 2048, "resident memory grew by {kib} KiB");
+            match growth {
+                Some(kib) => {
+                    eprintln!("{id}: RSS growth over 9,000 cycles after warm-up: {kib} KiB");
+                    assert!(kib < 2048, "resident memory grew by {kib} KiB");
+                }
+                // Linux always has VmRSS: its absence there is a failure,
+                // not a reason to pass.
+                None if cfg!(target_os = "linux") => {
+                    panic!("VmRSS is missing from /proc/self/status")
+                }
+                None => eprintln!(
+                    "{id}: SKIPPED the resident-memory check: no /proc/self/status on this system"
+                ),
             }
         }
 

@@ -192,11 +192,11 @@ fn strings_booleans_tunables_and_feedthrough() {
         // Direct feedthrough: the output follows the input just set.
         assert_eq!(api::set_real::<Toy>(c, &0, 1, &3.0), fmi2Status::OK);
         let mut y = 0.0;
-        api::get_real::<Toy>(c, &1, 1, &mut y);
+        assert_eq!(api::get_real::<Toy>(c, &1, 1, &mut y), fmi2Status::OK);
         assert_eq!(y, 6.0);
         // A tunable parameter may change between steps, a fixed one not.
         assert_eq!(api::set_real::<Toy>(c, &2, 1, &3.0), fmi2Status::OK);
-        api::get_real::<Toy>(c, &1, 1, &mut y);
+        assert_eq!(api::get_real::<Toy>(c, &1, 1, &mut y), fmi2Status::OK);
         assert_eq!(y, 9.0);
         assert_eq!(api::set_boolean::<Toy>(c, &3, 1, &1), fmi2Status::Error);
         // Messages with % reach the logger intact (escaped as %%).

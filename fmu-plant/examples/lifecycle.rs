@@ -33,5 +33,36 @@ fn main() {
         assert_eq!(fmi2FreeFMUstate(f.c, &mut s), fmi2Status::OK);
     }
     drop(f);
+
+    // FMU states the importer never freed go with the instance (a leak
+    // before; memcheck's leak check fails the run on one).
+    let g = Slave::<PlantFmu>::new(fmi2_export::fmi2_api!(), "outstanding");
+    g.initialize();
+    let (_kept, bytes) = g.save();
+    let (st, _kept_too) = g.deserialize(&bytes);
+    assert_eq!(st, fmi2Status::OK);
+    drop(g);
+
+    // fmi2FreeInstance from inside the importer's logger is deferred until
+    // the call that is logging returns (a use after free before).
+    let h = std::mem::ManuallyDrop::new(Slave::<PlantFmu>::new(
+        fmi2_export::fmi2_api!(),
+        "reentrant",
+    ));
+    let c = h.c as usize;
+    h.log.on_next_message(Box::new(move |_| {
+        // SAFETY: the live instance; the free is what is tested.
+        unsafe { fmi2FreeInstance(c as fmi2Component) }
+    }));
+    assert_eq!(h.try_set("tau_R", f64::NAN), fmi2Status::Error);
+    assert!(
+        h.log.contains("freed when that call returns"),
+        "{}",
+        h.log.dump()
+    );
+    // The instance is gone: only the log is left to drop (not the Slave,
+    // whose Drop would free the instance a second time).
+    // SAFETY: `h` is never used or dropped again.
+    drop(unsafe { std::ptr::read(&h.log) });
     println!("life cycle complete");
 }

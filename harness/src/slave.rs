@@ -368,9 +368,9 @@ impl Slave {
         }
         let sink = Box::new(LogSink::new(verbosity));
         let callbacks = fmi2CallbackFunctions {
-            // SAFETY: same signature as fmi2CallbackLogger; the status is
-            // passed by value as an int either way.
-            // The shim takes the status as `int`; fmi2Status is a repr(C) enum.
+            // The C shim is the variadic fmi2CallbackLogger (stable Rust
+            // cannot define one); it takes the status as `int`, which is how
+            // a C enum is passed.
             logger: Some(harness_fmi2_logger),
             allocate_memory: Some(allocate),
             free_memory: Some(release),
