@@ -56,3 +56,30 @@ def test_fmpy_closed_loop_agrees_with_the_rust_master(harness_bin, plant_fmu, co
     worst = max(np.max(np.abs(fmpy[c][idx] - master[c])) for c in columns)
     print(f"{builtin}: {len(columns)} columns x {len(idx)} rows, max difference {worst:.3e}")
     assert worst <= 1e-9
+
+
+def test_cross_check_csv_validates_in_fmpy(harness_bin, plant_fmu, tmp_path):
+    """The master's --cross-check-csv output read by FMPy's own CSV reader and
+    validated by its validate_result against FMPy's simulation of the same
+    plant with the same inputs (outside review, item 18)."""
+    from fmpy import simulate_fmu
+    from fmpy.util import read_csv, validate_result
+
+    scenario = tmp_path / "plant.toml"
+    scenario.write_text(
+        'name = "plant"\nstop_time = 2.0\nstep = 0.001\nrecord_interval = 0.01\n'
+        f'[[instance]]\nname = "plant"\nfmu = "{plant_fmu}"\n'
+        "parameters = { tau_R = 1.0, tau_L = 0.5, slip_profile = 1 }\n")
+    out = tmp_path / "out"
+    p = subprocess.run([str(harness_bin), "-q", "run", str(scenario), "--out", str(out), "--no-plots",
+                        "--cross-check-csv"], capture_output=True, text=True)
+    assert p.returncode == 0, p.stderr
+    ours = read_csv(out / "plant_out.csv")
+    assert ours.dtype.names[0] == "time" and "x_M" in ours.dtype.names
+    ref = simulate_fmu(str(plant_fmu), fmi_type="CoSimulation", stop_time=2.0, step_size=0.001,
+                       output_interval=0.01, start_values={"tau_R": 1.0, "tau_L": 0.5, "slip_profile": 1})
+    assert validate_result(ours, ref, stop_time=2.0) == 0
+    # And it does fail on a result that differs.
+    bad = ours.copy()
+    bad["x_M"] = 2.0 * bad["x_M"] + 1.0
+    assert validate_result(bad, ref, stop_time=2.0) > 0

@@ -640,14 +640,17 @@ fn run_with(
 }
 
 /// The results with plain variable names (the instance prefix only where
-/// two instances record a variable of the same name), `time` first.
+/// two instances record a variable of the same name), `time` first. The
+/// cross-check format holds numbers only: String columns are left out.
 fn write_cross_check_csv(r: &Results, path: &Path) -> Result<()> {
     let plain = |n: &str| n.split_once('.').map_or(n, |(_, v)| v).to_string();
-    let names: Vec<String> = r.names[1..]
+    let keep: Vec<usize> = (1..r.names.len()).filter(|&k| r.is_numeric(k)).collect();
+    let names: Vec<String> = keep
         .iter()
+        .map(|&k| &r.names[k])
         .map(|n| {
             let p = plain(n);
-            let clash = r.names[1..].iter().filter(|m| plain(m) == p).count() > 1;
+            let clash = keep.iter().filter(|&&k| plain(&r.names[k]) == p).count() > 1;
             if clash {
                 n.clone()
             } else {
@@ -659,10 +662,8 @@ fn write_cross_check_csv(r: &Results, path: &Path) -> Result<()> {
     for row in 0..r.time().len() {
         rec.row(
             r.time()[row],
-            (1..r.names.len()).map(|k| match &r.texts[k] {
-                Some(t) => harness::record::Field::Text(t[row].as_bytes()),
-                None => harness::record::Field::Num(r.columns[k][row]),
-            }),
+            keep.iter()
+                .map(|&k| harness::record::Field::Num(r.columns[k][row])),
         )?;
     }
     rec.flush()?;
