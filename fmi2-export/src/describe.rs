@@ -46,9 +46,45 @@ pub(crate) fn guid_of<M>(table: &ModelTable<M>) -> String {
     )
 }
 
-/// The typed model description of the table.
+/// How the binary beside this description was built, as `xtask` tells the
+/// describe program (`WMR_FMU_BUILD`), e.g. "x86_64-linux-gnu, glibc 2.17
+/// (cargo-zigbuild)"; a plain development build says so.
+pub fn build_info() -> String {
+    std::env::var("WMR_FMU_BUILD").unwrap_or_else(|_| "native development build".into())
+}
+
+/// The systems the binary loads on, for the documentation page.
+fn loads_on() -> String {
+    std::env::var("WMR_FMU_LOADS_ON").unwrap_or_else(|_| {
+        "the machine it was built on (a native development build: it needs that \
+         machine's glibc or newer)"
+            .into()
+    })
+}
+
+/// `generationDateAndTime`: `SOURCE_DATE_EPOCH` (seconds, for reproducible
+/// builds) when set, else now; ISO 8601 in UTC.
+pub fn generation_date_and_time() -> String {
+    let when = std::env::var("SOURCE_DATE_EPOCH")
+        .ok()
+        .and_then(|s| s.trim().parse::<u64>().ok())
+        .map(|secs| std::time::UNIX_EPOCH + std::time::Duration::from_secs(secs))
+        .unwrap_or_else(std::time::SystemTime::now);
+    humantime::format_rfc3339_seconds(when).to_string()
+}
+
+/// The typed model description of the table, with the provenance
+/// attributes (`generationTool` naming the build, `generationDateAndTime`),
+/// which are not part of what the GUID identifies.
 pub fn model_description<M>(table: &ModelTable<M>) -> md::ModelDescription {
-    build(table, &table.guid)
+    let mut d = build(table, &table.guid);
+    d.generation_tool = Some(format!(
+        "wmr-fmu {} (fmi2-export; {})",
+        env!("CARGO_PKG_VERSION"),
+        build_info()
+    ));
+    d.generation_date_and_time = Some(generation_date_and_time());
+    d
 }
 
 /// `modelDescription.xml` as text.
@@ -126,7 +162,8 @@ fn build<M>(table: &ModelTable<M>, guid: &str) -> md::ModelDescription {
         author: Some(info.author.into()),
         version: Some(info.version.into()),
         license: Some("MIT OR Apache-2.0".into()),
-        generation_tool: Some(format!("wmr-fmu fmi2-export {}", env!("CARGO_PKG_VERSION"))),
+        // Set by `model_description`: provenance, not identity.
+        generation_tool: None,
         variable_naming_convention: Some("flat".into()),
         number_of_event_indicators: Some(0),
         co_simulation: Some(md::CoSimulation {
@@ -266,6 +303,7 @@ pub fn documentation_html<M>(table: &ModelTable<M>) -> String {
          version {version}.</p>\n\
          <p>Default experiment: {t0} s to {t1} s, communication step {h} s. Any step size is accepted; \
          the FMU state can be saved, restored and serialized.</p>\n\
+         <p>Binary: <code>binaries/linux64/{id}.so</code>, {build}. It loads on {loads}.</p>\n\
          <h2>Variables</h2>\n<table>\n<tr><th>name</th><th>value reference</th><th>type</th>\
          <th>causality</th><th>variability</th><th>start</th><th>unit</th><th>range</th>\
          <th>direct dependencies</th><th>description</th></tr>\n{rows}</table>\n</body>\n</html>\n",
@@ -277,5 +315,7 @@ pub fn documentation_html<M>(table: &ModelTable<M>) -> String {
         t0 = info.start_time,
         t1 = info.stop_time,
         h = info.step_size,
+        build = html_escape(&build_info()),
+        loads = html_escape(&loads_on()),
     )
 }

@@ -458,8 +458,5 @@ fn results_as_a_cross_check_csv_with_plain_names() {
     );
     assert!(o.status.success(), "{}", stderr(&o));
     let text = std::fs::read_to_string(out.join("Gain_out.csv")).unwrap();
-    assert!(
-        text.starts_with("time,y\n0.0,4.0\n0.1,4.0\n"),
-        "{text}"
-    );
+    assert!(text.starts_with("time,y\n0.0,4.0\n0.1,4.0\n"), "{text}");
 }

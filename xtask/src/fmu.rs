@@ -51,20 +51,94 @@ fn shared_library_name(identifier: &str) -> String {
     )
 }
 
-/// Build every FMU crate in release mode and package it.
-pub fn package_all() -> Result<Vec<Packaged>> {
-    let mut build = cargo();
-    build.args(["build", "--release"]);
-    for f in FMUS {
-        build.args(["-p", f.package]);
+/// How the FMU binaries are built.
+#[derive(Clone, Copy, PartialEq, Eq, Debug)]
+pub enum Build {
+    /// For glibc 2.17 and later with cargo-zigbuild (the default: the FMUs
+    /// load on every Linux x86-64 an FMI user still runs).
+    Portable,
+    /// Against this machine's glibc (`--native`, for development).
+    Native,
+}
+
+/// The Rust target triple of the portable build: x86-64 Linux with glibc
+/// 2.17 symbol versions (CentOS/RHEL 7, the manylinux2014 baseline).
+pub const PORTABLE_TARGET: &str = "x86_64-unknown-linux-gnu.2.17";
+
+impl Build {
+    /// From `cargo xtask fmu [--native]`.
+    pub fn from_args(args: &[String]) -> Result<Build> {
+        match args {
+            [] => Ok(Build::Portable),
+            [a] if a == "--native" => Ok(Build::Native),
+            other => bail!("cargo xtask fmu: unknown arguments {other:?} (only --native)"),
+        }
     }
-    run(&mut build)?;
+
+    /// What `generationTool` and the documentation say about the build.
+    fn describe(self) -> (&'static str, &'static str) {
+        match self {
+            Build::Portable => (
+                "x86_64-linux-gnu, glibc 2.17 symbol versions (cargo-zigbuild)",
+                "Linux x86-64 with glibc 2.17 or newer: RHEL/CentOS 7 and later, \
+                 Ubuntu 14.04 and later, Debian 8 and later, SLES 12 and later",
+            ),
+            Build::Native => (
+                "native development build against the build machine's glibc",
+                "Linux x86-64 with the build machine's glibc or newer",
+            ),
+        }
+    }
+}
+
+/// Build every FMU crate in release mode and package it.
+pub fn package_all(how: Build) -> Result<Vec<Packaged>> {
+    if how == Build::Portable && !(cfg!(target_os = "linux") && cfg!(target_arch = "x86_64")) {
+        bail!("the portable build is for Linux x86-64 hosts; use `cargo xtask fmu --native`");
+    }
+    let (build_info, loads_on) = how.describe();
+    // The describe programs (which write the model descriptions) run here,
+    // so they are always native.
+    let mut describe = cargo();
+    describe.args(["build", "--release", "--bins"]);
+    let mut libs = cargo();
+    libs.args(["build", "--release", "--lib"]);
+    for f in FMUS {
+        describe.args(["-p", f.package]);
+        libs.args(["-p", f.package]);
+    }
+    run(&mut describe)?;
     let target = root().join("target");
+    let lib_dir = match how {
+        Build::Native => {
+            run(&mut libs)?;
+            target.join("release")
+        }
+        Build::Portable => {
+            crate::zig::build(&[
+                "--release",
+                "--lib",
+                "-p",
+                "fmu-plant",
+                "-p",
+                "fmu-controller",
+                "--target",
+                PORTABLE_TARGET,
+            ])?;
+            target.join("x86_64-unknown-linux-gnu/release")
+        }
+    };
     let out_dir = target.join("fmu");
     std::fs::create_dir_all(&out_dir)?;
     FMUS.iter()
         .map(|f| {
-            let path = package(f, &target.join("release"), &out_dir)?;
+            let path = package(
+                f,
+                &target.join("release"),
+                &lib_dir,
+                &out_dir,
+                (build_info, loads_on),
+            )?;
             eprintln!("xtask: wrote {}", path.display());
             Ok(Packaged {
                 identifier: f.identifier,
@@ -74,7 +148,13 @@ pub fn package_all() -> Result<Vec<Packaged>> {
         .collect()
 }
 
-fn package(f: &FmuCrate, release: &Path, out_dir: &Path) -> Result<PathBuf> {
+fn package(
+    f: &FmuCrate,
+    release: &Path,
+    lib_dir: &Path,
+    out_dir: &Path,
+    (build_info, loads_on): (&str, &str),
+) -> Result<PathBuf> {
     let staging = out_dir.join(format!("{}.staging", f.identifier));
     if staging.exists() {
         std::fs::remove_dir_all(&staging)?;
@@ -84,11 +164,14 @@ fn package(f: &FmuCrate, release: &Path, out_dir: &Path) -> Result<PathBuf> {
         f.identifier,
         std::env::consts::EXE_SUFFIX
     ));
-    run(std::process::Command::new(&describe).arg(&staging))?;
+    run(std::process::Command::new(&describe)
+        .arg(&staging)
+        .env("WMR_FMU_BUILD", build_info)
+        .env("WMR_FMU_LOADS_ON", loads_on))?;
 
     // The cdylib carries the crate's library name; the FMU wants
     // binaries/<platform>/<modelIdentifier>.<ext> (no "lib" prefix).
-    let built = release.join(shared_library_name(f.identifier));
+    let built = lib_dir.join(shared_library_name(f.identifier));
     let so_name = format!("{}{}", f.identifier, std::env::consts::DLL_SUFFIX);
     let bin_dir = format!("binaries/{}", platform()?);
 

@@ -1,6 +1,8 @@
 //! `cargo xtask <task>` (alias in `.cargo/config.toml`):
 //!
-//! - `fmu`:  build the release cdylibs and write `target/fmu/<id>.fmu`
+//! - `fmu [--native]`: build the release cdylibs (for glibc 2.17 with
+//!   cargo-zigbuild, or `--native` against this machine's glibc) and write
+//!   `target/fmu/<id>.fmu`
 //! - `test`: everything CI runs — fmt, clippy, Rust tests, packaging,
 //!   the Python suite in a venv it creates itself
 //! - `demo`: the main job (the paper's examples)
@@ -9,6 +11,7 @@
 mod fmu;
 mod libclang;
 mod python;
+mod zig;
 
 use anyhow::{bail, Context, Result};
 use std::path::{Path, PathBuf};
@@ -17,12 +20,12 @@ use std::process::Command;
 fn main() -> Result<()> {
     let args: Vec<String> = std::env::args().skip(1).collect();
     match args.first().map(String::as_str) {
-        Some("fmu") => fmu::package_all().map(|_| ()),
+        Some("fmu") => fmu::package_all(fmu::Build::from_args(&args[1..])?).map(|_| ()),
         Some("test") => test(),
         Some("demo") => demo(),
         Some("bench") => bench(&args[1..]),
         _ => {
-            eprintln!("usage: cargo xtask <fmu|test|demo|bench [--repeat N]>");
+            eprintln!("usage: cargo xtask <fmu [--native]|test|demo|bench [--repeat N]>");
             std::process::exit(2);
         }
     }
@@ -67,7 +70,7 @@ fn test() -> Result<()> {
         "-D",
         "warnings",
     ]))?;
-    let fmus = fmu::package_all()?;
+    let fmus = fmu::package_all(fmu::Build::Portable)?;
     let fmu_dir = root().join("target/fmu");
     // The FMU crates' test helpers and fuzzer are behind a feature so that
     // the shipped FMUs do not carry them; the tests switch it on.
@@ -140,7 +143,7 @@ fn test() -> Result<()> {
 /// The main job: package the FMUs, build the master, run the paper's four
 /// built-in scenarios into `results/` with plots and `results/report.md`.
 fn demo() -> Result<()> {
-    fmu::package_all()?;
+    fmu::package_all(fmu::Build::Portable)?;
     run(cargo().args(["build", "--release", "-p", "harness"]))?;
     let harness = root()
         .join("target/release")
@@ -161,7 +164,7 @@ fn demo() -> Result<()> {
 /// The benchmarks: package, build the bench binary in release, run it with
 /// the venv's Python for the FMPy and libcosim rows.
 fn bench(extra: &[String]) -> Result<()> {
-    fmu::package_all()?;
+    fmu::package_all(fmu::Build::Portable)?;
     let venv = python::venv()?;
     run(cargo().args(["build", "--release", "-p", "wmr-bench"]))?;
     let bin = root()

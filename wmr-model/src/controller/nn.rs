@@ -31,6 +31,35 @@ pub struct Forward {
     pub f_hat: Vector2<f64>,
 }
 
+/// Σ a_k b_k in the summation order of nalgebra 0.35's `dot` (which the
+/// first implementation used through `tr_mul_to`): blocks of eight products
+/// into eight accumulators, the accumulators added pairwise (0+4, 1+5, 2+6,
+/// 3+7), then the remaining products one by one. Keeping this order keeps
+/// every result bit-identical to that implementation while the loop stays a
+/// plain slice loop.
+#[inline]
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    debug_assert_eq!(a.len(), b.len());
+    let n = a.len().min(b.len());
+    let mut acc = [0.0f64; 8];
+    let mut i = 0;
+    while n - i >= 8 {
+        for k in 0..8 {
+            acc[k] += a[i + k] * b[i + k];
+        }
+        i += 8;
+    }
+    let mut res = 0.0;
+    res += acc[0] + acc[4];
+    res += acc[1] + acc[5];
+    res += acc[2] + acc[6];
+    res += acc[3] + acc[7];
+    for k in i..n {
+        res += a[k] * b[k];
+    }
+    res
+}
+
 /// The logistic function sig(z) = 1/(1 + e^−z).
 pub fn sig(z: f64) -> f64 {
     1.0 / (1.0 + (-z).exp())
@@ -108,24 +137,28 @@ impl Weights {
         out
     }
 
-    /// out = self + k · d, elementwise, into existing storage.
+    /// out = self + k · d, elementwise, into existing storage. Plain slice
+    /// loops (nalgebra's generic iterators cost ~40 instructions an element
+    /// here); the same arithmetic, element by element.
     pub fn plus_scaled_into(&self, d: &Weights, k: f64, out: &mut Weights) {
-        for ((o, a), b) in out.w.iter_mut().zip(self.w.iter()).zip(d.w.iter()) {
-            *o = a + b * k;
+        fn lanes(o: &mut [f64], a: &[f64], b: &[f64], k: f64) {
+            for ((o, a), b) in o.iter_mut().zip(a).zip(b) {
+                *o = a + b * k;
+            }
         }
-        for ((o, a), b) in out.v.iter_mut().zip(self.v.iter()).zip(d.v.iter()) {
-            *o = a + b * k;
-        }
+        lanes(out.w.as_mut_slice(), self.w.as_slice(), d.w.as_slice(), k);
+        lanes(out.v.as_mut_slice(), self.v.as_slice(), d.v.as_slice(), k);
     }
 
     /// self += k · d (same arithmetic as `self.plus_scaled(d, k)`).
     pub fn add_scaled(&mut self, d: &Weights, k: f64) {
-        for (a, b) in self.w.iter_mut().zip(d.w.iter()) {
-            *a += b * k;
+        fn lanes(a: &mut [f64], b: &[f64], k: f64) {
+            for (a, b) in a.iter_mut().zip(b) {
+                *a += b * k;
+            }
         }
-        for (a, b) in self.v.iter_mut().zip(d.v.iter()) {
-            *a += b * k;
-        }
+        lanes(self.w.as_mut_slice(), d.w.as_slice(), k);
+        lanes(self.v.as_mut_slice(), d.v.as_slice(), k);
     }
 
     /// The forward pass into `f`'s existing buffers (no allocation once
@@ -140,14 +173,26 @@ impl Weights {
                 f_hat: Vector2::zeros(),
             };
         }
-        self.v.tr_mul_to(x, &mut f.z);
-        f.sigma[0] = 1.0;
-        for j in 0..n {
-            let s = sig(f.z[j]);
-            f.sigma[j + 1] = s;
-            f.dsigma[j] = s * (1.0 - s);
+        // z = V̂ᵀ x̄ and f̂ = Ŵᵀ σ̂ column by column (both matrices are
+        // column-major), each as a dot product in nalgebra's order.
+        let (v, w, x) = (self.v.as_slice(), self.w.as_slice(), x.as_slice());
+        for (zj, col) in f.z.iter_mut().zip(v.chunks_exact(5)) {
+            *zj = dot(col, x);
         }
-        self.w.tr_mul_to(&f.sigma, &mut f.f_hat);
+        let sigma = f.sigma.as_mut_slice();
+        sigma[0] = 1.0;
+        for ((s, ds), &z) in sigma[1..]
+            .iter_mut()
+            .zip(f.dsigma.iter_mut())
+            .zip(f.z.iter())
+        {
+            let v = sig(z);
+            *s = v;
+            *ds = v * (1.0 - v);
+        }
+        for (fk, col) in f.f_hat.iter_mut().zip(w.chunks_exact(n + 1)) {
+            *fk = dot(col, sigma);
+        }
     }
 
     /// [`Weights::derivative`] into `out` (shaped like `self`).
@@ -162,22 +207,38 @@ impl Weights {
         alpha: f64,
         out: &mut Weights,
     ) {
-        let n = self.n_hidden();
+        let rows = self.n_hidden() + 1;
         let damp = alpha * phi.norm();
-        for i in 0..n + 1 {
-            let sz = if i == 0 {
-                0.0
-            } else {
-                fwd.dsigma[i - 1] * fwd.z[i - 1]
-            };
-            for j in 0..2 {
-                out.w[(i, j)] = h1 * ((fwd.sigma[i] - sz) * phi[j] - damp * self.w[(i, j)]);
+        let (w, v) = (self.w.as_slice(), self.v.as_slice());
+        let (sigma, dsigma, z) = (
+            fwd.sigma.as_slice(),
+            fwd.dsigma.as_slice(),
+            fwd.z.as_slice(),
+        );
+        // Column-major: Ŵ column j holds rows 0..=N2 at j·(N2+1).
+        let (w0, w1) = w.split_at(rows);
+        let (o0, o1) = out.w.as_mut_slice().split_at_mut(rows);
+        for (j, (oc, wc)) in [(o0, w0), (o1, w1)].into_iter().enumerate() {
+            for i in 0..rows {
+                let sz = if i == 0 {
+                    0.0
+                } else {
+                    dsigma[i - 1] * z[i - 1]
+                };
+                oc[i] = h1 * ((sigma[i] - sz) * phi[j] - damp * wc[i]);
             }
         }
-        for j in 0..n {
-            let g = (self.w[(j + 1, 0)] * phi[0] + self.w[(j + 1, 1)] * phi[1]) * fwd.dsigma[j];
+        let x = x.as_slice();
+        for (j, (oc, vc)) in out
+            .v
+            .as_mut_slice()
+            .chunks_exact_mut(5)
+            .zip(v.chunks_exact(5))
+            .enumerate()
+        {
+            let g = (w0[j + 1] * phi[0] + w1[j + 1] * phi[1]) * dsigma[j];
             for i in 0..5 {
-                out.v[(i, j)] = h2 * (x[i] * g - damp * self.v[(i, j)]);
+                oc[i] = h2 * (x[i] * g - damp * vc[i]);
             }
         }
     }

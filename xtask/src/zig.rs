@@ -1,0 +1,48 @@
+//! cargo-zigbuild for the portable FMU binaries: zig's C toolchain links
+//! against the symbol versions of an old glibc (2.17), so the FMUs load on
+//! old Linux distributions, using the Rust target already installed. Both
+//! tools come from PyPI, pinned, in a venv of their own (`target/zigbuild`),
+//! which is created the first time.
+
+use anyhow::{Context, Result};
+use std::path::PathBuf;
+use std::process::Command;
+
+use crate::python::bin;
+use crate::{root, run};
+
+/// Pinned: the portable build must not change under us.
+const PACKAGES: &[&str] = &["cargo-zigbuild==0.24.0", "ziglang==0.17.0"];
+
+/// The venv with cargo-zigbuild and zig (via the `ziglang` package).
+fn venv() -> Result<PathBuf> {
+    let venv = root().join("target/zigbuild");
+    let python = bin(&venv, "python");
+    let stamp = venv.join(".installed");
+    let wanted = PACKAGES.join("\n");
+    if !python.exists() {
+        let host = std::env::var("PYTHON").unwrap_or_else(|_| "python3".into());
+        run(Command::new(host).args(["-m", "venv"]).arg(&venv))?;
+    }
+    if std::fs::read_to_string(&stamp).ok().as_deref() != Some(wanted.as_str()) {
+        run(Command::new(&python)
+            .args(["-m", "pip", "install", "-q"])
+            .args(PACKAGES))?;
+        std::fs::write(&stamp, &wanted)?;
+    }
+    Ok(venv)
+}
+
+/// `cargo zigbuild <args>` with the venv's tools first on the PATH (so that
+/// cargo-zigbuild finds zig as `python -m ziglang`).
+pub fn build(args: &[&str]) -> Result<()> {
+    let venv = venv()?;
+    let path = std::env::var_os("PATH").unwrap_or_default();
+    let mut dirs = vec![venv.join("bin")];
+    dirs.extend(std::env::split_paths(&path));
+    let path = std::env::join_paths(dirs).context("PATH")?;
+    run(Command::new(bin(&venv, "cargo-zigbuild"))
+        .arg("zigbuild")
+        .args(args)
+        .env("PATH", path))
+}

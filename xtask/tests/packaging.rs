@@ -1,0 +1,168 @@
+//! The packaged FMU binaries load on old Linux systems and carry nothing but
+//! the FMI API: every `.so` in every `target/fmu/*.fmu` (or `$WMR_FMU_DIR`)
+//! needs no glibc symbol version newer than 2.17, no library beyond the C
+//! runtime's, exports only FMI functions, and has no debug information or
+//! symbol table.
+
+use std::io::Read;
+use std::path::PathBuf;
+
+/// Every function of FMI 2.0's `fmi2Functions.h` (both interfaces).
+const FMI2_API: &[&str] = &[
+    "fmi2GetTypesPlatform",
+    "fmi2GetVersion",
+    "fmi2SetDebugLogging",
+    "fmi2Instantiate",
+    "fmi2FreeInstance",
+    "fmi2SetupExperiment",
+    "fmi2EnterInitializationMode",
+    "fmi2ExitInitializationMode",
+    "fmi2Terminate",
+    "fmi2Reset",
+    "fmi2GetReal",
+    "fmi2GetInteger",
+    "fmi2GetBoolean",
+    "fmi2GetString",
+    "fmi2SetReal",
+    "fmi2SetInteger",
+    "fmi2SetBoolean",
+    "fmi2SetString",
+    "fmi2GetFMUstate",
+    "fmi2SetFMUstate",
+    "fmi2FreeFMUstate",
+    "fmi2SerializedFMUstateSize",
+    "fmi2SerializeFMUstate",
+    "fmi2DeSerializeFMUstate",
+    "fmi2GetDirectionalDerivative",
+    "fmi2EnterEventMode",
+    "fmi2NewDiscreteStates",
+    "fmi2EnterContinuousTimeMode",
+    "fmi2CompletedIntegratorStep",
+    "fmi2SetTime",
+    "fmi2SetContinuousStates",
+    "fmi2GetDerivatives",
+    "fmi2GetEventIndicators",
+    "fmi2GetContinuousStates",
+    "fmi2GetNominalsOfContinuousStates",
+    "fmi2SetRealInputDerivatives",
+    "fmi2GetRealOutputDerivatives",
+    "fmi2DoStep",
+    "fmi2CancelStep",
+    "fmi2GetStatus",
+    "fmi2GetRealStatus",
+    "fmi2GetIntegerStatus",
+    "fmi2GetBooleanStatus",
+    "fmi2GetStringStatus",
+];
+
+/// The C runtime an FMU may need (the manylinux policy's list, less the X11
+/// and GL libraries no FMU of ours has any use for).
+const ALLOWED_LIBRARIES: &[&str] = &[
+    "libc.so.6",
+    "libm.so.6",
+    "libdl.so.2",
+    "libpthread.so.0",
+    "librt.so.1",
+    "libgcc_s.so.1",
+    "ld-linux-x86-64.so.2",
+];
+
+const NEWEST_GLIBC: (u32, u32) = (2, 17);
+
+fn fmu_dir() -> PathBuf {
+    std::env::var_os("WMR_FMU_DIR")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../target/fmu"))
+}
+
+/// (FMU file, entry name, bytes) of every shared library in every FMU.
+fn libraries() -> Vec<(String, String, Vec<u8>)> {
+    let dir = fmu_dir();
+    let mut out = Vec::new();
+    let mut fmus: Vec<PathBuf> = std::fs::read_dir(&dir)
+        .unwrap_or_else(|e| panic!("{}: {e}; run `cargo xtask fmu` first", dir.display()))
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|x| x == "fmu"))
+        .collect();
+    fmus.sort();
+    assert!(fmus.len() >= 2, "no FMUs in {}", dir.display());
+    for fmu in fmus {
+        let mut zip = zip::ZipArchive::new(std::fs::File::open(&fmu).unwrap()).unwrap();
+        for i in 0..zip.len() {
+            let mut e = zip.by_index(i).unwrap();
+            if e.name().starts_with("binaries/") && e.name().ends_with(".so") {
+                let mut bytes = Vec::new();
+                e.read_to_end(&mut bytes).unwrap();
+                out.push((fmu.display().to_string(), e.name().to_string(), bytes));
+            }
+        }
+    }
+    out
+}
+
+fn glibc_version(name: &str) -> Option<(u32, u32)> {
+    let v = name.strip_prefix("GLIBC_")?;
+    let mut parts = v.split('.').map(|p| p.parse::<u32>().ok());
+    Some((parts.next()??, parts.next().flatten().unwrap_or(0)))
+}
+
+#[test]
+fn packaged_binaries_load_on_glibc_2_17_and_export_only_the_fmi_api() {
+    let libs = libraries();
+    assert!(!libs.is_empty());
+    for (fmu, entry, bytes) in &libs {
+        let elf = goblin::elf::Elf::parse(bytes).unwrap();
+        let what = format!("{fmu}: {entry}");
+        for lib in &elf.libraries {
+            assert!(
+                ALLOWED_LIBRARIES.contains(lib),
+                "{what} needs {lib}, which is not part of the C runtime"
+            );
+        }
+        let mut newest = (0, 0);
+        if let Some(verneed) = &elf.verneed {
+            for need in verneed.iter() {
+                for aux in need.iter() {
+                    let name = elf.dynstrtab.get_at(aux.vna_name).unwrap_or("?");
+                    if name == "GLIBC_PRIVATE" {
+                        panic!("{what} needs GLIBC_PRIVATE symbols");
+                    }
+                    if let Some(v) = glibc_version(name) {
+                        assert!(
+                            v <= NEWEST_GLIBC,
+                            "{what} needs {name}, newer than GLIBC_2.17"
+                        );
+                        newest = newest.max(v);
+                    }
+                }
+            }
+        }
+        eprintln!(
+            "{what}: newest glibc symbol version GLIBC_{}.{}, {} bytes",
+            newest.0,
+            newest.1,
+            bytes.len()
+        );
+        let exported: Vec<&str> = elf
+            .dynsyms
+            .iter()
+            .filter(|s| s.st_shndx != 0 && s.st_bind() != goblin::elf::sym::STB_LOCAL)
+            .filter_map(|s| elf.dynstrtab.get_at(s.st_name))
+            .filter(|n| !n.is_empty())
+            .collect();
+        assert!(exported.contains(&"fmi2DoStep"), "{what}: {exported:?}");
+        for name in &exported {
+            assert!(
+                FMI2_API.contains(name),
+                "{what} exports {name}, which is not an FMI 2.0 function"
+            );
+        }
+        for sh in &elf.section_headers {
+            let name = elf.shdr_strtab.get_at(sh.sh_name).unwrap_or("");
+            assert!(
+                !name.starts_with(".debug") && name != ".symtab",
+                "{what} is not stripped: it has a {name} section"
+            );
+        }
+    }
+}
