@@ -108,6 +108,34 @@ fn example1(record: Option<Vec<&str>>) -> Result<Scenario> {
     Ok(s)
 }
 
+/// K steps of Example 1 (NN) in one of the two setups, nothing else.
+fn steps_only(which: &str, k: usize, dir: &Path) -> Result<()> {
+    match which {
+        "monolithic" => {
+            let mut cl = ClosedLoop::new(
+                paper_plant(),
+                Controller::new(ControllerConfig::default()),
+                Weights::init(10, 0.0, 1.0, 1),
+            );
+            let mut last = 0.0;
+            cl.run(H, k, |_, x| last = x.control.tau[0]);
+            std::hint::black_box(last);
+        }
+        "master" => {
+            let mut s = example1(Some(vec!["controller.tau_R"]))?;
+            s.stop_time = k as f64 * H;
+            let mut sys = System::build(s, Verbosity::Quiet)?;
+            let mut rec = Recorder::create(&dir.join("steps.csv"), &sys.columns())?;
+            sys.run(&mut rec, &AtomicU64::new(0))
+                .map_err(|e| anyhow!("{e}"))?;
+            drop(rec);
+            sys.finish()?;
+        }
+        other => anyhow::bail!("--steps-only {other}: monolithic or master"),
+    }
+    Ok(())
+}
+
 /// (b) The master; returns the recorded columns.
 fn master(record: Option<Vec<&str>>, dir: &Path) -> Result<(f64, Results)> {
     let mut sys = System::build(example1(record)?, Verbosity::Quiet)?;
@@ -368,6 +396,18 @@ fn main() -> Result<()> {
     let python = arg("--python").map(PathBuf::from);
     std::env::set_var("WMR_FMU_DIR", &fmu_dir);
     let dir = tempfile::tempdir()?;
+    // `--steps-only monolithic|master K`: run K steps of Example 1 and exit,
+    // for instruction counts under callgrind (see `instructions`).
+    if let Some(which) = arg("--steps-only") {
+        let k: usize = args
+            .iter()
+            .position(|a| a == "--steps-only")
+            .and_then(|i| args.get(i + 2))
+            .context("--steps-only WHICH K")?
+            .parse()
+            .context("--steps-only K")?;
+        return steps_only(&which, k, dir.path());
+    }
 
     eprintln!("bench: (a) monolithic ×{n}");
     let (a, taus) = repeat(n, monolithic)?;

@@ -98,7 +98,21 @@ impl ErrorCoordinates {
         m: &Measurement,
         d: &Target,
     ) -> ErrorCoordinates {
-        let (s, c) = m.theta.sin_cos();
+        Self::with_sin_cos(robot, lambda, zeta1_min, m, d, m.theta.sin_cos())
+    }
+
+    /// [`ErrorCoordinates::new`] with `(sin θ, cos θ)` of the measurement
+    /// given: the weight integration holds the measurement over a step and
+    /// evaluates the coordinates at every RK4 stage, so it computes them once
+    /// (the same values, hence the same bits).
+    pub fn with_sin_cos(
+        robot: &RobotParams,
+        lambda: &Vector2<f64>,
+        zeta1_min: f64,
+        m: &Measurement,
+        d: &Target,
+        (s, c): (f64, f64),
+    ) -> ErrorCoordinates {
         let dp = d.p - Vector2::new(m.x_m, m.y_m);
         let dv = d.dp - Vector2::new(m.dx_m, m.dy_m);
         let zeta = Vector2::new(c * dp[0] + s * dp[1], -s * dp[0] + c * dp[1]);

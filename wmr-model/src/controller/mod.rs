@@ -166,21 +166,27 @@ impl Controller {
     pub fn weight_rate(&self, t: f64, m: &Measurement, ext: &Target, weights: &Weights) -> Weights {
         let mut out = weights.clone();
         let mut fwd = nn::Forward::default();
-        self.weight_rate_into(t, m, ext, weights, &mut fwd, &mut out);
+        let trig = m.theta.sin_cos();
+        self.weight_rate_into(t, m, trig, ext, weights, &mut fwd, &mut out);
         out
     }
 
+    /// `trig` = `m.theta.sin_cos()`, computed once per step by the caller.
+    #[allow(clippy::too_many_arguments)]
     fn weight_rate_into(
         &self,
         t: f64,
         m: &Measurement,
+        trig: (f64, f64),
         ext: &Target,
         weights: &Weights,
         fwd: &mut nn::Forward,
         out: &mut Weights,
     ) {
-        let g = &self.config.gains;
-        let (_, ec) = self.coordinates(t, m, ext);
+        let c = &self.config;
+        let g = &c.gains;
+        let target = c.trajectory.at(t, ext);
+        let ec = ErrorCoordinates::with_sin_cos(&c.robot, &g.lambda, c.zeta1_min, m, &target, trig);
         let x = nn::xbar(&m.wheels(), &ec.kappa);
         weights.forward_into(&x, fwd);
         weights.derivative_into(fwd, &x, &ec.phi, g.h1, g.h2, g.alpha, out);
@@ -215,15 +221,16 @@ impl Controller {
         saved.w.copy_from(&weights.w);
         saved.v.copy_from(&weights.v);
         let w = weights;
+        let trig = m.theta.sin_cos();
         for j in 0..n {
             let tk = t + h * (j as f64) / (n as f64);
-            self.weight_rate_into(tk, m, ext, w, fwd, k1);
+            self.weight_rate_into(tk, m, trig, ext, w, fwd, k1);
             w.plus_scaled_into(k1, 0.5 * dt, stage);
-            self.weight_rate_into(tk + 0.5 * dt, m, ext, stage, fwd, k2);
+            self.weight_rate_into(tk + 0.5 * dt, m, trig, ext, stage, fwd, k2);
             w.plus_scaled_into(k2, 0.5 * dt, stage);
-            self.weight_rate_into(tk + 0.5 * dt, m, ext, stage, fwd, k3);
+            self.weight_rate_into(tk + 0.5 * dt, m, trig, ext, stage, fwd, k3);
             w.plus_scaled_into(k3, dt, stage);
-            self.weight_rate_into(tk + dt, m, ext, stage, fwd, k4);
+            self.weight_rate_into(tk + dt, m, trig, ext, stage, fwd, k4);
             // sum = ((k1 + 2 k2) + 2 k3) + k4, then w += sum · dt/6.
             k1.add_scaled(k2, 2.0);
             k1.add_scaled(k3, 2.0);

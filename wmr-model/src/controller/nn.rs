@@ -37,7 +37,7 @@ pub struct Forward {
 /// 3+7), then the remaining products one by one. Keeping this order keeps
 /// every result bit-identical to that implementation while the loop stays a
 /// plain slice loop.
-#[inline]
+#[inline(always)]
 fn dot(a: &[f64], b: &[f64]) -> f64 {
     debug_assert_eq!(a.len(), b.len());
     let n = a.len().min(b.len());
@@ -61,6 +61,7 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
 }
 
 /// The logistic function sig(z) = 1/(1 + e^−z).
+#[inline]
 pub fn sig(z: f64) -> f64 {
     1.0 / (1.0 + (-z).exp())
 }
@@ -104,7 +105,8 @@ impl Weights {
     }
 
     pub fn is_finite(&self) -> bool {
-        self.w.iter().chain(self.v.iter()).all(|x| x.is_finite())
+        self.w.as_slice().iter().all(|x| x.is_finite())
+            && self.v.as_slice().iter().all(|x| x.is_finite())
     }
 
     /// The forward pass (MODEL.md §7).
@@ -173,26 +175,19 @@ impl Weights {
                 f_hat: Vector2::zeros(),
             };
         }
-        // z = V̂ᵀ x̄ and f̂ = Ŵᵀ σ̂ column by column (both matrices are
-        // column-major), each as a dot product in nalgebra's order.
         let (v, w, x) = (self.v.as_slice(), self.w.as_slice(), x.as_slice());
-        for (zj, col) in f.z.iter_mut().zip(v.chunks_exact(5)) {
-            *zj = dot(col, x);
+        let (z, sigma, dsigma) = (
+            f.z.as_mut_slice(),
+            f.sigma.as_mut_slice(),
+            f.dsigma.as_mut_slice(),
+        );
+        let mut f_hat = [0.0; 2];
+        if n == fixed::N {
+            fixed::forward(v, w, x, z, sigma, dsigma, &mut f_hat);
+        } else {
+            forward_any(n, v, w, x, z, sigma, dsigma, &mut f_hat);
         }
-        let sigma = f.sigma.as_mut_slice();
-        sigma[0] = 1.0;
-        for ((s, ds), &z) in sigma[1..]
-            .iter_mut()
-            .zip(f.dsigma.iter_mut())
-            .zip(f.z.iter())
-        {
-            let v = sig(z);
-            *s = v;
-            *ds = v * (1.0 - v);
-        }
-        for (fk, col) in f.f_hat.iter_mut().zip(w.chunks_exact(n + 1)) {
-            *fk = dot(col, sigma);
-        }
+        f.f_hat = Vector2::new(f_hat[0], f_hat[1]);
     }
 
     /// [`Weights::derivative`] into `out` (shaped like `self`).
@@ -207,41 +202,206 @@ impl Weights {
         alpha: f64,
         out: &mut Weights,
     ) {
-        let rows = self.n_hidden() + 1;
+        let n = self.n_hidden();
         let damp = alpha * phi.norm();
+        let phi = [phi[0], phi[1]];
         let (w, v) = (self.w.as_slice(), self.v.as_slice());
         let (sigma, dsigma, z) = (
             fwd.sigma.as_slice(),
             fwd.dsigma.as_slice(),
             fwd.z.as_slice(),
         );
-        // Column-major: Ŵ column j holds rows 0..=N2 at j·(N2+1).
-        let (w0, w1) = w.split_at(rows);
-        let (o0, o1) = out.w.as_mut_slice().split_at_mut(rows);
-        for (j, (oc, wc)) in [(o0, w0), (o1, w1)].into_iter().enumerate() {
-            for i in 0..rows {
-                let sz = if i == 0 {
-                    0.0
-                } else {
-                    dsigma[i - 1] * z[i - 1]
-                };
-                oc[i] = h1 * ((sigma[i] - sz) * phi[j] - damp * wc[i]);
-            }
-        }
-        let x = x.as_slice();
-        for (j, (oc, vc)) in out
-            .v
-            .as_mut_slice()
-            .chunks_exact_mut(5)
-            .zip(v.chunks_exact(5))
-            .enumerate()
-        {
-            let g = (w0[j + 1] * phi[0] + w1[j + 1] * phi[1]) * dsigma[j];
-            for i in 0..5 {
-                oc[i] = h2 * (x[i] * g - damp * vc[i]);
-            }
+        let (ow, ov) = (out.w.as_mut_slice(), out.v.as_mut_slice());
+        let rates = Rates { h1, h2, damp, phi };
+        if n == fixed::N {
+            fixed::derivative(&rates, w, v, sigma, dsigma, z, x.as_slice(), ow, ov);
+        } else {
+            derivative_any(n, &rates, w, v, sigma, dsigma, z, x.as_slice(), ow, ov);
         }
     }
+}
+
+/// The scalars of the tuning laws at one stage.
+struct Rates {
+    h1: f64,
+    h2: f64,
+    /// α ‖φ‖.
+    damp: f64,
+    phi: [f64; 2],
+}
+
+/// The kernels of the network written once, as a macro over the sizes, so
+/// that the common size gets fixed-size arrays (the compiler unrolls and
+/// vectorises the element-wise loops, no bounds checks) and every other
+/// size the same code on slices. Both do the same arithmetic in the same
+/// order (MODEL.md §7; the dot products in nalgebra's order, see [`dot`]),
+/// hence the same bits.
+macro_rules! kernels {
+    ($forward:ident, $derivative:ident, $($arr:tt)*) => {
+        /// z = V̂ᵀ x̄, σ̂ and σ̂′, f̂ = Ŵᵀ σ̂ (V̂ and Ŵ column-major).
+        #[allow(clippy::too_many_arguments)]
+        #[inline(always)]
+        fn $forward(
+            v: &$($arr)*![5],
+            w: &$($arr)*![2, 1],
+            x: &[f64],
+            z: &mut $($arr)*![1],
+            sigma: &mut $($arr)*![1, 1],
+            dsigma: &mut $($arr)*![1],
+            f_hat: &mut [f64; 2],
+        ) {
+            let (n, rows) = (z.len(), sigma.len());
+            for j in 0..n {
+                z[j] = dot(&v[5 * j..5 * j + 5], &x[..5]);
+            }
+            sigma[0] = 1.0;
+            for j in 0..n {
+                let s = sig(z[j]);
+                sigma[j + 1] = s;
+                dsigma[j] = s * (1.0 - s);
+            }
+            for k in 0..2 {
+                f_hat[k] = dot(&w[k * rows..(k + 1) * rows], &sigma[..]);
+            }
+        }
+
+        /// dŴ/dt and dV̂/dt (paper eqs. 27, 28) into `ow`, `ov`.
+        #[allow(clippy::too_many_arguments)]
+        #[inline(always)]
+        fn $derivative(
+            r: &Rates,
+            w: &$($arr)*![2, 1],
+            v: &$($arr)*![5],
+            sigma: &$($arr)*![1, 1],
+            dsigma: &$($arr)*![1],
+            z: &$($arr)*![1],
+            x: &[f64],
+            ow: &mut $($arr)*![2, 1],
+            ov: &mut $($arr)*![5],
+        ) {
+            let (n, rows) = (z.len(), sigma.len());
+            // σ̂′ V̂ᵀ x̄ = σ̂′ z: zero in the bias row.
+            for k in 0..2 {
+                ow[k * rows] = r.h1 * ((sigma[0] - 0.0) * r.phi[k] - r.damp * w[k * rows]);
+                for i in 1..rows {
+                    let sz = dsigma[i - 1] * z[i - 1];
+                    ow[k * rows + i] =
+                        r.h1 * ((sigma[i] - sz) * r.phi[k] - r.damp * w[k * rows + i]);
+                }
+            }
+            for j in 0..n {
+                let g = (w[j + 1] * r.phi[0] + w[rows + j + 1] * r.phi[1]) * dsigma[j];
+                for i in 0..5 {
+                    ov[5 * j + i] = r.h2 * (x[i] * g - r.damp * v[5 * j + i]);
+                }
+            }
+        }
+    };
+}
+
+/// The common size N2 = 10 (MODEL.md §7's default) on arrays.
+mod fixed {
+    use super::{dot, sig, Rates};
+
+    pub const N: usize = 10;
+
+    /// An array type of `k·N (+ m)` elements.
+    macro_rules! arr {
+        [$k:expr] => { [f64; $k * N] };
+        [$k:expr, $m:expr] => { [f64; $k * (N + $m)] };
+    }
+
+    kernels!(forward_k, derivative_k, arr);
+
+    fn a<const L: usize>(s: &[f64]) -> &[f64; L] {
+        s.try_into().expect("sized by the caller")
+    }
+
+    fn m<const L: usize>(s: &mut [f64]) -> &mut [f64; L] {
+        s.try_into().expect("sized by the caller")
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    pub(super) fn forward(
+        v: &[f64],
+        w: &[f64],
+        x: &[f64],
+        z: &mut [f64],
+        sigma: &mut [f64],
+        dsigma: &mut [f64],
+        f_hat: &mut [f64; 2],
+    ) {
+        forward_k(a(v), a(w), x, m(z), m(sigma), m(dsigma), f_hat)
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    pub(super) fn derivative(
+        r: &Rates,
+        w: &[f64],
+        v: &[f64],
+        sigma: &[f64],
+        dsigma: &[f64],
+        z: &[f64],
+        x: &[f64],
+        ow: &mut [f64],
+        ov: &mut [f64],
+    ) {
+        derivative_k(r, a(w), a(v), a(sigma), a(dsigma), a(z), x, m(ow), m(ov))
+    }
+}
+
+/// Any other size, on slices.
+macro_rules! slice_of {
+    [$($t:tt)*] => { [f64] };
+}
+kernels!(forward_slices, derivative_slices, slice_of);
+
+#[allow(clippy::too_many_arguments)]
+fn forward_any(
+    n: usize,
+    v: &[f64],
+    w: &[f64],
+    x: &[f64],
+    z: &mut [f64],
+    sigma: &mut [f64],
+    dsigma: &mut [f64],
+    f_hat: &mut [f64; 2],
+) {
+    forward_slices(
+        &v[..5 * n],
+        &w[..2 * (n + 1)],
+        x,
+        &mut z[..n],
+        &mut sigma[..n + 1],
+        &mut dsigma[..n],
+        f_hat,
+    )
+}
+
+#[allow(clippy::too_many_arguments)]
+fn derivative_any(
+    n: usize,
+    r: &Rates,
+    w: &[f64],
+    v: &[f64],
+    sigma: &[f64],
+    dsigma: &[f64],
+    z: &[f64],
+    x: &[f64],
+    ow: &mut [f64],
+    ov: &mut [f64],
+) {
+    derivative_slices(
+        r,
+        &w[..2 * (n + 1)],
+        &v[..5 * n],
+        &sigma[..n + 1],
+        &dsigma[..n],
+        &z[..n],
+        x,
+        &mut ow[..2 * (n + 1)],
+        &mut ov[..5 * n],
+    )
 }
 
 impl Default for Forward {
@@ -338,6 +498,57 @@ mod tests {
         assert!((fwd.f_hat[0] - expected).abs() < 1e-14);
         assert!((fwd.f_hat[1] - expected).abs() < 1e-14);
         assert!((fwd.dsigma[2] - s * (1.0 - s)).abs() < 1e-15);
+    }
+
+    /// The fixed-size kernels of the common size and the slice kernels of
+    /// every other size give the same bits (same arithmetic, same order).
+    #[test]
+    fn fixed_and_slice_kernels_agree_bit_for_bit() {
+        let w = Weights::init(fixed::N, -2.0, 2.0, 5);
+        let x = Xbar::from([1.0, 3.7, -2.2, 0.9, -1.4]);
+        let n = fixed::N;
+        let (mut z1, mut s1, mut d1, mut f1) =
+            (vec![0.0; n], vec![0.0; n + 1], vec![0.0; n], [0.0; 2]);
+        let (mut z2, mut s2, mut d2, mut f2) = (z1.clone(), s1.clone(), d1.clone(), [0.0; 2]);
+        let (v, ww) = (w.v.as_slice(), w.w.as_slice());
+        fixed::forward(v, ww, x.as_slice(), &mut z1, &mut s1, &mut d1, &mut f1);
+        forward_any(n, v, ww, x.as_slice(), &mut z2, &mut s2, &mut d2, &mut f2);
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        assert_eq!(
+            (bits(&z1), bits(&s1), bits(&d1), bits(&f1)),
+            (bits(&z2), bits(&s2), bits(&d2), bits(&f2))
+        );
+        let r = Rates {
+            h1: 10.0,
+            h2: 7.0,
+            damp: 0.37,
+            phi: [0.3, -0.8],
+        };
+        let (mut ow1, mut ov1) = (vec![0.0; 2 * (n + 1)], vec![0.0; 5 * n]);
+        let (mut ow2, mut ov2) = (ow1.clone(), ov1.clone());
+        fixed::derivative(&r, ww, v, &s1, &d1, &z1, x.as_slice(), &mut ow1, &mut ov1);
+        derivative_any(
+            n,
+            &r,
+            ww,
+            v,
+            &s1,
+            &d1,
+            &z1,
+            x.as_slice(),
+            &mut ow2,
+            &mut ov2,
+        );
+        assert_eq!((bits(&ow1), bits(&ov1)), (bits(&ow2), bits(&ov2)));
+        // And the dot product keeps nalgebra's order exactly.
+        let a: Vec<f64> = (0..11).map(|k| 0.1 + k as f64 / 3.0).collect();
+        let b: Vec<f64> = (0..11).map(|k| 1e-3 * (k as f64 - 5.0).powi(3)).collect();
+        let na =
+            nalgebra::DVector::from_vec(a.clone()).dot(&nalgebra::DVector::from_vec(b.clone()));
+        assert_eq!(dot(&a, &b).to_bits(), na.to_bits());
+        let (a5, b5) = (&a[..5], &b[..5]);
+        let na5 = DMatrix::from_column_slice(5, 1, a5).tr_mul(&Xbar::from_column_slice(b5))[0];
+        assert_eq!(dot(a5, b5).to_bits(), na5.to_bits());
     }
 
     /// The tuning laws against a direct matrix evaluation of eqs. 27, 28.
