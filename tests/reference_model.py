@@ -1,5 +1,5 @@
-"""An independent solution of the MODEL.md plant equations (§1-4), written
-from the text of MODEL.md with numpy/scipy and nothing shared with the Rust
+"""An independent solution of the docs/model.md plant equations (§1-4), written
+from the text of docs/model.md with numpy/scipy and nothing shared with the Rust
 code, to check the FMU's trajectory."""
 
 import numpy as np

@@ -1,6 +1,6 @@
 """The controller FMU as an outside user loads it: FMPy validation, the
 torques at constant inputs against an independent numpy evaluation of
-MODEL.md §6-8, and the closed loop with the plant (MODEL.md §11)."""
+docs/model.md §6-8, and the closed loop with the plant (docs/model.md §11)."""
 
 import numpy as np
 import pytest
@@ -26,7 +26,7 @@ def test_torques_depend_on_every_input(controller_fmu):
 
 
 def expected_torque(law, t=0.0, c=0.5, n_hidden=10):
-    """MODEL.md §5-8 written out again with numpy, for the line trajectory."""
+    """docs/model.md §5-8 written out again with numpy, for the line trajectory."""
     r, b, C = ROBOT["r"], ROBOT["b"], ROBOT["C"]
     th = MEAS["theta"]
     pD = np.array([3 + 0.75 * t, -2 + 0.5 * t])

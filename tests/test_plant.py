@@ -1,5 +1,5 @@
 """The plant FMU as an outside user loads it: FMPy validation and
-simulation, checked against an independent solution of MODEL.md."""
+simulation, checked against an independent solution of docs/model.md."""
 
 import numpy as np
 import pytest

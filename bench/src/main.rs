@@ -108,6 +108,46 @@ fn example1(record: Option<Vec<&str>>) -> Result<Scenario> {
     Ok(s)
 }
 
+/// Instructions per communication step of `which` (monolithic or master),
+/// counted by callgrind: the run of 2000 steps minus the run of 1000, over
+/// 1000 (start-up cancels out). `None` without valgrind.
+fn instructions(which: &str, fmu_dir: &Path, dir: &Path) -> Result<Option<f64>> {
+    if std::process::Command::new("valgrind")
+        .arg("--version")
+        .output()
+        .is_err()
+    {
+        return Ok(None);
+    }
+    let exe = std::env::current_exe()?;
+    let mut totals = Vec::new();
+    for k in [1000, 2000] {
+        let out = dir.join(format!("callgrind.{which}.{k}"));
+        let status = std::process::Command::new("valgrind")
+            .arg("--tool=callgrind")
+            .arg(format!("--callgrind-out-file={}", out.display()))
+            .arg(&exe)
+            .args(["--fmu-dir"])
+            .arg(fmu_dir)
+            .args(["--steps-only", which, &k.to_string()])
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::null())
+            .status()?;
+        if !status.success() {
+            bail!("callgrind run of {which} failed: {status}");
+        }
+        let text = std::fs::read_to_string(&out)?;
+        let total: f64 = text
+            .lines()
+            .find_map(|l| l.strip_prefix("totals: "))
+            .context("no totals in the callgrind output")?
+            .trim()
+            .parse()?;
+        totals.push(total);
+    }
+    Ok(Some((totals[1] - totals[0]) / 1000.0))
+}
+
 /// K steps of Example 1 (NN) in one of the two setups, nothing else.
 fn steps_only(which: &str, k: usize, dir: &Path) -> Result<()> {
     match which {
@@ -478,6 +518,23 @@ fn main() -> Result<()> {
         &e,
     );
     md += &row("(f) one FMU: doStep + getReal on raw dlopen symbols", &f);
+    eprintln!("bench: instruction counts (callgrind)");
+    let ia = instructions("monolithic", &fmu_dir, dir.path())?;
+    let ib = instructions("master", &fmu_dir, dir.path())?;
+    match (ia, ib) {
+        (Some(ia), Some(ib)) => {
+            md += &format!(
+                "\nInstructions per 1 ms communication step (callgrind; the 2000-step run minus the \
+                 1000-step run, over 1000):\n\n| case | instructions per step | target |\n|---|---|---|\n\
+                 | (a) monolithic | {ia:.0} | |\n\
+                 | (b) Rust master, 2 FMUs | {ib:.0} | ≤ 65 000: {} |\n\
+                 | the master's own share (b − a) | {:.0} | |\n",
+                if ib <= 65_000.0 { "met" } else { "NOT met" },
+                ib - ia
+            );
+        }
+        _ => md += "\nInstruction counts skipped: valgrind is not installed.\n",
+    }
     md += "\n| ratio | value | target |\n|---|---|---|\n";
     let check = |ok: bool| if ok { "met" } else { "NOT met" };
     let ba = b.median / a.median;

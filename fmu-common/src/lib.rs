@@ -1,5 +1,5 @@
 //! What the plant and the controller FMU declare alike: the robot
-//! parameters of MODEL.md §1 (the plant simulates them, the controller builds
+//! parameters of docs/model.md §1 (the plant simulates them, the controller builds
 //! its model M̂ from its own copy), the model info, and the entry point of
 //! the `describe` binaries.
 
@@ -12,7 +12,7 @@ pub trait HasRobot {
     fn robot_mut(&mut self) -> &mut RobotParams;
 }
 
-/// The nine robot parameters (MODEL.md §1) with value references
+/// The nine robot parameters (docs/model.md §1) with value references
 /// `first_vr ..= first_vr + 8`; `whose` ends each description ("of the
 /// robot", "in the controller's model").
 pub fn robot_parameters<M: HasRobot>(first_vr: u32, whose: &'static str) -> Vec<Var<M>> {
@@ -69,7 +69,7 @@ pub fn robot_parameters<M: HasRobot>(first_vr: u32, whose: &'static str) -> Vec<
     ]
 }
 
-/// Model info with the project's shared facts (MODEL.md §11 default
+/// Model info with the project's shared facts (docs/model.md §11 default
 /// experiment: 40 s at 1 ms).
 pub fn model_info(identifier: &'static str, description: &'static str) -> ModelInfo {
     ModelInfo {

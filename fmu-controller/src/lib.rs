@@ -1,4 +1,4 @@
-//! `wmr_controller`: the tracking controller of MODEL.md §5–9 behind the
+//! `wmr_controller`: the tracking controller of docs/model.md §5–9 behind the
 //! shared FMI 2.0 Co-Simulation boundary. Law 0 is the NN adaptive law whose
 //! weights are continuous states integrated inside `fmi2DoStep`; law 1 the
 //! feedback-linearization baseline. The math lives in `wmr-model`.
@@ -194,7 +194,7 @@ impl FmuModel for ControllerFmu {
             self.warned_clamp = true;
             ctx.warning(&format!(
                 "t = {time}: zeta1 = {zeta1} is within zeta1_min = {} of the singularity of h \
-                 (MODEL.md §6); h uses the clamped value (reported once; see output h_clamped)",
+                 (docs/model.md §6); h uses the clamped value (reported once; see output h_clamped)",
                 self.zeta1_min
             ));
         }

@@ -1,4 +1,4 @@
-//! The controller's variables (MODEL.md §10): the one declaration from
+//! The controller's variables (docs/model.md §10): the one declaration from
 //! which the model description, the get/set dispatch and the documentation
 //! come. Value references: inputs 0–99, outputs 100–199, parameters 200–299.
 
@@ -48,11 +48,11 @@ pub static TABLE: LazyLock<ModelTable<ControllerFmu>> = LazyLock::new(|| {
         fmu_common::model_info(
             "wmr_controller",
             "Three-layer NN adaptive tracking controller with e-modified weight tuning, and \
-             the feedback-linearization baseline, for a slipping two-wheeled robot (MODEL.md §5-9)",
+             the feedback-linearization baseline, for a slipping two-wheeled robot (docs/model.md §5-9)",
         ),
         [
             vec![
-                // Measurement inputs (MODEL.md §6, §10).
+                // Measurement inputs (docs/model.md §6, §10).
                 measurement("x_M", 0, "m", "Measured x of the axle midpoint M"),
                 measurement("y_M", 1, "m", "Measured y of the axle midpoint M"),
                 measurement("theta", 2, "rad", "Measured heading"),
@@ -61,7 +61,7 @@ pub static TABLE: LazyLock<ModelTable<ControllerFmu>> = LazyLock::new(|| {
                 measurement("dtheta", 5, "rad/s", "Measured yaw rate"),
                 measurement("dphi_R", 6, "rad/s", "Measured right wheel speed (encoder)"),
                 measurement("dphi_L", 7, "rad/s", "Measured left wheel speed (encoder)"),
-                // External trajectory (MODEL.md §5, trajectory = 2).
+                // External trajectory (docs/model.md §5, trajectory = 2).
                 V::real("x_D_in", 8, |m| m.external.p[0])
                     .input(|m, v| m.external.p[0] = v, 0.0)
                     .unit("m")
@@ -86,7 +86,7 @@ pub static TABLE: LazyLock<ModelTable<ControllerFmu>> = LazyLock::new(|| {
                     .input(|m, v| m.external.ddp[1] = v, 0.0)
                     .unit("m/s2")
                     .describe("Desired acceleration of P along y (trajectory = 2)"),
-                // Outputs (MODEL.md §10).
+                // Outputs (docs/model.md §10).
                 V::real("tau_R", 100, |m| m.out.tau[0])
                     .output(ALL_INPUTS)
                     .unit("N.m")
@@ -106,7 +106,7 @@ pub static TABLE: LazyLock<ModelTable<ControllerFmu>> = LazyLock::new(|| {
                 V::real("e_1", 104, |m| m.out.e[0])
                     .output(POSITION)
                     .unit("m")
-                    .describe("Tracking error e = zeta - [C, 0], body x component (MODEL.md §6)"),
+                    .describe("Tracking error e = zeta - [C, 0], body x component (docs/model.md §6)"),
                 V::real("e_2", 105, |m| m.out.e[1])
                     .output(POSITION)
                     .unit("m")
@@ -155,13 +155,13 @@ pub static TABLE: LazyLock<ModelTable<ControllerFmu>> = LazyLock::new(|| {
                     .describe("Hidden-layer weight V[5,1] (kappa_2 input, first hidden unit)"),
                 V::boolean("h_clamped", 119, |m| m.out.h_clamped)
                     .output(POSITION)
-                    .describe("True while the zeta1 guard of h is active (MODEL.md §6)"),
-                // Law and trajectory (MODEL.md §5, §7, §8).
+                    .describe("True while the zeta1 guard of h is active (docs/model.md §6)"),
+                // Law and trajectory (docs/model.md §5, §7, §8).
                 V::integer("law", 210, |m| m.law)
                     .parameter(|m, v| m.law = v, 0)
                     .min(0.0)
                     .max(1.0)
-                    .describe("Control law: 0 = NN adaptive (MODEL.md §7), 1 = feedback linearization (§8)"),
+                    .describe("Control law: 0 = NN adaptive (docs/model.md §7), 1 = feedback linearization (§8)"),
                 V::integer("trajectory", 211, |m| m.trajectory)
                     .parameter(|m, v| m.trajectory = v, 0)
                     .min(0.0)
@@ -222,18 +222,18 @@ pub static TABLE: LazyLock<ModelTable<ControllerFmu>> = LazyLock::new(|| {
                     .parameter(|m, v| m.zeta1_min = v, 0.05)
                     .unit("m")
                     .min(1e-9)
-                    .describe("Floor of |zeta1| inside h, against its singularity (MODEL.md §6)"),
+                    .describe("Floor of |zeta1| inside h, against its singularity (docs/model.md §6)"),
                 V::real("tau_max", 225, |m| m.tau_max)
                     .parameter(|m, v| m.tau_max = v, 0.0)
                     .unit("N.m")
                     .min(0.0)
-                    .describe("Torque limit applied after the law; 0 = no limit (MODEL.md §9)"),
+                    .describe("Torque limit applied after the law; 0 = no limit (docs/model.md §9)"),
                 V::real("ctrl_substep", 226, |m| m.ctrl_substep)
                     .parameter(|m, v| m.ctrl_substep = v, 1e-4)
                     .unit("s")
                     .min(1e-9)
                     .max(1.0)
-                    .describe("Largest RK4 substep of the weight integration inside a step (MODEL.md §7)"),
+                    .describe("Largest RK4 substep of the weight integration inside a step (docs/model.md §7)"),
                 V::real("line_x0", 230, |m| m.line.x0)
                     .parameter(|m, v| m.line.x0 = v, 3.0)
                     .unit("m")

@@ -1,6 +1,6 @@
-//! `wmr_plant`: the slipping robot of MODEL.md §1–4 behind the shared FMI
+//! `wmr_plant`: the slipping robot of docs/model.md §1–4 behind the shared FMI
 //! 2.0 Co-Simulation boundary. The math lives in `wmr-model`; this crate
-//! only declares the variables (MODEL.md §10) and adapts the life cycle.
+//! only declares the variables (docs/model.md §10) and adapts the life cycle.
 
 #![deny(unsafe_op_in_unsafe_fn)]
 #![deny(clippy::undocumented_unsafe_blocks)]

@@ -1,4 +1,4 @@
-//! The plant's variables (MODEL.md §10): the one declaration from which the
+//! The plant's variables (docs/model.md §10): the one declaration from which the
 //! model description, the get/set dispatch and the documentation come.
 //! Value references: inputs 0–99, outputs 100–199, parameters 200–299.
 
@@ -19,11 +19,11 @@ pub static TABLE: LazyLock<ModelTable<PlantFmu>> = LazyLock::new(|| {
         fmu_common::model_info(
             "wmr_plant",
             "Two-wheeled differential-drive robot with longitudinal and lateral \
-             wheel slip, bounded torque disturbance (MODEL.md §1-4)",
+             wheel slip, bounded torque disturbance (docs/model.md §1-4)",
         ),
         [
             vec![
-            // Inputs (MODEL.md §10).
+            // Inputs (docs/model.md §10).
             V::real("tau_R", 0, |m| m.input.tau[0])
                 .input(|m, v| m.input.tau[0] = v, 0.0)
                 .unit("N.m")
@@ -52,7 +52,7 @@ pub static TABLE: LazyLock<ModelTable<PlantFmu>> = LazyLock::new(|| {
                 .input(|m, v| m.input.ext_tau_d[1] = v, 0.0)
                 .unit("N.m")
                 .describe("External disturbance torque on the left wheel, added to the profile"),
-            // Outputs (MODEL.md §10); none depends on the torques.
+            // Outputs (docs/model.md §10); none depends on the torques.
             V::real("x_M", 100, |m| m.out.x_m)
                 .output(&[])
                 .unit("m")
@@ -105,7 +105,7 @@ pub static TABLE: LazyLock<ModelTable<PlantFmu>> = LazyLock::new(|| {
                 .output(&["ext_slip_lat"])
                 .unit("m/s")
                 .describe("Current lateral slip velocity (profile + external)"),
-            // Initial condition (MODEL.md §4).
+            // Initial condition (docs/model.md §4).
             V::real("x_P0", 210, |m| m.initial.x_p0)
                 .parameter(|m, v| m.initial.x_p0 = v, 0.5)
                 .unit("m")
@@ -126,7 +126,7 @@ pub static TABLE: LazyLock<ModelTable<PlantFmu>> = LazyLock::new(|| {
                 .parameter(|m, v| m.initial.dphi_l0 = v, 0.0)
                 .unit("rad/s")
                 .describe("Initial angular velocity of the left wheel"),
-            // Scenario profiles (MODEL.md §4).
+            // Scenario profiles (docs/model.md §4).
             V::integer("slip_profile", 220, |m| m.slip.kind)
                 .parameter(|m, v| m.slip.kind = v, 1)
                 .min(0.0)

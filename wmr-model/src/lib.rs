@@ -1,4 +1,4 @@
-//! The mathematics of MODEL.md in plain Rust: robot parameters and matrices
+//! The mathematics of docs/model.md in plain Rust: robot parameters and matrices
 //! (§1, §3), the slipping plant (§2–4), the scenario profiles (§4), the
 //! desired trajectories (§5) and the two control laws (§6–9).
 //!

@@ -1,5 +1,5 @@
-//! Robot parameters (MODEL.md §1) and the dynamic matrices of the plant
-//! (MODEL.md §3, paper eq. 11).
+//! Robot parameters (docs/model.md §1) and the dynamic matrices of the plant
+//! (docs/model.md §3, paper eq. 11).
 
 use nalgebra::{Matrix2, Vector2};
 use serde::{Deserialize, Serialize};
@@ -28,7 +28,7 @@ pub struct RobotParams {
 }
 
 impl Default for RobotParams {
-    /// MODEL.md §1 (the paper's Table).
+    /// docs/model.md §1 (the paper's Table).
     fn default() -> Self {
         RobotParams {
             m_g: 10.0,
@@ -44,7 +44,7 @@ impl Default for RobotParams {
     }
 }
 
-/// The matrices of `M v̇ = τ − B v − Q γ̈ − Cη η̇ − G η̈ − τ_d` (MODEL.md §3).
+/// The matrices of `M v̇ = τ − B v − Q γ̈ − Cη η̇ − G η̈ − τ_d` (docs/model.md §3).
 /// B and Cη are linear in ω, so only their coefficients are stored.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Dynamics {
@@ -52,7 +52,7 @@ pub struct Dynamics {
     pub mass: Matrix2<f64>,
     /// M⁻¹, computed once.
     pub mass_inv: Matrix2<f64>,
-    /// Slip-acceleration matrix Q = [[Q1, Q2], [Q2, Q1]] (with r/(4b²), MODEL.md §3 [choice]).
+    /// Slip-acceleration matrix Q = [[Q1, Q2], [Q2, Q1]] (with r/(4b²), docs/model.md §3 [choice]).
     pub q: Matrix2<f64>,
     /// B = `b_coeff` · ω · [[0, 1], [−1, 0]], b_coeff = m_G a r² / (2b).
     pub b_coeff: f64,
@@ -63,7 +63,7 @@ pub struct Dynamics {
 }
 
 impl RobotParams {
-    /// The dynamic matrices of MODEL.md §3.
+    /// The dynamic matrices of docs/model.md §3.
     pub fn dynamics(&self) -> Dynamics {
         let RobotParams {
             m_g,
@@ -122,7 +122,7 @@ impl RobotParams {
 mod tests {
     use super::*;
 
-    /// MODEL.md §3 prints the values for the Table parameters.
+    /// docs/model.md §3 prints the values for the Table parameters.
     #[test]
     fn matrices_match_model_md_values() {
         let d = RobotParams::default().dynamics();

@@ -1,6 +1,6 @@
-//! The slipping differential-drive robot: kinematics with slip (MODEL.md §2,
-//! paper eqs. 1–5) and dynamics (MODEL.md §3, paper eq. 11), integrated with
-//! fixed-step RK4 (MODEL.md §4 for the onset split).
+//! The slipping differential-drive robot: kinematics with slip (docs/model.md §2,
+//! paper eqs. 1–5) and dynamics (docs/model.md §3, paper eq. 11), integrated with
+//! fixed-step RK4 (docs/model.md §4 for the onset split).
 
 use nalgebra::{SVector, Vector2, Vector3};
 use serde::{Deserialize, Serialize};
@@ -23,7 +23,7 @@ pub struct Input {
     pub ext_tau_d: Vector2<f64>,
 }
 
-/// Initial pose of the tracked point P and wheel speeds (MODEL.md §4 [choice]).
+/// Initial pose of the tracked point P and wheel speeds (docs/model.md §4 [choice]).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct InitialCondition {
     pub x_p0: f64,
@@ -56,7 +56,7 @@ pub struct Plant {
     dynamics: Dynamics,
 }
 
-/// The measurable quantities at one instant (MODEL.md §10 outputs).
+/// The measurable quantities at one instant (docs/model.md §10 outputs).
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct Outputs {
     pub x_m: f64,
@@ -96,7 +96,7 @@ impl Plant {
         &self.dynamics
     }
 
-    /// M starts at P0 − C (cos θ0, sin θ0) (MODEL.md §4 [choice]).
+    /// M starts at P0 − C (cos θ0, sin θ0) (docs/model.md §4 [choice]).
     pub fn initial_state(&self) -> State {
         let ic = &self.initial;
         let c = self.robot.c;
@@ -117,14 +117,14 @@ impl Plant {
         s
     }
 
-    /// ẋ = f(t, x, u) with the slip profile on or off (MODEL.md §2, §3).
+    /// ẋ = f(t, x, u) with the slip profile on or off (docs/model.md §2, §3).
     pub fn derivative(&self, t: f64, x: &State, u: &Input, slip_on: bool) -> State {
         let s = self.total_slip(t, slip_on, u);
         let (pose_rate, v_dot) = self.rates(t, x, u, &s);
         State::from([pose_rate[0], pose_rate[1], pose_rate[2], v_dot[0], v_dot[1]])
     }
 
-    /// [ẋ_M, ẏ_M, θ̇] (MODEL.md §2) and v̇ (MODEL.md §3).
+    /// [ẋ_M, ẏ_M, θ̇] (docs/model.md §2) and v̇ (docs/model.md §3).
     fn rates(&self, t: f64, x: &State, u: &Input, s: &Slip) -> (Vector3<f64>, Vector2<f64>) {
         let RobotParams { r, b, .. } = self.robot;
         let (theta, v) = (x[2], Vector2::new(x[3], x[4]));
@@ -152,7 +152,7 @@ impl Plant {
     }
 
     /// The outputs at time `t` for state `x` and input `u`. At exactly
-    /// t = slip_onset the profile is still off (MODEL.md §4).
+    /// t = slip_onset the profile is still off (docs/model.md §4).
     pub fn outputs(&self, t: f64, x: &State, u: &Input) -> Outputs {
         let s = self.total_slip(t, self.slip.is_on_at(t), u);
         let (rate, _) = self.rates(t, x, u, &s);

@@ -1,4 +1,4 @@
-//! The scenario profiles of MODEL.md §4: wheel slip and torque disturbance.
+//! The scenario profiles of docs/model.md §4: wheel slip and torque disturbance.
 
 use nalgebra::{Vector2, Vector3};
 use serde::{Deserialize, Serialize};
@@ -10,7 +10,7 @@ pub struct Slip {
     pub acceleration: Vector3<f64>,
 }
 
-/// `slip_profile`, `slip_onset`, `slip_scale` (MODEL.md §4).
+/// `slip_profile`, `slip_onset`, `slip_scale` (docs/model.md §4).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct SlipProfile {
     /// 0 = none, 1 = the paper's.
@@ -60,7 +60,7 @@ impl SlipProfile {
     }
 }
 
-/// `disturbance_profile`, `disturbance_scale` (MODEL.md §4).
+/// `disturbance_profile`, `disturbance_scale` (docs/model.md §4).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct DisturbanceProfile {
     /// 0 = none, 1 = the paper's.

@@ -1,4 +1,4 @@
-//! The error coordinates of MODEL.md §6 (paper eqs. 12–14): ζ, ζ̇, e, φ, the
+//! The error coordinates of docs/model.md §6 (paper eqs. 12–14): ζ, ζ̇, e, φ, the
 //! input matrix h with its ζ1 guard (Remark 2), Ψ1 and κ.
 
 use nalgebra::{Matrix2, Vector2};
@@ -7,7 +7,7 @@ use serde::{Deserialize, Serialize};
 use super::trajectory::Target;
 use crate::params::RobotParams;
 
-/// What the controller measures (MODEL.md §6): pose, pose rates (an ideal
+/// What the controller measures (docs/model.md §6): pose, pose rates (an ideal
 /// position/velocity sensor) and wheel speeds (encoders). Never the slip.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct Measurement {
@@ -61,7 +61,7 @@ pub struct ErrorCoordinates {
     pub mu: f64,
 }
 
-/// ζ1 ← sign(ζ1) · max(|ζ1|, ζ1_min), sign(0) = +1 (MODEL.md §6 [choice]).
+/// ζ1 ← sign(ζ1) · max(|ζ1|, ζ1_min), sign(0) = +1 (docs/model.md §6 [choice]).
 pub fn guard_zeta1(zeta1: f64, zeta1_min: f64) -> (f64, bool) {
     if zeta1.abs() >= zeta1_min {
         (zeta1, false)
@@ -71,7 +71,7 @@ pub fn guard_zeta1(zeta1: f64, zeta1_min: f64) -> (f64, bool) {
     }
 }
 
-/// h(ζ) of MODEL.md §6 for a (guarded) ζ1 and ζ2.
+/// h(ζ) of docs/model.md §6 for a (guarded) ζ1 and ζ2.
 pub fn h_matrix(zeta1: f64, zeta2: f64, robot: &RobotParams) -> Matrix2<f64> {
     let (r, b) = (robot.r, robot.b);
     Matrix2::new(

@@ -1,6 +1,6 @@
-//! The torque laws: law 0, the NN adaptive law (MODEL.md §7, paper eq. 23);
-//! law 1, the feedback-linearization baseline (MODEL.md §8, ref. [8]); the
-//! optional clip (MODEL.md §9).
+//! The torque laws: law 0, the NN adaptive law (docs/model.md §7, paper eq. 23);
+//! law 1, the feedback-linearization baseline (docs/model.md §8, ref. [8]); the
+//! optional clip (docs/model.md §9).
 
 use nalgebra::{Matrix2, Vector2};
 

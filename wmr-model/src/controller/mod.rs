@@ -1,4 +1,4 @@
-//! The tracking controller of MODEL.md §5–9: error coordinates, the NN
+//! The tracking controller of docs/model.md §5–9: error coordinates, the NN
 //! adaptive law with its weight tuning, the feedback-linearization
 //! baseline, and the RK4 integration of the weights inside a step.
 
@@ -16,7 +16,7 @@ pub use errors::{ErrorCoordinates, Measurement};
 pub use nn::Weights;
 pub use trajectory::{Circle, Line, Target, Trajectory};
 
-/// `law` (MODEL.md §7, §8).
+/// `law` (docs/model.md §7, §8).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub enum Law {
     /// 0: the three-layer NN adaptive law.
@@ -25,7 +25,7 @@ pub enum Law {
     FeedbackLinearization,
 }
 
-/// Gains (MODEL.md §7 defaults in brackets).
+/// Gains (docs/model.md §7 defaults in brackets).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Gains {
     /// K = diag(K1, K2) [6, 6] 1/s: decay rate of φ.
@@ -62,9 +62,9 @@ pub struct ControllerConfig {
     pub robot: RobotParams,
     /// M̂ = scale · M and B̂ = scale · B [0.7].
     pub m_hat_scale: f64,
-    /// Floor of |ζ1| inside h [0.05 m] (MODEL.md §6).
+    /// Floor of |ζ1| inside h [0.05 m] (docs/model.md §6).
     pub zeta1_min: f64,
-    /// Torque limit [0 = none] (MODEL.md §9).
+    /// Torque limit [0 = none] (docs/model.md §9).
     pub tau_max: f64,
 }
 
@@ -133,7 +133,7 @@ impl Controller {
         (target, ec)
     }
 
-    /// Torques and diagnostics at `t` for the measurement `m` (MODEL.md §6–9).
+    /// Torques and diagnostics at `t` for the measurement `m` (docs/model.md §6–9).
     pub fn evaluate(
         &mut self,
         t: f64,
@@ -162,7 +162,7 @@ impl Controller {
         }
     }
 
-    /// d(Ŵ, V̂)/dt at `t` with the measurement held (MODEL.md §7).
+    /// d(Ŵ, V̂)/dt at `t` with the measurement held (docs/model.md §7).
     pub fn weight_rate(&self, t: f64, m: &Measurement, ext: &Target, weights: &Weights) -> Weights {
         let mut out = weights.clone();
         let mut fwd = nn::Forward::default();
@@ -194,7 +194,7 @@ impl Controller {
 
     /// The weights after a step from `t` over `h`: classical RK4 in equal
     /// substeps of at most `max_substep`, measurement and external target
-    /// held, the internal trajectory evaluated at the stage times (MODEL.md
+    /// held, the internal trajectory evaluated at the stage times (docs/model.md
     /// §7). The FL law learns nothing: its weights stay as they are.
     /// `weights` is updated only when the result is finite; the return value
     /// says whether it was. No allocation after the first call.

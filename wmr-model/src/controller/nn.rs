@@ -1,4 +1,4 @@
-//! The three-layer neural network of MODEL.md §7 (paper eqs. 15, 23, 27, 28):
+//! The three-layer neural network of docs/model.md §7 (paper eqs. 15, 23, 27, 28):
 //! input x̄ (5), hidden layer of N2 sigmoids plus bias, output f̂ (2), and the
 //! e-modified back-propagation tuning laws of Ŵ and V̂.
 
@@ -7,11 +7,11 @@ use rand_chacha::ChaCha8Rng;
 use rand_core::{RngCore, SeedableRng};
 use serde::{Deserialize, Serialize};
 
-/// x̄ = [1, φ̇_R, φ̇_L, κ1, κ2]ᵀ (MODEL.md §7).
+/// x̄ = [1, φ̇_R, φ̇_L, κ1, κ2]ᵀ (docs/model.md §7).
 pub type Xbar = SVector<f64, 5>;
 
 /// Ŵ ((N2+1)×2) and V̂ (5×N2): the learning state, a continuous state of
-/// the controller (MODEL.md §7).
+/// the controller (docs/model.md §7).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Weights {
     pub w: DMatrix<f64>,
@@ -109,7 +109,7 @@ impl Weights {
             && self.v.as_slice().iter().all(|x| x.is_finite())
     }
 
-    /// The forward pass (MODEL.md §7).
+    /// The forward pass (docs/model.md §7).
     pub fn forward(&self, x: &Xbar) -> Forward {
         let mut f = Forward::default();
         self.forward_into(x, &mut f);
@@ -117,7 +117,7 @@ impl Weights {
     }
 
     /// dŴ/dt = H1 (σ̂ φᵀ − σ̂′ V̂ᵀ x̄ φᵀ − α ‖φ‖ Ŵ) and
-    /// dV̂/dt = H2 (x̄ φᵀ Ŵᵀ σ̂′ − α ‖φ‖ V̂) (MODEL.md §7, paper eqs. 27, 28).
+    /// dV̂/dt = H2 (x̄ φᵀ Ŵᵀ σ̂′ − α ‖φ‖ V̂) (docs/model.md §7, paper eqs. 27, 28).
     pub fn derivative(
         &self,
         fwd: &Forward,
@@ -164,7 +164,7 @@ impl Weights {
     }
 
     /// The forward pass into `f`'s existing buffers (no allocation once
-    /// they have the right size); the arithmetic of MODEL.md §7.
+    /// they have the right size); the arithmetic of docs/model.md §7.
     pub fn forward_into(&self, x: &Xbar, f: &mut Forward) {
         let n = self.n_hidden();
         if f.z.len() != n {
@@ -234,7 +234,7 @@ struct Rates {
 /// that the common size gets fixed-size arrays (the compiler unrolls and
 /// vectorises the element-wise loops, no bounds checks) and every other
 /// size the same code on slices. Both do the same arithmetic in the same
-/// order (MODEL.md §7; the dot products in nalgebra's order, see [`dot`]),
+/// order (docs/model.md §7; the dot products in nalgebra's order, see [`dot`]),
 /// hence the same bits.
 macro_rules! kernels {
     ($forward:ident, $derivative:ident, $($arr:tt)*) => {
@@ -299,7 +299,7 @@ macro_rules! kernels {
     };
 }
 
-/// The common size N2 = 10 (MODEL.md §7's default) on arrays.
+/// The common size N2 = 10 (docs/model.md §7's default) on arrays.
 mod fixed {
     use super::{dot, sig, Rates};
 

@@ -20,7 +20,7 @@ fn sample() -> (Measurement, Target) {
     (m, Line::default().at(1.0))
 }
 
-/// Both laws at a fixed input vector, recomputed here from MODEL.md with
+/// Both laws at a fixed input vector, recomputed here from docs/model.md with
 /// general matrix inverses.
 #[test]
 fn torques_of_both_laws_at_a_fixed_input() {
@@ -136,7 +136,7 @@ fn final_error(law: Law, trajectory: Trajectory, seconds: f64) -> (f64, f64) {
 }
 
 /// The paper's claim on Example 1 in plain math: the NN law tracks, the FL
-/// baseline does not (MODEL.md §11).
+/// baseline does not (docs/model.md §11).
 #[test]
 fn nn_tracks_example_1_and_fl_is_visibly_worse() {
     let (nn_mean, nn_max) =

@@ -1,4 +1,4 @@
-//! Desired trajectories of the tracked point (MODEL.md §5, paper eqs. 39, 40).
+//! Desired trajectories of the tracked point (docs/model.md §5, paper eqs. 39, 40).
 
 use nalgebra::Vector2;
 use serde::{Deserialize, Serialize};
