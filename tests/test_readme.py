@@ -60,3 +60,35 @@ def test_readme_results_table_is_what_the_code_produces(harness_bin, plant_fmu, 
     assert m.group(1) == fresh, "README's table is stale: run `cargo xtask demo` and copy results/report.md's table"
     for line in (l for l in report.splitlines() if l.startswith("- example")):
         assert line in readme, f"README misses the claim line: {line}"
+
+
+def test_every_model_reference_names_a_section_of_docs_model_md():
+    """Code, descriptions and docs cite docs/model.md by section; each cited
+    section exists, and the repository no longer cites a file it does not
+    hold (MODEL.md)."""
+    import re
+    model = (ROOT / "docs" / "model.md").read_text()
+    sections = set(re.findall(r"^## (\d+)\.", model, re.M))
+    assert sections == {str(k) for k in range(1, 13)}, sections
+    cited, stale = set(), []
+    for path in ROOT.rglob("*"):
+        if any(p in path.parts for p in ("target", ".venv", ".git", "results")) or not path.is_file():
+            continue
+        if path.suffix not in {".rs", ".toml", ".py", ".md", ".c", ".xml"}:
+            continue
+        text = path.read_text(errors="replace")
+        if "MODEL" + ".md" in text:
+            stale.append(str(path.relative_to(ROOT)))
+        for m in re.finditer(r"docs/model\.md §(\d+)(?:[–-](\d+))?", text):
+            cited.add(m.group(1))
+            if m.group(2):
+                cited.add(m.group(2))
+    assert not stale, f"files citing MODEL.md: {stale}"
+    assert cited and cited <= sections, cited - sections
+
+
+def test_readme_links_to_files_resolve():
+    import re
+    readme = (ROOT / "README.md").read_text()
+    for target in re.findall(r"\]\(([^)#:]+)\)", readme):
+        assert (ROOT / target).exists(), target
