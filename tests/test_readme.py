@@ -65,7 +65,7 @@ def test_readme_results_table_is_what_the_code_produces(harness_bin, plant_fmu, 
 def test_every_model_reference_names_a_section_of_docs_model_md():
     """Code, descriptions and docs cite docs/model.md by section; each cited
     section exists, and the repository no longer cites a file it does not
-    hold (MODEL.md)."""
+    hold (the contract file outside the repository)."""
     import re
     model = (ROOT / "docs" / "model.md").read_text()
     sections = set(re.findall(r"^## (\d+)\.", model, re.M))
