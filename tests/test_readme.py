@@ -83,7 +83,7 @@ def test_every_model_reference_names_a_section_of_docs_model_md():
             cited.add(m.group(1))
             if m.group(2):
                 cited.add(m.group(2))
-    assert not stale, f"files citing MODEL.md: {stale}"
+    assert not stale, f"files citing the old contract file: {stale}"
     assert cited and cited <= sections, cited - sections
 
 
