@@ -526,3 +526,105 @@ macro_rules! robustness_tests {
         }
     };
 }
+
+/// A test binary's counting allocator and the test that the FMU's step path
+/// (fmi2SetReal of every real input, fmi2GetReal of every real output,
+/// fmi2DoStep) allocates nothing after a warm-up: no per-step allocation,
+/// formatting or string work on the path every master calls. Use it alone in
+/// its own test file (the allocator is the binary's).
+#[macro_export]
+macro_rules! no_alloc_test {
+    ($model:ty) => {
+        struct Counting;
+
+        static COUNTING: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+        static ALLOCATIONS: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+
+        // SAFETY: forwards to the system allocator unchanged; only counts.
+        unsafe impl std::alloc::GlobalAlloc for Counting {
+            unsafe fn alloc(&self, layout: std::alloc::Layout) -> *mut u8 {
+                if COUNTING.load(std::sync::atomic::Ordering::Relaxed) {
+                    ALLOCATIONS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                }
+                // SAFETY: the caller's layout, forwarded.
+                unsafe { std::alloc::System.alloc(layout) }
+            }
+            unsafe fn dealloc(&self, ptr: *mut u8, layout: std::alloc::Layout) {
+                // SAFETY: forwarded; `ptr` came from `alloc` above.
+                unsafe { std::alloc::System.dealloc(ptr, layout) }
+            }
+            unsafe fn realloc(
+                &self,
+                ptr: *mut u8,
+                layout: std::alloc::Layout,
+                new: usize,
+            ) -> *mut u8 {
+                if COUNTING.load(std::sync::atomic::Ordering::Relaxed) {
+                    ALLOCATIONS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                }
+                // SAFETY: forwarded; `ptr` came from `alloc` above.
+                unsafe { std::alloc::System.realloc(ptr, layout, new) }
+            }
+        }
+
+        #[global_allocator]
+        static GLOBAL: Counting = Counting;
+
+        #[test]
+        fn the_step_path_allocates_nothing() {
+            use std::sync::atomic::Ordering;
+            use $crate::model_description::{BaseType, Causality};
+            let api = $crate::fmi2_api!();
+            let f = $crate::testing::Slave::<$model>::new(api, "no-alloc");
+            f.initialize();
+            let table = <$model as $crate::FmuModel>::table();
+            let real = |c: Causality| -> Vec<u32> {
+                table
+                    .vars
+                    .iter()
+                    .filter(|v| v.causality == c && v.base_type() == BaseType::Real)
+                    .map(|v| v.value_reference)
+                    .collect()
+            };
+            let (ins, outs) = (real(Causality::Input), real(Causality::Output));
+            let mut inputs = vec![0.0; ins.len()];
+            let mut outputs = vec![0.0; outs.len()];
+            // SAFETY: the live instance; arrays of the lengths passed.
+            let st = unsafe { (api.get_real)(f.c, ins.as_ptr(), ins.len(), inputs.as_mut_ptr()) };
+            assert_eq!(st, $crate::ffi::fmi2Status::OK, "{}", f.log.dump());
+            let mut step = |k: usize| {
+                let t = k as f64 * 1e-3;
+                // SAFETY: the live instance; arrays of the lengths passed.
+                unsafe {
+                    let s1 = (api.set_real)(f.c, ins.as_ptr(), ins.len(), inputs.as_ptr());
+                    let s2 = (api.get_real)(f.c, outs.as_ptr(), outs.len(), outputs.as_mut_ptr());
+                    let s3 = (api.do_step)(f.c, t, 1e-3, 1);
+                    (s1, s2, s3)
+                }
+            };
+            for k in 0..100 {
+                let ok = $crate::ffi::fmi2Status::OK;
+                assert_eq!(step(k), (ok, ok, ok), "{}", f.log.dump());
+            }
+            // The counter sees allocations (so a zero below means something).
+            COUNTING.store(true, Ordering::SeqCst);
+            drop(std::hint::black_box(vec![1u8; 16]));
+            COUNTING.store(false, Ordering::SeqCst);
+            assert_eq!(ALLOCATIONS.swap(0, Ordering::SeqCst), 1);
+            let mut statuses = Vec::with_capacity(1000);
+            COUNTING.store(true, Ordering::SeqCst);
+            for k in 100..1100 {
+                statuses.push(step(k));
+            }
+            COUNTING.store(false, Ordering::SeqCst);
+            let n = ALLOCATIONS.load(Ordering::SeqCst);
+            let ok = $crate::ffi::fmi2Status::OK;
+            assert!(
+                statuses.iter().all(|s| *s == (ok, ok, ok)),
+                "{}",
+                f.log.dump()
+            );
+            assert_eq!(n, 0, "{n} allocations in 1000 steps of set, get and step");
+        }
+    };
+}

@@ -39,6 +39,28 @@ impl FmuArchive {
     }
 }
 
+/// Opened FMUs shared by the runs of one process (a sweep): each FMU is
+/// extracted once, not once per run. Dropping the cache removes the
+/// extraction folders that no run still uses.
+#[derive(Default)]
+pub struct ArchiveCache {
+    opened: std::sync::Mutex<std::collections::HashMap<PathBuf, std::sync::Arc<FmuArchive>>>,
+}
+
+impl ArchiveCache {
+    /// The FMU at `path`, opened on first use.
+    pub fn open(&self, path: &Path) -> Result<std::sync::Arc<FmuArchive>> {
+        if let Some(a) = self.opened.lock().ok().and_then(|m| m.get(path).cloned()) {
+            return Ok(a);
+        }
+        let a = std::sync::Arc::new(FmuArchive::open(path)?);
+        if let Ok(mut m) = self.opened.lock() {
+            m.entry(path.to_path_buf()).or_insert_with(|| a.clone());
+        }
+        Ok(a)
+    }
+}
+
 /// Only the model description of an FMU (a `.fmu` file or a folder),
 /// without extracting anything else.
 pub fn read_description(path: &Path) -> Result<ModelDescription> {

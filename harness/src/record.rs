@@ -215,46 +215,63 @@ impl Results {
         if names.first().map(String::as_str) != Some("time") {
             bail!("{}: the first column is not time", path.display());
         }
-        let mut raw: Vec<Vec<String>> = vec![Vec::new(); names.len()];
-        for (k, rec) in reader.records().enumerate() {
-            let rec = rec.map_err(|e| anyhow!("{} line {}: {e}", path.display(), k + 2))?;
-            if rec.len() != names.len() {
+        // Numbers are parsed straight from the fields; a column that holds
+        // something else is a text column, whose fields are collected in a
+        // second pass (only then: results of our FMUs are all numbers).
+        let width = names.len();
+        let mut columns: Vec<Vec<f64>> = vec![Vec::new(); width];
+        let mut is_text = vec![false; width];
+        let mut record = csv::ByteRecord::new();
+        let mut line = 1;
+        while reader
+            .read_byte_record(&mut record)
+            .map_err(|e| anyhow!("{} line {}: {e}", path.display(), line + 1))?
+        {
+            line += 1;
+            if record.len() != width {
                 bail!(
-                    "{} line {}: {} fields, expected {}",
+                    "{} line {line}: {} fields, expected {width}",
                     path.display(),
-                    k + 2,
-                    rec.len(),
-                    names.len()
+                    record.len()
                 );
             }
-            for (c, f) in rec.iter().enumerate() {
-                raw[c].push(f.to_string());
+            for (c, f) in record.iter().enumerate() {
+                let x = std::str::from_utf8(f)
+                    .ok()
+                    .and_then(|t| t.parse::<f64>().ok());
+                match x {
+                    Some(x) => columns[c].push(x),
+                    None if c == 0 => bail!(
+                        "{} line {line}: time {:?} is not a number",
+                        path.display(),
+                        String::from_utf8_lossy(f)
+                    ),
+                    None => {
+                        is_text[c] = true;
+                        columns[c].push(f64::NAN);
+                    }
+                }
             }
         }
-        let mut columns = Vec::with_capacity(names.len());
-        let mut texts = Vec::with_capacity(names.len());
-        for (c, fields) in raw.into_iter().enumerate() {
-            let nums: Option<Vec<f64>> = fields.iter().map(|f| f.parse().ok()).collect();
-            match nums {
-                Some(v) => {
-                    columns.push(v);
-                    texts.push(None);
+        let mut texts: Vec<Option<Vec<String>>> = vec![None; width];
+        if is_text.iter().any(|&t| t) {
+            let file = std::fs::File::open(path)
+                .with_context(|| format!("cannot open results {}", path.display()))?;
+            let mut again = csv::ReaderBuilder::new()
+                .has_headers(true)
+                .from_reader(file);
+            for (c, t) in texts.iter_mut().enumerate() {
+                if is_text[c] {
+                    *t = Some(Vec::with_capacity(columns[c].len()));
+                    columns[c].fill(f64::NAN);
                 }
-                None if c == 0 => {
-                    let (k, bad) = fields
-                        .iter()
-                        .enumerate()
-                        .find(|(_, f)| f.parse::<f64>().is_err())
-                        .expect("some field is not a number");
-                    bail!(
-                        "{} line {}: time {bad:?} is not a number",
-                        path.display(),
-                        k + 2
-                    );
-                }
-                None => {
-                    columns.push(vec![f64::NAN; fields.len()]);
-                    texts.push(Some(fields));
+            }
+            for rec in again.records() {
+                let rec = rec.map_err(|e| anyhow!("{}: {e}", path.display()))?;
+                for (c, t) in texts.iter_mut().enumerate() {
+                    if let Some(t) = t {
+                        t.push(rec[c].to_string());
+                    }
                 }
             }
         }

@@ -311,12 +311,17 @@ pub struct Slave {
     /// Owned; freed after fmi2FreeInstance.
     callbacks: *mut fmi2CallbackFunctions,
     _lib: libloading::Library,
-    _archive: FmuArchive,
+    _archive: std::sync::Arc<FmuArchive>,
 }
 
 impl Slave {
     /// Load the archive's binary and instantiate it as Co-Simulation.
-    pub fn instantiate(archive: FmuArchive, name: &str, verbosity: Verbosity) -> Result<Slave> {
+    pub fn instantiate(
+        archive: impl Into<std::sync::Arc<FmuArchive>>,
+        name: &str,
+        verbosity: Verbosity,
+    ) -> Result<Slave> {
+        let archive: std::sync::Arc<FmuArchive> = archive.into();
         let md = &archive.description;
         let cs = md
             .co_simulation

@@ -366,6 +366,11 @@ impl Sweep {
     /// Run one variation in its own instances; results go to a temporary
     /// file that is removed afterwards.
     pub fn execute(&self, run: &Run) -> Row {
+        self.execute_with(run, &crate::archive::ArchiveCache::default())
+    }
+
+    /// One run with FMUs from a cache shared by the sweep's runs.
+    pub fn execute_with(&self, run: &Run, cache: &crate::archive::ArchiveCache) -> Row {
         let outcome = (|| -> Result<Metrics, String> {
             let set = run
                 .sets
@@ -396,7 +401,8 @@ impl Sweep {
                     .collect::<Result<Vec<_>>>()
                     .map_err(|e| e.to_string())?,
             );
-            let mut sys = System::build(s, Verbosity::Quiet).map_err(|e| format!("{e:#}"))?;
+            let mut sys =
+                System::build_with(s, Verbosity::Quiet, cache).map_err(|e| format!("{e:#}"))?;
             let dir = tempfile::tempdir().map_err(|e| e.to_string())?;
             let csv = dir.path().join("run.csv");
             let mut rec = Recorder::create(&csv, &sys.columns()).map_err(|e| e.to_string())?;
@@ -419,10 +425,12 @@ impl Sweep {
     pub fn run_all(&self, jobs: usize, done: &AtomicU64) -> Result<Vec<Row>> {
         let pool = rayon::ThreadPoolBuilder::new().num_threads(jobs).build()?;
         let runs = self.runs();
+        // Every run opens the same FMUs: extract them once.
+        let cache = crate::archive::ArchiveCache::default();
         Ok(pool.install(|| {
             runs.par_iter()
                 .map(|r| {
-                    let row = self.execute(r);
+                    let row = self.execute_with(r, &cache);
                     done.fetch_add(1, Ordering::Relaxed);
                     row
                 })

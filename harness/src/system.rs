@@ -291,11 +291,28 @@ impl System {
     /// Open, check, plan and instantiate (instances are set up and
     /// initialized; the first exchange happens in [`System::run`]).
     pub fn build(scenario: Scenario, verbosity: Verbosity) -> Result<System> {
+        Self::build_with(
+            scenario,
+            verbosity,
+            &crate::archive::ArchiveCache::default(),
+        )
+    }
+
+    /// [`System::build`] with FMUs from a cache shared by several runs.
+    pub fn build_with(
+        scenario: Scenario,
+        verbosity: Verbosity,
+        cache: &crate::archive::ArchiveCache,
+    ) -> Result<System> {
         let archives = scenario
             .instances
             .iter()
             .zip(&scenario.fmu_paths)
-            .map(|(i, p)| FmuArchive::open(p).with_context(|| format!("instance {}", i.name)))
+            .map(|(i, p)| {
+                cache
+                    .open(p)
+                    .with_context(|| format!("instance {}", i.name))
+            })
             .collect::<Result<Vec<_>>>()?;
         for (i, a) in scenario.instances.iter().zip(&archives) {
             if a.description.co_simulation.is_none() {

@@ -232,10 +232,7 @@ impl Controller {
             w.plus_scaled_into(k3, dt, stage);
             self.weight_rate_into(tk + dt, m, trig, ext, stage, fwd, k4);
             // sum = ((k1 + 2 k2) + 2 k3) + k4, then w += sum · dt/6.
-            k1.add_scaled(k2, 2.0);
-            k1.add_scaled(k3, 2.0);
-            k1.add_scaled(k4, 1.0);
-            w.add_scaled(k1, dt / 6.0);
+            w.rk4_update([k1, k2, k3, k4], dt / 6.0);
         }
         let finite = w.is_finite();
         if !finite {

@@ -152,6 +152,35 @@ impl Weights {
         lanes(out.v.as_mut_slice(), self.v.as_slice(), d.v.as_slice(), k);
     }
 
+    /// The RK4 update self += (((k1 + 2 k2) + 2 k3) + k4) · dt6 in one pass,
+    /// element by element in that order (the arithmetic of four
+    /// `add_scaled` passes, so the same bits, without three of the passes).
+    pub fn rk4_update(&mut self, k: [&Weights; 4], dt6: f64) {
+        fn lanes(w: &mut [f64], k1: &[f64], k2: &[f64], k3: &[f64], k4: &[f64], dt6: f64) {
+            for ((((w, a), b), c), d) in w.iter_mut().zip(k1).zip(k2).zip(k3).zip(k4) {
+                let s = ((a + b * 2.0) + c * 2.0) + d * 1.0;
+                *w += s * dt6;
+            }
+        }
+        let [k1, k2, k3, k4] = k;
+        lanes(
+            self.w.as_mut_slice(),
+            k1.w.as_slice(),
+            k2.w.as_slice(),
+            k3.w.as_slice(),
+            k4.w.as_slice(),
+            dt6,
+        );
+        lanes(
+            self.v.as_mut_slice(),
+            k1.v.as_slice(),
+            k2.v.as_slice(),
+            k3.v.as_slice(),
+            k4.v.as_slice(),
+            dt6,
+        );
+    }
+
     /// self += k · d (same arithmetic as `self.plus_scaled(d, k)`).
     pub fn add_scaled(&mut self, d: &Weights, k: f64) {
         fn lanes(a: &mut [f64], b: &[f64], k: f64) {
@@ -404,11 +433,13 @@ fn derivative_any(
     )
 }
 
+/// Empty (no allocation: the integration takes its scratch out and puts it
+/// back every step); [`Weights::forward_into`] sizes it on first use.
 impl Default for Forward {
     fn default() -> Self {
         Forward {
             z: DVector::zeros(0),
-            sigma: DVector::zeros(1),
+            sigma: DVector::zeros(0),
             dsigma: DVector::zeros(0),
             f_hat: Vector2::zeros(),
         }
