@@ -43,12 +43,16 @@ struct Cli {
 }
 
 #[derive(Args)]
+#[command(
+    after_help = "Either a SCENARIO file or --builtin NAME: `harness list-builtins` \
+                        lists the built-in ones (example1-nn, example1-fl, example2-nn, example2-fl)."
+)]
 struct RunArgs {
-    /// A scenario: TOML, or SSP (.ssp archive or .ssd file).
-    #[arg(required_unless_present = "builtin", conflicts_with = "builtin")]
+    /// A scenario: TOML, or SSP (.ssp archive or .ssd file). Or use --builtin.
+    #[arg(conflicts_with = "builtin")]
     scenario: Option<PathBuf>,
-    /// Run a built-in scenario instead (see list-builtins).
-    #[arg(long)]
+    /// Run a built-in scenario instead of a file (see `harness list-builtins`).
+    #[arg(long, value_name = "NAME")]
     builtin: Option<String>,
     /// Output folder (default: results/<scenario name>).
     #[arg(long)]
@@ -59,6 +63,9 @@ struct RunArgs {
     /// Override the communication step [s].
     #[arg(long)]
     step: Option<f64>,
+    /// Override the interval between recorded rows [s] (a whole number of steps).
+    #[arg(long, value_name = "SECONDS")]
+    record_interval: Option<f64>,
     /// Override a parameter or start value: instance.variable=value (repeatable).
     #[arg(long = "set", value_name = "INST.VAR=VALUE")]
     set: Vec<String>,
@@ -89,6 +96,7 @@ enum Command {
     },
     /// Plot a results CSV written by `run`.
     Plot {
+        /// A results.csv written by `harness run`.
         results: PathBuf,
         /// Output folder (default: next to the CSV).
         #[arg(long)]
@@ -96,9 +104,11 @@ enum Command {
     },
     /// Write a scenario (TOML or built-in) as an SSP 1.0 archive with its FMUs.
     ExportSsp {
+        /// The scenario (TOML) to export. Or use --builtin.
         #[arg(required_unless_present = "builtin", conflicts_with = "builtin")]
         scenario: Option<PathBuf>,
-        #[arg(long)]
+        /// Export a built-in scenario instead (see `harness list-builtins`).
+        #[arg(long, value_name = "NAME")]
         builtin: Option<String>,
         /// The .ssp file to write.
         #[arg(long)]
@@ -132,8 +142,12 @@ enum Command {
         #[arg(long)]
         run: Option<usize>,
     },
-    /// The main job: all four built-in runs, plots and results/report.md.
+    /// The main job: the paper's two examples with the NN law (seed 1 and
+    /// constant initial weights 0.5) and the FL baseline (six runs), their
+    /// plots and comparison figures, the built-in slip × disturbance sweep
+    /// (980 runs) and the NN-limit sweep, and `<out>/report.md`.
     Demo {
+        /// Output folder (one sub-folder per run, the sweeps, report.md).
         #[arg(long, default_value = "results")]
         out: PathBuf,
         /// Skip the built-in sweep (about 980 runs; minutes on two cores).
@@ -187,12 +201,20 @@ fn dispatch(cli: Cli, verbosity: Verbosity) -> Result<(), Failure> {
             let ov = Overrides {
                 stop_time: args.stop,
                 step: args.step,
+                record_interval: args.record_interval,
                 set: args.set.clone(),
             };
             let scenario = match (&args.scenario, &args.builtin) {
                 (Some(p), _) => Scenario::load(p, &ov)?,
                 (None, Some(name)) => builtin_scenario(name, &ov)?,
-                (None, None) => unreachable!("clap requires one"),
+                (None, None) => {
+                    eprintln!(
+                        "harness run: give a scenario file (TOML, .ssp or .ssd) or --builtin NAME; \
+                         `harness list-builtins` lists the built-in scenarios\n\n\
+                         Usage: harness run <SCENARIO> [OPTIONS]\n       harness run --builtin <NAME> [OPTIONS]"
+                    );
+                    std::process::exit(2);
+                }
             };
             let out = args
                 .out
@@ -405,7 +427,7 @@ impl Progress {
                 let bar = indicatif::ProgressBar::new(total);
                 bar.set_style(
                     indicatif::ProgressStyle::with_template(
-                        "{msg} [{bar:40}] {pos}/{len} steps ({eta})",
+                        "{msg} [{elapsed_precise}] [{bar:40}] {pos}/{len} ({percent} %, ETA {eta})",
                     )
                     .expect("valid template")
                     .progress_chars("=> "),

@@ -168,6 +168,7 @@ pub struct Scenario {
 pub struct Overrides {
     pub stop_time: Option<f64>,
     pub step: Option<f64>,
+    pub record_interval: Option<f64>,
     /// `instance.variable=value`.
     pub set: Vec<String>,
 }
@@ -329,10 +330,20 @@ impl Scenario {
         if !(step.is_finite() && step > 0.0) {
             return Err(err(format!("step {step} must be a positive number")));
         }
-        if let Some(r) = f.record_interval {
+        let record_interval = ov.record_interval.or(f.record_interval);
+        if let Some(r) = record_interval {
             if !(r.is_finite() && r >= step) {
                 return Err(err(format!(
                     "record_interval {r} must be at least the step {step}"
+                )));
+            }
+            // Rows are taken every k steps: an interval that is not a whole
+            // number of steps would silently become another one.
+            let k = r / step;
+            if (k - k.round()).abs() > 1e-9 * k {
+                return Err(err(format!(
+                    "record_interval {r} s is not a whole number of steps of {step} s \
+                     ({k} steps); choose a multiple of the step"
                 )));
             }
         }
@@ -379,7 +390,7 @@ impl Scenario {
             start_time: start,
             stop_time: stop,
             step,
-            record_interval: f.record_interval,
+            record_interval,
             auto_connect: f.auto_connect,
             instances,
             fmu_paths,
@@ -548,10 +559,22 @@ mod tests {
         let ov = Overrides {
             stop_time: Some(5.0),
             step: None,
+            record_interval: Some(0.5),
             set: vec!["a.k=7".into(), "b.g=1e-3".into()],
         };
         let s = Scenario::parse(OK, "t", Some(dir.path()), &ov).unwrap();
         assert_eq!(s.stop_time, 5.0);
+        assert_eq!(s.record_interval, Some(0.5));
+        // A record interval that is not a whole number of steps is refused,
+        // not silently rounded (issue 15, CLI polish).
+        let odd = Overrides {
+            record_interval: Some(0.25),
+            ..Default::default()
+        };
+        let e = Scenario::parse(OK, "t", Some(dir.path()), &odd)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("not a whole number of steps"), "{e}");
         assert_eq!(s.instances[0].parameters["k"], Value::Int(7));
         assert_eq!(s.instances[1].parameters["g"], Value::Float(1e-3));
         let bad = Overrides {

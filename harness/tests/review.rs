@@ -460,3 +460,42 @@ fn results_as_a_cross_check_csv_with_plain_names() {
     let text = std::fs::read_to_string(out.join("Gain_out.csv")).unwrap();
     assert!(text.starts_with("time,y\n0.0,4.0\n0.1,4.0\n"), "{text}");
 }
+
+/// Issue 15 (CLI polish): a bare `harness run` names --builtin; help texts.
+#[test]
+fn a_bare_run_names_the_builtin_option_and_every_argument_has_help() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let o = harness(&["run"], d);
+    assert_eq!(o.status.code(), Some(2));
+    let err = stderr(&o);
+    assert!(
+        err.contains("--builtin") && err.contains("list-builtins"),
+        "{err}"
+    );
+    for cmd in [
+        &["run", "--help"][..],
+        &["plot", "--help"],
+        &["export-ssp", "--help"],
+        &["demo", "--help"],
+    ] {
+        let o = harness(cmd, d);
+        let text = String::from_utf8_lossy(&o.stdout);
+        assert!(o.status.success(), "{cmd:?}");
+        // clap prints an argument without help text as a bare name line.
+        for line in text
+            .lines()
+            .filter(|l| l.starts_with("  ") && !l.trim().is_empty())
+        {
+            let l = line.trim();
+            if l.starts_with('-') || l.starts_with('<') || l.starts_with('[') {
+                assert!(
+                    l.split_whitespace().count() > 1,
+                    "{cmd:?}: no help for {l:?}\n{text}"
+                );
+            }
+        }
+    }
+    let o = harness(&["demo", "--help"], d);
+    assert!(String::from_utf8_lossy(&o.stdout).contains("980 runs"));
+}
