@@ -35,7 +35,9 @@ def export(harness_bin, tmp_path, builtin):
                        capture_output=True, text=True)
     assert p.returncode == 0, p.stderr
     out = tmp_path / "master"
-    p = subprocess.run([str(harness_bin), "-q", "run", str(ssp), "--out", str(out), "--no-plots"],
+    # Every step recorded (the SSP carries the built-in's 0.01 s interval).
+    p = subprocess.run([str(harness_bin), "-q", "run", str(ssp), "--out", str(out), "--no-plots",
+                        "--record-interval", "0.001"],
                        capture_output=True, text=True)
     assert p.returncode == 0, p.stderr
     return ssp, results.read(out / "results.csv")

@@ -262,6 +262,13 @@ fn html_escape(s: &str) -> String {
 /// `documentation/index.html`: the model, its capabilities and one table row
 /// per variable, from the same declaration as the model description.
 pub fn documentation_html<M>(table: &ModelTable<M>) -> String {
+    documentation_html_with(table, "")
+}
+
+/// The documentation page with `model_html` (the model's equations,
+/// profiles and citation, as HTML) after the summary and before the
+/// variable table.
+pub fn documentation_html_with<M>(table: &ModelTable<M>, model_html: &str) -> String {
     let info = &table.info;
     let mut rows = String::new();
     for v in &table.vars {
@@ -304,6 +311,7 @@ pub fn documentation_html<M>(table: &ModelTable<M>) -> String {
          <p>Default experiment: {t0} s to {t1} s, communication step {h} s. Any step size is accepted; \
          the FMU state can be saved, restored and serialized.</p>\n\
          <p>Binary: <code>binaries/linux64/{id}.so</code>, {build}. It loads on {loads}.</p>\n\
+         {model}\n\
          <h2>Variables</h2>\n<table>\n<tr><th>name</th><th>value reference</th><th>type</th>\
          <th>causality</th><th>variability</th><th>start</th><th>unit</th><th>range</th>\
          <th>direct dependencies</th><th>description</th></tr>\n{rows}</table>\n</body>\n</html>\n",
@@ -315,6 +323,7 @@ pub fn documentation_html<M>(table: &ModelTable<M>) -> String {
         t0 = info.start_time,
         t1 = info.stop_time,
         h = info.step_size,
+        model = model_html,
         build = html_escape(&build_info()),
         loads = html_escape(&loads_on()),
     )

@@ -39,6 +39,15 @@ pub use variables::{Access, ModelInfo, ModelTable, Settable, Var};
 /// Write `modelDescription.xml` and `documentation/index.html` of the model
 /// into `dir` (the entry point of each FMU crate's `describe` binary).
 pub fn write_description<M: FmuModel>(dir: &std::path::Path) -> std::io::Result<()> {
+    write_description_with::<M>(dir, "")
+}
+
+/// [`write_description`] with the model's own documentation (HTML) on the
+/// documentation page.
+pub fn write_description_with<M: FmuModel>(
+    dir: &std::path::Path,
+    model_html: &str,
+) -> std::io::Result<()> {
     let table = M::table();
     std::fs::create_dir_all(dir.join("documentation"))?;
     std::fs::write(
@@ -47,7 +56,7 @@ pub fn write_description<M: FmuModel>(dir: &std::path::Path) -> std::io::Result<
     )?;
     std::fs::write(
         dir.join("documentation/index.html"),
-        describe::documentation_html(table),
+        describe::documentation_html_with(table, model_html),
     )?;
     Ok(())
 }

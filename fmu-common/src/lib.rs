@@ -92,11 +92,49 @@ pub fn describe_main<M: FmuModel>() {
         eprintln!("usage: {id}-describe OUTPUT_DIR");
         std::process::exit(2);
     };
-    if let Err(e) = fmi2_export::write_description::<M>(dir.as_ref()) {
+    if let Err(e) = fmi2_export::write_description_with::<M>(dir.as_ref(), &model_html()) {
         eprintln!(
             "{id}-describe: cannot write to {}: {e}",
             dir.to_string_lossy()
         );
         std::process::exit(1);
+    }
+}
+
+/// `docs/model.md` (the equations, profiles, choices and the paper's
+/// citation) as HTML for the FMUs' documentation page: plain HTML, the
+/// equations as preformatted text, readable without a network.
+pub fn model_html() -> String {
+    const MODEL: &str = include_str!("../../docs/model.md");
+    let mut html = String::from("<section id=\"model\">\n");
+    let parser = pulldown_cmark::Parser::new_ext(MODEL, pulldown_cmark::Options::ENABLE_TABLES);
+    pulldown_cmark::html::push_html(&mut html, parser);
+    html.push_str("</section>\n");
+    // The page has its own <h1>: the model's headings go one level down.
+    html.replace("<h1>", "<h2>")
+        .replace("</h1>", "</h2>")
+        .replace("<h2>", "<h3>")
+        .replace("</h2>", "</h3>")
+        .replacen("<h3>", "<h2>", 1)
+        .replacen("</h3>", "</h2>", 1)
+}
+
+#[cfg(test)]
+mod tests {
+    /// Issue 15 item 3: the documentation page carries the model (its
+    /// equations, profiles and citation), not only the variable table.
+    #[test]
+    fn the_documentation_page_carries_the_model_and_its_citation() {
+        let html = super::model_html();
+        for needle in [
+            "Neural network-based adaptive tracking control",
+            "M v̇ = τ − B v − Q γ̈",
+            "dŴ/dt = H1",
+            "τ_d = [3 + sin 0.5t, 2.5 + cos 0.4t]",
+            "<table>",
+        ] {
+            assert!(html.contains(needle), "{needle} missing");
+        }
+        assert!(!html.contains("<h1>"));
     }
 }

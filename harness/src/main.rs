@@ -557,7 +557,31 @@ fn run_with(
             eprintln!("{name}: {note}");
         }
     }
+    let scenario_digest = scenario.digest.clone();
+    let overrides = scenario.overrides.clone();
     let mut system = System::build(scenario, verbosity)?;
+    let provenance = harness::report::Provenance {
+        commit: harness::report::COMMIT.to_string(),
+        master_version: env!("CARGO_PKG_VERSION").to_string(),
+        date: humantime::format_rfc3339_seconds(std::time::SystemTime::now()).to_string(),
+        scenario: name.clone(),
+        scenario_digest,
+        overrides,
+        fmus: system
+            .slaves
+            .iter()
+            .map(|s| {
+                let md = &s.description;
+                [
+                    s.name.clone(),
+                    md.model_name.clone(),
+                    md.guid.clone(),
+                    md.version.clone().unwrap_or_default(),
+                    md.generation_tool.clone().unwrap_or_default(),
+                ]
+            })
+            .collect(),
+    };
     // Everything the run will need is checked before step one.
     let names: Vec<String> = system.columns().into_iter().map(|(n, _)| n).collect();
     if let Some(spec) = &metrics_spec {
@@ -648,6 +672,7 @@ fn run_with(
         description,
         results,
         metrics,
+        provenance,
     };
     std::fs::write(out.join("report.md"), report::run_report(&record))
         .context("writing report.md")?;

@@ -188,7 +188,7 @@ pub fn run_plots(r: &Results, dir: &Path, title: &str) -> Result<Vec<PathBuf>> {
         let c = Chart {
             title: format!("{title}: wheel torques"),
             x_label: "t [s]".into(),
-            y_label: "torque [N m]".into(),
+            y_label: "torque [N·m]".into(),
             series: torques,
             equal: false,
         };
@@ -199,6 +199,8 @@ pub fn run_plots(r: &Results, dir: &Path, title: &str) -> Result<Vec<PathBuf>> {
     ]
     .iter()
     .filter_map(|s| series(r, s, s))
+    // Weights that never change (the FL law learns none) are not plotted.
+    .filter(|s| s.ys.iter().any(|y| y.to_bits() != s.ys[0].to_bits()))
     .collect();
     if !weights.is_empty() {
         let c = Chart {

@@ -69,6 +69,57 @@ pub const DEMO_RUNS: &[DemoRun] = &[
     },
 ];
 
+/// Where a run's results come from: enough to reproduce them.
+#[derive(Debug, Clone, Default)]
+pub struct Provenance {
+    /// The master's commit (set at build time).
+    pub commit: String,
+    pub master_version: String,
+    /// When the run was made (UTC, RFC 3339).
+    pub date: String,
+    pub scenario: String,
+    /// SHA-256 of the scenario's source.
+    pub scenario_digest: String,
+    /// Overrides of the source (`--set`, `--stop`, …).
+    pub overrides: Vec<String>,
+    /// (instance, model name, GUID, version, generation tool).
+    pub fmus: Vec<[String; 5]>,
+}
+
+impl Provenance {
+    /// The block at the end of every report.
+    pub fn markdown(&self) -> String {
+        let mut s = format!(
+            "\n## Provenance\n\n- master: harness {} (commit {})\n- run: {}\n- scenario: {} \
+             (SHA-256 {})\n- overrides: {}\n",
+            self.master_version,
+            self.commit,
+            self.date,
+            self.scenario,
+            self.scenario_digest,
+            if self.overrides.is_empty() {
+                "none".to_string()
+            } else {
+                self.overrides.join(" ")
+            }
+        );
+        if !self.fmus.is_empty() {
+            s += "\n| instance | model | GUID | version | generation tool |\n|---|---|---|---|---|\n";
+            for f in &self.fmus {
+                let _ = writeln!(
+                    s,
+                    "| {} | {} | `{}` | {} | {} |",
+                    f[0], f[1], f[2], f[3], f[4]
+                );
+            }
+        }
+        s
+    }
+}
+
+/// The commit the master was built from.
+pub const COMMIT: &str = env!("WMR_GIT_COMMIT");
+
 /// One finished run for the report.
 pub struct RunRecord {
     pub name: String,
@@ -77,12 +128,17 @@ pub struct RunRecord {
     pub label: String,
     pub results: Results,
     pub metrics: Option<Metrics>,
+    pub provenance: Provenance,
 }
 
-/// The metrics as a Markdown table.
+/// The metrics as a Markdown table. The peak torque is the largest |τ| of
+/// the recorded rows (every `record_interval`, 0.01 s for the built-ins),
+/// and the header says so. Final weight norms are shown for runs whose
+/// weights learn; a run whose weights never changed (the FL law has none)
+/// says that instead of printing norms that mean nothing.
 pub fn table(runs: &[RunRecord]) -> String {
     let mut s = String::from(
-        "| run | final error [m] | max error after 5 s [m] | RMS error [10 s, end] [m] | max abs torque [N m] | final values |\n|---|---|---|---|---|---|\n",
+        "| run | final error [m] | max error after 5 s [m] | RMS error [10 s, end] [m] | max abs torque (recorded rows) [N·m] | final values |\n|---|---|---|---|---|---|\n",
     );
     for r in runs {
         let Some(m) = &r.metrics else {
@@ -93,11 +149,22 @@ pub fn table(runs: &[RunRecord]) -> String {
             );
             continue;
         };
+        let learns = |n: &str| {
+            r.results
+                .column(n)
+                .is_none_or(|c| c.iter().any(|x| x.to_bits() != c[0].to_bits()))
+        };
         let finals: Vec<String> = m
             .finals
             .iter()
+            .filter(|(n, _)| learns(n))
             .map(|(n, v)| format!("{} = {v:.4}", n.rsplit('.').next().unwrap_or(n)))
             .collect();
+        let finals = if finals.is_empty() && !m.finals.is_empty() {
+            "no learned weights (constant over the run)".to_string()
+        } else {
+            finals.join(", ")
+        };
         let _ = writeln!(
             s,
             "| {} | {:.4} | {:.4} | {:.4} | {:.2} | {} |",
@@ -106,7 +173,7 @@ pub fn table(runs: &[RunRecord]) -> String {
             m.max_error_after_5s,
             m.rms_error_after_10s,
             m.max_abs_torque,
-            finals.join(", ")
+            finals
         );
     }
     s
@@ -143,7 +210,13 @@ pub fn run_report(r: &RunRecord) -> String {
     } else {
         summary_table(&r.results)
     };
-    format!("# {}\n\n{}\n\n{}", r.name, r.description, body)
+    format!(
+        "# {}\n\n{}\n\n{}{}",
+        r.name,
+        r.description,
+        body,
+        r.provenance.markdown()
+    )
 }
 
 fn xy(r: &Results, x: &str, y: &str) -> Option<(Vec<f64>, Vec<f64>)> {
@@ -287,6 +360,34 @@ pub fn write(dir: &Path, runs: &[RunRecord], sweep_findings: Option<&str>) -> Re
     if let Some(f) = sweep_findings {
         s += "\n";
         s += &f.replace("](heatmap", "](sweep/heatmap");
+    }
+    if let Some(first) = runs.first() {
+        let p = &first.provenance;
+        let _ = write!(
+            s,
+            "\n## Provenance\n\n- master: harness {} (commit {})\n- made: {}\n\n\
+             | run | scenario | SHA-256 of the scenario | overrides |\n|---|---|---|---|\n",
+            p.master_version, p.commit, p.date
+        );
+        for r in runs {
+            let _ = writeln!(
+                s,
+                "| {} | {} | `{}` | {} |",
+                r.name,
+                r.provenance.scenario,
+                r.provenance.scenario_digest,
+                r.provenance.overrides.join(" ")
+            );
+        }
+        let mut fmus = Provenance {
+            fmus: p.fmus.clone(),
+            ..Default::default()
+        }
+        .markdown();
+        // Only the FMU table: the runs share the FMUs.
+        if let Some(k) = fmus.find("\n| instance") {
+            s += &fmus.split_off(k);
+        }
     }
     std::fs::write(dir.join("report.md"), &s)?;
     Ok(s)

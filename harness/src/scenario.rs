@@ -161,6 +161,20 @@ pub struct Scenario {
     pub extracted: Option<std::sync::Arc<tempfile::TempDir>>,
     /// What was taken from the FMUs rather than the file (for the log).
     pub notes: Vec<String>,
+    /// SHA-256 of the scenario's source (the TOML text, or the SSD), for
+    /// the reports' provenance.
+    pub digest: String,
+    /// The command-line overrides applied to the source, as given.
+    pub overrides: Vec<String>,
+}
+
+/// SHA-256 of a text, in hex.
+pub fn sha256_hex(bytes: &[u8]) -> String {
+    use sha2::Digest;
+    sha2::Sha256::digest(bytes)
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect()
 }
 
 /// Overrides from the command line.
@@ -231,7 +245,9 @@ impl Scenario {
     ) -> Result<Scenario> {
         let file: ScenarioFile =
             toml::from_str(text).map_err(|e| anyhow!("{origin}: {}", e.to_string().trim_end()))?;
-        Self::from_file(file, origin, base, ov)
+        let mut s = Self::from_file(file, origin, base, ov)?;
+        s.digest = sha256_hex(text.as_bytes());
+        Ok(s)
     }
 
     /// Read a scenario: TOML, or SSP (`.ssp` archive, `.ssd` file).
@@ -247,6 +263,7 @@ impl Scenario {
                 let ssd = crate::ssp::Ssd::from_xml(&xml).with_context(|| origin.clone())?;
                 let mut s = crate::ssp::scenario_of(&ssd, dir.path(), &origin, ov)?;
                 s.extracted = Some(std::sync::Arc::new(dir));
+                s.digest = sha256_hex(xml.as_bytes());
                 Ok(s)
             }
             Some("ssd") => {
@@ -254,7 +271,9 @@ impl Scenario {
                     .with_context(|| format!("cannot read {origin}"))?;
                 let ssd = crate::ssp::Ssd::from_xml(&xml).with_context(|| origin.clone())?;
                 let dir = path.parent().unwrap_or(Path::new("."));
-                crate::ssp::scenario_of(&ssd, dir, &origin, ov)
+                let mut s = crate::ssp::scenario_of(&ssd, dir, &origin, ov)?;
+                s.digest = sha256_hex(xml.as_bytes());
+                Ok(s)
             }
             _ => {
                 let text = std::fs::read_to_string(path)
@@ -399,6 +418,16 @@ impl Scenario {
             metrics: f.metrics,
             extracted: None,
             notes,
+            digest: String::new(),
+            overrides: [
+                ov.stop_time.map(|t| format!("--stop {t}")),
+                ov.step.map(|h| format!("--step {h}")),
+                ov.record_interval.map(|r| format!("--record-interval {r}")),
+            ]
+            .into_iter()
+            .flatten()
+            .chain(ov.set.iter().map(|s| format!("--set {s}")))
+            .collect(),
         })
     }
 }

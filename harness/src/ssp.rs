@@ -22,6 +22,11 @@ pub const NS_SSD: &str = "http://ssp-standard.org/SSP1/SystemStructureDescriptio
 pub const NS_SSC: &str = "http://ssp-standard.org/SSP1/SystemStructureCommon";
 pub const NS_SSV: &str = "http://ssp-standard.org/SSP1/SystemStructureParameterValues";
 pub const NS_OSP: &str = "https://opensimulationplatform.com/SSP/OSPAnnotations";
+/// The namespace of this master's own annotation (record interval and the
+/// report's metrics, which SSP has no element for).
+pub const NS_HARNESS: &str = "https://example.invalid/wmr-fmu/harness";
+/// The `type` of that annotation.
+pub const HARNESS_ANNOTATION: &str = "org.wmr-fmu.harness";
 
 /// `ssc:Real` / `ssc:Integer` / … inside a connector (type and unit).
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
@@ -241,6 +246,26 @@ pub struct OspAlgorithm {
     pub fixed_step: Option<FixedStep>,
 }
 
+/// `harness:Run`: how the master records the run.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(default)]
+pub struct HarnessRun {
+    #[serde(rename = "@recordInterval", skip_serializing_if = "Option::is_none")]
+    pub record_interval: Option<f64>,
+}
+
+/// `harness:Metrics`: the report's metric columns (space-separated lists).
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(default)]
+pub struct HarnessMetrics {
+    #[serde(rename = "@error")]
+    pub error: String,
+    #[serde(rename = "@torques")]
+    pub torques: String,
+    #[serde(rename = "@finals")]
+    pub finals: String,
+}
+
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 #[serde(default)]
 pub struct Annotation {
@@ -252,6 +277,18 @@ pub struct Annotation {
         skip_serializing_if = "Option::is_none"
     )]
     pub algorithm: Option<OspAlgorithm>,
+    #[serde(
+        rename = "harness:Run",
+        alias = "Run",
+        skip_serializing_if = "Option::is_none"
+    )]
+    pub harness_run: Option<HarnessRun>,
+    #[serde(
+        rename = "harness:Metrics",
+        alias = "Metrics",
+        skip_serializing_if = "Option::is_none"
+    )]
+    pub harness_metrics: Option<HarnessMetrics>,
 }
 
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
@@ -308,6 +345,8 @@ pub struct Ssd {
     pub xmlns_ssv: String,
     #[serde(rename = "@xmlns:osp", skip_serializing_if = "String::is_empty")]
     pub xmlns_osp: String,
+    #[serde(rename = "@xmlns:harness", skip_serializing_if = "String::is_empty")]
+    pub xmlns_harness: String,
     #[serde(rename = "@version")]
     pub version: String,
     #[serde(rename = "@name")]
@@ -360,6 +399,17 @@ impl Ssd {
         self.serialize(ser)?;
         out.push('\n');
         Ok(out)
+    }
+
+    /// This master's own annotation, if the SSD has one.
+    pub fn harness_annotation(&self) -> Option<&Annotation> {
+        self.default_experiment
+            .as_ref()?
+            .annotations
+            .as_ref()?
+            .annotations
+            .iter()
+            .find(|a| a.kind == HARNESS_ANNOTATION)
     }
 
     /// The fixed step of the OSP annotation, if any.
@@ -514,6 +564,7 @@ pub fn ssd_of(
         xmlns_ssc: NS_SSC.into(),
         xmlns_ssv: NS_SSV.into(),
         xmlns_osp: NS_OSP.into(),
+        xmlns_harness: NS_HARNESS.into(),
         version: "1.0".into(),
         name: s.name.clone(),
         system: System {
@@ -537,14 +588,29 @@ pub fn ssd_of(
             start_time: Some(s.start_time),
             stop_time: Some(s.stop_time),
             annotations: Some(Annotations {
-                annotations: vec![Annotation {
-                    kind: "com.opensimulationplatform".into(),
-                    algorithm: Some(OspAlgorithm {
-                        fixed_step: Some(FixedStep {
-                            base_step_size: s.step,
+                annotations: vec![
+                    Annotation {
+                        kind: "com.opensimulationplatform".into(),
+                        algorithm: Some(OspAlgorithm {
+                            fixed_step: Some(FixedStep {
+                                base_step_size: s.step,
+                            }),
                         }),
-                    }),
-                }],
+                        ..Default::default()
+                    },
+                    Annotation {
+                        kind: HARNESS_ANNOTATION.into(),
+                        harness_run: Some(HarnessRun {
+                            record_interval: s.record_interval,
+                        }),
+                        harness_metrics: s.metrics.as_ref().map(|m| HarnessMetrics {
+                            error: m.error.clone(),
+                            torques: m.torques.join(" "),
+                            finals: m.finals.join(" "),
+                        }),
+                        ..Default::default()
+                    },
+                ],
             }),
         }),
     }
@@ -692,15 +758,25 @@ pub fn scenario_of(
         start_time: Some(de.start_time.unwrap_or(0.0)),
         stop_time: Some(stop),
         step: Some(step),
-        record_interval: None,
+        record_interval: ssd
+            .harness_annotation()
+            .and_then(|a| a.harness_run.as_ref()?.record_interval),
         auto_connect: false,
         instances,
         connections,
         record: None,
-        metrics: None,
+        metrics: ssd
+            .harness_annotation()
+            .and_then(|a| a.harness_metrics.as_ref())
+            .map(|m| crate::scenario::MetricsSpec {
+                error: m.error.clone(),
+                torques: m.torques.split_whitespace().map(str::to_string).collect(),
+                finals: m.finals.split_whitespace().map(str::to_string).collect(),
+            }),
     };
     let ov = crate::scenario::Overrides {
         set: ov.set.clone(),
+        record_interval: ov.record_interval,
         ..Default::default()
     };
     Scenario::from_file(file, origin, Some(dir), &ov)

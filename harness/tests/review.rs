@@ -499,3 +499,48 @@ fn a_bare_run_names_the_builtin_option_and_every_argument_has_help() {
     let o = harness(&["demo", "--help"], d);
     assert!(String::from_utf8_lossy(&o.stdout).contains("980 runs"));
 }
+
+/// Issue 15 items 6–8: every report carries its provenance; FL runs show no
+/// weight norms and no weights plot; the peak torque says where it is from.
+#[test]
+fn reports_carry_provenance_and_fl_runs_show_no_weights() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let out = d.join("fl");
+    let o = harness(
+        &[
+            "-q",
+            "run",
+            "--builtin",
+            "example1-fl",
+            "--stop",
+            "6",
+            "--set",
+            "controller.K1=5",
+            "--out",
+            out.to_str().unwrap(),
+        ],
+        d,
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let report = std::fs::read_to_string(out.join("report.md")).unwrap();
+    let text = harness::builtin::get("example1-fl").unwrap();
+    for needle in [
+        "## Provenance".to_string(),
+        format!("SHA-256 {}", harness::scenario::sha256_hex(text.as_bytes())),
+        "--stop 6 --set controller.K1=5".to_string(),
+        "| plant | wmr_plant | `{".to_string(),
+        "glibc 2.17".to_string(),
+        harness::report::COMMIT.to_string(),
+        "no learned weights".to_string(),
+        "max abs torque (recorded rows) [N·m]".to_string(),
+    ] {
+        assert!(report.contains(&needle), "{needle} missing:\n{report}");
+    }
+    assert!(!report.contains("W_norm ="), "{report}");
+    assert!(
+        !out.join("weights.png").exists(),
+        "FL has no weights to plot"
+    );
+    assert!(out.join("torques.png").exists());
+}

@@ -21,6 +21,23 @@ fn example(stop: f64) -> Scenario {
     builtin_with("example1-nn", &ov)
 }
 
+/// Issue 15 item 13: the record interval and the metrics survive an SSP
+/// round trip (they travel in this master's own annotation).
+#[test]
+fn record_interval_and_metrics_survive_the_ssp_round_trip() {
+    let dir = tempfile::tempdir().unwrap();
+    let s = builtin_with("example1-nn", &Overrides::default());
+    assert_eq!(s.record_interval, Some(0.01));
+    let (archives, conns) = resolved_connections(&s).unwrap();
+    let mds: Vec<_> = archives.iter().map(|a| &a.description).collect();
+    let ssp = dir.path().join("e.ssp");
+    harness::ssp::write_archive(&ssp, &s, &mds, &conns).unwrap();
+    let back = Scenario::load(&ssp, &Overrides::default()).unwrap();
+    assert_eq!(back.record_interval, Some(0.01));
+    assert_eq!(back.metrics, s.metrics);
+    assert!(back.metrics.is_some());
+}
+
 #[test]
 fn an_exported_ssp_runs_exactly_like_its_scenario() {
     let dir = tempfile::tempdir().unwrap();
@@ -148,7 +165,8 @@ fn export_ssp_and_run_it_from_the_command_line() {
     );
     assert!(out.status.success(), "{}", stderr(&out));
     let r = Results::read(&o.join("results.csv")).unwrap();
-    assert_eq!(r.time().len(), 1001);
+    // The built-in's record interval (0.01 s) travels in the SSP.
+    assert_eq!(r.time().len(), 101);
     std::fs::write(d.join("bad.ssp"), b"not a zip").unwrap();
     let out = harness(&["run", d.join("bad.ssp").to_str().unwrap()], d);
     assert_eq!(out.status.code(), Some(1));
