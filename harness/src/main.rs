@@ -98,6 +98,17 @@ enum Command {
     Plot {
         /// A results.csv written by `harness run`.
         results: PathBuf,
+        /// Plot this recorded variable (`instance.variable`, or a variable
+        /// name that one column ends with); repeatable. Without --var, the
+        /// standard plots of a run are written.
+        #[arg(long = "var", value_name = "NAME")]
+        vars: Vec<String>,
+        /// Against this variable instead of time (e.g. `--vs plant.x_P`).
+        #[arg(long, value_name = "NAME")]
+        vs: Option<String>,
+        /// Put the values on a logarithmic axis.
+        #[arg(long)]
+        log: bool,
         /// Output folder (default: next to the CSV).
         #[arg(long)]
         out: Option<PathBuf>,
@@ -307,7 +318,13 @@ fn dispatch(cli: Cli, verbosity: Verbosity) -> Result<(), Failure> {
             let archive = FmuArchive::open(&fmu)?;
             print!("{}", harness::inspect::report(&archive.description));
         }
-        Command::Plot { results, out } => {
+        Command::Plot {
+            results,
+            out,
+            vars,
+            vs,
+            log,
+        } => {
             let r = Results::read(&results)?;
             let dir =
                 out.unwrap_or_else(|| results.parent().unwrap_or(Path::new(".")).to_path_buf());
@@ -315,7 +332,24 @@ fn dispatch(cli: Cli, verbosity: Verbosity) -> Result<(), Failure> {
                 .file_stem()
                 .map(|s| s.to_string_lossy().into_owned())
                 .unwrap_or_default();
-            for p in plot::run_plots(&r, &dir, &title)? {
+            let written = if vars.is_empty() {
+                if vs.is_some() || log {
+                    return Err(anyhow!("--vs and --log go with --var NAME").into());
+                }
+                plot::run_plots(&r, &dir, &title)?
+            } else {
+                let chart = plot::chosen(&r, &vars, vs.as_deref(), log)
+                    .with_context(|| format!("{}", results.display()))?;
+                let stem = format!(
+                    "plot-{}",
+                    vars.iter()
+                        .map(|v| v.replace(['.', '/', '(', ')'], "_"))
+                        .collect::<Vec<_>>()
+                        .join("-")
+                );
+                vec![plot::write(&chart, &dir, &stem)?]
+            };
+            for p in written {
                 if !quiet {
                     println!("wrote {} (and .svg)", p.display());
                 }

@@ -19,14 +19,44 @@ pub struct Series {
 }
 
 /// A chart: title, axis labels, lines; `equal` keeps one metre the same
-/// length on both axes (for paths in the plane).
+/// length on both axes (for paths in the plane); `log_y` puts the values on
+/// a logarithmic axis (errors of millimetres beside decimetres).
+#[derive(Default)]
 pub struct Chart {
     pub title: String,
     pub x_label: String,
     pub y_label: String,
     pub series: Vec<Series>,
     pub equal: bool,
+    pub log_y: bool,
 }
+
+/// The Okabe–Ito palette (distinguishable with the common colour-vision
+/// deficiencies), without its yellow, which is too pale on white.
+const PALETTE: [RGBColor; 7] = [
+    RGBColor(0, 114, 178),   // blue
+    RGBColor(230, 159, 0),   // orange
+    RGBColor(0, 158, 115),   // bluish green
+    RGBColor(213, 94, 0),    // vermillion
+    RGBColor(204, 121, 167), // reddish purple
+    RGBColor(86, 180, 233),  // sky blue
+    RGBColor(0, 0, 0),       // black
+];
+
+/// Line `i`'s colour and dash (none, long, short): a curve that lies on
+/// another stays visible through the gaps of the one drawn over it.
+fn line_style(i: usize) -> (RGBColor, Option<(u32, u32)>) {
+    let dash = match i % 3 {
+        0 => None,
+        1 => Some((10, 6)),
+        _ => Some((3, 4)),
+    };
+    (PALETTE[i % PALETTE.len()], dash)
+}
+
+/// Width of the legend column at the right of every chart (outside the
+/// data).
+const LEGEND_WIDTH: u32 = 230;
 
 const MAX_POINTS: usize = 4000;
 
@@ -71,44 +101,114 @@ where
     DB::ErrorType: 'static,
 {
     area.fill(&WHITE).map_err(|e| anyhow!("{e:?}"))?;
+    let (w, _) = area.dim_in_pixel();
+    let (plot, legend) = area.split_horizontally(w.saturating_sub(LEGEND_WIDTH));
     let (mut x0, mut x1) = range(chart.series.iter().flat_map(|s| s.xs.iter().copied()));
-    let (mut y0, mut y1) = range(chart.series.iter().flat_map(|s| s.ys.iter().copied()));
-    if chart.equal {
-        let (w, h) = area.dim_in_pixel();
-        let scale = ((x1 - x0) / w as f64).max((y1 - y0) / h as f64);
-        let (cx, cy) = ((x0 + x1) / 2.0, (y0 + y1) / 2.0);
-        (x0, x1) = (cx - scale * w as f64 / 2.0, cx + scale * w as f64 / 2.0);
-        (y0, y1) = (cy - scale * h as f64 / 2.0, cy + scale * h as f64 / 2.0);
+    if chart.log_y {
+        let positive = chart
+            .series
+            .iter()
+            .flat_map(|s| s.ys.iter().copied())
+            .filter(|v| v.is_finite() && *v > 0.0);
+        let (lo, hi) = positive.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+            (a.min(v), b.max(v))
+        });
+        let (lo, hi) = if lo.is_finite() {
+            (lo / 1.5, hi * 1.5)
+        } else {
+            (1e-6, 1.0)
+        };
+        draw_on(&plot, chart, x0..x1, (lo..hi).log_scale(), true)?;
+    } else {
+        let (mut y0, mut y1) = range(chart.series.iter().flat_map(|s| s.ys.iter().copied()));
+        if chart.equal {
+            let (w, h) = plot.dim_in_pixel();
+            let scale = ((x1 - x0) / w as f64).max((y1 - y0) / h as f64);
+            let (cx, cy) = ((x0 + x1) / 2.0, (y0 + y1) / 2.0);
+            (x0, x1) = (cx - scale * w as f64 / 2.0, cx + scale * w as f64 / 2.0);
+            (y0, y1) = (cy - scale * h as f64 / 2.0, cy + scale * h as f64 / 2.0);
+        }
+        draw_on(&plot, chart, x0..x1, y0..y1, false)?;
     }
-    let mut ctx = ChartBuilder::on(&area)
+    // The legend, beside the data rather than over it.
+    for (i, s) in chart.series.iter().enumerate() {
+        let (color, dash) = line_style(i);
+        let y = 60 + 24 * i as i32;
+        let style = color.stroke_width(3);
+        match dash {
+            None => legend.draw(&PathElement::new(vec![(8, y), (44, y)], style)),
+            Some((on, off)) => {
+                let mut x = 8;
+                while x < 44 {
+                    let end = (x + on as i32).min(44);
+                    legend
+                        .draw(&PathElement::new(vec![(x, y), (end, y)], style))
+                        .map_err(|e| anyhow!("{e:?}"))?;
+                    x = end + off as i32;
+                }
+                Ok(())
+            }
+        }
+        .map_err(|e| anyhow!("{e:?}"))?;
+        legend
+            .draw(&Text::new(s.label.clone(), (52, y - 8), ("sans-serif", 14)))
+            .map_err(|e| anyhow!("{e:?}"))?;
+    }
+    area.present().map_err(|e| anyhow!("{e:?}"))?;
+    Ok(())
+}
+
+/// The axes and lines of `chart` in `area` on the given coordinates.
+fn draw_on<DB, Y>(
+    area: &DrawingArea<DB, Shift>,
+    chart: &Chart,
+    x: std::ops::Range<f64>,
+    y: Y,
+    log_y: bool,
+) -> Result<()>
+where
+    DB: DrawingBackend,
+    DB::ErrorType: 'static,
+    Y: plotters::coord::ranged1d::AsRangedCoord<Value = f64>,
+    <Y as plotters::coord::ranged1d::AsRangedCoord>::CoordDescType:
+        plotters::coord::ranged1d::ValueFormatter<f64>,
+{
+    let mut ctx = ChartBuilder::on(area)
         .caption(&chart.title, ("sans-serif", 22))
         .margin(12)
         .x_label_area_size(40)
-        .y_label_area_size(60)
-        .build_cartesian_2d(x0..x1, y0..y1)
+        .y_label_area_size(70)
+        .build_cartesian_2d(x, y)
         .map_err(|e| anyhow!("{e:?}"))?;
+    let y_label = if log_y {
+        format!("{} (log scale)", chart.y_label)
+    } else {
+        chart.y_label.clone()
+    };
     ctx.configure_mesh()
         .x_desc(&chart.x_label)
-        .y_desc(&chart.y_label)
+        .y_desc(&y_label)
         .label_style(("sans-serif", 14))
         .draw()
         .map_err(|e| anyhow!("{e:?}"))?;
     for (i, s) in chart.series.iter().enumerate() {
-        let color = Palette99::pick(i).to_rgba();
-        ctx.draw_series(LineSeries::new(thin(&s.xs, &s.ys), color.stroke_width(2)))
-            .map_err(|e| anyhow!("{e:?}"))?
-            .label(&s.label)
-            .legend(move |(x, y)| {
-                PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
-            });
+        let (color, dash) = line_style(i);
+        let pts: Vec<(f64, f64)> = thin(&s.xs, &s.ys)
+            .into_iter()
+            .filter(|(_, v)| v.is_finite() && (!log_y || *v > 0.0))
+            .collect();
+        let style = color.stroke_width(2);
+        match dash {
+            None => ctx
+                .draw_series(LineSeries::new(pts, style))
+                .map(|_| ())
+                .map_err(|e| anyhow!("{e:?}"))?,
+            Some((on, off)) => ctx
+                .draw_series(DashedLineSeries::new(pts, on, off, style))
+                .map(|_| ())
+                .map_err(|e| anyhow!("{e:?}"))?,
+        }
     }
-    ctx.configure_series_labels()
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .label_font(("sans-serif", 14))
-        .draw()
-        .map_err(|e| anyhow!("{e:?}"))?;
-    area.present().map_err(|e| anyhow!("{e:?}"))?;
     Ok(())
 }
 
@@ -131,6 +231,83 @@ fn series(r: &Results, suffix: &str, label: &str) -> Option<Series> {
         label: label.into(),
         xs: r.time().to_vec(),
         ys: ys.to_vec(),
+    })
+}
+
+/// The column `name` names: an exact `instance.variable`, else the one
+/// column that ends with `.name`.
+fn column<'a>(r: &'a Results, name: &str) -> Result<(String, &'a [f64])> {
+    if let Some(c) = r.column(name) {
+        return Ok((name.to_string(), c));
+    }
+    let hits: Vec<usize> = (0..r.names.len())
+        .filter(|&k| r.names[k].ends_with(&format!(".{name}")))
+        .collect();
+    match hits.as_slice() {
+        [k] => Ok((r.names[*k].clone(), &r.columns[*k])),
+        [] => Err(anyhow!(
+            "no recorded column {name:?}; the columns are {}",
+            r.names[1..].join(", ")
+        )),
+        many => Err(anyhow!(
+            "{name:?} is ambiguous: {}",
+            many.iter()
+                .map(|&k| r.names[k].as_str())
+                .collect::<Vec<_>>()
+                .join(", ")
+        )),
+    }
+}
+
+/// A chart of the chosen recorded variables against time or `vs`.
+pub fn chosen(r: &Results, vars: &[String], vs: Option<&str>, log_y: bool) -> Result<Chart> {
+    let (x_name, xs) = match vs {
+        Some(v) => column(r, v)?,
+        None => ("t".to_string(), r.time()),
+    };
+    let mut series = Vec::new();
+    for v in vars {
+        let (name, ys) = column(r, v)?;
+        let k = r.names.iter().position(|n| *n == name).unwrap_or(0);
+        if !r.is_numeric(k) {
+            return Err(anyhow!("{name} holds text, not numbers"));
+        }
+        series.push(Series {
+            label: name,
+            xs: xs.to_vec(),
+            ys: ys.to_vec(),
+        });
+    }
+    let unit = |name: &str| {
+        r.names
+            .iter()
+            .position(|n| n == name)
+            .and_then(|k| r.units[k].clone())
+            .map_or(String::new(), |u| format!(" [{u}]"))
+    };
+    Ok(Chart {
+        title: format!(
+            "{} against {}",
+            vars.join(", "),
+            if vs.is_some() {
+                x_name.as_str()
+            } else {
+                "time"
+            }
+        ),
+        x_label: if vs.is_some() {
+            format!("{x_name}{}", unit(&x_name))
+        } else {
+            "t [s]".into()
+        },
+        y_label: if series.len() == 1 {
+            format!("{}{}", series[0].label, unit(&series[0].label))
+        } else {
+            "value".into()
+        },
+        series,
+        log_y,
+        ..Default::default()
     })
 }
 
@@ -160,22 +337,36 @@ pub fn run_plots(r: &Results, dir: &Path, title: &str) -> Result<Vec<PathBuf>> {
             y_label: "y [m]".into(),
             series: plane,
             equal: true,
+            log_y: false,
         };
         out.push(write(&c, dir, "trajectory")?);
     }
-    let errors: Vec<Series> = [("pos_error", "|P - D|"), ("e_1", "e_1"), ("e_2", "e_2")]
+    // |P − D| on a log scale (millimetres and decimetres on one chart), the
+    // signed components on a linear one.
+    if let Some(e) = series(r, "pos_error", "|P - D|") {
+        let c = Chart {
+            title: format!("{title}: tracking error"),
+            x_label: "t [s]".into(),
+            y_label: "|P - D| [m]".into(),
+            series: vec![e],
+            log_y: true,
+            ..Default::default()
+        };
+        out.push(write(&c, dir, "errors")?);
+    }
+    let comps: Vec<Series> = [("e_1", "e_1"), ("e_2", "e_2")]
         .iter()
         .filter_map(|(s, l)| series(r, s, l))
         .collect();
-    if !errors.is_empty() {
+    if !comps.is_empty() {
         let c = Chart {
-            title: format!("{title}: tracking errors"),
+            title: format!("{title}: error components e = zeta - [C, 0]"),
             x_label: "t [s]".into(),
             y_label: "error [m]".into(),
-            series: errors,
-            equal: false,
+            series: comps,
+            ..Default::default()
         };
-        out.push(write(&c, dir, "errors")?);
+        out.push(write(&c, dir, "error-components")?);
     }
     let torques: Vec<Series> = [("tau_R", "tau_R"), ("tau_L", "tau_L")]
         .iter()
@@ -191,6 +382,7 @@ pub fn run_plots(r: &Results, dir: &Path, title: &str) -> Result<Vec<PathBuf>> {
             y_label: "torque [N·m]".into(),
             series: torques,
             equal: false,
+            log_y: false,
         };
         out.push(write(&c, dir, "torques")?);
     }
@@ -209,6 +401,7 @@ pub fn run_plots(r: &Results, dir: &Path, title: &str) -> Result<Vec<PathBuf>> {
             y_label: "weight".into(),
             series: weights,
             equal: false,
+            log_y: false,
         };
         out.push(write(&c, dir, "weights")?);
     }
@@ -231,6 +424,7 @@ pub fn run_plots(r: &Results, dir: &Path, title: &str) -> Result<Vec<PathBuf>> {
             y_label: "value".into(),
             series: all,
             equal: false,
+            log_y: false,
         };
         out.push(write(&c, dir, "all")?);
     }

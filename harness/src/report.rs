@@ -271,6 +271,7 @@ fn comparison(dir: &Path, example: &str, runs: &[&RunRecord]) -> Result<Vec<Stri
                 y_label: "y [m]".into(),
                 series: plane,
                 equal: true,
+                log_y: false,
             },
         ),
         (
@@ -281,6 +282,8 @@ fn comparison(dir: &Path, example: &str, runs: &[&RunRecord]) -> Result<Vec<Stri
                 y_label: "|P - D| [m]".into(),
                 series: err,
                 equal: false,
+                // Millimetres (NN) beside decimetres (FL).
+                log_y: true,
             },
         ),
         (
@@ -291,6 +294,7 @@ fn comparison(dir: &Path, example: &str, runs: &[&RunRecord]) -> Result<Vec<Stri
                 y_label: "e [m]".into(),
                 series: comps,
                 equal: false,
+                log_y: false,
             },
         ),
     ];
@@ -349,7 +353,13 @@ pub fn write(dir: &Path, runs: &[RunRecord], sweep_findings: Option<&str>) -> Re
         }
         for r in &group {
             let _ = write!(s, "{} ({}): ", r.name, r.description);
-            for f in ["trajectory", "errors", "torques", "weights"] {
+            for f in [
+                "trajectory",
+                "errors",
+                "error-components",
+                "torques",
+                "weights",
+            ] {
                 if dir.join(&r.name).join(format!("{f}.png")).exists() {
                     let _ = write!(s, "[{f}]({}/{f}.png) ", r.name);
                 }

@@ -544,3 +544,76 @@ fn reports_carry_provenance_and_fl_runs_show_no_weights() {
     );
     assert!(out.join("torques.png").exists());
 }
+
+/// Issue 15 items 9 and 10: `harness plot --var … --vs …` plots chosen
+/// variables of any results file; errors name the file and the columns.
+#[test]
+fn plot_draws_chosen_variables_and_names_what_is_missing() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let out = d.join("run");
+    let o = harness(
+        &[
+            "-q",
+            "run",
+            "--builtin",
+            "example1-nn",
+            "--stop",
+            "3",
+            "--out",
+            out.to_str().unwrap(),
+        ],
+        d,
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    for f in ["errors.png", "error-components.png", "weights.svg"] {
+        assert!(out.join(f).is_file(), "{f}");
+    }
+    let csv = out.join("results.csv");
+    let p = d.join("plots");
+    let o = harness(
+        &[
+            "plot",
+            csv.to_str().unwrap(),
+            "--var",
+            "y_P",
+            "--vs",
+            "plant.x_P",
+            "--out",
+            p.to_str().unwrap(),
+        ],
+        d,
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(p.join("plot-y_P.png").is_file());
+    let svg = std::fs::read_to_string(p.join("plot-y_P.svg")).unwrap();
+    assert!(
+        svg.contains("plant.y_P") && svg.contains("plant.x_P [m]"),
+        "labels"
+    );
+    let o = harness(
+        &[
+            "plot",
+            csv.to_str().unwrap(),
+            "--var",
+            "pos_error",
+            "--log",
+            "--out",
+            p.to_str().unwrap(),
+        ],
+        d,
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(std::fs::read_to_string(p.join("plot-pos_error.svg"))
+        .unwrap()
+        .contains("log scale"));
+    let o = harness(&["plot", csv.to_str().unwrap(), "--var", "nope"], d);
+    assert_eq!(o.status.code(), Some(1));
+    let err = stderr(&o);
+    assert!(
+        err.contains("results.csv")
+            && err.contains("no recorded column \"nope\"")
+            && err.contains("plant.x_P"),
+        "{err}"
+    );
+}
