@@ -156,7 +156,8 @@ enum Command {
     /// The main job: the paper's two examples with the NN law (seed 1 and
     /// constant initial weights 0.5) and the FL baseline (six runs), their
     /// plots and comparison figures, the built-in slip × disturbance sweep
-    /// (980 runs) and the NN-limit sweep, and `<out>/report.md`.
+    /// (980 runs), the NN-limit sweep (60 runs) and the same sweep with the
+    /// torques limited to 100 N·m (294 runs), and `<out>/report.md`.
     Demo {
         /// Output folder (one sub-folder per run, the sweeps, report.md).
         #[arg(long, default_value = "results")]
@@ -380,6 +381,13 @@ fn dispatch(cli: Cli, verbosity: Verbosity) -> Result<(), Failure> {
                     harness::sweep::Sweep::parse(harness::sweep::NN_LIMIT, "nn-limit sweep", None)?;
                 let g = sweep_all(&limit, &out.join("sweep-nn-limit"), 0, true)?;
                 f.push_str(&g.replace("](heatmap", "](sweep-nn-limit/heatmap"));
+                let tau = harness::sweep::Sweep::parse(
+                    harness::sweep::TAU_LIMIT,
+                    "tau-limit sweep",
+                    None,
+                )?;
+                let g = sweep_all(&tau, &out.join("sweep-tau-limit"), 0, true)?;
+                f.push_str(&g.replace("](heatmap", "](sweep-tau-limit/heatmap"));
                 Some(f)
             };
             let text =

@@ -433,6 +433,7 @@ pub fn run_plots(r: &Results, dir: &Path, title: &str) -> Result<Vec<PathBuf>> {
 
 /// A heat map of `values[iy][ix]` over two parameter axes, log-scaled
 /// colours, each cell labelled; cells above `threshold` are outlined in red.
+#[allow(clippy::too_many_arguments)]
 pub fn heatmap(
     dir: &Path,
     stem: &str,
@@ -441,43 +442,106 @@ pub fn heatmap(
     y: (&str, &[f64]),
     values: &[Vec<f64>],
     threshold: f64,
+    unit: &str,
 ) -> Result<PathBuf> {
     register_font();
     std::fs::create_dir_all(dir)?;
     let png = dir.join(format!("{stem}.png"));
     let svg = dir.join(format!("{stem}.svg"));
     draw_heatmap(
-        BitMapBackend::new(&png, (900, 760)).into_drawing_area(),
+        BitMapBackend::new(&png, (1000, 760)).into_drawing_area(),
         title,
         x,
         y,
         values,
         threshold,
+        unit,
     )?;
     draw_heatmap(
-        SVGBackend::new(&svg, (900, 760)).into_drawing_area(),
+        SVGBackend::new(&svg, (1000, 760)).into_drawing_area(),
         title,
         x,
         y,
         values,
         threshold,
+        unit,
     )?;
     Ok(png)
 }
 
-fn draw_heatmap<DB: DrawingBackend>(
-    area: DrawingArea<DB, Shift>,
-    title: &str,
-    (x_name, xs): (&str, &[f64]),
-    (y_name, ys): (&str, &[f64]),
-    values: &[Vec<f64>],
-    threshold: f64,
+/// The colour bar beside a heat map: log-scaled from 10^lo to 10^hi, with
+/// its unit.
+fn colour_bar<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    lo: f64,
+    hi: f64,
+    unit: &str,
 ) -> Result<()>
 where
     DB::ErrorType: 'static,
 {
     let e = |e: plotters::drawing::DrawingAreaErrorKind<DB::ErrorType>| anyhow!("{e:?}");
-    area.fill(&WHITE).map_err(e)?;
+    let (_, h) = area.dim_in_pixel();
+    let (top, bottom) = (60i32, h as i32 - 80);
+    let steps = 100;
+    for k in 0..steps {
+        let t = k as f64 / (steps - 1) as f64;
+        let y1 = bottom - ((bottom - top) as f64 * t) as i32;
+        let y0 = bottom - ((bottom - top) as f64 * (t + 1.0 / steps as f64)) as i32;
+        area.draw(&Rectangle::new(
+            [(10, y0), (40, y1)],
+            ViridisRGB::get_color(t).filled(),
+        ))
+        .map_err(e)?;
+    }
+    area.draw(&Rectangle::new(
+        [(10, top), (40, bottom)],
+        BLACK.stroke_width(1),
+    ))
+    .map_err(e)?;
+    let ticks = 5;
+    for k in 0..ticks {
+        let t = k as f64 / (ticks - 1) as f64;
+        let v = 10f64.powf(lo + (hi - lo) * t);
+        let y = bottom - ((bottom - top) as f64 * t) as i32;
+        area.draw(&PathElement::new(
+            vec![(40, y), (46, y)],
+            BLACK.stroke_width(1),
+        ))
+        .map_err(e)?;
+        area.draw(&Text::new(
+            format!("{v:.3}"),
+            (50, y - 7),
+            ("sans-serif", 13),
+        ))
+        .map_err(e)?;
+    }
+    area.draw(&Text::new(
+        format!("[{unit}] (log)"),
+        (6, top - 30),
+        ("sans-serif", 14),
+    ))
+    .map_err(e)?;
+    Ok(())
+}
+
+#[allow(clippy::too_many_arguments)]
+fn draw_heatmap<DB: DrawingBackend>(
+    whole: DrawingArea<DB, Shift>,
+    title: &str,
+    (x_name, xs): (&str, &[f64]),
+    (y_name, ys): (&str, &[f64]),
+    values: &[Vec<f64>],
+    threshold: f64,
+    unit: &str,
+) -> Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    let e = |e: plotters::drawing::DrawingAreaErrorKind<DB::ErrorType>| anyhow!("{e:?}");
+    whole.fill(&WHITE).map_err(e)?;
+    let (w, _) = whole.dim_in_pixel();
+    let (area, bar) = whole.split_horizontally(w.saturating_sub(120));
     let logs: Vec<f64> = values
         .iter()
         .flatten()
@@ -542,7 +606,11 @@ where
                 .map_err(e)?;
             }
             let text = if v.is_finite() {
-                format!("{v:.3}")
+                if *v >= 100.0 {
+                    format!("{v:.0}")
+                } else {
+                    format!("{v:.3}")
+                }
             } else {
                 "—".into()
             };
@@ -561,6 +629,9 @@ where
             .map_err(e)?;
         }
     }
-    area.present().map_err(e)?;
+    if lo.is_finite() {
+        colour_bar(&bar, lo, hi.max(lo + 1e-9), unit)?;
+    }
+    whole.present().map_err(e)?;
     Ok(())
 }

@@ -42,12 +42,54 @@ struct HeatmapSpec {
     x: String,
     y: String,
     per: Option<String>,
+    /// Final error above which tracking counts as lost [m].
     #[serde(default = "default_threshold")]
     threshold: f64,
+    /// Max error after the transient (5 s) that counts as a lapse [m].
+    #[serde(default = "default_max_error")]
+    max_error: f64,
+    /// Peak torque that counts as beyond what real motors give [N·m].
+    #[serde(default = "default_torque_limit")]
+    torque_limit: f64,
+}
+
+fn default_max_error() -> f64 {
+    0.5
+}
+
+fn default_torque_limit() -> f64 {
+    200.0
+}
+
+/// A failed run's cause in a line: what failed, and the FMU's last word.
+fn plain_cause(e: &str) -> String {
+    let mut lines = e.lines();
+    let first = lines.next().unwrap_or("unknown failure").trim();
+    let first = first.strip_prefix("failed: ").unwrap_or(first);
+    let last_log = e
+        .lines()
+        .filter(|l| l.trim_start().starts_with('['))
+        .last()
+        .and_then(|l| l.split_once("): ").map(|(_, m)| m.trim().to_string()));
+    match last_log {
+        Some(m) => format!("{first} — the FMU said: {m}"),
+        None => first.to_string(),
+    }
 }
 
 fn default_threshold() -> f64 {
     0.1
+}
+
+/// One criterion of the findings: how a grid point is summarised.
+struct Criterion {
+    stem: &'static str,
+    title: &'static str,
+    unit: &'static str,
+    threshold: f64,
+    value: fn(&Metrics) -> f64,
+    /// Mean over the runs of a grid point (else the worst).
+    mean: bool,
 }
 
 #[derive(Debug, Clone, Deserialize)]
@@ -113,6 +155,10 @@ pub const BUILTIN: &str = include_str!("../sweeps/slip-disturbance.toml");
 /// The follow-up sweep of the main job: slip 3 … 5 × the paper's, to find
 /// where the NN law itself loses tracking.
 pub const NN_LIMIT: &str = include_str!("../sweeps/nn-limit.toml");
+
+/// The main job's third sweep: the built-in one with the torques limited
+/// to 100 N·m (`controller.tau_max`).
+pub const TAU_LIMIT: &str = include_str!("../sweeps/tau-limit.toml");
 
 fn value(v: &toml::Value, what: &str) -> Result<Value> {
     Ok(match v {
@@ -472,75 +518,162 @@ impl Sweep {
             Value::Int(i) => *i as f64,
             _ => f64::NAN,
         };
+        let criteria = [
+            Criterion {
+                stem: "",
+                title: "mean final error (last 5 s)",
+                unit: "m",
+                threshold: h.threshold,
+                value: |m| m.final_error,
+                mean: true,
+            },
+            Criterion {
+                stem: "-max-error",
+                title: "worst max error after 5 s",
+                unit: "m",
+                threshold: h.max_error,
+                value: |m| m.max_error_after_5s,
+                mean: false,
+            },
+            Criterion {
+                stem: "-peak-torque",
+                title: "worst peak torque (recorded rows)",
+                unit: "N·m",
+                threshold: h.torque_limit,
+                value: |m| m.max_abs_torque,
+                mean: false,
+            },
+        ];
         let mut md = format!(
-            "## Sweep {}: where tracking is lost\n\nMean final error (mean ‖P − D‖ over the last 5 s, averaged over every other swept \
-             parameter) over {} × {}; tracking counts as lost above {} m. {} runs.\n\n",
-            self.name, h.x, h.y, h.threshold, rows.len()
+            "## Sweep {}: where tracking is lost\n\nThree criteria per grid point of {} × {} \
+             (every other swept parameter pooled): the mean final error (mean ‖P − D‖ over the \
+             last 5 s; tracking counts as lost above {} m), the worst maximum error after the \
+             5 s transient (a lapse above {} m) and the worst peak torque over the recorded rows \
+             (above {} N·m is beyond what the robot's motors can be expected to give). Cells \
+             above a criterion's bound are outlined in red. {} runs.\n\n",
+            self.name,
+            h.x,
+            h.y,
+            h.threshold,
+            h.max_error,
+            h.torque_limit,
+            rows.len()
         );
-        for g in &groups {
-            let mut grid = vec![vec![f64::NAN; xs.len()]; ys.len()];
-            let mut failed = 0;
-            for (iy, yv) in ys.iter().enumerate() {
-                for (ix, xv) in xs.iter().enumerate() {
-                    let sel: Vec<&Row> = rows
-                        .iter()
-                        .filter(|r| r.run.sets[xi].1 == *xv && r.run.sets[yi].1 == *yv)
-                        .filter(|r| per_i.is_none_or(|p| Some(&r.run.sets[p].1) == g.as_ref()))
-                        .collect();
-                    let errs: Vec<f64> = sel
-                        .iter()
-                        .filter_map(|r| r.outcome.as_ref().ok().map(|m| m.final_error))
-                        .collect();
-                    failed += sel.len() - errs.len();
-                    if !errs.is_empty() {
-                        grid[iy][ix] = errs.iter().sum::<f64>() / errs.len() as f64;
-                    }
+        let short = rows
+            .iter()
+            .filter_map(|r| r.outcome.as_ref().ok())
+            .any(|m| m.max_error_after_5s.is_nan());
+        if short {
+            md += "Runs shorter than 5 s have no error after the transient (shown as —).\n\n";
+        }
+        let failures: Vec<String> = rows
+            .iter()
+            .filter_map(|r| r.outcome.as_ref().err())
+            .map(|e| plain_cause(e))
+            .collect();
+        if !failures.is_empty() {
+            let mut causes: Vec<(String, usize)> = Vec::new();
+            for f in failures {
+                match causes.iter_mut().find(|(c, _)| *c == f) {
+                    Some((_, n)) => *n += 1,
+                    None => causes.push((f, 1)),
                 }
             }
+            md += "Failed runs (left out of the maps; their rows in sweep.csv say why):\n\n";
+            for (c, n) in &causes {
+                let _ = writeln!(md, "- {n} × {c}");
+            }
+            md.push('\n');
+        }
+        let edge_low = |ix: usize, v: &Value| {
+            if ix == 0 {
+                format!("≤ {v} (the grid's smallest value)")
+            } else {
+                v.to_string()
+            }
+        };
+        for g in &groups {
             let label = match (&h.per, g) {
                 (Some(p), Some(v)) => format!("{p} = {v}"),
                 _ => "all runs".into(),
             };
-            let stem = match g {
+            let base = match g {
                 Some(v) => format!("heatmap-{}", v.to_string().replace('"', "")),
                 None => "heatmap".into(),
             };
-            crate::plot::heatmap(
-                dir,
-                &stem,
-                &format!("{}: mean final error, {label}", self.name),
-                (&h.x, &xs.iter().map(num).collect::<Vec<_>>()),
-                (&h.y, &ys.iter().map(num).collect::<Vec<_>>()),
-                &grid,
-                h.threshold,
-            )?;
-            let lost: usize = grid.iter().flatten().filter(|e| **e > h.threshold).count();
-            let _ = writeln!(md, "### {label}\n\n![{stem}]({stem}.png)\n");
-            let _ = writeln!(
-                md,
-                "Tracking lost at {lost} of {} grid points{}.\n",
-                xs.len() * ys.len(),
-                if failed > 0 {
-                    format!(" ({failed} runs failed and are left out)")
-                } else {
-                    String::new()
+            let _ = writeln!(md, "### {label}\n");
+            let mut grids = Vec::new();
+            for c in &criteria {
+                let mut grid = vec![vec![f64::NAN; xs.len()]; ys.len()];
+                for (iy, yv) in ys.iter().enumerate() {
+                    for (ix, xv) in xs.iter().enumerate() {
+                        let vals: Vec<f64> = rows
+                            .iter()
+                            .filter(|r| r.run.sets[xi].1 == *xv && r.run.sets[yi].1 == *yv)
+                            .filter(|r| per_i.is_none_or(|p| Some(&r.run.sets[p].1) == g.as_ref()))
+                            .filter_map(|r| r.outcome.as_ref().ok().map(c.value))
+                            .filter(|v| !v.is_nan())
+                            .collect();
+                        if !vals.is_empty() {
+                            grid[iy][ix] = if c.mean {
+                                vals.iter().sum::<f64>() / vals.len() as f64
+                            } else {
+                                vals.iter().cloned().fold(f64::NEG_INFINITY, f64::max)
+                            };
+                        }
+                    }
                 }
-            );
+                let stem = format!("{base}{}", c.stem);
+                crate::plot::heatmap(
+                    dir,
+                    &stem,
+                    &format!("{}: {}, {label}", self.name, c.title),
+                    (&h.x, &xs.iter().map(num).collect::<Vec<_>>()),
+                    (&h.y, &ys.iter().map(num).collect::<Vec<_>>()),
+                    &grid,
+                    c.threshold,
+                    c.unit,
+                )?;
+                let above = grid.iter().flatten().filter(|e| **e > c.threshold).count();
+                let _ = writeln!(
+                    md,
+                    "![{stem}]({stem}.png)\n\n{}: above {} {} at {above} of {} grid points.\n",
+                    c.title,
+                    c.threshold,
+                    c.unit,
+                    xs.len() * ys.len()
+                );
+                grids.push(grid);
+            }
+            let (fin, maxe, tau) = (&grids[0], &grids[1], &grids[2]);
             let _ = writeln!(
                 md,
-                "| {} | smallest {} with error > {} m | error there [m] |\n|---|---|---|",
+                "| {} | smallest {} with final error > {} m | final error there [m] | worst max error after 5 s over the row [m] | worst peak torque over the row [N·m] |\n|---|---|---|---|---|",
                 h.y, h.x, h.threshold
             );
             for (iy, yv) in ys.iter().enumerate() {
-                match grid[iy].iter().position(|e| *e > h.threshold) {
+                let worst = |g: &Vec<Vec<f64>>| {
+                    g[iy]
+                        .iter()
+                        .cloned()
+                        .filter(|v| !v.is_nan())
+                        .fold(f64::NAN, f64::max)
+                };
+                let (me, pt) = (worst(maxe), worst(tau));
+                match fin[iy].iter().position(|e| *e > h.threshold) {
                     Some(ix) => {
-                        let _ = writeln!(md, "| {yv} | {} | {:.4} |", xs[ix], grid[iy][ix]);
-                    }
-                    None => {
-                        let max = grid[iy].iter().cloned().fold(f64::NAN, f64::max);
                         let _ = writeln!(
                             md,
-                            "| {yv} | none up to {} (max error {max:.4}) | |",
+                            "| {yv} | {} | {:.4} | {me:.3} | {pt:.0} |",
+                            edge_low(ix, &xs[ix]),
+                            fin[iy][ix]
+                        );
+                    }
+                    None => {
+                        let max = fin[iy].iter().cloned().fold(f64::NAN, f64::max);
+                        let _ = writeln!(
+                            md,
+                            "| {yv} | none up to {} (the grid's largest value; max final error {max:.4}) | | {me:.3} | {pt:.0} |",
                             xs[xs.len() - 1]
                         );
                     }

@@ -7,6 +7,7 @@ use std::sync::atomic::AtomicU64;
 
 use harness::scenario::Value;
 use harness::sweep::Sweep;
+use support::{gain_fmu, scenario, Gain};
 
 fn sweep(extra: &str) -> Result<Sweep, String> {
     std::env::set_var(
@@ -101,4 +102,55 @@ fn sweep_errors_are_clear() {
         .unwrap_err()
         .to_string();
     assert!(e.contains("no built-in scenario \"nope\""), "{e}");
+}
+
+/// Issue 15 items 4 and 5: the findings judge every grid point by final
+/// error, max error after the transient and peak torque (a heat map each,
+/// with a colour bar and unit), say when the onset is at the grid's edge,
+/// and give failed runs' causes in plain words.
+#[test]
+fn findings_have_three_criteria_edges_and_plain_failure_causes() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let g = gain_fmu(d, "gain", &Gain::default());
+    scenario(
+        d,
+        "gain.toml",
+        &format!(
+            "stop_time = 8.0\nstep = 0.1\n[[instance]]\nname = \"g\"\nfmu = \"{}\"\nparameters = {{ u = 1.0 }}\n\
+             [metrics]\nerror = \"g.y\"\ntorques = [\"g.y\"]\n",
+            g.display()
+        ),
+    );
+    let file = scenario(
+        d,
+        "sweep.toml",
+        "name = \"gains\"\nbase = \"gain.toml\"\n[grid]\n\"g.mode\" = [0, 1]\n\"g.k\" = [1.0, 2.0, 3.0]\n\
+         [heatmap]\nx = \"g.k\"\ny = \"g.mode\"\nthreshold = 0.1\n",
+    );
+    let sw = Sweep::load(&file).unwrap();
+    let rows = sw
+        .run_all(2, &std::sync::atomic::AtomicU64::new(0))
+        .unwrap();
+    let out = d.join("out");
+    std::fs::create_dir_all(&out).unwrap();
+    let md = sw.findings(&rows, &out).unwrap();
+    for stem in ["heatmap", "heatmap-max-error", "heatmap-peak-torque"] {
+        assert!(out.join(format!("{stem}.png")).is_file(), "{stem}");
+        let svg = std::fs::read_to_string(out.join(format!("{stem}.svg"))).unwrap();
+        assert!(svg.contains("(log)"), "{stem}: no colour bar");
+    }
+    assert!(std::fs::read_to_string(out.join("heatmap-peak-torque.svg"))
+        .unwrap()
+        .contains("[N·m]"));
+    assert!(md.contains("≤ 1 (the grid's smallest value)"), "{md}");
+    assert!(
+        md.contains("3 × instance g failed in fmi2DoStep at t = 1")
+            && md.contains("the FMU said: step at t = 1 failed on purpose"),
+        "{md}"
+    );
+    assert!(
+        !md.contains("RunError") && !md.contains("CallError"),
+        "{md}"
+    );
 }
