@@ -68,8 +68,7 @@ fn plain_cause(e: &str) -> String {
     let first = first.strip_prefix("failed: ").unwrap_or(first);
     let last_log = e
         .lines()
-        .filter(|l| l.trim_start().starts_with('['))
-        .last()
+        .rfind(|l| l.trim_start().starts_with('['))
         .and_then(|l| l.split_once("): ").map(|(_, m)| m.trim().to_string()));
     match last_log {
         Some(m) => format!("{first} — the FMU said: {m}"),
