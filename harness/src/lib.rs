@@ -23,3 +23,4 @@ pub mod ssp;
 pub mod sweep;
 pub mod system;
 pub mod timeline;
+pub mod view;

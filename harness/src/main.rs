@@ -113,6 +113,16 @@ enum Command {
         #[arg(long)]
         out: Option<PathBuf>,
     },
+    /// Write `index.html`, a self-contained interactive view of a results
+    /// file: zoomable time plots of any recorded variable, the x–y path,
+    /// the report beside it (works offline; `harness run` writes one too).
+    View {
+        /// A results.csv written by `harness run`.
+        results: PathBuf,
+        /// Output folder (default: next to the CSV).
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
     /// Write a scenario (TOML or built-in) as an SSP 1.0 archive with its FMUs.
     ExportSsp {
         /// The scenario (TOML) to export. Or use --builtin.
@@ -354,6 +364,23 @@ fn dispatch(cli: Cli, verbosity: Verbosity) -> Result<(), Failure> {
                 if !quiet {
                     println!("wrote {} (and .svg)", p.display());
                 }
+            }
+        }
+        Command::View { results, out } => {
+            let r = Results::read(&results)?;
+            let here = results.parent().unwrap_or(Path::new("."));
+            let dir = out.unwrap_or_else(|| here.to_path_buf());
+            let report = std::fs::read_to_string(here.join("report.md")).ok();
+            let title = here
+                .file_name()
+                .map(|s| s.to_string_lossy().into_owned())
+                .unwrap_or_else(|| "results".into());
+            std::fs::create_dir_all(&dir)
+                .with_context(|| format!("cannot create {}", dir.display()))?;
+            let page = dir.join("index.html");
+            harness::view::write(&r, &title, report.as_deref(), &page)?;
+            if !quiet {
+                println!("wrote {}", page.display());
             }
         }
         Command::Demo { out, no_sweep } => {
@@ -716,8 +743,14 @@ fn run_with(
         metrics,
         provenance,
     };
-    std::fs::write(out.join("report.md"), report::run_report(&record))
-        .context("writing report.md")?;
+    let report_text = report::run_report(&record);
+    std::fs::write(out.join("report.md"), &report_text).context("writing report.md")?;
+    harness::view::write(
+        &record.results,
+        &record.name,
+        Some(&report_text),
+        &out.join("index.html"),
+    )?;
     if summary.ending == Ending::Interrupted {
         eprintln!(
             "harness: interrupted; what was computed is in {}",
