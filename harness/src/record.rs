@@ -42,9 +42,16 @@ pub enum Field<'a> {
     Text(&'a [u8]),
 }
 
+/// A unit as people write it: FMI unit names join factors with a dot
+/// (`N.m`, `kg.m2`); headers, plots and reports write `N·m`, `kg·m2`, so
+/// that one spelling is used everywhere the master shows a unit.
+pub fn display_unit(unit: &str) -> String {
+    unit.replace('.', "·")
+}
+
 fn header_name(name: &str, unit: Option<&str>) -> String {
     match unit {
-        Some(u) if !u.is_empty() => format!("{name} [{u}]"),
+        Some(u) if !u.is_empty() => format!("{name} [{}]", display_unit(u)),
         _ => name.to_string(),
     }
 }

@@ -165,13 +165,22 @@ pub fn table(runs: &[RunRecord]) -> String {
         } else {
             finals.join(", ")
         };
+        // A run shorter than 5 s (10 s) has no error after the transient
+        // (no RMS error): say so instead of printing NaN.
+        let or_na = |x: f64, why: &str| {
+            if x.is_nan() {
+                format!("n/a ({why})")
+            } else {
+                format!("{x:.4}")
+            }
+        };
         let _ = writeln!(
             s,
-            "| {} | {:.4} | {:.4} | {:.4} | {:.2} | {} |",
+            "| {} | {} | {} | {} | {:.2} | {} |",
             r.name,
-            m.final_error,
-            m.max_error_after_5s,
-            m.rms_error_after_10s,
+            or_na(m.final_error, "no rows"),
+            or_na(m.max_error_after_5s, "the run is shorter than 5 s"),
+            or_na(m.rms_error_after_10s, "the run is shorter than 10 s"),
             m.max_abs_torque,
             finals
         );

@@ -72,8 +72,7 @@ fn json_numbers(v: &[f64], idx: &[usize]) -> String {
 /// The report's Markdown as HTML (tables on). Images stay relative links,
 /// so the run's PNGs beside the page show in it.
 fn report_html(markdown: &str) -> String {
-    let parser =
-        pulldown_cmark::Parser::new_ext(markdown, pulldown_cmark::Options::ENABLE_TABLES);
+    let parser = pulldown_cmark::Parser::new_ext(markdown, pulldown_cmark::Options::ENABLE_TABLES);
     let mut html = String::new();
     pulldown_cmark::html::push_html(&mut html, parser);
     html
@@ -239,7 +238,10 @@ mod tests {
         let p = d.path().join("index.html");
         write(&r, "t & <b>", Some("| a | b |\n|---|---|\n| 1 | 2 |\n"), &p).unwrap();
         let html = std::fs::read_to_string(&p).unwrap();
-        assert!(!html.contains("a.x</script>"), "names are escaped inside the script");
+        assert!(
+            !html.contains("a.x</script>"),
+            "names are escaped inside the script"
+        );
         assert!(html.contains("\"values\":[null,2.5]"));
         assert!(!html.contains("\"a.s\""), "text columns are not plotted");
         assert!(html.contains("<table>"), "the report's table is rendered");

@@ -308,7 +308,7 @@ parameters = {{ u = 0.25 }}
     assert!(o.status.success(), "{}", stderr(&o));
     let text = std::fs::read_to_string(out.join("results.csv")).unwrap();
     assert!(
-        text.starts_with("time [s],a.label_out,b.echo,b.steps,a.k,b.u [N.m]\n"),
+        text.starts_with("time [s],a.label_out,b.echo,b.steps,a.k,b.u [N·m]\n"),
         "{text}"
     );
     assert!(
@@ -334,7 +334,7 @@ parameters = {{ u = 0.25 }}
     assert!(o.status.success(), "{}", stderr(&o));
     let text = std::fs::read_to_string(out2.join("results.csv")).unwrap();
     assert!(
-        text.starts_with("time [s],g.y [N.m],g.label_out,g.echo\n"),
+        text.starts_with("time [s],g.y [N·m],g.label_out,g.echo\n"),
         "{text}"
     );
     // Unknown variables in `record` are named.
@@ -398,7 +398,7 @@ fn default_experiment_and_reports_for_any_fmu() {
         "stepSize 0.01 from the DefaultExperiment"
     );
     let report = std::fs::read_to_string(out.join("report.md")).unwrap();
-    assert!(report.contains("| g.y | N.m | 3 | 3 | 3 |"), "{report}");
+    assert!(report.contains("| g.y | N·m | 3 | 3 | 3 |"), "{report}");
     assert!(!report.contains("no metrics"), "{report}");
     assert!(out.join("all.png").is_file());
     let stdout = String::from_utf8_lossy(&o.stdout);
