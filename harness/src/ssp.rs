@@ -401,25 +401,22 @@ impl Ssd {
         Ok(out)
     }
 
+    /// The annotations of the DefaultExperiment (none when it has none).
+    fn annotations(&self) -> impl Iterator<Item = &Annotation> {
+        self.default_experiment
+            .iter()
+            .filter_map(|d| d.annotations.as_ref())
+            .flat_map(|a| &a.annotations)
+    }
+
     /// This master's own annotation, if the SSD has one.
     pub fn harness_annotation(&self) -> Option<&Annotation> {
-        self.default_experiment
-            .as_ref()?
-            .annotations
-            .as_ref()?
-            .annotations
-            .iter()
-            .find(|a| a.kind == HARNESS_ANNOTATION)
+        self.annotations().find(|a| a.kind == HARNESS_ANNOTATION)
     }
 
     /// The fixed step of the OSP annotation, if any.
     pub fn step_size(&self) -> Option<f64> {
-        self.default_experiment
-            .as_ref()?
-            .annotations
-            .as_ref()?
-            .annotations
-            .iter()
+        self.annotations()
             .filter(|a| a.kind == "com.opensimulationplatform")
             .find_map(|a| {
                 a.algorithm

@@ -294,19 +294,23 @@ parameters = {{ u = 0.25 }}
             g.display()
         ),
     );
+    // Runs the scenario into `out`; the CSV's text.
+    let csv_of = |s: &Path, out: &Path| {
+        let o = harness(
+            &[
+                "run",
+                s.to_str().unwrap(),
+                "--out",
+                out.to_str().unwrap(),
+                "--no-plots",
+            ],
+            d,
+        );
+        assert!(o.status.success(), "{}", stderr(&o));
+        std::fs::read_to_string(out.join("results.csv")).unwrap()
+    };
     let out = d.join("out");
-    let o = harness(
-        &[
-            "run",
-            s.to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-            "--no-plots",
-        ],
-        d,
-    );
-    assert!(o.status.success(), "{}", stderr(&o));
-    let text = std::fs::read_to_string(out.join("results.csv")).unwrap();
+    let text = csv_of(&s, &out);
     assert!(
         text.starts_with("time [s],a.label_out,b.echo,b.steps,a.k,b.u [N·m]\n"),
         "{text}"
@@ -320,19 +324,7 @@ parameters = {{ u = 0.25 }}
     assert_eq!(r.column("b.steps").unwrap(), &[0.0, 1.0, 2.0, 3.0]);
     // The default record has String outputs too.
     let s = one(d, &g, "stop_time = 0.2\nstep = 0.1");
-    let out2 = d.join("out2");
-    let o = harness(
-        &[
-            "run",
-            s.to_str().unwrap(),
-            "--out",
-            out2.to_str().unwrap(),
-            "--no-plots",
-        ],
-        d,
-    );
-    assert!(o.status.success(), "{}", stderr(&o));
-    let text = std::fs::read_to_string(out2.join("results.csv")).unwrap();
+    let text = csv_of(&s, &d.join("out2"));
     assert!(
         text.starts_with("time [s],g.y [N·m],g.label_out,g.echo\n"),
         "{text}"
