@@ -6,6 +6,9 @@
 //! FMUs share this crate because the controller's model (M̂ = 0.7 M) is built
 //! from the same matrices as the plant's.
 
+#![deny(unsafe_op_in_unsafe_fn)]
+#![deny(clippy::undocumented_unsafe_blocks)]
+
 pub mod closed_loop;
 pub mod controller;
 pub mod integrate;

@@ -31,6 +31,37 @@ pub struct Forward {
     pub f_hat: Vector2<f64>,
 }
 
+/// Whether this processor has AVX (asked once).
+#[cfg(target_arch = "x86_64")]
+fn has_avx() -> bool {
+    static HAS: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
+    *HAS.get_or_init(|| std::arch::is_x86_feature_detected!("avx"))
+}
+
+/// A function compiled twice, for the baseline and for 256-bit AVX, and
+/// chosen at run time. AVX adds and multiplies doubles exactly as SSE2
+/// does (IEEE 754; no fused multiply-add, Rust never contracts), so both
+/// give the same bits; AVX only puts four doubles through an instruction.
+macro_rules! avx_dispatch {
+    (fn $name:ident($($a:ident : $t:ty),* $(,)?) $body:block) => {
+        #[inline(always)]
+        fn base($($a: $t),*) $body
+        #[cfg(target_arch = "x86_64")]
+        #[target_feature(enable = "avx")]
+        fn avx($($a: $t),*) {
+            base($($a),*)
+        }
+        fn $name($($a: $t),*) {
+            #[cfg(target_arch = "x86_64")]
+            if has_avx() {
+                // SAFETY: the processor has AVX (checked at run time).
+                return unsafe { avx($($a),*) };
+            }
+            base($($a),*)
+        }
+    };
+}
+
 /// Σ a_k b_k in the summation order of nalgebra 0.35's `dot` (which the
 /// first implementation used through `tr_mul_to`): blocks of eight products
 /// into eight accumulators, the accumulators added pairwise (0+4, 1+5, 2+6,
@@ -143,9 +174,11 @@ impl Weights {
     /// loops (nalgebra's generic iterators cost ~40 instructions an element
     /// here); the same arithmetic, element by element.
     pub fn plus_scaled_into(&self, d: &Weights, k: f64, out: &mut Weights) {
-        fn lanes(o: &mut [f64], a: &[f64], b: &[f64], k: f64) {
-            for ((o, a), b) in o.iter_mut().zip(a).zip(b) {
-                *o = a + b * k;
+        avx_dispatch! {
+            fn lanes(o: &mut [f64], a: &[f64], b: &[f64], k: f64) {
+                for ((o, a), b) in o.iter_mut().zip(a).zip(b) {
+                    *o = a + b * k;
+                }
             }
         }
         lanes(out.w.as_mut_slice(), self.w.as_slice(), d.w.as_slice(), k);
@@ -156,10 +189,12 @@ impl Weights {
     /// element by element in that order (the arithmetic of four
     /// `add_scaled` passes, so the same bits, without three of the passes).
     pub fn rk4_update(&mut self, k: [&Weights; 4], dt6: f64) {
-        fn lanes(w: &mut [f64], k1: &[f64], k2: &[f64], k3: &[f64], k4: &[f64], dt6: f64) {
-            for ((((w, a), b), c), d) in w.iter_mut().zip(k1).zip(k2).zip(k3).zip(k4) {
-                let s = ((a + b * 2.0) + c * 2.0) + d * 1.0;
-                *w += s * dt6;
+        avx_dispatch! {
+            fn lanes(w: &mut [f64], k1: &[f64], k2: &[f64], k3: &[f64], k4: &[f64], dt6: f64) {
+                for ((((w, a), b), c), d) in w.iter_mut().zip(k1).zip(k2).zip(k3).zip(k4) {
+                    let s = ((a + b * 2.0) + c * 2.0) + d * 1.0;
+                    *w += s * dt6;
+                }
             }
         }
         let [k1, k2, k3, k4] = k;
@@ -330,6 +365,8 @@ macro_rules! kernels {
 
 /// The common size N2 = 10 (docs/model.md §7's default) on arrays.
 mod fixed {
+    #[cfg(target_arch = "x86_64")]
+    use super::has_avx;
     use super::{dot, sig, Rates};
 
     pub const N: usize = 10;
@@ -351,7 +388,8 @@ mod fixed {
     }
 
     #[allow(clippy::too_many_arguments)]
-    pub(super) fn forward(
+    #[inline(always)]
+    fn forward_base(
         v: &[f64],
         w: &[f64],
         x: &[f64],
@@ -361,6 +399,80 @@ mod fixed {
         f_hat: &mut [f64; 2],
     ) {
         forward_k(a(v), a(w), x, m(z), m(sigma), m(dsigma), f_hat)
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    fn derivative_base(
+        r: &Rates,
+        w: &[f64],
+        v: &[f64],
+        sigma: &[f64],
+        dsigma: &[f64],
+        z: &[f64],
+        x: &[f64],
+        ow: &mut [f64],
+        ov: &mut [f64],
+    ) {
+        derivative_k(r, a(w), a(v), a(sigma), a(dsigma), a(z), x, m(ow), m(ov))
+    }
+
+    /// The same kernels compiled for 256-bit AVX, chosen at run time where
+    /// the processor has it. AVX adds, multiplies and divides doubles
+    /// exactly as SSE2 does (IEEE 754, no fused multiply-add: Rust never
+    /// contracts), so the bits are the same; only more elements go through
+    /// one instruction.
+    #[cfg(target_arch = "x86_64")]
+    mod avx {
+        use super::*;
+
+        #[allow(clippy::too_many_arguments)]
+        #[target_feature(enable = "avx")]
+        pub(super) fn forward(
+            v: &[f64],
+            w: &[f64],
+            x: &[f64],
+            z: &mut [f64],
+            sigma: &mut [f64],
+            dsigma: &mut [f64],
+            f_hat: &mut [f64; 2],
+        ) {
+            forward_base(v, w, x, z, sigma, dsigma, f_hat)
+        }
+
+        #[allow(clippy::too_many_arguments)]
+        #[target_feature(enable = "avx")]
+        pub(super) fn derivative(
+            r: &Rates,
+            w: &[f64],
+            v: &[f64],
+            sigma: &[f64],
+            dsigma: &[f64],
+            z: &[f64],
+            x: &[f64],
+            ow: &mut [f64],
+            ov: &mut [f64],
+        ) {
+            derivative_base(r, w, v, sigma, dsigma, z, x, ow, ov)
+        }
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    pub(super) fn forward(
+        v: &[f64],
+        w: &[f64],
+        x: &[f64],
+        z: &mut [f64],
+        sigma: &mut [f64],
+        dsigma: &mut [f64],
+        f_hat: &mut [f64; 2],
+    ) {
+        #[cfg(target_arch = "x86_64")]
+        if has_avx() {
+            // SAFETY: the processor has AVX (checked at run time).
+            return unsafe { avx::forward(v, w, x, z, sigma, dsigma, f_hat) };
+        }
+        forward_base(v, w, x, z, sigma, dsigma, f_hat)
     }
 
     #[allow(clippy::too_many_arguments)]
@@ -375,7 +487,28 @@ mod fixed {
         ow: &mut [f64],
         ov: &mut [f64],
     ) {
-        derivative_k(r, a(w), a(v), a(sigma), a(dsigma), a(z), x, m(ow), m(ov))
+        #[cfg(target_arch = "x86_64")]
+        if has_avx() {
+            // SAFETY: the processor has AVX (checked at run time).
+            return unsafe { avx::derivative(r, w, v, sigma, dsigma, z, x, ow, ov) };
+        }
+        derivative_base(r, w, v, sigma, dsigma, z, x, ow, ov)
+    }
+
+    /// The SSE2 kernels, whatever the processor has (for the test that
+    /// both give the same bits).
+    #[cfg(test)]
+    #[allow(clippy::too_many_arguments)]
+    pub(super) fn forward_sse2(
+        v: &[f64],
+        w: &[f64],
+        x: &[f64],
+        z: &mut [f64],
+        sigma: &mut [f64],
+        dsigma: &mut [f64],
+        f_hat: &mut [f64; 2],
+    ) {
+        forward_base(v, w, x, z, sigma, dsigma, f_hat)
     }
 }
 
@@ -549,6 +682,11 @@ mod tests {
             (bits(&z1), bits(&s1), bits(&d1), bits(&f1)),
             (bits(&z2), bits(&s2), bits(&d2), bits(&f2))
         );
+        // The run-time choice (AVX where the processor has it) and SSE2 agree.
+        let (mut z3, mut s3, mut d3, mut f3) = (z1.clone(), s1.clone(), d1.clone(), [0.0; 2]);
+        fixed::forward_sse2(v, ww, x.as_slice(), &mut z3, &mut s3, &mut d3, &mut f3);
+        assert_eq!(bits(&f1), bits(&f3));
+        assert_eq!((bits(&z1), bits(&d1)), (bits(&z3), bits(&d3)));
         let r = Rates {
             h1: 10.0,
             h2: 7.0,
