@@ -447,7 +447,11 @@ fn sweep_all(sw: &harness::sweep::Sweep, out: &Path, jobs: usize, quiet: bool) -
     harness::outdir::prepare(out)?;
     std::fs::write(out.join("sweep.csv"), sw.table(&rows)).context("writing sweep.csv")?;
     let findings = sw.findings(&rows, out)?;
-    std::fs::write(out.join("findings.md"), &findings).context("writing findings.md")?;
+    std::fs::write(
+        out.join("findings.md"),
+        format!("{findings}{}", sw.provenance()?),
+    )
+    .context("writing findings.md")?;
     let failed = rows.iter().filter(|r| r.outcome.is_err()).count();
     if !quiet {
         eprintln!(

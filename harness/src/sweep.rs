@@ -121,6 +121,8 @@ struct RandomAxis {
 #[derive(Debug, Clone)]
 pub struct Sweep {
     pub name: String,
+    /// SHA-256 of the sweep file's text (for the provenance block).
+    digest: String,
     base_text: String,
     base_origin: String,
     base_dir: Option<PathBuf>,
@@ -264,6 +266,7 @@ impl Sweep {
         }
         let sweep = Sweep {
             name: f.name,
+            digest: crate::scenario::sha256_hex(text.as_bytes()),
             base_text,
             base_origin,
             base_dir,
@@ -317,6 +320,48 @@ impl Sweep {
             self.base_dir.as_deref(),
             &ov,
         )
+    }
+
+    /// The provenance block of `findings.md`: the master's commit and
+    /// version, the date, the SHA-256 of the sweep file and of its base
+    /// scenario, and each FMU's GUID, version and build.
+    pub fn provenance(&self) -> Result<String> {
+        let base = self.base(&Overrides::default())?;
+        let fmus = base
+            .instances
+            .iter()
+            .zip(&base.fmu_paths)
+            .map(|(i, p)| {
+                let md = crate::archive::read_description(p)?;
+                Ok([
+                    i.name.clone(),
+                    md.model_name.clone(),
+                    md.guid.clone(),
+                    md.version.clone().unwrap_or_default(),
+                    md.generation_tool.clone().unwrap_or_default(),
+                ])
+            })
+            .collect::<Result<Vec<_>>>()?;
+        let mut s = format!(
+            "\n## Provenance\n\n- master: harness {} (commit {})\n- made: {}\n- sweep: {} \
+             (SHA-256 {})\n- base scenario: {} (SHA-256 {})\n",
+            env!("CARGO_PKG_VERSION"),
+            crate::report::COMMIT,
+            humantime::format_rfc3339_seconds(std::time::SystemTime::now()),
+            self.name,
+            self.digest,
+            self.base_origin,
+            base.digest
+        );
+        let mut table = crate::report::Provenance {
+            fmus,
+            ..Default::default()
+        }
+        .markdown();
+        if let Some(k) = table.find("\n| instance") {
+            s += &table.split_off(k);
+        }
+        Ok(s)
     }
 
     /// Every run, grid points in order (first key slowest), samples inside.
