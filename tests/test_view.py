@@ -53,6 +53,10 @@ def test_the_view_renders_zooms_and_works_offline_in_chromium(harness_bin, tmp_p
     before, after = r["zoom"]
     assert after < 0.5 * before, f"dragging zooms the time axis: {before} -> {after}"
     assert shot.is_file() and shot.stat().st_size > 10_000
+    # The README's screenshot is this one (docs/view.png is a copy).
+    target = Path(__file__).parent.parent / "target"
+    target.mkdir(exist_ok=True)
+    shutil.copy(shot, target / "view.png")
     # `harness view` writes the same page for any results file.
     other = tmp_path / "view"
     p = subprocess.run([str(harness_bin), "view", str(out / "results.csv"), "--out", str(other)],

@@ -633,28 +633,16 @@ fn run_with(
     let scenario_digest = scenario.digest.clone();
     let overrides = scenario.overrides.clone();
     let mut system = System::build(scenario, verbosity)?;
-    let provenance = harness::report::Provenance {
-        commit: harness::report::COMMIT.to_string(),
-        master_version: env!("CARGO_PKG_VERSION").to_string(),
-        date: humantime::format_rfc3339_seconds(std::time::SystemTime::now()).to_string(),
-        scenario: name.clone(),
+    let provenance = harness::report::Provenance::now(
+        name.clone(),
         scenario_digest,
         overrides,
-        fmus: system
+        system
             .slaves
             .iter()
-            .map(|s| {
-                let md = &s.description;
-                [
-                    s.name.clone(),
-                    md.model_name.clone(),
-                    md.guid.clone(),
-                    md.version.clone().unwrap_or_default(),
-                    md.generation_tool.clone().unwrap_or_default(),
-                ]
-            })
+            .map(|s| harness::report::fmu_row(&s.name, &s.description))
             .collect(),
-    };
+    );
     // Everything the run will need is checked before step one.
     let names: Vec<String> = system.columns().into_iter().map(|(n, _)| n).collect();
     if let Some(spec) = &metrics_spec {

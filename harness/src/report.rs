@@ -87,9 +87,27 @@ pub struct Provenance {
 }
 
 impl Provenance {
+    /// A run made now, by this build of the master.
+    pub fn now(
+        scenario: String,
+        scenario_digest: String,
+        overrides: Vec<String>,
+        fmus: Vec<[String; 5]>,
+    ) -> Provenance {
+        Provenance {
+            commit: COMMIT.to_string(),
+            master_version: env!("CARGO_PKG_VERSION").to_string(),
+            date: now_rfc3339(),
+            scenario,
+            scenario_digest,
+            overrides,
+            fmus,
+        }
+    }
+
     /// The block at the end of every report.
     pub fn markdown(&self) -> String {
-        let mut s = format!(
+        let s = format!(
             "\n## Provenance\n\n- master: harness {} (commit {})\n- run: {}\n- scenario: {} \
              (SHA-256 {})\n- overrides: {}\n",
             self.master_version,
@@ -103,18 +121,41 @@ impl Provenance {
                 self.overrides.join(" ")
             }
         );
-        if !self.fmus.is_empty() {
-            s += "\n| instance | model | GUID | version | generation tool |\n|---|---|---|---|---|\n";
-            for f in &self.fmus {
-                let _ = writeln!(
-                    s,
-                    "| {} | {} | `{}` | {} | {} |",
-                    f[0], f[1], f[2], f[3], f[4]
-                );
-            }
-        }
-        s
+        s + &fmu_table(&self.fmus)
     }
+}
+
+/// The current time, RFC 3339 in UTC (for provenance blocks).
+pub fn now_rfc3339() -> String {
+    humantime::format_rfc3339_seconds(std::time::SystemTime::now()).to_string()
+}
+
+/// One row of the provenance FMU table: instance, model, GUID, version,
+/// generation tool.
+pub fn fmu_row(instance: &str, md: &model_description::ModelDescription) -> [String; 5] {
+    [
+        instance.to_string(),
+        md.model_name.clone(),
+        md.guid.clone(),
+        md.version.clone().unwrap_or_default(),
+        md.generation_tool.clone().unwrap_or_default(),
+    ]
+}
+
+/// The provenance table of FMUs (empty text for none).
+pub fn fmu_table(fmus: &[[String; 5]]) -> String {
+    let mut s = String::new();
+    if !fmus.is_empty() {
+        s += "\n| instance | model | GUID | version | generation tool |\n|---|---|---|---|---|\n";
+        for f in fmus {
+            let _ = writeln!(
+                s,
+                "| {} | {} | `{}` | {} | {} |",
+                f[0], f[1], f[2], f[3], f[4]
+            );
+        }
+    }
+    s
 }
 
 /// The commit the master was built from.
@@ -398,15 +439,8 @@ pub fn write(dir: &Path, runs: &[RunRecord], sweep_findings: Option<&str>) -> Re
                 r.provenance.overrides.join(" ")
             );
         }
-        let mut fmus = Provenance {
-            fmus: p.fmus.clone(),
-            ..Default::default()
-        }
-        .markdown();
-        // Only the FMU table: the runs share the FMUs.
-        if let Some(k) = fmus.find("\n| instance") {
-            s += &fmus.split_off(k);
-        }
+        // The runs share the FMUs: one table.
+        s += &fmu_table(&p.fmus);
     }
     std::fs::write(dir.join("report.md"), &s)?;
     Ok(s)

@@ -435,8 +435,8 @@ impl Slave {
                 // status): only fmi2Reset/fmi2FreeInstance may follow, so no
                 // fmi2Terminate either. Discard and Pending leave the
                 // instance usable.
-                if s == 4 || !(0..=5).contains(&s) {
-                    self.fatal = s == 4;
+                if s == 4 {
+                    self.fatal = true;
                 }
                 if s == 3 || s == 4 || !(0..=5).contains(&s) {
                     self.initialized = false;

@@ -332,35 +332,24 @@ impl Sweep {
             .iter()
             .zip(&base.fmu_paths)
             .map(|(i, p)| {
-                let md = crate::archive::read_description(p)?;
-                Ok([
-                    i.name.clone(),
-                    md.model_name.clone(),
-                    md.guid.clone(),
-                    md.version.clone().unwrap_or_default(),
-                    md.generation_tool.clone().unwrap_or_default(),
-                ])
+                Ok(crate::report::fmu_row(
+                    &i.name,
+                    &crate::archive::read_description(p)?,
+                ))
             })
             .collect::<Result<Vec<_>>>()?;
-        let mut s = format!(
+        let s = format!(
             "\n## Provenance\n\n- master: harness {} (commit {})\n- made: {}\n- sweep: {} \
              (SHA-256 {})\n- base scenario: {} (SHA-256 {})\n",
             env!("CARGO_PKG_VERSION"),
             crate::report::COMMIT,
-            humantime::format_rfc3339_seconds(std::time::SystemTime::now()),
+            crate::report::now_rfc3339(),
             self.name,
             self.digest,
             self.base_origin,
             base.digest
         );
-        let mut table = crate::report::Provenance {
-            fmus,
-            ..Default::default()
-        }
-        .markdown();
-        if let Some(k) = table.find("\n| instance") {
-            s += &table.split_off(k);
-        }
+        let s = s + &crate::report::fmu_table(&fmus);
         Ok(s)
     }
 

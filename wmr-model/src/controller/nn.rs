@@ -42,22 +42,31 @@ fn has_avx() -> bool {
 /// chosen at run time. AVX adds and multiplies doubles exactly as SSE2
 /// does (IEEE 754; no fused multiply-add, Rust never contracts), so both
 /// give the same bits; AVX only puts four doubles through an instruction.
+/// `NAME::base` is the baseline build (for tests that compare the two).
 macro_rules! avx_dispatch {
-    (fn $name:ident($($a:ident : $t:ty),* $(,)?) $body:block) => {
-        #[inline(always)]
-        fn base($($a: $t),*) $body
-        #[cfg(target_arch = "x86_64")]
-        #[target_feature(enable = "avx")]
-        fn avx($($a: $t),*) {
-            base($($a),*)
+    ($vis:vis fn $name:ident($($a:ident : $t:ty),* $(,)?) $body:block) => {
+        #[allow(dead_code)]
+        $vis mod $name {
+            #[allow(unused_imports)]
+            use super::*;
+            #[allow(clippy::too_many_arguments)]
+            #[inline(always)]
+            pub fn base($($a: $t),*) $body
+            #[cfg(target_arch = "x86_64")]
+            #[allow(clippy::too_many_arguments)]
+            #[target_feature(enable = "avx")]
+            pub fn avx($($a: $t),*) {
+                base($($a),*)
+            }
         }
-        fn $name($($a: $t),*) {
+        #[allow(clippy::too_many_arguments)]
+        $vis fn $name($($a: $t),*) {
             #[cfg(target_arch = "x86_64")]
             if has_avx() {
                 // SAFETY: the processor has AVX (checked at run time).
-                return unsafe { avx($($a),*) };
+                return unsafe { $name::avx($($a),*) };
             }
-            base($($a),*)
+            $name::base($($a),*)
         }
     };
 }
@@ -387,47 +396,7 @@ mod fixed {
         s.try_into().expect("sized by the caller")
     }
 
-    #[allow(clippy::too_many_arguments)]
-    #[inline(always)]
-    fn forward_base(
-        v: &[f64],
-        w: &[f64],
-        x: &[f64],
-        z: &mut [f64],
-        sigma: &mut [f64],
-        dsigma: &mut [f64],
-        f_hat: &mut [f64; 2],
-    ) {
-        forward_k(a(v), a(w), x, m(z), m(sigma), m(dsigma), f_hat)
-    }
-
-    #[allow(clippy::too_many_arguments)]
-    #[inline(always)]
-    fn derivative_base(
-        r: &Rates,
-        w: &[f64],
-        v: &[f64],
-        sigma: &[f64],
-        dsigma: &[f64],
-        z: &[f64],
-        x: &[f64],
-        ow: &mut [f64],
-        ov: &mut [f64],
-    ) {
-        derivative_k(r, a(w), a(v), a(sigma), a(dsigma), a(z), x, m(ow), m(ov))
-    }
-
-    /// The same kernels compiled for 256-bit AVX, chosen at run time where
-    /// the processor has it. AVX adds, multiplies and divides doubles
-    /// exactly as SSE2 does (IEEE 754, no fused multiply-add: Rust never
-    /// contracts), so the bits are the same; only more elements go through
-    /// one instruction.
-    #[cfg(target_arch = "x86_64")]
-    mod avx {
-        use super::*;
-
-        #[allow(clippy::too_many_arguments)]
-        #[target_feature(enable = "avx")]
+    avx_dispatch! {
         pub(super) fn forward(
             v: &[f64],
             w: &[f64],
@@ -437,11 +406,11 @@ mod fixed {
             dsigma: &mut [f64],
             f_hat: &mut [f64; 2],
         ) {
-            forward_base(v, w, x, z, sigma, dsigma, f_hat)
+            forward_k(a(v), a(w), x, m(z), m(sigma), m(dsigma), f_hat)
         }
+    }
 
-        #[allow(clippy::too_many_arguments)]
-        #[target_feature(enable = "avx")]
+    avx_dispatch! {
         pub(super) fn derivative(
             r: &Rates,
             w: &[f64],
@@ -453,62 +422,8 @@ mod fixed {
             ow: &mut [f64],
             ov: &mut [f64],
         ) {
-            derivative_base(r, w, v, sigma, dsigma, z, x, ow, ov)
+            derivative_k(r, a(w), a(v), a(sigma), a(dsigma), a(z), x, m(ow), m(ov))
         }
-    }
-
-    #[allow(clippy::too_many_arguments)]
-    pub(super) fn forward(
-        v: &[f64],
-        w: &[f64],
-        x: &[f64],
-        z: &mut [f64],
-        sigma: &mut [f64],
-        dsigma: &mut [f64],
-        f_hat: &mut [f64; 2],
-    ) {
-        #[cfg(target_arch = "x86_64")]
-        if has_avx() {
-            // SAFETY: the processor has AVX (checked at run time).
-            return unsafe { avx::forward(v, w, x, z, sigma, dsigma, f_hat) };
-        }
-        forward_base(v, w, x, z, sigma, dsigma, f_hat)
-    }
-
-    #[allow(clippy::too_many_arguments)]
-    pub(super) fn derivative(
-        r: &Rates,
-        w: &[f64],
-        v: &[f64],
-        sigma: &[f64],
-        dsigma: &[f64],
-        z: &[f64],
-        x: &[f64],
-        ow: &mut [f64],
-        ov: &mut [f64],
-    ) {
-        #[cfg(target_arch = "x86_64")]
-        if has_avx() {
-            // SAFETY: the processor has AVX (checked at run time).
-            return unsafe { avx::derivative(r, w, v, sigma, dsigma, z, x, ow, ov) };
-        }
-        derivative_base(r, w, v, sigma, dsigma, z, x, ow, ov)
-    }
-
-    /// The SSE2 kernels, whatever the processor has (for the test that
-    /// both give the same bits).
-    #[cfg(test)]
-    #[allow(clippy::too_many_arguments)]
-    pub(super) fn forward_sse2(
-        v: &[f64],
-        w: &[f64],
-        x: &[f64],
-        z: &mut [f64],
-        sigma: &mut [f64],
-        dsigma: &mut [f64],
-        f_hat: &mut [f64; 2],
-    ) {
-        forward_base(v, w, x, z, sigma, dsigma, f_hat)
     }
 }
 
@@ -684,7 +599,7 @@ mod tests {
         );
         // The run-time choice (AVX where the processor has it) and SSE2 agree.
         let (mut z3, mut s3, mut d3, mut f3) = (z1.clone(), s1.clone(), d1.clone(), [0.0; 2]);
-        fixed::forward_sse2(v, ww, x.as_slice(), &mut z3, &mut s3, &mut d3, &mut f3);
+        fixed::forward::base(v, ww, x.as_slice(), &mut z3, &mut s3, &mut d3, &mut f3);
         assert_eq!(bits(&f1), bits(&f3));
         assert_eq!((bits(&z1), bits(&d1)), (bits(&z3), bits(&d3)));
         let r = Rates {
