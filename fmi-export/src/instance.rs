@@ -12,7 +12,7 @@ use crate::logger::Logger;
 use crate::model::{Context, EventUpdate, FmuModel, Interface};
 use crate::phase::Phase;
 use crate::snapshot::{Snapshot, StateBox};
-use crate::variables::{Access, Segment, Var};
+use crate::variables::{Access, ModelTable, Segment, Var};
 
 /// Relative tolerance for matching `currentCommunicationPoint` against the
 /// instance time and a step's end against `stopTime`.
@@ -31,6 +31,9 @@ pub struct Instance<M: FmuModel> {
     /// Instantiated through the FMI 3.0 functions (else FMI 2.0): each
     /// version's functions refuse the other's instances.
     pub(crate) fmi3: bool,
+    /// `M::table()`, resolved once (the get/set path looks variables up in
+    /// it for every value).
+    table: &'static ModelTable<M>,
     outputs_stale: bool,
     /// Model Exchange: the derivative variables need recomputing.
     derivatives_stale: bool,
@@ -40,6 +43,37 @@ pub struct Instance<M: FmuModel> {
     /// The FMU states this instance handed out and has not freed yet: a
     /// state pointer is recognised by membership here, never by reading it.
     states: Vec<*mut StateBox<M>>,
+}
+
+/// The variables of the first value references of a get or set call, kept
+/// by the checking pass for the pass that reads or writes (every value is
+/// checked before any is touched; the second pass then needs no look-up).
+/// Past [`Resolved::KEPT`] values the second pass looks them up again.
+struct Resolved<M: 'static> {
+    vars: [Option<&'static Var<M>>; Resolved::<()>::KEPT],
+}
+
+impl<M> Resolved<M> {
+    const KEPT: usize = 32;
+
+    #[inline(always)]
+    fn new() -> Self {
+        Resolved {
+            vars: [None; Resolved::<()>::KEPT],
+        }
+    }
+
+    #[inline(always)]
+    fn keep(&mut self, k: usize, v: &'static Var<M>) {
+        if let Some(slot) = self.vars.get_mut(k) {
+            *slot = Some(v);
+        }
+    }
+
+    #[inline(always)]
+    fn get(&self, k: usize) -> Option<&'static Var<M>> {
+        self.vars.get(k).copied().flatten()
+    }
 }
 
 /// A call's outcome: `Ok(status)` or an error message for the log.
@@ -62,6 +96,7 @@ impl<M: FmuModel> Instance<M> {
             stop_time: None,
             interface,
             fmi3: false,
+            table: M::table(),
             outputs_stale: true,
             derivatives_stale: true,
             resource_dir,
@@ -203,17 +238,17 @@ impl<M: FmuModel> Instance<M> {
     /// The variable of a value reference in this instance's FMI version:
     /// FMI 2.0 knows the arrays' scalar elements, FMI 3.0 the FMI 3.0-only
     /// variables (and the arrays themselves, see `api3`).
+    #[inline(always)]
     fn var(&self, vr: u32) -> Result<&'static Var<M>, String> {
-        M::table()
-            .by_value_reference(vr)
-            .filter(|v| {
-                if self.fmi3 {
-                    v.element_of.is_none()
-                } else {
-                    !v.fmi3_only
-                }
-            })
-            .ok_or_else(|| format!("unknown value reference {vr}"))
+        match self.table.in_version(vr, self.fmi3) {
+            Some(v) => Ok(v),
+            None => Err(Self::unknown(vr)),
+        }
+    }
+
+    #[cold]
+    fn unknown(vr: u32) -> String {
+        format!("unknown value reference {vr}")
     }
 
     fn refresh_outputs(&mut self) {
@@ -339,6 +374,7 @@ impl<M: FmuModel> Instance<M> {
     }
 
     /// The variable of a value reference of the expected base type.
+    #[inline(always)]
     fn typed(&self, vr: u32, kind: BaseType) -> Result<&'static Var<M>, String> {
         let v = self.var(vr)?;
         if v.base_type() == kind {
@@ -365,22 +401,28 @@ impl<M: FmuModel> Instance<M> {
             .try_for_each(|&vr| self.typed(vr, kind).map(|_| ()))
     }
 
+    #[inline(always)]
     fn checked(&self, vr: u32) -> &'static Var<M> {
         self.var(vr).expect("value reference checked before")
     }
 
     pub(crate) fn get_real(&mut self, vrs: &[u32], out: &mut [f64]) -> CallResult {
+        let mut found = Resolved::new();
         let mut derivatives = false;
-        for &vr in vrs {
-            derivatives |= self.typed(vr, BaseType::Real)?.is_derivative();
+        for (k, &vr) in vrs.iter().enumerate() {
+            let v = self.typed(vr, BaseType::Real)?;
+            found.keep(k, v);
+            derivatives |= v.is_derivative();
         }
         if derivatives {
             self.refresh_derivatives();
         } else {
             self.refresh_outputs();
         }
-        for (&vr, o) in vrs.iter().zip(out.iter_mut()) {
-            if let Access::Real { get, .. } = &self.checked(vr).access {
+        for (k, (&vr, o)) in vrs.iter().zip(out.iter_mut()).enumerate() {
+            if let Access::Real { get, .. } =
+                &found.get(k).unwrap_or_else(|| self.checked(vr)).access
+            {
                 *o = get.read(&self.model);
             }
         }
@@ -433,14 +475,17 @@ impl<M: FmuModel> Instance<M> {
     }
 
     pub(crate) fn set_real(&mut self, vrs: &[u32], values: &[f64]) -> CallResult {
-        for (&vr, &x) in vrs.iter().zip(values) {
+        let mut found = Resolved::new();
+        for (k, (&vr, &x)) in vrs.iter().zip(values).enumerate() {
             let v = self.typed(vr, BaseType::Real)?;
             self.check_settable(v)?;
             Self::check_range(v, x)?;
             self.check_model_exchange_fixed(v, x)?;
+            found.keep(k, v);
         }
-        for (&vr, &x) in vrs.iter().zip(values) {
-            if let Access::Real { set: Some(set), .. } = &self.checked(vr).access {
+        for (k, (&vr, &x)) in vrs.iter().zip(values).enumerate() {
+            let v = found.get(k).unwrap_or_else(|| self.checked(vr));
+            if let Access::Real { set: Some(set), .. } = &v.access {
                 set.write(&mut self.model, x);
             }
         }

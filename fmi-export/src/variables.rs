@@ -637,6 +637,11 @@ pub struct ModelTable<M> {
     /// Value reference → index into `vars`, resolved by position (no
     /// hashing on the get/set path that every master's step loop calls).
     by_vr: VrIndex,
+    /// The same for the variables each FMI version's description declares
+    /// (FMI 2.0: no FMI 3.0-only variables; FMI 3.0: no FMI 2.0 array
+    /// elements), so an instance resolves a value reference in one look-up.
+    by_vr_fmi2: VrIndex,
+    by_vr_fmi3: VrIndex,
     pub(crate) guid: String,
     /// A number derived from the GUID that tags this model's instances, so
     /// that a handle of another model (or of another build) is refused.
@@ -671,16 +676,22 @@ impl VrIndex {
     /// exporter chooses; ours are dense from 0).
     const DENSE_LIMIT: u32 = 1 << 16;
 
-    fn new(vrs: impl Iterator<Item = u32> + Clone) -> VrIndex {
-        let max = vrs.clone().max().unwrap_or(0);
+    /// From each variable's value reference, `None` for a variable left out.
+    fn new(vrs: impl Iterator<Item = Option<u32>> + Clone) -> VrIndex {
+        let max = vrs.clone().flatten().max().unwrap_or(0);
         if max < Self::DENSE_LIMIT {
             let mut dense = vec![Self::NONE; max as usize + 1];
             for (i, vr) in vrs.enumerate() {
-                dense[vr as usize] = i as u32;
+                if let Some(vr) = vr {
+                    dense[vr as usize] = i as u32;
+                }
             }
             VrIndex::Dense(dense)
         } else {
-            let mut sorted: Vec<(u32, u32)> = vrs.enumerate().map(|(i, v)| (v, i as u32)).collect();
+            let mut sorted: Vec<(u32, u32)> = vrs
+                .enumerate()
+                .filter_map(|(i, v)| v.map(|v| (v, i as u32)))
+                .collect();
             sorted.sort_unstable();
             VrIndex::Sorted(sorted)
         }
@@ -846,11 +857,21 @@ impl<M> ModelTable<M> {
                 a.value_reference + 1
             );
         }
-        let by_vr = VrIndex::new(vars.iter().map(|v| v.value_reference));
+        let by_vr = VrIndex::new(vars.iter().map(|v| Some(v.value_reference)));
+        let by_vr_fmi2 = VrIndex::new(
+            vars.iter()
+                .map(|v| (!v.fmi3_only).then_some(v.value_reference)),
+        );
+        let by_vr_fmi3 = VrIndex::new(
+            vars.iter()
+                .map(|v| v.element_of.is_none().then_some(v.value_reference)),
+        );
         let mut table = ModelTable {
             info,
             vars,
             by_vr,
+            by_vr_fmi2,
+            by_vr_fmi3,
             guid: String::new(),
             tag: 0,
             states,
@@ -996,6 +1017,18 @@ impl<M> ModelTable<M> {
     /// The variable with that value reference.
     pub fn by_value_reference(&self, vr: u32) -> Option<&Var<M>> {
         self.by_vr.get(vr).map(|i| &self.vars[i])
+    }
+
+    /// The variable with that value reference in the FMI 2.0 or the FMI 3.0
+    /// description.
+    #[inline]
+    pub fn in_version(&self, vr: u32, fmi3: bool) -> Option<&Var<M>> {
+        let index = if fmi3 {
+            &self.by_vr_fmi3
+        } else {
+            &self.by_vr_fmi2
+        };
+        index.get(vr).map(|i| &self.vars[i])
     }
 
     /// The variable with that name.

@@ -5,7 +5,7 @@ use nalgebra::SVector;
 /// One classical RK4 step of size `h` from `(t, x)` for `ẋ = f(t, x)`.
 #[inline]
 pub fn rk4<const N: usize>(
-    f: impl Fn(f64, &SVector<f64, N>) -> SVector<f64, N>,
+    mut f: impl FnMut(f64, &SVector<f64, N>) -> SVector<f64, N>,
     t: f64,
     x: &SVector<f64, N>,
     h: f64,

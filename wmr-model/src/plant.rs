@@ -56,6 +56,13 @@ pub struct Plant {
     dynamics: Dynamics,
 }
 
+/// The slip and the disturbance torque at one time.
+#[derive(Debug, Clone, Copy)]
+struct TimeTerms {
+    slip: Slip,
+    tau_d: Vector2<f64>,
+}
+
 /// The measurable quantities at one instant (docs/model.md §10 outputs).
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct Outputs {
@@ -117,15 +124,28 @@ impl Plant {
         s
     }
 
+    /// What the right-hand side takes from the time alone (the profiles of
+    /// docs/model.md §4 plus the held external inputs).
+    fn at_time(&self, t: f64, slip_on: bool, u: &Input) -> TimeTerms {
+        TimeTerms {
+            slip: self.total_slip(t, slip_on, u),
+            tau_d: self.disturbance.torque(t) + u.ext_tau_d,
+        }
+    }
+
     /// ẋ = f(t, x, u) with the slip profile on or off (docs/model.md §2, §3).
     pub fn derivative(&self, t: f64, x: &State, u: &Input, slip_on: bool) -> State {
-        let s = self.total_slip(t, slip_on, u);
-        let (pose_rate, v_dot) = self.rates(t, x, u, &s);
+        self.derivative_at(x, u, &self.at_time(t, slip_on, u))
+    }
+
+    fn derivative_at(&self, x: &State, u: &Input, tt: &TimeTerms) -> State {
+        let (pose_rate, v_dot) = self.rates(x, u, tt);
         State::from([pose_rate[0], pose_rate[1], pose_rate[2], v_dot[0], v_dot[1]])
     }
 
     /// [ẋ_M, ẏ_M, θ̇] (docs/model.md §2) and v̇ (docs/model.md §3).
-    fn rates(&self, t: f64, x: &State, u: &Input, s: &Slip) -> (Vector3<f64>, Vector2<f64>) {
+    fn rates(&self, x: &State, u: &Input, tt: &TimeTerms) -> (Vector3<f64>, Vector2<f64>) {
+        let s = &tt.slip;
         let RobotParams { r, b, .. } = self.robot;
         let (theta, v) = (x[2], Vector2::new(x[3], x[4]));
         let (gd_r, gd_l, eta_d) = (s.velocity[0], s.velocity[1], s.velocity[2]);
@@ -146,8 +166,7 @@ impl Plant {
         let q_g = d.q * Vector2::new(s.acceleration[0], s.acceleration[1]);
         let c_eta = Vector2::new(1.0, 1.0) * (d.c_eta_coeff * omega * eta_d);
         let g_eta = d.g * s.acceleration[2];
-        let tau_d = self.disturbance.torque(t) + u.ext_tau_d;
-        let v_dot = d.mass_inv * (u.tau - b_v - q_g - c_eta - g_eta - tau_d);
+        let v_dot = d.mass_inv * (u.tau - b_v - q_g - c_eta - g_eta - tt.tau_d);
         (pose_rate, v_dot)
     }
 
@@ -161,8 +180,9 @@ impl Plant {
     /// Exchange keeps that switch as a discrete state changed at the onset's
     /// time event, docs/model.md §11).
     pub fn outputs_with(&self, t: f64, x: &State, u: &Input, slip_on: bool) -> Outputs {
-        let s = self.total_slip(t, slip_on, u);
-        let (rate, _) = self.rates(t, x, u, &s);
+        let tt = self.at_time(t, slip_on, u);
+        let (rate, _) = self.rates(x, u, &tt);
+        let s = tt.slip;
         let c = self.robot.c;
         Outputs {
             x_m: x[0],
@@ -195,9 +215,22 @@ impl Plant {
             let span = seg_end - seg_start;
             let n = substeps(span, max_substep);
             let dt = span / n as f64;
+            // The profiles depend on the time alone: evaluated once per
+            // distinct stage time (the two midpoint stages share theirs, and
+            // a substep's end is the next one's start when the times have the
+            // same bits), the same values as at every stage.
+            let mut last: Option<(u64, TimeTerms)> = None;
+            let mut terms = |tt: f64| match last {
+                Some((bits, v)) if bits == tt.to_bits() => v,
+                _ => {
+                    let v = self.at_time(tt, on, u);
+                    last = Some((tt.to_bits(), v));
+                    v
+                }
+            };
             for k in 0..n {
                 let tk = seg_start + span * (k as f64) / (n as f64);
-                x = rk4(|tt, xx| self.derivative(tt, xx, u, on), tk, &x, dt);
+                x = rk4(|tt, xx| self.derivative_at(xx, u, &terms(tt)), tk, &x, dt);
             }
             seg_start = seg_end;
         }

@@ -105,6 +105,7 @@ impl ErrorCoordinates {
     /// given: the weight integration holds the measurement over a step and
     /// evaluates the coordinates at every RK4 stage, so it computes them once
     /// (the same values, hence the same bits).
+    #[inline]
     pub fn with_sin_cos(
         robot: &RobotParams,
         lambda: &Vector2<f64>,

@@ -82,6 +82,30 @@ impl Default for ControllerConfig {
     }
 }
 
+impl ControllerConfig {
+    /// x̄ and φ at `t` for the measurement `m` (`trig` its heading's sine and
+    /// cosine): what the tuning law needs besides the weights.
+    pub fn stage_terms(
+        &self,
+        t: f64,
+        m: &Measurement,
+        trig: (f64, f64),
+        ext: &Target,
+    ) -> (nn::Xbar, Vector2<f64>) {
+        let c = self;
+        let target = c.trajectory.at(t, ext);
+        let ec = ErrorCoordinates::with_sin_cos(
+            &c.robot,
+            &c.gains.lambda,
+            c.zeta1_min,
+            m,
+            &target,
+            trig,
+        );
+        (nn::xbar(&m.wheels(), &ec.kappa), ec.phi)
+    }
+}
+
 /// The controller's outputs at one instant.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Evaluation {
@@ -197,13 +221,9 @@ impl Controller {
         fwd: &mut nn::Forward,
         out: &mut Weights,
     ) {
-        let c = &self.config;
-        let g = &c.gains;
-        let target = c.trajectory.at(t, ext);
-        let ec = ErrorCoordinates::with_sin_cos(&c.robot, &g.lambda, c.zeta1_min, m, &target, trig);
-        let x = nn::xbar(&m.wheels(), &ec.kappa);
-        weights.forward_into(&x, fwd);
-        weights.derivative_into(fwd, &x, &ec.phi, g.h1, g.h2, g.alpha, out);
+        let g = &self.config.gains;
+        let (x, phi) = self.config.stage_terms(t, m, trig, ext);
+        weights.derivative_into(fwd, &x, &phi, g.h1, g.h2, g.alpha, out);
     }
 
     /// The weights after a step from `t` over `h`: classical RK4 in equal
@@ -212,6 +232,12 @@ impl Controller {
     /// §7). The FL law learns nothing: its weights stay as they are.
     /// `weights` is updated only when the result is finite; the return value
     /// says whether it was. No allocation after the first call.
+    ///
+    /// x̄ and φ depend on the time and the held measurement only, not on the
+    /// weights: they are computed once per distinct stage time (the two
+    /// middle stages share theirs, and a substep's end is the next one's
+    /// start when the two times have the same bits), then the network
+    /// kernels run over all substeps (`nn::Scratch::integrate`).
     pub fn advance(
         &mut self,
         t: f64,
@@ -226,35 +252,27 @@ impl Controller {
         }
         let n = substeps(h, max_substep);
         let dt = h / n as f64;
-        let mut scratch = std::mem::take(&mut self.scratch);
-        scratch.fit(weights);
-        let (fwd, bufs) = scratch.parts();
-        let [k1, k2, k3, k4, stage, saved] = bufs else {
-            unreachable!("fit makes six buffers")
-        };
-        saved.w.copy_from(&weights.w);
-        saved.v.copy_from(&weights.v);
-        let w = weights;
+        let (config, scratch) = (&self.config, &mut self.scratch);
         let trig = m.theta.sin_cos();
-        for j in 0..n {
+        let alpha = config.gains.alpha;
+        let mut last: Option<(u64, nn::StageInput)> = None;
+        let mut at = |tt: f64| match last {
+            Some((bits, s)) if bits == tt.to_bits() => s,
+            _ => {
+                let (x, phi) = config.stage_terms(tt, m, trig, ext);
+                let s = nn::StageInput::new(&x, &phi, alpha);
+                last = Some((tt.to_bits(), s));
+                s
+            }
+        };
+        for (j, st) in scratch.stage_inputs(n).chunks_exact_mut(3).enumerate() {
             let tk = t + h * (j as f64) / (n as f64);
-            self.weight_rate_into(tk, m, trig, ext, w, fwd, k1);
-            w.plus_scaled_into(k1, 0.5 * dt, stage);
-            self.weight_rate_into(tk + 0.5 * dt, m, trig, ext, stage, fwd, k2);
-            w.plus_scaled_into(k2, 0.5 * dt, stage);
-            self.weight_rate_into(tk + 0.5 * dt, m, trig, ext, stage, fwd, k3);
-            w.plus_scaled_into(k3, dt, stage);
-            self.weight_rate_into(tk + dt, m, trig, ext, stage, fwd, k4);
-            // sum = ((k1 + 2 k2) + 2 k3) + k4, then w += sum · dt/6.
-            w.rk4_update([k1, k2, k3, k4], dt / 6.0);
+            st[0] = at(tk);
+            st[1] = at(tk + 0.5 * dt);
+            st[2] = at(tk + dt);
         }
-        let finite = w.is_finite();
-        if !finite {
-            w.w.copy_from(&saved.w);
-            w.v.copy_from(&saved.v);
-        }
-        self.scratch = scratch;
-        finite
+        let g = &config.gains;
+        scratch.integrate(weights, dt, g.h1, g.h2)
     }
 }
 

@@ -2,7 +2,7 @@
 //! input x̄ (5), hidden layer of N2 sigmoids plus bias, output f̂ (2), and the
 //! e-modified back-propagation tuning laws of Ŵ and V̂.
 
-use nalgebra::{DMatrix, DVector, SVector, Vector2};
+use nalgebra::{DMatrix, SVector, Vector2};
 use rand_chacha::ChaCha8Rng;
 use rand_core::{RngCore, SeedableRng};
 use serde::{Deserialize, Serialize};
@@ -18,17 +18,39 @@ pub struct Weights {
     pub v: DMatrix<f64>,
 }
 
-/// The forward pass at one x̄.
-#[derive(Debug, Clone, PartialEq)]
+/// The forward pass at one x̄, and the buffers the kernels below work in
+/// (sized on first use, then reused: no allocation per evaluation).
+#[derive(Debug, Clone, PartialEq, Default)]
 pub struct Forward {
     /// z = V̂ᵀ x̄ (N2).
-    pub z: DVector<f64>,
+    pub z: Vec<f64>,
     /// σ̂ = [1, sig(z1), …, sig(zN2)] (N2+1).
-    pub sigma: DVector<f64>,
+    pub sigma: Vec<f64>,
     /// The diagonal of σ̂′ below its zero first row: sig(zj)(1 − sig(zj)) (N2).
-    pub dsigma: DVector<f64>,
+    pub dsigma: Vec<f64>,
     /// f̂ = Ŵᵀ σ̂.
     pub f_hat: Vector2<f64>,
+    /// The kernels' buffers, hidden units padded to [`Layout::c`].
+    k: Hidden,
+    /// The weights and their rate in the packed layout (see [`Layout`]).
+    packed: Vec<f64>,
+    rate: Vec<f64>,
+}
+
+/// The hidden layer at one stage, [`Layout::c`] lanes each (the lanes
+/// past N2 are kept at zero).
+#[derive(Debug, Clone, PartialEq, Default)]
+struct Hidden {
+    /// z_j.
+    z: Vec<f64>,
+    /// σ̂_{j+1} = sig(z_j).
+    s: Vec<f64>,
+    /// σ̂′_j = sig(z_j)(1 − sig(z_j)).
+    d: Vec<f64>,
+    /// σ̂′_j z_j.
+    sz: Vec<f64>,
+    /// g_j = (Ŵ_{j+1,0} φ_0 + Ŵ_{j+1,1} φ_1) σ̂′_j.
+    g: Vec<f64>,
 }
 
 /// Whether this processor has AVX (asked once).
@@ -39,28 +61,29 @@ fn has_avx() -> bool {
 }
 
 /// A function compiled twice, for the baseline and for 256-bit AVX, and
-/// chosen at run time. AVX adds and multiplies doubles exactly as SSE2
-/// does (IEEE 754; no fused multiply-add, Rust never contracts), so both
-/// give the same bits; AVX only puts four doubles through an instruction.
-/// `NAME::base` is the baseline build (for tests that compare the two).
+/// chosen at run time. AVX adds, multiplies and divides doubles exactly as
+/// SSE2 does (IEEE 754; no fused multiply-add, Rust never contracts), so
+/// both give the same bits; AVX only puts four doubles through an
+/// instruction. `NAME::base` is the baseline build (for tests that compare).
 macro_rules! avx_dispatch {
-    ($vis:vis fn $name:ident($($a:ident : $t:ty),* $(,)?) $body:block) => {
+    ($(#[$doc:meta])* $vis:vis fn $name:ident($($a:ident : $t:ty),* $(,)?) $(-> $r:ty)? $body:block) => {
         #[allow(dead_code)]
         $vis mod $name {
             #[allow(unused_imports)]
             use super::*;
             #[allow(clippy::too_many_arguments)]
             #[inline(always)]
-            pub fn base($($a: $t),*) $body
+            pub fn base($($a: $t),*) $(-> $r)? $body
             #[cfg(target_arch = "x86_64")]
             #[allow(clippy::too_many_arguments)]
             #[target_feature(enable = "avx")]
-            pub fn avx($($a: $t),*) {
+            pub fn avx($($a: $t),*) $(-> $r)? {
                 base($($a),*)
             }
         }
+        $(#[$doc])*
         #[allow(clippy::too_many_arguments)]
-        $vis fn $name($($a: $t),*) {
+        $vis fn $name($($a: $t),*) $(-> $r)? {
             #[cfg(target_arch = "x86_64")]
             if has_avx() {
                 // SAFETY: the processor has AVX (checked at run time).
@@ -109,6 +132,418 @@ pub fn sig(z: f64) -> f64 {
 /// x̄ from the wheel speeds and κ.
 pub fn xbar(wheels: &Vector2<f64>, kappa: &Vector2<f64>) -> Xbar {
     Xbar::from([1.0, wheels[0], wheels[1], kappa[0], kappa[1]])
+}
+
+/// The scalars of the tuning laws at one stage time: x̄, φ and α ‖φ‖.
+/// They depend on the (held) measurement and the target only, not on the
+/// weights, so the integration computes them once per distinct stage time.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct StageInput {
+    pub x: [f64; 5],
+    pub phi: [f64; 2],
+    /// α ‖φ‖.
+    pub damp: f64,
+}
+
+impl StageInput {
+    /// `alpha` · ‖φ‖ with nalgebra's norm, as the tuning law writes it.
+    pub fn new(x: &Xbar, phi: &Vector2<f64>, alpha: f64) -> StageInput {
+        StageInput {
+            x: [x[0], x[1], x[2], x[3], x[4]],
+            phi: [phi[0], phi[1]],
+            damp: alpha * phi.norm(),
+        }
+    }
+}
+
+/// Where the kernels keep the weights: one slice holding Ŵ's bias row
+/// (`[Ŵ_00, Ŵ_01, 0, 0]`), Ŵ's hidden rows column by column (`Ŵ_{j+1,k}`
+/// at `4 + k c + j`), then V̂ row by row (`V̂_ij` at `4 + 2c + i c + j`),
+/// every row of hidden units padded with zeros to `c`, N2 rounded up to a
+/// multiple of four. With the hidden units contiguous and in whole groups
+/// of four, z = V̂ᵀ x̄, σ̂′ and every rate run four units per AVX
+/// instruction without remainders, and each element-wise update of the
+/// integration is one loop over one slice. The padding lanes hold zeros
+/// and their rates are zero, so they stay zero and never reach a result.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Layout {
+    n: usize,
+    c: usize,
+}
+
+impl Layout {
+    #[inline(always)]
+    fn of(n: usize) -> Layout {
+        Layout {
+            n,
+            c: n.div_ceil(4) * 4,
+        }
+    }
+
+    #[inline(always)]
+    fn len(&self) -> usize {
+        4 + 7 * self.c
+    }
+
+    fn pack(&self, w: &Weights, out: &mut [f64]) {
+        let (n, c) = (self.n, self.c);
+        let (w, v) = (w.w.as_slice(), w.v.as_slice());
+        out[..self.len()].fill(0.0);
+        for k in 0..2 {
+            out[k] = w[k * (n + 1)];
+            out[4 + k * c..4 + k * c + n].copy_from_slice(&w[k * (n + 1) + 1..(k + 1) * (n + 1)]);
+        }
+        for (i, row) in out[4 + 2 * c..4 + 7 * c].chunks_exact_mut(c).enumerate() {
+            for (o, col) in row[..n].iter_mut().zip(v.chunks_exact(5)) {
+                *o = col[i];
+            }
+        }
+    }
+
+    fn unpack(&self, p: &[f64], w: &mut Weights) {
+        let (n, c) = (self.n, self.c);
+        let (w, v) = (w.w.as_mut_slice(), w.v.as_mut_slice());
+        for k in 0..2 {
+            w[k * (n + 1)] = p[k];
+            w[k * (n + 1) + 1..(k + 1) * (n + 1)].copy_from_slice(&p[4 + k * c..4 + k * c + n]);
+        }
+        for (i, row) in p[4 + 2 * c..4 + 7 * c].chunks_exact(c).enumerate() {
+            for (col, x) in v.chunks_exact_mut(5).zip(&row[..n]) {
+                col[i] = *x;
+            }
+        }
+    }
+
+    /// Whether every weight (not the padding) in `p` is finite.
+    fn all_finite(&self, p: &[f64]) -> bool {
+        let (n, c) = (self.n, self.c);
+        p[..2].iter().all(|x| x.is_finite())
+            && (0..7).all(|r| p[4 + r * c..4 + r * c + n].iter().all(|x| x.is_finite()))
+    }
+}
+
+impl Hidden {
+    fn fit(&mut self, c: usize) {
+        for b in [
+            &mut self.z,
+            &mut self.s,
+            &mut self.d,
+            &mut self.sz,
+            &mut self.g,
+        ] {
+            b.clear();
+            b.resize(c, 0.0);
+        }
+    }
+
+    /// z = V̂ᵀ x̄, σ̂, σ̂′ and σ̂′ z at the packed weights `p` (docs/model.md
+    /// §7). Each z_j sums in [`dot`]'s order for five terms,
+    /// ((((0 + V̂_0j x̄_0) + V̂_1j x̄_1) + …) + V̂_4j x̄_4), here for four j at
+    /// once. Every length comes from the layout (constants where the
+    /// caller's is), so the loops have known trip counts.
+    #[inline(always)]
+    fn eval(&mut self, l: Layout, p: &[f64], x: &[f64; 5]) {
+        let Hidden { z, s, d, sz, .. } = self;
+        hidden(l, &p[4 + 2 * l.c..4 + 7 * l.c], x, z, s, d, sz);
+    }
+
+    /// The rates of the tuning laws (packed like `p`), after
+    /// [`Hidden::eval`] at the same weights (docs/model.md §7, paper eqs.
+    /// 27, 28): dŴ_ik = H1 ((σ̂_i − σ̂′_i z_i) φ_k − α‖φ‖ Ŵ_ik) (the bias row
+    /// has σ̂_0 = 1 and no σ̂′ term), dV̂_ij = H2 (x̄_i g_j − α‖φ‖ V̂_ij).
+    ///
+    /// Each group of four rates goes to `emit` with its packed index as it
+    /// is computed (the integration folds it into its sums and next stage
+    /// point there, instead of storing the rates and reading them back).
+    #[inline(always)]
+    fn rates(
+        &mut self,
+        l: Layout,
+        p: &[f64],
+        st: &StageInput,
+        h1: f64,
+        h2: f64,
+        emit: impl FnMut(usize, [f64; 4]),
+    ) {
+        let Hidden { s, d, sz, g, .. } = self;
+        rates(l, p, (s, d, sz), g, st, (h1, h2), emit);
+    }
+}
+
+/// The kernel of [`Hidden::eval`] (the slices are arguments, so the
+/// compiler knows they do not overlap; `vt` is V̂ packed).
+#[inline(always)]
+fn hidden(
+    l: Layout,
+    vt: &[f64],
+    x: &[f64; 5],
+    z: &mut [f64],
+    s: &mut [f64],
+    d: &mut [f64],
+    sz: &mut [f64],
+) {
+    let (n, c) = (l.n, l.c);
+    let (vt, z, s, d, sz) = (
+        &vt[..5 * c],
+        &mut z[..c],
+        &mut s[..c],
+        &mut d[..c],
+        &mut sz[..c],
+    );
+    for q in (0..c / 4).map(|i| 4 * i) {
+        let mut acc = [0.0; 4];
+        for (i, &xi) in x.iter().enumerate() {
+            let v = ld(vt, i * c + q);
+            acc = lanes(|k| acc[k] + v[k] * xi);
+        }
+        st(z, q, acc);
+    }
+    // The exponentials one by one (libm), the rest four at a time.
+    for (e, zj) in s[..n].iter_mut().zip(z.iter()) {
+        *e = (-zj).exp();
+    }
+    for q in (0..c / 4).map(|i| 4 * i) {
+        let (e, zq) = (ld(s, q), ld(z, q));
+        let sg = lanes(|k| 1.0 / (1.0 + e[k]));
+        let dq = lanes(|k| sg[k] * (1.0 - sg[k]));
+        st(s, q, sg);
+        st(d, q, dq);
+        st(sz, q, lanes(|k| dq[k] * zq[k]));
+    }
+    // The padding lanes back to zero (their σ̂ would be 1/(1 + z) here).
+    for b in [s, d, sz] {
+        b[n..].fill(0.0);
+    }
+}
+
+/// Four lanes of `a` from `i`.
+#[inline(always)]
+fn ld(a: &[f64], i: usize) -> [f64; 4] {
+    let a = &a[i..i + 4];
+    [a[0], a[1], a[2], a[3]]
+}
+
+/// Four lanes into `a` from `i`.
+#[inline(always)]
+fn st(a: &mut [f64], i: usize, v: [f64; 4]) {
+    let [x0, x1, x2, x3] = v;
+    let a = &mut a[i..i + 4];
+    a[0] = x0;
+    a[1] = x1;
+    a[2] = x2;
+    a[3] = x3;
+}
+
+/// `f` lane by lane: the kernels work on four hidden units at a time as
+/// local arrays, which the compiler keeps in one AVX register (two SSE2
+/// registers in the baseline build) — local arrays cannot overlap the
+/// buffers, so nothing stops it from doing so.
+#[inline(always)]
+fn lanes(f: impl Fn(usize) -> f64) -> [f64; 4] {
+    [f(0), f(1), f(2), f(3)]
+}
+
+/// The kernel of [`Hidden::rates`]: `(s, d, sz)` from [`hidden`], `g` its
+/// buffer, `(h1, h2)` the learning rates.
+#[inline(always)]
+fn rates(
+    l: Layout,
+    p: &[f64],
+    (s, d, sz): (&[f64], &[f64], &[f64]),
+    g: &mut [f64],
+    st_in: &StageInput,
+    (h1, h2): (f64, f64),
+    mut emit: impl FnMut(usize, [f64; 4]),
+) {
+    let c = l.c;
+    let p = &p[..l.len()];
+    let (s, d, sz, g) = (&s[..c], &d[..c], &sz[..c], &mut g[..c]);
+    let (phi, damp) = (st_in.phi, st_in.damp);
+    for q in (0..c / 4).map(|i| 4 * i) {
+        let (w0, w1, dq) = (ld(p, 4 + q), ld(p, 4 + c + q), ld(d, q));
+        st(g, q, lanes(|k| (w0[k] * phi[0] + w1[k] * phi[1]) * dq[k]));
+    }
+    let bias = |k: usize| h1 * ((1.0 - 0.0) * phi[k] - damp * p[k]);
+    emit(0, [bias(0), bias(1), 0.0, 0.0]);
+    for (k, &phik) in phi.iter().enumerate() {
+        for q in (0..c / 4).map(|i| 4 * i) {
+            let at = 4 + k * c + q;
+            let (w, sq, szq) = (ld(p, at), ld(s, q), ld(sz, q));
+            emit(at, lanes(|m| h1 * ((sq[m] - szq[m]) * phik - damp * w[m])));
+        }
+    }
+    for (i, &xi) in st_in.x.iter().enumerate() {
+        for q in (0..c / 4).map(|i| 4 * i) {
+            let at = 4 + (2 + i) * c + q;
+            let (v, gq) = (ld(p, at), ld(g, q));
+            emit(at, lanes(|m| h2 * (xi * gq[m] - damp * v[m])));
+        }
+    }
+}
+
+impl Forward {
+    /// Size the buffers for `n` hidden units (no allocation when they fit).
+    fn fit(&mut self, n: usize) {
+        if self.z.len() != n {
+            let l = Layout::of(n);
+            self.z = vec![0.0; n];
+            self.sigma = vec![0.0; n + 1];
+            self.dsigma = vec![0.0; n];
+            self.k.fit(l.c);
+            self.packed = vec![0.0; l.len()];
+            self.rate = vec![0.0; l.len()];
+        }
+    }
+
+    /// The hidden layer at `from` and x̄ (the public fields), and with
+    /// `rate` = (H1, H2) the tuning law's rates into `self.rate`.
+    fn eval(&mut self, from: &Weights, s: &StageInput, rate: Option<(f64, f64)>) {
+        let n = from.n_hidden();
+        let l = Layout::of(n);
+        self.fit(n);
+        l.pack(from, &mut self.packed);
+        self.k.eval(l, &self.packed, &s.x);
+        self.z.copy_from_slice(&self.k.z[..n]);
+        self.sigma[0] = 1.0;
+        self.sigma[1..].copy_from_slice(&self.k.s[..n]);
+        self.dsigma.copy_from_slice(&self.k.d[..n]);
+        if let Some((h1, h2)) = rate {
+            let rate = &mut self.rate;
+            self.k
+                .rates(l, &self.packed, s, h1, h2, |at, k| st(rate, at, k));
+        }
+    }
+}
+
+/// The buffers of the weight integration over a step: the network's, the
+/// weights at the start of the substep, two stage points, the running RK4
+/// sum (all packed) and the stage inputs of the step.
+#[derive(Debug, Clone, Default)]
+pub struct Scratch {
+    pub fwd: Forward,
+    base: Vec<f64>,
+    stage: [Vec<f64>; 2],
+    sum: Vec<f64>,
+    stages: Vec<StageInput>,
+}
+
+/// The packed buffers [`rk4`] works in.
+struct Rk4Buffers<'a> {
+    base: &'a mut [f64],
+    s0: &'a mut [f64],
+    s1: &'a mut [f64],
+    sum: &'a mut [f64],
+}
+
+/// RK4 substeps of `dt` on the packed weights `base`, `stages` holding each
+/// substep's inputs at t_k, t_k + dt/2 (both middle stages) and t_k + dt.
+/// The arithmetic of docs/model.md §7's RK4 element by element, each
+/// element-wise update one pass: stage points w + k·(dt/2), w + k·dt, the
+/// sum ((k1 + 2 k2) + 2 k3) + k4 accumulated in that order, w += sum · dt/6.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn rk4(
+    l: Layout,
+    stages: &[StageInput],
+    h1: f64,
+    h2: f64,
+    dt: f64,
+    k: &mut Hidden,
+    b: Rk4Buffers<'_>,
+) {
+    let len = l.len();
+    let (base, s0, s1) = (&mut b.base[..len], &mut b.s0[..len], &mut b.s1[..len]);
+    let sum = &mut b.sum[..len];
+    let (half, dt6) = (0.5 * dt, dt / 6.0);
+    for sti in stages.chunks_exact(3) {
+        // k1 at the substep's start: sum = k1, stage = w + k1 dt/2.
+        k.eval(l, base, &sti[0].x);
+        k.rates(l, base, &sti[0], h1, h2, |at, r| {
+            let w = ld(base, at);
+            st(sum, at, r);
+            st(s0, at, lanes(|m| w[m] + r[m] * half));
+        });
+        // k2 at the midpoint: sum += 2 k2, stage = w + k2 dt/2.
+        k.eval(l, s0, &sti[1].x);
+        k.rates(l, s0, &sti[1], h1, h2, |at, r| {
+            let (w, a) = (ld(base, at), ld(sum, at));
+            st(sum, at, lanes(|m| a[m] + r[m] * 2.0));
+            st(s1, at, lanes(|m| w[m] + r[m] * half));
+        });
+        // k3 at the midpoint: sum += 2 k3, stage = w + k3 dt.
+        k.eval(l, s1, &sti[1].x);
+        k.rates(l, s1, &sti[1], h1, h2, |at, r| {
+            let (w, a) = (ld(base, at), ld(sum, at));
+            st(sum, at, lanes(|m| a[m] + r[m] * 2.0));
+            st(s0, at, lanes(|m| w[m] + r[m] * dt));
+        });
+        // k4 at the end: w += (sum + k4) dt/6.
+        k.eval(l, s0, &sti[2].x);
+        k.rates(l, s0, &sti[2], h1, h2, |at, r| {
+            let (w, a) = (ld(base, at), ld(sum, at));
+            st(base, at, lanes(|m| w[m] + (a[m] + r[m] * 1.0) * dt6));
+        });
+    }
+}
+
+avx_dispatch! {
+    /// The common size N2 = 10 (docs/model.md §7's default): [`rk4`] with
+    /// every length a constant (unrolled, no bounds checks).
+    fn rk4_n10(stages: &[StageInput], h1: f64, h2: f64, dt: f64, k: &mut Hidden, b: Rk4Buffers<'_>) {
+        rk4(Layout::of(10), stages, h1, h2, dt, k, b)
+    }
+}
+
+avx_dispatch! {
+    /// Any other N2: [`rk4`] with the lengths known at run time.
+    fn rk4_any(n: usize, stages: &[StageInput], h1: f64, h2: f64, dt: f64, k: &mut Hidden, b: Rk4Buffers<'_>) {
+        rk4(Layout::of(n), stages, h1, h2, dt, k, b)
+    }
+}
+
+impl Scratch {
+    /// The stage inputs of a step with `substeps` substeps, to be filled
+    /// by the caller (three per substep) before [`Scratch::integrate`].
+    pub fn stage_inputs(&mut self, substeps: usize) -> &mut [StageInput] {
+        self.stages.resize(3 * substeps, StageInput::default());
+        &mut self.stages[..]
+    }
+
+    /// Size the buffers for `weights` and pack them into the base.
+    fn load(&mut self, weights: &Weights) -> Layout {
+        let l = Layout::of(weights.n_hidden());
+        self.fwd.fit(l.n);
+        let [s0, s1] = &mut self.stage;
+        for b in [&mut self.base, &mut self.sum, s0, s1] {
+            b.resize(l.len(), 0.0);
+        }
+        l.pack(weights, &mut self.base);
+        l
+    }
+
+    /// RK4 over the stage inputs filled in by [`Scratch::stage_inputs`] with
+    /// substeps of `dt`, gains H1, H2. The weights are updated only when all
+    /// results are finite; the return value says whether they were.
+    pub fn integrate(&mut self, weights: &mut Weights, dt: f64, h1: f64, h2: f64) -> bool {
+        let l = self.load(weights);
+        let [s0, s1] = &mut self.stage;
+        let b = Rk4Buffers {
+            base: &mut self.base,
+            s0,
+            s1,
+            sum: &mut self.sum,
+        };
+        if l.n == 10 {
+            rk4_n10(&self.stages, h1, h2, dt, &mut self.fwd.k, b);
+        } else {
+            rk4_any(l.n, &self.stages, h1, h2, dt, &mut self.fwd.k, b);
+        }
+        let finite = l.all_finite(&self.base);
+        if finite {
+            l.unpack(&self.base, weights);
+        }
+        finite
+    }
 }
 
 impl Weights {
@@ -160,7 +595,6 @@ impl Weights {
     /// dV̂/dt = H2 (x̄ φᵀ Ŵᵀ σ̂′ − α ‖φ‖ V̂) (docs/model.md §7, paper eqs. 27, 28).
     pub fn derivative(
         &self,
-        fwd: &Forward,
         x: &Xbar,
         phi: &Vector2<f64>,
         h1: f64,
@@ -168,106 +602,25 @@ impl Weights {
         alpha: f64,
     ) -> Weights {
         let mut out = self.clone();
-        self.derivative_into(fwd, x, phi, h1, h2, alpha, &mut out);
+        self.derivative_into(&mut Forward::default(), x, phi, h1, h2, alpha, &mut out);
         out
-    }
-
-    /// self + k · d.
-    pub fn plus_scaled(&self, d: &Weights, k: f64) -> Weights {
-        let mut out = self.clone();
-        self.plus_scaled_into(d, k, &mut out);
-        out
-    }
-
-    /// out = self + k · d, elementwise, into existing storage. Plain slice
-    /// loops (nalgebra's generic iterators cost ~40 instructions an element
-    /// here); the same arithmetic, element by element.
-    pub fn plus_scaled_into(&self, d: &Weights, k: f64, out: &mut Weights) {
-        avx_dispatch! {
-            fn lanes(o: &mut [f64], a: &[f64], b: &[f64], k: f64) {
-                for ((o, a), b) in o.iter_mut().zip(a).zip(b) {
-                    *o = a + b * k;
-                }
-            }
-        }
-        lanes(out.w.as_mut_slice(), self.w.as_slice(), d.w.as_slice(), k);
-        lanes(out.v.as_mut_slice(), self.v.as_slice(), d.v.as_slice(), k);
-    }
-
-    /// The RK4 update self += (((k1 + 2 k2) + 2 k3) + k4) · dt6 in one pass,
-    /// element by element in that order (the arithmetic of four
-    /// `add_scaled` passes, so the same bits, without three of the passes).
-    pub fn rk4_update(&mut self, k: [&Weights; 4], dt6: f64) {
-        avx_dispatch! {
-            fn lanes(w: &mut [f64], k1: &[f64], k2: &[f64], k3: &[f64], k4: &[f64], dt6: f64) {
-                for ((((w, a), b), c), d) in w.iter_mut().zip(k1).zip(k2).zip(k3).zip(k4) {
-                    let s = ((a + b * 2.0) + c * 2.0) + d * 1.0;
-                    *w += s * dt6;
-                }
-            }
-        }
-        let [k1, k2, k3, k4] = k;
-        lanes(
-            self.w.as_mut_slice(),
-            k1.w.as_slice(),
-            k2.w.as_slice(),
-            k3.w.as_slice(),
-            k4.w.as_slice(),
-            dt6,
-        );
-        lanes(
-            self.v.as_mut_slice(),
-            k1.v.as_slice(),
-            k2.v.as_slice(),
-            k3.v.as_slice(),
-            k4.v.as_slice(),
-            dt6,
-        );
-    }
-
-    /// self += k · d (same arithmetic as `self.plus_scaled(d, k)`).
-    pub fn add_scaled(&mut self, d: &Weights, k: f64) {
-        fn lanes(a: &mut [f64], b: &[f64], k: f64) {
-            for (a, b) in a.iter_mut().zip(b) {
-                *a += b * k;
-            }
-        }
-        lanes(self.w.as_mut_slice(), d.w.as_slice(), k);
-        lanes(self.v.as_mut_slice(), d.v.as_slice(), k);
     }
 
     /// The forward pass into `f`'s existing buffers (no allocation once
     /// they have the right size); the arithmetic of docs/model.md §7.
     pub fn forward_into(&self, x: &Xbar, f: &mut Forward) {
-        let n = self.n_hidden();
-        if f.z.len() != n {
-            *f = Forward {
-                z: DVector::zeros(n),
-                sigma: DVector::zeros(n + 1),
-                dsigma: DVector::zeros(n),
-                f_hat: Vector2::zeros(),
-            };
-        }
-        let (v, w, x) = (self.v.as_slice(), self.w.as_slice(), x.as_slice());
-        let (z, sigma, dsigma) = (
-            f.z.as_mut_slice(),
-            f.sigma.as_mut_slice(),
-            f.dsigma.as_mut_slice(),
-        );
-        let mut f_hat = [0.0; 2];
-        if n == fixed::N {
-            fixed::forward(v, w, x, z, sigma, dsigma, &mut f_hat);
-        } else {
-            forward_any(n, v, w, x, z, sigma, dsigma, &mut f_hat);
-        }
-        f.f_hat = Vector2::new(f_hat[0], f_hat[1]);
+        let rows = self.n_hidden() + 1;
+        f.eval(self, &StageInput::new(x, &Vector2::zeros(), 0.0), None);
+        let w = self.w.as_slice();
+        f.f_hat = Vector2::new(dot(&w[..rows], &f.sigma), dot(&w[rows..2 * rows], &f.sigma));
     }
 
-    /// [`Weights::derivative`] into `out` (shaped like `self`).
+    /// [`Weights::derivative`] into `out` (shaped like `self`), with `fwd`'s
+    /// buffers (it holds the forward pass at `x` afterwards, without f̂).
     #[allow(clippy::too_many_arguments)]
     pub fn derivative_into(
         &self,
-        fwd: &Forward,
+        fwd: &mut Forward,
         x: &Xbar,
         phi: &Vector2<f64>,
         h1: f64,
@@ -275,250 +628,8 @@ impl Weights {
         alpha: f64,
         out: &mut Weights,
     ) {
-        let n = self.n_hidden();
-        let damp = alpha * phi.norm();
-        let phi = [phi[0], phi[1]];
-        let (w, v) = (self.w.as_slice(), self.v.as_slice());
-        let (sigma, dsigma, z) = (
-            fwd.sigma.as_slice(),
-            fwd.dsigma.as_slice(),
-            fwd.z.as_slice(),
-        );
-        let (ow, ov) = (out.w.as_mut_slice(), out.v.as_mut_slice());
-        let rates = Rates { h1, h2, damp, phi };
-        if n == fixed::N {
-            fixed::derivative(&rates, w, v, sigma, dsigma, z, x.as_slice(), ow, ov);
-        } else {
-            derivative_any(n, &rates, w, v, sigma, dsigma, z, x.as_slice(), ow, ov);
-        }
-    }
-}
-
-/// The scalars of the tuning laws at one stage.
-struct Rates {
-    h1: f64,
-    h2: f64,
-    /// α ‖φ‖.
-    damp: f64,
-    phi: [f64; 2],
-}
-
-/// The kernels of the network written once, as a macro over the sizes, so
-/// that the common size gets fixed-size arrays (the compiler unrolls and
-/// vectorises the element-wise loops, no bounds checks) and every other
-/// size the same code on slices. Both do the same arithmetic in the same
-/// order (docs/model.md §7; the dot products in nalgebra's order, see [`dot`]),
-/// hence the same bits.
-macro_rules! kernels {
-    ($forward:ident, $derivative:ident, $($arr:tt)*) => {
-        /// z = V̂ᵀ x̄, σ̂ and σ̂′, f̂ = Ŵᵀ σ̂ (V̂ and Ŵ column-major).
-        #[allow(clippy::too_many_arguments)]
-        #[inline(always)]
-        fn $forward(
-            v: &$($arr)*![5],
-            w: &$($arr)*![2, 1],
-            x: &[f64],
-            z: &mut $($arr)*![1],
-            sigma: &mut $($arr)*![1, 1],
-            dsigma: &mut $($arr)*![1],
-            f_hat: &mut [f64; 2],
-        ) {
-            let (n, rows) = (z.len(), sigma.len());
-            for j in 0..n {
-                z[j] = dot(&v[5 * j..5 * j + 5], &x[..5]);
-            }
-            sigma[0] = 1.0;
-            for j in 0..n {
-                let s = sig(z[j]);
-                sigma[j + 1] = s;
-                dsigma[j] = s * (1.0 - s);
-            }
-            for k in 0..2 {
-                f_hat[k] = dot(&w[k * rows..(k + 1) * rows], &sigma[..]);
-            }
-        }
-
-        /// dŴ/dt and dV̂/dt (paper eqs. 27, 28) into `ow`, `ov`.
-        #[allow(clippy::too_many_arguments)]
-        #[inline(always)]
-        fn $derivative(
-            r: &Rates,
-            w: &$($arr)*![2, 1],
-            v: &$($arr)*![5],
-            sigma: &$($arr)*![1, 1],
-            dsigma: &$($arr)*![1],
-            z: &$($arr)*![1],
-            x: &[f64],
-            ow: &mut $($arr)*![2, 1],
-            ov: &mut $($arr)*![5],
-        ) {
-            let (n, rows) = (z.len(), sigma.len());
-            // σ̂′ V̂ᵀ x̄ = σ̂′ z: zero in the bias row.
-            for k in 0..2 {
-                ow[k * rows] = r.h1 * ((sigma[0] - 0.0) * r.phi[k] - r.damp * w[k * rows]);
-                for i in 1..rows {
-                    let sz = dsigma[i - 1] * z[i - 1];
-                    ow[k * rows + i] =
-                        r.h1 * ((sigma[i] - sz) * r.phi[k] - r.damp * w[k * rows + i]);
-                }
-            }
-            for j in 0..n {
-                let g = (w[j + 1] * r.phi[0] + w[rows + j + 1] * r.phi[1]) * dsigma[j];
-                for i in 0..5 {
-                    ov[5 * j + i] = r.h2 * (x[i] * g - r.damp * v[5 * j + i]);
-                }
-            }
-        }
-    };
-}
-
-/// The common size N2 = 10 (docs/model.md §7's default) on arrays.
-mod fixed {
-    #[cfg(target_arch = "x86_64")]
-    use super::has_avx;
-    use super::{dot, sig, Rates};
-
-    pub const N: usize = 10;
-
-    /// An array type of `k·N (+ m)` elements.
-    macro_rules! arr {
-        [$k:expr] => { [f64; $k * N] };
-        [$k:expr, $m:expr] => { [f64; $k * (N + $m)] };
-    }
-
-    kernels!(forward_k, derivative_k, arr);
-
-    fn a<const L: usize>(s: &[f64]) -> &[f64; L] {
-        s.try_into().expect("sized by the caller")
-    }
-
-    fn m<const L: usize>(s: &mut [f64]) -> &mut [f64; L] {
-        s.try_into().expect("sized by the caller")
-    }
-
-    avx_dispatch! {
-        pub(super) fn forward(
-            v: &[f64],
-            w: &[f64],
-            x: &[f64],
-            z: &mut [f64],
-            sigma: &mut [f64],
-            dsigma: &mut [f64],
-            f_hat: &mut [f64; 2],
-        ) {
-            forward_k(a(v), a(w), x, m(z), m(sigma), m(dsigma), f_hat)
-        }
-    }
-
-    avx_dispatch! {
-        pub(super) fn derivative(
-            r: &Rates,
-            w: &[f64],
-            v: &[f64],
-            sigma: &[f64],
-            dsigma: &[f64],
-            z: &[f64],
-            x: &[f64],
-            ow: &mut [f64],
-            ov: &mut [f64],
-        ) {
-            derivative_k(r, a(w), a(v), a(sigma), a(dsigma), a(z), x, m(ow), m(ov))
-        }
-    }
-}
-
-/// Any other size, on slices.
-macro_rules! slice_of {
-    [$($t:tt)*] => { [f64] };
-}
-kernels!(forward_slices, derivative_slices, slice_of);
-
-#[allow(clippy::too_many_arguments)]
-fn forward_any(
-    n: usize,
-    v: &[f64],
-    w: &[f64],
-    x: &[f64],
-    z: &mut [f64],
-    sigma: &mut [f64],
-    dsigma: &mut [f64],
-    f_hat: &mut [f64; 2],
-) {
-    forward_slices(
-        &v[..5 * n],
-        &w[..2 * (n + 1)],
-        x,
-        &mut z[..n],
-        &mut sigma[..n + 1],
-        &mut dsigma[..n],
-        f_hat,
-    )
-}
-
-#[allow(clippy::too_many_arguments)]
-fn derivative_any(
-    n: usize,
-    r: &Rates,
-    w: &[f64],
-    v: &[f64],
-    sigma: &[f64],
-    dsigma: &[f64],
-    z: &[f64],
-    x: &[f64],
-    ow: &mut [f64],
-    ov: &mut [f64],
-) {
-    derivative_slices(
-        r,
-        &w[..2 * (n + 1)],
-        &v[..5 * n],
-        &sigma[..n + 1],
-        &dsigma[..n],
-        &z[..n],
-        x,
-        &mut ow[..2 * (n + 1)],
-        &mut ov[..5 * n],
-    )
-}
-
-/// Empty (no allocation: the integration takes its scratch out and puts it
-/// back every step); [`Weights::forward_into`] sizes it on first use.
-impl Default for Forward {
-    fn default() -> Self {
-        Forward {
-            z: DVector::zeros(0),
-            sigma: DVector::zeros(0),
-            dsigma: DVector::zeros(0),
-            f_hat: Vector2::zeros(),
-        }
-    }
-}
-
-/// Buffers of the weight integration, sized once: the forward pass, the
-/// four RK4 stage derivatives, the stage point and a copy of the weights
-/// at the start of the step (to keep them if the step goes non-finite).
-#[derive(Debug, Clone, Default)]
-pub struct Scratch {
-    pub fwd: Forward,
-    /// k1, k2, k3, k4, stage, saved.
-    bufs: Vec<Weights>,
-}
-
-impl Scratch {
-    /// Make the buffers fit weights shaped like `w`.
-    pub fn fit(&mut self, w: &Weights) {
-        let fits = self
-            .bufs
-            .first()
-            .is_some_and(|s| s.w.shape() == w.w.shape() && s.v.shape() == w.v.shape());
-        if !fits {
-            self.bufs = vec![w.clone(); 6];
-        }
-    }
-
-    /// The forward buffers and [k1, k2, k3, k4, stage, saved], after [`Scratch::fit`].
-    pub fn parts(&mut self) -> (&mut Forward, &mut [Weights]) {
-        (&mut self.fwd, &mut self.bufs)
+        fwd.eval(self, &StageInput::new(x, phi, alpha), Some((h1, h2)));
+        Layout::of(self.n_hidden()).unpack(&fwd.rate, out);
     }
 }
 
@@ -533,15 +644,7 @@ mod tests {
         assert_eq!((w.v.nrows(), w.v.ncols()), (5, 10));
         assert!(w.w.iter().chain(w.v.iter()).all(|&x| x == 0.5));
         assert!(w.shapes_match());
-        let fwd = w.forward(&Xbar::from([1.0, 2.0, 3.0, 0.1, -0.2]));
-        let d = w.derivative(
-            &fwd,
-            &Xbar::zeros(),
-            &Vector2::new(1.0, 2.0),
-            10.0,
-            10.0,
-            0.5,
-        );
+        let d = w.derivative(&Xbar::zeros(), &Vector2::new(1.0, 2.0), 10.0, 10.0, 0.5);
         assert_eq!(
             (d.w.nrows(), d.w.ncols(), d.v.nrows(), d.v.ncols()),
             (11, 2, 5, 10)
@@ -579,52 +682,45 @@ mod tests {
         assert!((fwd.dsigma[2] - s * (1.0 - s)).abs() < 1e-15);
     }
 
-    /// The fixed-size kernels of the common size and the slice kernels of
-    /// every other size give the same bits (same arithmetic, same order).
+    /// The kernels with N2 = 10 as a constant and with N2 known at run
+    /// time, each for the baseline and for AVX, give the same bits (same
+    /// arithmetic, same order); and the dot product keeps nalgebra's order.
     #[test]
-    fn fixed_and_slice_kernels_agree_bit_for_bit() {
-        let w = Weights::init(fixed::N, -2.0, 2.0, 5);
-        let x = Xbar::from([1.0, 3.7, -2.2, 0.9, -1.4]);
-        let n = fixed::N;
-        let (mut z1, mut s1, mut d1, mut f1) =
-            (vec![0.0; n], vec![0.0; n + 1], vec![0.0; n], [0.0; 2]);
-        let (mut z2, mut s2, mut d2, mut f2) = (z1.clone(), s1.clone(), d1.clone(), [0.0; 2]);
-        let (v, ww) = (w.v.as_slice(), w.w.as_slice());
-        fixed::forward(v, ww, x.as_slice(), &mut z1, &mut s1, &mut d1, &mut f1);
-        forward_any(n, v, ww, x.as_slice(), &mut z2, &mut s2, &mut d2, &mut f2);
-        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
-        assert_eq!(
-            (bits(&z1), bits(&s1), bits(&d1), bits(&f1)),
-            (bits(&z2), bits(&s2), bits(&d2), bits(&f2))
-        );
-        // The run-time choice (AVX where the processor has it) and SSE2 agree.
-        let (mut z3, mut s3, mut d3, mut f3) = (z1.clone(), s1.clone(), d1.clone(), [0.0; 2]);
-        fixed::forward::base(v, ww, x.as_slice(), &mut z3, &mut s3, &mut d3, &mut f3);
-        assert_eq!(bits(&f1), bits(&f3));
-        assert_eq!((bits(&z1), bits(&d1)), (bits(&z3), bits(&d3)));
-        let r = Rates {
-            h1: 10.0,
-            h2: 7.0,
-            damp: 0.37,
-            phi: [0.3, -0.8],
+    fn constant_and_run_time_sizes_agree_bit_for_bit() {
+        let w0 = Weights::init(10, -2.0, 2.0, 5);
+        let stages: Vec<StageInput> = (0..30)
+            .map(|k| {
+                let x = Xbar::from([1.0, 3.7 - 0.1 * k as f64, -2.2, 0.9, -1.4 + 0.05 * k as f64]);
+                StageInput::new(&x, &Vector2::new(0.3, -0.8 + 0.01 * k as f64), 0.5)
+            })
+            .collect();
+        let run = |which: usize| {
+            let mut sc = Scratch::default();
+            sc.stage_inputs(10).copy_from_slice(&stages);
+            let mut w = w0.clone();
+            let l = sc.load(&w);
+            let [s0, s1] = &mut sc.stage;
+            let b = Rk4Buffers {
+                base: &mut sc.base,
+                s0,
+                s1,
+                sum: &mut sc.sum,
+            };
+            let (st, k) = (&sc.stages, &mut sc.fwd.k);
+            match which {
+                0 => rk4_n10(st, 10.0, 7.0, 1e-4, k, b),
+                1 => rk4_n10::base(st, 10.0, 7.0, 1e-4, k, b),
+                2 => rk4_any(10, st, 10.0, 7.0, 1e-4, k, b),
+                _ => rk4_any::base(10, st, 10.0, 7.0, 1e-4, k, b),
+            }
+            l.unpack(&sc.base, &mut w);
+            run_bits(&w)
         };
-        let (mut ow1, mut ov1) = (vec![0.0; 2 * (n + 1)], vec![0.0; 5 * n]);
-        let (mut ow2, mut ov2) = (ow1.clone(), ov1.clone());
-        fixed::derivative(&r, ww, v, &s1, &d1, &z1, x.as_slice(), &mut ow1, &mut ov1);
-        derivative_any(
-            n,
-            &r,
-            ww,
-            v,
-            &s1,
-            &d1,
-            &z1,
-            x.as_slice(),
-            &mut ow2,
-            &mut ov2,
-        );
-        assert_eq!((bits(&ow1), bits(&ov1)), (bits(&ow2), bits(&ov2)));
-        // And the dot product keeps nalgebra's order exactly.
+        let first = run(0);
+        assert_ne!(first, run_bits(&w0));
+        for which in 1..4 {
+            assert_eq!(run(which), first, "variant {which}");
+        }
         let a: Vec<f64> = (0..11).map(|k| 0.1 + k as f64 / 3.0).collect();
         let b: Vec<f64> = (0..11).map(|k| 1e-3 * (k as f64 - 5.0).powi(3)).collect();
         let na =
@@ -635,6 +731,35 @@ mod tests {
         assert_eq!(dot(a5, b5).to_bits(), na5.to_bits());
     }
 
+    fn run_bits(w: &Weights) -> Vec<u64> {
+        w.w.iter().chain(w.v.iter()).map(|x| x.to_bits()).collect()
+    }
+
+    /// Packing and unpacking are inverse; the padding is zero.
+    #[test]
+    fn packing_round_trips() {
+        let w = Weights::init(5, -1.0, 1.0, 3);
+        let l = Layout::of(5);
+        assert_eq!((l.c, l.len()), (8, 60));
+        let mut p = vec![f64::NAN; l.len()];
+        l.pack(&w, &mut p);
+        assert_eq!(p[4 + 2 * 8 + 8 + 2], w.v[(1, 2)], "V̂ row by row after Ŵ");
+        assert_eq!(
+            p[4 + 8 + 3],
+            w.w[(4, 1)],
+            "Ŵ's hidden rows column by column"
+        );
+        assert!(p[4 + 5..4 + 8].iter().all(|&x| x == 0.0));
+        assert!(l.all_finite(&p));
+        let mut back = Weights::init(5, 0.0, 0.0, 0);
+        l.unpack(&p, &mut back);
+        assert_eq!(back, w);
+        p[4 + 6] = f64::NAN;
+        assert!(l.all_finite(&p), "the padding is not a weight");
+        p[4 + 4] = f64::INFINITY;
+        assert!(!l.all_finite(&p));
+    }
+
     /// The tuning laws against a direct matrix evaluation of eqs. 27, 28.
     #[test]
     fn derivative_matches_the_matrix_formulas() {
@@ -643,7 +768,7 @@ mod tests {
         let phi = Vector2::new(0.3, -0.8);
         let (h1, h2, alpha) = (10.0, 7.0, 0.5);
         let fwd = w.forward(&x);
-        let d = w.derivative(&fwd, &x, &phi, h1, h2, alpha);
+        let d = w.derivative(&x, &phi, h1, h2, alpha);
         let n = 3;
         let mut sp = DMatrix::zeros(n + 1, n);
         for j in 0..n {
