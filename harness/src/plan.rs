@@ -176,6 +176,37 @@ impl Plan {
         self.slots.iter().position(|s| s.name == name)
     }
 
+    /// Read only the outputs something uses: the sources of connections
+    /// and the slots in `recorded`. An output nobody reads would cost an
+    /// FMI value (and its checks on both sides) at every exchange for
+    /// nothing; its slot stays, never written. (A recorded run of all
+    /// outputs, the default, keeps every read.)
+    pub fn drop_unused_reads(&mut self, recorded: &[usize]) {
+        let mut used = vec![false; self.slots.len()];
+        for a in self.actions.iter().filter(|a| a.kind == ActionKind::Set) {
+            for &s in &a.slots {
+                used[s] = true;
+            }
+        }
+        for &s in recorded {
+            used[s] = true;
+        }
+        for a in self
+            .actions
+            .iter_mut()
+            .filter(|a| a.kind == ActionKind::Get)
+        {
+            let keep: Vec<bool> = a.slots.iter().map(|&s| used[s]).collect();
+            let mut k = keep.iter();
+            a.vrs.retain(|_| *k.next().expect("one flag per value"));
+            let mut k = keep.iter();
+            a.slots.retain(|_| *k.next().expect("one flag per value"));
+            let mut k = keep.iter();
+            a.targets.retain(|_| *k.next().expect("one flag per value"));
+        }
+        self.actions.retain(|a| !a.vrs.is_empty());
+    }
+
     /// Add a probe: a slot for a variable that is not an output (a
     /// parameter, local, state or derivative), read at the end of every
     /// exchange, after all inputs are set, as FMPy's `output=` does.
@@ -581,6 +612,47 @@ mod tests {
                 "Set plant [\"ctrl.tau\"]",
             ]
         );
+    }
+
+    /// Outputs nobody reads (not connected, not recorded) are not read;
+    /// recording one keeps its read.
+    #[test]
+    fn unused_outputs_are_not_read() {
+        let ctrl = md(&["x"], &[("tau", Some(&["x"])), ("norm", Some(&[]))]);
+        let plant = md(&["tau"], &[("x", Some(&[])), ("spare", Some(&[]))]);
+        let mds = [("ctrl", &ctrl), ("plant", &plant)];
+        let inst: Vec<PlanInstance> = mds
+            .iter()
+            .map(|(n, m)| PlanInstance {
+                name: n,
+                md: m,
+                no_feedthrough: false,
+            })
+            .collect();
+        let c = [
+            conn(&mds, "plant.x", "ctrl.x"),
+            conn(&mds, "ctrl.tau", "plant.tau"),
+        ];
+        let mut p = plan(&inst, &c).unwrap();
+        let mut q = p.clone();
+        p.drop_unused_reads(&[]);
+        assert_eq!(
+            describe(&p, &["ctrl", "plant"]),
+            vec![
+                "Get plant [\"plant.x\"]",
+                "Set ctrl [\"plant.x\"]",
+                "Get ctrl [\"ctrl.tau\"]",
+                "Set plant [\"ctrl.tau\"]",
+            ]
+        );
+        let norm = q.slot("ctrl.norm").unwrap();
+        q.drop_unused_reads(&[norm]);
+        assert_eq!(
+            describe(&q, &["ctrl", "plant"])[2],
+            "Get ctrl [\"ctrl.tau\", \"ctrl.norm\"]"
+        );
+        let vrs: Vec<u32> = q.actions[2].vrs.clone();
+        assert_eq!(vrs.len(), 2, "values and slots stay paired");
     }
 
     #[test]

@@ -360,6 +360,7 @@ impl System {
                 cols
             }
         };
+        plan.drop_unused_reads(&recorded);
         let timeline = Timeline::new(scenario.start_time, scenario.stop_time, scenario.step)
             .map_err(|e| anyhow!("{}: {e}", scenario.name))?;
         if timeline.has_short_last_step() {

@@ -255,21 +255,20 @@ impl Controller {
         let (config, scratch) = (&self.config, &mut self.scratch);
         let trig = m.theta.sin_cos();
         let alpha = config.gains.alpha;
-        let mut last: Option<(u64, nn::StageInput)> = None;
-        let mut at = |tt: f64| match last {
-            Some((bits, s)) if bits == tt.to_bits() => s,
-            _ => {
-                let (x, phi) = config.stage_terms(tt, m, trig, ext);
-                let s = nn::StageInput::new(&x, &phi, alpha);
-                last = Some((tt.to_bits(), s));
-                s
-            }
+        let stage = |tt: f64| {
+            let (x, phi) = config.stage_terms(tt, m, trig, ext);
+            nn::StageInput::new(&x, &phi, alpha)
         };
+        let mut end: Option<(u64, nn::StageInput)> = None;
         for (j, st) in scratch.stage_inputs(n).chunks_exact_mut(3).enumerate() {
             let tk = t + h * (j as f64) / (n as f64);
-            st[0] = at(tk);
-            st[1] = at(tk + 0.5 * dt);
-            st[2] = at(tk + dt);
+            st[0] = match end {
+                Some((bits, s)) if bits == tk.to_bits() => s,
+                _ => stage(tk),
+            };
+            st[1] = stage(tk + 0.5 * dt);
+            st[2] = stage(tk + dt);
+            end = Some(((tk + dt).to_bits(), st[2]));
         }
         let g = &config.gains;
         scratch.integrate(weights, dt, g.h1, g.h2)

@@ -188,14 +188,16 @@ impl Layout {
     fn pack(&self, w: &Weights, out: &mut [f64]) {
         let (n, c) = (self.n, self.c);
         let (w, v) = (w.w.as_slice(), w.v.as_slice());
-        out[..self.len()].fill(0.0);
+        let out = &mut out[..self.len()];
+        out.fill(0.0);
         for k in 0..2 {
             out[k] = w[k * (n + 1)];
             out[4 + k * c..4 + k * c + n].copy_from_slice(&w[k * (n + 1) + 1..(k + 1) * (n + 1)]);
         }
-        for (i, row) in out[4 + 2 * c..4 + 7 * c].chunks_exact_mut(c).enumerate() {
-            for (o, col) in row[..n].iter_mut().zip(v.chunks_exact(5)) {
-                *o = col[i];
+        let mut rows = Self::rows_mut(&mut out[4 + 2 * c..], c, n);
+        for (j, col) in v.chunks_exact(5).enumerate() {
+            for (row, &x) in rows.iter_mut().zip(col) {
+                row[j] = x;
             }
         }
     }
@@ -207,11 +209,27 @@ impl Layout {
             w[k * (n + 1)] = p[k];
             w[k * (n + 1) + 1..(k + 1) * (n + 1)].copy_from_slice(&p[4 + k * c..4 + k * c + n]);
         }
-        for (i, row) in p[4 + 2 * c..4 + 7 * c].chunks_exact(c).enumerate() {
-            for (col, x) in v.chunks_exact_mut(5).zip(&row[..n]) {
-                col[i] = *x;
+        let rows: [&[f64]; 5] = std::array::from_fn(|i| &p[4 + (2 + i) * c..4 + (2 + i) * c + n]);
+        for (j, col) in v.chunks_exact_mut(5).enumerate() {
+            for (x, row) in col.iter_mut().zip(rows) {
+                *x = row[j];
             }
         }
+    }
+
+    /// V̂'s five rows in `p` (packed from V̂'s start), `n` long each.
+    fn rows_mut(p: &mut [f64], c: usize, n: usize) -> [&mut [f64]; 5] {
+        let (r0, p) = p.split_at_mut(c);
+        let (r1, p) = p.split_at_mut(c);
+        let (r2, p) = p.split_at_mut(c);
+        let (r3, p) = p.split_at_mut(c);
+        [
+            &mut r0[..n],
+            &mut r1[..n],
+            &mut r2[..n],
+            &mut r3[..n],
+            &mut p[..n],
+        ]
     }
 
     /// Whether every weight (not the padding) in `p` is finite.
