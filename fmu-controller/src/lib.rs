@@ -75,8 +75,6 @@ struct Out {
     e: [f64; 2],
     phi: [f64; 2],
     pos_error: f64,
-    w_norm: f64,
-    v_norm: f64,
     w: [f64; 4],
     v: [f64; 4],
     h_clamped: bool,
@@ -92,6 +90,15 @@ impl fmu_common::HasRobot for ControllerFmu {
 }
 
 impl ControllerFmu {
+    /// ‖Ŵ‖ or ‖V̂‖ of the current weights, computed when read (the
+    /// outputs W_norm and V_norm: 72 squares a master that does not read
+    /// them need not pay for at every step).
+    fn weight_norm(&self, v: bool) -> f64 {
+        self.weights
+            .as_ref()
+            .map_or(0.0, |w| if v { w.v.norm() } else { w.w.norm() })
+    }
+
     fn config(&self) -> Result<ControllerConfig, ModelError> {
         let law = match self.law {
             0 => Law::NeuralNetwork,
@@ -190,8 +197,6 @@ impl Out {
             e: [ev.ec.e[0], ev.ec.e[1]],
             phi: [ev.ec.phi[0], ev.ec.phi[1]],
             pos_error: ev.pos_error,
-            w_norm: w.norm(),
-            v_norm: v.norm(),
             w: [w[(0, 0)], w[(1, 0)], w[(0, 1)], w[(1, 1)]],
             v: [v[(0, 0)], v[(1, 0)], v[(3, 0)], v[(4, 0)]],
             h_clamped: ev.ec.clamped,

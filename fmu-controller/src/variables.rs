@@ -189,11 +189,11 @@ pub static TABLE: LazyLock<ModelTable<ControllerFmu>> = LazyLock::new(|| {
                     .output(POSITION)
                     .unit("m")
                     .describe("Distance between P (from the measured pose) and the desired point D"),
-                V::real("W_norm", 109, |m| m.out.w_norm)
+                V::real("W_norm", 109, |m| m.weight_norm(false))
                     .output(&[])
                     .depends_on(vec!["W_hat"])
                     .describe("Frobenius norm of the output-layer weights W"),
-                V::real("V_norm", 110, |m| m.out.v_norm)
+                V::real("V_norm", 110, |m| m.weight_norm(true))
                     .output(&[])
                     .depends_on(vec!["V_hat"])
                     .describe("Frobenius norm of the hidden-layer weights V"),

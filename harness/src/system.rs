@@ -493,15 +493,20 @@ impl System {
                     }
                     slave.set_strings(&a.vrs, &buf.text, &mut buf.ptrs, t)
                 }
-                (ActionKind::Set, ty) => {
-                    for (k, &src) in a.slots.iter().enumerate() {
-                        buf.real[k] = self.values[src];
-                        buf.int[k] = self.values[src] as i32;
+                (ActionKind::Set, BaseType::Real) => {
+                    for (b, &src) in buf.real.iter_mut().zip(&a.slots) {
+                        *b = self.values[src];
                     }
-                    match ty {
-                        BaseType::Real => slave.set_real(&a.vrs, &buf.real, t),
-                        BaseType::Boolean => slave.set_boolean(&a.vrs, &buf.int, t),
-                        _ => slave.set_integer(&a.vrs, &buf.int, t),
+                    slave.set_real(&a.vrs, &buf.real, t)
+                }
+                (ActionKind::Set, ty) => {
+                    for (b, &src) in buf.int.iter_mut().zip(&a.slots) {
+                        *b = self.values[src] as i32;
+                    }
+                    if ty == BaseType::Boolean {
+                        slave.set_boolean(&a.vrs, &buf.int, t)
+                    } else {
+                        slave.set_integer(&a.vrs, &buf.int, t)
                     }
                 }
             };
