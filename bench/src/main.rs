@@ -263,7 +263,7 @@ fn one_fmu_master(fmu: &Path) -> Result<(f64, f64)> {
 
 /// (f) The same calls on the raw symbols of the dlopen'ed library.
 fn one_fmu_raw(fmu: &Path) -> Result<(f64, f64)> {
-    use fmi_export::ffi::*;
+    use fmi_ctypes::*;
     let archive = FmuArchive::open(fmu)?;
     let vrs = plant_vrs(&archive);
     let so = archive.dir.join("binaries/linux64/wmr_plant.so");

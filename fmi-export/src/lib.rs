@@ -19,7 +19,9 @@ pub mod api;
 pub mod api3;
 pub mod describe;
 pub mod describe3;
-pub mod ffi;
+/// The C types of both FMI versions (the `fmi-ctypes` crate, shared with
+/// the importer).
+pub use fmi_ctypes as ffi;
 #[cfg(feature = "testing")]
 #[doc(hidden)]
 pub mod fuzz;

@@ -8,7 +8,8 @@ use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 
 use anyhow::{anyhow, bail, Context, Result};
-use fmi_export::ffi::*;
+use fmi_ctypes::fmi2::*;
+use fmi_ctypes::*;
 use model_description::ModelDescription;
 
 use crate::archive::FmuArchive;
@@ -172,43 +173,28 @@ macro_rules! fmi_functions {
     };
 }
 
-type Vrs = *const fmi2ValueReference;
-
 fmi_functions! {
-    get_types_platform: "fmi2GetTypesPlatform": unsafe extern "C" fn() -> *const c_char,
-    get_version: "fmi2GetVersion": unsafe extern "C" fn() -> *const c_char,
-    set_debug_logging: "fmi2SetDebugLogging":
-        unsafe extern "C" fn(fmi2Component, fmi2Boolean, usize, *const fmi2String) -> c_int,
-    instantiate: "fmi2Instantiate": unsafe extern "C" fn(
-        fmi2String, c_int, fmi2String, fmi2String, *const fmi2CallbackFunctions, fmi2Boolean,
-        fmi2Boolean) -> fmi2Component,
-    free_instance: "fmi2FreeInstance": unsafe extern "C" fn(fmi2Component),
-    setup_experiment: "fmi2SetupExperiment":
-        unsafe extern "C" fn(fmi2Component, fmi2Boolean, f64, f64, fmi2Boolean, f64) -> c_int,
-    enter_initialization_mode: "fmi2EnterInitializationMode":
-        unsafe extern "C" fn(fmi2Component) -> c_int,
-    exit_initialization_mode: "fmi2ExitInitializationMode":
-        unsafe extern "C" fn(fmi2Component) -> c_int,
-    terminate: "fmi2Terminate": unsafe extern "C" fn(fmi2Component) -> c_int,
-    get_real: "fmi2GetReal": unsafe extern "C" fn(fmi2Component, Vrs, usize, *mut f64) -> c_int,
-    get_integer: "fmi2GetInteger":
-        unsafe extern "C" fn(fmi2Component, Vrs, usize, *mut c_int) -> c_int,
-    get_boolean: "fmi2GetBoolean":
-        unsafe extern "C" fn(fmi2Component, Vrs, usize, *mut c_int) -> c_int,
-    set_real: "fmi2SetReal": unsafe extern "C" fn(fmi2Component, Vrs, usize, *const f64) -> c_int,
-    set_integer: "fmi2SetInteger":
-        unsafe extern "C" fn(fmi2Component, Vrs, usize, *const c_int) -> c_int,
-    set_boolean: "fmi2SetBoolean":
-        unsafe extern "C" fn(fmi2Component, Vrs, usize, *const c_int) -> c_int,
-    set_string: "fmi2SetString":
-        unsafe extern "C" fn(fmi2Component, Vrs, usize, *const fmi2String) -> c_int,
-    get_string: "fmi2GetString":
-        unsafe extern "C" fn(fmi2Component, Vrs, usize, *mut fmi2String) -> c_int,
-    do_step: "fmi2DoStep": unsafe extern "C" fn(fmi2Component, f64, f64, fmi2Boolean) -> c_int;
+    get_types_platform: "fmi2GetTypesPlatform": fmi2GetTypesPlatformTYPE,
+    get_version: "fmi2GetVersion": fmi2GetVersionTYPE,
+    set_debug_logging: "fmi2SetDebugLogging": fmi2SetDebugLoggingTYPE,
+    instantiate: "fmi2Instantiate": fmi2InstantiateTYPE,
+    free_instance: "fmi2FreeInstance": fmi2FreeInstanceTYPE,
+    setup_experiment: "fmi2SetupExperiment": fmi2SetupExperimentTYPE,
+    enter_initialization_mode: "fmi2EnterInitializationMode": fmi2EnterInitializationModeTYPE,
+    exit_initialization_mode: "fmi2ExitInitializationMode": fmi2ExitInitializationModeTYPE,
+    terminate: "fmi2Terminate": fmi2TerminateTYPE,
+    get_real: "fmi2GetReal": fmi2GetRealTYPE,
+    get_integer: "fmi2GetInteger": fmi2GetIntegerTYPE,
+    get_boolean: "fmi2GetBoolean": fmi2GetBooleanTYPE,
+    set_real: "fmi2SetReal": fmi2SetRealTYPE,
+    set_integer: "fmi2SetInteger": fmi2SetIntegerTYPE,
+    set_boolean: "fmi2SetBoolean": fmi2SetBooleanTYPE,
+    set_string: "fmi2SetString": fmi2SetStringTYPE,
+    get_string: "fmi2GetString": fmi2GetStringTYPE,
+    do_step: "fmi2DoStep": fmi2DoStepTYPE;
     optional:
-    get_real_status: "fmi2GetRealStatus": unsafe extern "C" fn(fmi2Component, c_int, *mut f64) -> c_int,
-    get_boolean_status: "fmi2GetBooleanStatus":
-        unsafe extern "C" fn(fmi2Component, c_int, *mut c_int) -> c_int,
+    get_real_status: "fmi2GetRealStatus": fmi2GetRealStatusTYPE,
+    get_boolean_status: "fmi2GetBooleanStatus": fmi2GetBooleanStatusTYPE,
 }
 
 /// A failed FMI call: which instance, which call, at what time, with what

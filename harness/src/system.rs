@@ -6,7 +6,7 @@ use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::Arc;
 
 use anyhow::{anyhow, bail, Context, Result};
-use fmi_export::ffi::fmi2String;
+use fmi_ctypes::fmi2String;
 use model_description::{BaseType, Causality, ModelDescription};
 
 use crate::archive::FmuArchive;
