@@ -1,5 +1,5 @@
-//! Compiles the variadic FMI logger shim (csrc/logger.c) and records the
-//! commit the master is built from, for the reports' provenance block.
+//! Records the commit the master is built from, for the reports'
+//! provenance block.
 
 fn git(args: &[&str]) -> Option<String> {
     let out = std::process::Command::new("git").args(args).output().ok()?;
@@ -33,9 +33,4 @@ fn main() {
     if let Some(index) = git(&["rev-parse", "--git-path", "index"]) {
         println!("cargo:rerun-if-changed={index}");
     }
-    println!("cargo:rerun-if-changed=csrc/logger.c");
-    cc::Build::new()
-        .file("csrc/logger.c")
-        .warnings(true)
-        .compile("harness_logger");
 }

@@ -26,11 +26,11 @@ use std::sync::atomic::AtomicU64;
 use std::time::Instant;
 
 use anyhow::{anyhow, bail, Context, Result};
-use harness::archive::FmuArchive;
-use harness::record::{Recorder, Results};
-use harness::scenario::{Endpoint, Overrides, Scenario};
-use harness::slave::{Slave, Verbosity};
-use harness::system::System;
+use cosim_engine::archive::FmuArchive;
+use cosim_engine::record::{Recorder, Results};
+use cosim_engine::scenario::{Endpoint, Overrides, Scenario};
+use cosim_engine::slave::{Slave, Verbosity};
+use cosim_engine::system::System;
 use wmr_model::closed_loop::{measurement, ClosedLoop};
 use wmr_model::controller::{Controller, ControllerConfig, Target, Weights};
 use wmr_model::plant::{InitialCondition, Input, Plant};
@@ -506,10 +506,10 @@ fn main() -> Result<()> {
         Some(py) => {
             eprintln!("bench: (c) FMPy and (d) libcosim ×{n} (Python)");
             let s = example1(None)?;
-            let (archives, conns) = harness::system::resolved_connections(&s)?;
+            let (archives, conns) = cosim_engine::system::resolved_connections(&s)?;
             let mds: Vec<_> = archives.iter().map(|a| &a.description).collect();
             let ssp = dir.path().join("example1-nn.ssp");
-            harness::ssp::write_archive(&ssp, &s, &mds, &conns)?;
+            cosim_engine::ssp::write_archive(&ssp, &s, &mds, &conns)?;
             Some(python_tools(py, &fmu_dir, &ssp, n)?)
         }
         None => None,

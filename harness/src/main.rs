@@ -16,13 +16,13 @@ use std::time::{Duration, Instant};
 use anyhow::{anyhow, Context, Result};
 use clap::{Args, Parser, Subcommand};
 
-use harness::archive::FmuArchive;
+use cosim_engine::archive::FmuArchive;
+use cosim_engine::record::{Recorder, Results};
+use cosim_engine::scenario::{Overrides, Scenario};
+use cosim_engine::slave::Verbosity;
+use cosim_engine::system::{Ending, RunError, System};
 use harness::metrics::Metrics;
-use harness::record::{Recorder, Results};
 use harness::report::{self, RunRecord};
-use harness::scenario::{Overrides, Scenario};
-use harness::slave::Verbosity;
-use harness::system::{Ending, RunError, System};
 use harness::{builtin, plot};
 
 #[derive(Parser)]
@@ -277,9 +277,9 @@ fn dispatch(cli: Cli, verbosity: Verbosity) -> Result<(), Failure> {
                 (None, Some(name)) => builtin_scenario(name, &ov)?,
                 (None, None) => unreachable!("clap requires one"),
             };
-            let (archives, connections) = harness::system::resolved_connections(&s)?;
+            let (archives, connections) = cosim_engine::system::resolved_connections(&s)?;
             let mds: Vec<_> = archives.iter().map(|a| &a.description).collect();
-            harness::ssp::write_archive(&out, &s, &mds, &connections)?;
+            cosim_engine::ssp::write_archive(&out, &s, &mds, &connections)?;
             if !quiet {
                 println!(
                     "wrote {} ({} components, {} connections)",
@@ -583,7 +583,7 @@ fn watchdog(
     counter: Arc<AtomicU64>,
     busy: Arc<std::sync::atomic::AtomicUsize>,
     names: Vec<String>,
-    flusher: harness::record::Flusher,
+    flusher: cosim_engine::record::Flusher,
     csv: PathBuf,
     step: f64,
     done: Arc<AtomicBool>,
@@ -777,7 +777,7 @@ fn write_cross_check_csv(r: &Results, path: &Path) -> Result<()> {
         rec.row(
             r.time()[row],
             keep.iter()
-                .map(|&k| harness::record::Field::Num(r.columns[k][row])),
+                .map(|&k| cosim_engine::record::Field::Num(r.columns[k][row])),
         )?;
     }
     rec.flush()?;
@@ -794,7 +794,7 @@ fn default_metrics(r: &Results) -> Result<Option<Metrics>> {
         .iter()
         .filter_map(|s| r.find(s).map(|(n, _)| n.to_string()))
         .collect();
-    let spec = harness::scenario::MetricsSpec {
+    let spec = cosim_engine::scenario::MetricsSpec {
         error: error.to_string(),
         torques,
         finals: vec![],

@@ -4,8 +4,8 @@
 
 use anyhow::{anyhow, Result};
 
-use crate::record::Results;
-use crate::scenario::MetricsSpec;
+use cosim_engine::record::Results;
+use cosim_engine::scenario::MetricsSpec;
 
 #[derive(Debug, Clone, PartialEq)]
 pub struct Metrics {

@@ -31,10 +31,10 @@ use rayon::prelude::*;
 use serde::Deserialize;
 
 use crate::metrics::Metrics;
-use crate::record::{Recorder, Results};
-use crate::scenario::{Endpoint, MetricsSpec, Overrides, Scenario, Value};
-use crate::slave::Verbosity;
-use crate::system::System;
+use cosim_engine::record::{Recorder, Results};
+use cosim_engine::scenario::{Endpoint, MetricsSpec, Overrides, Scenario, Value};
+use cosim_engine::slave::Verbosity;
+use cosim_engine::system::System;
 
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -266,7 +266,7 @@ impl Sweep {
         }
         let sweep = Sweep {
             name: f.name,
-            digest: crate::scenario::sha256_hex(text.as_bytes()),
+            digest: cosim_engine::scenario::sha256_hex(text.as_bytes()),
             base_text,
             base_origin,
             base_dir,
@@ -334,7 +334,7 @@ impl Sweep {
             .map(|(i, p)| {
                 Ok(crate::report::fmu_row(
                     &i.name,
-                    &crate::archive::read_description(p)?,
+                    &cosim_engine::archive::read_description(p)?,
                 ))
             })
             .collect::<Result<Vec<_>>>()?;
@@ -445,11 +445,11 @@ impl Sweep {
     /// Run one variation in its own instances; results go to a temporary
     /// file that is removed afterwards.
     pub fn execute(&self, run: &Run) -> Row {
-        self.execute_with(run, &crate::archive::ArchiveCache::default())
+        self.execute_with(run, &cosim_engine::archive::ArchiveCache::default())
     }
 
     /// One run with FMUs from a cache shared by the sweep's runs.
-    pub fn execute_with(&self, run: &Run, cache: &crate::archive::ArchiveCache) -> Row {
+    pub fn execute_with(&self, run: &Run, cache: &cosim_engine::archive::ArchiveCache) -> Row {
         let outcome = (|| -> Result<Metrics, String> {
             let set = run
                 .sets
@@ -505,7 +505,7 @@ impl Sweep {
         let pool = rayon::ThreadPoolBuilder::new().num_threads(jobs).build()?;
         let runs = self.runs();
         // Every run opens the same FMUs: extract them once.
-        let cache = crate::archive::ArchiveCache::default();
+        let cache = cosim_engine::archive::ArchiveCache::default();
         Ok(pool.install(|| {
             runs.par_iter()
                 .map(|r| {

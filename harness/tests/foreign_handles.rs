@@ -10,7 +10,7 @@ mod support;
 use std::ffi::{c_char, c_int, c_void, CString};
 use std::ptr::null_mut;
 
-use harness::archive::FmuArchive;
+use cosim_engine::archive::FmuArchive;
 
 type Component = *mut c_void;
 type Instantiate = unsafe extern "C" fn(

@@ -4,9 +4,9 @@
 
 mod support;
 
+use cosim_engine::record::Results;
+use cosim_engine::scenario::{MetricsSpec, Overrides, Scenario};
 use harness::metrics::Metrics;
-use harness::record::Results;
-use harness::scenario::{MetricsSpec, Overrides, Scenario};
 use support::*;
 
 fn builtin(name: &str) -> Scenario {

@@ -7,10 +7,10 @@ mod support;
 use std::alloc::{GlobalAlloc, Layout, System as Sys};
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 
-use harness::record::Recorder;
-use harness::scenario::{Overrides, Scenario};
-use harness::slave::Verbosity;
-use harness::system::System;
+use cosim_engine::record::Recorder;
+use cosim_engine::scenario::{Overrides, Scenario};
+use cosim_engine::slave::Verbosity;
+use cosim_engine::system::System;
 
 struct Counting;
 

@@ -6,9 +6,9 @@ mod support;
 use std::path::Path;
 use std::time::{Duration, Instant};
 
-use harness::archive::FmuArchive;
-use harness::record::Results;
-use harness::slave::{Slave, Verbosity};
+use cosim_engine::archive::FmuArchive;
+use cosim_engine::record::Results;
+use cosim_engine::slave::{Slave, Verbosity};
 use support::*;
 
 fn run_gain(
@@ -519,7 +519,10 @@ fn reports_carry_provenance_and_fl_runs_show_no_weights() {
     let text = harness::builtin::get("example1-fl").unwrap();
     for needle in [
         "## Provenance".to_string(),
-        format!("SHA-256 {}", harness::scenario::sha256_hex(text.as_bytes())),
+        format!(
+            "SHA-256 {}",
+            cosim_engine::scenario::sha256_hex(text.as_bytes())
+        ),
         "--stop 6 --set controller.K1=5".to_string(),
         "| plant | wmr_plant | `{".to_string(),
         "glibc 2.17".to_string(),

@@ -6,9 +6,9 @@
 
 mod support;
 
+use cosim_engine::archive::FmuArchive;
 use fmi::fmi2::import::Fmi2Import;
 use fmi::fmi2::instance::{CoSimulation, Common};
-use harness::archive::FmuArchive;
 use support::our_fmu;
 
 const MEASURED: [&str; 8] = [

@@ -21,7 +21,7 @@ fn fmi3_fmu(id: &str) -> std::path::PathBuf {
 }
 
 fn vrs(fmu: &std::path::Path, names: &[&str]) -> Vec<u32> {
-    let xml = harness::archive::read_description_text(fmu).unwrap();
+    let xml = cosim_engine::archive::read_description_text(fmu).unwrap();
     let md = model_description::from_xml3(&xml).unwrap();
     names
         .iter()

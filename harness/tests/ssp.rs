@@ -3,9 +3,9 @@
 
 mod support;
 
-use harness::record::Results;
-use harness::scenario::{Overrides, Scenario};
-use harness::system::resolved_connections;
+use cosim_engine::record::Results;
+use cosim_engine::scenario::{Overrides, Scenario};
+use cosim_engine::system::resolved_connections;
 use support::*;
 
 fn run(dir: &std::path::Path, s: Scenario) -> Results {
@@ -31,7 +31,7 @@ fn record_interval_and_metrics_survive_the_ssp_round_trip() {
     let (archives, conns) = resolved_connections(&s).unwrap();
     let mds: Vec<_> = archives.iter().map(|a| &a.description).collect();
     let ssp = dir.path().join("e.ssp");
-    harness::ssp::write_archive(&ssp, &s, &mds, &conns).unwrap();
+    cosim_engine::ssp::write_archive(&ssp, &s, &mds, &conns).unwrap();
     let back = Scenario::load(&ssp, &Overrides::default()).unwrap();
     assert_eq!(back.record_interval, Some(0.01));
     assert_eq!(back.metrics, s.metrics);
@@ -47,7 +47,7 @@ fn an_exported_ssp_runs_exactly_like_its_scenario() {
     let mds: Vec<_> = archives.iter().map(|a| &a.description).collect();
     assert_eq!(conns.len(), 10, "8 measurements + 2 torques");
     let ssp = dir.path().join("example.ssp");
-    harness::ssp::write_archive(&ssp, &s, &mds, &conns).unwrap();
+    cosim_engine::ssp::write_archive(&ssp, &s, &mds, &conns).unwrap();
     let from_ssp = Scenario::load(&ssp, &Overrides::default()).unwrap();
     assert_eq!((from_ssp.stop_time, from_ssp.step), (2.0, 0.001));
     assert!(
@@ -60,7 +60,7 @@ fn an_exported_ssp_runs_exactly_like_its_scenario() {
 
     // The unpacked .ssd reads the same.
     let unpacked = dir.path().join("unpacked");
-    harness::archive::extract(&ssp, &unpacked).unwrap();
+    cosim_engine::archive::extract(&ssp, &unpacked).unwrap();
     let from_ssd =
         Scenario::load(&unpacked.join("SystemStructure.ssd"), &Overrides::default()).unwrap();
     assert_eq!(run(dir.path(), from_ssd).columns, direct.columns);

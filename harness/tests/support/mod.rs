@@ -109,20 +109,20 @@ pub fn scenario(dir: &Path, name: &str, text: &str) -> PathBuf {
 /// fresh CSV in `dir`), or the run's error as text.
 pub fn run_in(
     dir: &Path,
-    s: harness::scenario::Scenario,
-) -> Result<harness::record::Results, String> {
+    s: cosim_engine::scenario::Scenario,
+) -> Result<cosim_engine::record::Results, String> {
     use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
     static RUN: AtomicUsize = AtomicUsize::new(0);
-    let mut sys = harness::system::System::build(s, harness::slave::Verbosity::Quiet)
+    let mut sys = cosim_engine::system::System::build(s, cosim_engine::slave::Verbosity::Quiet)
         .map_err(|e| format!("{e:#}"))?;
     let csv = dir.join(format!("run{}.csv", RUN.fetch_add(1, Ordering::Relaxed)));
-    let mut rec = harness::record::Recorder::create(&csv, &sys.columns()).unwrap();
+    let mut rec = cosim_engine::record::Recorder::create(&csv, &sys.columns()).unwrap();
     let r = sys.run(&mut rec, &AtomicU64::new(0));
     drop(rec);
     match r {
         Ok(_) => {
             sys.finish().unwrap();
-            Ok(harness::record::Results::read(&csv).unwrap())
+            Ok(cosim_engine::record::Results::read(&csv).unwrap())
         }
         Err(e) => Err(e.to_string()),
     }
@@ -130,12 +130,19 @@ pub fn run_in(
 
 /// A built-in scenario with our FMUs found through WMR_FMU_DIR; with a stop
 /// override it records every step, for exact comparisons.
-pub fn builtin_with(name: &str, ov: &harness::scenario::Overrides) -> harness::scenario::Scenario {
+pub fn builtin_with(
+    name: &str,
+    ov: &cosim_engine::scenario::Overrides,
+) -> cosim_engine::scenario::Scenario {
     static ENV: std::sync::Once = std::sync::Once::new();
     ENV.call_once(|| std::env::set_var("WMR_FMU_DIR", our_fmu("wmr_plant").parent().unwrap()));
-    let mut s =
-        harness::scenario::Scenario::parse(harness::builtin::get(name).unwrap(), name, None, ov)
-            .unwrap();
+    let mut s = cosim_engine::scenario::Scenario::parse(
+        harness::builtin::get(name).unwrap(),
+        name,
+        None,
+        ov,
+    )
+    .unwrap();
     if ov.stop_time.is_some() {
         s.record_interval = None;
     }
@@ -145,7 +152,7 @@ pub fn builtin_with(name: &str, ov: &harness::scenario::Overrides) -> harness::s
 /// An importer's Example 1 rows (τ_R, pos_error, x_P at every 1 ms point
 /// up to `stop`) equal the master's own run value for value.
 pub fn assert_rows_match_master_example1(rows: &[(f64, f64, f64)], stop: f64) {
-    let ov = harness::scenario::Overrides {
+    let ov = cosim_engine::scenario::Overrides {
         stop_time: Some(stop),
         ..Default::default()
     };

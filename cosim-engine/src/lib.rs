@@ -1,0 +1,19 @@
+//! The co-simulation engine: open FMI 2.0 Co-Simulation FMUs ([`archive`],
+//! [`slave`]), read a scenario — TOML or SSP — that names instances,
+//! parameters and connections ([`scenario`], [`ssp`]), plan the exchange at
+//! a communication point from the outputs' declared dependencies
+//! ([`plan`]), step the system on its timeline ([`system`], [`timeline`])
+//! and record the results ([`record`]). The `harness` CLI (commands, plots,
+//! reports, sweeps) is a thin layer on top of it.
+
+#![deny(unsafe_op_in_unsafe_fn)]
+#![deny(clippy::undocumented_unsafe_blocks)]
+
+pub mod archive;
+pub mod plan;
+pub mod record;
+pub mod scenario;
+pub mod slave;
+pub mod ssp;
+pub mod system;
+pub mod timeline;
