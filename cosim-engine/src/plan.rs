@@ -567,6 +567,17 @@ mod tests {
         }
     }
 
+    /// Plan instances of these (name, description) pairs, feedthrough as declared.
+    fn instances<'a>(mds: &[(&'a str, &'a ModelDescription)]) -> Vec<PlanInstance<'a>> {
+        mds.iter()
+            .map(|&(name, md)| PlanInstance {
+                name,
+                md,
+                no_feedthrough: false,
+            })
+            .collect()
+    }
+
     fn describe(p: &Plan, inst: &[&str]) -> Vec<String> {
         p.actions
             .iter()
@@ -590,14 +601,7 @@ mod tests {
         let ctrl = md(&["x"], &[("tau", Some(&["x"])), ("norm", Some(&[]))]);
         let plant = md(&["tau"], &[("x", Some(&[]))]);
         let mds = [("ctrl", &ctrl), ("plant", &plant)];
-        let inst: Vec<PlanInstance> = mds
-            .iter()
-            .map(|(n, m)| PlanInstance {
-                name: n,
-                md: m,
-                no_feedthrough: false,
-            })
-            .collect();
+        let inst = instances(&mds);
         let c = [
             conn(&mds, "plant.x", "ctrl.x"),
             conn(&mds, "ctrl.tau", "plant.tau"),
@@ -621,14 +625,7 @@ mod tests {
         let ctrl = md(&["x"], &[("tau", Some(&["x"])), ("norm", Some(&[]))]);
         let plant = md(&["tau"], &[("x", Some(&[])), ("spare", Some(&[]))]);
         let mds = [("ctrl", &ctrl), ("plant", &plant)];
-        let inst: Vec<PlanInstance> = mds
-            .iter()
-            .map(|(n, m)| PlanInstance {
-                name: n,
-                md: m,
-                no_feedthrough: false,
-            })
-            .collect();
+        let inst = instances(&mds);
         let c = [
             conn(&mds, "plant.x", "ctrl.x"),
             conn(&mds, "ctrl.tau", "plant.tau"),
@@ -660,14 +657,7 @@ mod tests {
         let a = md(&["u"], &[("y", None)]);
         let b = md(&["u"], &[("y", Some(&["u"]))]);
         let mds = [("a", &a), ("b", &b)];
-        let inst: Vec<PlanInstance> = mds
-            .iter()
-            .map(|(n, m)| PlanInstance {
-                name: n,
-                md: m,
-                no_feedthrough: false,
-            })
-            .collect();
+        let inst = instances(&mds);
         let c = [conn(&mds, "a.y", "b.u"), conn(&mds, "b.y", "a.u")];
         let err = plan(&inst, &c).unwrap_err().to_string();
         assert!(err.contains("algebraic loop"), "{err}");
@@ -685,14 +675,7 @@ mod tests {
         let a = md(&["u1", "u2"], &[("y1", Some(&[])), ("y2", Some(&["u2"]))]);
         let b = md(&["v"], &[("z", Some(&["v"]))]);
         let mds = [("a", &a), ("b", &b)];
-        let inst: Vec<PlanInstance> = mds
-            .iter()
-            .map(|(n, m)| PlanInstance {
-                name: n,
-                md: m,
-                no_feedthrough: false,
-            })
-            .collect();
+        let inst = instances(&mds);
         let c = [conn(&mds, "a.y1", "b.v"), conn(&mds, "b.z", "a.u2")];
         let p = plan(&inst, &c).unwrap();
         assert_eq!(

@@ -40,8 +40,9 @@ impl Fnv {
     }
 }
 
-/// `steps` steps of 1 ms with the law, trajectory and network size given.
-fn hash(law: Law, circle: bool, n_hidden: usize, steps: usize) -> u64 {
+/// The paper's plant (slip and disturbance on) and a controller with the
+/// law given, on Example 2's circle or Example 1's line.
+fn setup(law: Law, circle: bool) -> (Plant, ControllerConfig) {
     let config = ControllerConfig {
         law,
         trajectory: if circle {
@@ -57,6 +58,12 @@ fn hash(law: Law, circle: bool, n_hidden: usize, steps: usize) -> u64 {
         Default::default(),
         InitialCondition::default(),
     );
+    (plant, config)
+}
+
+/// `steps` steps of 1 ms with the law, trajectory and network size given.
+fn hash(law: Law, circle: bool, n_hidden: usize, steps: usize) -> u64 {
+    let (plant, config) = setup(law, circle);
     let mut cl = ClosedLoop::new(
         plant,
         Controller::new(config),
@@ -121,20 +128,7 @@ fn example2_fl_bits() {
 /// passes through.
 fn rhs_hash(circle: bool, n_hidden: usize) -> u64 {
     use wmr_model::closed_loop::ContinuousLoop;
-    let config = ControllerConfig {
-        trajectory: if circle {
-            Trajectory::Circle(Circle::default())
-        } else {
-            ControllerConfig::default().trajectory
-        },
-        ..Default::default()
-    };
-    let plant = Plant::new(
-        Default::default(),
-        Default::default(),
-        Default::default(),
-        InitialCondition::default(),
-    );
+    let (plant, config) = setup(Law::NeuralNetwork, circle);
     let controller = Controller::new(config);
     let mut cl = ClosedLoop::new(
         plant,

@@ -539,11 +539,8 @@ impl Scratch {
         l
     }
 
-    /// RK4 over the stage inputs filled in by [`Scratch::stage_inputs`] with
-    /// substeps of `dt`, gains H1, H2. The weights are updated only when all
-    /// results are finite; the return value says whether they were.
-    pub fn integrate(&mut self, weights: &mut Weights, dt: f64, h1: f64, h2: f64) -> bool {
-        let l = self.load(weights);
+    /// The stage inputs, the network's buffers and the integration's, apart.
+    fn parts(&mut self) -> (&[StageInput], &mut Hidden, Rk4Buffers<'_>) {
         let [s0, s1] = &mut self.stage;
         let b = Rk4Buffers {
             base: &mut self.base,
@@ -551,10 +548,19 @@ impl Scratch {
             s1,
             sum: &mut self.sum,
         };
+        (&self.stages, &mut self.fwd.k, b)
+    }
+
+    /// RK4 over the stage inputs filled in by [`Scratch::stage_inputs`] with
+    /// substeps of `dt`, gains H1, H2. The weights are updated only when all
+    /// results are finite; the return value says whether they were.
+    pub fn integrate(&mut self, weights: &mut Weights, dt: f64, h1: f64, h2: f64) -> bool {
+        let l = self.load(weights);
+        let (stages, k, b) = self.parts();
         if l.n == 10 {
-            rk4_n10(&self.stages, h1, h2, dt, &mut self.fwd.k, b);
+            rk4_n10(stages, h1, h2, dt, k, b);
         } else {
-            rk4_any(l.n, &self.stages, h1, h2, dt, &mut self.fwd.k, b);
+            rk4_any(l.n, stages, h1, h2, dt, k, b);
         }
         let finite = l.all_finite(&self.base);
         if finite {
@@ -717,14 +723,7 @@ mod tests {
             sc.stage_inputs(10).copy_from_slice(&stages);
             let mut w = w0.clone();
             let l = sc.load(&w);
-            let [s0, s1] = &mut sc.stage;
-            let b = Rk4Buffers {
-                base: &mut sc.base,
-                s0,
-                s1,
-                sum: &mut sc.sum,
-            };
-            let (st, k) = (&sc.stages, &mut sc.fwd.k);
+            let (st, k, b) = sc.parts();
             match which {
                 0 => rk4_n10(st, 10.0, 7.0, 1e-4, k, b),
                 1 => rk4_n10::base(st, 10.0, 7.0, 1e-4, k, b),
