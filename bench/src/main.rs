@@ -103,7 +103,11 @@ fn example1(record: Option<Vec<&str>>) -> Result<Scenario> {
     )?;
     s.record_interval = None;
     s.record = record
-        .map(|r| r.iter().map(|e| Endpoint::parse(e)).collect::<Result<_>>())
+        .map(|r| {
+            r.iter()
+                .map(|e| Endpoint::parse(e))
+                .collect::<Result<_, _>>()
+        })
         .transpose()?;
     Ok(s)
 }

@@ -1,7 +1,7 @@
 //! Opening an FMU: a `.fmu` zip (extracted into a temporary folder that
 //! lives as long as the [`FmuArchive`]) or an already unzipped folder.
 
-use anyhow::{bail, Context, Result};
+use crate::error::{fail, Context, Result};
 use model_description::ModelDescription;
 use std::path::{Path, PathBuf};
 
@@ -98,14 +98,16 @@ pub fn extract(zip_path: &Path, dest: &Path) -> Result<()> {
     for i in 0..zip.len() {
         let mut entry = zip.by_index(i)?;
         let Some(rel) = entry.enclosed_name() else {
-            bail!(
+            fail!(
+                Fmu,
                 "{}: entry {:?} would be written outside the FMU folder",
                 zip_path.display(),
                 entry.name()
             );
         };
         if entry.is_symlink() {
-            bail!(
+            fail!(
+                Fmu,
                 "{}: entry {:?} is a symbolic link; refused",
                 zip_path.display(),
                 entry.name()

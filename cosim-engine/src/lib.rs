@@ -3,13 +3,16 @@
 //! parameters and connections ([`scenario`], [`ssp`]), plan the exchange at
 //! a communication point from the outputs' declared dependencies
 //! ([`plan`]), step the system on its timeline ([`system`], [`timeline`])
-//! and record the results ([`record`]). The `harness` CLI (commands, plots,
-//! reports, sweeps) is a thin layer on top of it.
+//! and record the results ([`record`]). Its errors are typed ([`error`]:
+//! what failed, and the cause below it); a failed run is a
+//! [`system::RunError`]. The `harness` CLI (commands, plots, reports,
+//! sweeps) is a thin layer on top of it.
 
 #![deny(unsafe_op_in_unsafe_fn)]
 #![deny(clippy::undocumented_unsafe_blocks)]
 
 pub mod archive;
+pub mod error;
 pub mod plan;
 pub mod record;
 pub mod scenario;

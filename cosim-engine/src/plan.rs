@@ -7,7 +7,7 @@
 
 use std::collections::{BTreeSet, HashMap};
 
-use anyhow::{bail, Result};
+use crate::error::{fail, Result};
 use model_description::{BaseType, Causality, ModelDescription};
 
 /// One instance as the planner sees it.
@@ -304,7 +304,8 @@ fn variable_order(
                     format!("{} (depends on {feeds})", slots[s].name)
                 })
                 .collect();
-            bail!(
+            fail!(
+                Plan,
                 "algebraic loop: these outputs depend directly on each other through the \
                  connections: {}",
                 text.join(" -> ")

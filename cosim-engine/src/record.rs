@@ -10,7 +10,7 @@ use std::path::Path;
 use std::sync::{Arc, Mutex, Weak};
 use std::time::Duration;
 
-use anyhow::{anyhow, bail, Context, Result};
+use crate::error::{error, fail, Context, Result};
 
 type Shared = Arc<Mutex<BufWriter<std::fs::File>>>;
 
@@ -201,10 +201,10 @@ impl Results {
             .from_reader(file);
         let header = reader
             .headers()
-            .map_err(|e| anyhow!("{}: {e}", path.display()))?
+            .map_err(|e| error!(Results, "{}: {e}", path.display()))?
             .clone();
         if header.is_empty() {
-            bail!("{}: empty file", path.display());
+            fail!(Results, "{}: empty file", path.display());
         }
         let (mut names, mut units) = (Vec::new(), Vec::new());
         for h in header.iter() {
@@ -220,7 +220,7 @@ impl Results {
             }
         }
         if names.first().map(String::as_str) != Some("time") {
-            bail!("{}: the first column is not time", path.display());
+            fail!(Results, "{}: the first column is not time", path.display());
         }
         // Numbers are parsed straight from the fields; a column that holds
         // something else is a text column, whose fields are collected in a
@@ -232,11 +232,12 @@ impl Results {
         let mut line = 1;
         while reader
             .read_byte_record(&mut record)
-            .map_err(|e| anyhow!("{} line {}: {e}", path.display(), line + 1))?
+            .map_err(|e| error!(Results, "{} line {}: {e}", path.display(), line + 1))?
         {
             line += 1;
             if record.len() != width {
-                bail!(
+                fail!(
+                    Results,
                     "{} line {line}: {} fields, expected {width}",
                     path.display(),
                     record.len()
@@ -248,7 +249,8 @@ impl Results {
                     .and_then(|t| t.parse::<f64>().ok());
                 match x {
                     Some(x) => columns[c].push(x),
-                    None if c == 0 => bail!(
+                    None if c == 0 => fail!(
+                        Results,
                         "{} line {line}: time {:?} is not a number",
                         path.display(),
                         String::from_utf8_lossy(f)
@@ -274,7 +276,7 @@ impl Results {
                 }
             }
             for rec in again.records() {
-                let rec = rec.map_err(|e| anyhow!("{}: {e}", path.display()))?;
+                let rec = rec.map_err(|e| error!(Results, "{}: {e}", path.display()))?;
                 for (c, t) in texts.iter_mut().enumerate() {
                     if let Some(t) = t {
                         t.push(rec[c].to_string());

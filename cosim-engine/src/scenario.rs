@@ -22,7 +22,7 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use anyhow::{anyhow, bail, Context, Result};
+use crate::error::{error, fail, Context, Result};
 use serde::Deserialize;
 
 /// A parameter or start value as written in the scenario.
@@ -130,9 +130,9 @@ impl Endpoint {
         let (i, v) = s
             .trim()
             .split_once('.')
-            .ok_or_else(|| anyhow!("{s:?} is not of the form instance.variable"))?;
+            .ok_or_else(|| error!(Scenario, "{s:?} is not of the form instance.variable"))?;
         if i.is_empty() || v.is_empty() {
-            bail!("{s:?} is not of the form instance.variable");
+            fail!(Scenario, "{s:?} is not of the form instance.variable");
         }
         Ok(Endpoint {
             instance: i.to_string(),
@@ -210,7 +210,7 @@ fn resolve_fmu(fmu: &str, base: Option<&Path>) -> Result<PathBuf> {
         return if p.exists() {
             Ok(p.to_path_buf())
         } else {
-            bail!("FMU {fmu} does not exist")
+            fail!(Scenario, "FMU {fmu} does not exist")
         };
     }
     let mut tried = Vec::new();
@@ -229,7 +229,8 @@ fn resolve_fmu(fmu: &str, base: Option<&Path>) -> Result<PathBuf> {
         tried.push(c);
     }
     let tried: Vec<String> = tried.iter().map(|t| t.display().to_string()).collect();
-    bail!(
+    fail!(
+        Scenario,
         "FMU {fmu} not found (looked at {}); build ours with `cargo xtask fmu` or set WMR_FMU_DIR",
         tried.join(", ")
     )
@@ -243,8 +244,8 @@ impl Scenario {
         base: Option<&Path>,
         ov: &Overrides,
     ) -> Result<Scenario> {
-        let file: ScenarioFile =
-            toml::from_str(text).map_err(|e| anyhow!("{origin}: {}", e.to_string().trim_end()))?;
+        let file: ScenarioFile = toml::from_str(text)
+            .map_err(|e| error!(Scenario, "{origin}: {}", e.to_string().trim_end()))?;
         let mut s = Self::from_file(file, origin, base, ov)?;
         s.digest = sha256_hex(text.as_bytes());
         Ok(s)
@@ -290,7 +291,7 @@ impl Scenario {
         base: Option<&Path>,
         ov: &Overrides,
     ) -> Result<Scenario> {
-        let err = |what: String| anyhow!("{origin}: {what}");
+        let err = |what: String| error!(Scenario, "{origin}: {what}");
         if f.instances.is_empty() {
             return Err(err("no [[instance]]".into()));
         }
@@ -315,13 +316,16 @@ impl Scenario {
         for s in &ov.set {
             let (target, value) = s
                 .split_once('=')
-                .ok_or_else(|| anyhow!("--set {s:?}: expected instance.variable=value"))?;
+                .ok_or_else(|| error!(Scenario, "--set {s:?}: expected instance.variable=value"))?;
             let e = Endpoint::parse(target).with_context(|| format!("--set {s:?}"))?;
             let inst = instances
                 .iter_mut()
                 .find(|i| i.name == e.instance)
                 .ok_or_else(|| {
-                    anyhow!("--set {s:?}: no instance {:?} in the scenario", e.instance)
+                    error!(
+                        Scenario,
+                        "--set {s:?}: no instance {:?} in the scenario", e.instance
+                    )
                 })?;
             inst.parameters
                 .insert(e.variable, Value::parse(value.trim()));
@@ -340,7 +344,7 @@ impl Scenario {
             &fmu_paths,
             &mut notes,
         )
-        .map_err(|e| err(format!("{e:#}")))?;
+        .map_err(|e| err(e.report()))?;
         if !start.is_finite() || !stop.is_finite() || stop <= start {
             return Err(err(format!(
                 "stop_time {stop} must be finite and after start_time {start}"
@@ -473,10 +477,10 @@ fn experiment(
         };
     let start = pick("start_time", start, |d| d.start_time).unwrap_or(0.0);
     let stop = pick("stop_time", stop, |d| d.stop_time).ok_or_else(|| {
-        anyhow!("no stop_time: the scenario gives none and no FMU's DefaultExperiment has a stopTime (pass --stop)")
+        error!(Scenario, "no stop_time: the scenario gives none and no FMU's DefaultExperiment has a stopTime (pass --stop)")
     })?;
     let step = pick("step", step, |d| d.step_size).ok_or_else(|| {
-        anyhow!("no step: the scenario gives none and no FMU's DefaultExperiment has a stepSize (pass --step)")
+        error!(Scenario, "no step: the scenario gives none and no FMU's DefaultExperiment has a stepSize (pass --step)")
     })?;
     Ok((start, stop, step))
 }
@@ -576,7 +580,17 @@ mod tests {
             ("stop_time = 1.0\nstep = 0.1\n[[instance]]\nname=\"a\"\nfmu=\"a.fmu\"\n[[instance]]\nname=\"a\"\nfmu=\"a.fmu\"", "duplicate instance name"),
         ];
         for (text, needle) in cases {
-            let e = format!("{:#}", parse(text).unwrap_err());
+            let e = parse(text).unwrap_err();
+            // Typed: a scenario error, or a reader's error under the
+            // scenario's context (the TOML parser's, for a syntax error).
+            assert!(
+                matches!(
+                    e,
+                    crate::error::Error::Scenario(_) | crate::error::Error::Context { .. }
+                ),
+                "{e:?}"
+            );
+            let e = e.report();
             assert!(e.contains(needle), "{e:?} should mention {needle:?}");
         }
     }

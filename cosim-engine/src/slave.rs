@@ -7,7 +7,7 @@ use std::ffi::{c_char, c_int, c_void, CStr, CString};
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 
-use anyhow::{anyhow, bail, Context, Result};
+use crate::error::{error, fail, Context, Result};
 use fmi_ctypes::fmi2::*;
 use fmi_ctypes::*;
 use model_description::ModelDescription;
@@ -158,7 +158,7 @@ macro_rules! fmi_functions {
                         // SAFETY: the caller's contract (FMI 2.0 prototypes).
                         $field: *unsafe { lib.get::<$ty>(concat!($sym, "\0").as_bytes()) }
                             .map_err(|_| {
-                                anyhow!("{}: the shared library does not export {}", path.display(), $sym)
+                                error!(Fmu, "{}: the shared library does not export {}", path.display(), $sym)
                             })?,
                     )*
                     $(
@@ -265,7 +265,10 @@ pub enum Discarded {
 /// `p` must be NULL or point to a NUL-terminated string.
 unsafe fn returned_text(p: *const c_char, func: &str, name: &str) -> Result<String> {
     if p.is_null() {
-        bail!("instance {name}: {func} returned NULL instead of a string");
+        fail!(
+            Fmu,
+            "instance {name}: {func} returned NULL instead of a string"
+        );
     }
     // SAFETY: non-NULL and NUL-terminated by the caller's contract.
     Ok(unsafe { CStr::from_ptr(p) }.to_string_lossy().into_owned())
@@ -309,10 +312,12 @@ impl Slave {
     ) -> Result<Slave> {
         let archive: std::sync::Arc<FmuArchive> = archive.into();
         let md = &archive.description;
-        let cs = md
-            .co_simulation
-            .as_ref()
-            .ok_or_else(|| anyhow!("{}: the FMU has no Co-Simulation interface", md.model_name))?;
+        let cs = md.co_simulation.as_ref().ok_or_else(|| {
+            error!(
+                Fmu,
+                "{}: the FMU has no Co-Simulation interface", md.model_name
+            )
+        })?;
         let lib_path: PathBuf = archive
             .dir
             .join("binaries")
@@ -323,7 +328,8 @@ impl Slave {
                 std::env::consts::DLL_SUFFIX
             ));
         if !lib_path.is_file() {
-            bail!(
+            fail!(
+                Fmu,
                 "instance {name}: the FMU has no binary for this platform (expected {})",
                 lib_path
                     .strip_prefix(&archive.dir)
@@ -341,7 +347,7 @@ impl Slave {
             } else {
                 ""
             };
-            anyhow!("instance {name}: cannot load {}: {e}{hint}", lib_path.display())
+            error!(Fmu, "instance {name}: cannot load {}: {e}{hint}", lib_path.display())
         })?;
         // SAFETY: a live instance of this library; arrays of the lengths passed.
         let f = unsafe { Functions::load(&lib, &lib_path) }
@@ -349,13 +355,19 @@ impl Slave {
         // SAFETY: FMI 2.0 prototypes; the result may be NULL (checked).
         let version = unsafe { returned_text((f.get_version)(), "fmi2GetVersion", name) }?;
         if !version.starts_with("2.") {
-            bail!("instance {name}: fmi2GetVersion returned {version:?}, not 2.0");
+            fail!(
+                Fmu,
+                "instance {name}: fmi2GetVersion returned {version:?}, not 2.0"
+            );
         }
         // SAFETY: as above.
         let platform =
             unsafe { returned_text((f.get_types_platform)(), "fmi2GetTypesPlatform", name) }?;
         if platform != "default" {
-            bail!("instance {name}: fmi2GetTypesPlatform returned {platform:?}, not \"default\"");
+            fail!(
+                Fmu,
+                "instance {name}: fmi2GetTypesPlatform returned {platform:?}, not \"default\""
+            );
         }
         let sink = Box::new(LogSink::new(verbosity));
         let callbacks = fmi2CallbackFunctions {
@@ -392,7 +404,10 @@ impl Slave {
             // SAFETY: a live instance of this library; arrays of the lengths passed.
             drop(unsafe { Box::from_raw(callbacks) });
             let log = sink.tail().join("\n  ");
-            bail!("instance {name}: fmi2Instantiate failed (returned NULL); FMU log:\n  {log}");
+            fail!(
+                Call,
+                "instance {name}: fmi2Instantiate failed (returned NULL); FMU log:\n  {log}"
+            );
         }
         Ok(Slave {
             name: name.to_string(),

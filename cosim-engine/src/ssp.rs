@@ -12,7 +12,7 @@
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
 
-use anyhow::{anyhow, bail, Context, Result};
+use crate::error::{error, fail, Context, Result};
 use model_description::{BaseType, Causality, ModelDescription};
 use serde::{Deserialize, Serialize};
 
@@ -370,7 +370,10 @@ pub struct Ssd {
 impl Ssd {
     pub fn from_xml(xml: &str) -> Result<Ssd> {
         if xml.contains("<!ENTITY") {
-            bail!("DTD entity declarations are not allowed in an SSD");
+            fail!(
+                Scenario,
+                "DTD entity declarations are not allowed in an SSD"
+            );
         }
         // The deserializer matches local names; check the root element here.
         let mut reader = quick_xml::Reader::from_str(xml);
@@ -380,16 +383,17 @@ impl Ssd {
                     break e.local_name().into_inner().to_string()
                 }
                 Ok(quick_xml::events::Event::Eof) => {
-                    bail!("malformed SystemStructure.ssd: no element")
+                    fail!(Scenario, "malformed SystemStructure.ssd: no element")
                 }
                 Ok(_) => {}
-                Err(e) => bail!("malformed SystemStructure.ssd: {e}"),
+                Err(e) => fail!(Scenario, "malformed SystemStructure.ssd: {e}"),
             }
         };
         if root != "SystemStructureDescription" {
-            bail!("malformed SystemStructure.ssd: the root element is {root:?}, not ssd:SystemStructureDescription");
+            fail!(Scenario, "malformed SystemStructure.ssd: the root element is {root:?}, not ssd:SystemStructureDescription");
         }
-        quick_xml::de::from_str(xml).map_err(|e| anyhow!("malformed SystemStructure.ssd: {e}"))
+        quick_xml::de::from_str(xml)
+            .map_err(|e| error!(Scenario, "malformed SystemStructure.ssd: {e}"))
     }
 
     pub fn to_xml(&self) -> Result<String> {
@@ -665,7 +669,7 @@ pub fn write_archive(
 }
 
 fn value_of(p: &Parameter) -> Result<Value> {
-    let bad = |t: &str, v: &str| anyhow!("parameter {}: {v:?} is not a valid {t}", p.name);
+    let bad = |t: &str, v: &str| error!(Scenario, "parameter {}: {v:?} is not a valid {t}", p.name);
     if let Some(v) = &p.real {
         return v
             .value
@@ -692,7 +696,11 @@ fn value_of(p: &Parameter) -> Result<Value> {
     if let Some(v) = &p.string {
         return Ok(Value::Text(v.value.clone()));
     }
-    bail!("parameter {} has no value of a supported type", p.name)
+    fail!(
+        Scenario,
+        "parameter {} has no value of a supported type",
+        p.name
+    )
 }
 
 /// The scenario an SSD describes. `dir` is where its `source`s are
@@ -708,7 +716,7 @@ pub fn scenario_of(
         let mut parameters = std::collections::BTreeMap::new();
         for b in c.parameter_bindings.iter().flat_map(|p| &p.bindings) {
             if let Some(src) = &b.source {
-                bail!("{origin}: component {}: external parameter file {src:?} is not supported; inline the values", c.name);
+                fail!(Scenario, "{origin}: component {}: external parameter file {src:?} is not supported; inline the values", c.name);
             }
             // The first parameter set applies, as in libcosim.
             if let Some(v) = &b.values {
@@ -740,12 +748,15 @@ pub fn scenario_of(
         })
         .collect::<Vec<_>>();
     let de = ssd.default_experiment.clone().unwrap_or_default();
-    let stop = ov
-        .stop_time
-        .or(de.stop_time)
-        .ok_or_else(|| anyhow!("{origin}: no stopTime in ssd:DefaultExperiment; pass --stop"))?;
+    let stop = ov.stop_time.or(de.stop_time).ok_or_else(|| {
+        error!(
+            Scenario,
+            "{origin}: no stopTime in ssd:DefaultExperiment; pass --stop"
+        )
+    })?;
     let step = ov.step.or(ssd.step_size()).ok_or_else(|| {
-        anyhow!(
+        error!(
+            Scenario,
             "{origin}: no fixed step (osp:FixedStepAlgorithm baseStepSize) in the SSD; pass --step"
         )
     })?;

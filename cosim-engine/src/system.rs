@@ -5,7 +5,7 @@
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::Arc;
 
-use anyhow::{anyhow, bail, Context, Result};
+use crate::error::{error, fail, Context, Result};
 use fmi_ctypes::fmi2String;
 use model_description::{BaseType, Causality, ModelDescription};
 
@@ -96,10 +96,9 @@ fn find_var(md: &ModelDescription, inst: &str, var: &str) -> Result<usize> {
         .iter()
         .position(|v| v.name == var)
         .ok_or_else(|| {
-            anyhow!(
-                "{inst}.{var}: {} ({}) has no variable {var:?}",
-                inst,
-                md.model_name
+            error!(
+                Scenario,
+                "{inst}.{var}: {} ({}) has no variable {var:?}", inst, md.model_name
             )
         })
 }
@@ -124,14 +123,16 @@ fn connections(s: &Scenario, mds: &[&ModelDescription]) -> Result<Vec<Connection
             &mds[to.inst].variables()[to.var],
         );
         if a.causality() != Causality::Output {
-            bail!(
+            fail!(
+                Scenario,
                 "connection {text}: {} has causality=\"{}\", not an output",
                 a.name,
                 a.causality()
             );
         }
         if b.causality() != Causality::Input {
-            bail!(
+            fail!(
+                Scenario,
                 "connection {text}: {} has causality=\"{}\", not an input",
                 b.name,
                 b.causality()
@@ -142,16 +143,23 @@ fn connections(s: &Scenario, mds: &[&ModelDescription]) -> Result<Vec<Connection
             b.base_type().expect("checked"),
         );
         if !compatible(ta, tb) {
-            bail!("connection {text}: type {ta} cannot feed type {tb}");
+            fail!(
+                Scenario,
+                "connection {text}: type {ta} cannot feed type {tb}"
+            );
         }
         if let (Some(ua), Some(ub)) = (a.unit(), b.unit()) {
             if ua != ub {
-                bail!("connection {text}: unit {ua:?} does not match {ub:?}");
+                fail!(
+                    Scenario,
+                    "connection {text}: unit {ua:?} does not match {ub:?}"
+                );
             }
         }
         if let Some(prev) = out.iter().find(|c| c.to == to) {
             let p = &mds[prev.from.inst].variables()[prev.from.var].name;
-            bail!(
+            fail!(
+                Scenario,
                 "connection {text}: the input is already fed by {}.{p}",
                 s.instances[prev.from.inst].name
             );
@@ -203,7 +211,8 @@ fn connections(s: &Scenario, mds: &[&ModelDescription]) -> Result<Vec<Connection
                             .iter()
                             .map(|r| format!("{}.{}", s.instances[r.inst].name, v.name))
                             .collect();
-                        bail!(
+                        fail!(
+                            Scenario,
                             "auto_connect: input {}.{} could come from {}; connect it explicitly",
                             s.instances[bi].name,
                             v.name,
@@ -247,20 +256,21 @@ fn apply_parameter(slave: &mut Slave, name: &str, value: &Value) -> Result<()> {
     let v = md
         .variable(name)
         .ok_or_else(|| {
-            anyhow!(
-                "parameter {inst}.{name}: {} has no variable {name:?}",
-                md.model_name
+            error!(
+                Scenario,
+                "parameter {inst}.{name}: {} has no variable {name:?}", md.model_name
             )
         })?
         .clone();
     if !matches!(v.causality(), Causality::Parameter | Causality::Input) {
-        bail!(
+        fail!(Scenario,
             "parameter {inst}.{name}: it has causality=\"{}\"; only parameters and inputs can be set",
             v.causality()
         );
     }
     let bad = || {
-        anyhow!(
+        error!(
+            Scenario,
             "parameter {inst}.{name}: value {value} does not fit its type {}",
             v.base_type().unwrap()
         )
@@ -278,7 +288,8 @@ fn apply_parameter(slave: &mut Slave, name: &str, value: &Value) -> Result<()> {
         _ => return Err(bad()),
     };
     r.map_err(|e| {
-        anyhow!(
+        error!(
+            Call,
             "parameter {inst}.{name} = {value}: {} returned {}; FMU log:\n  {}",
             e.call,
             e.status_name(),
@@ -316,7 +327,8 @@ impl System {
             .collect::<Result<Vec<_>>>()?;
         for (i, a) in scenario.instances.iter().zip(&archives) {
             if a.description.co_simulation.is_none() {
-                bail!(
+                fail!(
+                    Fmu,
                     "instance {}: {} has no Co-Simulation interface",
                     i.name,
                     a.description.model_name
@@ -362,12 +374,13 @@ impl System {
         };
         plan.drop_unused_reads(&recorded);
         let timeline = Timeline::new(scenario.start_time, scenario.stop_time, scenario.step)
-            .map_err(|e| anyhow!("{}: {e}", scenario.name))?;
+            .map_err(|e| error!(Scenario, "{}: {e}", scenario.name))?;
         if timeline.has_short_last_step() {
             for (i, md) in scenario.instances.iter().zip(&mds) {
                 let cs = md.co_simulation.as_ref().expect("checked");
                 if !cs.can_handle_variable_communication_step_size {
-                    bail!(
+                    fail!(
+                        Scenario,
                         "the run ends with a shorter step ({} s is not a multiple of {} s), but \
                          instance {} cannot handle variable communication steps",
                         scenario.stop_time - scenario.start_time,
@@ -384,7 +397,8 @@ impl System {
                 apply_parameter(&mut slave, name, value)?;
             }
             let fail = |s: &Slave, e: CallError| {
-                anyhow!(
+                error!(
+                    Call,
                     "instance {}: {} returned {}; FMU log:\n  {}",
                     s.name,
                     e.call,
@@ -686,7 +700,7 @@ impl System {
         if problems.is_empty() {
             Ok(())
         } else {
-            bail!("terminating: {}", problems.join("; "))
+            fail!(Call, "terminating: {}", problems.join("; "))
         }
     }
 }

@@ -192,6 +192,12 @@ impl From<anyhow::Error> for Failure {
     }
 }
 
+impl From<cosim_engine::error::Error> for Failure {
+    fn from(e: cosim_engine::error::Error) -> Self {
+        Failure::Input(e.into())
+    }
+}
+
 fn main() {
     let cli = Cli::parse();
     let verbosity = if cli.quiet {
@@ -474,7 +480,12 @@ fn builtin_scenario(name: &str, ov: &Overrides) -> Result<Scenario> {
             names.join(", ")
         )
     })?;
-    Scenario::parse(text, &format!("built-in {name}"), None, ov)
+    Ok(Scenario::parse(
+        text,
+        &format!("built-in {name}"),
+        None,
+        ov,
+    )?)
 }
 
 /// Shows a progress bar once a run has taken more than a second. The step

@@ -309,7 +309,7 @@ impl Sweep {
         Self::parse(&text, &path.display().to_string(), path.parent())
     }
 
-    fn base(&self, ov: &Overrides) -> Result<Scenario> {
+    fn base(&self, ov: &Overrides) -> cosim_engine::error::Result<Scenario> {
         let ov = Overrides {
             stop_time: self.stop_time,
             ..ov.clone()
@@ -469,7 +469,7 @@ impl Sweep {
                     set,
                     ..Default::default()
                 })
-                .map_err(|e| format!("{e:#}"))?;
+                .map_err(|e| e.report())?;
             let m = &self.metrics;
             let mut cols: Vec<&String> = vec![&m.error];
             cols.extend(&m.torques);
@@ -477,11 +477,10 @@ impl Sweep {
             s.record = Some(
                 cols.iter()
                     .map(|c| Endpoint::parse(c))
-                    .collect::<Result<Vec<_>>>()
+                    .collect::<Result<Vec<_>, _>>()
                     .map_err(|e| e.to_string())?,
             );
-            let mut sys =
-                System::build_with(s, Verbosity::Quiet, cache).map_err(|e| format!("{e:#}"))?;
+            let mut sys = System::build_with(s, Verbosity::Quiet, cache).map_err(|e| e.report())?;
             let dir = tempfile::tempdir().map_err(|e| e.to_string())?;
             let csv = dir.path().join("run.csv");
             let mut rec = Recorder::create(&csv, &sys.columns()).map_err(|e| e.to_string())?;
