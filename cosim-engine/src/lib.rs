@@ -1,8 +1,10 @@
-//! The co-simulation engine: open FMI 2.0 Co-Simulation FMUs ([`archive`],
-//! [`slave`]), read a scenario — TOML or SSP — that names instances,
+//! The co-simulation engine: open FMI 2.0 FMUs, Co-Simulation or Model
+//! Exchange ([`archive`], [`slave`]), read a scenario — TOML or SSP — that names instances,
 //! parameters and connections ([`scenario`], [`ssp`]), plan the exchange at
 //! a communication point from the outputs' declared dependencies
-//! ([`plan`]), step the system on its timeline ([`system`], [`timeline`])
+//! ([`plan`], carried out by [`exchange`]), integrate the Model Exchange
+//! instances connected to each other as one system of ODEs with events
+//! ([`group`]), step the system on its timeline ([`system`], [`timeline`])
 //! and record the results ([`record`]). Its errors are typed ([`error`]:
 //! what failed, and the cause below it); a failed run is a
 //! [`system::RunError`]. The `harness` CLI (commands, plots, reports,
@@ -13,6 +15,8 @@
 
 pub mod archive;
 pub mod error;
+pub mod exchange;
+pub mod group;
 pub mod plan;
 pub mod record;
 pub mod scenario;

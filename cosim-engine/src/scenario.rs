@@ -73,6 +73,9 @@ pub struct InstanceSpec {
     /// FMUs whose ModelStructure omits dependencies (FMI then means "may
     /// depend on all inputs", e.g. pythonfmu's). Default: as declared.
     pub direct_feedthrough: Option<bool>,
+    /// `"cs"` or `"me"`: which interface of an FMU that has both (default:
+    /// Co-Simulation where present).
+    pub interface: Option<String>,
 }
 
 /// `[metrics]`: which recorded columns the report's metrics use.
@@ -109,6 +112,17 @@ pub struct ScenarioFile {
     pub connections: Vec<String>,
     pub record: Option<Vec<String>>,
     pub metrics: Option<MetricsSpec>,
+    /// The Model Exchange integrator: `"bdf"` (default), `"esdirk34"`,
+    /// `"tr_bdf2"` or `"tsit45"`.
+    pub solver: Option<String>,
+    /// Relative tolerance (default: the ME FMUs' DefaultExperiment
+    /// tolerance, else 1e-6).
+    pub rtol: Option<f64>,
+    /// Absolute tolerance, multiplied by each state's nominal value
+    /// (default: rtol).
+    pub atol: Option<f64>,
+    /// Largest integrator step in seconds (default: none).
+    pub max_step: Option<f64>,
 }
 
 /// `instance.variable` as written.
@@ -157,6 +171,8 @@ pub struct Scenario {
     pub connections: Vec<(Endpoint, Endpoint)>,
     pub record: Option<Vec<Endpoint>>,
     pub metrics: Option<MetricsSpec>,
+    /// The integrator of the Model Exchange instances.
+    pub solver: SolverOptions,
     /// Keeps an extracted `.ssp` alive while its FMUs are in use.
     pub extracted: Option<std::sync::Arc<tempfile::TempDir>>,
     /// What was taken from the FMUs rather than the file (for the log).
@@ -166,6 +182,68 @@ pub struct Scenario {
     pub digest: String,
     /// The command-line overrides applied to the source, as given.
     pub overrides: Vec<String>,
+}
+
+/// The integration methods of Model Exchange instances (diffsol's).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Method {
+    /// Variable-order BDF (1–5), for stiff systems; the default.
+    Bdf,
+    /// Singly diagonally implicit Runge–Kutta, order 3(4), L-stable.
+    Esdirk34,
+    /// TR-BDF2, order 2(3), L-stable.
+    TrBdf2,
+    /// Tsitouras 5(4), explicit (a Dormand–Prince-like pair).
+    Tsit45,
+}
+
+impl Method {
+    pub const NAMES: &'static str = "\"bdf\", \"esdirk34\", \"tr_bdf2\", \"tsit45\"";
+
+    pub fn parse(s: &str) -> Option<Method> {
+        Some(match s {
+            "bdf" => Method::Bdf,
+            "esdirk34" => Method::Esdirk34,
+            "tr_bdf2" => Method::TrBdf2,
+            "tsit45" => Method::Tsit45,
+            _ => return None,
+        })
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::Bdf => "bdf",
+            Method::Esdirk34 => "esdirk34",
+            Method::TrBdf2 => "tr_bdf2",
+            Method::Tsit45 => "tsit45",
+        }
+    }
+
+    /// Whether the method is explicit (and so unsuited to stiff systems).
+    pub fn is_explicit(self) -> bool {
+        self == Method::Tsit45
+    }
+}
+
+/// The solver keys as given (file, then command line); the defaults that
+/// depend on the FMUs are filled in when the system is built.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SolverOptions {
+    pub method: Method,
+    pub rtol: Option<f64>,
+    pub atol: Option<f64>,
+    pub max_step: Option<f64>,
+}
+
+impl Default for SolverOptions {
+    fn default() -> Self {
+        SolverOptions {
+            method: Method::Bdf,
+            rtol: None,
+            atol: None,
+            max_step: None,
+        }
+    }
 }
 
 /// SHA-256 of a text, in hex.
@@ -185,6 +263,10 @@ pub struct Overrides {
     pub record_interval: Option<f64>,
     /// `instance.variable=value`.
     pub set: Vec<String>,
+    pub solver: Option<String>,
+    pub rtol: Option<f64>,
+    pub atol: Option<f64>,
+    pub max_step: Option<f64>,
 }
 
 /// Folders searched for an FMU named by a relative path that is not found
@@ -393,6 +475,28 @@ impl Scenario {
             known(&b, &what)?;
             connections.push((a, b));
         }
+        let solver = {
+            let name = ov.solver.as_deref().or(f.solver.as_deref());
+            let method = match name {
+                None => Method::Bdf,
+                Some(n) => Method::parse(n)
+                    .ok_or_else(|| err(format!("solver {n:?} is not one of {}", Method::NAMES)))?,
+            };
+            let positive = |key: &str, v: Option<f64>| -> Result<Option<f64>> {
+                match v {
+                    Some(x) if !(x.is_finite() && x > 0.0) => {
+                        Err(err(format!("{key} {x} must be a positive number")))
+                    }
+                    _ => Ok(v),
+                }
+            };
+            SolverOptions {
+                method,
+                rtol: positive("rtol", ov.rtol.or(f.rtol))?,
+                atol: positive("atol", ov.atol.or(f.atol))?,
+                max_step: positive("max_step", ov.max_step.or(f.max_step))?,
+            }
+        };
         let record = match f.record {
             None => None,
             Some(list) => Some(
@@ -420,6 +524,7 @@ impl Scenario {
             connections,
             record,
             metrics: f.metrics,
+            solver,
             extracted: None,
             notes,
             digest: String::new(),
@@ -427,6 +532,10 @@ impl Scenario {
                 ov.stop_time.map(|t| format!("--stop {t}")),
                 ov.step.map(|h| format!("--step {h}")),
                 ov.record_interval.map(|r| format!("--record-interval {r}")),
+                ov.solver.as_ref().map(|m| format!("--solver {m}")),
+                ov.rtol.map(|r| format!("--rtol {r}")),
+                ov.atol.map(|a| format!("--atol {a}")),
+                ov.max_step.map(|h| format!("--max-step {h}")),
             ]
             .into_iter()
             .flatten()
@@ -596,6 +705,63 @@ mod tests {
     }
 
     #[test]
+    fn solver_keys_parse_override_and_are_checked() {
+        let dir = tempfile::tempdir().unwrap();
+        fake_fmu(&dir.path().join("a.fmu"), "");
+        let text = |head: &str| {
+            format!("stop_time = 1.0\nstep = 0.1\n{head}\n[[instance]]\nname = \"a\"\nfmu = \"a.fmu\"\ninterface = \"me\"\n")
+        };
+        let parse =
+            |head: &str, ov: &Overrides| Scenario::parse(&text(head), "t", Some(dir.path()), ov);
+        let s = parse("", &Overrides::default()).unwrap();
+        assert_eq!(s.solver, SolverOptions::default());
+        assert_eq!(s.instances[0].interface.as_deref(), Some("me"));
+        let s = parse(
+            "solver = \"tsit45\"\nrtol = 1e-9\natol = 1e-12\nmax_step = 0.01",
+            &Overrides::default(),
+        )
+        .unwrap();
+        assert_eq!(
+            s.solver,
+            SolverOptions {
+                method: Method::Tsit45,
+                rtol: Some(1e-9),
+                atol: Some(1e-12),
+                max_step: Some(0.01)
+            }
+        );
+        let ov = Overrides {
+            solver: Some("esdirk34".into()),
+            rtol: Some(1e-4),
+            max_step: Some(0.5),
+            ..Default::default()
+        };
+        let s = parse("solver = \"tsit45\"\nrtol = 1e-9", &ov).unwrap();
+        assert_eq!(s.solver.method, Method::Esdirk34);
+        assert_eq!((s.solver.rtol, s.solver.max_step), (Some(1e-4), Some(0.5)));
+        assert!(s.overrides.contains(&"--solver esdirk34".to_string()));
+        let e = parse("solver = \"euler\"", &Overrides::default())
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("solver \"euler\" is not one of") && e.contains("tsit45"),
+            "{e}"
+        );
+        for bad in ["rtol = -1.0", "atol = 0.0", "max_step = nan"] {
+            let e = parse(bad, &Overrides::default()).unwrap_err().to_string();
+            assert!(e.contains("must be a positive number"), "{bad}: {e}");
+        }
+        for m in [
+            Method::Bdf,
+            Method::Esdirk34,
+            Method::TrBdf2,
+            Method::Tsit45,
+        ] {
+            assert_eq!(Method::parse(m.name()), Some(m));
+        }
+    }
+
+    #[test]
     fn command_line_overrides_apply() {
         let dir = tempfile::tempdir().unwrap();
         fake_fmu(&dir.path().join("a.fmu"), "");
@@ -604,6 +770,7 @@ mod tests {
             step: None,
             record_interval: Some(0.5),
             set: vec!["a.k=7".into(), "b.g=1e-3".into()],
+            ..Default::default()
         };
         let s = Scenario::parse(OK, "t", Some(dir.path()), &ov).unwrap();
         assert_eq!(s.stop_time, 5.0);

@@ -138,22 +138,22 @@ unsafe extern "C" fn harness_log_sink(
 }
 
 macro_rules! fmi_functions {
-    ($( $field:ident : $sym:literal : $ty:ty ),* $(,)?
-     ; optional: $( $ofield:ident : $osym:literal : $oty:ty ),* $(,)?) => {
-        /// Every FMI 2.0 function the master calls, resolved from the library.
-        /// The optional ones are only needed in rare situations (a step
-        /// that returns fmi2Discard), and some exporters leave them out.
+    ($(#[$doc:meta])* struct $name:ident {
+        $( $field:ident : $sym:literal : $ty:ty ),* $(,)?
+        ; optional: $( $ofield:ident : $osym:literal : $oty:ty ),* $(,)?
+    }) => {
+        $(#[$doc])*
         #[derive(Clone, Copy)]
-        struct Functions { $( $field: $ty, )* $( $ofield: Option<$oty>, )* }
+        struct $name { $( $field: $ty, )* $( $ofield: Option<$oty>, )* }
 
-        impl Functions {
+        impl $name {
             /// Resolve all symbols; the first missing one is named in the error.
             ///
             /// # Safety
             /// The library must be an FMI 2.0 library: each symbol is
             /// taken to have the type the standard gives it.
-            unsafe fn load(lib: &libloading::Library, path: &Path) -> Result<Functions> {
-                Ok(Functions {
+            unsafe fn load(lib: &libloading::Library, path: &Path) -> Result<$name> {
+                Ok($name {
                     $(
                         // SAFETY: the caller's contract (FMI 2.0 prototypes).
                         $field: *unsafe { lib.get::<$ty>(concat!($sym, "\0").as_bytes()) }
@@ -174,27 +174,92 @@ macro_rules! fmi_functions {
 }
 
 fmi_functions! {
-    get_types_platform: "fmi2GetTypesPlatform": fmi2GetTypesPlatformTYPE,
-    get_version: "fmi2GetVersion": fmi2GetVersionTYPE,
-    set_debug_logging: "fmi2SetDebugLogging": fmi2SetDebugLoggingTYPE,
-    instantiate: "fmi2Instantiate": fmi2InstantiateTYPE,
-    free_instance: "fmi2FreeInstance": fmi2FreeInstanceTYPE,
-    setup_experiment: "fmi2SetupExperiment": fmi2SetupExperimentTYPE,
-    enter_initialization_mode: "fmi2EnterInitializationMode": fmi2EnterInitializationModeTYPE,
-    exit_initialization_mode: "fmi2ExitInitializationMode": fmi2ExitInitializationModeTYPE,
-    terminate: "fmi2Terminate": fmi2TerminateTYPE,
-    get_real: "fmi2GetReal": fmi2GetRealTYPE,
-    get_integer: "fmi2GetInteger": fmi2GetIntegerTYPE,
-    get_boolean: "fmi2GetBoolean": fmi2GetBooleanTYPE,
-    set_real: "fmi2SetReal": fmi2SetRealTYPE,
-    set_integer: "fmi2SetInteger": fmi2SetIntegerTYPE,
-    set_boolean: "fmi2SetBoolean": fmi2SetBooleanTYPE,
-    set_string: "fmi2SetString": fmi2SetStringTYPE,
-    get_string: "fmi2GetString": fmi2GetStringTYPE,
-    do_step: "fmi2DoStep": fmi2DoStepTYPE;
-    optional:
-    get_real_status: "fmi2GetRealStatus": fmi2GetRealStatusTYPE,
-    get_boolean_status: "fmi2GetBooleanStatus": fmi2GetBooleanStatusTYPE,
+    /// The FMI 2.0 functions of both interfaces the master calls. The
+    /// optional ones are only needed in rare situations (a step that returns
+    /// fmi2Discard), and some exporters leave them out; fmi2DoStep is
+    /// required of a Co-Simulation instance only.
+    struct Functions {
+        get_types_platform: "fmi2GetTypesPlatform": fmi2GetTypesPlatformTYPE,
+        get_version: "fmi2GetVersion": fmi2GetVersionTYPE,
+        set_debug_logging: "fmi2SetDebugLogging": fmi2SetDebugLoggingTYPE,
+        instantiate: "fmi2Instantiate": fmi2InstantiateTYPE,
+        free_instance: "fmi2FreeInstance": fmi2FreeInstanceTYPE,
+        setup_experiment: "fmi2SetupExperiment": fmi2SetupExperimentTYPE,
+        enter_initialization_mode: "fmi2EnterInitializationMode": fmi2EnterInitializationModeTYPE,
+        exit_initialization_mode: "fmi2ExitInitializationMode": fmi2ExitInitializationModeTYPE,
+        terminate: "fmi2Terminate": fmi2TerminateTYPE,
+        get_real: "fmi2GetReal": fmi2GetRealTYPE,
+        get_integer: "fmi2GetInteger": fmi2GetIntegerTYPE,
+        get_boolean: "fmi2GetBoolean": fmi2GetBooleanTYPE,
+        set_real: "fmi2SetReal": fmi2SetRealTYPE,
+        set_integer: "fmi2SetInteger": fmi2SetIntegerTYPE,
+        set_boolean: "fmi2SetBoolean": fmi2SetBooleanTYPE,
+        set_string: "fmi2SetString": fmi2SetStringTYPE,
+        get_string: "fmi2GetString": fmi2GetStringTYPE;
+        optional:
+        do_step: "fmi2DoStep": fmi2DoStepTYPE,
+        get_real_status: "fmi2GetRealStatus": fmi2GetRealStatusTYPE,
+        get_boolean_status: "fmi2GetBooleanStatus": fmi2GetBooleanStatusTYPE,
+    }
+}
+
+fmi_functions! {
+    /// The Model Exchange functions (FMI 2.0 §3.2), all required of an
+    /// instance imported as Model Exchange.
+    struct MeFunctions {
+        set_time: "fmi2SetTime": fmi2SetTimeTYPE,
+        set_continuous_states: "fmi2SetContinuousStates": fmi2SetContinuousStatesTYPE,
+        get_continuous_states: "fmi2GetContinuousStates": fmi2GetContinuousStatesTYPE,
+        get_derivatives: "fmi2GetDerivatives": fmi2GetDerivativesTYPE,
+        get_event_indicators: "fmi2GetEventIndicators": fmi2GetEventIndicatorsTYPE,
+        get_nominals: "fmi2GetNominalsOfContinuousStates": fmi2GetNominalsOfContinuousStatesTYPE,
+        enter_event_mode: "fmi2EnterEventMode": fmi2EnterEventModeTYPE,
+        new_discrete_states: "fmi2NewDiscreteStates": fmi2NewDiscreteStatesTYPE,
+        enter_continuous_time_mode: "fmi2EnterContinuousTimeMode": fmi2EnterContinuousTimeModeTYPE,
+        completed_integrator_step: "fmi2CompletedIntegratorStep": fmi2CompletedIntegratorStepTYPE;
+        optional:
+    }
+}
+
+/// Which of an FMU's interfaces an instance uses.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Interface {
+    CoSimulation,
+    ModelExchange,
+}
+
+impl Interface {
+    /// The interface a scenario asks for (`interface = "me" | "cs"`), or
+    /// the default: Co-Simulation where the FMU has it, else Model
+    /// Exchange.
+    pub fn choose(md: &ModelDescription, asked: Option<&str>, inst: &str) -> Result<Interface> {
+        let (cs, me) = (md.co_simulation.is_some(), md.model_exchange.is_some());
+        match asked {
+            None if cs => Ok(Interface::CoSimulation),
+            None if me => Ok(Interface::ModelExchange),
+            None => fail!(
+                Fmu,
+                "instance {inst}: {} has neither a Co-Simulation nor a Model Exchange interface",
+                md.model_name
+            ),
+            Some("cs") if cs => Ok(Interface::CoSimulation),
+            Some("me") if me => Ok(Interface::ModelExchange),
+            Some(i @ ("cs" | "me")) => fail!(
+                Scenario,
+                "instance {inst}: interface = {i:?}, but {} has no {} interface",
+                md.model_name,
+                if i == "cs" {
+                    "Co-Simulation"
+                } else {
+                    "Model Exchange"
+                }
+            ),
+            Some(other) => fail!(
+                Scenario,
+                "instance {inst}: interface = {other:?}; use \"cs\" or \"me\""
+            ),
+        }
+    }
 }
 
 /// A failed FMI call: which instance, which call, at what time, with what
@@ -291,7 +356,10 @@ pub fn platform_folder() -> &'static str {
 pub struct Slave {
     pub name: String,
     pub description: ModelDescription,
+    pub interface: Interface,
     f: Functions,
+    /// Present for a Model Exchange instance.
+    me: Option<MeFunctions>,
     c: fmi2Component,
     sink: Box<LogSink>,
     /// Whether fmi2Terminate is still due / further calls are allowed.
@@ -310,23 +378,38 @@ impl Slave {
         name: &str,
         verbosity: Verbosity,
     ) -> Result<Slave> {
+        Self::instantiate_as(archive, name, verbosity, Interface::CoSimulation)
+    }
+
+    /// Load the archive's binary and instantiate it with this interface.
+    pub fn instantiate_as(
+        archive: impl Into<std::sync::Arc<FmuArchive>>,
+        name: &str,
+        verbosity: Verbosity,
+        interface: Interface,
+    ) -> Result<Slave> {
         let archive: std::sync::Arc<FmuArchive> = archive.into();
         let md = &archive.description;
-        let cs = md.co_simulation.as_ref().ok_or_else(|| {
+        let identifier = match interface {
+            Interface::CoSimulation => md.co_simulation.as_ref().map(|c| &c.model_identifier),
+            Interface::ModelExchange => md.model_exchange.as_ref().map(|m| &m.model_identifier),
+        };
+        let identifier = identifier.ok_or_else(|| {
             error!(
                 Fmu,
-                "{}: the FMU has no Co-Simulation interface", md.model_name
+                "{}: the FMU has no {} interface",
+                md.model_name,
+                match interface {
+                    Interface::CoSimulation => "Co-Simulation",
+                    Interface::ModelExchange => "Model Exchange",
+                }
             )
         })?;
         let lib_path: PathBuf = archive
             .dir
             .join("binaries")
             .join(platform_folder())
-            .join(format!(
-                "{}{}",
-                cs.model_identifier,
-                std::env::consts::DLL_SUFFIX
-            ));
+            .join(format!("{identifier}{}", std::env::consts::DLL_SUFFIX));
         if !lib_path.is_file() {
             fail!(
                 Fmu,
@@ -352,6 +435,23 @@ impl Slave {
         // SAFETY: a live instance of this library; arrays of the lengths passed.
         let f = unsafe { Functions::load(&lib, &lib_path) }
             .with_context(|| format!("instance {name}"))?;
+        let me = match interface {
+            Interface::CoSimulation => {
+                if f.do_step.is_none() {
+                    fail!(
+                        Fmu,
+                        "instance {name}: {}: the shared library does not export fmi2DoStep",
+                        lib_path.display()
+                    );
+                }
+                None
+            }
+            // SAFETY: as above.
+            Interface::ModelExchange => Some(
+                unsafe { MeFunctions::load(&lib, &lib_path) }
+                    .with_context(|| format!("instance {name}"))?,
+            ),
+        };
         // SAFETY: FMI 2.0 prototypes; the result may be NULL (checked).
         let version = unsafe { returned_text((f.get_version)(), "fmi2GetVersion", name) }?;
         if !version.starts_with("2.") {
@@ -392,7 +492,10 @@ impl Slave {
         let c = unsafe {
             (f.instantiate)(
                 c_name.as_ptr(),
-                FMI2_CO_SIMULATION,
+                match interface {
+                    Interface::CoSimulation => FMI2_CO_SIMULATION,
+                    Interface::ModelExchange => FMI2_MODEL_EXCHANGE,
+                },
                 guid.as_ptr(),
                 resources.as_ptr(),
                 callbacks,
@@ -412,7 +515,9 @@ impl Slave {
         Ok(Slave {
             name: name.to_string(),
             description: archive.description.clone(),
+            interface,
             f,
+            me,
             c,
             sink,
             initialized: false,
@@ -630,12 +735,104 @@ impl Slave {
     /// One step. A fmi2Discard comes back as an error with status
     /// [`DISCARD`]; ask [`Slave::discarded`] what it means.
     pub fn do_step(&mut self, t: f64, h: f64) -> Result<(), CallError> {
+        let Some(do_step) = self.f.do_step else {
+            return Err(CallError::refused(
+                "fmi2DoStep",
+                t,
+                "refused by the master: a Model Exchange instance has no fmi2DoStep",
+            ));
+        };
         // SAFETY: live instance.
-        let s = unsafe { (self.f.do_step)(self.c, t, h, FMI2_TRUE) };
+        let s = unsafe { do_step(self.c, t, h, FMI2_TRUE) };
         if s == DISCARD {
             return Err(CallError::new("fmi2DoStep", s, t));
         }
         self.check("fmi2DoStep", s, t)
+    }
+
+    fn me(&self, call: &'static str, t: f64) -> Result<MeFunctions, CallError> {
+        self.me.ok_or(CallError::refused(
+            call,
+            t,
+            "refused by the master: not a Model Exchange instance",
+        ))
+    }
+
+    pub fn set_time(&mut self, t: f64) -> Result<(), CallError> {
+        let me = self.me("fmi2SetTime", t)?;
+        // SAFETY: live Model Exchange instance.
+        let s = unsafe { (me.set_time)(self.c, t) };
+        self.check("fmi2SetTime", s, t)
+    }
+
+    pub fn set_continuous_states(&mut self, x: &[f64], t: f64) -> Result<(), CallError> {
+        let me = self.me("fmi2SetContinuousStates", t)?;
+        // SAFETY: live Model Exchange instance; the array holds x.len() values.
+        let s = unsafe { (me.set_continuous_states)(self.c, x.as_ptr(), x.len()) };
+        self.check("fmi2SetContinuousStates", s, t)
+    }
+
+    pub fn get_continuous_states(&mut self, x: &mut [f64], t: f64) -> Result<(), CallError> {
+        let me = self.me("fmi2GetContinuousStates", t)?;
+        // SAFETY: live Model Exchange instance; the array holds x.len() values.
+        let s = unsafe { (me.get_continuous_states)(self.c, x.as_mut_ptr(), x.len()) };
+        self.check("fmi2GetContinuousStates", s, t)
+    }
+
+    pub fn get_derivatives(&mut self, dx: &mut [f64], t: f64) -> Result<(), CallError> {
+        let me = self.me("fmi2GetDerivatives", t)?;
+        // SAFETY: live Model Exchange instance; the array holds dx.len() values.
+        let s = unsafe { (me.get_derivatives)(self.c, dx.as_mut_ptr(), dx.len()) };
+        self.check("fmi2GetDerivatives", s, t)
+    }
+
+    pub fn get_event_indicators(&mut self, z: &mut [f64], t: f64) -> Result<(), CallError> {
+        let me = self.me("fmi2GetEventIndicators", t)?;
+        // SAFETY: live Model Exchange instance; the array holds z.len() values.
+        let s = unsafe { (me.get_event_indicators)(self.c, z.as_mut_ptr(), z.len()) };
+        self.check("fmi2GetEventIndicators", s, t)
+    }
+
+    pub fn get_nominals(&mut self, x: &mut [f64], t: f64) -> Result<(), CallError> {
+        let me = self.me("fmi2GetNominalsOfContinuousStates", t)?;
+        // SAFETY: live Model Exchange instance; the array holds x.len() values.
+        let s = unsafe { (me.get_nominals)(self.c, x.as_mut_ptr(), x.len()) };
+        self.check("fmi2GetNominalsOfContinuousStates", s, t)
+    }
+
+    pub fn enter_event_mode(&mut self, t: f64) -> Result<(), CallError> {
+        let me = self.me("fmi2EnterEventMode", t)?;
+        // SAFETY: live Model Exchange instance.
+        let s = unsafe { (me.enter_event_mode)(self.c) };
+        self.check("fmi2EnterEventMode", s, t)
+    }
+
+    pub fn new_discrete_states(&mut self, t: f64) -> Result<fmi2EventInfo, CallError> {
+        let me = self.me("fmi2NewDiscreteStates", t)?;
+        let mut info = fmi2EventInfo::default();
+        // SAFETY: live Model Exchange instance; the out-pointer is a local.
+        let s = unsafe { (me.new_discrete_states)(self.c, &mut info) };
+        self.check("fmi2NewDiscreteStates", s, t)?;
+        Ok(info)
+    }
+
+    pub fn enter_continuous_time_mode(&mut self, t: f64) -> Result<(), CallError> {
+        let me = self.me("fmi2EnterContinuousTimeMode", t)?;
+        // SAFETY: live Model Exchange instance.
+        let s = unsafe { (me.enter_continuous_time_mode)(self.c) };
+        self.check("fmi2EnterContinuousTimeMode", s, t)
+    }
+
+    /// `fmi2CompletedIntegratorStep`: (enter event mode, terminate).
+    pub fn completed_integrator_step(&mut self, t: f64) -> Result<(bool, bool), CallError> {
+        let me = self.me("fmi2CompletedIntegratorStep", t)?;
+        let (mut event, mut terminate) = (FMI2_FALSE, FMI2_FALSE);
+        // SAFETY: live Model Exchange instance; the out-pointers are locals.
+        let s = unsafe {
+            (me.completed_integrator_step)(self.c, FMI2_TRUE, &mut event, &mut terminate)
+        };
+        self.check("fmi2CompletedIntegratorStep", s, t)?;
+        Ok((event != FMI2_FALSE, terminate != FMI2_FALSE))
     }
 
     /// Terminate (when still legal) and free now, rather than on drop.
@@ -687,4 +884,67 @@ pub fn resource_uri(dir: &Path) -> String {
         }
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn md(interfaces: &str) -> ModelDescription {
+        model_description::from_xml(&format!(
+            r#"<?xml version="1.0"?>
+<fmiModelDescription fmiVersion="2.0" modelName="m" guid="{{m}}">
+  {interfaces}
+  <ModelVariables/>
+  <ModelStructure/>
+</fmiModelDescription>"#
+        ))
+        .unwrap()
+    }
+
+    #[test]
+    fn the_interface_is_the_one_asked_for_else_co_simulation_where_present() {
+        let cs = r#"<CoSimulation modelIdentifier="m"/>"#;
+        let me = r#"<ModelExchange modelIdentifier="m"/>"#;
+        let both = md(&format!("{me}{cs}"));
+        assert_eq!(
+            Interface::choose(&both, None, "i").unwrap(),
+            Interface::CoSimulation
+        );
+        assert_eq!(
+            Interface::choose(&both, Some("me"), "i").unwrap(),
+            Interface::ModelExchange
+        );
+        assert_eq!(
+            Interface::choose(&both, Some("cs"), "i").unwrap(),
+            Interface::CoSimulation
+        );
+        let only_me = md(me);
+        assert_eq!(
+            Interface::choose(&only_me, None, "i").unwrap(),
+            Interface::ModelExchange
+        );
+        let e = Interface::choose(&only_me, Some("cs"), "i")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("interface = \"cs\", but m has no Co-Simulation interface"),
+            "{e}"
+        );
+        let e = Interface::choose(&md(cs), Some("me"), "i")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("no Model Exchange interface"), "{e}");
+        let e = Interface::choose(&both, Some("ME"), "i")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("use \"cs\" or \"me\""), "{e}");
+        let e = Interface::choose(&md(""), None, "i")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("neither a Co-Simulation nor a Model Exchange interface"),
+            "{e}"
+        );
+    }
 }

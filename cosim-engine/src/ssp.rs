@@ -733,6 +733,7 @@ pub fn scenario_of(
             fmu: c.source.trim_start_matches("./").to_string(),
             parameters,
             direct_feedthrough: None,
+            interface: None,
         });
     }
     let connections = ssd
@@ -781,6 +782,12 @@ pub fn scenario_of(
                 torques: m.torques.split_whitespace().map(str::to_string).collect(),
                 finals: m.finals.split_whitespace().map(str::to_string).collect(),
             }),
+        // SSP 1.0 has no place for an ME integrator's settings: the
+        // defaults, or the command line's.
+        solver: None,
+        rtol: None,
+        atol: None,
+        max_step: None,
     };
     let ov = crate::scenario::Overrides {
         set: ov.set.clone(),

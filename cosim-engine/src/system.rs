@@ -6,14 +6,15 @@ use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::Arc;
 
 use crate::error::{error, fail, Context, Result};
-use fmi_ctypes::fmi2String;
 use model_description::{BaseType, Causality, ModelDescription};
 
 use crate::archive::FmuArchive;
-use crate::plan::{self, ActionKind, Connection, Plan, PlanInstance, VarRef};
+use crate::exchange::{call_error, Exchanger};
+use crate::group::{Advance, Group, Member, Settings};
+use crate::plan::{self, Connection, Plan, PlanInstance, VarRef};
 use crate::record::{Field, Recorder};
 use crate::scenario::{Endpoint, Scenario, Value};
-use crate::slave::{CallError, Discarded, Slave, Verbosity, DISCARD};
+use crate::slave::{CallError, Discarded, Interface, Slave, Verbosity, DISCARD};
 use crate::timeline::Timeline;
 
 /// A failure during the run, with everything needed to understand it.
@@ -50,9 +51,14 @@ impl std::error::Error for RunError {}
 pub enum Ending {
     /// At the stop time.
     Completed,
-    /// An FMU reported that it has finished (fmi2Discard from fmi2DoStep
-    /// with fmi2Terminated = true) at its last successful time.
-    Terminated { instance: String },
+    /// An FMU reported that it has finished at this time: a Co-Simulation
+    /// one by fmi2Discard from fmi2DoStep with fmi2Terminated = true (at its
+    /// last successful time), a Model Exchange one by terminateSimulation.
+    Terminated {
+        instance: String,
+        /// How it said so.
+        how: &'static str,
+    },
     /// SIGINT/SIGTERM: stopped after the step that was running.
     Interrupted,
 }
@@ -66,14 +72,6 @@ pub struct Summary {
     pub ending: Ending,
 }
 
-/// Scratch buffers of one planned call, allocated once before the run.
-struct Buffers {
-    real: Vec<f64>,
-    int: Vec<i32>,
-    ptrs: Vec<fmi2String>,
-    text: Vec<Vec<u8>>,
-}
-
 pub struct System {
     pub scenario: Scenario,
     pub slaves: Vec<Slave>,
@@ -81,10 +79,9 @@ pub struct System {
     /// Slot indices recorded, in column order.
     pub recorded: Vec<usize>,
     pub timeline: Timeline,
-    buffers: Vec<Buffers>,
-    values: Vec<f64>,
-    /// String slots: the bytes with a terminating NUL (empty for others).
-    texts: Vec<Vec<u8>>,
+    ex: Exchanger,
+    /// The Model Exchange instances, integrated in groups.
+    pub groups: Vec<Group>,
     /// The instance being called (index + 1; 0 = none), for a watchdog.
     pub busy: Arc<std::sync::atomic::AtomicUsize>,
     /// Set (by a signal handler) to stop after the step that is running.
@@ -298,6 +295,80 @@ fn apply_parameter(slave: &mut Slave, name: &str, value: &Value) -> Result<()> {
     })
 }
 
+/// The Model Exchange instances in groups: those connected to each other
+/// (either way) are integrated together. Each group gets the plan of its
+/// internal connections (an algebraic loop through them is refused here)
+/// and the integrator settings: the scenario's, else rtol from the members'
+/// DefaultExperiment tolerance (the tightest), else 1e-6; atol = rtol.
+fn groups(
+    s: &Scenario,
+    instances: &[PlanInstance],
+    conns: &[Connection],
+    interfaces: &[Interface],
+) -> Result<Vec<Group>> {
+    let me = |i: usize| interfaces[i] == Interface::ModelExchange;
+    // Union-find over ME–ME connections.
+    let mut root: Vec<usize> = (0..interfaces.len()).collect();
+    fn find(root: &mut [usize], i: usize) -> usize {
+        let mut r = i;
+        while root[r] != r {
+            r = root[r];
+        }
+        root[i] = r;
+        r
+    }
+    for c in conns.iter().filter(|c| me(c.from.inst) && me(c.to.inst)) {
+        let (a, b) = (find(&mut root, c.from.inst), find(&mut root, c.to.inst));
+        root[a.max(b)] = a.min(b);
+    }
+    let group_of: Vec<usize> = (0..interfaces.len()).map(|i| find(&mut root, i)).collect();
+    let mut out = Vec::new();
+    for r in (0..interfaces.len()).filter(|&i| me(i) && group_of[i] == i) {
+        let inside: Vec<usize> = (0..interfaces.len())
+            .filter(|&i| me(i) && group_of[i] == r)
+            .collect();
+        let names: Vec<&str> = inside.iter().map(|&i| instances[i].name).collect();
+        let internal: Vec<Connection> = conns
+            .iter()
+            .filter(|c| inside.contains(&c.from.inst) && inside.contains(&c.to.inst))
+            .copied()
+            .collect();
+        let mut gplan = plan::plan(instances, &internal).with_context(|| {
+            format!(
+                "the Model Exchange group {} (integrated together)",
+                names.join(", ")
+            )
+        })?;
+        gplan.drop_unused_reads(&[]);
+        let members = inside
+            .iter()
+            .map(|&i| Member {
+                inst: i,
+                nx: instances[i].md.model_structure.derivatives().len(),
+                nz: instances[i].md.number_of_event_indicators.unwrap_or(0) as usize,
+            })
+            .collect();
+        let tolerance = inside
+            .iter()
+            .filter_map(|&i| instances[i].md.default_experiment.as_ref()?.tolerance)
+            .filter(|t| t.is_finite() && *t > 0.0)
+            .reduce(f64::min);
+        let rtol = s.solver.rtol.or(tolerance).unwrap_or(1e-6);
+        let settings = Settings {
+            method: s.solver.method,
+            rtol,
+            atol: s.solver.atol.unwrap_or(rtol),
+            max_step: s.solver.max_step,
+        };
+        let mut g = Group::new(members, gplan, settings, s.start_time);
+        g.fed_from_outside = conns
+            .iter()
+            .any(|c| inside.contains(&c.to.inst) && !inside.contains(&c.from.inst));
+        out.push(g);
+    }
+    Ok(out)
+}
+
 impl System {
     /// Open, check, plan and instantiate (instances are set up and
     /// initialized; the first exchange happens in [`System::run`]).
@@ -325,16 +396,12 @@ impl System {
                     .with_context(|| format!("instance {}", i.name))
             })
             .collect::<Result<Vec<_>>>()?;
-        for (i, a) in scenario.instances.iter().zip(&archives) {
-            if a.description.co_simulation.is_none() {
-                fail!(
-                    Fmu,
-                    "instance {}: {} has no Co-Simulation interface",
-                    i.name,
-                    a.description.model_name
-                );
-            }
-        }
+        let interfaces = scenario
+            .instances
+            .iter()
+            .zip(&archives)
+            .map(|(i, a)| Interface::choose(&a.description, i.interface.as_deref(), &i.name))
+            .collect::<Result<Vec<_>>>()?;
         let mds: Vec<&ModelDescription> = archives.iter().map(|a| &a.description).collect();
         let conns = connections(&scenario, &mds)?;
         let plan_instances: Vec<PlanInstance> = scenario
@@ -376,7 +443,13 @@ impl System {
         let timeline = Timeline::new(scenario.start_time, scenario.stop_time, scenario.step)
             .map_err(|e| error!(Scenario, "{}: {e}", scenario.name))?;
         if timeline.has_short_last_step() {
-            for (i, md) in scenario.instances.iter().zip(&mds) {
+            for ((i, md), _) in scenario
+                .instances
+                .iter()
+                .zip(&mds)
+                .zip(&interfaces)
+                .filter(|(_, f)| **f == Interface::CoSimulation)
+            {
                 let cs = md.co_simulation.as_ref().expect("checked");
                 if !cs.can_handle_variable_communication_step_size {
                     fail!(
@@ -390,9 +463,12 @@ impl System {
                 }
             }
         }
+        let groups = groups(&scenario, &plan_instances, &conns, &interfaces)?;
         let mut slaves = Vec::new();
-        for (spec, archive) in scenario.instances.iter().zip(archives) {
-            let mut slave = Slave::instantiate(archive, &spec.name, verbosity)?;
+        for ((spec, archive), &interface) in
+            scenario.instances.iter().zip(archives).zip(&interfaces)
+        {
+            let mut slave = Slave::instantiate_as(archive, &spec.name, verbosity, interface)?;
             for (name, value) in &spec.parameters {
                 apply_parameter(&mut slave, name, value)?;
             }
@@ -418,39 +494,15 @@ impl System {
                 .map_err(|e| fail(&slave, e))?;
             slaves.push(slave);
         }
-        let buffers = plan
-            .actions
-            .iter()
-            .map(|a| Buffers {
-                real: vec![0.0; a.vrs.len()],
-                int: vec![0; a.vrs.len()],
-                ptrs: vec![std::ptr::null(); a.vrs.len()],
-                text: vec![Vec::new(); a.vrs.len()],
-            })
-            .collect();
-        let values = vec![0.0; plan.slots.len()];
-        let texts = plan
-            .slots
-            .iter()
-            .map(|s| {
-                if s.ty == BaseType::String {
-                    let mut empty = Vec::with_capacity(64);
-                    empty.push(0);
-                    empty
-                } else {
-                    Vec::new()
-                }
-            })
-            .collect();
+        let ex = Exchanger::new(&plan);
         Ok(System {
             scenario,
             slaves,
             plan,
             recorded,
             timeline,
-            buffers,
-            values,
-            texts,
+            ex,
+            groups,
             busy: Default::default(),
             interrupt: Default::default(),
         })
@@ -475,97 +527,14 @@ impl System {
     }
 
     fn error(&self, inst: usize, e: CallError, problem: String) -> RunError {
-        RunError {
-            instance: self.slaves[inst].name.clone(),
-            call: e.call,
-            time: e.time,
-            problem,
-            log: self.slaves[inst].log_tail(),
-        }
+        call_error(&self.slaves[inst], e, problem)
     }
 
     /// One exchange at time `t` following the plan (with `outputs_only`,
     /// only the reads: after an FMU has terminated, nothing is set).
     fn exchange(&mut self, t: f64, outputs_only: bool) -> Result<(), RunError> {
-        for (a, buf) in self.plan.actions.iter().zip(self.buffers.iter_mut()) {
-            if outputs_only && a.kind == ActionKind::Set {
-                continue;
-            }
-            self.busy.store(a.inst + 1, Ordering::Relaxed);
-            let slave = &mut self.slaves[a.inst];
-            let r = match (a.kind, a.ty) {
-                (ActionKind::Get, BaseType::Real) => slave.get_real(&a.vrs, &mut buf.real, t),
-                (ActionKind::Get, BaseType::Boolean) => slave.get_boolean(&a.vrs, &mut buf.int, t),
-                (ActionKind::Get, BaseType::String) => {
-                    slave.get_strings(&a.vrs, &mut buf.ptrs, &mut buf.text, t)
-                }
-                (ActionKind::Get, _) => slave.get_integer(&a.vrs, &mut buf.int, t),
-                (ActionKind::Set, BaseType::String) => {
-                    for (k, &src) in a.slots.iter().enumerate() {
-                        buf.text[k].clear();
-                        buf.text[k].extend_from_slice(&self.texts[src]);
-                    }
-                    slave.set_strings(&a.vrs, &buf.text, &mut buf.ptrs, t)
-                }
-                (ActionKind::Set, BaseType::Real) => {
-                    for (b, &src) in buf.real.iter_mut().zip(&a.slots) {
-                        *b = self.values[src];
-                    }
-                    slave.set_real(&a.vrs, &buf.real, t)
-                }
-                (ActionKind::Set, ty) => {
-                    for (b, &src) in buf.int.iter_mut().zip(&a.slots) {
-                        *b = self.values[src] as i32;
-                    }
-                    if ty == BaseType::Boolean {
-                        slave.set_boolean(&a.vrs, &buf.int, t)
-                    } else {
-                        slave.set_integer(&a.vrs, &buf.int, t)
-                    }
-                }
-            };
-            if let Err(e) = r {
-                let what = if a.kind == ActionKind::Set {
-                    a.targets.join(", ")
-                } else {
-                    a.slots
-                        .iter()
-                        .map(|&s| self.plan.slots[s].name.as_str())
-                        .collect::<Vec<_>>()
-                        .join(", ")
-                };
-                return Err(self.error(
-                    a.inst,
-                    e,
-                    format!("returned {} ({what})", e.status_name()),
-                ));
-            }
-            if a.kind == ActionKind::Get {
-                for (k, &slot) in a.slots.iter().enumerate() {
-                    let v = match a.ty {
-                        BaseType::Real => buf.real[k],
-                        BaseType::String => {
-                            let dst = &mut self.texts[slot];
-                            dst.clear();
-                            dst.extend_from_slice(&buf.text[k]);
-                            continue;
-                        }
-                        _ => f64::from(buf.int[k]),
-                    };
-                    if !v.is_finite() {
-                        let e = CallError::refused("fmi2GetReal", t, "a non-finite value");
-                        let name = &self.plan.slots[slot].name;
-                        return Err(self.error(
-                            a.inst,
-                            e,
-                            format!("returned a non-finite output {name} = {v}"),
-                        ));
-                    }
-                    self.values[slot] = v;
-                }
-            }
-        }
-        Ok(())
+        self.ex
+            .run(&self.plan, &mut self.slaves, t, outputs_only, &self.busy)
     }
 
     fn record(&self, rec: &mut Recorder, t: f64) -> std::io::Result<()> {
@@ -573,10 +542,10 @@ impl System {
             t,
             self.recorded.iter().map(|&s| {
                 if self.plan.slots[s].ty == BaseType::String {
-                    let b = &self.texts[s];
+                    let b = &self.ex.texts[s];
                     Field::Text(b.strip_suffix(&[0]).unwrap_or(b))
                 } else {
-                    Field::Num(self.values[s])
+                    Field::Num(self.ex.values[s])
                 }
             }),
         )
@@ -605,17 +574,43 @@ impl System {
             log: vec![],
         };
         let mut rows = 0;
+        if !self.groups.is_empty() {
+            // The ME instances are in Event Mode after initialization: their
+            // inputs from outside first, then the initial event iteration.
+            let t0 = tl.time(0);
+            self.exchange(t0, false)?;
+            for g in 0..self.groups.len() {
+                if let Advance::Terminated { member, time } =
+                    self.groups[g].initialize(&mut self.slaves, &self.busy)?
+                {
+                    return self.terminated(rec, progress, g, member, time, 0, rows, f64::NAN);
+                }
+            }
+        }
         for k in 0..tl.steps {
             let t = tl.time(k);
             let hk = tl.step_size(k);
             self.exchange(t, false)?;
+            for g in self.groups.iter_mut().filter(|g| g.fed_from_outside) {
+                g.inputs_changed();
+            }
             let mut last_row = f64::NAN;
             if k % every == 0 {
                 self.record(rec, t).map_err(|e| io_error(t, e))?;
                 rows += 1;
                 last_row = t;
             }
+            for g in 0..self.groups.len() {
+                if let Advance::Terminated { member, time } =
+                    self.groups[g].advance(&mut self.slaves, t + hk, &self.busy)?
+                {
+                    return self.terminated(rec, progress, g, member, time, k + 1, rows, last_row);
+                }
+            }
             for i in 0..self.slaves.len() {
+                if self.slaves[i].interface == Interface::ModelExchange {
+                    continue;
+                }
                 self.busy.store(i + 1, Ordering::Relaxed);
                 let Err(e) = self.slaves[i].do_step(t, hk) else {
                     continue;
@@ -640,6 +635,7 @@ impl System {
                             end_time: ts,
                             ending: Ending::Terminated {
                                 instance: self.slaves[i].name.clone(),
+                                how: "fmi2DoStep returned fmi2Discard with fmi2Terminated = true",
                             },
                         });
                     }
@@ -685,6 +681,46 @@ impl System {
             rows: rows + 1,
             end_time: t1,
             ending: Ending::Completed,
+        })
+    }
+
+    /// A Model Exchange member asked to terminate at `time`: a last row
+    /// there, and the run ends cleanly.
+    #[allow(clippy::too_many_arguments)]
+    fn terminated(
+        &mut self,
+        rec: &mut Recorder,
+        progress: &AtomicU64,
+        group: usize,
+        member: usize,
+        time: f64,
+        steps: u64,
+        mut rows: u64,
+        last_row: f64,
+    ) -> Result<Summary, RunError> {
+        let io_error = |e: std::io::Error| RunError {
+            instance: "(master)".into(),
+            call: "write results",
+            time,
+            problem: e.to_string(),
+            log: vec![],
+        };
+        if time != last_row {
+            self.exchange(time, true)?;
+            self.record(rec, time).map_err(io_error)?;
+            rows += 1;
+        }
+        rec.flush().map_err(io_error)?;
+        progress.store(steps, Ordering::Relaxed);
+        let inst = self.groups[group].members()[member].inst;
+        Ok(Summary {
+            steps,
+            rows,
+            end_time: time,
+            ending: Ending::Terminated {
+                instance: self.slaves[inst].name.clone(),
+                how: "it set terminateSimulation",
+            },
         })
     }
 

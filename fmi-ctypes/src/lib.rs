@@ -221,6 +221,29 @@ pub mod fmi2 {
         unsafe extern "C" fn(fmi2Component, c_int, *mut fmi2Real) -> fmi2StatusInt;
     pub type fmi2GetBooleanStatusTYPE =
         unsafe extern "C" fn(fmi2Component, c_int, *mut fmi2Boolean) -> fmi2StatusInt;
+
+    // Model Exchange (FMI 2.0 §3.2).
+    pub type fmi2SetTimeTYPE = unsafe extern "C" fn(fmi2Component, fmi2Real) -> fmi2StatusInt;
+    pub type fmi2SetContinuousStatesTYPE =
+        unsafe extern "C" fn(fmi2Component, *const fmi2Real, usize) -> fmi2StatusInt;
+    pub type fmi2GetContinuousStatesTYPE =
+        unsafe extern "C" fn(fmi2Component, *mut fmi2Real, usize) -> fmi2StatusInt;
+    pub type fmi2GetDerivativesTYPE =
+        unsafe extern "C" fn(fmi2Component, *mut fmi2Real, usize) -> fmi2StatusInt;
+    pub type fmi2GetEventIndicatorsTYPE =
+        unsafe extern "C" fn(fmi2Component, *mut fmi2Real, usize) -> fmi2StatusInt;
+    pub type fmi2GetNominalsOfContinuousStatesTYPE =
+        unsafe extern "C" fn(fmi2Component, *mut fmi2Real, usize) -> fmi2StatusInt;
+    pub type fmi2EnterEventModeTYPE = unsafe extern "C" fn(fmi2Component) -> fmi2StatusInt;
+    pub type fmi2NewDiscreteStatesTYPE =
+        unsafe extern "C" fn(fmi2Component, *mut fmi2EventInfo) -> fmi2StatusInt;
+    pub type fmi2EnterContinuousTimeModeTYPE = unsafe extern "C" fn(fmi2Component) -> fmi2StatusInt;
+    pub type fmi2CompletedIntegratorStepTYPE = unsafe extern "C" fn(
+        fmi2Component,
+        fmi2Boolean,
+        *mut fmi2Boolean,
+        *mut fmi2Boolean,
+    ) -> fmi2StatusInt;
 }
 
 #[cfg(test)]

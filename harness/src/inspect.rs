@@ -42,7 +42,27 @@ pub fn report(md: &ModelDescription) -> String {
             }
         }
         None => {
-            let _ = writeln!(s, "no Co-Simulation interface (this master cannot run it)");
+            let _ = writeln!(s, "no Co-Simulation interface");
+        }
+    }
+    match &md.model_exchange {
+        Some(me) => {
+            let _ = writeln!(
+                s,
+                "model exchange, modelIdentifier {}: {} states, {} event indicators \
+                 (the master integrates it: `interface = \"me\"`{})",
+                me.model_identifier,
+                md.model_structure.derivatives().len(),
+                md.number_of_event_indicators.unwrap_or(0),
+                if md.co_simulation.is_some() {
+                    ""
+                } else {
+                    ", the default here"
+                }
+            );
+        }
+        None => {
+            let _ = writeln!(s, "no Model Exchange interface");
         }
     }
     if let Some(de) = &md.default_experiment {

@@ -66,6 +66,18 @@ struct RunArgs {
     /// Override the interval between recorded rows [s] (a whole number of steps).
     #[arg(long, value_name = "SECONDS")]
     record_interval: Option<f64>,
+    /// Override the Model Exchange integrator: bdf, esdirk34, tr_bdf2 or tsit45.
+    #[arg(long)]
+    solver: Option<String>,
+    /// Override the integrator's relative tolerance.
+    #[arg(long)]
+    rtol: Option<f64>,
+    /// Override the integrator's absolute tolerance (times each state's nominal).
+    #[arg(long)]
+    atol: Option<f64>,
+    /// Override the integrator's largest step [s].
+    #[arg(long, value_name = "SECONDS")]
+    max_step: Option<f64>,
     /// Override a parameter or start value: instance.variable=value (repeatable).
     #[arg(long = "set", value_name = "INST.VAR=VALUE")]
     set: Vec<String>,
@@ -231,6 +243,10 @@ fn dispatch(cli: Cli, verbosity: Verbosity) -> Result<(), Failure> {
                 step: args.step,
                 record_interval: args.record_interval,
                 set: args.set.clone(),
+                solver: args.solver.clone(),
+                rtol: args.rtol,
+                atol: args.atol,
+                max_step: args.max_step,
             };
             let scenario = match (&args.scenario, &args.builtin) {
                 (Some(p), _) => Scenario::load(p, &ov)?,
@@ -625,6 +641,57 @@ fn watchdog(
     });
 }
 
+/// The Model Exchange groups' events, one row each, in `events.csv`
+/// (written only when the system has such a group).
+fn write_events(system: &System, out: &Path) -> Result<(), Failure> {
+    if system.groups.is_empty() {
+        return Ok(());
+    }
+    let mut text = String::from("time [s],kind,group\n");
+    for g in &system.groups {
+        let names = group_names(system, g);
+        for e in g.events() {
+            text.push_str(&format!(
+                "{},{},{names}\n",
+                ryu::Buffer::new().format(e.time),
+                e.kind
+            ));
+        }
+    }
+    std::fs::write(out.join("events.csv"), text)
+        .with_context(|| format!("writing {}", out.join("events.csv").display()))?;
+    Ok(())
+}
+
+fn group_names(system: &System, g: &cosim_engine::group::Group) -> String {
+    g.members()
+        .iter()
+        .map(|m| system.slaves[m.inst].name.as_str())
+        .collect::<Vec<_>>()
+        .join("+")
+}
+
+/// What a Model Exchange group's integrator did, in one line.
+fn group_line(system: &System, g: &cosim_engine::group::Group) -> String {
+    let st = g.stats();
+    let s = g.settings;
+    format!(
+        "Model Exchange {}: {} (rtol {:e}, atol {:e}{}), {} steps, {} right-hand sides, {} restarts; \
+         events: {} time, {} state, {} step",
+        group_names(system, g),
+        s.method.name(),
+        s.rtol,
+        s.atol,
+        s.max_step.map_or(String::new(), |h| format!(", max_step {h}")),
+        st.steps,
+        st.rhs,
+        st.restarts,
+        st.time_events,
+        st.state_events,
+        st.step_events
+    )
+}
+
 /// Build, run, record, plot, with an optional watchdog.
 fn run_with(
     scenario: Scenario,
@@ -687,6 +754,12 @@ fn run_with(
     watching.store(true, Ordering::Relaxed);
     progress.stop();
     drop(rec);
+    write_events(&system, out)?;
+    if !quiet {
+        for g in &system.groups {
+            eprintln!("{name}: {}", group_line(&system, g));
+        }
+    }
     let summary = match result {
         Ok(s) => s,
         Err(e) => {
@@ -703,9 +776,9 @@ fn run_with(
     let elapsed = started.elapsed().as_secs_f64();
     match &summary.ending {
         Ending::Completed => {}
-        Ending::Terminated { instance } => eprintln!(
-            "{name}: instance {instance} ended the simulation at t = {} (fmi2DoStep returned \
-             fmi2Discard with fmi2Terminated = true); the results up to there are complete",
+        Ending::Terminated { instance, how } => eprintln!(
+            "{name}: instance {instance} ended the simulation at t = {} ({how}); the results up \
+             to there are complete",
             summary.end_time
         ),
         Ending::Interrupted => eprintln!(

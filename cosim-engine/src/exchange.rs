@@ -1,0 +1,167 @@
+//! Carrying out an exchange plan: the batched get/set calls of a [`Plan`]
+//! with their scratch buffers allocated once, the values held by slot, and
+//! every value read checked to be finite. The system's exchange at
+//! communication points and a Model Exchange group's exchange at every
+//! right-hand-side evaluation are both this.
+
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use fmi_ctypes::fmi2String;
+use model_description::BaseType;
+
+use crate::plan::{ActionKind, Plan};
+use crate::slave::{CallError, Slave};
+use crate::system::RunError;
+
+/// Scratch buffers of one planned call.
+struct Buffers {
+    real: Vec<f64>,
+    int: Vec<i32>,
+    ptrs: Vec<fmi2String>,
+    text: Vec<Vec<u8>>,
+}
+
+/// The values of a plan's slots and the buffers of its calls.
+pub struct Exchanger {
+    buffers: Vec<Buffers>,
+    /// Numeric slots (integers and booleans as f64).
+    pub values: Vec<f64>,
+    /// String slots: the bytes with a terminating NUL (empty for others).
+    pub texts: Vec<Vec<u8>>,
+}
+
+/// The error of a call on `slave`, with its last log lines.
+pub fn call_error(slave: &Slave, e: CallError, problem: String) -> RunError {
+    RunError {
+        instance: slave.name.clone(),
+        call: e.call,
+        time: e.time,
+        problem,
+        log: slave.log_tail(),
+    }
+}
+
+impl Exchanger {
+    pub fn new(plan: &Plan) -> Exchanger {
+        let buffers = plan
+            .actions
+            .iter()
+            .map(|a| Buffers {
+                real: vec![0.0; a.vrs.len()],
+                int: vec![0; a.vrs.len()],
+                ptrs: vec![std::ptr::null(); a.vrs.len()],
+                text: vec![Vec::new(); a.vrs.len()],
+            })
+            .collect();
+        let texts = plan
+            .slots
+            .iter()
+            .map(|s| {
+                if s.ty == BaseType::String {
+                    let mut empty = Vec::with_capacity(64);
+                    empty.push(0);
+                    empty
+                } else {
+                    Vec::new()
+                }
+            })
+            .collect();
+        Exchanger {
+            buffers,
+            values: vec![0.0; plan.slots.len()],
+            texts,
+        }
+    }
+
+    /// One exchange at time `t` following `plan` (built with this
+    /// exchanger); with `outputs_only`, only the reads. `busy` is set to the
+    /// index + 1 of the instance being called.
+    pub fn run(
+        &mut self,
+        plan: &Plan,
+        slaves: &mut [Slave],
+        t: f64,
+        outputs_only: bool,
+        busy: &AtomicUsize,
+    ) -> Result<(), RunError> {
+        for (a, buf) in plan.actions.iter().zip(self.buffers.iter_mut()) {
+            if outputs_only && a.kind == ActionKind::Set {
+                continue;
+            }
+            busy.store(a.inst + 1, Ordering::Relaxed);
+            let slave = &mut slaves[a.inst];
+            let r = match (a.kind, a.ty) {
+                (ActionKind::Get, BaseType::Real) => slave.get_real(&a.vrs, &mut buf.real, t),
+                (ActionKind::Get, BaseType::Boolean) => slave.get_boolean(&a.vrs, &mut buf.int, t),
+                (ActionKind::Get, BaseType::String) => {
+                    slave.get_strings(&a.vrs, &mut buf.ptrs, &mut buf.text, t)
+                }
+                (ActionKind::Get, _) => slave.get_integer(&a.vrs, &mut buf.int, t),
+                (ActionKind::Set, BaseType::String) => {
+                    for (k, &src) in a.slots.iter().enumerate() {
+                        buf.text[k].clear();
+                        buf.text[k].extend_from_slice(&self.texts[src]);
+                    }
+                    slave.set_strings(&a.vrs, &buf.text, &mut buf.ptrs, t)
+                }
+                (ActionKind::Set, BaseType::Real) => {
+                    for (b, &src) in buf.real.iter_mut().zip(&a.slots) {
+                        *b = self.values[src];
+                    }
+                    slave.set_real(&a.vrs, &buf.real, t)
+                }
+                (ActionKind::Set, ty) => {
+                    for (b, &src) in buf.int.iter_mut().zip(&a.slots) {
+                        *b = self.values[src] as i32;
+                    }
+                    if ty == BaseType::Boolean {
+                        slave.set_boolean(&a.vrs, &buf.int, t)
+                    } else {
+                        slave.set_integer(&a.vrs, &buf.int, t)
+                    }
+                }
+            };
+            if let Err(e) = r {
+                let what = if a.kind == ActionKind::Set {
+                    a.targets.join(", ")
+                } else {
+                    a.slots
+                        .iter()
+                        .map(|&s| plan.slots[s].name.as_str())
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                };
+                return Err(call_error(
+                    &slaves[a.inst],
+                    e,
+                    format!("returned {} ({what})", e.status_name()),
+                ));
+            }
+            if a.kind == ActionKind::Get {
+                for (k, &slot) in a.slots.iter().enumerate() {
+                    let v = match a.ty {
+                        BaseType::Real => buf.real[k],
+                        BaseType::String => {
+                            let dst = &mut self.texts[slot];
+                            dst.clear();
+                            dst.extend_from_slice(&buf.text[k]);
+                            continue;
+                        }
+                        _ => f64::from(buf.int[k]),
+                    };
+                    if !v.is_finite() {
+                        let e = CallError::refused("fmi2GetReal", t, "a non-finite value");
+                        let name = &plan.slots[slot].name;
+                        return Err(call_error(
+                            &slaves[a.inst],
+                            e,
+                            format!("returned a non-finite output {name} = {v}"),
+                        ));
+                    }
+                    self.values[slot] = v;
+                }
+            }
+        }
+        Ok(())
+    }
+}

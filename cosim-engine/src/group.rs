@@ -1,0 +1,874 @@
+//! Model Exchange instances integrated together: the continuous states of
+//! every member of a group stacked into one ODE, solved by one diffsol
+//! integrator between communication points, with the members' connections
+//! to each other exchanged at every right-hand-side evaluation (no hold
+//! inside the group: "strong coupling"). Events follow FMI 2.0 §3.2.2:
+//! time events (`nextEventTime`), state events (event indicators changing
+//! sign, located by bisection on the integrator's dense output), step
+//! events (`fmi2CompletedIntegratorStep`), each handled by the event
+//! iteration (`fmi2NewDiscreteStates` until no member needs another round,
+//! capped) and a restart of the integrator.
+//!
+//! The FMUs are called only from inside [`Group::initialize`] and
+//! [`Group::advance`], which borrow the system's instances for the call:
+//! the integrator and its closures live no longer than that.
+
+use std::cell::RefCell;
+use std::sync::atomic::AtomicUsize;
+
+use diffsol::{
+    NalgebraLU, NalgebraMat, NalgebraVec, OdeBuilder, OdeEquations, OdeSolverMethod,
+    OdeSolverStopReason, VectorHost,
+};
+
+use crate::exchange::{call_error, Exchanger};
+use crate::plan::Plan;
+use crate::scenario::Method;
+use crate::slave::{CallError, Slave};
+use crate::system::RunError;
+
+type M = NalgebraMat<f64>;
+type V = NalgebraVec<f64>;
+type LS = NalgebraLU<f64>;
+
+/// Rounds of `fmi2NewDiscreteStates` at one event before the master gives
+/// up (an FMU that always asks for another round is an event storm).
+pub const EVENT_ITERATIONS: u32 = 100;
+
+/// State events allowed within [`ZENO_WINDOW`] seconds of each other
+/// before the master calls them a chattering (non-converging) event.
+pub const ZENO_EVENTS: u32 = 100;
+pub const ZENO_WINDOW: f64 = 1e-9;
+
+/// Bisection of a state event stops when the bracket is this narrow
+/// (relative to the time, with an absolute floor): event times are located
+/// to about 1e-12 s near t = 1 s. The event is placed at the bracket's end
+/// after the sign change, as CVODE's root finding does.
+fn event_tolerance(t: f64) -> f64 {
+    (1e-12_f64).max(8.0 * f64::EPSILON * t.abs())
+}
+
+/// A Model Exchange instance in a group.
+#[derive(Debug, Clone)]
+pub struct Member {
+    /// Index into the system's instances.
+    pub inst: usize,
+    pub nx: usize,
+    pub nz: usize,
+}
+
+/// What the integration did (for reports and tests).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Statistics {
+    /// Accepted integrator steps.
+    pub steps: u64,
+    /// Right-hand-side evaluations (`fmi2GetDerivatives` rounds of the
+    /// whole group), including those for Jacobians.
+    pub rhs: u64,
+    pub time_events: u64,
+    pub state_events: u64,
+    pub step_events: u64,
+    /// Integrator (re)starts: the first, after every event, after inputs
+    /// from outside the group changed.
+    pub restarts: u64,
+}
+
+/// The integrator settings of a group, defaults resolved.
+#[derive(Debug, Clone, Copy)]
+pub struct Settings {
+    pub method: Method,
+    pub rtol: f64,
+    /// Multiplied by each state's nominal value.
+    pub atol: f64,
+    pub max_step: Option<f64>,
+}
+
+/// One handled event, for the events log (`events.csv`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EventRecord {
+    pub time: f64,
+    /// "time", "state" or "step".
+    pub kind: &'static str,
+}
+
+/// Events kept in the log; later ones are only counted.
+pub const EVENT_LOG: usize = 100_000;
+
+/// How an [`Group::advance`] ended.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Advance {
+    Reached,
+    /// A member asked to terminate (`terminateSimulation`) at this time.
+    Terminated {
+        member: usize,
+        time: f64,
+    },
+}
+
+/// The integrator's state kept between communication points.
+enum Saved {
+    Bdf(diffsol::BdfState<V>),
+    Rk(diffsol::RkState<V>),
+}
+
+/// Where each member's states and indicators sit in the stacked vectors,
+/// and how the members exchange with each other.
+struct Layout {
+    members: Vec<Member>,
+    /// Exchange among the members (connections inside the group).
+    plan: Plan,
+    xoff: Vec<usize>,
+    zoff: Vec<usize>,
+    nx: usize,
+}
+
+/// The integration's state.
+struct Integration {
+    t: f64,
+    y: Vec<f64>,
+    /// Event indicators at `t`.
+    z: Vec<f64>,
+    /// Absolute tolerance per state (atol × nominal).
+    atol: Vec<f64>,
+    next_event: Option<f64>,
+    saved: Option<Saved>,
+    /// The integrator must start afresh (after an event or new inputs).
+    restart: bool,
+    stats: Statistics,
+    /// Time and count of the latest cluster of state events.
+    zeno: (f64, u32),
+    events: Vec<EventRecord>,
+}
+
+pub struct Group {
+    layout: Layout,
+    ex: Exchanger,
+    pub settings: Settings,
+    st: Integration,
+    /// Inputs of members are set from outside the group: a restart is due
+    /// after every exchange at a communication point.
+    pub fed_from_outside: bool,
+}
+
+/// The group's view of the instances during one call, shared by the
+/// integrator's closures (which cannot return errors: the first is kept).
+struct Bridge<'a> {
+    slaves: &'a mut [Slave],
+    layout: &'a Layout,
+    ex: &'a mut Exchanger,
+    busy: &'a AtomicUsize,
+    error: Option<RunError>,
+    rhs: u64,
+    /// f(t, x) at the last Jacobian base point, for finite differences.
+    base: (f64, Vec<f64>, Vec<f64>),
+    scratch: Vec<f64>,
+}
+
+fn status(s: &Slave, e: CallError) -> RunError {
+    call_error(s, e, format!("returned {}", e.status_name()))
+}
+
+fn non_finite(s: &Slave, call: &'static str, t: f64, what: &str, k: usize, v: f64) -> RunError {
+    call_error(
+        s,
+        CallError::refused(call, t, "a bad value"),
+        format!("returned {what} [{k}] = {v}"),
+    )
+}
+
+fn master_error(call: &'static str, time: f64, problem: String) -> RunError {
+    RunError {
+        instance: "(master)".into(),
+        call,
+        time,
+        problem,
+        log: vec![],
+    }
+}
+
+/// Whether an indicator changed sign between `z0` and `z1` (one that was
+/// exactly zero, as after an event placed on it, starts a new sign).
+fn crossed(z0: &[f64], z1: &[f64]) -> bool {
+    z0.iter()
+        .zip(z1)
+        .any(|(a, b)| *a != 0.0 && (*a > 0.0) != (*b > 0.0))
+}
+
+/// The per-member vectors the group reads, stacked by member.
+#[derive(Clone, Copy)]
+enum Read {
+    States,
+    /// Nominal values of the states (positive and finite).
+    Nominals,
+    Derivatives,
+    Indicators,
+}
+
+/// Read one of the members' vectors into `out` (at each member's offset),
+/// every value checked to be finite.
+fn read_members(
+    slaves: &mut [Slave],
+    layout: &Layout,
+    what: Read,
+    t: f64,
+    out: &mut [f64],
+) -> Result<(), RunError> {
+    let (offsets, call, name) = match what {
+        Read::States => (
+            &layout.xoff,
+            "fmi2GetContinuousStates",
+            "a non-finite state",
+        ),
+        Read::Nominals => (
+            &layout.xoff,
+            "fmi2GetNominalsOfContinuousStates",
+            "a nominal that is not positive and finite",
+        ),
+        Read::Derivatives => (
+            &layout.xoff,
+            "fmi2GetDerivatives",
+            "a non-finite derivative",
+        ),
+        Read::Indicators => (
+            &layout.zoff,
+            "fmi2GetEventIndicators",
+            "a non-finite event indicator",
+        ),
+    };
+    for (m, &off) in layout.members.iter().zip(offsets) {
+        let n = match what {
+            Read::Indicators => m.nz,
+            _ => m.nx,
+        };
+        if n == 0 {
+            continue;
+        }
+        let s = &mut slaves[m.inst];
+        let v = &mut out[off..off + n];
+        match what {
+            Read::States => s.get_continuous_states(v, t),
+            Read::Nominals => s.get_nominals(v, t),
+            Read::Derivatives => s.get_derivatives(v, t),
+            Read::Indicators => s.get_event_indicators(v, t),
+        }
+        .map_err(|e| status(s, e))?;
+        let bad = |x: &f64| match what {
+            Read::Nominals => !(x.is_finite() && *x > 0.0),
+            _ => !x.is_finite(),
+        };
+        if let Some(k) = v.iter().position(bad) {
+            return Err(non_finite(s, call, t, name, k, v[k]));
+        }
+    }
+    Ok(())
+}
+
+impl Bridge<'_> {
+    /// Put every member at time `t` and states `x`, then exchange the
+    /// connections inside the group.
+    fn set_point(&mut self, t: f64, x: &[f64]) -> Result<(), RunError> {
+        for (m, &off) in self.layout.members.iter().zip(&self.layout.xoff) {
+            let s = &mut self.slaves[m.inst];
+            s.set_time(t).map_err(|e| status(s, e))?;
+            if m.nx > 0 {
+                s.set_continuous_states(&x[off..off + m.nx], t)
+                    .map_err(|e| status(s, e))?;
+            }
+        }
+        self.ex
+            .run(&self.layout.plan, self.slaves, t, false, self.busy)
+    }
+
+    fn derivatives(&mut self, t: f64, x: &[f64], dx: &mut [f64]) -> Result<(), RunError> {
+        self.set_point(t, x)?;
+        self.rhs += 1;
+        read_members(self.slaves, self.layout, Read::Derivatives, t, dx)?;
+        // A group without states integrates one dummy state.
+        dx[self.layout.nx..].fill(0.0);
+        Ok(())
+    }
+
+    /// The event indicators at the point last set.
+    fn indicators(&mut self, t: f64, z: &mut [f64]) -> Result<(), RunError> {
+        read_members(self.slaves, self.layout, Read::Indicators, t, z)
+    }
+
+    /// The right-hand side for the integrator: on a failure the error is
+    /// kept and NaN returned, which makes the integrator give up.
+    fn rhs_for_solver(&mut self, t: f64, x: &[f64], dx: &mut [f64]) {
+        if self.error.is_some() {
+            dx.fill(f64::NAN);
+            return;
+        }
+        if let Err(e) = self.derivatives(t, x, dx) {
+            self.error = Some(e);
+            dx.fill(f64::NAN);
+        }
+    }
+
+    /// J·v by a forward difference of the right-hand side (FMI 2.0
+    /// directional derivatives are optional and rarely provided); f at the
+    /// base point is reused across the columns of one Jacobian.
+    fn jac_mul(&mut self, t: f64, x: &[f64], v: &[f64], out: &mut [f64]) {
+        let vnorm = v.iter().fold(0.0_f64, |a, b| a.max(b.abs()));
+        if vnorm == 0.0 {
+            out.fill(0.0);
+            return;
+        }
+        if !(self.base.0 == t && self.base.1 == x) {
+            let mut f0 = std::mem::take(&mut self.base.2);
+            f0.resize(x.len(), 0.0);
+            self.rhs_for_solver(t, x, &mut f0);
+            self.base = (t, x.to_vec(), f0);
+        }
+        let xnorm = x.iter().fold(0.0_f64, |a, b| a.max(b.abs()));
+        let delta = f64::EPSILON.sqrt() * (1.0 + xnorm) / vnorm;
+        let mut xp = std::mem::take(&mut self.scratch);
+        xp.clear();
+        xp.extend(x.iter().zip(v).map(|(a, b)| a + delta * b));
+        self.rhs_for_solver(t, &xp, out);
+        for (o, f) in out.iter_mut().zip(&self.base.2) {
+            *o = (*o - f) / delta;
+        }
+        self.scratch = xp;
+    }
+
+    /// The event iteration at `t` (members in Event Mode): rounds of
+    /// fmi2NewDiscreteStates, with the group's exchange after each, until
+    /// no member asks for another; then Continuous-Time Mode, the states,
+    /// nominals, indicators and next time event read afresh.
+    fn iterate(
+        &mut self,
+        st: &mut Integration,
+        atol: f64,
+        t: f64,
+        initial: bool,
+    ) -> Result<Option<usize>, RunError> {
+        let layout = self.layout;
+        let mut next = None;
+        let mut nominals = false;
+        for round in 1.. {
+            let mut again = Vec::new();
+            next = None;
+            for (k, m) in layout.members.iter().enumerate() {
+                let s = &mut self.slaves[m.inst];
+                let info = s.new_discrete_states(t).map_err(|e| status(s, e))?;
+                if info.terminate_simulation != 0 {
+                    return Ok(Some(k));
+                }
+                if info.new_discrete_states_needed != 0 {
+                    again.push(k);
+                }
+                nominals |= info.nominals_of_continuous_states_changed != 0;
+                if info.next_event_time_defined != 0 {
+                    let te = info.next_event_time;
+                    next = Some(next.map_or(te, |n: f64| n.min(te)));
+                }
+            }
+            self.ex
+                .run(&layout.plan, self.slaves, t, false, self.busy)?;
+            if again.is_empty() {
+                break;
+            }
+            if round == EVENT_ITERATIONS {
+                let s = &self.slaves[layout.members[again[0]].inst];
+                return Err(call_error(
+                    s,
+                    CallError::refused("fmi2NewDiscreteStates", t, "an event storm"),
+                    format!(
+                        "the event iteration did not end after {EVENT_ITERATIONS} rounds \
+                         (newDiscreteStatesNeeded stays true): an event storm"
+                    ),
+                ));
+            }
+        }
+        for m in &layout.members {
+            let s = &mut self.slaves[m.inst];
+            s.enter_continuous_time_mode(t).map_err(|e| status(s, e))?;
+        }
+        read_members(self.slaves, layout, Read::States, t, &mut st.y)?;
+        if nominals || initial {
+            read_members(self.slaves, layout, Read::Nominals, t, &mut st.atol)?;
+            for v in &mut st.atol[..layout.nx] {
+                *v *= atol;
+            }
+        }
+        if let Some(te) = next {
+            if te <= t {
+                return Err(master_error(
+                    "fmi2NewDiscreteStates",
+                    t,
+                    format!("a member gave nextEventTime = {te} s, not after the event at {t} s"),
+                ));
+            }
+        }
+        st.next_event = next;
+        st.t = t;
+        let y = std::mem::take(&mut st.y);
+        let r = self.set_point(t, &y);
+        st.y = y;
+        r?;
+        self.indicators(t, &mut st.z)?;
+        st.restart = true;
+        Ok(None)
+    }
+}
+
+/// How a segment of integration ended.
+enum SegmentEnd {
+    /// At the segment's stop time.
+    Reached,
+    /// A state or step event at the current time (states set in the FMUs).
+    Event(EventKind),
+    Terminated(usize),
+}
+
+#[derive(Clone, Copy, PartialEq)]
+enum EventKind {
+    Time,
+    State,
+    Step,
+}
+
+fn solver_failed(method: Method, t: f64, e: impl std::fmt::Display) -> RunError {
+    let hint = if method.is_explicit() {
+        "; an explicit method failing like this often means a stiff system: try solver = \"bdf\""
+    } else {
+        ""
+    };
+    master_error(
+        "integrator",
+        t,
+        format!("the {} integrator failed: {e}{hint}", method.name()),
+    )
+}
+
+/// An explicit method that needs more steps than this in one run is
+/// stopped: the system is almost certainly stiff.
+pub const EXPLICIT_STEP_LIMIT: u64 = 200_000;
+
+/// Step `solver` from `st.t` to `t_stop` (in chunks of `max_step`), checking
+/// each accepted step for state and step events.
+fn run_segment<'p, Eqn, S>(
+    solver: &mut S,
+    bridge: &RefCell<Bridge>,
+    st: &mut Integration,
+    settings: &Settings,
+    t_stop: f64,
+) -> Result<SegmentEnd, RunError>
+where
+    Eqn: OdeEquations<T = f64, V = V> + 'p,
+    S: OdeSolverMethod<'p, Eqn>,
+{
+    let method = settings.method;
+    let chunk = |t: f64| settings.max_step.map_or(t_stop, |h| (t + h).min(t_stop));
+    let mut stop = chunk(st.t);
+    solver
+        .set_stop_time(stop)
+        .map_err(|e| solver_failed(method, st.t, e))?;
+    let mut z = st.z.clone();
+    let mut zm = st.z.clone();
+    loop {
+        let r = solver.step();
+        if let Some(e) = bridge.borrow_mut().error.take() {
+            return Err(e);
+        }
+        let r = r.map_err(|e| solver_failed(method, solver.state().t, e))?;
+        st.stats.steps += 1;
+        if method.is_explicit() && st.stats.steps > EXPLICIT_STEP_LIMIT {
+            return Err(master_error(
+                "integrator",
+                solver.state().t,
+                format!(
+                    "the explicit integrator {} needed more than {EXPLICIT_STEP_LIMIT} steps: the \
+                     system is stiff; use solver = \"bdf\" (or \"esdirk34\")",
+                    method.name()
+                ),
+            ));
+        }
+        let t_prev = st.t;
+        let t_new = solver.state().t;
+        let mut b = bridge.borrow_mut();
+        b.set_point(t_new, solver.state().y.as_slice())?;
+        b.indicators(t_new, &mut z)?;
+        if crossed(&st.z, &z) {
+            // Bisect on the dense output for the first crossing.
+            let (mut lo, mut hi) = (t_prev, t_new);
+            while hi - lo > event_tolerance(hi) {
+                let mid = 0.5 * (lo + hi);
+                if mid <= lo || mid >= hi {
+                    break;
+                }
+                let ym = solver
+                    .interpolate(mid)
+                    .map_err(|e| solver_failed(method, mid, e))?;
+                b.set_point(mid, ym.as_slice())?;
+                b.indicators(mid, &mut zm)?;
+                if crossed(&st.z, &zm) {
+                    hi = mid;
+                } else {
+                    lo = mid;
+                }
+            }
+            drop(b);
+            if hi < t_new {
+                solver
+                    .state_mut_back(hi)
+                    .map_err(|e| solver_failed(method, hi, e))?;
+            }
+            st.t = hi;
+            st.y.copy_from_slice(solver.state().y.as_slice());
+            let mut b = bridge.borrow_mut();
+            b.set_point(hi, &st.y)?;
+            b.indicators(hi, &mut st.z)?;
+            return Ok(SegmentEnd::Event(EventKind::State));
+        }
+        st.t = t_new;
+        st.y.copy_from_slice(solver.state().y.as_slice());
+        std::mem::swap(&mut st.z, &mut z);
+        let mut step_event = false;
+        for (k, m) in b.layout.members.iter().enumerate() {
+            let s = &mut b.slaves[m.inst];
+            let (event, terminate) = s
+                .completed_integrator_step(t_new)
+                .map_err(|e| status(s, e))?;
+            if terminate {
+                return Ok(SegmentEnd::Terminated(k));
+            }
+            step_event |= event;
+        }
+        if step_event {
+            return Ok(SegmentEnd::Event(EventKind::Step));
+        }
+        drop(b);
+        if r == OdeSolverStopReason::TstopReached {
+            if stop >= t_stop {
+                st.t = t_stop;
+                return Ok(SegmentEnd::Reached);
+            }
+            stop = chunk(t_new);
+            solver
+                .set_stop_time(stop)
+                .map_err(|e| solver_failed(method, t_new, e))?;
+        }
+    }
+}
+
+impl Group {
+    /// A group of `members` whose connections to each other are `plan`
+    /// (built over all of the system's instances, with only the group's
+    /// internal connections).
+    pub fn new(members: Vec<Member>, plan: Plan, settings: Settings, t0: f64) -> Group {
+        let mut xoff = Vec::new();
+        let mut zoff = Vec::new();
+        let (mut nx, mut nz) = (0, 0);
+        for m in &members {
+            xoff.push(nx);
+            zoff.push(nz);
+            nx += m.nx;
+            nz += m.nz;
+        }
+        let ex = Exchanger::new(&plan);
+        // diffsol needs at least one state.
+        let n = nx.max(1);
+        Group {
+            layout: Layout {
+                members,
+                plan,
+                xoff,
+                zoff,
+                nx,
+            },
+            ex,
+            settings,
+            st: Integration {
+                t: t0,
+                y: vec![0.0; n],
+                z: vec![0.0; nz],
+                atol: vec![settings.atol; n],
+                next_event: None,
+                saved: None,
+                restart: true,
+                stats: Statistics::default(),
+                zeno: (f64::NEG_INFINITY, 0),
+                events: Vec::new(),
+            },
+            fed_from_outside: false,
+        }
+    }
+
+    pub fn members(&self) -> &[Member] {
+        &self.layout.members
+    }
+
+    pub fn stats(&self) -> Statistics {
+        self.st.stats
+    }
+
+    /// The events handled so far (the first [`EVENT_LOG`]).
+    pub fn events(&self) -> &[EventRecord] {
+        &self.st.events
+    }
+
+    /// The continuous states of the whole group, stacked by member.
+    pub fn states(&self) -> &[f64] {
+        &self.st.y[..self.layout.nx]
+    }
+
+    /// Inputs from outside the group were set: the integrator restarts.
+    pub fn inputs_changed(&mut self) {
+        self.st.restart = true;
+    }
+
+    fn bridge<'a>(
+        layout: &'a Layout,
+        ex: &'a mut Exchanger,
+        slaves: &'a mut [Slave],
+        busy: &'a AtomicUsize,
+    ) -> RefCell<Bridge<'a>> {
+        RefCell::new(Bridge {
+            slaves,
+            layout,
+            ex,
+            busy,
+            error: None,
+            rhs: 0,
+            base: (f64::NAN, Vec::new(), Vec::new()),
+            scratch: Vec::new(),
+        })
+    }
+
+    /// After fmi2ExitInitializationMode (members in Event Mode): the
+    /// initial event iteration, then Continuous-Time Mode.
+    pub fn initialize(
+        &mut self,
+        slaves: &mut [Slave],
+        busy: &AtomicUsize,
+    ) -> Result<Advance, RunError> {
+        let Group {
+            layout,
+            ex,
+            settings,
+            st,
+            ..
+        } = self;
+        let bridge = Self::bridge(layout, ex, slaves, busy);
+        let t = st.t;
+        let end = bridge.borrow_mut().iterate(st, settings.atol, t, true)?;
+        st.stats.rhs += bridge.borrow().rhs;
+        Ok(match end {
+            Some(member) => Advance::Terminated { member, time: t },
+            None => Advance::Reached,
+        })
+    }
+
+    /// Integrate from the group's time to `t1`, handling every event on the
+    /// way; the members are left at `t1` (or where one terminated).
+    pub fn advance(
+        &mut self,
+        slaves: &mut [Slave],
+        t1: f64,
+        busy: &AtomicUsize,
+    ) -> Result<Advance, RunError> {
+        let Group {
+            layout,
+            ex,
+            settings,
+            st,
+            ..
+        } = self;
+        let bridge = Self::bridge(layout, ex, slaves, busy);
+        let r = Self::advance_with(&bridge, st, settings, t1);
+        st.stats.rhs += bridge.borrow().rhs;
+        r
+    }
+
+    fn advance_with(
+        bridge: &RefCell<Bridge>,
+        st: &mut Integration,
+        settings: &Settings,
+        t1: f64,
+    ) -> Result<Advance, RunError> {
+        // A time event at a communication point itself is handled at the
+        // start of the next step: the exchange there sees the values just
+        // before it (the left limit), as a Co-Simulation FMU reports them at
+        // the end of its step, and the event's effect holds from that point
+        // on (at the stop time, it never comes).
+        let start = st.t;
+        loop {
+            let deferred = st.next_event.filter(|&te| te <= start);
+            if st.t >= t1 && deferred.is_none() {
+                break;
+            }
+            let time_event = deferred.or(st.next_event.filter(|&te| te < t1));
+            let t_stop = time_event.unwrap_or(t1);
+            // A stretch too short for an integrator step (a time event a
+            // rounding error away from a communication point): the states
+            // stay, the time moves.
+            let end = if t_stop - st.t > 16.0 * f64::EPSILON * t_stop.abs().max(1.0) {
+                Self::segment(bridge, st, settings, t_stop)?
+            } else {
+                st.t = st.t.max(t_stop);
+                let mut b = bridge.borrow_mut();
+                b.set_point(st.t, &st.y)?;
+                SegmentEnd::Reached
+            };
+            let kind = match end {
+                SegmentEnd::Terminated(member) => {
+                    return Ok(Advance::Terminated { member, time: st.t })
+                }
+                SegmentEnd::Event(kind) => kind,
+                SegmentEnd::Reached if time_event.is_some() => EventKind::Time,
+                SegmentEnd::Reached => continue,
+            };
+            let t = st.t;
+            if st.events.len() < EVENT_LOG {
+                st.events.push(EventRecord {
+                    time: t,
+                    kind: match kind {
+                        EventKind::Time => "time",
+                        EventKind::State => "state",
+                        EventKind::Step => "step",
+                    },
+                });
+            }
+            match kind {
+                EventKind::Time => st.stats.time_events += 1,
+                EventKind::Step => st.stats.step_events += 1,
+                EventKind::State => {
+                    st.stats.state_events += 1;
+                    if t - st.zeno.0 < ZENO_WINDOW {
+                        st.zeno.1 += 1;
+                    } else {
+                        st.zeno = (t, 1);
+                    }
+                    if st.zeno.1 > ZENO_EVENTS {
+                        return Err(master_error(
+                            "event handling",
+                            t,
+                            format!(
+                                "{ZENO_EVENTS} state events within {ZENO_WINDOW} s of t = {} s: \
+                                 the event indicators keep changing sign right after each event \
+                                 (the state event does not converge)",
+                                st.zeno.0
+                            ),
+                        ));
+                    }
+                }
+            }
+            let mut b = bridge.borrow_mut();
+            for m in &b.layout.members {
+                let s = &mut b.slaves[m.inst];
+                s.enter_event_mode(t).map_err(|e| status(s, e))?;
+            }
+            if let Some(member) = b.iterate(st, settings.atol, t, false)? {
+                return Ok(Advance::Terminated { member, time: t });
+            }
+        }
+        Ok(Advance::Reached)
+    }
+
+    /// One stretch of integration with one integrator (kept or started
+    /// afresh) up to `t_stop`.
+    fn segment(
+        bridge: &RefCell<Bridge>,
+        st: &mut Integration,
+        settings: &Settings,
+        t_stop: f64,
+    ) -> Result<SegmentEnd, RunError> {
+        let n = st.y.len();
+        if st.restart {
+            // Indicators as they are now (inputs from outside may have
+            // changed them): the next crossing is judged from here.
+            let mut b = bridge.borrow_mut();
+            let y = st.y.clone();
+            b.set_point(st.t, &y)?;
+            b.indicators(st.t, &mut st.z)?;
+        }
+        let y0 = st.y.clone();
+        let span = t_stop - st.t;
+        let h0 = settings.max_step.map_or(span, |h| h.min(span));
+        let problem = OdeBuilder::<M>::new()
+            .t0(st.t)
+            .h0(h0)
+            .rtol(settings.rtol)
+            .atol(st.atol.iter().copied())
+            .rhs_implicit(
+                |x: &V, _p: &V, t: f64, y: &mut V| {
+                    bridge
+                        .borrow_mut()
+                        .rhs_for_solver(t, x.as_slice(), y.as_mut_slice())
+                },
+                |x: &V, _p: &V, t: f64, v: &V, y: &mut V| {
+                    bridge
+                        .borrow_mut()
+                        .jac_mul(t, x.as_slice(), v.as_slice(), y.as_mut_slice())
+                },
+            )
+            .init(
+                move |_p: &V, _t: f64, y: &mut V| y.as_mut_slice().copy_from_slice(&y0),
+                n,
+            )
+            .build()
+            .map_err(|e| solver_failed(settings.method, st.t, e))?;
+        let fresh = st.restart || st.saved.is_none();
+        let saved = if fresh { None } else { st.saved.take() };
+        if fresh {
+            st.stats.restarts += 1;
+        }
+        st.restart = false;
+        let t = st.t;
+        let fail = |e: diffsol::error::DiffsolError| solver_failed(settings.method, t, e);
+        // A failure inside the closures while the integrator starts comes
+        // before diffsol's own error about it.
+        let first = |bridge: &RefCell<Bridge>| bridge.borrow_mut().error.take();
+        macro_rules! with_solver {
+            ($variant:ident, $fresh:expr, |$s:ident| $from:expr) => {{
+                let made = match saved {
+                    Some(Saved::$variant($s)) => $from,
+                    _ => $fresh,
+                };
+                if let Some(e) = first(bridge) {
+                    return Err(e);
+                }
+                let mut solver = made.map_err(fail)?;
+                let end = run_segment(&mut solver, bridge, st, settings, t_stop);
+                st.saved = Some(Saved::$variant(solver.into_state()));
+                end
+            }};
+        }
+        match settings.method {
+            Method::Bdf => with_solver!(Bdf, problem.bdf::<LS>(), |s| problem.bdf_solver::<LS>(s)),
+            Method::Esdirk34 => with_solver!(Rk, problem.esdirk34::<LS>(), |s| problem
+                .esdirk34_solver::<LS>(s)),
+            Method::TrBdf2 => with_solver!(Rk, problem.tr_bdf2::<LS>(), |s| problem
+                .tr_bdf2_solver::<LS>(s)),
+            Method::Tsit45 => with_solver!(Rk, problem.tsit45(), |s| problem.tsit45_solver(s)),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_crossing_is_a_change_of_sign_from_a_nonzero_indicator() {
+        assert!(crossed(&[1.0], &[-1.0]));
+        assert!(crossed(&[1.0], &[0.0]));
+        assert!(crossed(&[-1.0], &[2.0]));
+        assert!(!crossed(&[-1.0], &[0.0]));
+        assert!(!crossed(&[1.0, -1.0], &[2.0, -3.0]));
+        // An indicator left exactly at zero by an event starts afresh.
+        assert!(!crossed(&[0.0], &[1.0]) && !crossed(&[0.0], &[-1.0]));
+        assert!(!crossed(&[1.0, 0.0], &[1.0e-300, -5.0]));
+        assert!(crossed(&[1.0, 2.0], &[1.0, -5.0]));
+    }
+
+    #[test]
+    fn events_are_located_to_a_picosecond_near_one_second() {
+        assert_eq!(event_tolerance(0.0), 1e-12);
+        assert_eq!(event_tolerance(1.0), 1e-12);
+        assert!(event_tolerance(1e6) > 1e-12 && event_tolerance(1e6) < 2e-9);
+    }
+}

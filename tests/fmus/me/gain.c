@@ -1,0 +1,28 @@
+/* y = k u + x with x' = -x (FMI 2.0 Model Exchange, third-party style): an
+ * output with direct feedthrough from its input, for the master's
+ * algebraic-loop check inside a Model Exchange group and for coupling
+ * tests. VRs: 0 u (input), 1 y (output), 2 k, 3 x, 4 der(x). */
+#define MODEL_GUID "{me-gain-1}"
+#define N_REAL 5
+#define N_INT 0
+#define NX 1
+#define NZ 0
+#include "fmi2Functions.h"
+static const fmi2ValueReference STATE_VR[NX] = {3};
+static const fmi2ValueReference DER_VR[NX] = {4};
+static const double NOMINAL[NX] = {1.0};
+#include "fmi2_me.h"
+
+static void start(Model *m) {
+    m->r[0] = 0.0;
+    m->r[2] = 0.5;
+    m->r[3] = 1.0;
+}
+
+static void compute(Model *m) {
+    m->r[1] = m->r[2] * m->r[0] + m->r[3];
+    m->r[4] = -m->r[3];
+}
+
+static void indicators(Model *m, double *z) { (void)m; (void)z; }
+static void event(Model *m, fmi2EventInfo *info) { (void)m; (void)info; }

@@ -1,0 +1,63 @@
+/* A Model Exchange FMU that misbehaves on purpose from t >= t_fail,
+ * chosen by the Integer parameter `mode` (FMI 2.0, third-party style):
+ *   1  the derivative becomes NaN
+ *   2  event storm: a time event at t_fail after which the event iteration
+ *      never ends (newDiscreteStatesNeeded stays true)
+ *   3  chattering: x' = -1 above zero, +1 below, the switch made at events
+ *      only: at x = 0 every event makes the indicator change sign again
+ *      at once (a state event that never converges)
+ *   4  an erratic right-hand side (+-1e8 on alternate calls): no
+ *      integrator can meet its tolerance
+ *   5  a time event at t_fail that asks to terminate
+ * x' = -x otherwise (x(0) = 1). VRs: 0 x, 1 der(x), 2 t_fail, 3 mode
+ * (Integer), 4 above (Integer, the chattering switch). */
+#define MODEL_GUID "{me-misbehaving-1}"
+#define N_REAL 3
+#define N_INT 2
+#define NX 1
+#define NZ 1
+#include "fmi2Functions.h"
+static const fmi2ValueReference STATE_VR[NX] = {0};
+static const fmi2ValueReference DER_VR[NX] = {1};
+static const double NOMINAL[NX] = {1.0};
+#include "fmi2_me.h"
+
+static void start(Model *m) {
+    m->r[0] = 1.0;
+    m->r[2] = 0.5;
+    m->i[0] = 0;
+    m->i[1] = 1;
+}
+
+static void compute(Model *m) {
+    double x = m->r[0], t = m->time;
+    switch (m->i[0]) {
+    case 1: m->r[1] = t >= m->r[2] ? NAN : -x; break;
+    case 3: m->r[1] = m->i[1] ? -1.0 : 1.0; break;
+    case 4:
+        m->aux[1] += 1.0;
+        m->r[1] = t >= m->r[2] ? (fmod(m->aux[1], 2.0) < 1.0 ? 1e8 : -1e8) : -x;
+        break;
+    default: m->r[1] = -x;
+    }
+}
+
+static void indicators(Model *m, double *z) { z[0] = m->i[0] == 3 ? m->r[0] : 1.0; }
+
+static void event(Model *m, fmi2EventInfo *info) {
+    int mode = m->i[0];
+    if (mode == 3) {
+        m->i[1] = m->r[0] > 0.0;
+        return;
+    }
+    if (mode != 2 && mode != 5) return;
+    if (m->initial) {
+        info->nextEventTimeDefined = fmi2True;
+        info->nextEventTime = m->r[2];
+        return;
+    }
+    if (m->time >= m->r[2]) {
+        if (mode == 2) info->newDiscreteStatesNeeded = fmi2True;
+        if (mode == 5) info->terminateSimulation = fmi2True;
+    }
+}

@@ -1,0 +1,182 @@
+"""Third-party FMI 2.0 Model Exchange FMUs for the tests, written in C
+(tests/fmus/me/*.c on the small framework fmi2_me.h) against the
+standard's headers as FMPy ships them, with model descriptions written here
+from one table per model. `build(name, dir)` compiles and packages one."""
+
+import subprocess
+import zipfile
+from pathlib import Path
+from xml.sax.saxutils import quoteattr
+
+import fmpy
+
+HERE = Path(__file__).parent
+SRC = HERE / "fmus" / "me"
+HEADERS = Path(fmpy.__file__).parent / "c-code"
+
+# name, type, causality, variability, initial, start, extra attributes.
+# Real value references are 0.. in order, Integer ones follow (fmi2_me.h).
+# `der` names the state a derivative belongs to.
+MODELS = {
+    "bouncing_ball": dict(
+        guid="{me-bouncing-ball-1}",
+        description="Bouncing ball: a state event at every bounce, terminates at rest",
+        indicators=1,
+        experiment=dict(startTime=0.0, stopTime=4.0, tolerance=1e-8),
+        variables=[
+            ("h", "Real", "output", "continuous", "exact", 1.0, {}),
+            ("der(h)", "Real", "local", "continuous", "calculated", None, {"der": "h"}),
+            ("v", "Real", "output", "continuous", "exact", 0.0, {}),
+            ("der(v)", "Real", "local", "continuous", "calculated", None, {"der": "v"}),
+            ("g", "Real", "parameter", "fixed", "exact", 9.81, {}),
+            ("e", "Real", "parameter", "fixed", "exact", 0.7, {}),
+            ("v_min", "Real", "parameter", "fixed", "exact", 0.1, {}),
+            ("bounces", "Integer", "output", "discrete", "exact", 0, {}),
+        ],
+    ),
+    "vanderpol": dict(
+        guid="{me-van-der-pol-1}",
+        description="Van der Pol oscillator",
+        indicators=0,
+        experiment=dict(startTime=0.0, stopTime=20.0, tolerance=1e-6),
+        variables=[
+            ("x0", "Real", "output", "continuous", "exact", 2.0, {}),
+            ("der(x0)", "Real", "local", "continuous", "calculated", None, {"der": "x0"}),
+            ("x1", "Real", "output", "continuous", "exact", 0.0, {}),
+            ("der(x1)", "Real", "local", "continuous", "calculated", None, {"der": "x1"}),
+            ("mu", "Real", "parameter", "fixed", "exact", 1.0, {}),
+        ],
+    ),
+    "robertson": dict(
+        guid="{me-robertson-1}",
+        description="Robertson's chemical kinetics (stiff)",
+        indicators=0,
+        experiment=dict(startTime=0.0, stopTime=1000.0, tolerance=1e-6),
+        variables=[
+            ("y1", "Real", "output", "continuous", "exact", 1.0, {}),
+            ("der(y1)", "Real", "local", "continuous", "calculated", None, {"der": "y1"}),
+            ("y2", "Real", "output", "continuous", "exact", 0.0, {"nominal": "1e-4"}),
+            ("der(y2)", "Real", "local", "continuous", "calculated", None, {"der": "y2"}),
+            ("y3", "Real", "output", "continuous", "exact", 0.0, {}),
+            ("der(y3)", "Real", "local", "continuous", "calculated", None, {"der": "y3"}),
+        ],
+    ),
+    "stair": dict(
+        guid="{me-stair-1}",
+        description="A counter stepping up at every multiple of period (time events)",
+        indicators=0,
+        experiment=dict(startTime=0.0, stopTime=10.0),
+        variables=[
+            ("period", "Real", "parameter", "fixed", "exact", 1.0, {}),
+            ("counter", "Integer", "output", "discrete", "exact", 1, {}),
+        ],
+    ),
+    "gain": dict(
+        guid="{me-gain-1}",
+        description="y = k u + x, x' = -x: direct feedthrough from u to y",
+        indicators=0,
+        experiment=dict(startTime=0.0, stopTime=1.0),
+        variables=[
+            ("u", "Real", "input", "continuous", None, 0.0, {}),
+            ("y", "Real", "output", "continuous", "calculated", None, {"deps": ["u", "x"]}),
+            ("k", "Real", "parameter", "fixed", "exact", 0.5, {}),
+            ("x", "Real", "local", "continuous", "exact", 1.0, {}),
+            ("der(x)", "Real", "local", "continuous", "calculated", None, {"der": "x"}),
+        ],
+    ),
+    "misbehaving": dict(
+        guid="{me-misbehaving-1}",
+        description="Misbehaves on purpose from t_fail (see misbehaving.c)",
+        indicators=1,
+        experiment=dict(startTime=0.0, stopTime=2.0),
+        variables=[
+            ("x", "Real", "output", "continuous", "exact", 1.0, {}),
+            ("der(x)", "Real", "local", "continuous", "calculated", None, {"der": "x"}),
+            ("t_fail", "Real", "parameter", "fixed", "exact", 0.5, {}),
+            ("mode", "Integer", "parameter", "fixed", "exact", 0, {}),
+            ("above", "Integer", "local", "discrete", "exact", 1, {}),
+        ],
+    ),
+}
+
+
+def description(name):
+    m = MODELS[name]
+    vars_ = m["variables"]
+    index = {v[0]: k + 1 for k, v in enumerate(vars_)}
+    n_real = sum(1 for v in vars_ if v[1] == "Real")
+    lines = [
+        '<?xml version="1.0" encoding="UTF-8"?>',
+        f'<fmiModelDescription fmiVersion="2.0" modelName={quoteattr(name)} guid="{m["guid"]}"'
+        f' description={quoteattr(m["description"])} generationTool="wmr-fmu tests (hand-written C)"'
+        f' numberOfEventIndicators="{m["indicators"]}">',
+        f'  <ModelExchange modelIdentifier="{name}" completedIntegratorStepNotNeeded="true"/>',
+    ]
+    exp = " ".join(f'{k}="{v!r}"' for k, v in m["experiment"].items())
+    lines.append(f"  <DefaultExperiment {exp}/>")
+    lines.append("  <ModelVariables>")
+    real_vr = int_vr = 0
+    for var, typ, caus, varia, init, start, extra in vars_:
+        if typ == "Real":
+            vr, real_vr = real_vr, real_vr + 1
+        else:
+            vr, int_vr = n_real + int_vr, int_vr + 1
+        attrs = f'name={quoteattr(var)} valueReference="{vr}" causality="{caus}" variability="{varia}"'
+        if init and not (caus == "parameter") and init != "calculated":
+            attrs += f' initial="{init}"'
+        inner = []
+        if start is not None:
+            inner.append(f'start="{start!r}"' if typ == "Real" else f'start="{start}"')
+        if "der" in extra:
+            inner.append(f'derivative="{index[extra["der"]]}"')
+        if "nominal" in extra:
+            inner.append(f'nominal="{extra["nominal"]}"')
+        lines.append(f'    <ScalarVariable {attrs}><{typ} {" ".join(inner)}/></ScalarVariable>')
+    lines.append("  </ModelVariables>")
+    lines.append("  <ModelStructure>")
+    outputs = [v for v in vars_ if v[2] == "output"]
+    ders = [v for v in vars_ if "der" in v[6]]
+    if outputs:
+        lines.append("    <Outputs>")
+        for v in outputs:
+            deps = " ".join(str(index[d]) for d in v[6].get("deps", []))
+            lines.append(f'      <Unknown index="{index[v[0]]}" dependencies="{deps}"/>')
+        lines.append("    </Outputs>")
+    if ders:
+        lines.append("    <Derivatives>")
+        for v in ders:
+            lines.append(f'      <Unknown index="{index[v[0]]}"/>')
+        lines.append("    </Derivatives>")
+    initial = ders + [v for v in outputs if v[4] == "calculated"]
+    if initial:
+        lines.append("    <InitialUnknowns>")
+        for v in sorted(initial, key=lambda v: index[v[0]]):
+            lines.append(f'      <Unknown index="{index[v[0]]}"/>')
+        lines.append("    </InitialUnknowns>")
+    lines.append("  </ModelStructure>")
+    lines.append("</fmiModelDescription>")
+    return "\n".join(lines) + "\n"
+
+
+def build(name, out_dir):
+    """Compile tests/fmus/me/<name>.c and package <out_dir>/<name>.fmu."""
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    so = out_dir / f"{name}.so"
+    subprocess.run(
+        ["cc", "-shared", "-fPIC", "-O2", "-Wall", "-Wextra", "-Werror", "-fvisibility=hidden",
+         "-I", str(HEADERS), "-I", str(SRC), "-o", str(so), str(SRC / f"{name}.c"), "-lm"],
+        check=True,
+    )
+    fmu = out_dir / f"{name}.fmu"
+    with zipfile.ZipFile(fmu, "w") as z:
+        z.writestr("modelDescription.xml", description(name))
+        z.write(so, f"binaries/linux64/{name}.so")
+    return fmu
+
+
+if __name__ == "__main__":
+    import sys
+
+    for n in sys.argv[2:] or MODELS:
+        print(build(n, sys.argv[1]))

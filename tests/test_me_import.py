@@ -1,0 +1,258 @@
+"""The master imports FMI 2.0 Model Exchange FMUs and integrates them itself
+(cosim-engine's `group`: diffsol's BDF, ESDIRK34, TR-BDF2 or Tsitouras
+5(4), with time, state and step events). Third-party FMUs written in C by
+these tests (tests/fmus/me, built by me_fmus.py) run through the master's
+CLI and through FMPy's `simulate_fmu` (CVode), and agree within the stated
+tolerances; the project's two FMUs run as one strongly coupled Model
+Exchange group against the monolithic continuous-time reference."""
+
+import math
+import os
+import re
+import subprocess
+
+import numpy as np
+import pytest
+from fmpy import simulate_fmu
+from fmpy.validation import validate_fmu
+
+import me_fmus
+from conftest import ROOT
+from test_model_exchange import CONTINUOUS_TOLERANCE_M, monolithic
+
+SCENARIOS = ROOT / "harness" / "scenarios" / "model-exchange"
+
+
+@pytest.fixture(scope="session")
+def me_dir(tmp_path_factory):
+    d = tmp_path_factory.mktemp("me-fmus")
+    for name in me_fmus.MODELS:
+        me_fmus.build(name, d)
+    return d
+
+
+def run_master(harness_bin, tmp_path, name, toml, *args, check=True, fmu_dir=None):
+    """Run `harness run` on a scenario (text, or a file's path); (exit code,
+    stderr, results, events)."""
+    if isinstance(toml, str):
+        scenario = tmp_path / f"{name}.toml"
+        scenario.write_text(toml)
+    else:
+        scenario = toml
+    out = tmp_path / f"out-{name}"
+    env = dict(os.environ)
+    if fmu_dir:
+        env["WMR_FMU_DIR"] = str(fmu_dir)
+    p = subprocess.run([str(harness_bin), "run", str(scenario), "--out", str(out), *args],
+                       capture_output=True, text=True, env=env)
+    if check:
+        assert p.returncode == 0, p.stderr
+    csv = out / "results.csv"
+    res = np.genfromtxt(csv, delimiter=",", names=True) if csv.is_file() else None
+    ev = out / "events.csv"
+    events = np.genfromtxt(ev, delimiter=",", names=True, dtype=None, encoding="utf-8") if ev.is_file() else None
+    return p.returncode, p.stderr, res, events
+
+
+def single(me_dir, model, step, extra=""):
+    return (f'name = "{model}"\nstep = {step}\n{extra}\n'
+            f'[[instance]]\nname = "m"\nfmu = "{me_dir / (model + ".fmu")}"\n')
+
+
+def group_line(stderr):
+    m = re.search(r"Model Exchange \S+: (\w+) \(.*?\), (\d+) steps, (\d+) right-hand sides", stderr)
+    assert m, stderr
+    return m.group(1), int(m.group(2)), int(m.group(3))
+
+
+def test_the_c_fmus_are_valid_model_exchange_fmus(me_dir):
+    for name in me_fmus.MODELS:
+        assert validate_fmu(str(me_dir / f"{name}.fmu")) == [], name
+
+
+# Both tools at rtol 1e-10: the difference is their integration errors.
+TRAJECTORY_RTOL = 1e-6
+
+
+@pytest.mark.parametrize("solver", ["bdf", "tsit45", "esdirk34"])
+def test_van_der_pol_agrees_with_fmpy(me_dir, harness_bin, tmp_path, solver):
+    _, err, res, _ = run_master(harness_bin, tmp_path, "vdp", single(me_dir, "vanderpol", 0.1),
+                                "--solver", solver, "--rtol", "1e-10")
+    fm = simulate_fmu(str(me_dir / "vanderpol.fmu"), fmi_type="ModelExchange", relative_tolerance=1e-10,
+                      output_interval=0.1)
+    assert np.allclose(res["time_s"], fm["time"])
+    for v in ("x0", "x1"):
+        scale = np.abs(fm[v]).max()
+        d = np.abs(res[f"m{v}"] - fm[v]).max() / scale
+        print(f"Van der Pol, {solver}: max |{v} - FMPy| / max |{v}| = {d:.1e}; {group_line(err)}")
+        assert d < TRAJECTORY_RTOL
+    assert np.ptp(res["mx0"]) > 3.9  # a limit cycle, not a solution at rest
+
+
+def test_robertson_is_solved_by_bdf_and_refused_by_the_explicit_method(me_dir, harness_bin, tmp_path):
+    toml = SCENARIOS / "robertson.toml"
+    _, err, res, _ = run_master(harness_bin, tmp_path, "rob", toml, fmu_dir=me_dir)
+    method, steps, rhs = group_line(err)
+    print(f"Robertson to t = 1000 s, bdf at rtol 1e-8: {steps} steps, {rhs} right-hand sides")
+    # Measured: 4749 steps, 8823 right-hand sides (the integrator lands on
+    # each of the 1000 communication points).
+    assert method == "bdf" and steps < 6000 and rhs < 12000
+    fm = simulate_fmu(str(me_dir / "robertson.fmu"), fmi_type="ModelExchange", relative_tolerance=1e-8,
+                      output_interval=1.0)
+    assert np.allclose(res["time_s"], fm["time"])
+    for v in ("y1", "y2", "y3"):
+        scale = np.abs(fm[v]).max()
+        assert np.abs(res[f"m{v}"] - fm[v]).max() / scale < TRAJECTORY_RTOL, v
+    # Mass is conserved: y1 + y2 + y3 = 1.
+    assert np.abs(res["my1"] + res["my2"] + res["my3"] - 1).max() < 1e-7
+    code, err, res, _ = run_master(harness_bin, tmp_path, "rob-explicit", toml, "--solver", "tsit45",
+                                   check=False, fmu_dir=me_dir)
+    assert code != 0
+    assert "tsit45 needed more than 200000 steps: the system is stiff" in err
+    assert 'use solver = "bdf"' in err
+    assert res is not None and 10 < res["time_s"][-1] < 1000  # the results so far are kept
+
+
+def ball_events(g=9.81, e=0.7, v_min=0.1, h0=1.0):
+    """The bounces' times in closed form, up to the one after which the ball is at rest."""
+    v, t, times = math.sqrt(2 * g * h0), math.sqrt(2 * h0 / g), []
+    while True:
+        times.append(t)
+        v *= e
+        if v < v_min:
+            return times
+        t += 2 * v / g
+
+
+@pytest.mark.parametrize("solver", ["bdf", "tsit45"])
+def test_bouncing_ball_state_events_and_termination(me_dir, harness_bin, tmp_path, solver):
+    _, err, res, events = run_master(harness_bin, tmp_path, "ball", SCENARIOS / "bouncing-ball.toml",
+                                     "--solver", solver, fmu_dir=me_dir)
+    exact = ball_events()
+    assert len(exact) == 11
+    assert list(events["kind"]) == ["state"] * 11
+    d = np.abs(events["time_s"] - exact).max()
+    print(f"bouncing ball, {solver}: event times within {d:.1e} s of the closed form; {group_line(err)}")
+    assert d < 1e-8
+    # The ball at rest ends the run cleanly at the last bounce, with a row there.
+    assert "instance ball ended the simulation at t = " in err and "terminateSimulation" in err
+    assert res["time_s"][-1] == pytest.approx(exact[-1], abs=1e-8)
+    assert res["ballbounces"][-1] == 11 and res["ballh"][-1] == 0.0
+    # FMPy (CVode) finds the same events: rows twice at each event time.
+    fm = simulate_fmu(str(me_dir / "bouncing_ball.fmu"), fmi_type="ModelExchange", relative_tolerance=1e-10,
+                      output_interval=0.01)
+    t = fm["time"]
+    fmpy_events = t[1:][np.diff(t) == 0]
+    # The last event ends FMPy's run too (one row there, before the event).
+    assert len(fmpy_events) == 10
+    assert np.abs(np.append(fmpy_events, t[-1]) - events["time_s"]).max() < 1e-8
+    # Between events the trajectories agree.
+    grid = res["time_s"][:-1]
+    h = np.interp(grid, *zip(*[(tt, hh) for tt, hh in zip(t, fm["h"]) if tt not in fmpy_events]))
+    assert np.abs(res["ballh"][:-1] - h).max() < 1e-6
+
+
+def test_stair_time_events_hit_exactly(me_dir, harness_bin, tmp_path):
+    # A communication step that does not divide the event times.
+    _, err, res, events = run_master(harness_bin, tmp_path, "stair", single(me_dir, "stair", 0.03))
+    # The event at the stop time is not handled: the run ends with the
+    # value just before it (a time event at a communication point takes
+    # effect from that point on; the point itself sees the left limit).
+    assert list(events["kind"]) == ["time"] * 9
+    assert np.abs(events["time_s"] - np.arange(1, 10)).max() < 1e-12
+    fm = simulate_fmu(str(me_dir / "stair.fmu"), fmi_type="ModelExchange", output_interval=0.03,
+                      stop_time=res["time_s"][-1])
+    # Counter k + 1 after t = k, k at t = k itself (the left limit).
+    t, c = res["time_s"], res["mcounter"]
+    assert np.array_equal(c, np.maximum(1, np.ceil(t - 1e-12)))
+    assert 3.0 in t and c[-1] == 10 and t[-1] == 10.0
+    # FMPy's rows at an event time: before the event, then after.
+    first = {}
+    for tt, cc in zip(fm["time"], fm["counter"]):
+        first.setdefault(tt, cc)
+    assert all(first[tt] == cc for tt, cc in zip(t, c) if tt in first)
+
+
+@pytest.mark.parametrize("mode,message", [
+    (1, "returned a non-finite derivative [0] = NaN"),
+    (2, "did not end after 100 rounds (newDiscreteStatesNeeded stays true): an event storm"),
+    (3, "the state event does not converge"),
+    (4, "integrator failed"),
+])
+def test_misbehaving_me_fmus_fail_clearly_and_keep_the_results(me_dir, harness_bin, tmp_path, mode, message):
+    toml = single(me_dir, "misbehaving", 0.01) + f"parameters = {{ mode = {mode} }}\n"
+    code, err, res, events = run_master(harness_bin, tmp_path, f"bad{mode}", toml, check=False)
+    print(f"mode {mode}: {err.strip().splitlines()[-1]}")
+    assert code != 0
+    assert message in err, err
+    assert "results up to t = " in err
+    # The rows before the failure are kept (t_fail = 0.5, chattering at t = 1).
+    assert res is not None and res["time_s"][-1] >= 0.49
+
+
+def test_misbehaving_me_fmu_terminating_at_a_time_event_ends_cleanly(me_dir, harness_bin, tmp_path):
+    toml = single(me_dir, "misbehaving", 0.01) + "parameters = { mode = 5 }\n"
+    code, err, res, events = run_master(harness_bin, tmp_path, "bad5", toml)
+    assert "ended the simulation at t = 0.5 (it set terminateSimulation)" in err
+    assert res["time_s"][-1] == 0.5
+    assert res["mx"][-1] == pytest.approx(math.exp(-0.5), rel=1e-5)
+
+
+def gains(me_dir, connections):
+    return (f'name = "gains"\nstep = 0.1\nconnections = {connections}\n'
+            + "".join(f'[[instance]]\nname = "{n}"\nfmu = "{me_dir / "gain.fmu"}"\n' for n in "ab"))
+
+
+def test_a_coupled_group_is_one_ode_and_an_algebraic_loop_is_refused(me_dir, harness_bin, tmp_path):
+    # a.y = k a.u + x_a with a.u = 0; b.y = k a.y + x_b: in closed form,
+    # x = exp(-t), a.y = exp(-t), b.y = 1.5 exp(-t), with no hold on b.u.
+    _, err, res, _ = run_master(harness_bin, tmp_path, "chain", gains(me_dir, '["a.y -> b.u"]'),
+                                "--rtol", "1e-10")
+    assert "Model Exchange a+b:" in err
+    t = res["time_s"]
+    assert np.abs(res["by"] - 1.5 * np.exp(-t)).max() < 1e-8
+    code, err, _, _ = run_master(harness_bin, tmp_path, "loop", gains(me_dir, '["a.y -> b.u", "b.y -> a.u"]'),
+                                 check=False)
+    assert code != 0
+    assert "algebraic loop" in err and "b.y (depends on b.u) -> a.y (depends on a.u)" in err
+
+
+@pytest.mark.parametrize("example", [1, 2])
+def test_the_paper_loop_in_model_exchange_through_the_master(plant_fmu, controller_fmu, harness_bin, tmp_path,
+                                                             example):
+    """Both project FMUs imported as Model Exchange, one coupled group (the
+    torques and measurements exchanged at every right-hand side), against
+    the monolithic continuous-time reference."""
+    ref_rows = monolithic(example, 0, 40.0, tmp_path)
+    _, err, res, events = run_master(harness_bin, tmp_path, f"me-loop-{example}", SCENARIOS / "example1-me.toml",
+                                     "--set", f"controller.trajectory={example - 1}",
+                                     fmu_dir=plant_fmu.parent)
+    t, idx = np.unique(ref_rows["time"], return_index=True)
+    assert np.allclose(res["time_s"], t)
+    d = np.hypot(res["plantx_P_m"] - ref_rows["x_P"][idx], res["planty_P_m"] - ref_rows["y_P"][idx])
+    print(f"Example {example}: master ME group vs monolithic continuous reference: max |dP| = {d.max():.1e} m; "
+          f"{group_line(err)}")
+    assert d.max() < CONTINUOUS_TOLERANCE_M
+    assert "Model Exchange plant+controller:" in err
+    # The slip onset (t = 2 s) is the plant's time event.
+    assert list(np.atleast_1d(events["kind"])) == ["time"] and np.atleast_1d(events["time_s"])[0] == 2.0
+    assert np.ptp(res["plantx_P_m"]) > 5.0
+
+
+def test_me_plant_with_the_cs_controller_is_a_zero_order_hold_on_the_torques(plant_fmu, controller_fmu,
+                                                                              harness_bin, tmp_path):
+    """The plant integrated by the master between 1 ms communication points,
+    the controller stepping as Co-Simulation: torques held over each step as
+    in the all-CS run, so the two differ by the plant's integration error
+    only."""
+    mixed_file = SCENARIOS / "example1-me-plant.toml"
+    _, err, mixed, _ = run_master(harness_bin, tmp_path, "mixed", mixed_file, "--stop", "10",
+                                  fmu_dir=plant_fmu.parent)
+    assert "Model Exchange plant:" in err
+    all_cs = mixed_file.read_text().replace('interface = "me"\n', "")
+    assert all_cs.count("interface") == 0
+    _, _, cs, _ = run_master(harness_bin, tmp_path, "cs", all_cs.replace("wmr_", str(plant_fmu.parent) + "/wmr_"),
+                             "--stop", "10")
+    d = np.hypot(mixed["plantx_P_m"] - cs["plantx_P_m"], mixed["planty_P_m"] - cs["planty_P_m"]).max()
+    print(f"ME plant + CS controller vs all CS (1 ms): max |dP| = {d:.1e} m")
+    assert d < 1e-4
