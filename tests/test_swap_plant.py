@@ -25,7 +25,8 @@ NAMES = dict(x_M="pos_x", y_M="pos_y", theta="yaw", dx_M="vel_x", dy_M="vel_y", 
 def unicycle_dir(tmp_path_factory):
     out = tmp_path_factory.mktemp("unicycle")
     p = subprocess.run([os.path.join(os.path.dirname(sys.executable), "pythonfmu"), "build",
-                        "-f", str(HERE / "thirdparty" / "Unicycle.py"), "-d", str(out)],
+                        "-f", str(HERE / "thirdparty" / "Unicycle.py"),
+                        str(HERE / "thirdparty" / "unicycle_model.py"), "-d", str(out)],
                        capture_output=True, text=True)
     assert p.returncode == 0, p.stdout + p.stderr
     assert (out / "Unicycle.fmu").is_file()

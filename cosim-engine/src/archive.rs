@@ -1,7 +1,7 @@
 //! Opening an FMU: a `.fmu` zip (extracted into a temporary folder that
 //! lives as long as the [`FmuArchive`]) or an already unzipped folder.
 
-use crate::error::{fail, Context, Result};
+use crate::error::{error, fail, Context, Result};
 use model_description::ModelDescription;
 use std::path::{Path, PathBuf};
 
@@ -10,7 +10,37 @@ pub struct FmuArchive {
     /// Keeps the extraction folder alive; `None` for an unzipped folder.
     _temp: Option<tempfile::TempDir>,
     pub dir: PathBuf,
+    /// The FMI 2.0 description, or an FMI 3.0 one's scalar view.
     pub description: ModelDescription,
+    /// An FMI 3.0 FMU's own description.
+    pub fmi3: Option<model_description::fmi3::ModelDescription3>,
+    /// FMI 3.0 variables the view leaves out, with the reason.
+    pub excluded: Vec<model_description::Excluded>,
+}
+
+/// Parse a description of either version: FMI 2.0 as it is, FMI 3.0 as its
+/// own description, its scalar view and what the view leaves out (an FMI
+/// 3.0 FMU with clocks or only Scheduled Execution is refused).
+pub fn parse_any(
+    xml: &str,
+) -> Result<(
+    ModelDescription,
+    Option<model_description::fmi3::ModelDescription3>,
+    Vec<model_description::Excluded>,
+)> {
+    let version = xml
+        .find("fmiVersion")
+        .and_then(|i| xml[i..].split(['"', '\'']).nth(1))
+        .unwrap_or("");
+    if version.starts_with('3') {
+        let md3 = model_description::from_xml3(xml).map_err(|e| error!(Fmu, "{e}"))?;
+        crate::import3::check_supported(&md3)?;
+        let view = md3.scalar_view();
+        Ok((view.description, Some(md3), view.excluded))
+    } else {
+        let md = model_description::from_xml(xml).map_err(|e| error!(Fmu, "{e}"))?;
+        Ok((md, None, Vec::new()))
+    }
 }
 
 impl FmuArchive {
@@ -29,12 +59,14 @@ impl FmuArchive {
         let md_path = dir.join("modelDescription.xml");
         let xml = std::fs::read_to_string(&md_path)
             .with_context(|| format!("{}: no modelDescription.xml in the FMU", path.display()))?;
-        let description = model_description::from_xml(&xml)
+        let (description, fmi3, excluded) = parse_any(&xml)
             .with_context(|| format!("{}: cannot read modelDescription.xml", path.display()))?;
         Ok(FmuArchive {
             _temp: temp,
             dir,
             description,
+            fmi3,
+            excluded,
         })
     }
 }
@@ -65,7 +97,8 @@ impl ArchiveCache {
 /// without extracting anything else.
 pub fn read_description(path: &Path) -> Result<ModelDescription> {
     let xml = read_description_text(path)?;
-    model_description::from_xml(&xml)
+    parse_any(&xml)
+        .map(|(md, _, _)| md)
         .with_context(|| format!("{}: cannot read modelDescription.xml", path.display()))
 }
 

@@ -96,6 +96,9 @@ impl Exchanger {
                 (ActionKind::Get, BaseType::String) => {
                     slave.get_strings(&a.vrs, &mut buf.ptrs, &mut buf.text, t)
                 }
+                (ActionKind::Get, BaseType::Enumeration) => {
+                    slave.get_enumeration(&a.vrs, &mut buf.int, t)
+                }
                 (ActionKind::Get, _) => slave.get_integer(&a.vrs, &mut buf.int, t),
                 (ActionKind::Set, BaseType::String) => {
                     for (k, &src) in a.slots.iter().enumerate() {
@@ -114,10 +117,10 @@ impl Exchanger {
                     for (b, &src) in buf.int.iter_mut().zip(&a.slots) {
                         *b = self.values[src] as i32;
                     }
-                    if ty == BaseType::Boolean {
-                        slave.set_boolean(&a.vrs, &buf.int, t)
-                    } else {
-                        slave.set_integer(&a.vrs, &buf.int, t)
+                    match ty {
+                        BaseType::Boolean => slave.set_boolean(&a.vrs, &buf.int, t),
+                        BaseType::Enumeration => slave.set_enumeration(&a.vrs, &buf.int, t),
+                        _ => slave.set_integer(&a.vrs, &buf.int, t),
                     }
                 }
             };

@@ -17,6 +17,7 @@ pub mod archive;
 pub mod error;
 pub mod exchange;
 pub mod group;
+pub mod import3;
 pub mod plan;
 pub mod record;
 pub mod scenario;

@@ -57,15 +57,18 @@ pub enum Verbosity {
 /// Per-instance log: the last lines (for error reports) and the print filter.
 pub struct LogSink {
     verbosity: Verbosity,
+    /// The instance's name (FMI 3.0 log calls do not pass it).
+    pub(crate) name: String,
     lines: Mutex<VecDeque<String>>,
 }
 
 const LOG_KEEP: usize = 200;
 
 impl LogSink {
-    fn new(verbosity: Verbosity) -> LogSink {
+    fn new(verbosity: Verbosity, name: &str) -> LogSink {
         LogSink {
             verbosity,
+            name: name.to_string(),
             lines: Mutex::new(VecDeque::new()),
         }
     }
@@ -114,29 +117,36 @@ unsafe extern "C" fn harness_log_sink(
     // SAFETY: the environment we gave every instance is its boxed LogSink,
     // which outlives the instance (the Slave frees the instance first).
     let sink = unsafe { &*(env as *const LogSink) };
-    let line = format!(
-        "[{}] {} ({}): {}",
-        text(instance),
-        status_name(status),
-        text(category),
-        text(message)
-    );
-    let show = match sink.verbosity {
-        Verbosity::Quiet => false,
-        Verbosity::Normal => status != 0,
-        Verbosity::Debug => true,
-    };
-    if show {
-        eprintln!("{line}");
-    }
-    if let Ok(mut lines) = sink.lines.lock() {
-        if lines.len() == LOG_KEEP {
-            lines.pop_front();
+    sink.log(&text(instance), status, &text(category), &text(message));
+}
+
+impl LogSink {
+    /// Print (as the verbosity says) and keep one message.
+    pub(crate) fn log(&self, instance: &str, status: c_int, category: &str, message: &str) {
+        let sink = self;
+        let line = format!(
+            "[{instance}] {} ({category}): {message}",
+            status_name(status),
+        );
+        let show = match sink.verbosity {
+            Verbosity::Quiet => false,
+            Verbosity::Normal => status != 0,
+            Verbosity::Debug => true,
+        };
+        if show {
+            eprintln!("{line}");
         }
-        lines.push_back(line);
+        if let Ok(mut lines) = sink.lines.lock() {
+            if lines.len() == LOG_KEEP {
+                lines.pop_front();
+            }
+            lines.push_back(line);
+        }
     }
 }
 
+/// A struct of C functions resolved from a library by name (required
+/// ones fail the load, optional ones are `None` when absent).
 macro_rules! fmi_functions {
     ($(#[$doc:meta])* struct $name:ident {
         $( $field:ident : $sym:literal : $ty:ty ),* $(,)?
@@ -144,21 +154,22 @@ macro_rules! fmi_functions {
     }) => {
         $(#[$doc])*
         #[derive(Clone, Copy)]
-        struct $name { $( $field: $ty, )* $( $ofield: Option<$oty>, )* }
+        pub(crate) struct $name { $( pub(crate) $field: $ty, )* $( pub(crate) $ofield: Option<$oty>, )* }
 
         impl $name {
             /// Resolve all symbols; the first missing one is named in the error.
             ///
             /// # Safety
-            /// The library must be an FMI 2.0 library: each symbol is
-            /// taken to have the type the standard gives it.
-            unsafe fn load(lib: &libloading::Library, path: &Path) -> Result<$name> {
+            /// The library must be of the FMI version these functions
+            /// belong to: each symbol is taken to have the type the
+            /// standard gives it.
+            pub(crate) unsafe fn load(lib: &libloading::Library, path: &Path) -> Result<$name> {
                 Ok($name {
                     $(
                         // SAFETY: the caller's contract (FMI 2.0 prototypes).
                         $field: *unsafe { lib.get::<$ty>(concat!($sym, "\0").as_bytes()) }
                             .map_err(|_| {
-                                error!(Fmu, "{}: the shared library does not export {}", path.display(), $sym)
+                                $crate::error::error!(Fmu, "{}: the shared library does not export {}", path.display(), $sym)
                             })?,
                     )*
                     $(
@@ -172,6 +183,8 @@ macro_rules! fmi_functions {
         }
     };
 }
+
+pub(crate) use fmi_functions;
 
 fmi_functions! {
     /// The FMI 2.0 functions of both interfaces the master calls. The
@@ -351,24 +364,68 @@ pub fn platform_folder() -> &'static str {
     }
 }
 
-/// A live FMU instance. Dropping it frees the instance (and terminates it
-/// first when that is still legal), then unloads the library.
-pub struct Slave {
-    pub name: String,
-    pub description: ModelDescription,
-    pub interface: Interface,
+/// Where the platform's binaries live inside an FMI 3.0 FMU (FMI 3.0
+/// §2.5.1.1: architecture-OS).
+pub fn platform_folder3() -> &'static str {
+    match (std::env::consts::OS, std::env::consts::ARCH) {
+        ("linux", "x86_64") => "x86_64-linux",
+        ("linux", "x86") => "x86-linux",
+        ("linux", "aarch64") => "aarch64-linux",
+        ("windows", "x86_64") => "x86_64-windows",
+        ("windows", "x86") => "x86-windows",
+        ("macos", "x86_64") => "x86_64-darwin",
+        ("macos", "aarch64") => "aarch64-darwin",
+        _ => "unsupported-platform",
+    }
+}
+
+/// The FMI 2.0 side of an instance.
+pub(crate) struct Api2 {
     f: Functions,
     /// Present for a Model Exchange instance.
     me: Option<MeFunctions>,
-    c: fmi2Component,
-    sink: Box<LogSink>,
+    /// Owned; freed after fmi2FreeInstance.
+    callbacks: *mut fmi2CallbackFunctions,
+}
+
+/// The C functions of the instance's FMI version. The FMI 2.0 table stays
+/// inline: it is on every call of the Co-Simulation step loop.
+#[allow(clippy::large_enum_variant)]
+pub(crate) enum Api {
+    V2(Api2),
+    V3(Box<crate::import3::Api3>),
+}
+
+/// A live FMU instance, FMI 2.0 or 3.0, Co-Simulation or Model Exchange:
+/// one set of typed calls whatever the version (the FMI 3.0 functions in
+/// [`crate::import3`]). Dropping it frees the instance (and terminates it
+/// first when that is still legal), then unloads the library.
+pub struct Slave {
+    pub name: String,
+    /// The FMI 2.0-shaped description (for FMI 3.0: its scalar view).
+    pub description: ModelDescription,
+    pub interface: Interface,
+    api: Api,
+    pub(crate) c: fmi2Component,
+    pub(crate) sink: Box<LogSink>,
     /// Whether fmi2Terminate is still due / further calls are allowed.
     initialized: bool,
     fatal: bool,
-    /// Owned; freed after fmi2FreeInstance.
-    callbacks: *mut fmi2CallbackFunctions,
     _lib: libloading::Library,
     _archive: std::sync::Arc<FmuArchive>,
+}
+
+/// Dispatch one call to the instance's FMI version: `v2 => |f| ...` gets
+/// the FMI 2.0 functions, `v3 => |f| ...` the FMI 3.0 ones; both give a
+/// raw status and the call's name.
+macro_rules! versioned {
+    ($self:ident, $t:expr, v2 => |$f2:ident| $e2:expr, v3 => |$f3:ident| $e3:expr $(,)?) => {{
+        let (call, s) = match &mut $self.api {
+            Api::V2($f2) => $e2,
+            Api::V3($f3) => $e3,
+        };
+        $self.check(call, s, $t)
+    }};
 }
 
 impl Slave {
@@ -390,6 +447,7 @@ impl Slave {
     ) -> Result<Slave> {
         let archive: std::sync::Arc<FmuArchive> = archive.into();
         let md = &archive.description;
+        let fmi3 = archive.fmi3.is_some();
         let identifier = match interface {
             Interface::CoSimulation => md.co_simulation.as_ref().map(|c| &c.model_identifier),
             Interface::ModelExchange => md.model_exchange.as_ref().map(|m| &m.model_identifier),
@@ -408,7 +466,11 @@ impl Slave {
         let lib_path: PathBuf = archive
             .dir
             .join("binaries")
-            .join(platform_folder())
+            .join(if fmi3 {
+                platform_folder3()
+            } else {
+                platform_folder()
+            })
             .join(format!("{identifier}{}", std::env::consts::DLL_SUFFIX));
         if !lib_path.is_file() {
             fail!(
@@ -432,8 +494,41 @@ impl Slave {
             };
             error!(Fmu, "instance {name}: cannot load {}: {e}{hint}", lib_path.display())
         })?;
-        // SAFETY: a live instance of this library; arrays of the lengths passed.
-        let f = unsafe { Functions::load(&lib, &lib_path) }
+        let sink = Box::new(LogSink::new(verbosity, name));
+        let (api, c) = if fmi3 {
+            crate::import3::instantiate(
+                &lib, &lib_path, &archive, name, verbosity, interface, &sink,
+            )?
+        } else {
+            Self::instantiate2(&lib, &lib_path, &archive, name, verbosity, interface, &sink)?
+        };
+        Ok(Slave {
+            name: name.to_string(),
+            description: archive.description.clone(),
+            interface,
+            api,
+            c,
+            sink,
+            initialized: false,
+            fatal: false,
+            _lib: lib,
+            _archive: archive,
+        })
+    }
+
+    /// The FMI 2.0 functions and the instance.
+    fn instantiate2(
+        lib: &libloading::Library,
+        lib_path: &Path,
+        archive: &FmuArchive,
+        name: &str,
+        verbosity: Verbosity,
+        interface: Interface,
+        sink: &LogSink,
+    ) -> Result<(Api, fmi2Component)> {
+        let md = &archive.description;
+        // SAFETY: an FMI 2.0 library (its description says so).
+        let f = unsafe { Functions::load(lib, lib_path) }
             .with_context(|| format!("instance {name}"))?;
         let me = match interface {
             Interface::CoSimulation => {
@@ -448,7 +543,7 @@ impl Slave {
             }
             // SAFETY: as above.
             Interface::ModelExchange => Some(
-                unsafe { MeFunctions::load(&lib, &lib_path) }
+                unsafe { MeFunctions::load(lib, lib_path) }
                     .with_context(|| format!("instance {name}"))?,
             ),
         };
@@ -469,7 +564,6 @@ impl Slave {
                 "instance {name}: fmi2GetTypesPlatform returned {platform:?}, not \"default\""
             );
         }
-        let sink = Box::new(LogSink::new(verbosity));
         let callbacks = fmi2CallbackFunctions {
             // The C shim is the variadic fmi2CallbackLogger (stable Rust
             // cannot define one); it takes the status as `int`, which is how
@@ -478,7 +572,7 @@ impl Slave {
             allocate_memory: Some(allocate),
             free_memory: Some(release),
             step_finished: None,
-            component_environment: &*sink as *const LogSink as *mut c_void,
+            component_environment: sink as *const LogSink as *mut c_void,
         };
         let c_name = CString::new(name)?;
         let guid = CString::new(md.guid.as_str())?;
@@ -488,7 +582,8 @@ impl Slave {
         // 2.0 lets the FMU keep the pointer); the Slave frees it after
         // fmi2FreeInstance.
         let callbacks = Box::into_raw(Box::new(callbacks));
-        // SAFETY: a live instance of this library; arrays of the lengths passed.
+        // SAFETY: FMI 2.0 prototype; NUL-terminated strings and the callbacks
+        // outlive the call (the callbacks the instance).
         let c = unsafe {
             (f.instantiate)(
                 c_name.as_ptr(),
@@ -504,7 +599,7 @@ impl Slave {
             )
         };
         if c.is_null() {
-            // SAFETY: a live instance of this library; arrays of the lengths passed.
+            // SAFETY: from Box::into_raw above; the FMU did not keep it.
             drop(unsafe { Box::from_raw(callbacks) });
             let log = sink.tail().join("\n  ");
             fail!(
@@ -512,20 +607,15 @@ impl Slave {
                 "instance {name}: fmi2Instantiate failed (returned NULL); FMU log:\n  {log}"
             );
         }
-        Ok(Slave {
-            name: name.to_string(),
-            description: archive.description.clone(),
-            interface,
-            f,
-            me,
-            c,
-            sink,
-            initialized: false,
-            fatal: false,
-            callbacks,
-            _lib: lib,
-            _archive: archive,
-        })
+        Ok((Api::V2(Api2 { f, me, callbacks }), c))
+    }
+
+    /// The FMI version of the instance (2 or 3).
+    pub fn fmi_version(&self) -> u32 {
+        match self.api {
+            Api::V2(_) => 2,
+            Api::V3(_) => 3,
+        }
     }
 
     /// The last lines the FMU logged.
@@ -533,7 +623,12 @@ impl Slave {
         self.sink.tail()
     }
 
-    fn check(&mut self, call: &'static str, status: c_int, time: f64) -> Result<(), CallError> {
+    pub(crate) fn check(
+        &mut self,
+        call: &'static str,
+        status: c_int,
+        time: f64,
+    ) -> Result<(), CallError> {
         match status {
             0 | 1 => Ok(()),
             s => {
@@ -553,31 +648,45 @@ impl Slave {
     }
 
     pub fn set_debug_logging(&mut self, on: bool) -> Result<(), CallError> {
-        // SAFETY: a live instance of this library; arrays of the lengths passed.
-        let s = unsafe { (self.f.set_debug_logging)(self.c, i32::from(on), 0, std::ptr::null()) };
-        self.check("fmi2SetDebugLogging", s, 0.0)
+        let c = self.c;
+        versioned!(self, 0.0,
+            // SAFETY: a live instance; no categories.
+            v2 => |a| ("fmi2SetDebugLogging", unsafe { (a.f.set_debug_logging)(c, i32::from(on), 0, std::ptr::null()) }),
+            v3 => |a| a.set_debug_logging(c, on),
+        )
     }
 
+    /// FMI 2.0: fmi2SetupExperiment. FMI 3.0 passes these to
+    /// fmi3EnterInitializationMode: they are kept until then.
     pub fn setup_experiment(&mut self, start: f64, stop: Option<f64>) -> Result<(), CallError> {
-        let (defined, stop) = match stop {
+        let c = self.c;
+        let (defined, stop_time) = match stop {
             Some(t) => (FMI2_TRUE, t),
             None => (FMI2_FALSE, 0.0),
         };
-        // SAFETY: a live instance of this library; arrays of the lengths passed.
-        let s = unsafe { (self.f.setup_experiment)(self.c, FMI2_FALSE, 0.0, start, defined, stop) };
-        self.check("fmi2SetupExperiment", s, start)
+        versioned!(self, start,
+            // SAFETY: a live instance.
+            v2 => |a| ("fmi2SetupExperiment", unsafe { (a.f.setup_experiment)(c, FMI2_FALSE, 0.0, start, defined, stop_time) }),
+            v3 => |a| a.setup_experiment(start, stop),
+        )
     }
 
     pub fn enter_initialization_mode(&mut self, t: f64) -> Result<(), CallError> {
-        // SAFETY: a live instance of this library; arrays of the lengths passed.
-        let s = unsafe { (self.f.enter_initialization_mode)(self.c) };
-        self.check("fmi2EnterInitializationMode", s, t)
+        let c = self.c;
+        versioned!(self, t,
+            // SAFETY: a live instance.
+            v2 => |a| ("fmi2EnterInitializationMode", unsafe { (a.f.enter_initialization_mode)(c) }),
+            v3 => |a| a.enter_initialization_mode(c),
+        )
     }
 
     pub fn exit_initialization_mode(&mut self, t: f64) -> Result<(), CallError> {
-        // SAFETY: a live instance of this library; arrays of the lengths passed.
-        let s = unsafe { (self.f.exit_initialization_mode)(self.c) };
-        self.check("fmi2ExitInitializationMode", s, t)?;
+        let c = self.c;
+        versioned!(self, t,
+            // SAFETY: a live instance.
+            v2 => |a| ("fmi2ExitInitializationMode", unsafe { (a.f.exit_initialization_mode)(c) }),
+            v3 => |a| a.exit_initialization_mode(c),
+        )?;
         self.initialized = true;
         Ok(())
     }
@@ -598,23 +707,49 @@ impl Slave {
 
     pub fn get_real(&mut self, vr: &[u32], out: &mut [f64], t: f64) -> Result<(), CallError> {
         Self::same_length("fmi2GetReal", vr.len(), out.len(), t)?;
-        // SAFETY: live instance; both arrays hold vr.len() elements.
-        let s = unsafe { (self.f.get_real)(self.c, vr.as_ptr(), vr.len(), out.as_mut_ptr()) };
-        self.check("fmi2GetReal", s, t)
+        let c = self.c;
+        versioned!(self, t,
+            // SAFETY: live instance; both arrays hold vr.len() elements.
+            v2 => |a| ("fmi2GetReal", unsafe { (a.f.get_real)(c, vr.as_ptr(), vr.len(), out.as_mut_ptr()) }),
+            v3 => |a| a.get_float64(c, vr, out),
+        )
     }
 
     pub fn get_integer(&mut self, vr: &[u32], out: &mut [i32], t: f64) -> Result<(), CallError> {
         Self::same_length("fmi2GetInteger", vr.len(), out.len(), t)?;
-        // SAFETY: live instance; both arrays hold vr.len() elements.
-        let s = unsafe { (self.f.get_integer)(self.c, vr.as_ptr(), vr.len(), out.as_mut_ptr()) };
-        self.check("fmi2GetInteger", s, t)
+        let c = self.c;
+        versioned!(self, t,
+            // SAFETY: live instance; both arrays hold vr.len() elements.
+            v2 => |a| ("fmi2GetInteger", unsafe { (a.f.get_integer)(c, vr.as_ptr(), vr.len(), out.as_mut_ptr()) }),
+            v3 => |a| a.get_int32(c, vr, out),
+        )
+    }
+
+    /// Enumerations: Integer in FMI 2.0, Int64 in FMI 3.0 (values outside
+    /// 32 bits are refused).
+    pub fn get_enumeration(
+        &mut self,
+        vr: &[u32],
+        out: &mut [i32],
+        t: f64,
+    ) -> Result<(), CallError> {
+        Self::same_length("fmi2GetInteger", vr.len(), out.len(), t)?;
+        let c = self.c;
+        versioned!(self, t,
+            // SAFETY: live instance; both arrays hold vr.len() elements.
+            v2 => |a| ("fmi2GetInteger", unsafe { (a.f.get_integer)(c, vr.as_ptr(), vr.len(), out.as_mut_ptr()) }),
+            v3 => |a| a.get_int64_as_i32(c, vr, out),
+        )
     }
 
     pub fn get_boolean(&mut self, vr: &[u32], out: &mut [i32], t: f64) -> Result<(), CallError> {
         Self::same_length("fmi2GetBoolean", vr.len(), out.len(), t)?;
-        // SAFETY: live instance; both arrays hold vr.len() elements.
-        let s = unsafe { (self.f.get_boolean)(self.c, vr.as_ptr(), vr.len(), out.as_mut_ptr()) };
-        self.check("fmi2GetBoolean", s, t)
+        let c = self.c;
+        versioned!(self, t,
+            // SAFETY: live instance; both arrays hold vr.len() elements.
+            v2 => |a| ("fmi2GetBoolean", unsafe { (a.f.get_boolean)(c, vr.as_ptr(), vr.len(), out.as_mut_ptr()) }),
+            v3 => |a| a.get_boolean(c, vr, out),
+        )
     }
 
     /// Read strings into `out`, each as its bytes plus a terminating NUL
@@ -629,9 +764,12 @@ impl Slave {
         Self::same_length("fmi2GetString", vr.len(), ptrs.len(), t)?;
         Self::same_length("fmi2GetString", vr.len(), out.len(), t)?;
         ptrs.fill(std::ptr::null());
-        // SAFETY: live instance; both arrays hold vr.len() elements.
-        let s = unsafe { (self.f.get_string)(self.c, vr.as_ptr(), vr.len(), ptrs.as_mut_ptr()) };
-        self.check("fmi2GetString", s, t)?;
+        let c = self.c;
+        versioned!(self, t,
+            // SAFETY: live instance; both arrays hold vr.len() elements.
+            v2 => |a| ("fmi2GetString", unsafe { (a.f.get_string)(c, vr.as_ptr(), vr.len(), ptrs.as_mut_ptr()) }),
+            v3 => |a| a.get_string(c, vr, ptrs),
+        )?;
         for (p, o) in ptrs.iter().zip(out.iter_mut()) {
             o.clear();
             if p.is_null() {
@@ -650,23 +788,43 @@ impl Slave {
 
     pub fn set_real(&mut self, vr: &[u32], v: &[f64], t: f64) -> Result<(), CallError> {
         Self::same_length("fmi2SetReal", vr.len(), v.len(), t)?;
-        // SAFETY: live instance; both arrays hold vr.len() elements.
-        let s = unsafe { (self.f.set_real)(self.c, vr.as_ptr(), vr.len(), v.as_ptr()) };
-        self.check("fmi2SetReal", s, t)
+        let c = self.c;
+        versioned!(self, t,
+            // SAFETY: live instance; both arrays hold vr.len() elements.
+            v2 => |a| ("fmi2SetReal", unsafe { (a.f.set_real)(c, vr.as_ptr(), vr.len(), v.as_ptr()) }),
+            v3 => |a| a.set_float64(c, vr, v),
+        )
     }
 
     pub fn set_integer(&mut self, vr: &[u32], v: &[i32], t: f64) -> Result<(), CallError> {
         Self::same_length("fmi2SetInteger", vr.len(), v.len(), t)?;
-        // SAFETY: live instance; both arrays hold vr.len() elements.
-        let s = unsafe { (self.f.set_integer)(self.c, vr.as_ptr(), vr.len(), v.as_ptr()) };
-        self.check("fmi2SetInteger", s, t)
+        let c = self.c;
+        versioned!(self, t,
+            // SAFETY: live instance; both arrays hold vr.len() elements.
+            v2 => |a| ("fmi2SetInteger", unsafe { (a.f.set_integer)(c, vr.as_ptr(), vr.len(), v.as_ptr()) }),
+            v3 => |a| a.set_int32(c, vr, v),
+        )
+    }
+
+    /// Enumerations: Integer in FMI 2.0, Int64 in FMI 3.0.
+    pub fn set_enumeration(&mut self, vr: &[u32], v: &[i32], t: f64) -> Result<(), CallError> {
+        Self::same_length("fmi2SetInteger", vr.len(), v.len(), t)?;
+        let c = self.c;
+        versioned!(self, t,
+            // SAFETY: live instance; both arrays hold vr.len() elements.
+            v2 => |a| ("fmi2SetInteger", unsafe { (a.f.set_integer)(c, vr.as_ptr(), vr.len(), v.as_ptr()) }),
+            v3 => |a| a.set_int64_from_i32(c, vr, v),
+        )
     }
 
     pub fn set_boolean(&mut self, vr: &[u32], v: &[i32], t: f64) -> Result<(), CallError> {
         Self::same_length("fmi2SetBoolean", vr.len(), v.len(), t)?;
-        // SAFETY: live instance; both arrays hold vr.len() elements.
-        let s = unsafe { (self.f.set_boolean)(self.c, vr.as_ptr(), vr.len(), v.as_ptr()) };
-        self.check("fmi2SetBoolean", s, t)
+        let c = self.c;
+        versioned!(self, t,
+            // SAFETY: live instance; both arrays hold vr.len() elements.
+            v2 => |a| ("fmi2SetBoolean", unsafe { (a.f.set_boolean)(c, vr.as_ptr(), vr.len(), v.as_ptr()) }),
+            v3 => |a| a.set_boolean(c, vr, v),
+        )
     }
 
     pub fn set_string(&mut self, vr: u32, v: &str, t: f64) -> Result<(), CallError> {
@@ -674,9 +832,12 @@ impl Slave {
             CallError::refused("fmi2SetString", t, "the text contains a NUL character")
         })?;
         let p = text.as_ptr();
-        // SAFETY: live instance; one value reference, one NUL-terminated string.
-        let s = unsafe { (self.f.set_string)(self.c, &vr, 1, &p) };
-        self.check("fmi2SetString", s, t)
+        let c = self.c;
+        versioned!(self, t,
+            // SAFETY: live instance; one value reference, one NUL-terminated string.
+            v2 => |a| ("fmi2SetString", unsafe { (a.f.set_string)(c, &vr, 1, &p) }),
+            v3 => |a| a.set_string(c, std::slice::from_ref(&vr), std::slice::from_ref(&p)),
+        )
     }
 
     /// Set strings held as bytes with a terminating NUL (as
@@ -700,26 +861,33 @@ impl Slave {
             }
             *p = v.as_ptr().cast();
         }
-        // SAFETY: live instance; both arrays hold vr.len() elements, each
-        // string NUL-terminated (checked) and alive for the call.
-        let s = unsafe { (self.f.set_string)(self.c, vr.as_ptr(), vr.len(), ptrs.as_ptr()) };
-        self.check("fmi2SetString", s, t)
+        let c = self.c;
+        versioned!(self, t,
+            // SAFETY: live instance; both arrays hold vr.len() elements, each
+            // string NUL-terminated (checked) and alive for the call.
+            v2 => |a| ("fmi2SetString", unsafe { (a.f.set_string)(c, vr.as_ptr(), vr.len(), ptrs.as_ptr()) }),
+            v3 => |a| a.set_string(c, vr, ptrs),
+        )
     }
 
     /// After a step returned fmi2Discard: ask the FMU whether it has
-    /// terminated (FMI 2.0 §4.2.3) and at what time it stopped.
+    /// terminated (FMI 2.0 §4.2.3) and at what time it stopped. (FMI 3.0:
+    /// what fmi3DoStep said.)
     pub fn discarded(&mut self) -> Discarded {
+        let c = self.c;
+        let a = match &mut self.api {
+            Api::V2(a) => a,
+            Api::V3(a) => return a.discarded(),
+        };
         let mut terminated = 0;
         // SAFETY: live instance; the out-pointer is a local.
-        let asked = self
-            .f
-            .get_boolean_status
-            .map(|f| unsafe { f(self.c, FMI2_TERMINATED, &mut terminated) });
+        let asked =
+            a.f.get_boolean_status
+                .map(|f| unsafe { f(c, FMI2_TERMINATED, &mut terminated) });
         let mut last = f64::NAN;
-        // SAFETY: as above.
-        let time = self.f.get_real_status.and_then(|f| {
-            // SAFETY: a live instance of this library; arrays of the lengths passed.
-            let s = unsafe { f(self.c, FMI2_LAST_SUCCESSFUL_TIME, &mut last) };
+        let time = a.f.get_real_status.and_then(|f| {
+            // SAFETY: live instance; the out-pointer is a local.
+            let s = unsafe { f(c, FMI2_LAST_SUCCESSFUL_TIME, &mut last) };
             (s <= 1 && last.is_finite()).then_some(last)
         });
         match (asked, time) {
@@ -733,106 +901,162 @@ impl Slave {
     }
 
     /// One step. A fmi2Discard comes back as an error with status
-    /// [`DISCARD`]; ask [`Slave::discarded`] what it means.
+    /// [`DISCARD`]; ask [`Slave::discarded`] what it means. (FMI 3.0: a
+    /// step after which the FMU asks to terminate comes back the same way.)
     pub fn do_step(&mut self, t: f64, h: f64) -> Result<(), CallError> {
-        let Some(do_step) = self.f.do_step else {
-            return Err(CallError::refused(
-                "fmi2DoStep",
-                t,
-                "refused by the master: a Model Exchange instance has no fmi2DoStep",
-            ));
+        let c = self.c;
+        let (call, s) = match &mut self.api {
+            Api::V2(a) => {
+                let Some(do_step) = a.f.do_step else {
+                    return Err(CallError::refused(
+                        "fmi2DoStep",
+                        t,
+                        "refused by the master: a Model Exchange instance has no fmi2DoStep",
+                    ));
+                };
+                // SAFETY: live instance.
+                ("fmi2DoStep", unsafe { do_step(c, t, h, FMI2_TRUE) })
+            }
+            Api::V3(a) => a.do_step(c, t, h),
         };
-        // SAFETY: live instance.
-        let s = unsafe { do_step(self.c, t, h, FMI2_TRUE) };
         if s == DISCARD {
-            return Err(CallError::new("fmi2DoStep", s, t));
+            return Err(CallError::new(call, s, t));
         }
-        self.check("fmi2DoStep", s, t)
-    }
-
-    fn me(&self, call: &'static str, t: f64) -> Result<MeFunctions, CallError> {
-        self.me.ok_or(CallError::refused(
-            call,
-            t,
-            "refused by the master: not a Model Exchange instance",
-        ))
+        self.check(call, s, t)
     }
 
     pub fn set_time(&mut self, t: f64) -> Result<(), CallError> {
-        let me = self.me("fmi2SetTime", t)?;
-        // SAFETY: live Model Exchange instance.
-        let s = unsafe { (me.set_time)(self.c, t) };
-        self.check("fmi2SetTime", s, t)
+        let c = self.c;
+        versioned!(self, t,
+            // SAFETY: live Model Exchange instance.
+            v2 => |a| ("fmi2SetTime", match a.me { Some(me) => unsafe { (me.set_time)(c, t) }, None => NOT_ME }),
+            v3 => |a| a.set_time(c, t),
+        )
     }
 
     pub fn set_continuous_states(&mut self, x: &[f64], t: f64) -> Result<(), CallError> {
-        let me = self.me("fmi2SetContinuousStates", t)?;
-        // SAFETY: live Model Exchange instance; the array holds x.len() values.
-        let s = unsafe { (me.set_continuous_states)(self.c, x.as_ptr(), x.len()) };
-        self.check("fmi2SetContinuousStates", s, t)
+        let c = self.c;
+        versioned!(self, t,
+            // SAFETY: live Model Exchange instance; the array holds x.len() values.
+            v2 => |a| ("fmi2SetContinuousStates", match a.me { Some(me) => unsafe { (me.set_continuous_states)(c, x.as_ptr(), x.len()) }, None => NOT_ME }),
+            v3 => |a| a.set_continuous_states(c, x),
+        )
     }
 
     pub fn get_continuous_states(&mut self, x: &mut [f64], t: f64) -> Result<(), CallError> {
-        let me = self.me("fmi2GetContinuousStates", t)?;
-        // SAFETY: live Model Exchange instance; the array holds x.len() values.
-        let s = unsafe { (me.get_continuous_states)(self.c, x.as_mut_ptr(), x.len()) };
-        self.check("fmi2GetContinuousStates", s, t)
+        let c = self.c;
+        versioned!(self, t,
+            // SAFETY: live Model Exchange instance; the array holds x.len() values.
+            v2 => |a| ("fmi2GetContinuousStates", match a.me { Some(me) => unsafe { (me.get_continuous_states)(c, x.as_mut_ptr(), x.len()) }, None => NOT_ME }),
+            v3 => |a| a.get_vector(c, crate::import3::Vector::States, x),
+        )
     }
 
     pub fn get_derivatives(&mut self, dx: &mut [f64], t: f64) -> Result<(), CallError> {
-        let me = self.me("fmi2GetDerivatives", t)?;
-        // SAFETY: live Model Exchange instance; the array holds dx.len() values.
-        let s = unsafe { (me.get_derivatives)(self.c, dx.as_mut_ptr(), dx.len()) };
-        self.check("fmi2GetDerivatives", s, t)
+        let c = self.c;
+        versioned!(self, t,
+            // SAFETY: live Model Exchange instance; the array holds dx.len() values.
+            v2 => |a| ("fmi2GetDerivatives", match a.me { Some(me) => unsafe { (me.get_derivatives)(c, dx.as_mut_ptr(), dx.len()) }, None => NOT_ME }),
+            v3 => |a| a.get_vector(c, crate::import3::Vector::Derivatives, dx),
+        )
     }
 
     pub fn get_event_indicators(&mut self, z: &mut [f64], t: f64) -> Result<(), CallError> {
-        let me = self.me("fmi2GetEventIndicators", t)?;
-        // SAFETY: live Model Exchange instance; the array holds z.len() values.
-        let s = unsafe { (me.get_event_indicators)(self.c, z.as_mut_ptr(), z.len()) };
-        self.check("fmi2GetEventIndicators", s, t)
+        let c = self.c;
+        versioned!(self, t,
+            // SAFETY: live Model Exchange instance; the array holds z.len() values.
+            v2 => |a| ("fmi2GetEventIndicators", match a.me { Some(me) => unsafe { (me.get_event_indicators)(c, z.as_mut_ptr(), z.len()) }, None => NOT_ME }),
+            v3 => |a| a.get_vector(c, crate::import3::Vector::Indicators, z),
+        )
     }
 
     pub fn get_nominals(&mut self, x: &mut [f64], t: f64) -> Result<(), CallError> {
-        let me = self.me("fmi2GetNominalsOfContinuousStates", t)?;
-        // SAFETY: live Model Exchange instance; the array holds x.len() values.
-        let s = unsafe { (me.get_nominals)(self.c, x.as_mut_ptr(), x.len()) };
-        self.check("fmi2GetNominalsOfContinuousStates", s, t)
+        let c = self.c;
+        versioned!(self, t,
+            // SAFETY: live Model Exchange instance; the array holds x.len() values.
+            v2 => |a| ("fmi2GetNominalsOfContinuousStates", match a.me { Some(me) => unsafe { (me.get_nominals)(c, x.as_mut_ptr(), x.len()) }, None => NOT_ME }),
+            v3 => |a| a.get_vector(c, crate::import3::Vector::Nominals, x),
+        )
     }
 
     pub fn enter_event_mode(&mut self, t: f64) -> Result<(), CallError> {
-        let me = self.me("fmi2EnterEventMode", t)?;
-        // SAFETY: live Model Exchange instance.
-        let s = unsafe { (me.enter_event_mode)(self.c) };
-        self.check("fmi2EnterEventMode", s, t)
+        let c = self.c;
+        versioned!(self, t,
+            // SAFETY: live Model Exchange instance.
+            v2 => |a| ("fmi2EnterEventMode", match a.me { Some(me) => unsafe { (me.enter_event_mode)(c) }, None => NOT_ME }),
+            v3 => |a| a.enter_event_mode(c),
+        )
     }
 
+    /// fmi2NewDiscreteStates (FMI 3.0: fmi3UpdateDiscreteStates, its
+    /// results in the same struct).
     pub fn new_discrete_states(&mut self, t: f64) -> Result<fmi2EventInfo, CallError> {
-        let me = self.me("fmi2NewDiscreteStates", t)?;
+        let c = self.c;
         let mut info = fmi2EventInfo::default();
-        // SAFETY: live Model Exchange instance; the out-pointer is a local.
-        let s = unsafe { (me.new_discrete_states)(self.c, &mut info) };
-        self.check("fmi2NewDiscreteStates", s, t)?;
+        let (call, s) = match &mut self.api {
+            Api::V2(a) => {
+                let Some(me) = a.me else {
+                    return Err(CallError::refused(
+                        "fmi2NewDiscreteStates",
+                        t,
+                        "refused by the master: not a Model Exchange instance",
+                    ));
+                };
+                // SAFETY: live Model Exchange instance; the out-pointer is a local.
+                ("fmi2NewDiscreteStates", unsafe {
+                    (me.new_discrete_states)(c, &mut info)
+                })
+            }
+            Api::V3(a) => a.update_discrete_states(c, &mut info),
+        };
+        self.check(call, s, t)?;
         Ok(info)
     }
 
     pub fn enter_continuous_time_mode(&mut self, t: f64) -> Result<(), CallError> {
-        let me = self.me("fmi2EnterContinuousTimeMode", t)?;
-        // SAFETY: live Model Exchange instance.
-        let s = unsafe { (me.enter_continuous_time_mode)(self.c) };
-        self.check("fmi2EnterContinuousTimeMode", s, t)
+        let c = self.c;
+        versioned!(self, t,
+            // SAFETY: live Model Exchange instance.
+            v2 => |a| ("fmi2EnterContinuousTimeMode", match a.me { Some(me) => unsafe { (me.enter_continuous_time_mode)(c) }, None => NOT_ME }),
+            v3 => |a| a.enter_continuous_time_mode(c),
+        )
     }
 
     /// `fmi2CompletedIntegratorStep`: (enter event mode, terminate).
     pub fn completed_integrator_step(&mut self, t: f64) -> Result<(bool, bool), CallError> {
-        let me = self.me("fmi2CompletedIntegratorStep", t)?;
-        let (mut event, mut terminate) = (FMI2_FALSE, FMI2_FALSE);
-        // SAFETY: live Model Exchange instance; the out-pointers are locals.
-        let s = unsafe {
-            (me.completed_integrator_step)(self.c, FMI2_TRUE, &mut event, &mut terminate)
-        };
-        self.check("fmi2CompletedIntegratorStep", s, t)?;
-        Ok((event != FMI2_FALSE, terminate != FMI2_FALSE))
+        let c = self.c;
+        let (mut event, mut terminate) = (false, false);
+        versioned!(self, t,
+            v2 => |a| ("fmi2CompletedIntegratorStep", match a.me {
+                Some(me) => {
+                    let (mut e, mut x) = (FMI2_FALSE, FMI2_FALSE);
+                    // SAFETY: live Model Exchange instance; the out-pointers are locals.
+                    let s = unsafe { (me.completed_integrator_step)(c, FMI2_TRUE, &mut e, &mut x) };
+                    (event, terminate) = (e != FMI2_FALSE, x != FMI2_FALSE);
+                    s
+                }
+                None => NOT_ME,
+            }),
+            v3 => |a| a.completed_integrator_step(c, &mut event, &mut terminate),
+        )?;
+        Ok((event, terminate))
+    }
+
+    /// A Model Exchange instance's numbers of continuous states and event
+    /// indicators: FMI 2.0 from the description, FMI 3.0 from the FMU.
+    pub fn state_sizes(&mut self, t: f64) -> Result<(usize, usize), CallError> {
+        let c = self.c;
+        match &mut self.api {
+            Api::V2(_) => Ok((
+                self.description.model_structure.derivatives().len(),
+                self.description.number_of_event_indicators.unwrap_or(0) as usize,
+            )),
+            Api::V3(a) => {
+                let ((call, s), nx, nz) = a.sizes(c);
+                self.check(call, s, t)?;
+                Ok((nx, nz))
+            }
+        }
     }
 
     /// Terminate (when still legal) and free now, rather than on drop.
@@ -845,13 +1069,20 @@ impl Slave {
     fn terminate(&mut self) -> Result<(), CallError> {
         if self.initialized && !self.fatal {
             self.initialized = false;
-            // SAFETY: a live instance of this library; arrays of the lengths passed.
-            let s = unsafe { (self.f.terminate)(self.c) };
-            return self.check("fmi2Terminate", s, f64::NAN);
+            let c = self.c;
+            return versioned!(self, f64::NAN,
+                // SAFETY: a live instance.
+                v2 => |a| ("fmi2Terminate", unsafe { (a.f.terminate)(c) }),
+                v3 => |a| a.terminate(c),
+            );
         }
         Ok(())
     }
 }
+
+/// The status a refused Model Exchange call on a Co-Simulation FMI 2.0
+/// instance reports (fmi2Error; no call is made).
+const NOT_ME: c_int = 3;
 
 impl Drop for Slave {
     fn drop(&mut self) {
@@ -859,10 +1090,16 @@ impl Drop for Slave {
         // After fmi2Fatal no call is allowed, not even fmi2FreeInstance
         // (FMI 2.0 §2.1.3); the instance is leaked deliberately.
         if !self.fatal {
-            // SAFETY: a live instance of this library; arrays of the lengths passed.
-            unsafe {
-                (self.f.free_instance)(self.c);
-                drop(Box::from_raw(self.callbacks));
+            match &self.api {
+                Api::V2(a) => {
+                    // SAFETY: a live instance; the callbacks came from
+                    // Box::into_raw and the instance no longer uses them.
+                    unsafe {
+                        (a.f.free_instance)(self.c);
+                        drop(Box::from_raw(a.callbacks));
+                    }
+                }
+                Api::V3(a) => a.free_instance(self.c),
             }
         }
     }

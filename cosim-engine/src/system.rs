@@ -6,7 +6,7 @@ use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::Arc;
 
 use crate::error::{error, fail, Context, Result};
-use model_description::{BaseType, Causality, ModelDescription};
+use model_description::{BaseType, Causality, Excluded, ModelDescription};
 
 use crate::archive::FmuArchive;
 use crate::exchange::{call_error, Exchanger};
@@ -88,15 +88,19 @@ pub struct System {
     pub interrupt: Arc<AtomicBool>,
 }
 
-fn find_var(md: &ModelDescription, inst: &str, var: &str) -> Result<usize> {
+fn find_var(md: &ModelDescription, excluded: &[Excluded], inst: &str, var: &str) -> Result<usize> {
     md.variables()
         .iter()
         .position(|v| v.name == var)
-        .ok_or_else(|| {
-            error!(
+        .ok_or_else(|| match excluded.iter().find(|x| x.name == var) {
+            Some(x) => error!(
+                Scenario,
+                "{inst}.{var}: the master cannot exchange this FMI 3.0 variable: {}", x.why
+            ),
+            None => error!(
                 Scenario,
                 "{inst}.{var}: {} ({}) has no variable {var:?}", inst, md.model_name
-            )
+            ),
         })
 }
 
@@ -106,7 +110,11 @@ fn compatible(a: BaseType, b: BaseType) -> bool {
 }
 
 /// Check and resolve the connections (explicit ones, then the same-name rule).
-fn connections(s: &Scenario, mds: &[&ModelDescription]) -> Result<Vec<Connection>> {
+fn connections(
+    s: &Scenario,
+    mds: &[&ModelDescription],
+    excluded: &[&[Excluded]],
+) -> Result<Vec<Connection>> {
     let idx = |name: &str| {
         s.instances
             .iter()
@@ -168,11 +176,21 @@ fn connections(s: &Scenario, mds: &[&ModelDescription]) -> Result<Vec<Connection
         let text = format!("{a} -> {b}");
         let from = VarRef {
             inst: idx(&a.instance),
-            var: find_var(mds[idx(&a.instance)], &a.instance, &a.variable)?,
+            var: find_var(
+                mds[idx(&a.instance)],
+                excluded[idx(&a.instance)],
+                &a.instance,
+                &a.variable,
+            )?,
         };
         let to = VarRef {
             inst: idx(&b.instance),
-            var: find_var(mds[idx(&b.instance)], &b.instance, &b.variable)?,
+            var: find_var(
+                mds[idx(&b.instance)],
+                excluded[idx(&b.instance)],
+                &b.instance,
+                &b.variable,
+            )?,
         };
         check(&mut out, from, to, &text)?;
     }
@@ -240,23 +258,33 @@ pub fn resolved_connections(s: &Scenario) -> Result<(Vec<FmuArchive>, Vec<NamedC
         instance: s.instances[r.inst].name.clone(),
         variable: mds[r.inst].variables()[r.var].name.clone(),
     };
-    let named = connections(s, &mds)?
+    let excluded: Vec<&[Excluded]> = archives.iter().map(|a| &a.excluded[..]).collect();
+    let named = connections(s, &mds, &excluded)?
         .into_iter()
         .map(|c| (endpoint(c.from), endpoint(c.to)))
         .collect();
     Ok((archives, named))
 }
 
-fn apply_parameter(slave: &mut Slave, name: &str, value: &Value) -> Result<()> {
+fn apply_parameter(
+    slave: &mut Slave,
+    excluded: &[Excluded],
+    name: &str,
+    value: &Value,
+) -> Result<()> {
     let inst = slave.name.clone();
     let md = &slave.description;
     let v = md
         .variable(name)
-        .ok_or_else(|| {
-            error!(
+        .ok_or_else(|| match excluded.iter().find(|x| x.name == name) {
+            Some(x) => error!(
+                Scenario,
+                "parameter {inst}.{name}: the master cannot set this FMI 3.0 variable: {}", x.why
+            ),
+            None => error!(
                 Scenario,
                 "parameter {inst}.{name}: {} has no variable {name:?}", md.model_name
-            )
+            ),
         })?
         .clone();
     if !matches!(v.causality(), Causality::Parameter | Causality::Input) {
@@ -276,9 +304,13 @@ fn apply_parameter(slave: &mut Slave, name: &str, value: &Value) -> Result<()> {
     let r = match (v.base_type().expect("checked"), value) {
         (BaseType::Real, Value::Float(x)) => slave.set_real(&[vr], &[*x], 0.0),
         (BaseType::Real, Value::Int(i)) => slave.set_real(&[vr], &[*i as f64], 0.0),
-        (BaseType::Integer | BaseType::Enumeration, Value::Int(i)) => {
+        (BaseType::Integer, Value::Int(i)) => {
             let i = i32::try_from(*i).map_err(|_| bad())?;
             slave.set_integer(&[vr], &[i], 0.0)
+        }
+        (BaseType::Enumeration, Value::Int(i)) => {
+            let i = i32::try_from(*i).map_err(|_| bad())?;
+            slave.set_enumeration(&[vr], &[i], 0.0)
         }
         (BaseType::Boolean, Value::Bool(b)) => slave.set_boolean(&[vr], &[i32::from(*b)], 0.0),
         (BaseType::String, Value::Text(t)) => slave.set_string(vr, t, 0.0),
@@ -305,6 +337,7 @@ fn groups(
     instances: &[PlanInstance],
     conns: &[Connection],
     interfaces: &[Interface],
+    slaves: &mut [Slave],
 ) -> Result<Vec<Group>> {
     let me = |i: usize| interfaces[i] == Interface::ModelExchange;
     // Union-find over ME–ME connections.
@@ -342,12 +375,19 @@ fn groups(
         gplan.drop_unused_reads(&[]);
         let members = inside
             .iter()
-            .map(|&i| Member {
-                inst: i,
-                nx: instances[i].md.model_structure.derivatives().len(),
-                nz: instances[i].md.number_of_event_indicators.unwrap_or(0) as usize,
+            .map(|&i| {
+                let (nx, nz) = slaves[i].state_sizes(s.start_time).map_err(|e| {
+                    error!(
+                        Call,
+                        "instance {}: {} returned {}",
+                        instances[i].name,
+                        e.call,
+                        e.status_name()
+                    )
+                })?;
+                Ok(Member { inst: i, nx, nz })
             })
-            .collect();
+            .collect::<Result<Vec<_>>>()?;
         let tolerance = inside
             .iter()
             .filter_map(|&i| instances[i].md.default_experiment.as_ref()?.tolerance)
@@ -403,7 +443,8 @@ impl System {
             .map(|(i, a)| Interface::choose(&a.description, i.interface.as_deref(), &i.name))
             .collect::<Result<Vec<_>>>()?;
         let mds: Vec<&ModelDescription> = archives.iter().map(|a| &a.description).collect();
-        let conns = connections(&scenario, &mds)?;
+        let excluded: Vec<&[Excluded]> = archives.iter().map(|a| &a.excluded[..]).collect();
+        let conns = connections(&scenario, &mds, &excluded)?;
         let plan_instances: Vec<PlanInstance> = scenario
             .instances
             .iter()
@@ -429,8 +470,8 @@ impl System {
                                 .iter()
                                 .position(|i| i.name == e.instance)
                                 .expect("checked when parsing");
-                            let var =
-                                find_var(mds[inst], &e.instance, &e.variable).context("record")?;
+                            let var = find_var(mds[inst], excluded[inst], &e.instance, &e.variable)
+                                .context("record")?;
                             plan.add_probe(&plan_instances, VarRef { inst, var })
                         }
                     };
@@ -463,14 +504,17 @@ impl System {
                 }
             }
         }
-        let groups = groups(&scenario, &plan_instances, &conns, &interfaces)?;
         let mut slaves = Vec::new();
-        for ((spec, archive), &interface) in
-            scenario.instances.iter().zip(archives).zip(&interfaces)
+        for ((spec, archive), &interface) in scenario
+            .instances
+            .iter()
+            .zip(archives.iter().cloned())
+            .zip(&interfaces)
         {
+            let excluded = archive.excluded.clone();
             let mut slave = Slave::instantiate_as(archive, &spec.name, verbosity, interface)?;
             for (name, value) in &spec.parameters {
-                apply_parameter(&mut slave, name, value)?;
+                apply_parameter(&mut slave, &excluded, name, value)?;
             }
             let fail = |s: &Slave, e: CallError| {
                 error!(
@@ -494,6 +538,7 @@ impl System {
                 .map_err(|e| fail(&slave, e))?;
             slaves.push(slave);
         }
+        let groups = groups(&scenario, &plan_instances, &conns, &interfaces, &mut slaves)?;
         let ex = Exchanger::new(&plan);
         Ok(System {
             scenario,

@@ -246,6 +246,115 @@ pub mod fmi2 {
     ) -> fmi2StatusInt;
 }
 
+/// The FMI 3.0 functions an importer calls, as the function-pointer types
+/// of `fmi3FunctionTypes.h`, statuses as raw `c_int` (checked by the
+/// importer), `fmi3Boolean` as a byte, and the logger's status as `c_int`
+/// too (an FMU may pass any integer).
+pub mod fmi3 {
+    use super::*;
+
+    type Vrs = *const fmi3ValueReference;
+    pub type fmi3StatusInt = c_int;
+
+    /// `fmi3LogMessageCallback` as the importer defines it.
+    pub type fmi3LogMessageCallbackInt =
+        Option<unsafe extern "C" fn(fmi3InstanceEnvironment, c_int, fmi3String, fmi3String)>;
+
+    pub type fmi3GetVersionTYPE = unsafe extern "C" fn() -> *const c_char;
+    pub type fmi3SetDebugLoggingTYPE =
+        unsafe extern "C" fn(fmi3Instance, fmi3Boolean, usize, *const fmi3String) -> fmi3StatusInt;
+    pub type fmi3InstantiateModelExchangeTYPE = unsafe extern "C" fn(
+        fmi3String,
+        fmi3String,
+        fmi3String,
+        fmi3Boolean,
+        fmi3Boolean,
+        fmi3InstanceEnvironment,
+        fmi3LogMessageCallbackInt,
+    ) -> fmi3Instance;
+    pub type fmi3InstantiateCoSimulationTYPE = unsafe extern "C" fn(
+        fmi3String,
+        fmi3String,
+        fmi3String,
+        fmi3Boolean,
+        fmi3Boolean,
+        fmi3Boolean,
+        fmi3Boolean,
+        Vrs,
+        usize,
+        fmi3InstanceEnvironment,
+        fmi3LogMessageCallbackInt,
+        fmi3IntermediateUpdateCallback,
+    ) -> fmi3Instance;
+    pub type fmi3FreeInstanceTYPE = unsafe extern "C" fn(fmi3Instance);
+    pub type fmi3EnterInitializationModeTYPE = unsafe extern "C" fn(
+        fmi3Instance,
+        fmi3Boolean,
+        f64,
+        f64,
+        fmi3Boolean,
+        f64,
+    ) -> fmi3StatusInt;
+    pub type fmi3ExitInitializationModeTYPE = unsafe extern "C" fn(fmi3Instance) -> fmi3StatusInt;
+    pub type fmi3TerminateTYPE = unsafe extern "C" fn(fmi3Instance) -> fmi3StatusInt;
+    pub type fmi3GetFloat64TYPE =
+        unsafe extern "C" fn(fmi3Instance, Vrs, usize, *mut f64, usize) -> fmi3StatusInt;
+    pub type fmi3GetInt32TYPE =
+        unsafe extern "C" fn(fmi3Instance, Vrs, usize, *mut i32, usize) -> fmi3StatusInt;
+    pub type fmi3GetInt64TYPE =
+        unsafe extern "C" fn(fmi3Instance, Vrs, usize, *mut i64, usize) -> fmi3StatusInt;
+    pub type fmi3GetBooleanTYPE =
+        unsafe extern "C" fn(fmi3Instance, Vrs, usize, *mut fmi3Boolean, usize) -> fmi3StatusInt;
+    pub type fmi3GetStringTYPE =
+        unsafe extern "C" fn(fmi3Instance, Vrs, usize, *mut fmi3String, usize) -> fmi3StatusInt;
+    pub type fmi3SetFloat64TYPE =
+        unsafe extern "C" fn(fmi3Instance, Vrs, usize, *const f64, usize) -> fmi3StatusInt;
+    pub type fmi3SetInt32TYPE =
+        unsafe extern "C" fn(fmi3Instance, Vrs, usize, *const i32, usize) -> fmi3StatusInt;
+    pub type fmi3SetInt64TYPE =
+        unsafe extern "C" fn(fmi3Instance, Vrs, usize, *const i64, usize) -> fmi3StatusInt;
+    pub type fmi3SetBooleanTYPE =
+        unsafe extern "C" fn(fmi3Instance, Vrs, usize, *const fmi3Boolean, usize) -> fmi3StatusInt;
+    pub type fmi3SetStringTYPE =
+        unsafe extern "C" fn(fmi3Instance, Vrs, usize, *const fmi3String, usize) -> fmi3StatusInt;
+    pub type fmi3DoStepTYPE = unsafe extern "C" fn(
+        fmi3Instance,
+        f64,
+        f64,
+        fmi3Boolean,
+        *mut fmi3Boolean,
+        *mut fmi3Boolean,
+        *mut fmi3Boolean,
+        *mut f64,
+    ) -> fmi3StatusInt;
+    pub type fmi3EnterEventModeTYPE = unsafe extern "C" fn(fmi3Instance) -> fmi3StatusInt;
+    pub type fmi3UpdateDiscreteStatesTYPE = unsafe extern "C" fn(
+        fmi3Instance,
+        *mut fmi3Boolean,
+        *mut fmi3Boolean,
+        *mut fmi3Boolean,
+        *mut fmi3Boolean,
+        *mut fmi3Boolean,
+        *mut f64,
+    ) -> fmi3StatusInt;
+    pub type fmi3EnterContinuousTimeModeTYPE = unsafe extern "C" fn(fmi3Instance) -> fmi3StatusInt;
+    pub type fmi3CompletedIntegratorStepTYPE = unsafe extern "C" fn(
+        fmi3Instance,
+        fmi3Boolean,
+        *mut fmi3Boolean,
+        *mut fmi3Boolean,
+    ) -> fmi3StatusInt;
+    pub type fmi3SetTimeTYPE = unsafe extern "C" fn(fmi3Instance, f64) -> fmi3StatusInt;
+    pub type fmi3SetContinuousStatesTYPE =
+        unsafe extern "C" fn(fmi3Instance, *const f64, usize) -> fmi3StatusInt;
+    /// Also `fmi3GetContinuousStatesTYPE`, `fmi3GetEventIndicatorsTYPE` and
+    /// `fmi3GetNominalsOfContinuousStatesTYPE`: the same signature.
+    pub type fmi3GetContinuousStateDerivativesTYPE =
+        unsafe extern "C" fn(fmi3Instance, *mut f64, usize) -> fmi3StatusInt;
+    pub type fmi3GetNumberOfContinuousStatesTYPE =
+        unsafe extern "C" fn(fmi3Instance, *mut usize) -> fmi3StatusInt;
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -13,6 +13,7 @@ pub mod fmi3;
 mod structure;
 mod units;
 mod variables;
+mod view3;
 
 pub use description::{
     Category, CoSimulation, DefaultExperiment, LogCategories, ModelDescription, ModelExchange,
@@ -26,6 +27,7 @@ pub use variables::{
     BaseType, BooleanAttributes, Causality, EnumerationAttributes, Initial, IntegerAttributes,
     ModelVariables, RealAttributes, ScalarVariable, StartValue, StringAttributes, Variability,
 };
+pub use view3::{Excluded, View3};
 
 /// What can go wrong reading or writing a model description.
 #[derive(Debug, thiserror::Error)]
