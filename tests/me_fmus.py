@@ -1,8 +1,11 @@
-"""Third-party FMI 2.0 Model Exchange FMUs for the tests, written in C
-(tests/fmus/me/*.c on the small framework fmi2_me.h) against the
-standard's headers as FMPy ships them, with model descriptions written here
-from one table per model. `build(name, dir)` compiles and packages one."""
+"""Third-party Model Exchange FMUs for the tests, FMI 2.0 and FMI 3.0,
+written in C (tests/fmus/me/*.c on the small frameworks fmi2_me.h and
+fmi3_me.h) against the standard's headers as FMPy ships them, with model
+descriptions written here from one table per model. `build(name, dir)`
+compiles and packages one; `build(name, dir, fmi3=True)` its FMI 3.0 twin
+(`<name>3.fmu`)."""
 
+import re
 import subprocess
 import zipfile
 from pathlib import Path
@@ -22,6 +25,7 @@ MODELS = {
         guid="{me-bouncing-ball-1}",
         description="Bouncing ball: a state event at every bounce, terminates at rest",
         indicators=1,
+        indicator_vars=["h"],
         experiment=dict(startTime=0.0, stopTime=4.0, tolerance=1e-8),
         variables=[
             ("h", "Real", "output", "continuous", "exact", 1.0, {}),
@@ -88,6 +92,7 @@ MODELS = {
         guid="{me-misbehaving-1}",
         description="Misbehaves on purpose from t_fail (see misbehaving.c)",
         indicators=1,
+        indicator_vars=["x"],
         experiment=dict(startTime=0.0, stopTime=2.0),
         variables=[
             ("x", "Real", "output", "continuous", "exact", 1.0, {}),
@@ -158,20 +163,100 @@ def description(name):
     return "\n".join(lines) + "\n"
 
 
-def build(name, out_dir):
-    """Compile tests/fmus/me/<name>.c and package <out_dir>/<name>.fmu."""
+TYPES3 = {"Real": "Float64", "Integer": "Int32"}
+
+
+def description3(name):
+    """The FMI 3.0 description: value references as in FMI 2.0 (fmi3_me.h),
+    the independent `time` last, ModelStructure by value reference."""
+    m = MODELS[name]
+    vars_ = m["variables"]
+    n_real = sum(1 for v in vars_ if v[1] == "Real")
+    vr_of, real_vr, int_vr = {}, 0, 0
+    for v in vars_:
+        if v[1] == "Real":
+            vr_of[v[0]], real_vr = real_vr, real_vr + 1
+        else:
+            vr_of[v[0]], int_vr = n_real + int_vr, int_vr + 1
+    time_vr = len(vars_)
+    lines = [
+        '<?xml version="1.0" encoding="UTF-8"?>',
+        f'<fmiModelDescription fmiVersion="3.0" modelName={quoteattr(name)} instantiationToken="{m["guid"]}"'
+        f' description={quoteattr(m["description"])} generationTool="wmr-fmu tests (hand-written C)">',
+        f'  <ModelExchange modelIdentifier="{name}"/>',
+    ]
+    exp = " ".join(f'{k}="{v!r}"' for k, v in m["experiment"].items())
+    lines.append(f"  <DefaultExperiment {exp}/>")
+    lines.append("  <ModelVariables>")
+    lines.append(f'    <Float64 name="time" valueReference="{time_vr}" causality="independent" '
+                 'variability="continuous"/>')
+    for var, typ, caus, varia, init, start, extra in vars_:
+        attrs = f'name={quoteattr(var)} valueReference="{vr_of[var]}" causality="{caus}" variability="{varia}"'
+        if init and caus != "parameter" and init != "calculated":
+            attrs += f' initial="{init}"'
+        if start is not None:
+            attrs += f' start="{start!r}"' if typ == "Real" else f' start="{start}"'
+        if "der" in extra:
+            attrs += f' derivative="{vr_of[extra["der"]]}"'
+        if "nominal" in extra:
+            attrs += f' nominal="{extra["nominal"]}"'
+        lines.append(f"    <{TYPES3[typ]} {attrs}/>")
+    lines.append("  </ModelVariables>")
+    lines.append("  <ModelStructure>")
+    outputs = [v for v in vars_ if v[2] == "output"]
+    ders = [v for v in vars_ if "der" in v[6]]
+    for v in outputs:
+        deps = " ".join(str(vr_of[d]) for d in v[6].get("deps", []))
+        lines.append(f'    <Output valueReference="{vr_of[v[0]]}" dependencies="{deps}"/>')
+    for v in ders:
+        lines.append(f'    <ContinuousStateDerivative valueReference="{vr_of[v[0]]}"/>')
+    for v in sorted(ders + [v for v in outputs if v[4] == "calculated"], key=lambda v: vr_of[v[0]]):
+        lines.append(f'    <InitialUnknown valueReference="{vr_of[v[0]]}"/>')
+    for ind in m.get("indicator_vars", []):
+        lines.append(f'    <EventIndicator valueReference="{vr_of[ind]}"/>')
+    lines.append("  </ModelStructure>")
+    lines.append("</fmiModelDescription>")
+    return "\n".join(lines) + "\n"
+
+
+def stubs3():
+    """C definitions of every FMI 3.0 function fmi3_me.h does not
+    implement, from the standard's fmi3FunctionTypes.h: each logs that it
+    is not supported and returns fmi3Error."""
+    types = (HEADERS / "fmi3FunctionTypes.h").read_text()
+    done = set(re.findall(r"^\w[\w ]*\*?\s*(fmi3\w+)\(", (SRC / "fmi3_me.h").read_text(), re.M))
+    out = []
+    for ret, fn, params in re.findall(r"typedef\s+(\w+)\s+(fmi3\w+)TYPE\s*\((.*?)\);", types, re.S):
+        if fn in done:
+            continue
+        assert ret == "fmi3Status", f"{fn} returns {ret}: implement it in fmi3_me.h"
+        names = [re.findall(r"(\w+)\s*(?:\[\])?\s*$", p.strip())[0] for p in params.split(",")]
+        unused = " ".join(f"(void){n};" for n in names[1:])
+        out.append(f"fmi3Status {fn}({params}) {{\n    {unused}\n"
+                   f'    logf_((Model *){names[0]}, fmi3Error, "{fn} is not supported");\n'
+                   f"    return fmi3Error;\n}}\n")
+    return "\n".join(out)
+
+
+def build(name, out_dir, fmi3=False):
+    """Compile tests/fmus/me/<name>.c and package <out_dir>/<name>.fmu (FMI
+    2.0) or <out_dir>/<name>3.fmu (FMI 3.0)."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    so = out_dir / f"{name}.so"
+    so = out_dir / f"{name}{'3' if fmi3 else ''}.so"
+    source = SRC / f"{name}.c"
+    if fmi3:
+        source = out_dir / f"{name}3.c"
+        source.write_text(f'#define FMI3\n#include "{name}.c"\n\n{stubs3()}')
     subprocess.run(
         ["cc", "-shared", "-fPIC", "-O2", "-Wall", "-Wextra", "-Werror", "-fvisibility=hidden",
-         "-I", str(HEADERS), "-I", str(SRC), "-o", str(so), str(SRC / f"{name}.c"), "-lm"],
+         "-I", str(HEADERS), "-I", str(SRC), "-o", str(so), str(source), "-lm"],
         check=True,
     )
-    fmu = out_dir / f"{name}.fmu"
+    fmu = out_dir / f"{name}{'3' if fmi3 else ''}.fmu"
     with zipfile.ZipFile(fmu, "w") as z:
-        z.writestr("modelDescription.xml", description(name))
-        z.write(so, f"binaries/linux64/{name}.so")
+        z.writestr("modelDescription.xml", description3(name) if fmi3 else description(name))
+        z.write(so, f"binaries/{'x86_64-linux' if fmi3 else 'linux64'}/{name}.so")
     return fmu
 
 
@@ -180,3 +265,4 @@ if __name__ == "__main__":
 
     for n in sys.argv[2:] or MODELS:
         print(build(n, sys.argv[1]))
+        print(build(n, sys.argv[1], fmi3=True))

@@ -28,7 +28,25 @@ def me_dir(tmp_path_factory):
     d = tmp_path_factory.mktemp("me-fmus")
     for name in me_fmus.MODELS:
         me_fmus.build(name, d)
+        me_fmus.build(name, d, fmi3=True)
     return d
+
+
+@pytest.fixture(params=["2.0", "3.0"])
+def fmi(request):
+    """The FMI version of the C FMUs under test: each runs as FMI 2.0 and
+    as FMI 3.0 Model Exchange (`<name>3.fmu`)."""
+    return request.param
+
+
+def fmu_file(model, fmi):
+    return f"{model}{'3' if fmi == '3.0' else ''}.fmu"
+
+
+def for_version(path, fmi):
+    """A scenario file's text with its C FMUs in the FMI version asked for."""
+    text = path.read_text()
+    return text if fmi == "2.0" else re.sub(r'fmu = "(\w+)\.fmu"', r'fmu = "\g<1>3.fmu"', text)
 
 
 def run_master(harness_bin, tmp_path, name, toml, *args, check=True, fmu_dir=None):
@@ -54,9 +72,9 @@ def run_master(harness_bin, tmp_path, name, toml, *args, check=True, fmu_dir=Non
     return p.returncode, p.stderr, res, events
 
 
-def single(me_dir, model, step, extra=""):
+def single(me_dir, model, step, extra="", fmi="2.0"):
     return (f'name = "{model}"\nstep = {step}\n{extra}\n'
-            f'[[instance]]\nname = "m"\nfmu = "{me_dir / (model + ".fmu")}"\n')
+            f'[[instance]]\nname = "m"\nfmu = "{me_dir / fmu_file(model, fmi)}"\n')
 
 
 def group_line(stderr):
@@ -65,9 +83,9 @@ def group_line(stderr):
     return m.group(1), int(m.group(2)), int(m.group(3))
 
 
-def test_the_c_fmus_are_valid_model_exchange_fmus(me_dir):
+def test_the_c_fmus_are_valid_model_exchange_fmus(me_dir, fmi):
     for name in me_fmus.MODELS:
-        assert validate_fmu(str(me_dir / f"{name}.fmu")) == [], name
+        assert validate_fmu(str(me_dir / fmu_file(name, fmi))) == [], name
 
 
 # Both tools at rtol 1e-10: the difference is their integration errors.
@@ -75,30 +93,30 @@ TRAJECTORY_RTOL = 1e-6
 
 
 @pytest.mark.parametrize("solver", ["bdf", "tsit45", "esdirk34"])
-def test_van_der_pol_agrees_with_fmpy(me_dir, harness_bin, tmp_path, solver):
-    _, err, res, _ = run_master(harness_bin, tmp_path, "vdp", single(me_dir, "vanderpol", 0.1),
+def test_van_der_pol_agrees_with_fmpy(me_dir, harness_bin, tmp_path, solver, fmi):
+    _, err, res, _ = run_master(harness_bin, tmp_path, "vdp", single(me_dir, "vanderpol", 0.1, fmi=fmi),
                                 "--solver", solver, "--rtol", "1e-10")
-    fm = simulate_fmu(str(me_dir / "vanderpol.fmu"), fmi_type="ModelExchange", relative_tolerance=1e-10,
-                      output_interval=0.1)
+    fm = simulate_fmu(str(me_dir / fmu_file("vanderpol", fmi)), fmi_type="ModelExchange",
+                      relative_tolerance=1e-10, output_interval=0.1)
     assert np.allclose(res["time_s"], fm["time"])
     for v in ("x0", "x1"):
         scale = np.abs(fm[v]).max()
         d = np.abs(res[f"m{v}"] - fm[v]).max() / scale
-        print(f"Van der Pol, {solver}: max |{v} - FMPy| / max |{v}| = {d:.1e}; {group_line(err)}")
+        print(f"Van der Pol, FMI {fmi}, {solver}: max |{v} - FMPy| / max |{v}| = {d:.1e}; {group_line(err)}")
         assert d < TRAJECTORY_RTOL
     assert np.ptp(res["mx0"]) > 3.9  # a limit cycle, not a solution at rest
 
 
-def test_robertson_is_solved_by_bdf_and_refused_by_the_explicit_method(me_dir, harness_bin, tmp_path):
-    toml = SCENARIOS / "robertson.toml"
+def test_robertson_is_solved_by_bdf_and_refused_by_the_explicit_method(me_dir, harness_bin, tmp_path, fmi):
+    toml = for_version(SCENARIOS / "robertson.toml", fmi)
     _, err, res, _ = run_master(harness_bin, tmp_path, "rob", toml, fmu_dir=me_dir)
     method, steps, rhs = group_line(err)
-    print(f"Robertson to t = 1000 s, bdf at rtol 1e-8: {steps} steps, {rhs} right-hand sides")
+    print(f"Robertson to t = 1000 s, FMI {fmi}, bdf at rtol 1e-8: {steps} steps, {rhs} right-hand sides")
     # Measured: 4749 steps, 8823 right-hand sides (the integrator lands on
     # each of the 1000 communication points).
     assert method == "bdf" and steps < 6000 and rhs < 12000
-    fm = simulate_fmu(str(me_dir / "robertson.fmu"), fmi_type="ModelExchange", relative_tolerance=1e-8,
-                      output_interval=1.0)
+    fm = simulate_fmu(str(me_dir / fmu_file("robertson", fmi)), fmi_type="ModelExchange",
+                      relative_tolerance=1e-8, output_interval=1.0)
     assert np.allclose(res["time_s"], fm["time"])
     for v in ("y1", "y2", "y3"):
         scale = np.abs(fm[v]).max()
@@ -125,22 +143,22 @@ def ball_events(g=9.81, e=0.7, v_min=0.1, h0=1.0):
 
 
 @pytest.mark.parametrize("solver", ["bdf", "tsit45"])
-def test_bouncing_ball_state_events_and_termination(me_dir, harness_bin, tmp_path, solver):
-    _, err, res, events = run_master(harness_bin, tmp_path, "ball", SCENARIOS / "bouncing-ball.toml",
+def test_bouncing_ball_state_events_and_termination(me_dir, harness_bin, tmp_path, solver, fmi):
+    _, err, res, events = run_master(harness_bin, tmp_path, "ball", for_version(SCENARIOS / "bouncing-ball.toml", fmi),
                                      "--solver", solver, fmu_dir=me_dir)
     exact = ball_events()
     assert len(exact) == 11
     assert list(events["kind"]) == ["state"] * 11
     d = np.abs(events["time_s"] - exact).max()
-    print(f"bouncing ball, {solver}: event times within {d:.1e} s of the closed form; {group_line(err)}")
+    print(f"bouncing ball, FMI {fmi}, {solver}: event times within {d:.1e} s of the closed form; {group_line(err)}")
     assert d < 1e-8
     # The ball at rest ends the run cleanly at the last bounce, with a row there.
     assert "instance ball ended the simulation at t = " in err and "terminateSimulation" in err
     assert res["time_s"][-1] == pytest.approx(exact[-1], abs=1e-8)
     assert res["ballbounces"][-1] == 11 and res["ballh"][-1] == 0.0
     # FMPy (CVode) finds the same events: rows twice at each event time.
-    fm = simulate_fmu(str(me_dir / "bouncing_ball.fmu"), fmi_type="ModelExchange", relative_tolerance=1e-10,
-                      output_interval=0.01)
+    fm = simulate_fmu(str(me_dir / fmu_file("bouncing_ball", fmi)), fmi_type="ModelExchange",
+                      relative_tolerance=1e-10, output_interval=0.01)
     t = fm["time"]
     fmpy_events = t[1:][np.diff(t) == 0]
     # The last event ends FMPy's run too (one row there, before the event).
@@ -152,15 +170,15 @@ def test_bouncing_ball_state_events_and_termination(me_dir, harness_bin, tmp_pat
     assert np.abs(res["ballh"][:-1] - h).max() < 1e-6
 
 
-def test_stair_time_events_hit_exactly(me_dir, harness_bin, tmp_path):
+def test_stair_time_events_hit_exactly(me_dir, harness_bin, tmp_path, fmi):
     # A communication step that does not divide the event times.
-    _, err, res, events = run_master(harness_bin, tmp_path, "stair", single(me_dir, "stair", 0.03))
+    _, err, res, events = run_master(harness_bin, tmp_path, "stair", single(me_dir, "stair", 0.03, fmi=fmi))
     # The event at the stop time is not handled: the run ends with the
     # value just before it (a time event at a communication point takes
     # effect from that point on; the point itself sees the left limit).
     assert list(events["kind"]) == ["time"] * 9
     assert np.abs(events["time_s"] - np.arange(1, 10)).max() < 1e-12
-    fm = simulate_fmu(str(me_dir / "stair.fmu"), fmi_type="ModelExchange", output_interval=0.03,
+    fm = simulate_fmu(str(me_dir / fmu_file("stair", fmi)), fmi_type="ModelExchange", output_interval=0.03,
                       stop_time=res["time_s"][-1])
     # Counter k + 1 after t = k, k at t = k itself (the left limit).
     t, c = res["time_s"], res["mcounter"]
@@ -179,10 +197,10 @@ def test_stair_time_events_hit_exactly(me_dir, harness_bin, tmp_path):
     (3, "the state event does not converge"),
     (4, "integrator failed"),
 ])
-def test_misbehaving_me_fmus_fail_clearly_and_keep_the_results(me_dir, harness_bin, tmp_path, mode, message):
-    toml = single(me_dir, "misbehaving", 0.01) + f"parameters = {{ mode = {mode} }}\n"
+def test_misbehaving_me_fmus_fail_clearly_and_keep_the_results(me_dir, harness_bin, tmp_path, mode, message, fmi):
+    toml = single(me_dir, "misbehaving", 0.01, fmi=fmi) + f"parameters = {{ mode = {mode} }}\n"
     code, err, res, events = run_master(harness_bin, tmp_path, f"bad{mode}", toml, check=False)
-    print(f"mode {mode}: {err.strip().splitlines()[-1]}")
+    print(f"FMI {fmi}, mode {mode}: {err.strip().splitlines()[-1]}")
     assert code != 0
     assert message in err, err
     assert "results up to t = " in err
@@ -190,28 +208,28 @@ def test_misbehaving_me_fmus_fail_clearly_and_keep_the_results(me_dir, harness_b
     assert res is not None and res["time_s"][-1] >= 0.49
 
 
-def test_misbehaving_me_fmu_terminating_at_a_time_event_ends_cleanly(me_dir, harness_bin, tmp_path):
-    toml = single(me_dir, "misbehaving", 0.01) + "parameters = { mode = 5 }\n"
+def test_misbehaving_me_fmu_terminating_at_a_time_event_ends_cleanly(me_dir, harness_bin, tmp_path, fmi):
+    toml = single(me_dir, "misbehaving", 0.01, fmi=fmi) + "parameters = { mode = 5 }\n"
     code, err, res, events = run_master(harness_bin, tmp_path, "bad5", toml)
     assert "ended the simulation at t = 0.5 (it set terminateSimulation)" in err
     assert res["time_s"][-1] == 0.5
     assert res["mx"][-1] == pytest.approx(math.exp(-0.5), rel=1e-5)
 
 
-def gains(me_dir, connections):
+def gains(me_dir, connections, fmi):
     return (f'name = "gains"\nstep = 0.1\nconnections = {connections}\n'
-            + "".join(f'[[instance]]\nname = "{n}"\nfmu = "{me_dir / "gain.fmu"}"\n' for n in "ab"))
+            + "".join(f'[[instance]]\nname = "{n}"\nfmu = "{me_dir / fmu_file("gain", fmi)}"\n' for n in "ab"))
 
 
-def test_a_coupled_group_is_one_ode_and_an_algebraic_loop_is_refused(me_dir, harness_bin, tmp_path):
+def test_a_coupled_group_is_one_ode_and_an_algebraic_loop_is_refused(me_dir, harness_bin, tmp_path, fmi):
     # a.y = k a.u + x_a with a.u = 0; b.y = k a.y + x_b: in closed form,
     # x = exp(-t), a.y = exp(-t), b.y = 1.5 exp(-t), with no hold on b.u.
-    _, err, res, _ = run_master(harness_bin, tmp_path, "chain", gains(me_dir, '["a.y -> b.u"]'),
+    _, err, res, _ = run_master(harness_bin, tmp_path, "chain", gains(me_dir, '["a.y -> b.u"]', fmi),
                                 "--rtol", "1e-10")
     assert "Model Exchange a+b:" in err
     t = res["time_s"]
     assert np.abs(res["by"] - 1.5 * np.exp(-t)).max() < 1e-8
-    code, err, _, _ = run_master(harness_bin, tmp_path, "loop", gains(me_dir, '["a.y -> b.u", "b.y -> a.u"]'),
+    code, err, _, _ = run_master(harness_bin, tmp_path, "loop", gains(me_dir, '["a.y -> b.u", "b.y -> a.u"]', fmi),
                                  check=False)
     assert code != 0
     assert "algebraic loop" in err and "b.y (depends on b.u) -> a.y (depends on a.u)" in err

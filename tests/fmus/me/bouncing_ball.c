@@ -1,5 +1,5 @@
-/* Bouncing ball (FMI 2.0 Model Exchange, written by the tests as a
- * third-party FMU): h' = v, v' = -g; when h crosses 0 falling, v := -e v;
+/* Bouncing ball (Model Exchange, FMI 2.0 and 3.0, written by the tests
+ * as a third-party FMU): h' = v, v' = -g; when h crosses 0 falling, v := -e v;
  * once the ball leaves the ground slower than v_min it is at rest and the
  * FMU asks to terminate. VRs: 0 h, 1 der(h), 2 v, 3 der(v), 4 g, 5 e,
  * 6 v_min, 7 bounces (Integer). */
@@ -8,11 +8,10 @@
 #define N_INT 1
 #define NX 2
 #define NZ 1
-#include "fmi2Functions.h"
-static const fmi2ValueReference STATE_VR[NX] = {0, 2};
-static const fmi2ValueReference DER_VR[NX] = {1, 3};
+static const unsigned int STATE_VR[NX] = {0, 2};
+static const unsigned int DER_VR[NX] = {1, 3};
 static const double NOMINAL[NX] = {1.0, 1.0};
-#include "fmi2_me.h"
+#include "me_framework.h"
 
 static void start(Model *m) {
     m->r[0] = 1.0;
@@ -30,16 +29,16 @@ static void compute(Model *m) {
 
 static void indicators(Model *m, double *z) { z[0] = m->r[0]; }
 
-static void event(Model *m, fmi2EventInfo *info) {
+static void event(Model *m, EventInfo *info) {
     if (m->initial) return;
     if (m->r[0] <= 0.0 && m->r[2] < 0.0) {
         m->r[0] = 0.0;
         m->r[2] = -m->r[5] * m->r[2];
         m->i[0] += 1;
-        info->valuesOfContinuousStatesChanged = fmi2True;
+        info->valuesOfContinuousStatesChanged = 1;
         if (m->r[2] < m->r[6]) {
             m->r[2] = 0.0;
-            info->terminateSimulation = fmi2True;
+            info->terminateSimulation = 1;
         }
     }
 }

@@ -4,12 +4,12 @@
  * values and four functions, then includes this file:
  *
  *   #define MODEL_GUID "..."   N_REAL, N_INT, NX (states), NZ (indicators)
- *   static const fmi2ValueReference STATE_VR[], DER_VR[];  (Real VRs)
+ *   static const unsigned int STATE_VR[], DER_VR[];  (Real VRs)
  *   static const double NOMINAL[];                          (per state)
  *   static void start(Model *m);     start values of r[] and i[]
  *   static void compute(Model *m);   derivatives and outputs from states
  *   static void indicators(Model *m, double *z);
- *   static void event(Model *m, fmi2EventInfo *info);  event update; on
+ *   static void event(Model *m, EventInfo *info);  event update; on
  *       the first call after initialization m->initial is 1
  *
  * Every FMI 2.0 function is exported (FMPy binds them all); those the
@@ -41,6 +41,9 @@
 
 typedef enum { INSTANTIATED, INITIALIZATION, EVENT, CONTINUOUS, TERMINATED } Mode;
 
+/* What event() fills in (FMI 2.0's own struct). */
+typedef fmi2EventInfo EventInfo;
+
 typedef struct Model {
     double r[N_REAL];
     int i[N_INT_ALLOC];
@@ -68,7 +71,7 @@ static void logf_(Model *m, fmi2Status s, const char *msg) {
 static void start(Model *m);
 static void compute(Model *m);
 static void indicators(Model *m, double *z);
-static void event(Model *m, fmi2EventInfo *info);
+static void event(Model *m, EventInfo *info);
 
 FMI2_Export const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
 FMI2_Export const char *fmi2GetVersion(void) { return fmi2Version; }

@@ -1,4 +1,4 @@
-/* y = k u + x with x' = -x (FMI 2.0 Model Exchange, third-party style): an
+/* y = k u + x with x' = -x (Model Exchange, FMI 2.0 and 3.0, third-party style): an
  * output with direct feedthrough from its input, for the master's
  * algebraic-loop check inside a Model Exchange group and for coupling
  * tests. VRs: 0 u (input), 1 y (output), 2 k, 3 x, 4 der(x). */
@@ -7,11 +7,10 @@
 #define N_INT 0
 #define NX 1
 #define NZ 0
-#include "fmi2Functions.h"
-static const fmi2ValueReference STATE_VR[NX] = {3};
-static const fmi2ValueReference DER_VR[NX] = {4};
+static const unsigned int STATE_VR[NX] = {3};
+static const unsigned int DER_VR[NX] = {4};
 static const double NOMINAL[NX] = {1.0};
-#include "fmi2_me.h"
+#include "me_framework.h"
 
 static void start(Model *m) {
     m->r[0] = 0.0;
@@ -25,4 +24,4 @@ static void compute(Model *m) {
 }
 
 static void indicators(Model *m, double *z) { (void)m; (void)z; }
-static void event(Model *m, fmi2EventInfo *info) { (void)m; (void)info; }
+static void event(Model *m, EventInfo *info) { (void)m; (void)info; }

@@ -1,5 +1,5 @@
 /* A Model Exchange FMU that misbehaves on purpose from t >= t_fail,
- * chosen by the Integer parameter `mode` (FMI 2.0, third-party style):
+ * chosen by the Integer parameter `mode` (FMI 2.0 and 3.0, third-party style):
  *   1  the derivative becomes NaN
  *   2  event storm: a time event at t_fail after which the event iteration
  *      never ends (newDiscreteStatesNeeded stays true)
@@ -16,11 +16,10 @@
 #define N_INT 2
 #define NX 1
 #define NZ 1
-#include "fmi2Functions.h"
-static const fmi2ValueReference STATE_VR[NX] = {0};
-static const fmi2ValueReference DER_VR[NX] = {1};
+static const unsigned int STATE_VR[NX] = {0};
+static const unsigned int DER_VR[NX] = {1};
 static const double NOMINAL[NX] = {1.0};
-#include "fmi2_me.h"
+#include "me_framework.h"
 
 static void start(Model *m) {
     m->r[0] = 1.0;
@@ -44,7 +43,7 @@ static void compute(Model *m) {
 
 static void indicators(Model *m, double *z) { z[0] = m->i[0] == 3 ? m->r[0] : 1.0; }
 
-static void event(Model *m, fmi2EventInfo *info) {
+static void event(Model *m, EventInfo *info) {
     int mode = m->i[0];
     if (mode == 3) {
         m->i[1] = m->r[0] > 0.0;
@@ -52,12 +51,12 @@ static void event(Model *m, fmi2EventInfo *info) {
     }
     if (mode != 2 && mode != 5) return;
     if (m->initial) {
-        info->nextEventTimeDefined = fmi2True;
+        info->nextEventTimeDefined = 1;
         info->nextEventTime = m->r[2];
         return;
     }
     if (m->time >= m->r[2]) {
-        if (mode == 2) info->newDiscreteStatesNeeded = fmi2True;
-        if (mode == 5) info->terminateSimulation = fmi2True;
+        if (mode == 2) info->newDiscreteStatesNeeded = 1;
+        if (mode == 5) info->terminateSimulation = 1;
     }
 }

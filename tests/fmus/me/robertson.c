@@ -1,5 +1,5 @@
-/* Robertson's chemical kinetics, the classic stiff system (FMI 2.0 Model
- * Exchange, third-party style): y1' = -k1 y1 + k3 y2 y3,
+/* Robertson's chemical kinetics, the classic stiff system (Model
+ * Exchange, FMI 2.0 and 3.0, third-party style): y1' = -k1 y1 + k3 y2 y3,
  * y2' = k1 y1 - k3 y2 y3 - k2 y2^2, y3' = k2 y2^2 with k1 = 0.04,
  * k2 = 3e7, k3 = 1e4. y2 stays near 1e-5: its nominal is 1e-4, so that
  * the error norm weighs it at its own scale. VRs: 0 y1, 1 der(y1), 2 y2,
@@ -9,11 +9,10 @@
 #define N_INT 0
 #define NX 3
 #define NZ 0
-#include "fmi2Functions.h"
-static const fmi2ValueReference STATE_VR[NX] = {0, 2, 4};
-static const fmi2ValueReference DER_VR[NX] = {1, 3, 5};
+static const unsigned int STATE_VR[NX] = {0, 2, 4};
+static const unsigned int DER_VR[NX] = {1, 3, 5};
 static const double NOMINAL[NX] = {1.0, 1e-4, 1.0};
-#include "fmi2_me.h"
+#include "me_framework.h"
 
 static void start(Model *m) {
     m->r[0] = 1.0;
@@ -29,4 +28,4 @@ static void compute(Model *m) {
 }
 
 static void indicators(Model *m, double *z) { (void)m; (void)z; }
-static void event(Model *m, fmi2EventInfo *info) { (void)m; (void)info; }
+static void event(Model *m, EventInfo *info) { (void)m; (void)info; }

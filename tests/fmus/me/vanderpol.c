@@ -1,4 +1,4 @@
-/* Van der Pol oscillator (FMI 2.0 Model Exchange, third-party style):
+/* Van der Pol oscillator (Model Exchange, FMI 2.0 and 3.0, third-party style):
  * x0' = x1, x1' = mu (1 - x0^2) x1 - x0. VRs: 0 x0, 1 der(x0), 2 x1,
  * 3 der(x1), 4 mu. */
 #define MODEL_GUID "{me-van-der-pol-1}"
@@ -6,11 +6,10 @@
 #define N_INT 0
 #define NX 2
 #define NZ 0
-#include "fmi2Functions.h"
-static const fmi2ValueReference STATE_VR[NX] = {0, 2};
-static const fmi2ValueReference DER_VR[NX] = {1, 3};
+static const unsigned int STATE_VR[NX] = {0, 2};
+static const unsigned int DER_VR[NX] = {1, 3};
 static const double NOMINAL[NX] = {1.0, 1.0};
-#include "fmi2_me.h"
+#include "me_framework.h"
 
 static void start(Model *m) {
     m->r[0] = 2.0;
@@ -25,4 +24,4 @@ static void compute(Model *m) {
 }
 
 static void indicators(Model *m, double *z) { (void)m; (void)z; }
-static void event(Model *m, fmi2EventInfo *info) { (void)m; (void)info; }
+static void event(Model *m, EventInfo *info) { (void)m; (void)info; }
