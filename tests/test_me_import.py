@@ -112,9 +112,9 @@ def test_robertson_is_solved_by_bdf_and_refused_by_the_explicit_method(me_dir, h
     _, err, res, _ = run_master(harness_bin, tmp_path, "rob", toml, fmu_dir=me_dir)
     method, steps, rhs = group_line(err)
     print(f"Robertson to t = 1000 s, FMI {fmi}, bdf at rtol 1e-8: {steps} steps, {rhs} right-hand sides")
-    # Measured: 4749 steps, 8823 right-hand sides (the integrator lands on
+    # Measured: 7470 steps, 8497 right-hand sides (the integrator lands on
     # each of the 1000 communication points).
-    assert method == "bdf" and steps < 6000 and rhs < 12000
+    assert method == "bdf" and steps < 9000 and rhs < 10000
     fm = simulate_fmu(str(me_dir / fmu_file("robertson", fmi)), fmi_type="ModelExchange",
                       relative_tolerance=1e-8, output_interval=1.0)
     assert np.allclose(res["time_s"], fm["time"])
@@ -274,3 +274,11 @@ def test_me_plant_with_the_cs_controller_is_a_zero_order_hold_on_the_torques(pla
     d = np.hypot(mixed["plantx_P_m"] - cs["plantx_P_m"], mixed["planty_P_m"] - cs["planty_P_m"]).max()
     print(f"ME plant + CS controller vs all CS (1 ms): max |dP| = {d:.1e} m")
     assert d < 1e-4
+
+
+def test_readme_shows_the_model_exchange_scenario_file():
+    from test_readme import snippet
+    shown = [l for l in snippet("me-loop").splitlines() if l.strip()]
+    text = (SCENARIOS / "example1-me.toml").read_text()
+    body = [l for l in text[:text.index("[metrics]")].splitlines() if l.strip() and not l.startswith("#")]
+    assert shown == body

@@ -453,6 +453,29 @@ fn python_tools(python: &Path, fmu_dir: &Path, ssp: &Path, n: usize) -> Result<(
     Ok((stat(py.fmpy), stat(py.libcosim)))
 }
 
+/// The Model Exchange section (python/bench_me.py): the plant alone and the
+/// closed loop, the master's integrators and FMPy, time, right-hand sides
+/// and error at several tolerances.
+fn model_exchange(python: &Path, fmu_dir: &Path) -> Result<String> {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let release = root.join("target/release");
+    let bin = |name: &str| release.join(format!("{name}{}", std::env::consts::EXE_SUFFIX));
+    let out = Command::new(python)
+        .arg(root.join("python/bench_me.py"))
+        .arg(bin("harness"))
+        .arg(bin("continuous-reference"))
+        .arg(fmu_dir)
+        .output()
+        .with_context(|| format!("cannot run {}", python.display()))?;
+    if !out.status.success() {
+        bail!(
+            "bench_me.py failed: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
+    Ok(String::from_utf8(out.stdout)?)
+}
+
 fn main() -> Result<()> {
     let args: Vec<String> = std::env::args().collect();
     let arg = |name: &str| {
@@ -670,6 +693,10 @@ fn main() -> Result<()> {
     }
     if tools.is_none() {
         md += "\n(c) and (d) were skipped: no --python given.\n";
+    }
+    if let Some(py) = &python {
+        eprintln!("bench: Model Exchange, the master's integrators and FMPy (Python)");
+        md += &model_exchange(py, &fmu_dir)?;
     }
     if args.iter().any(|a| a == "--no-sweep") {
         md += "\nThe sweep timings were skipped (--no-sweep).\n";

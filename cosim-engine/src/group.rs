@@ -14,6 +14,7 @@
 //! the integrator and its closures live no longer than that.
 
 use std::cell::RefCell;
+use std::ffi::c_void;
 use std::sync::atomic::AtomicUsize;
 
 use diffsol::{
@@ -105,10 +106,68 @@ pub enum Advance {
     },
 }
 
-/// The integrator's state kept between communication points.
-enum Saved {
-    Bdf(diffsol::BdfState<V>),
-    Rk(diffsol::RkState<V>),
+/// The integrator's closures: boxed, so that the problem's type can be
+/// named and kept in the group between communication points.
+type RhsFn = Box<dyn Fn(&V, &V, f64, &mut V) + Send>;
+type JacFn = Box<dyn Fn(&V, &V, f64, &V, &mut V) + Send>;
+type InitFn = Box<dyn Fn(&V, f64, &mut V) + Send>;
+type Eqn = diffsol::OdeSolverEquations<
+    M,
+    diffsol::Closure<M, RhsFn, JacFn>,
+    diffsol::ConstantClosure<M, InitFn>,
+    diffsol::UnitCallable<M>,
+    diffsol::UnitCallable<M>,
+    diffsol::UnitCallable<M>,
+>;
+type Problem = diffsol::OdeSolverProblem<Eqn>;
+
+/// One of diffsol's solvers on the group's problem.
+enum Solver {
+    Bdf(diffsol::Bdf<'static, Eqn, diffsol::NewtonNonlinearSolver<M, LS, diffsol::NoLineSearch>>),
+    Sdirk(diffsol::Sdirk<'static, Eqn, LS>),
+    Explicit(diffsol::ExplicitRk<'static, Eqn>),
+}
+
+/// The problem and its solver, kept for the whole run: a multistep method
+/// keeps its history and its Jacobian across communication points. The
+/// closures reach the FMUs through `bridge`, which points at the group's
+/// [`Bridge`] only while [`Group::advance`] or [`Group::initialize`] runs
+/// (null otherwise).
+struct Engine {
+    // Declared first: dropped before the problem it borrows.
+    solver: Solver,
+    /// Owned here for the solver's borrow; not used otherwise.
+    _problem: Box<Problem>,
+}
+
+/// Where the closures find the bridge of the running call.
+type BridgeSlot = std::sync::Arc<std::sync::atomic::AtomicPtr<c_void>>;
+
+/// Clears the bridge pointer when the call that set it returns (also on
+/// an early return with an error).
+struct ClearOnDrop<'a>(&'a BridgeSlot);
+
+impl Drop for ClearOnDrop<'_> {
+    fn drop(&mut self) {
+        self.0
+            .store(std::ptr::null_mut(), std::sync::atomic::Ordering::Release);
+    }
+}
+
+/// Run `f` on the bridge the slot points at; `None` when no call is running
+/// (the closures then return NaN, which makes the solver give up).
+fn with_bridge<R>(slot: &BridgeSlot, f: impl FnOnce(&mut Bridge) -> R) -> Option<R> {
+    let p = slot.load(std::sync::atomic::Ordering::Acquire) as *const RefCell<Bridge>;
+    if p.is_null() {
+        return None;
+    }
+    // SAFETY: the pointer was set by Group::advance/initialize to a
+    // RefCell<Bridge> on its stack, which outlives every solver call made in
+    // it, and is cleared (ClearOnDrop) before that call returns; the solver
+    // is only stepped inside those calls. The RefCell guards against
+    // overlapping borrows with the stepping code.
+    let cell = unsafe { &*p };
+    Some(f(&mut cell.borrow_mut()))
 }
 
 /// Where each member's states and indicators sit in the stacked vectors,
@@ -131,7 +190,9 @@ struct Integration {
     /// Absolute tolerance per state (atol × nominal).
     atol: Vec<f64>,
     next_event: Option<f64>,
-    saved: Option<Saved>,
+    engine: Option<Engine>,
+    /// The nominals changed: the problem is built again with the new atol.
+    rebuild: bool,
     /// The integrator must start afresh (after an event or new inputs).
     restart: bool,
     stats: Statistics,
@@ -141,6 +202,7 @@ struct Integration {
 }
 
 pub struct Group {
+    slot: BridgeSlot,
     layout: Layout,
     ex: Exchanger,
     pub settings: Settings,
@@ -388,6 +450,7 @@ impl Bridge<'_> {
         }
         read_members(self.slaves, layout, Read::States, t, &mut st.y)?;
         if nominals || initial {
+            st.rebuild |= nominals;
             read_members(self.slaves, layout, Read::Nominals, t, &mut st.atol)?;
             for v in &mut st.atol[..layout.nx] {
                 *v *= atol;
@@ -572,6 +635,7 @@ impl Group {
         // diffsol needs at least one state.
         let n = nx.max(1);
         Group {
+            slot: Default::default(),
             layout: Layout {
                 members,
                 plan,
@@ -587,7 +651,8 @@ impl Group {
                 z: vec![0.0; nz],
                 atol: vec![settings.atol; n],
                 next_event: None,
-                saved: None,
+                engine: None,
+                rebuild: false,
                 restart: true,
                 stats: Statistics::default(),
                 zeno: (f64::NEG_INFINITY, 0),
@@ -650,9 +715,15 @@ impl Group {
             ex,
             settings,
             st,
+            slot,
             ..
         } = self;
         let bridge = Self::bridge(layout, ex, slaves, busy);
+        slot.store(
+            &bridge as *const RefCell<Bridge> as *mut c_void,
+            std::sync::atomic::Ordering::Release,
+        );
+        let _clear = ClearOnDrop(slot);
         let t = st.t;
         let end = bridge.borrow_mut().iterate(st, settings.atol, t, true)?;
         st.stats.rhs += bridge.borrow().rhs;
@@ -675,16 +746,24 @@ impl Group {
             ex,
             settings,
             st,
+            slot,
             ..
         } = self;
         let bridge = Self::bridge(layout, ex, slaves, busy);
-        let r = Self::advance_with(&bridge, st, settings, t1);
+        slot.store(
+            &bridge as *const RefCell<Bridge> as *mut c_void,
+            std::sync::atomic::Ordering::Release,
+        );
+        let clear = ClearOnDrop(slot);
+        let r = Self::advance_with(&bridge, slot, st, settings, t1);
+        drop(clear);
         st.stats.rhs += bridge.borrow().rhs;
         r
     }
 
     fn advance_with(
         bridge: &RefCell<Bridge>,
+        slot: &BridgeSlot,
         st: &mut Integration,
         settings: &Settings,
         t1: f64,
@@ -706,7 +785,7 @@ impl Group {
             // rounding error away from a communication point): the states
             // stay, the time moves.
             let end = if t_stop - st.t > 16.0 * f64::EPSILON * t_stop.abs().max(1.0) {
-                Self::segment(bridge, st, settings, t_stop)?
+                Self::segment(bridge, slot, st, settings, t_stop)?
             } else {
                 st.t = st.t.max(t_stop);
                 let mut b = bridge.borrow_mut();
@@ -768,15 +847,74 @@ impl Group {
         Ok(Advance::Reached)
     }
 
-    /// One stretch of integration with one integrator (kept or started
-    /// afresh) up to `t_stop`.
+    /// The problem and a solver for it, started at the group's time and
+    /// states.
+    fn engine(
+        bridge: &RefCell<Bridge>,
+        slot: &BridgeSlot,
+        st: &Integration,
+        settings: &Settings,
+        h0: f64,
+    ) -> Result<Engine, RunError> {
+        let fail = |e: diffsol::error::DiffsolError| solver_failed(settings.method, st.t, e);
+        let (s1, s2) = (slot.clone(), slot.clone());
+        let rhs: RhsFn = Box::new(move |x: &V, _p: &V, t: f64, y: &mut V| {
+            if with_bridge(&s1, |b| b.rhs_for_solver(t, x.as_slice(), y.as_mut_slice())).is_none() {
+                y.as_mut_slice().fill(f64::NAN);
+            }
+        });
+        let jac: JacFn = Box::new(move |x: &V, _p: &V, t: f64, v: &V, y: &mut V| {
+            if with_bridge(&s2, |b| {
+                b.jac_mul(t, x.as_slice(), v.as_slice(), y.as_mut_slice())
+            })
+            .is_none()
+            {
+                y.as_mut_slice().fill(f64::NAN);
+            }
+        });
+        let y0 = st.y.clone();
+        let init: InitFn =
+            Box::new(move |_p: &V, _t: f64, y: &mut V| y.as_mut_slice().copy_from_slice(&y0));
+        let problem = OdeBuilder::<M>::new()
+            .t0(st.t)
+            .h0(h0)
+            .rtol(settings.rtol)
+            .atol(st.atol.iter().copied())
+            .rhs_implicit(rhs, jac)
+            .init(init, st.y.len())
+            .build()
+            .map_err(fail)?;
+        let problem = Box::new(problem);
+        // SAFETY: the solver borrows the boxed problem, whose heap address
+        // does not change while the Engine holds the box; the Engine drops
+        // the solver first (field order) and never replaces the box.
+        let p: &'static Problem = unsafe { &*(problem.as_ref() as *const Problem) };
+        let solver = match settings.method {
+            Method::Bdf => p.bdf::<LS>().map(Solver::Bdf),
+            Method::Esdirk34 => p.esdirk34::<LS>().map(Solver::Sdirk),
+            Method::TrBdf2 => p.tr_bdf2::<LS>().map(Solver::Sdirk),
+            Method::Tsit45 => p.tsit45().map(Solver::Explicit),
+        };
+        // A failure inside the closures while the integrator starts comes
+        // before diffsol's own error about it.
+        if let Some(e) = bridge.borrow_mut().error.take() {
+            return Err(e);
+        }
+        Ok(Engine {
+            solver: solver.map_err(fail)?,
+            _problem: problem,
+        })
+    }
+
+    /// One stretch of integration up to `t_stop`, with the group's solver
+    /// (made on first use, started afresh after an event or new inputs).
     fn segment(
         bridge: &RefCell<Bridge>,
+        slot: &BridgeSlot,
         st: &mut Integration,
         settings: &Settings,
         t_stop: f64,
     ) -> Result<SegmentEnd, RunError> {
-        let n = st.y.len();
         if st.restart {
             // Indicators as they are now (inputs from outside may have
             // changed them): the next crossing is judged from here.
@@ -785,66 +923,53 @@ impl Group {
             b.set_point(st.t, &y)?;
             b.indicators(st.t, &mut st.z)?;
         }
-        let y0 = st.y.clone();
         let span = t_stop - st.t;
         let h0 = settings.max_step.map_or(span, |h| h.min(span));
-        let problem = OdeBuilder::<M>::new()
-            .t0(st.t)
-            .h0(h0)
-            .rtol(settings.rtol)
-            .atol(st.atol.iter().copied())
-            .rhs_implicit(
-                |x: &V, _p: &V, t: f64, y: &mut V| {
-                    bridge
-                        .borrow_mut()
-                        .rhs_for_solver(t, x.as_slice(), y.as_mut_slice())
-                },
-                |x: &V, _p: &V, t: f64, v: &V, y: &mut V| {
-                    bridge
-                        .borrow_mut()
-                        .jac_mul(t, x.as_slice(), v.as_slice(), y.as_mut_slice())
-                },
-            )
-            .init(
-                move |_p: &V, _t: f64, y: &mut V| y.as_mut_slice().copy_from_slice(&y0),
-                n,
-            )
-            .build()
-            .map_err(|e| solver_failed(settings.method, st.t, e))?;
-        let fresh = st.restart || st.saved.is_none();
-        let saved = if fresh { None } else { st.saved.take() };
-        if fresh {
+        if st.engine.is_none() || st.rebuild {
+            st.engine = None;
+            st.engine = Some(Self::engine(bridge, slot, st, settings, h0)?);
+            st.rebuild = false;
+            st.restart = false;
             st.stats.restarts += 1;
         }
-        st.restart = false;
-        let t = st.t;
-        let fail = |e: diffsol::error::DiffsolError| solver_failed(settings.method, t, e);
-        // A failure inside the closures while the integrator starts comes
-        // before diffsol's own error about it.
-        let first = |bridge: &RefCell<Bridge>| bridge.borrow_mut().error.take();
-        macro_rules! with_solver {
-            ($variant:ident, $fresh:expr, |$s:ident| $from:expr) => {{
-                let made = match saved {
-                    Some(Saved::$variant($s)) => $from,
-                    _ => $fresh,
-                };
-                if let Some(e) = first(bridge) {
-                    return Err(e);
-                }
-                let mut solver = made.map_err(fail)?;
-                let end = run_segment(&mut solver, bridge, st, settings, t_stop);
-                st.saved = Some(Saved::$variant(solver.into_state()));
-                end
-            }};
+        let engine = st.engine.take().expect("made above");
+        let restart = std::mem::take(&mut st.restart);
+        let mut engine = engine;
+        let end = match &mut engine.solver {
+            Solver::Bdf(s) => Self::step_with(s, bridge, st, settings, t_stop, restart, h0),
+            Solver::Sdirk(s) => Self::step_with(s, bridge, st, settings, t_stop, restart, h0),
+            Solver::Explicit(s) => Self::step_with(s, bridge, st, settings, t_stop, restart, h0),
+        };
+        st.engine = Some(engine);
+        end
+    }
+
+    /// Start `solver` afresh at the group's time and states when asked
+    /// (its history and step-size control reset: `state_mut`), then step.
+    fn step_with<'p, S>(
+        solver: &mut S,
+        bridge: &RefCell<Bridge>,
+        st: &mut Integration,
+        settings: &Settings,
+        t_stop: f64,
+        restart: bool,
+        h0: f64,
+    ) -> Result<SegmentEnd, RunError>
+    where
+        S: OdeSolverMethod<'p, Eqn>,
+    {
+        if restart {
+            st.stats.restarts += 1;
+            let mut dy = vec![0.0; st.y.len()];
+            bridge.borrow_mut().derivatives(st.t, &st.y, &mut dy)?;
+            let h = solver.state().h.abs().min(h0);
+            let s = solver.state_mut();
+            s.y.as_mut_slice().copy_from_slice(&st.y);
+            s.dy.as_mut_slice().copy_from_slice(&dy);
+            *s.t = st.t;
+            *s.h = if h > 0.0 { h } else { h0 };
         }
-        match settings.method {
-            Method::Bdf => with_solver!(Bdf, problem.bdf::<LS>(), |s| problem.bdf_solver::<LS>(s)),
-            Method::Esdirk34 => with_solver!(Rk, problem.esdirk34::<LS>(), |s| problem
-                .esdirk34_solver::<LS>(s)),
-            Method::TrBdf2 => with_solver!(Rk, problem.tr_bdf2::<LS>(), |s| problem
-                .tr_bdf2_solver::<LS>(s)),
-            Method::Tsit45 => with_solver!(Rk, problem.tsit45(), |s| problem.tsit45_solver(s)),
-        }
+        run_segment(solver, bridge, st, settings, t_stop)
     }
 }
 

@@ -184,7 +184,8 @@ fn demo() -> Result<()> {
 fn bench(extra: &[String]) -> Result<()> {
     fmu::package_all(fmu::Build::Portable)?;
     let venv = python::venv()?;
-    run(cargo().args(["build", "--release", "-p", "wmr-bench"]))?;
+    // The master's binary too: the Model Exchange section runs it.
+    run(cargo().args(["build", "--release", "-p", "wmr-bench", "-p", "harness"]))?;
     let bin = root()
         .join("target/release")
         .join(format!("wmr-bench{}", std::env::consts::EXE_SUFFIX));

@@ -1,0 +1,102 @@
+//! The scalar FMI 2.0-shaped view of an FMI 3.0 description, as the master
+//! imports it.
+
+use model_description::{from_xml3, BaseType, Causality};
+
+const XML: &str = r#"<?xml version="1.0" encoding="UTF-8"?>
+<fmiModelDescription fmiVersion="3.0" modelName="m" instantiationToken="{tok}">
+  <ModelExchange modelIdentifier="m" needsCompletedIntegratorStep="true"/>
+  <CoSimulation modelIdentifier="m" canHandleVariableCommunicationStepSize="true"/>
+  <UnitDefinitions><Unit name="m"/></UnitDefinitions>
+  <TypeDefinitions><Float64Type name="Length" unit="m"/></TypeDefinitions>
+  <DefaultExperiment stopTime="2" tolerance="1e-7"/>
+  <ModelVariables>
+    <Float64 name="time" valueReference="0" causality="independent" variability="continuous"/>
+    <Float64 name="x" valueReference="1" causality="output" declaredType="Length" start="1"/>
+    <Float64 name="der(x)" valueReference="2" derivative="1"/>
+    <UInt64 name="n" valueReference="3" causality="structuralParameter" variability="fixed" start="3"/>
+    <Float64 name="w" valueReference="4" causality="local" start="0 0 0"><Dimension valueReference="3"/></Float64>
+    <Int32 name="k" valueReference="5" causality="input" start="2"/>
+    <Enumeration name="mode" valueReference="6" causality="parameter" variability="fixed" start="1" declaredType="Modes"/>
+    <Boolean name="on" valueReference="7" causality="output" variability="discrete" start="true"/>
+    <Float32 name="f" valueReference="8" causality="output"/>
+  </ModelVariables>
+  <ModelStructure>
+    <Output valueReference="1" dependencies="1 5 8"/>
+    <Output valueReference="7" dependencies=""/>
+    <Output valueReference="8"/>
+    <ContinuousStateDerivative valueReference="2" dependencies="1"/>
+    <InitialUnknown valueReference="2"/>
+    <EventIndicator valueReference="1"/>
+  </ModelStructure>
+</fmiModelDescription>
+"#;
+
+#[test]
+fn the_view_keeps_the_scalars_and_names_what_it_leaves_out() {
+    let md3 = from_xml3(XML).unwrap();
+    let view = md3.scalar_view();
+    let md = &view.description;
+    let names: Vec<&str> = md.variables().iter().map(|v| v.name.as_str()).collect();
+    assert_eq!(names, ["x", "der(x)", "k", "mode", "on"]);
+    let why: Vec<(&str, &str)> = view
+        .excluded
+        .iter()
+        .map(|e| (e.name.as_str(), e.why.as_str()))
+        .collect();
+    assert_eq!(
+        why,
+        [
+            ("n", "its type is UInt64"),
+            ("w", "it is an array"),
+            ("f", "its type is Float32")
+        ]
+    );
+    let x = md.variable("x").unwrap();
+    assert_eq!(x.base_type(), Some(BaseType::Real));
+    assert_eq!(x.unit(), Some("m"), "the declared type's unit");
+    assert_eq!(x.real.as_ref().unwrap().start, Some(1.0));
+    // derivative="1" (a value reference) becomes index 1 (x, first in the view).
+    assert_eq!(
+        md.variable("der(x)")
+            .unwrap()
+            .real
+            .as_ref()
+            .unwrap()
+            .derivative,
+        Some(1)
+    );
+    assert_eq!(
+        md.variable("k").unwrap().base_type(),
+        Some(BaseType::Integer)
+    );
+    assert_eq!(
+        md.variable("mode").unwrap().base_type(),
+        Some(BaseType::Enumeration)
+    );
+    assert_eq!(md.variable("on").unwrap().causality(), Causality::Output);
+    let s = &md.model_structure;
+    // Outputs by index; the Float32 output and the dependency on it dropped.
+    let outs: Vec<(u32, Option<Vec<u32>>)> = s
+        .outputs()
+        .iter()
+        .map(|u| (u.index, u.dependencies.as_ref().map(|d| d.0.clone())))
+        .collect();
+    assert_eq!(outs, [(1, Some(vec![1, 3])), (5, Some(vec![]))]);
+    assert_eq!(s.derivatives().len(), 1);
+    assert_eq!(s.derivatives()[0].index, 2);
+    assert_eq!(md.number_of_event_indicators, Some(1));
+    let me = md.model_exchange.as_ref().unwrap();
+    assert!(!me.completed_integrator_step_not_needed);
+    assert!(
+        md.co_simulation
+            .as_ref()
+            .unwrap()
+            .can_handle_variable_communication_step_size
+    );
+    assert_eq!(md.guid, "{tok}");
+    assert_eq!(
+        md.default_experiment.as_ref().unwrap().tolerance,
+        Some(1e-7)
+    );
+}
