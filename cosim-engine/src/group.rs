@@ -703,44 +703,15 @@ impl Group {
         })
     }
 
-    /// After fmi2ExitInitializationMode (members in Event Mode): the
-    /// initial event iteration, then Continuous-Time Mode.
-    pub fn initialize(
+    /// Run `f` with the group's bridge to `slaves` set for the solver's
+    /// closures (cleared again when `f` returns), counting its right-hand
+    /// sides.
+    fn with_slaves<R>(
         &mut self,
         slaves: &mut [Slave],
         busy: &AtomicUsize,
-    ) -> Result<Advance, RunError> {
-        let Group {
-            layout,
-            ex,
-            settings,
-            st,
-            slot,
-            ..
-        } = self;
-        let bridge = Self::bridge(layout, ex, slaves, busy);
-        slot.store(
-            &bridge as *const RefCell<Bridge> as *mut c_void,
-            std::sync::atomic::Ordering::Release,
-        );
-        let _clear = ClearOnDrop(slot);
-        let t = st.t;
-        let end = bridge.borrow_mut().iterate(st, settings.atol, t, true)?;
-        st.stats.rhs += bridge.borrow().rhs;
-        Ok(match end {
-            Some(member) => Advance::Terminated { member, time: t },
-            None => Advance::Reached,
-        })
-    }
-
-    /// Integrate from the group's time to `t1`, handling every event on the
-    /// way; the members are left at `t1` (or where one terminated).
-    pub fn advance(
-        &mut self,
-        slaves: &mut [Slave],
-        t1: f64,
-        busy: &AtomicUsize,
-    ) -> Result<Advance, RunError> {
+        f: impl FnOnce(&RefCell<Bridge>, &BridgeSlot, &mut Integration, &Settings) -> R,
+    ) -> R {
         let Group {
             layout,
             ex,
@@ -755,10 +726,40 @@ impl Group {
             std::sync::atomic::Ordering::Release,
         );
         let clear = ClearOnDrop(slot);
-        let r = Self::advance_with(&bridge, slot, st, settings, t1);
+        let r = f(&bridge, slot, st, settings);
         drop(clear);
         st.stats.rhs += bridge.borrow().rhs;
         r
+    }
+
+    /// After fmi2ExitInitializationMode (members in Event Mode): the
+    /// initial event iteration, then Continuous-Time Mode.
+    pub fn initialize(
+        &mut self,
+        slaves: &mut [Slave],
+        busy: &AtomicUsize,
+    ) -> Result<Advance, RunError> {
+        self.with_slaves(slaves, busy, |bridge, _, st, settings| {
+            let t = st.t;
+            let end = bridge.borrow_mut().iterate(st, settings.atol, t, true)?;
+            Ok(match end {
+                Some(member) => Advance::Terminated { member, time: t },
+                None => Advance::Reached,
+            })
+        })
+    }
+
+    /// Integrate from the group's time to `t1`, handling every event on the
+    /// way; the members are left at `t1` (or where one terminated).
+    pub fn advance(
+        &mut self,
+        slaves: &mut [Slave],
+        t1: f64,
+        busy: &AtomicUsize,
+    ) -> Result<Advance, RunError> {
+        self.with_slaves(slaves, busy, |bridge, slot, st, settings| {
+            Self::advance_with(bridge, slot, st, settings, t1)
+        })
     }
 
     fn advance_with(

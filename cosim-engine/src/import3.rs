@@ -14,7 +14,7 @@ use fmi_ctypes::{fmi2EventInfo, fmi2String, fmi3Boolean, FMI3_FALSE, FMI3_TRUE};
 
 use crate::archive::FmuArchive;
 use crate::error::{fail, Context, Result};
-use crate::slave::{fmi_functions, Discarded, Interface, LogSink, Verbosity};
+use crate::slave::{c_text, fmi_functions, Discarded, Interface, LogSink, Verbosity};
 
 fmi_functions! {
     /// The FMI 3.0 functions of both interfaces.
@@ -79,18 +79,13 @@ unsafe extern "C" fn log_message(
     if env.is_null() {
         return;
     }
-    let text = |p: *const c_char| {
-        if p.is_null() {
-            String::new()
-        } else {
-            // SAFETY: the FMU passes NUL-terminated strings.
-            unsafe { CStr::from_ptr(p) }.to_string_lossy().into_owned()
-        }
-    };
     // SAFETY: the environment given to the instance is its LogSink, which
-    // outlives the instance (the Slave frees the instance first).
-    let sink = unsafe { &*(env as *const LogSink) };
-    sink.log(&sink.name.clone(), status, &text(category), &text(message));
+    // outlives the instance (the Slave frees the instance first); the FMU
+    // passes NUL-terminated strings or NULL.
+    unsafe {
+        let sink = &*(env as *const LogSink);
+        sink.log(&sink.name, status, &c_text(category), &c_text(message));
+    }
 }
 
 /// An FMI 3.0 instance's functions and the state the master keeps for it.

@@ -106,18 +106,31 @@ unsafe extern "C" fn harness_log_sink(
     if env.is_null() {
         return;
     }
-    let text = |p: *const c_char| {
-        if p.is_null() {
-            String::new()
-        } else {
-            // SAFETY: the shim passes NUL-terminated strings.
-            unsafe { CStr::from_ptr(p) }.to_string_lossy().into_owned()
-        }
-    };
     // SAFETY: the environment we gave every instance is its boxed LogSink,
-    // which outlives the instance (the Slave frees the instance first).
-    let sink = unsafe { &*(env as *const LogSink) };
-    sink.log(&text(instance), status, &text(category), &text(message));
+    // which outlives the instance (the Slave frees the instance first); the
+    // shim passes NUL-terminated strings or NULL.
+    unsafe {
+        let sink = &*(env as *const LogSink);
+        sink.log(
+            &c_text(instance),
+            status,
+            &c_text(category),
+            &c_text(message),
+        );
+    }
+}
+
+/// A C string from an FMU or the logger shim as text (NULL: empty).
+///
+/// # Safety
+/// `p` is NULL or points to a NUL-terminated string.
+pub(crate) unsafe fn c_text(p: *const c_char) -> String {
+    if p.is_null() {
+        String::new()
+    } else {
+        // SAFETY: the caller's contract.
+        unsafe { CStr::from_ptr(p) }.to_string_lossy().into_owned()
+    }
 }
 
 impl LogSink {
