@@ -282,3 +282,17 @@ def test_readme_shows_the_model_exchange_scenario_file():
     text = (SCENARIOS / "example1-me.toml").read_text()
     body = [l for l in text[:text.index("[metrics]")].splitlines() if l.strip() and not l.startswith("#")]
     assert shown == body
+
+
+def test_the_report_shows_the_continuous_loop_beside_the_cosimulation(harness_bin, plant_fmu, tmp_path):
+    p = subprocess.run([str(harness_bin), "-q", "demo", "--no-sweep", "--out", str(tmp_path)],
+                       capture_output=True, text=True, env=dict(os.environ, WMR_FMU_DIR=str(plant_fmu.parent)))
+    assert p.returncode == 0, p.stderr
+    report = (tmp_path / "report.md").read_text()
+    section = report[report.index("## The loop in continuous time"):report.index("## Figures")]
+    rows = [l.split("|")[1:-1] for l in section.splitlines() if l.startswith("| example") and "[m]" not in l]
+    assert [r[0].strip() for r in rows] == ["example1", "example2"], section
+    for _, cont, cs, apart in rows:
+        # Same law, same tracking: the hold over 1 ms moves P by millimetres.
+        assert abs(float(cont) - float(cs)) < 2e-3 and 1e-5 < float(apart) < 1e-2, section
+    assert (tmp_path / "example1-nn-continuous" / "results.csv").is_file()

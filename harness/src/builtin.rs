@@ -10,6 +10,11 @@ pub const BUILTINS: &[(&str, &str)] = &[
     ("example2-fl", include_str!("../scenarios/example2-fl.toml")),
 ];
 
+/// The paper's loop in continuous time (both FMUs as Model Exchange, one
+/// group), run by the main job beside the 1 ms co-simulation; the file in
+/// `harness/scenarios/model-exchange/`.
+pub const CONTINUOUS: &str = include_str!("../scenarios/model-exchange/example1-me.toml");
+
 /// The TOML of a built-in scenario.
 pub fn get(name: &str) -> Option<&'static str> {
     BUILTINS.iter().find(|(n, _)| *n == name).map(|(_, t)| *t)

@@ -420,6 +420,22 @@ fn dispatch(cli: Cli, verbosity: Verbosity) -> Result<(), Failure> {
                 r.label = d.label.to_string();
                 runs.push(r);
             }
+            // The loop in continuous time beside the 1 ms co-simulation.
+            let mut continuous = Vec::new();
+            for (example, trajectory) in [("example1", 0), ("example2", 1)] {
+                let ov = Overrides {
+                    set: vec![format!("controller.trajectory={trajectory}")],
+                    ..Default::default()
+                };
+                let mut scenario =
+                    Scenario::parse(builtin::CONTINUOUS, "the continuous loop", None, &ov)?;
+                scenario.name = format!("{example}-nn-continuous");
+                let dir = out.join(&scenario.name);
+                let mut r = run(scenario, &dir, verbosity, quiet, true)?;
+                r.example = example.to_string();
+                r.label = "NN, continuous time".to_string();
+                continuous.push(r);
+            }
             let findings = if no_sweep {
                 None
             } else {
@@ -439,8 +455,8 @@ fn dispatch(cli: Cli, verbosity: Verbosity) -> Result<(), Failure> {
                 f.push_str(&g.replace("](heatmap", "](sweep-tau-limit/heatmap"));
                 Some(f)
             };
-            let text =
-                report::write(&out, &runs, findings.as_deref()).context("writing the report")?;
+            let text = report::write(&out, &runs, &continuous, findings.as_deref())
+                .context("writing the report")?;
             if !quiet {
                 println!("{}", report::table(&runs));
                 println!(
