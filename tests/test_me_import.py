@@ -276,11 +276,14 @@ def test_me_plant_with_the_cs_controller_is_a_zero_order_hold_on_the_torques(pla
     assert d < 1e-4
 
 
-def test_readme_shows_the_model_exchange_scenario_file():
+@pytest.mark.parametrize("name,file", [("me-loop", "example1-me.toml"), ("me-mixed", "example1-me-plant.toml"),
+                                       ("me-ball", "bouncing-ball.toml")])
+def test_readme_shows_the_model_exchange_scenario_files(name, file):
     from test_readme import snippet
-    shown = [l for l in snippet("me-loop").splitlines() if l.strip()]
-    text = (SCENARIOS / "example1-me.toml").read_text()
-    body = [l for l in text[:text.index("[metrics]")].splitlines() if l.strip() and not l.startswith("#")]
+    shown = [l for l in snippet(name).splitlines() if l.strip()]
+    text = (SCENARIOS / file).read_text()
+    text = text[:text.index("[metrics]")] if "[metrics]" in text else text
+    body = [l for l in text.splitlines() if l.strip() and not l.startswith("#")]
     assert shown == body
 
 
