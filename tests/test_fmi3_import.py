@@ -7,7 +7,6 @@ runs in the paper's loop through the master and FMPy alike; clocks,
 Scheduled Execution and variables the master cannot exchange are refused
 with errors that name them."""
 
-import shutil
 import subprocess
 import sys
 import zipfile
@@ -16,12 +15,10 @@ import os
 import numpy as np
 import pytest
 
-import results
 from conftest import ROOT
-from cosim import closed_loop
 from test_me_import import SCENARIOS, run_master
 from test_model_exchange import CONTINUOUS_TOLERANCE_M, monolithic
-from test_swap_plant import NAMES, python_host_environment
+from test_swap_plant import master_and_fmpy_agree
 
 HERE = ROOT / "tests"
 
@@ -83,20 +80,8 @@ def test_pythonfmu3_plant_in_the_loop_through_the_master_and_fmpy(unicycle3_dir,
         text = scenario.read_text().replace('fmu = "wmr_controller.fmu"', 'fmu = "fmi3/wmr_controller.fmu"')
         scenario = unicycle3_dir / "swap-unicycle3-fmi3.toml"
         scenario.write_text(text)
-    out = unicycle3_dir / f"master-{fmi3_controller}"
-    env = python_host_environment()
-    env["WMR_FMU_DIR"] = str(controller_fmu.parent)
-    p = subprocess.run([str(harness_bin), "-q", "run", str(scenario), "--out", str(out), "--no-plots"],
-                       capture_output=True, text=True, env=env)
-    assert p.returncode == 0, p.stderr
-    m = results.read(out / "results.csv")
-    after = m["time"] > 10
-    print(f"master: NN on the FMI 3.0 unicycle, max error after 10 s {m['controller.pos_error'][after].max():.5f} m")
-    assert m["controller.pos_error"][after].max() < 0.1
-    t, fmpy = closed_loop(unicycle3_dir / "Unicycle3.fmu", ctrl, 20.0,
-                          ctrl_params={"law": 0, "trajectory": 0}, plant_names=NAMES, plant_instance="robot")
-    for col in ["robot.pos_x", "robot.yaw", "controller.tau_R", "controller.pos_error"]:
-        assert np.max(np.abs(m[col] - fmpy[col])) <= 1e-9, col
+    master_and_fmpy_agree(scenario, unicycle3_dir / f"master-{fmi3_controller}", unicycle3_dir / "Unicycle3.fmu",
+                          ctrl, harness_bin)
 
 
 def fake_fmu3(path, body, interfaces='<CoSimulation modelIdentifier="x"/>'):

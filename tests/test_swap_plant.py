@@ -54,9 +54,9 @@ def test_fmpy_runs_our_controller_on_the_unicycle(unicycle_dir, controller_fmu):
     assert e[t > 10].max() < 0.1
 
 
-def test_rust_master_runs_the_mapped_scenario_and_agrees_with_fmpy(unicycle_dir, controller_fmu, harness_bin):
-    scenario = unicycle_dir / "swap-unicycle.toml"
-    out = unicycle_dir / "master"
+def master_and_fmpy_agree(scenario, out, plant_fmu, controller_fmu, harness_bin):
+    """Run the mapped scenario through the master (libpython preloaded) and
+    the same loop through FMPy: the robot tracks, and the two agree to 1e-9."""
     env = python_host_environment()
     env["WMR_FMU_DIR"] = str(controller_fmu.parent)
     p = subprocess.run([str(harness_bin), "-q", "run", str(scenario), "--out", str(out), "--no-plots"],
@@ -64,12 +64,17 @@ def test_rust_master_runs_the_mapped_scenario_and_agrees_with_fmpy(unicycle_dir,
     assert p.returncode == 0, p.stderr
     m = results.read(out / "results.csv")
     after = m["time"] > 10
-    print(f"master: NN on the unicycle, max error after 10 s {m['controller.pos_error'][after].max():.5f} m")
+    print(f"master: NN on {plant_fmu.name}, max error after 10 s {m['controller.pos_error'][after].max():.5f} m")
     assert m["controller.pos_error"][after].max() < 0.1
-    t, fmpy = closed_loop(unicycle_dir / "Unicycle.fmu", controller_fmu, 20.0,
+    t, fmpy = closed_loop(plant_fmu, controller_fmu, 20.0,
                           ctrl_params={"law": 0, "trajectory": 0}, plant_names=NAMES, plant_instance="robot")
     for col in ["robot.pos_x", "robot.yaw", "controller.tau_R", "controller.pos_error"]:
         assert np.max(np.abs(m[col] - fmpy[col])) <= 1e-9, col
+
+
+def test_rust_master_runs_the_mapped_scenario_and_agrees_with_fmpy(unicycle_dir, controller_fmu, harness_bin):
+    master_and_fmpy_agree(unicycle_dir / "swap-unicycle.toml", unicycle_dir / "master",
+                          unicycle_dir / "Unicycle.fmu", controller_fmu, harness_bin)
 
 
 def test_without_libpython_the_master_says_what_to_do(unicycle_dir, harness_bin, controller_fmu):

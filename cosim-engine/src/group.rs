@@ -187,6 +187,11 @@ struct Integration {
     y: Vec<f64>,
     /// Event indicators at `t`.
     z: Vec<f64>,
+    /// Scratch: indicators at a step's end and at bisection points, and
+    /// the derivatives for a restart.
+    z_new: Vec<f64>,
+    z_mid: Vec<f64>,
+    dy: Vec<f64>,
     /// Absolute tolerance per state (atol × nominal).
     atol: Vec<f64>,
     next_event: Option<f64>,
@@ -381,7 +386,10 @@ impl Bridge<'_> {
             let mut f0 = std::mem::take(&mut self.base.2);
             f0.resize(x.len(), 0.0);
             self.rhs_for_solver(t, x, &mut f0);
-            self.base = (t, x.to_vec(), f0);
+            let mut xb = std::mem::take(&mut self.base.1);
+            xb.clear();
+            xb.extend_from_slice(x);
+            self.base = (t, xb, f0);
         }
         let xnorm = x.iter().fold(0.0_f64, |a, b| a.max(b.abs()));
         let delta = f64::EPSILON.sqrt() * (1.0 + xnorm) / vnorm;
@@ -523,14 +531,38 @@ where
     Eqn: OdeEquations<T = f64, V = V> + 'p,
     S: OdeSolverMethod<'p, Eqn>,
 {
+    // Scratch for the indicators at the step's end and at bisection points,
+    // kept in the integration (no allocation per communication step).
+    let mut z = std::mem::take(&mut st.z_new);
+    let mut zm = std::mem::take(&mut st.z_mid);
+    z.resize(st.z.len(), 0.0);
+    zm.resize(st.z.len(), 0.0);
+    let end = step_loop(solver, bridge, st, settings, t_stop, &mut z, &mut zm);
+    st.z_new = z;
+    st.z_mid = zm;
+    end
+}
+
+/// The stepping of [`run_segment`] with its scratch vectors.
+fn step_loop<'p, Eqn, S>(
+    solver: &mut S,
+    bridge: &RefCell<Bridge>,
+    st: &mut Integration,
+    settings: &Settings,
+    t_stop: f64,
+    z: &mut Vec<f64>,
+    zm: &mut [f64],
+) -> Result<SegmentEnd, RunError>
+where
+    Eqn: OdeEquations<T = f64, V = V> + 'p,
+    S: OdeSolverMethod<'p, Eqn>,
+{
     let method = settings.method;
     let chunk = |t: f64| settings.max_step.map_or(t_stop, |h| (t + h).min(t_stop));
     let mut stop = chunk(st.t);
     solver
         .set_stop_time(stop)
         .map_err(|e| solver_failed(method, st.t, e))?;
-    let mut z = st.z.clone();
-    let mut zm = st.z.clone();
     loop {
         let r = solver.step();
         if let Some(e) = bridge.borrow_mut().error.take() {
@@ -553,8 +585,8 @@ where
         let t_new = solver.state().t;
         let mut b = bridge.borrow_mut();
         b.set_point(t_new, solver.state().y.as_slice())?;
-        b.indicators(t_new, &mut z)?;
-        if crossed(&st.z, &z) {
+        b.indicators(t_new, z)?;
+        if crossed(&st.z, z) {
             // Bisect on the dense output for the first crossing.
             let (mut lo, mut hi) = (t_prev, t_new);
             while hi - lo > event_tolerance(hi) {
@@ -566,8 +598,8 @@ where
                     .interpolate(mid)
                     .map_err(|e| solver_failed(method, mid, e))?;
                 b.set_point(mid, ym.as_slice())?;
-                b.indicators(mid, &mut zm)?;
-                if crossed(&st.z, &zm) {
+                b.indicators(mid, zm)?;
+                if crossed(&st.z, zm) {
                     hi = mid;
                 } else {
                     lo = mid;
@@ -588,7 +620,7 @@ where
         }
         st.t = t_new;
         st.y.copy_from_slice(solver.state().y.as_slice());
-        std::mem::swap(&mut st.z, &mut z);
+        std::mem::swap(&mut st.z, z);
         let mut step_event = false;
         for (k, m) in b.layout.members.iter().enumerate() {
             let s = &mut b.slaves[m.inst];
@@ -649,6 +681,9 @@ impl Group {
                 t: t0,
                 y: vec![0.0; n],
                 z: vec![0.0; nz],
+                z_new: vec![0.0; nz],
+                z_mid: vec![0.0; nz],
+                dy: vec![0.0; n],
                 atol: vec![settings.atol; n],
                 next_event: None,
                 engine: None,
@@ -920,8 +955,7 @@ impl Group {
             // Indicators as they are now (inputs from outside may have
             // changed them): the next crossing is judged from here.
             let mut b = bridge.borrow_mut();
-            let y = st.y.clone();
-            b.set_point(st.t, &y)?;
+            b.set_point(st.t, &st.y)?;
             b.indicators(st.t, &mut st.z)?;
         }
         let span = t_stop - st.t;
@@ -961,12 +995,16 @@ impl Group {
     {
         if restart {
             st.stats.restarts += 1;
-            let mut dy = vec![0.0; st.y.len()];
-            bridge.borrow_mut().derivatives(st.t, &st.y, &mut dy)?;
+            let mut dy = std::mem::take(&mut st.dy);
+            dy.resize(st.y.len(), 0.0);
+            let r = bridge.borrow_mut().derivatives(st.t, &st.y, &mut dy);
+            st.dy = dy;
+            r?;
+            let dy = &st.dy;
             let h = solver.state().h.abs().min(h0);
             let s = solver.state_mut();
             s.y.as_mut_slice().copy_from_slice(&st.y);
-            s.dy.as_mut_slice().copy_from_slice(&dy);
+            s.dy.as_mut_slice().copy_from_slice(dy);
             *s.t = st.t;
             *s.h = if h > 0.0 { h } else { h0 };
         }

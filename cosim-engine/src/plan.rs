@@ -387,9 +387,23 @@ fn push(
     });
 }
 
-fn input_info(instances: &[PlanInstance], r: VarRef) -> (BaseType, u32) {
+/// Append the Set of connected input `r` from its source's slot.
+fn push_set(
+    actions: &mut Vec<Action>,
+    instances: &[PlanInstance],
+    source: &HashMap<VarRef, usize>,
+    r: VarRef,
+) {
     let v = &instances[r.inst].md.variables()[r.var];
-    (v.base_type().expect("checked"), v.value_reference)
+    push(
+        actions,
+        ActionKind::Set,
+        r.inst,
+        v.base_type().expect("checked"),
+        v.value_reference,
+        source[&r],
+        name_of(instances, r),
+    );
 }
 
 /// Per instance in order: set the inputs its outputs depend on, read all
@@ -411,16 +425,7 @@ fn instance_plan(
             .flat_map(|(i, _)| deps[i].iter().copied())
             .collect();
         for r in needed {
-            let (ty, vr) = input_info(instances, r);
-            push(
-                &mut actions,
-                ActionKind::Set,
-                inst,
-                ty,
-                vr,
-                source[&r],
-                name_of(instances, r),
-            );
+            push_set(&mut actions, instances, source, r);
             set.insert(r);
         }
         for (i, s) in slots.iter().enumerate().filter(|(_, s)| s.var.inst == inst) {
@@ -453,16 +458,7 @@ fn variable_plan(
     for &s in order {
         for r in &deps[s] {
             if set.insert(*r) {
-                let (ty, vr) = input_info(instances, *r);
-                push(
-                    &mut actions,
-                    ActionKind::Set,
-                    r.inst,
-                    ty,
-                    vr,
-                    source[r],
-                    name_of(instances, *r),
-                );
+                push_set(&mut actions, instances, source, *r);
             }
         }
         let slot = &slots[s];
@@ -493,16 +489,7 @@ fn set_remaining(
         .collect();
     rest.sort();
     for r in rest {
-        let (ty, vr) = input_info(instances, r);
-        push(
-            actions,
-            ActionKind::Set,
-            r.inst,
-            ty,
-            vr,
-            source[&r],
-            name_of(instances, r),
-        );
+        push_set(actions, instances, source, r);
         set.insert(r);
     }
 }
