@@ -102,6 +102,19 @@ MODELS = {
             ("above", "Integer", "local", "discrete", "exact", 1, {}),
         ],
     ),
+    "liar": dict(
+        guid="{me-liar-1}",
+        description="Lies to its importer on purpose (see liar.c)",
+        indicators=0,
+        experiment=dict(startTime=0.0, stopTime=1.0),
+        variables=[
+            ("x", "Real", "output", "continuous", "exact", 1.0, {}),
+            ("der(x)", "Real", "local", "continuous", "calculated", None, {"der": "x"}),
+            ("t_fail", "Real", "parameter", "fixed", "exact", 0.5, {}),
+            ("mode", "Integer", "parameter", "fixed", "exact", 0, {}),
+            ("logged", "Integer", "local", "discrete", "exact", 0, {}),
+        ],
+    ),
 }
 
 

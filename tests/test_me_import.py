@@ -191,6 +191,121 @@ def test_stair_time_events_hit_exactly(me_dir, harness_bin, tmp_path, fmi):
     assert all(first[tt] == cc for tt, cc in zip(t, c) if tt in first)
 
 
+@pytest.mark.parametrize("step", [0.2, 0.1, 0.25, 0.05])
+def test_time_events_on_communication_points_are_the_left_limit_at_every_step(me_dir, harness_bin, tmp_path,
+                                                                               step, fmi):
+    # Regression: a step ended at t + h with t from the grid, and
+    # 2.8000000000000003 + 0.2 lies past 3.0, so the row at 3.0 held the
+    # counter after the event (4), at 9.0 with 0.05 it held 10.
+    _, _, res, events = run_master(harness_bin, tmp_path, f"stair-{step}",
+                                   single(me_dir, "stair", step, fmi=fmi))
+    t, c = res["time_s"], res["mcounter"]
+    on_integers = np.abs(t - np.round(t)) < 1e-9
+    assert on_integers.sum() == 11
+    # k at t = k (the left limit), k + 1 just after.
+    assert np.array_equal(c[on_integers], np.maximum(1, np.round(t[on_integers])))
+    assert np.array_equal(c, np.maximum(1, np.ceil(t - 1e-9)))
+    assert len(events) == 9
+
+
+def test_the_plant_alone_in_model_exchange_shows_no_slip_at_its_onset_row(plant_fmu, harness_bin, tmp_path):
+    # Regression: with step 0.2 the row at t = 3.0 = slip_onset held the
+    # slip after the onset (0.282 m/s), with step 0.25 it held 0.
+    rows = {}
+    for step in (0.2, 0.25):
+        toml = (f'name = "plant-me"\nstop_time = 4.0\nstep = {step}\n'
+                f'[[instance]]\nname = "plant"\nfmu = "{plant_fmu}"\ninterface = "me"\n'
+                f'parameters = {{ slip_onset = 3.0 }}\n')
+        _, _, res, _ = run_master(harness_bin, tmp_path, f"plant-{step}", toml)
+        k = int(np.flatnonzero(np.abs(res["time_s"] - 3.0) < 1e-9)[0])
+        rows[step] = (res["plantslip_R"][k], res["plantslip_R"][k + 1])
+    for step, (at, after) in rows.items():
+        assert at == 0.0, (step, at)
+        assert abs(after) > 0.01, (step, after)
+
+
+@pytest.mark.parametrize("mode,versions,code,message", [
+    (1, ["3.0"], 1, "fmi3GetNumberOfContinuousStates returned the status -1, which is not one of the standard's values"),
+    (2, ["3.0"], 1, "report 1099511627776 continuous states and 0 event indicators, but its description declares 1 and 0"),
+    (3, ["3.0"], 1, "report 1 continuous states and 1099511627776 event indicators"),
+    (4, ["2.0", "3.0"], 3, "returned the status 7, which is not one of the standard's values (0 to 5)"),
+    (5, ["2.0", "3.0"], 3, "returned the status -3, which is not one of the standard's values (0 to 5)"),
+])
+def test_a_lying_fmu_gets_a_clear_error_never_a_silent_run(me_dir, harness_bin, tmp_path, mode, versions, code,
+                                                           message, fmi):
+    # Regression: a status outside the enumeration (−1 from an FMU that did
+    # not write its result) read as success, and an FMU's sizes went
+    # unchecked into allocations (2^40 states aborted the master).
+    if fmi not in versions:
+        pytest.skip("the FMU asks no sizes in FMI 2.0")
+    rc, err, res, _ = run_master(harness_bin, tmp_path, f"liar{mode}",
+                                 single(me_dir, "liar", 0.1, "", fmi=fmi)
+                                 + "parameters = { mode = %d }\n" % mode, check=False)
+    assert rc == code, err
+    assert message in err, err
+    assert "panicked" not in err
+
+
+@pytest.mark.parametrize("mode,expected", [
+    (6, "[m] ok (): \n"),
+    (7, "[m] ok (logAll): progress 100% %s %d %n %% done\n"),
+    (8, "A" * 1000),
+])
+def test_hostile_log_messages_are_shown_safely(me_dir, harness_bin, tmp_path, mode, expected, fmi):
+    # NULL category and message, '%' in a message (FMI 3.0 messages are
+    # not formats; FMI 2.0 ones were formatted by the FMU), and 70000 bytes
+    # without a terminating NUL (FMI 3.0: read up to 64 KiB, then cut).
+    if mode == 8 and fmi == "2.0":
+        pytest.skip("an FMI 2.0 message is a printf format: the FMU's own formatting reads it")
+    rc, err, _, _ = run_master(harness_bin, tmp_path, f"log{mode}",
+                               single(me_dir, "liar", 0.1, "", fmi=fmi) + "parameters = { mode = %d }\n" % mode,
+                               "-v")
+    assert rc == 0
+    assert expected in err + "\n", err[-2000:]
+    if mode == 8:
+        line = next(l for l in err.splitlines() if l.startswith("[m] ok (logAll): AAAA"))
+        assert line.endswith("AAAA [cut: no end of string within 64 KiB]")
+        assert line.count("A") == 64 * 1024 + 1  # the 64 KiB read, and the A of "logAll"
+
+
+def test_a_closed_pipe_ends_the_run_like_ctrl_c(me_dir, harness_bin, tmp_path, fmi):
+    # Regression: the logger printed with eprintln!, which panics on a
+    # closed stderr; the panic unwound through C into the FMU (SIGSEGV,
+    # exit 139). `harness run ... -v 2>&1 | head -c 1` now stops after the
+    # running step with the rows so far, exit 130.
+    scenario = tmp_path / "chatty.toml"
+    scenario.write_text(single(me_dir, "liar", 0.001, "stop_time = 100.0", fmi=fmi) + "parameters = { mode = 9 }\n")
+    out = tmp_path / "out"
+    p = subprocess.Popen([str(harness_bin), "run", str(scenario), "-v", "--no-plots", "--out", str(out)],
+                         stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+    assert p.stdout.read(1) == b"["
+    p.stdout.close()
+    assert p.wait(timeout=120) == 130
+    rows = np.genfromtxt(out / "results.csv", delimiter=",", names=True)
+    assert 0 < rows["time_s"][-1] < 100.0
+
+
+def test_a_state_event_completes_its_integrator_step_before_event_mode(me_dir, harness_bin, tmp_path, fmi):
+    # Regression: the step that ends at a located state event was not
+    # followed by completedIntegratorStep before Event Mode (FMI 2.0
+    # §3.2.2, FMI 3.0 §3.2.1). The ball's FMU writes the calls it gets.
+    trace = tmp_path / "trace.txt"
+    env = dict(os.environ, ME_TRACE=str(trace))
+    scenario = tmp_path / "ball.toml"
+    scenario.write_text(single(me_dir, "bouncing_ball", 0.01, fmi=fmi))
+    p = subprocess.run([str(harness_bin), "run", str(scenario), "--no-plots", "--out", str(tmp_path / "out")],
+                       capture_output=True, text=True, env=env)
+    assert p.returncode == 0, p.stderr
+    pre = "fmi3" if fmi == "3.0" else "fmi2"
+    calls = trace.read_text().split()
+    events = [k for k, c in enumerate(calls) if c == f"{pre}EnterEventMode"]
+    assert len(events) >= 10
+    for k in events:
+        since = calls[:k][::-1]
+        last_set = since.index(f"{pre}SetContinuousStates")
+        assert f"{pre}CompletedIntegratorStep" in since[:last_set], calls[max(0, k - 8):k + 1]
+
+
 @pytest.mark.parametrize("mode,message", [
     (1, "returned a non-finite derivative [0] = NaN"),
     (2, "did not end after 100 rounds (newDiscreteStatesNeeded stays true): an event storm"),

@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 /// An opened FMU: its folder and its parsed model description.
 pub struct FmuArchive {
     /// Keeps the extraction folder alive; `None` for an unzipped folder.
-    _temp: Option<tempfile::TempDir>,
+    _temp: Option<Extracted>,
     pub dir: PathBuf,
     /// The FMI 2.0 description, or an FMI 3.0 one's scalar view.
     pub description: ModelDescription,
@@ -16,6 +16,38 @@ pub struct FmuArchive {
     pub fmi3: Option<model_description::fmi3::ModelDescription3>,
     /// FMI 3.0 variables the view leaves out, with the reason.
     pub excluded: Vec<model_description::Excluded>,
+}
+
+/// An extraction folder, removed when dropped and listed until then, so
+/// that a process that must exit at once can still remove it
+/// ([`remove_extractions`]).
+struct Extracted(tempfile::TempDir);
+
+impl Drop for Extracted {
+    fn drop(&mut self) {
+        let dir = self.0.path().to_path_buf();
+        live(|l| l.retain(|d| *d != dir));
+    }
+}
+
+/// The extraction folders that exist now.
+static LIVE: std::sync::Mutex<Vec<PathBuf>> = std::sync::Mutex::new(Vec::new());
+
+fn live(f: impl FnOnce(&mut Vec<PathBuf>)) {
+    let mut l = LIVE.lock().unwrap_or_else(|p| p.into_inner());
+    f(&mut l)
+}
+
+/// Remove every extraction folder this process still has, for an exit
+/// that runs no destructors (`std::process::exit` after a timeout or a
+/// second Ctrl-C). The FMUs loaded from them stay mapped; nothing opens
+/// their files again.
+pub fn remove_extractions() {
+    live(|l| {
+        for d in l.drain(..) {
+            let _ = std::fs::remove_dir_all(d);
+        }
+    })
 }
 
 /// Parse a description of either version: FMI 2.0 as it is, FMI 3.0 as its
@@ -52,8 +84,10 @@ impl FmuArchive {
             (None, path.to_path_buf())
         } else {
             let temp = tempfile::Builder::new().prefix("harness-fmu-").tempdir()?;
-            extract(path, temp.path())?;
             let dir = temp.path().to_path_buf();
+            live(|l| l.push(dir.clone()));
+            let temp = Extracted(temp);
+            extract(path, temp.0.path())?;
             (Some(temp), dir)
         };
         let md_path = dir.join("modelDescription.xml");
@@ -102,6 +136,10 @@ pub fn read_description(path: &Path) -> Result<ModelDescription> {
         .with_context(|| format!("{}: cannot read modelDescription.xml", path.display()))
 }
 
+/// The largest `modelDescription.xml` read from a zip (a description of
+/// a million variables is about 300 MB).
+const MAX_DESCRIPTION_BYTES: u64 = 1 << 30;
+
 /// The text of an FMU's `modelDescription.xml` (any FMI version).
 pub fn read_description_text(path: &Path) -> Result<String> {
     Ok(if path.is_dir() {
@@ -116,18 +154,61 @@ pub fn read_description_text(path: &Path) -> Result<String> {
             .by_name("modelDescription.xml")
             .with_context(|| format!("{}: no modelDescription.xml in the FMU", path.display()))?;
         let mut xml = String::new();
-        std::io::Read::read_to_string(&mut entry, &mut xml)
-            .with_context(|| format!("{}: cannot read modelDescription.xml", path.display()))?;
+        std::io::Read::read_to_string(
+            &mut std::io::Read::take(&mut entry, MAX_DESCRIPTION_BYTES),
+            &mut xml,
+        )
+        .with_context(|| format!("{}: cannot read modelDescription.xml", path.display()))?;
         xml
     })
 }
 
+/// The most an FMU may unpack to (all entries together). Real FMUs are a
+/// few MB to a few hundred; a zip bomb (a few KB that inflate to terabytes)
+/// would fill the disk of the temporary folder before anything runs.
+pub const MAX_EXTRACTED_BYTES: u64 = 4 << 30;
+
+/// The most entries an FMU may have.
+pub const MAX_ENTRIES: usize = 100_000;
+
 /// Extract a zip, refusing entries that would land outside `dest`
-/// (absolute paths, `..`) and symbolic links.
+/// (absolute paths, `..`), symbolic links, and archives that declare or
+/// inflate to more than [`MAX_EXTRACTED_BYTES`] (the actual bytes are
+/// counted, so a lying size field does not get past the limit).
 pub fn extract(zip_path: &Path, dest: &Path) -> Result<()> {
+    extract_limited(zip_path, dest, MAX_EXTRACTED_BYTES)
+}
+
+/// [`extract`] with the size limit given (for the tests).
+pub fn extract_limited(zip_path: &Path, dest: &Path, limit: u64) -> Result<()> {
     let file = std::fs::File::open(zip_path)?;
     let mut zip = zip::ZipArchive::new(file)
         .with_context(|| format!("{} is not a valid zip archive", zip_path.display()))?;
+    let too_big = |what: &str, n: u64| {
+        error!(
+            Fmu,
+            "{}: the FMU {what} {n} bytes, more than the {limit} bytes the master extracts \
+             (a damaged archive or a zip bomb)",
+            zip_path.display()
+        )
+    };
+    if zip.len() > MAX_ENTRIES {
+        fail!(
+            Fmu,
+            "{}: the FMU has {} entries, more than the {MAX_ENTRIES} the master extracts",
+            zip_path.display(),
+            zip.len()
+        );
+    }
+    let mut declared: u64 = 0;
+    for i in 0..zip.len() {
+        let size = zip.by_index_raw(i)?.size();
+        declared = declared.saturating_add(size);
+    }
+    if declared > limit {
+        return Err(too_big("declares", declared));
+    }
+    let mut written: u64 = 0;
     for i in 0..zip.len() {
         let mut entry = zip.by_index(i)?;
         let Some(rel) = entry.enclosed_name() else {
@@ -155,9 +236,17 @@ pub fn extract(zip_path: &Path, dest: &Path) -> Result<()> {
             std::fs::create_dir_all(parent)?;
         }
         let mut f = std::fs::File::create(&out)?;
-        std::io::copy(&mut entry, &mut f).with_context(|| {
-            format!("{}: cannot extract {:?}", zip_path.display(), entry.name())
-        })?;
+        // One byte more than what is left: reaching it means the entry
+        // inflates past the limit, whatever its header says.
+        let left = limit - written;
+        let n = std::io::copy(&mut std::io::Read::take(&mut entry, left + 1), &mut f)
+            .with_context(|| {
+                format!("{}: cannot extract {:?}", zip_path.display(), entry.name())
+            })?;
+        if n > left {
+            return Err(too_big("inflates to more than", limit));
+        }
+        written += n;
     }
     Ok(())
 }

@@ -133,12 +133,38 @@ enum Solver {
 /// closures reach the FMUs through `bridge`, which points at the group's
 /// [`Bridge`] only while [`Group::advance`] or [`Group::initialize`] runs
 /// (null otherwise).
+///
+/// The solver borrows the problem for its whole life, so the two live in
+/// one value. The problem is owned through a raw pointer rather than a
+/// `Box`: moving a `Box` asserts that it is the only way to the value
+/// (Stacked Borrows), which would invalidate the solver's shared borrow
+/// each time the Engine moves (it is taken out of and put back into the
+/// integration at every segment). Soundness rests on three facts: the
+/// problem is allocated once (`Box::into_raw`) and never moved or
+/// mutated, only shared references to it are ever made, and `Drop` ends
+/// the solver before it frees the problem.
 struct Engine {
-    // Declared first: dropped before the problem it borrows.
-    solver: Solver,
-    /// Owned here for the solver's borrow; not used otherwise.
-    _problem: Box<Problem>,
+    solver: std::mem::ManuallyDrop<Solver>,
+    problem: std::ptr::NonNull<Problem>,
 }
+
+impl Drop for Engine {
+    fn drop(&mut self) {
+        // SAFETY: the solver is dropped exactly once, here, before the
+        // problem it borrows; the problem came from Box::into_raw in
+        // Group::engine and is freed exactly once, here, after the last
+        // borrow of it (the solver's) has ended.
+        unsafe {
+            std::mem::ManuallyDrop::drop(&mut self.solver);
+            drop(Box::from_raw(self.problem.as_ptr()));
+        }
+    }
+}
+
+// SAFETY: the Engine is the only owner of the problem (nothing else holds
+// the pointer) and the solver's closures are `Send`; moving both to
+// another thread together is what moving a Box<Problem> would be.
+unsafe impl Send for Engine {}
 
 /// Where the closures find the bridge of the running call.
 type BridgeSlot = std::sync::Arc<std::sync::atomic::AtomicPtr<c_void>>;
@@ -229,6 +255,15 @@ struct Bridge<'a> {
     /// f(t, x) at the last Jacobian base point, for finite differences.
     base: (f64, Vec<f64>, Vec<f64>),
     scratch: Vec<f64>,
+}
+
+/// The event update call of the member's FMI version, for messages.
+fn update_call(s: &Slave) -> &'static str {
+    if s.fmi_version() == 3 {
+        "fmi3UpdateDiscreteStates"
+    } else {
+        "fmi2NewDiscreteStates"
+    }
 }
 
 fn status(s: &Slave, e: CallError) -> RunError {
@@ -432,6 +467,16 @@ impl Bridge<'_> {
                 nominals |= info.nominals_of_continuous_states_changed != 0;
                 if info.next_event_time_defined != 0 {
                     let te = info.next_event_time;
+                    if !te.is_finite() {
+                        return Err(call_error(
+                            s,
+                            CallError::refused(update_call(s), t, "a time event at no time"),
+                            format!(
+                                "it set nextEventTimeDefined with nextEventTime = {te}: a time \
+                                 event needs a finite time"
+                            ),
+                        ));
+                    }
                     next = Some(next.map_or(te, |n: f64| n.min(te)));
                 }
             }
@@ -444,7 +489,7 @@ impl Bridge<'_> {
                 let s = &self.slaves[layout.members[again[0]].inst];
                 return Err(call_error(
                     s,
-                    CallError::refused("fmi2NewDiscreteStates", t, "an event storm"),
+                    CallError::refused(update_call(s), t, "an event storm"),
                     format!(
                         "the event iteration did not end after {EVENT_ITERATIONS} rounds \
                          (newDiscreteStatesNeeded stays true): an event storm"
@@ -501,9 +546,16 @@ enum EventKind {
     Step,
 }
 
-fn solver_failed(method: Method, t: f64, e: impl std::fmt::Display) -> RunError {
-    let hint = if method.is_explicit() {
-        "; an explicit method failing like this often means a stiff system: try solver = \"bdf\""
+fn solver_failed(method: Method, t: f64, e: diffsol::error::DiffsolError) -> RunError {
+    use diffsol::error::{DiffsolError as D, OdeSolverError as O};
+    // Only a failure of the step-size control says "stiff" about an
+    // explicit method; other failures get no advice that may be wrong.
+    let stiff = matches!(
+        e,
+        D::OdeSolverError(O::StepSizeTooSmall { .. } | O::TooManyErrorTestFailures { .. })
+    );
+    let hint = if method.is_explicit() && stiff {
+        "; an explicit method failing like this usually means a stiff system: use solver = \"bdf\""
     } else {
         ""
     };
@@ -511,6 +563,17 @@ fn solver_failed(method: Method, t: f64, e: impl std::fmt::Display) -> RunError 
         "integrator",
         t,
         format!("the {} integrator failed: {e}{hint}", method.name()),
+    )
+}
+
+/// Whether diffsol refused a stop time because it is within its round-off
+/// (100 ε (|t| + |h|)) of the current time: the stop is reached.
+fn at_stop(e: &diffsol::error::DiffsolError) -> bool {
+    matches!(
+        e,
+        diffsol::error::DiffsolError::OdeSolverError(
+            diffsol::error::OdeSolverError::StopTimeAtCurrentTime
+        )
     )
 }
 
@@ -558,11 +621,35 @@ where
     S: OdeSolverMethod<'p, Eqn>,
 {
     let method = settings.method;
-    let chunk = |t: f64| settings.max_step.map_or(t_stop, |h| (t + h).min(t_stop));
-    let mut stop = chunk(st.t);
-    solver
-        .set_stop_time(stop)
-        .map_err(|e| solver_failed(method, st.t, e))?;
+    // The next stop: max_step further, or the segment's end. A remainder
+    // of a rounding error is folded into the chunk before it (0.035 +
+    // 0.005 is 0.039999999999999994, and a stop 6e-18 s later cannot be
+    // stepped to).
+    let chunk = |t: f64| match settings.max_step {
+        Some(h) if t_stop - (t + h) > 1e-6 * h => t + h,
+        _ => t_stop,
+    };
+    // Set the stop after `from`; `None` when the segment's end is reached
+    // (diffsol counts a stop within its round-off of the current time as
+    // reached, and refuses to be given it).
+    let set_next = |solver: &mut S, mut stop: f64| -> Result<Option<f64>, RunError> {
+        loop {
+            match solver.set_stop_time(stop) {
+                Ok(()) => return Ok(Some(stop)),
+                Err(e) if at_stop(&e) => {
+                    if stop >= t_stop {
+                        return Ok(None);
+                    }
+                    stop = chunk(stop);
+                }
+                Err(e) => return Err(solver_failed(method, solver.state().t, e)),
+            }
+        }
+    };
+    let Some(mut stop) = set_next(solver, chunk(st.t))? else {
+        st.t = t_stop;
+        return Ok(SegmentEnd::Reached);
+    };
     loop {
         let r = solver.step();
         if let Some(e) = bridge.borrow_mut().error.take() {
@@ -576,7 +663,7 @@ where
                 solver.state().t,
                 format!(
                     "the explicit integrator {} needed more than {EXPLICIT_STEP_LIMIT} steps: the \
-                     system is stiff; use solver = \"bdf\" (or \"esdirk34\")",
+                     system is stiff; use solver = \"bdf\"",
                     method.name()
                 ),
             ));
@@ -616,6 +703,16 @@ where
             let mut b = bridge.borrow_mut();
             b.set_point(hi, &st.y)?;
             b.indicators(hi, &mut st.z)?;
+            // The step that ends at the event is an accepted integrator
+            // step (FMI 2.0 §3.2.2, FMI 3.0 §3.2.1): completed before
+            // Event Mode is entered.
+            for (k, m) in b.layout.members.iter().enumerate() {
+                let s = &mut b.slaves[m.inst];
+                let (_, terminate) = s.completed_integrator_step(hi).map_err(|e| status(s, e))?;
+                if terminate {
+                    return Ok(SegmentEnd::Terminated(k));
+                }
+            }
             return Ok(SegmentEnd::Event(EventKind::State));
         }
         st.t = t_new;
@@ -641,10 +738,13 @@ where
                 st.t = t_stop;
                 return Ok(SegmentEnd::Reached);
             }
-            stop = chunk(t_new);
-            solver
-                .set_stop_time(stop)
-                .map_err(|e| solver_failed(method, t_new, e))?;
+            match set_next(solver, chunk(t_new))? {
+                Some(next) => stop = next,
+                None => {
+                    st.t = t_stop;
+                    return Ok(SegmentEnd::Reached);
+                }
+            }
         }
     }
 }
@@ -911,7 +1011,7 @@ impl Group {
         let y0 = st.y.clone();
         let init: InitFn =
             Box::new(move |_p: &V, _t: f64, y: &mut V| y.as_mut_slice().copy_from_slice(&y0));
-        let problem = OdeBuilder::<M>::new()
+        let mut problem = OdeBuilder::<M>::new()
             .t0(st.t)
             .h0(h0)
             .rtol(settings.rtol)
@@ -920,11 +1020,23 @@ impl Group {
             .init(init, st.y.len())
             .build()
             .map_err(fail)?;
-        let problem = Box::new(problem);
-        // SAFETY: the solver borrows the boxed problem, whose heap address
-        // does not change while the Engine holds the box; the Engine drops
-        // the solver first (field order) and never replaces the box.
-        let p: &'static Problem = unsafe { &*(problem.as_ref() as *const Problem) };
+        // diffsol's SDIRK methods count Newton failures over the whole
+        // solve, never per step, and give up after 50 of them: on a stiff
+        // problem (Robertson) or a long run that is 50 recoverable failures
+        // spread over thousands of good steps. Each failure cuts the step
+        // by 0.3, so a step whose Newton iteration truly cannot converge
+        // still ends, with "step size too small" (min_timestep 1e-13).
+        problem.ode_options.max_nonlinear_solver_failures = usize::MAX;
+        let problem = std::ptr::NonNull::from(Box::leak(Box::new(problem)));
+        // Freed by the Engine's Drop, or here if no solver comes of it.
+        let free = |problem: std::ptr::NonNull<Problem>| {
+            // SAFETY: from Box::leak above, not yet freed, no borrow left.
+            drop(unsafe { Box::from_raw(problem.as_ptr()) })
+        };
+        // SAFETY: the problem stays allocated, unmoved and unmutated until
+        // the Engine that owns the pointer is dropped, which ends the
+        // solver's borrow first (see Engine).
+        let p: &'static Problem = unsafe { problem.as_ref() };
         let solver = match settings.method {
             Method::Bdf => p.bdf::<LS>().map(Solver::Bdf),
             Method::Esdirk34 => p.esdirk34::<LS>().map(Solver::Sdirk),
@@ -933,13 +1045,24 @@ impl Group {
         };
         // A failure inside the closures while the integrator starts comes
         // before diffsol's own error about it.
-        if let Some(e) = bridge.borrow_mut().error.take() {
-            return Err(e);
+        let made = match (bridge.borrow_mut().error.take(), solver) {
+            (Some(e), solver) => {
+                drop(solver);
+                Err(e)
+            }
+            (None, Ok(solver)) => Ok(solver),
+            (None, Err(e)) => Err(fail(e)),
+        };
+        match made {
+            Ok(solver) => Ok(Engine {
+                solver: std::mem::ManuallyDrop::new(solver),
+                problem,
+            }),
+            Err(e) => {
+                free(problem);
+                Err(e)
+            }
         }
-        Ok(Engine {
-            solver: solver.map_err(fail)?,
-            _problem: problem,
-        })
     }
 
     /// One stretch of integration up to `t_stop`, with the group's solver
@@ -970,7 +1093,7 @@ impl Group {
         let engine = st.engine.take().expect("made above");
         let restart = std::mem::take(&mut st.restart);
         let mut engine = engine;
-        let end = match &mut engine.solver {
+        let end = match &mut *engine.solver {
             Solver::Bdf(s) => Self::step_with(s, bridge, st, settings, t_stop, restart, h0),
             Solver::Sdirk(s) => Self::step_with(s, bridge, st, settings, t_stop, restart, h0),
             Solver::Explicit(s) => Self::step_with(s, bridge, st, settings, t_stop, restart, h0),

@@ -14,7 +14,7 @@ use fmi_ctypes::{fmi2EventInfo, fmi2String, fmi3Boolean, FMI3_FALSE, FMI3_TRUE};
 
 use crate::archive::FmuArchive;
 use crate::error::{fail, Context, Result};
-use crate::slave::{c_text, fmi_functions, Discarded, Interface, LogSink, Verbosity};
+use crate::slave::{fmi_functions, Discarded, Interface, LogSink, Verbosity};
 
 fmi_functions! {
     /// The FMI 3.0 functions of both interfaces.
@@ -76,16 +76,9 @@ unsafe extern "C" fn log_message(
     category: *const c_char,
     message: *const c_char,
 ) {
-    if env.is_null() {
-        return;
-    }
-    // SAFETY: the environment given to the instance is its LogSink, which
-    // outlives the instance (the Slave frees the instance first); the FMU
-    // passes NUL-terminated strings or NULL.
-    unsafe {
-        let sink = &*(env as *const LogSink);
-        sink.log(&sink.name, status, &c_text(category), &c_text(message));
-    }
+    // SAFETY: the environment given to the instance is its LogSink; the
+    // strings are the FMU's (see `deliver`).
+    unsafe { crate::slave::deliver(env, None, status, category, message) }
 }
 
 /// An FMI 3.0 instance's functions and the state the master keeps for it.
@@ -307,7 +300,7 @@ impl Api3 {
         let s = unsafe {
             (self.f.get_int64)(c, vr.as_ptr(), vr.len(), self.wide.as_mut_ptr(), vr.len())
         };
-        if s > 1 {
+        if !crate::slave::succeeded(s) {
             return ("fmi3GetInt64", s);
         }
         for (o, &w) in out.iter_mut().zip(&self.wide) {
@@ -409,8 +402,30 @@ impl Api3 {
             )
         };
         self.ended = Some((terminate != 0, last));
-        if s <= 1 && terminate != 0 {
+        if crate::slave::succeeded(s) && terminate != 0 {
             return ("fmi3DoStep", crate::slave::DISCARD);
+        }
+        if crate::slave::succeeded(s) {
+            // The instance was made with eventModeUsed = false and
+            // earlyReturnAllowed = false (FMI 3.0 §4.2.1): it must handle
+            // its events inside the step and finish the whole step. One
+            // that says otherwise has not computed what the master would
+            // record at t + h.
+            if event != 0 {
+                return (
+                    "fmi3DoStep (it set eventHandlingNeeded, although it was instantiated \
+                     with eventModeUsed = false)",
+                    REFUSED,
+                );
+            }
+            let whole_step = last >= t + h;
+            if early != 0 && !whole_step {
+                return (
+                    "fmi3DoStep (it set earlyReturn before the end of the step, although it \
+                     was instantiated with earlyReturnAllowed = false)",
+                    REFUSED,
+                );
+            }
         }
         ("fmi3DoStep", s)
     }
@@ -484,7 +499,7 @@ impl Api3 {
         let (mut nx, mut nz) = (0, 0);
         // SAFETY: a live Model Exchange instance; the out-pointer is a local.
         let s = unsafe { (me.number_of_states)(c, &mut nx) };
-        if s > 1 {
+        if !crate::slave::succeeded(s) {
             return (("fmi3GetNumberOfContinuousStates", s), 0, 0);
         }
         // SAFETY: as above.

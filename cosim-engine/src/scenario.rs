@@ -230,15 +230,34 @@ impl Method {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SolverOptions {
     pub method: Method,
+    /// Whether a solver was named (file or command line), not defaulted.
+    pub method_given: bool,
     pub rtol: Option<f64>,
     pub atol: Option<f64>,
     pub max_step: Option<f64>,
+}
+
+impl SolverOptions {
+    /// The settings that were given (file or command line), as text.
+    pub fn given(&self) -> Vec<String> {
+        [
+            self.method_given
+                .then(|| format!("solver {}", self.method.name())),
+            self.rtol.map(|r| format!("rtol {r:e}")),
+            self.atol.map(|a| format!("atol {a:e}")),
+            self.max_step.map(|h| format!("max_step {h}")),
+        ]
+        .into_iter()
+        .flatten()
+        .collect()
+    }
 }
 
 impl Default for SolverOptions {
     fn default() -> Self {
         SolverOptions {
             method: Method::Bdf,
+            method_given: false,
             rtol: None,
             atol: None,
             max_step: None,
@@ -492,6 +511,7 @@ impl Scenario {
             };
             SolverOptions {
                 method,
+                method_given: name.is_some(),
                 rtol: positive("rtol", ov.rtol.or(f.rtol))?,
                 atol: positive("atol", ov.atol.or(f.atol))?,
                 max_step: positive("max_step", ov.max_step.or(f.max_step))?,
@@ -725,6 +745,7 @@ mod tests {
             s.solver,
             SolverOptions {
                 method: Method::Tsit45,
+                method_given: true,
                 rtol: Some(1e-9),
                 atol: Some(1e-12),
                 max_step: Some(0.01)

@@ -82,6 +82,13 @@ impl LogSink {
     }
 }
 
+/// Whether a returned status is fmi2OK/fmi3OK or a warning: the only
+/// success. Anything else, including integers outside the enumeration
+/// (−1 from an FMU that did not write its out-argument), is a failure.
+pub(crate) fn succeeded(status: c_int) -> bool {
+    matches!(status, 0 | 1)
+}
+
 fn status_name(status: c_int) -> &'static str {
     match status {
         0 => "ok",
@@ -103,34 +110,69 @@ unsafe extern "C" fn harness_log_sink(
     category: *const c_char,
     message: *const c_char,
 ) {
+    // SAFETY: the shim passes the environment the FMU was given and the
+    // FMU's strings (see `deliver`).
+    unsafe { deliver(env, Some(instance), status, category, message) }
+}
+
+/// Hand one message from an FMU's logger callback to its [`LogSink`]. No
+/// panic leaves this function: it runs inside a C callback of the FMU, and
+/// unwinding into C is undefined (a panic is caught and the message
+/// dropped). `instance` is `None` for FMI 3.0 (the sink knows the name).
+///
+/// # Safety
+/// `env` is NULL or the boxed `LogSink` the master gave the instance, which
+/// outlives it (a Slave frees its instance first); each string pointer is
+/// NULL or readable up to its NUL or [`MAX_LOG_TEXT`] bytes.
+pub(crate) unsafe fn deliver(
+    env: *mut c_void,
+    instance: Option<*const c_char>,
+    status: c_int,
+    category: *const c_char,
+    message: *const c_char,
+) {
     if env.is_null() {
         return;
     }
-    // SAFETY: the environment we gave every instance is its boxed LogSink,
-    // which outlives the instance (the Slave frees the instance first); the
-    // shim passes NUL-terminated strings or NULL.
-    unsafe {
-        let sink = &*(env as *const LogSink);
-        sink.log(
-            &c_text(instance),
-            status,
-            &c_text(category),
-            &c_text(message),
-        );
-    }
+    let _ = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        // SAFETY: the caller's contract.
+        unsafe {
+            let sink = &*(env as *const LogSink);
+            let name = match instance {
+                Some(p) => c_text(p),
+                None => sink.name.clone(),
+            };
+            sink.log(&name, status, &c_text(category), &c_text(message));
+        }
+    }));
 }
 
-/// A C string from an FMU or the logger shim as text (NULL: empty).
+/// The longest text read from one C string of an FMU: a message that has
+/// no NUL within this many bytes is cut there instead of being read on.
+pub const MAX_LOG_TEXT: usize = 64 * 1024;
+
+/// A C string from an FMU or the logger shim as text (NULL: empty; cut at
+/// [`MAX_LOG_TEXT`] bytes).
 ///
 /// # Safety
-/// `p` is NULL or points to a NUL-terminated string.
+/// `p` is NULL or readable up to its NUL or [`MAX_LOG_TEXT`] bytes.
 pub(crate) unsafe fn c_text(p: *const c_char) -> String {
     if p.is_null() {
-        String::new()
-    } else {
-        // SAFETY: the caller's contract.
-        unsafe { CStr::from_ptr(p) }.to_string_lossy().into_owned()
+        return String::new();
     }
+    let mut n = 0;
+    // SAFETY: the caller's contract: every byte before the NUL, and at most
+    // MAX_LOG_TEXT of them, is readable.
+    while n < MAX_LOG_TEXT && unsafe { *p.add(n) } != 0 {
+        n += 1;
+    }
+    // SAFETY: the n bytes just read.
+    let bytes = unsafe { std::slice::from_raw_parts(p.cast::<u8>(), n) };
+    let mut text = String::from_utf8_lossy(bytes).into_owned();
+    if n == MAX_LOG_TEXT {
+        text.push_str(" [cut: no end of string within 64 KiB]");
+    }
+    text
 }
 
 impl LogSink {
@@ -147,7 +189,7 @@ impl LogSink {
             Verbosity::Debug => true,
         };
         if show {
-            eprintln!("{line}");
+            crate::say!("{line}");
         }
         if let Ok(mut lines) = sink.lines.lock() {
             if lines.len() == LOG_KEEP {
@@ -323,10 +365,18 @@ impl CallError {
         }
     }
 
-    pub fn status_name(&self) -> &'static str {
+    /// The status as the standard names it; a value outside the
+    /// standard's enumeration is named with its number (an FMU may return
+    /// any integer).
+    pub fn status_name(&self) -> std::borrow::Cow<'static, str> {
         match self.refused {
-            Some(why) => why,
-            None => status_name(self.status),
+            Some(why) => why.into(),
+            None if (0..=5).contains(&self.status) => status_name(self.status).into(),
+            None => format!(
+                "the status {}, which is not one of the standard's values (0 to 5)",
+                self.status
+            )
+            .into(),
         }
     }
 
@@ -425,8 +475,13 @@ pub struct Slave {
     initialized: bool,
     fatal: bool,
     _lib: libloading::Library,
-    _archive: std::sync::Arc<FmuArchive>,
+    archive: std::sync::Arc<FmuArchive>,
 }
+
+/// The most continuous states or event indicators taken from an FMU whose
+/// description cannot say how many it has (each costs several vectors of
+/// f64 in the group).
+pub const MAX_ME_SIZE: usize = 1 << 24;
 
 /// Dispatch one call to the instance's FMI version: `v2 => |f| ...` gets
 /// the FMI 2.0 functions, `v3 => |f| ...` the FMI 3.0 ones; both give a
@@ -525,7 +580,7 @@ impl Slave {
             initialized: false,
             fatal: false,
             _lib: lib,
-            _archive: archive,
+            archive,
         })
     }
 
@@ -901,7 +956,7 @@ impl Slave {
         let time = a.f.get_real_status.and_then(|f| {
             // SAFETY: live instance; the out-pointer is a local.
             let s = unsafe { f(c, FMI2_LAST_SUCCESSFUL_TIME, &mut last) };
-            (s <= 1 && last.is_finite()).then_some(last)
+            (succeeded(s) && last.is_finite()).then_some(last)
         });
         match (asked, time) {
             (Some(0 | 1), Some(t)) if terminated != 0 => Discarded::Terminated {
@@ -1057,18 +1112,59 @@ impl Slave {
 
     /// A Model Exchange instance's numbers of continuous states and event
     /// indicators: FMI 2.0 from the description, FMI 3.0 from the FMU.
-    pub fn state_sizes(&mut self, t: f64) -> Result<(usize, usize), CallError> {
+    pub fn state_sizes(&mut self, t: f64) -> crate::error::Result<(usize, usize)> {
         let c = self.c;
-        match &mut self.api {
-            Api::V2(_) => Ok((
-                self.description.model_structure.derivatives().len(),
-                self.description.number_of_event_indicators.unwrap_or(0) as usize,
-            )),
+        let (nx, nz) = match &mut self.api {
+            Api::V2(_) => {
+                let nz = self.description.number_of_event_indicators.unwrap_or(0) as usize;
+                if nz > MAX_ME_SIZE {
+                    crate::error::fail!(
+                        Fmu,
+                        "instance {}: numberOfEventIndicators = {nz} is more than the \
+                         {MAX_ME_SIZE} the master accepts",
+                        self.name
+                    );
+                }
+                return Ok((self.description.model_structure.derivatives().len(), nz));
+            }
             Api::V3(a) => {
                 let ((call, s), nx, nz) = a.sizes(c);
-                self.check(call, s, t)?;
-                Ok((nx, nz))
+                self.check(call, s, t).map_err(|e| {
+                    crate::error::error!(
+                        Call,
+                        "instance {}: {} returned {}",
+                        self.name,
+                        e.call,
+                        e.status_name()
+                    )
+                })?;
+                (nx, nz)
             }
+        };
+        // The FMU's numbers size every vector the group allocates: they
+        // must be the ones its description declares (structural parameters
+        // at their start values: the master sets none).
+        let declared = self
+            .archive
+            .fmi3
+            .as_ref()
+            .and_then(|md| md.declared_state_sizes());
+        let inst = &self.name;
+        match declared {
+            Some(d) if d == (nx as u64, nz as u64) => Ok((nx, nz)),
+            Some((dx, dz)) => crate::error::fail!(
+                Fmu,
+                "instance {inst}: fmi3GetNumberOfContinuousStates/EventIndicators report {nx} \
+                 continuous states and {nz} event indicators, but its description declares \
+                 {dx} and {dz}"
+            ),
+            None if nx.max(nz) <= MAX_ME_SIZE => Ok((nx, nz)),
+            None => crate::error::fail!(
+                Fmu,
+                "instance {inst}: fmi3GetNumberOfContinuousStates/EventIndicators report {nx} \
+                 continuous states and {nz} event indicators, more than the {MAX_ME_SIZE} the \
+                 master accepts from an FMU whose description does not say how many"
+            ),
         }
     }
 

@@ -246,12 +246,45 @@ pub struct OspAlgorithm {
     pub fixed_step: Option<FixedStep>,
 }
 
-/// `harness:Run`: how the master records the run.
+/// `harness:Run`: the master's own settings that SSP 1.0 has no element
+/// for (how the run is recorded, the Model Exchange integrator, each
+/// instance's interface and feedthrough assertion), so that an exported
+/// scenario runs as the TOML one did.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 #[serde(default)]
 pub struct HarnessRun {
     #[serde(rename = "@recordInterval", skip_serializing_if = "Option::is_none")]
     pub record_interval: Option<f64>,
+    /// Recorded columns, space-separated `instance.variable` (all when absent).
+    #[serde(rename = "@record", skip_serializing_if = "Option::is_none")]
+    pub record: Option<String>,
+    #[serde(rename = "@solver", skip_serializing_if = "Option::is_none")]
+    pub solver: Option<String>,
+    #[serde(rename = "@rtol", skip_serializing_if = "Option::is_none")]
+    pub rtol: Option<f64>,
+    #[serde(rename = "@atol", skip_serializing_if = "Option::is_none")]
+    pub atol: Option<f64>,
+    #[serde(rename = "@maxStep", skip_serializing_if = "Option::is_none")]
+    pub max_step: Option<f64>,
+    #[serde(
+        rename = "harness:Instance",
+        alias = "Instance",
+        skip_serializing_if = "Vec::is_empty"
+    )]
+    pub instances: Vec<HarnessInstance>,
+}
+
+/// `harness:Instance`: one component's settings beyond SSP's.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(default)]
+pub struct HarnessInstance {
+    #[serde(rename = "@name")]
+    pub name: String,
+    /// `cs` or `me`.
+    #[serde(rename = "@interface", skip_serializing_if = "Option::is_none")]
+    pub interface: Option<String>,
+    #[serde(rename = "@directFeedthrough", skip_serializing_if = "Option::is_none")]
+    pub direct_feedthrough: Option<bool>,
 }
 
 /// `harness:Metrics`: the report's metric columns (space-separated lists).
@@ -603,6 +636,29 @@ pub fn ssd_of(
                         kind: HARNESS_ANNOTATION.into(),
                         harness_run: Some(HarnessRun {
                             record_interval: s.record_interval,
+                            record: s.record.as_ref().map(|r| {
+                                r.iter()
+                                    .map(|e| e.to_string())
+                                    .collect::<Vec<_>>()
+                                    .join(" ")
+                            }),
+                            solver: s
+                                .solver
+                                .method_given
+                                .then(|| s.solver.method.name().to_string()),
+                            rtol: s.solver.rtol,
+                            atol: s.solver.atol,
+                            max_step: s.solver.max_step,
+                            instances: s
+                                .instances
+                                .iter()
+                                .filter(|i| i.interface.is_some() || i.direct_feedthrough.is_some())
+                                .map(|i| HarnessInstance {
+                                    name: i.name.clone(),
+                                    interface: i.interface.clone(),
+                                    direct_feedthrough: i.direct_feedthrough,
+                                })
+                                .collect(),
                         }),
                         harness_metrics: s.metrics.as_ref().map(|m| HarnessMetrics {
                             error: m.error.clone(),
@@ -711,6 +767,28 @@ pub fn scenario_of(
     origin: &str,
     ov: &crate::scenario::Overrides,
 ) -> Result<Scenario> {
+    // This master's own settings, when the SSD was written by it.
+    let run = ssd
+        .harness_annotation()
+        .and_then(|a| a.harness_run.as_ref());
+    if let Some(r) = run {
+        for i in &r.instances {
+            if !ssd
+                .system
+                .elements
+                .components
+                .iter()
+                .any(|c| c.name == i.name)
+            {
+                fail!(
+                    Scenario,
+                    "{origin}: the harness annotation names instance {:?}, which is not a \
+                     component of the system",
+                    i.name
+                );
+            }
+        }
+    }
     let mut instances = Vec::new();
     for c in &ssd.system.elements.components {
         let mut parameters = std::collections::BTreeMap::new();
@@ -728,12 +806,16 @@ pub fn scenario_of(
                 break;
             }
         }
+        let own = run
+            .iter()
+            .flat_map(|r| &r.instances)
+            .find(|i| i.name == c.name);
         instances.push(InstanceSpec {
             name: c.name.clone(),
             fmu: c.source.trim_start_matches("./").to_string(),
             parameters,
-            direct_feedthrough: None,
-            interface: None,
+            direct_feedthrough: own.and_then(|i| i.direct_feedthrough),
+            interface: own.and_then(|i| i.interface.clone()),
         });
     }
     let connections = ssd
@@ -767,13 +849,13 @@ pub fn scenario_of(
         start_time: Some(de.start_time.unwrap_or(0.0)),
         stop_time: Some(stop),
         step: Some(step),
-        record_interval: ssd
-            .harness_annotation()
-            .and_then(|a| a.harness_run.as_ref()?.record_interval),
+        record_interval: run.and_then(|r| r.record_interval),
         auto_connect: false,
         instances,
         connections,
-        record: None,
+        record: run
+            .and_then(|r| r.record.as_ref())
+            .map(|r| r.split_whitespace().map(str::to_string).collect()),
         metrics: ssd
             .harness_annotation()
             .and_then(|a| a.harness_metrics.as_ref())
@@ -782,19 +864,15 @@ pub fn scenario_of(
                 torques: m.torques.split_whitespace().map(str::to_string).collect(),
                 finals: m.finals.split_whitespace().map(str::to_string).collect(),
             }),
-        // SSP 1.0 has no place for an ME integrator's settings: the
-        // defaults, or the command line's.
-        solver: None,
-        rtol: None,
-        atol: None,
-        max_step: None,
+        // SSP 1.0 has no place for an ME integrator's settings: this
+        // master's annotation carries them (else the defaults); the
+        // command line's win either way.
+        solver: run.and_then(|r| r.solver.clone()),
+        rtol: run.and_then(|r| r.rtol),
+        atol: run.and_then(|r| r.atol),
+        max_step: run.and_then(|r| r.max_step),
     };
-    let ov = crate::scenario::Overrides {
-        set: ov.set.clone(),
-        record_interval: ov.record_interval,
-        ..Default::default()
-    };
-    Scenario::from_file(file, origin, Some(dir), &ov)
+    Scenario::from_file(file, origin, Some(dir), ov)
 }
 
 #[cfg(test)]

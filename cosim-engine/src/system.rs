@@ -86,7 +86,18 @@ pub struct System {
     pub busy: Arc<std::sync::atomic::AtomicUsize>,
     /// Set (by a signal handler) to stop after the step that is running.
     pub interrupt: Arc<AtomicBool>,
+    /// What the run will do differently from what its settings may make
+    /// one expect (settings that change nothing, a shorter last step), one
+    /// line each, for the log.
+    pub notes: Vec<String>,
 }
+
+/// The most CSV a run may write without `record_interval` thinning it.
+pub const MAX_RESULTS_BYTES: f64 = 16e9;
+
+/// Bytes per recorded value in results.csv, at most (a shortest-round-trip
+/// f64 and its comma).
+const BYTES_PER_VALUE: f64 = 25.0;
 
 fn find_var(md: &ModelDescription, excluded: &[Excluded], inst: &str, var: &str) -> Result<usize> {
     md.variables()
@@ -266,6 +277,36 @@ pub fn resolved_connections(s: &Scenario) -> Result<(Vec<FmuArchive>, Vec<NamedC
     Ok((archives, named))
 }
 
+/// A value given for an input that a connection feeds would be
+/// overwritten at the first exchange: refused, naming the connection,
+/// rather than listed as applied and silently lost.
+fn refuse_connected_parameters(
+    s: &Scenario,
+    mds: &[&ModelDescription],
+    conns: &[Connection],
+) -> Result<()> {
+    for (i, spec) in s.instances.iter().enumerate() {
+        for name in spec.parameters.keys() {
+            let fed = conns
+                .iter()
+                .find(|c| c.to.inst == i && mds[i].variables()[c.to.var].name == *name);
+            if let Some(c) = fed {
+                let from = &s.instances[c.from.inst].name;
+                let var = &mds[c.from.inst].variables()[c.from.var].name;
+                fail!(
+                    Scenario,
+                    "parameter {}.{name}: this input is connected ({from}.{var} -> {}.{name}), \
+                     so the value given for it would be overwritten at the first exchange; \
+                     remove the value or the connection",
+                    spec.name,
+                    spec.name
+                );
+            }
+        }
+    }
+    Ok(())
+}
+
 fn apply_parameter(
     slave: &mut Slave,
     excluded: &[Excluded],
@@ -376,15 +417,7 @@ fn groups(
         let members = inside
             .iter()
             .map(|&i| {
-                let (nx, nz) = slaves[i].state_sizes(s.start_time).map_err(|e| {
-                    error!(
-                        Call,
-                        "instance {}: {} returned {}",
-                        instances[i].name,
-                        e.call,
-                        e.status_name()
-                    )
-                })?;
+                let (nx, nz) = slaves[i].state_sizes(s.start_time)?;
                 Ok(Member { inst: i, nx, nz })
             })
             .collect::<Result<Vec<_>>>()?;
@@ -445,6 +478,7 @@ impl System {
         let mds: Vec<&ModelDescription> = archives.iter().map(|a| &a.description).collect();
         let excluded: Vec<&[Excluded]> = archives.iter().map(|a| &a.excluded[..]).collect();
         let conns = connections(&scenario, &mds, &excluded)?;
+        refuse_connected_parameters(&scenario, &mds, &conns)?;
         let plan_instances: Vec<PlanInstance> = scenario
             .instances
             .iter()
@@ -483,6 +517,26 @@ impl System {
         plan.drop_unused_reads(&recorded);
         let timeline = Timeline::new(scenario.start_time, scenario.stop_time, scenario.step)
             .map_err(|e| error!(Scenario, "{}: {e}", scenario.name))?;
+        let every = scenario
+            .record_interval
+            .map_or(1, |r| ((r / timeline.step).round() as u64).max(1));
+        let rows = (timeline.steps / every + 2) as f64;
+        let bytes = rows * (recorded.len() + 1) as f64 * BYTES_PER_VALUE;
+        if bytes > MAX_RESULTS_BYTES {
+            fail!(
+                Scenario,
+                "{}: {} steps of {} s with {} recorded columns would write up to {:.0} GB of \
+                 results (more than the {:.0} GB the master writes); record fewer rows with \
+                 record_interval (--record-interval) or fewer columns with record, or use a \
+                 larger step",
+                scenario.name,
+                timeline.steps,
+                timeline.step,
+                recorded.len(),
+                bytes / 1e9,
+                MAX_RESULTS_BYTES / 1e9
+            );
+        }
         if timeline.has_short_last_step() {
             for ((i, md), _) in scenario
                 .instances
@@ -539,6 +593,24 @@ impl System {
             slaves.push(slave);
         }
         let groups = groups(&scenario, &plan_instances, &conns, &interfaces, &mut slaves)?;
+        let mut notes = Vec::new();
+        let given = scenario.solver.given();
+        if groups.is_empty() && !given.is_empty() {
+            notes.push(format!(
+                "{} change nothing: every instance runs as Co-Simulation, so the master \
+                 integrates nothing (interface = \"me\" selects Model Exchange)",
+                given.join(", ")
+            ));
+        }
+        if timeline.has_short_last_step() {
+            notes.push(format!(
+                "the span {} s is not a multiple of the step {} s: the last step is shorter, \
+                 {} s, ending at the stop time",
+                scenario.stop_time - scenario.start_time,
+                scenario.step,
+                timeline.step_size(timeline.steps - 1)
+            ));
+        }
         let ex = Exchanger::new(&plan);
         Ok(System {
             scenario,
@@ -550,6 +622,7 @@ impl System {
             groups,
             busy: Default::default(),
             interrupt: Default::default(),
+            notes,
         })
     }
 
@@ -604,7 +677,8 @@ impl System {
     /// fmi2Terminated ends the run cleanly at that FMU's last successful
     /// time, with a last row of the outputs there; any other Discard is an
     /// error. [`System::interrupt`] ends the run after the running step,
-    /// with a last row at the time reached.
+    /// with a last row at the time reached; so does a closed stdout or
+    /// stderr ([`crate::console::output_closed`]).
     pub fn run(&mut self, rec: &mut Recorder, progress: &AtomicU64) -> Result<Summary, RunError> {
         let tl = self.timeline;
         let every = self
@@ -647,7 +721,7 @@ impl System {
             }
             for g in 0..self.groups.len() {
                 if let Advance::Terminated { member, time } =
-                    self.groups[g].advance(&mut self.slaves, t + hk, &self.busy)?
+                    self.groups[g].advance(&mut self.slaves, tl.end_of(k), &self.busy)?
                 {
                     return self.terminated(rec, progress, g, member, time, k + 1, rows, last_row);
                 }
@@ -704,7 +778,8 @@ impl System {
                 }
             }
             progress.store(k + 1, Ordering::Relaxed);
-            if self.interrupt.load(Ordering::Relaxed) && k + 1 < tl.steps {
+            let stop = self.interrupt.load(Ordering::Relaxed) || crate::console::output_closed();
+            if stop && k + 1 < tl.steps {
                 let t = tl.time(k + 1);
                 self.exchange(t, false)?;
                 self.record(rec, t).map_err(|e| io_error(t, e))?;

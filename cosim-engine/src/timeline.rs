@@ -110,6 +110,18 @@ impl Timeline {
         }
     }
 
+    /// The time at which step `k` ends: the grid time of point `k + 1`
+    /// (or the stop time after the last step), never `time(k) + step`,
+    /// whose rounding can land past a grid point (2.8000000000000003 + 0.2
+    /// is past 3.0) and so past a time event that belongs to the next step.
+    pub fn end_of(&self, k: u64) -> f64 {
+        if k + 1 >= self.steps {
+            self.stop
+        } else {
+            self.time(k + 1)
+        }
+    }
+
     /// Whether the run ends with a shorter step.
     pub fn has_short_last_step(&self) -> bool {
         self.steps > self.full
@@ -129,6 +141,34 @@ mod tests {
         assert_eq!((t.full, t.steps), (10, 11));
         assert!((t.step_size(10) - 0.05).abs() < 1e-12);
         assert!(t.has_short_last_step());
+    }
+
+    /// Time events on communication points landed one row early: a step
+    /// ended at `t + h` with `t` from the grid, which rounds past the next
+    /// grid point for h = 0.2, 0.1, 0.05.
+    #[test]
+    fn steps_end_on_the_grid_times_of_the_next_point() {
+        // 2.8000000000000003 + 0.2 = 3.0000000000000004, but 15 * 0.2 = 3.0.
+        assert!(Timeline::new(0.0, 10.0, 0.2).unwrap().time(14) + 0.2 > 3.0);
+        for h in [0.2, 0.1, 0.25, 0.05, 0.03] {
+            let t = Timeline::new(0.0, 10.0, h).unwrap();
+            for k in 0..t.steps {
+                let end = t.end_of(k);
+                assert_eq!(
+                    end,
+                    if k + 1 == t.steps {
+                        10.0
+                    } else {
+                        t.time(k + 1)
+                    }
+                );
+                // Every integer grid time is reached exactly, never passed.
+                let n = (end + 1e-9).floor();
+                if (end - n).abs() < 1e-9 {
+                    assert_eq!(end, n, "h = {h}, k = {k}");
+                }
+            }
+        }
     }
 
     /// Regression (outside review, item 1): `--stop 1e20` and `--step

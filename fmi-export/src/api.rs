@@ -782,6 +782,8 @@ pub unsafe fn deserialize_fmu_state_as<M: FmuModel>(
                     inst.interface().name()
                 ));
             }
+            inst.check_settables(&snap.model)
+                .map_err(|e| format!("serialized state is invalid: {e}"))?;
             snap.model
                 .check_restored()
                 .map_err(|e| format!("serialized state is invalid: {}", e.0))?;
@@ -1133,7 +1135,9 @@ fmi2_name!(enter_event_mode = enter_event_mode_as("fmi2EnterEventMode"; c: fmi2C
 pub unsafe fn enter_event_mode_as<M: FmuModel>(func: &'static str, c: fmi2Component) -> fmi2Status {
     // SAFETY: forwarded contract; no pointer arguments besides `c`.
     unsafe {
-        guarded::<M>(c, func, phase::EVENT_OR_CONTINUOUS, |i| {
+        // Only from Continuous-Time Mode (FMI 2.0 §3.2.3, FMI 3.0 §3.2):
+        // Event Mode is entered once per event.
+        guarded::<M>(c, func, phase::CONTINUOUS_TIME_MODE, |i| {
             i.enter_event_mode()
         })
     }

@@ -759,11 +759,13 @@ fn knowns_of<M: FmuModel>(depends_on: &Option<Vec<&'static str>>) -> Vec<u32> {
     let table = M::table();
     let mut vrs: Vec<u32> = match depends_on {
         Some(names) => names.iter().map(|n| table.known_vr3(n)).collect(),
+        // Every known: inputs, states and the independent variable.
         None => table
             .vars
             .iter()
             .filter(|k| k.causality == model_description::Causality::Input || k.state.is_some())
             .map(|k| table.known_vr3(k.name))
+            .chain([TIME_VR])
             .collect(),
     };
     vrs.sort_unstable();

@@ -10,8 +10,20 @@
 //! - a NULL, misaligned, foreign (another model's, another build's) or
 //!   freed-and-not-reused pointer: refused by the tag, which is read alone
 //!   (8 bytes, after an alignment check) before anything else;
-//! - a call while another call into the same instance is running: refused
-//!   with a log line, `fmi2FreeInstance` deferred until that call returns;
+//! - a call while another call into the same instance is running (from the
+//!   importer's logger callback, or from a second thread while the first
+//!   call is inside): refused with a log line, `fmi2FreeInstance` deferred
+//!   until that call returns;
+//! - **not** caught: `fmi2FreeInstance` on one thread racing a call on
+//!   another thread. The second thread may read the tag just before the
+//!   free overwrites it and then use freed memory (a check-then-act race
+//!   that only an indirection table with a lock on every call could close).
+//!   The standard does not allow it either: an instance is used from one
+//!   thread at a time (FMI 2.0 §2.1.5, FMI 3.0 §2.1.4), and not after it
+//!   is freed;
+//! - a pointer to memory that is not mapped at all: it crashes the process
+//!   when its tag is read, as any C library would (there is no portable way
+//!   to test a pointer for readability);
 //! - a handle freed and its memory reused by a new instance of the *same*
 //!   model: **not** caught — the new instance answers. The C API has no
 //!   room for a generation counter without an indirection table, and

@@ -25,6 +25,10 @@ pub struct Instance<M: FmuModel> {
     pub(crate) phase: Phase,
     pub(crate) model: M,
     pub(crate) time: f64,
+    /// Model Exchange: the earliest time fmi2SetTime/fmi3SetTime may set,
+    /// the time of the last event or completed integrator step (a solver
+    /// may go back within a rejected step, never behind an accepted one).
+    time_floor: f64,
     pub(crate) start_time: f64,
     pub(crate) stop_time: Option<f64>,
     pub(crate) interface: Interface,
@@ -92,6 +96,7 @@ impl<M: FmuModel> Instance<M> {
             phase: Phase::Instantiated,
             model: fresh_model(),
             time: 0.0,
+            time_floor: f64::NEG_INFINITY,
             start_time: 0.0,
             stop_time: None,
             interface,
@@ -159,6 +164,7 @@ impl<M: FmuModel> Instance<M> {
         }
         self.start_time = start;
         self.time = start;
+        self.time_floor = start;
         self.stop_time = stop;
         Ok(fmi2Status::OK)
     }
@@ -226,6 +232,7 @@ impl<M: FmuModel> Instance<M> {
         self.model = fresh_model();
         self.phase = Phase::Instantiated;
         self.time = 0.0;
+        self.time_floor = f64::NEG_INFINITY;
         self.start_time = 0.0;
         self.stop_time = None;
         self.touch();
@@ -352,6 +359,39 @@ impl<M: FmuModel> Instance<M> {
             )),
             None => Ok(()),
         }
+    }
+
+    /// The checks every setter runs, run over a model that did not come
+    /// through the setters (a deserialized FMU state): every parameter and
+    /// input finite, within its range and, for an enumeration, one of its
+    /// items; in FMI 2.0 Model Exchange, the values fixed there at their
+    /// start. A crafted state with `n_hidden` = 2^31 − 1 is refused here,
+    /// before anything sized by it is allocated.
+    pub(crate) fn check_settables(&self, model: &M) -> Result<(), String> {
+        for v in &M::table().vars {
+            if !matches!(v.causality, Causality::Parameter | Causality::Input) {
+                continue;
+            }
+            if v.fmi3_only && !self.fmi3 {
+                continue;
+            }
+            let x = match &v.access {
+                Access::Real { get, .. } => get.read(model),
+                Access::Integer { get, .. } => f64::from(get(model)),
+                _ => continue,
+            };
+            Self::check_range(v, x)?;
+            if let Some(e) = v.enumeration {
+                if !e.items.iter().any(|(_, value, _)| f64::from(*value) == x) {
+                    return Err(format!(
+                        "value {x} for variable {} (vr {}) is not an item of {}",
+                        v.name, v.value_reference, e.name
+                    ));
+                }
+            }
+            self.check_model_exchange_fixed(v, x)?;
+        }
+        Ok(())
     }
 
     fn check_range(v: &Var<M>, x: f64) -> Result<(), String> {
@@ -609,6 +649,13 @@ impl<M: FmuModel> Instance<M> {
         if !t.is_finite() {
             return Err(format!("time {t} is not finite"));
         }
+        if t < self.time_floor {
+            return Err(format!(
+                "time {t} is before t = {}, the last event or completed integrator step: \
+                 time may not go back past an accepted step",
+                self.time_floor
+            ));
+        }
         self.time = t;
         self.touch();
         Ok(fmi2Status::OK)
@@ -790,6 +837,7 @@ impl<M: FmuModel> Instance<M> {
     pub(crate) fn enter_event_mode(&mut self) -> CallResult {
         self.model_exchange_only()?;
         self.phase = Phase::EventMode;
+        self.time_floor = self.time;
         self.logger.log_in(
             crate::logger::Category::Events,
             fmi2Status::OK,
@@ -832,6 +880,7 @@ impl<M: FmuModel> Instance<M> {
     /// neither event mode nor termination is requested.
     pub(crate) fn completed_integrator_step(&mut self) -> Result<(bool, bool), String> {
         self.model_exchange_only()?;
+        self.time_floor = self.time;
         Ok((false, false))
     }
 
@@ -870,6 +919,7 @@ impl<M: FmuModel> Instance<M> {
         }
         self.model.clone_from(&s.model);
         self.time = s.time;
+        self.time_floor = s.time;
         self.start_time = s.start_time;
         self.stop_time = s.stop_time;
         self.phase = s.phase;

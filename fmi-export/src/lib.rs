@@ -45,7 +45,7 @@ pub use model_description;
 pub use phase::Phase;
 pub use snapshot::{FORMAT_VERSION as STATE_FORMAT_VERSION, MAGIC as STATE_MAGIC_BYTES};
 pub use variables::{
-    Access, ArrayVar, Dim, EnumType, ModelInfo, ModelTable, RealGet, RealSet, Settable, Var,
+    Access, ArrayVar, Dim, EnumType, ModelInfo, ModelTable, RealGet, RealSet, Settable, Var, TIME,
 };
 
 /// Write `modelDescription.xml` and `documentation/index.html` of the model

@@ -101,9 +101,11 @@ pub const CONFIGURATION: Mask = mask(&[ConfigurationMode]);
 /// fmi3SetUInt64: the structural parameters in Configuration Mode, besides
 /// the states of every other set (checked per variable).
 pub const SET_OR_CONFIGURE: Mask = Mask(SET.0 | CONFIGURATION.0);
-/// fmi3GetUInt64: the structural parameters are readable from
-/// instantiation on (an importer sizes the arrays after Configuration Mode).
-pub const GET_OR_CONFIGURE: Mask = Mask(GET.0 | CONFIGURATION.0 | INSTANTIATED.0);
+/// fmi3GetUInt64: the states of every other get, and Configuration Mode
+/// (an importer reads the structural parameters there to size the arrays).
+/// Not Instantiated: no getter may run there (FMI 3.0 §2.3.1), and a read
+/// would compute the model from parameters not all set yet.
+pub const GET_OR_CONFIGURE: Mask = Mask(GET.0 | CONFIGURATION.0);
 pub const INIT_MODE: Mask = mask(&[InitializationMode]);
 pub const STEP_COMPLETE: Mask = mask(&[StepComplete]);
 /// fmi2Get* (standard §4.2.4 and §3.2.3 state tables).
@@ -143,7 +145,7 @@ pub const CANCEL: Mask = mask(&[]);
 // Model Exchange (FMI 2.0 §3.2.3).
 pub const EVENT_MODE: Mask = mask(&[EventMode]);
 pub const CONTINUOUS_TIME_MODE: Mask = mask(&[ContinuousTimeMode]);
-/// fmi2SetTime, fmi2EnterEventMode.
+/// fmi2SetTime.
 pub const EVENT_OR_CONTINUOUS: Mask = mask(&[EventMode, ContinuousTimeMode]);
 /// fmi2GetDerivatives, fmi2GetEventIndicators, fmi2GetContinuousStates.
 pub const ME_GET: Mask = mask(&[

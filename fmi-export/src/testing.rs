@@ -1089,7 +1089,16 @@ pub fn check_fmi3_matches_fmi2<M: crate::FmuModel>() {
                 })
                 .collect()
         });
+        // FMI 3.0 lists time where the output changes with it; FMI 2.0
+        // cannot.
+        let on_time = table
+            .by_value_reference(o3.value_reference)
+            .and_then(|v| v.depends_on.as_ref())
+            .is_some_and(|d| d.contains(&crate::variables::TIME));
         if let Some(d) = &mut d2 {
+            if on_time {
+                d.push(crate::describe3::TIME_VR);
+            }
             d.sort_unstable();
             d.dedup();
         }

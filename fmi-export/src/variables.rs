@@ -84,6 +84,12 @@ impl EnumType {
     }
 }
 
+/// The name by which a dependency list names the independent variable: an
+/// output or derivative that changes with time itself (a trajectory, a
+/// profile) lists it. FMI 3.0 declares it (the independent variable's value
+/// reference); FMI 2.0 has no such known and leaves it out.
+pub const TIME: &str = "time";
+
 /// One scalar variable: everything FMI 2.0 says about it, plus its accessors.
 pub struct Var<M> {
     pub name: &'static str,
@@ -271,11 +277,14 @@ impl<M> Var<M> {
                 start: Some(s),
                 ..
             } => set.write(model, *s),
+            // An integer that already reads as its start (one derived from
+            // another, like the controller's n_sigma from n_hidden) is not
+            // set: a set would count as the importer's own choice.
             Access::Integer {
                 set: Some(set),
                 start: Some(s),
-                ..
-            } => set(model, *s),
+                get,
+            } if get(model) != *s => set(model, *s),
             Access::Boolean {
                 set: Some(set),
                 start: Some(s),
@@ -315,7 +324,8 @@ impl<M> Var<M> {
     }
 
     /// An output (initial `calculated`) whose direct dependencies on inputs
-    /// and continuous states are the named ones; `&[]` declares "depends on
+    /// and continuous states are the named ones ([`TIME`] among them when it
+    /// changes with time itself); `&[]` declares "depends on
     /// no known" (no direct feedthrough, and not on the states either).
     pub fn output(mut self, depends_on: &[&'static str]) -> Self {
         self.causality = Causality::Output;
@@ -808,8 +818,8 @@ impl<M> ModelTable<M> {
             }
             if let Some(deps) = &v.depends_on {
                 for d in deps {
-                    if arrays.iter().any(|a| a.name == *d) {
-                        continue; // a state array: all its elements
+                    if arrays.iter().any(|a| a.name == *d) || *d == TIME {
+                        continue; // a state array (all its elements), or time
                     }
                     let j = *names
                         .get(d)
@@ -939,6 +949,10 @@ impl<M> ModelTable<M> {
     /// The FMI 2.0 knowns a dependency name stands for: the variable, or
     /// every state element of the named array.
     pub(crate) fn known_indices(&self, name: &str) -> Vec<usize> {
+        if name == TIME {
+            // FMI 2.0 lists no independent variable: time is implicit.
+            return vec![];
+        }
         match self.arrays.iter().position(|a| a.name == name) {
             Some(k) => (0..self.vars.len())
                 .filter(|&i| self.vars[i].element_of == Some(k) && self.vars[i].state.is_some())
@@ -950,6 +964,9 @@ impl<M> ModelTable<M> {
     /// The FMI 3.0 value reference a dependency name stands for: the
     /// variable's, or its array's.
     pub(crate) fn known_vr3(&self, name: &str) -> u32 {
+        if name == TIME {
+            return crate::describe3::TIME_VR;
+        }
         if let Some(a) = self.arrays.iter().find(|a| a.name == name) {
             return a.value_reference;
         }

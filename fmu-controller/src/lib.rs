@@ -172,12 +172,28 @@ impl ControllerFmu {
     pub(crate) fn n_sigma(&self) -> i32 {
         self.n_sigma_set.unwrap_or(self.n_hidden + 1)
     }
+    /// `n_sigma` as the importer set it; checked against `n_hidden` when
+    /// Configuration Mode ends (an inconsistent pair is refused there, not
+    /// silently replaced).
     pub(crate) fn set_n_sigma(&mut self, v: i32) {
-        self.n_sigma_set = (v != self.n_hidden + 1).then_some(v);
+        self.n_sigma_set = Some(v);
+        self.drop_initial_weights();
     }
     pub(crate) fn set_n_hidden(&mut self, v: i32) {
         self.n_hidden = v;
-        self.n_sigma_set = None;
+        self.drop_initial_weights();
+    }
+    /// A parameter that shapes the initial weights changed before
+    /// initialization ended: the weights computed for an output read so
+    /// far are of the old parameters, so they go (the next read, an FMU
+    /// state or the end of initialization makes them afresh). Otherwise a
+    /// snapshot would hold weights of another size than `n_hidden`, which
+    /// its own deserialization refuses.
+    pub(crate) fn drop_initial_weights(&mut self) {
+        if self.controller.is_none() {
+            self.weights = None;
+            self.rates = None;
+        }
     }
     pub(crate) fn set_v_element(&mut self, k: usize, x: f64) {
         if let Some(w) = &mut self.weights {

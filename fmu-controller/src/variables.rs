@@ -4,7 +4,7 @@
 
 use std::sync::LazyLock;
 
-use fmi_export::{ArrayVar, Dim, EnumType, ModelTable, Settable, Var};
+use fmi_export::{ArrayVar, Dim, EnumType, ModelTable, Settable, Var, TIME};
 
 use crate::{ControllerFmu, ME_N_HIDDEN, V_STRIDE};
 
@@ -82,11 +82,13 @@ fn weight_arrays() -> Vec<ArrayVar<ControllerFmu>> {
     ]
 }
 
-/// What ζ and e depend on: the pose and the desired position.
-const POSITION: &[&str] = &["x_M", "y_M", "theta", "x_D_in", "y_D_in"];
-/// What φ = ζ̇ + Λ e depends on: pose, pose rates, desired position and velocity.
+/// What ζ and e depend on: the pose and the desired position (external, or
+/// the built-in trajectory's at the current time).
+const POSITION: &[&str] = &[TIME, "x_M", "y_M", "theta", "x_D_in", "y_D_in"];
+/// What φ = ζ̇ + Λ e depends on: pose, pose rates, desired position and
+/// velocity (and so time).
 const PHI: &[&str] = &[
-    "x_M", "y_M", "theta", "dx_M", "dy_M", "dtheta", "x_D_in", "y_D_in", "dx_D_in", "dy_D_in",
+    TIME, "x_M", "y_M", "theta", "dx_M", "dy_M", "dtheta", "x_D_in", "y_D_in", "dx_D_in", "dy_D_in",
 ];
 
 fn measurement(name: &'static str, vr: u32, unit: &'static str, what: &'static str) -> V {
@@ -162,11 +164,11 @@ pub static TABLE: LazyLock<ModelTable<ControllerFmu>> = LazyLock::new(|| {
                     .unit("N.m")
                     .describe("Torque command for the left wheel (after the tau_max clip)"),
                 V::real("x_D", 102, |m| m.out.target[0])
-                    .output(&["x_D_in"])
+                    .output(&[TIME, "x_D_in"])
                     .unit("m")
                     .describe("Desired x of P now"),
                 V::real("y_D", 103, |m| m.out.target[1])
-                    .output(&["y_D_in"])
+                    .output(&[TIME, "y_D_in"])
                     .unit("m")
                     .describe("Desired y of P now"),
                 V::real("e_1", 104, |m| m.out.e[0])
@@ -273,7 +275,7 @@ pub static TABLE: LazyLock<ModelTable<ControllerFmu>> = LazyLock::new(|| {
                     .max(1001.0)
                     .structural()
                     .fmi3_only()
-                    .describe("Length of sigma_hat = n_hidden + 1, the rows of W_hat (FMI 3.0 sizes an array by a structural parameter only); follows n_hidden unless set, and must equal n_hidden + 1"),
+                    .describe("Length of sigma_hat = n_hidden + 1, the rows of W_hat (FMI 3.0 sizes an array by a structural parameter only); follows n_hidden unless set; a value set must equal n_hidden + 1 when Configuration Mode ends"),
                 V::real("H1", 217, |m| m.gains.h1)
                     .parameter(|m, v| m.gains.h1 = v, 10.0)
                     .min(0.0)
@@ -291,13 +293,13 @@ pub static TABLE: LazyLock<ModelTable<ControllerFmu>> = LazyLock::new(|| {
                     .min(0.0)
                     .describe("The controller's inertia model: M_hat = M_hat_scale * M (and B_hat for law 1)"),
                 V::real("w_init_min", 221, |m| m.w_init_min)
-                    .parameter(|m, v| m.w_init_min = v, 0.0)
+                    .parameter(|m, v| { m.w_init_min = v; m.drop_initial_weights() }, 0.0)
                     .describe("Lower bound of the uniform initial weights"),
                 V::real("w_init_max", 222, |m| m.w_init_max)
-                    .parameter(|m, v| m.w_init_max = v, 1.0)
+                    .parameter(|m, v| { m.w_init_max = v; m.drop_initial_weights() }, 1.0)
                     .describe("Upper bound of the uniform initial weights (equal bounds: constant weights)"),
                 V::integer("seed", 223, |m| m.seed)
-                    .parameter(|m, v| m.seed = v, 1)
+                    .parameter(|m, v| { m.seed = v; m.drop_initial_weights() }, 1)
                     .min(0.0)
                     .describe("Seed of the ChaCha8 generator of the initial weights"),
                 V::real("zeta1_min", 224, |m| m.zeta1_min)

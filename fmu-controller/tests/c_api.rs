@@ -322,3 +322,114 @@ fn n_hidden_is_fixed_in_model_exchange_with_a_reason() {
     }
     assert!(dx.iter().all(|&d| d == 0.0));
 }
+
+/// FNV-1a 64, the serialized state's checksum (fmi-export's snapshot.rs).
+fn fnv1a(bytes: &[u8]) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for &b in bytes {
+        h ^= u64::from(b);
+        h = h.wrapping_mul(0x0100_0000_01b3);
+    }
+    h
+}
+
+/// The serialized state with the byte at `at` (inside the payload that
+/// starts at `payload_at`) replaced by `to`, the length field and the
+/// checksum recomputed, as an attacker would.
+fn edited(bytes: &[u8], payload_at: usize, at: usize, to: &[u8]) -> Vec<u8> {
+    let len_at = payload_at - 8;
+    let n = u64::from_le_bytes(bytes[len_at..payload_at].try_into().unwrap()) as usize;
+    let mut p = bytes[payload_at..at].to_vec();
+    p.extend_from_slice(to);
+    p.extend_from_slice(&bytes[at + 1..payload_at + n]);
+    let mut out = bytes[..len_at].to_vec();
+    out.extend_from_slice(&(p.len() as u64).to_le_bytes());
+    out.extend_from_slice(&p);
+    let sum = fnv1a(&out);
+    out.extend_from_slice(&sum.to_le_bytes());
+    out
+}
+
+/// Where the payload starts: magic, version, identifier and GUID, length.
+fn payload_start(bytes: &[u8]) -> usize {
+    let mut at = 10;
+    for _ in 0..2 {
+        let n = u16::from_le_bytes(bytes[at..at + 2].try_into().unwrap()) as usize;
+        at += 2 + n;
+    }
+    at + 8
+}
+
+/// Regression: a serialized state whose `n_hidden` was edited to 2^31 − 1
+/// (checksum recomputed) was accepted, and the next output read tried to
+/// allocate 32 GiB, which aborts the host process. Deserialization now runs
+/// the setters' checks before anything is sized by the state.
+#[test]
+fn a_crafted_state_with_a_huge_n_hidden_is_refused() {
+    let fmu = new();
+    // Before initialization the state holds no weights: the two states of
+    // n_hidden 10 and 11 differ only in n_hidden's varint (zigzag 20, 22).
+    let (s10, b10) = fmu.save();
+    fmu.set_int("n_hidden", 11);
+    let (s11, b11) = fmu.save();
+    fmu.free_state(s10);
+    fmu.free_state(s11);
+    assert_eq!(b10.len(), b11.len());
+    let at = payload_start(&b10);
+    let diff: Vec<usize> = (at..b10.len() - 8).filter(|&i| b10[i] != b11[i]).collect();
+    assert_eq!(diff.len(), 1, "{diff:?}");
+    assert_eq!((b10[diff[0]], b11[diff[0]]), (20, 22));
+    let huge = edited(&b10, at, diff[0], &[0xfe, 0xff, 0xff, 0xff, 0x0f]);
+    let (st, s) = fmu.deserialize(&huge);
+    assert_eq!(st, fmi2Status::Error, "{}", fmu.log.dump());
+    assert!(s.is_null());
+    assert!(
+        fmu.log.contains("n_hidden") && fmu.log.contains("outside [1, 1000]"),
+        "{}",
+        fmu.log.dump()
+    );
+    // The unedited bytes still load.
+    let (st, s) = fmu.deserialize(&b10);
+    assert_eq!(st, fmi2Status::OK, "{}", fmu.log.dump());
+    fmu.free_state(s);
+}
+
+/// Regression: reading an output in Initialization Mode made weights for
+/// the n_hidden of that moment; setting n_hidden afterwards left them, the
+/// FMU state saved them, and deserializing the bytes just serialized
+/// failed ("weight matrices do not match n_hidden").
+#[test]
+fn the_state_round_trips_after_n_hidden_changes_in_initialization_mode() {
+    let fmu = new();
+    for (k, v) in MEAS {
+        fmu.set(k, v);
+    }
+    // SAFETY: the test's own live instance.
+    unsafe {
+        assert_eq!(
+            (fmu.api.setup_experiment)(fmu.c, 0, 0.0, 0.0, 0, 0.0),
+            fmi2Status::OK
+        );
+        assert_eq!((fmu.api.enter_initialization_mode)(fmu.c), fmi2Status::OK);
+    }
+    let _ = fmu.get("tau_R");
+    let _ = fmu.get("W_norm");
+    fmu.set_int("n_hidden", 20);
+    let (s, bytes) = fmu.save();
+    fmu.free_state(s);
+    let (st, s) = fmu.deserialize(&bytes);
+    assert_eq!(st, fmi2Status::OK, "{}", fmu.log.dump());
+    fmu.restore(s);
+    fmu.free_state(s);
+    // SAFETY: as above.
+    unsafe {
+        assert_eq!(
+            (fmu.api.exit_initialization_mode)(fmu.c),
+            fmi2Status::OK,
+            "{}",
+            fmu.log.dump()
+        );
+    }
+    let w = fmu.get("W_norm");
+    assert!(w.is_finite() && w > 0.0);
+}

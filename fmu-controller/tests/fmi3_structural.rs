@@ -105,7 +105,12 @@ fn n_hidden_set_in_configuration_mode_sizes_the_arrays_and_the_state_vector() {
             Some(log),
         );
         assert!(!c.is_null());
-        assert_eq!((get_u64(c, "n_hidden"), get_u64(c, "n_sigma")), (10, 11));
+        // Regression: fmi3GetUInt64 ran the model in Instantiated, where the
+        // standard allows no getter; the sizes are read in Configuration
+        // Mode (or after it).
+        let (nh, mut out) = ([vr("n_hidden")], [0u64]);
+        assert_eq!(fmi3GetUInt64(c, nh.as_ptr(), 1, out.as_mut_ptr(), 1), ERROR);
+        assert!(last_message().contains("illegal call in state instantiated"));
         assert_eq!(count(c), 72);
 
         // Outside Configuration Mode a structural parameter is refused...
@@ -117,6 +122,7 @@ fn n_hidden_set_in_configuration_mode_sizes_the_arrays_and_the_state_vector() {
         assert!(last_message().contains("UInt64"));
         // ... and in Configuration Mode everything else is.
         assert_eq!(fmi3EnterConfigurationMode(c), OK);
+        assert_eq!((get_u64(c, "n_hidden"), get_u64(c, "n_sigma")), (10, 11));
         let k1 = [vr("K1")];
         assert_eq!(fmi3SetFloat64(c, k1.as_ptr(), 1, [1.0].as_ptr(), 1), ERROR);
         assert!(last_message().contains("illegal call in state configurationMode"));
@@ -219,14 +225,14 @@ fn n_hidden_set_in_configuration_mode_sizes_the_arrays_and_the_state_vector() {
 
         // Variable dependencies follow the current size: each of the 42
         // elements of der(W_hat) lists the same knowns.
-        // They may depend on every known: the inputs and the two state
-        // arrays (as wholes).
+        // They may depend on every known: the inputs, the two state
+        // arrays (as wholes) and time.
         let knowns = ControllerFmu::table()
             .vars
             .iter()
             .filter(|v| v.causality == fmi_export::model_description::Causality::Input)
             .count()
-            + 2;
+            + 3;
         let mut n = 0;
         assert_eq!(
             fmi3GetNumberOfVariableDependencies(c, vr("der(W_hat)"), &mut n),
@@ -260,12 +266,13 @@ fn n_hidden_set_in_configuration_mode_sizes_the_arrays_and_the_state_vector() {
             0,
         );
         assert!(!c2.is_null());
+        // Deserialization runs the setters' checks: refused there already.
         let mut s2 = std::ptr::null_mut();
         assert_eq!(
             fmi2DeSerializeFMUstate(c2, bytes.as_ptr().cast(), size, &mut s2),
-            OK
+            ERROR
         );
-        assert_eq!(fmi2SetFMUstate(c2, s2), ERROR);
+        assert!(s2.is_null());
         assert!(
             capture.contains("n_hidden = 20 refused"),
             "{}",
@@ -277,7 +284,6 @@ fn n_hidden_set_in_configuration_mode_sizes_the_arrays_and_the_state_vector() {
             fmi2GetNominalsOfContinuousStates(c2, nominals2.as_mut_ptr(), 72),
             OK
         );
-        assert_eq!(fmi2FreeFMUstate(c2, &mut s2), OK);
         fmi2FreeInstance(c2);
     }
 }

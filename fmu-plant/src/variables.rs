@@ -4,7 +4,7 @@
 
 use std::sync::LazyLock;
 
-use fmi_export::{EnumType, ModelTable, Settable, Var};
+use fmi_export::{EnumType, ModelTable, Settable, Var, TIME};
 
 use crate::PlantFmu;
 
@@ -42,9 +42,10 @@ static DISTURBANCE_PROFILE: EnumType = EnumType {
     ],
 };
 
-/// What the pose rates depend on (docs/model.md §2): heading, wheel speeds
-/// and the external slip velocities.
+/// What the pose rates depend on (docs/model.md §2): heading, wheel speeds,
+/// the external slip velocities, and time (the slip profile, §4).
 const POSE_RATE: &[&str] = &[
+    TIME,
     "theta",
     "dphi_R",
     "dphi_L",
@@ -52,11 +53,13 @@ const POSE_RATE: &[&str] = &[
     "ext_slip_L",
     "ext_slip_lat",
 ];
-/// The yaw rate: wheel speeds and longitudinal slip.
-const YAW_RATE: &[&str] = &["dphi_R", "dphi_L", "ext_slip_R", "ext_slip_L"];
-/// The wheel accelerations (docs/model.md §3): wheel speeds, every torque
-/// and every external slip velocity (not the heading).
+/// The yaw rate: wheel speeds and longitudinal slip (profile and external).
+const YAW_RATE: &[&str] = &[TIME, "dphi_R", "dphi_L", "ext_slip_R", "ext_slip_L"];
+/// The wheel accelerations (docs/model.md §3): wheel speeds, every torque,
+/// every external slip velocity (not the heading), and time (the slip and
+/// disturbance profiles, §4).
 const WHEEL_ACCEL: &[&str] = &[
+    TIME,
     "dphi_R",
     "dphi_L",
     "tau_R",
@@ -159,15 +162,15 @@ pub static TABLE: LazyLock<ModelTable<PlantFmu>> = LazyLock::new(|| {
                 .unit("m")
                 .describe("y of the tracked point P, a distance C ahead of M"),
             V::real("slip_R", 110, |m| m.out.slip_r)
-                .output(&["ext_slip_R"])
+                .output(&[TIME, "ext_slip_R"])
                 .unit("m/s")
                 .describe("Current longitudinal slip velocity of the right wheel (profile + external)"),
             V::real("slip_L", 111, |m| m.out.slip_l)
-                .output(&["ext_slip_L"])
+                .output(&[TIME, "ext_slip_L"])
                 .unit("m/s")
                 .describe("Current longitudinal slip velocity of the left wheel (profile + external)"),
             V::real("slip_lat", 112, |m| m.out.slip_lat)
-                .output(&["ext_slip_lat"])
+                .output(&[TIME, "ext_slip_lat"])
                 .unit("m/s")
                 .describe("Current lateral slip velocity (profile + external)"),
             // State derivatives of Model Exchange (docs/model.md §2-3, §12).

@@ -912,3 +912,37 @@ fn model_exchange_refuses_sensor_noise_and_foreign_interface_states() {
         assert_eq!(fmi2FreeFMUstate(cs.c, &mut s), fmi2Status::OK);
     }
 }
+
+/// Regression: the Model Exchange state machine was lenient where the
+/// standard says error: fmi2EnterEventMode in Event Mode (Event Mode is
+/// entered from Continuous-Time Mode, FMI 2.0 §3.2.3), and fmi2SetTime
+/// back past the last completed integrator step (a solver may go back
+/// within a rejected step, not behind an accepted one).
+#[test]
+fn model_exchange_refuses_event_mode_twice_and_time_going_back() {
+    let fmu: Slave<PlantFmu> = Slave::new_model_exchange(fmi_export::fmi2_api!(), "plant");
+    fmu.initialize();
+    // SAFETY: the test's own live instance; out-pointers are locals.
+    unsafe {
+        assert_eq!((fmu.api.enter_event_mode)(fmu.c), fmi2Status::Error);
+        assert!(
+            fmu.log.contains("illegal call in state eventMode"),
+            "{}",
+            fmu.log.dump()
+        );
+        fmu.enter_continuous_time();
+        assert_eq!((fmu.api.set_time)(fmu.c, 0.5), fmi2Status::OK);
+        // Within the step: back to 0.2 is a rejected step's retry.
+        assert_eq!((fmu.api.set_time)(fmu.c, 0.2), fmi2Status::OK);
+        let (mut enter, mut term) = (0, 0);
+        assert_eq!(
+            (fmu.api.completed_integrator_step)(fmu.c, 1, &mut enter, &mut term),
+            fmi2Status::OK
+        );
+        assert_eq!((fmu.api.set_time)(fmu.c, 0.1), fmi2Status::Error);
+        assert!(fmu.log.contains("before t = 0.2"), "{}", fmu.log.dump());
+        assert_eq!((fmu.api.set_time)(fmu.c, 0.3), fmi2Status::OK);
+        assert_eq!((fmu.api.enter_event_mode)(fmu.c), fmi2Status::OK);
+        assert_eq!((fmu.api.set_time)(fmu.c, 0.25), fmi2Status::Error);
+    }
+}

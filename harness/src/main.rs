@@ -29,7 +29,7 @@ use harness::{builtin, plot};
 #[command(
     name = "harness",
     version,
-    about = "Co-simulation master for FMI 2.0 Co-Simulation FMUs"
+    about = "Co-simulation master for FMI 2.0 and FMI 3.0 FMUs, Co-Simulation and Model Exchange"
 )]
 struct Cli {
     /// Print nothing but errors.
@@ -196,6 +196,8 @@ enum Failure {
     Run(RunError),
     /// SIGINT/SIGTERM: what was computed is written.
     Interrupted,
+    /// A sweep finished, and some of its runs failed (exit 3).
+    SweepFailed(String),
 }
 
 impl From<anyhow::Error> for Failure {
@@ -222,14 +224,18 @@ fn main() {
     let code = match dispatch(cli, verbosity) {
         Ok(()) => 0,
         Err(Failure::Input(e)) => {
-            eprintln!("harness: error: {e:#}");
+            cosim_engine::say!("harness: error: {e:#}");
             1
         }
         Err(Failure::Run(e)) => {
-            eprintln!("harness: simulation failed: {e}");
+            cosim_engine::say!("harness: simulation failed: {e}");
             3
         }
         Err(Failure::Interrupted) => 130,
+        Err(Failure::SweepFailed(e)) => {
+            cosim_engine::say!("harness: {e}");
+            3
+        }
     };
     std::process::exit(code);
 }
@@ -252,7 +258,7 @@ fn dispatch(cli: Cli, verbosity: Verbosity) -> Result<(), Failure> {
                 (Some(p), _) => Scenario::load(p, &ov)?,
                 (None, Some(name)) => builtin_scenario(name, &ov)?,
                 (None, None) => {
-                    eprintln!(
+                    cosim_engine::say!(
                         "harness run: give a scenario file (TOML, .ssp or .ssd) or --builtin NAME; \
                          `harness list-builtins` lists the built-in scenarios\n\n\
                          Usage: harness run <SCENARIO> [OPTIONS]\n       harness run --builtin <NAME> [OPTIONS]"
@@ -277,11 +283,11 @@ fn dispatch(cli: Cli, verbosity: Verbosity) -> Result<(), Failure> {
             )?;
             if !quiet {
                 if record.metrics.is_some() {
-                    println!("{}", report::table(std::slice::from_ref(&record)));
+                    cosim_engine::say_out!("{}", report::table(std::slice::from_ref(&record)));
                 } else {
-                    println!("{}", report::summary_table(&record.results));
+                    cosim_engine::say_out!("{}", report::summary_table(&record.results));
                 }
-                println!("results in {}", out.display());
+                cosim_engine::say_out!("results in {}", out.display());
             }
         }
         Command::ExportSsp {
@@ -303,7 +309,7 @@ fn dispatch(cli: Cli, verbosity: Verbosity) -> Result<(), Failure> {
             let mds: Vec<_> = archives.iter().map(|a| &a.description).collect();
             cosim_engine::ssp::write_archive(&out, &s, &mds, &connections)?;
             if !quiet {
-                println!(
+                cosim_engine::say_out!(
                     "wrote {} ({} components, {} connections)",
                     out.display(),
                     mds.len(),
@@ -328,28 +334,40 @@ fn dispatch(cli: Cli, verbosity: Verbosity) -> Result<(), Failure> {
             };
             let runs = sw.runs();
             if count {
-                println!("{}", runs.len());
+                cosim_engine::say_out!("{}", runs.len());
             } else if header {
-                println!("{}", sw.header());
+                cosim_engine::say_out!("{}", sw.header());
             } else if let Some(k) = run {
                 let r = runs
                     .get(k)
                     .ok_or_else(|| anyhow!("--run {k}: the sweep has {} runs", runs.len()))?;
-                println!("{}", sw.row_text(&sw.execute(r)));
+                cosim_engine::say_out!("{}", sw.row_text(&sw.execute(r)));
             } else {
                 let out =
                     out.unwrap_or_else(|| Path::new("results").join(format!("sweep-{}", sw.name)));
-                sweep_all(&sw, &out, jobs, quiet)?;
+                let (_, failed) = sweep_all(&sw, &out, jobs, quiet)?;
+                if failed > 0 {
+                    return Err(Failure::SweepFailed(format!(
+                        "sweep {}: {failed} of {} runs failed (their rows in {} say why; the \
+                         findings count them as lost tracking)",
+                        sw.name,
+                        sw.runs().len(),
+                        out.join("sweep.csv").display()
+                    )));
+                }
             }
         }
         Command::ListBuiltins => {
             for (name, text) in builtin::BUILTINS {
-                println!("{name:<14} {}", builtin::summary(text));
+                cosim_engine::say_out!("{name:<14} {}", builtin::summary(text));
             }
         }
         Command::Inspect { fmu } => {
             let archive = FmuArchive::open(&fmu)?;
-            print!("{}", harness::inspect::report(&archive.description));
+            cosim_engine::say_out!(
+                "{}",
+                harness::inspect::report(&archive.description).trim_end_matches('\n')
+            );
         }
         Command::Plot {
             results,
@@ -373,6 +391,16 @@ fn dispatch(cli: Cli, verbosity: Verbosity) -> Result<(), Failure> {
             } else {
                 let chart = plot::chosen(&r, &vars, vs.as_deref(), log)
                     .with_context(|| format!("{}", results.display()))?;
+                for (label, n) in plot::left_out(&chart) {
+                    let why = if log {
+                        "are not positive (a log axis cannot show them)"
+                    } else {
+                        "are not finite"
+                    };
+                    cosim_engine::say!(
+                        "harness: plot: {n} samples of {label} {why}; the line is broken there"
+                    );
+                }
                 let stem = format!(
                     "plot-{}",
                     vars.iter()
@@ -384,7 +412,7 @@ fn dispatch(cli: Cli, verbosity: Verbosity) -> Result<(), Failure> {
             };
             for p in written {
                 if !quiet {
-                    println!("wrote {} (and .svg)", p.display());
+                    cosim_engine::say_out!("wrote {} (and .svg)", p.display());
                 }
             }
         }
@@ -402,11 +430,11 @@ fn dispatch(cli: Cli, verbosity: Verbosity) -> Result<(), Failure> {
             let page = dir.join("index.html");
             harness::view::write(&r, &title, report.as_deref(), &page)?;
             if !quiet {
-                println!("wrote {}", page.display());
+                cosim_engine::say_out!("wrote {}", page.display());
             }
         }
         Command::Demo { out, no_sweep } => {
-            harness::outdir::prepare(&out)?;
+            let _out = harness::outdir::prepare(&out)?;
             let mut runs = Vec::new();
             for d in report::DEMO_RUNS {
                 let ov = Overrides {
@@ -441,32 +469,35 @@ fn dispatch(cli: Cli, verbosity: Verbosity) -> Result<(), Failure> {
             } else {
                 let sw =
                     harness::sweep::Sweep::parse(harness::sweep::BUILTIN, "built-in sweep", None)?;
-                let mut f = sweep_all(&sw, &out.join("sweep"), 0, true)?;
+                // The demo's sweeps explore where tracking is lost: failed
+                // runs are findings there (counted in findings.md), not a
+                // failure of the main job.
+                let (mut f, _) = sweep_all(&sw, &out.join("sweep"), 0, true)?;
                 let limit =
                     harness::sweep::Sweep::parse(harness::sweep::NN_LIMIT, "nn-limit sweep", None)?;
-                let g = sweep_all(&limit, &out.join("sweep-nn-limit"), 0, true)?;
+                let (g, _) = sweep_all(&limit, &out.join("sweep-nn-limit"), 0, true)?;
                 f.push_str(&g.replace("](heatmap", "](sweep-nn-limit/heatmap"));
                 let tau = harness::sweep::Sweep::parse(
                     harness::sweep::TAU_LIMIT,
                     "tau-limit sweep",
                     None,
                 )?;
-                let g = sweep_all(&tau, &out.join("sweep-tau-limit"), 0, true)?;
+                let (g, _) = sweep_all(&tau, &out.join("sweep-tau-limit"), 0, true)?;
                 f.push_str(&g.replace("](heatmap", "](sweep-tau-limit/heatmap"));
                 Some(f)
             };
             let text = report::write(&out, &runs, &continuous, findings.as_deref())
                 .context("writing the report")?;
             if !quiet {
-                println!("{}", report::table(&runs));
-                println!(
+                cosim_engine::say_out!("{}", report::table(&runs));
+                cosim_engine::say_out!(
                     "{}",
                     text.lines()
                         .filter(|l| l.starts_with("- "))
                         .collect::<Vec<_>>()
                         .join("\n")
                 );
-                println!("\nreport: {}", out.join("report.md").display());
+                cosim_engine::say_out!("\nreport: {}", out.join("report.md").display());
             }
         }
     }
@@ -474,7 +505,13 @@ fn dispatch(cli: Cli, verbosity: Verbosity) -> Result<(), Failure> {
 }
 
 /// Run a whole sweep with a progress bar; write the table, heat maps and findings.
-fn sweep_all(sw: &harness::sweep::Sweep, out: &Path, jobs: usize, quiet: bool) -> Result<String> {
+/// The findings and the number of failed runs.
+fn sweep_all(
+    sw: &harness::sweep::Sweep,
+    out: &Path,
+    jobs: usize,
+    quiet: bool,
+) -> Result<(String, usize)> {
     let n = sw.runs().len() as u64;
     let done = Arc::new(AtomicU64::new(0));
     let progress = Progress::start(done.clone(), n, format!("sweep {}", sw.name), quiet);
@@ -482,7 +519,7 @@ fn sweep_all(sw: &harness::sweep::Sweep, out: &Path, jobs: usize, quiet: bool) -
     let rows = sw.run_all(jobs, &done);
     progress.stop();
     let rows = rows?;
-    harness::outdir::prepare(out)?;
+    let _out = harness::outdir::prepare(out)?;
     std::fs::write(out.join("sweep.csv"), sw.table(&rows)).context("writing sweep.csv")?;
     let findings = sw.findings(&rows, out)?;
     std::fs::write(
@@ -492,16 +529,16 @@ fn sweep_all(sw: &harness::sweep::Sweep, out: &Path, jobs: usize, quiet: bool) -
     .context("writing findings.md")?;
     let failed = rows.iter().filter(|r| r.outcome.is_err()).count();
     if !quiet {
-        eprintln!(
+        cosim_engine::say!(
             "sweep {}: {} runs ({failed} failed) in {:.1} s; {}",
             sw.name,
             rows.len(),
             started.elapsed().as_secs_f64(),
             out.join("sweep.csv").display()
         );
-        println!("{findings}");
+        cosim_engine::say_out!("{findings}");
     }
-    Ok(findings)
+    Ok((findings, failed))
 }
 
 fn builtin_scenario(name: &str, ov: &Overrides) -> Result<Scenario> {
@@ -604,13 +641,14 @@ fn interrupt_flag() -> Arc<AtomicBool> {
             let f = flag.clone();
             let installed = ctrlc::set_handler(move || {
                 if f.swap(true, Ordering::SeqCst) {
-                    eprintln!("harness: interrupted again; stopping now");
+                    cosim_engine::say!("harness: interrupted again; stopping now");
+                    cosim_engine::archive::remove_extractions();
                     std::process::exit(130);
                 }
-                eprintln!("harness: interrupted; stopping after the current step");
+                cosim_engine::say!("harness: interrupted; stopping after the current step");
             });
             if let Err(e) = installed {
-                eprintln!("harness: warning: cannot handle SIGINT/SIGTERM ({e}); Ctrl-C ends the run without a report");
+                cosim_engine::say!("harness: warning: cannot handle SIGINT/SIGTERM ({e}); Ctrl-C ends the run without a report");
             }
             flag
         })
@@ -645,12 +683,13 @@ fn watchdog(
                     .and_then(|i| names.get(i))
                     .map_or("(master)", |s| s.as_str());
                 flusher.flush();
-                eprintln!(
+                cosim_engine::say!(
                     "harness: simulation failed: instance {inst} did not return from an FMI call within {timeout} s \
                      (step {now}, t = {}); the process stops, results so far are kept in {}",
                     now as f64 * step,
                     csv.display()
                 );
+                cosim_engine::archive::remove_extractions();
                 std::process::exit(3);
             }
         }
@@ -721,12 +760,17 @@ fn run_with(
     let metrics_spec = scenario.metrics.clone();
     if !quiet {
         for note in &scenario.notes {
-            eprintln!("{name}: {note}");
+            cosim_engine::say!("{name}: {note}");
         }
     }
     let scenario_digest = scenario.digest.clone();
     let overrides = scenario.overrides.clone();
     let mut system = System::build(scenario, verbosity)?;
+    if !quiet {
+        for note in &system.notes {
+            cosim_engine::say!("{name}: {note}");
+        }
+    }
     let provenance = harness::report::Provenance::now(
         name.clone(),
         scenario_digest,
@@ -742,7 +786,7 @@ fn run_with(
     if let Some(spec) = &metrics_spec {
         Metrics::check(spec, &names).map_err(Failure::Input)?;
     }
-    harness::outdir::prepare(out)?;
+    let _out = harness::outdir::prepare(out)?;
     let total = system.timeline.steps;
     let csv = out.join("results.csv");
     let mut rec = Recorder::create(&csv, &system.columns())?;
@@ -773,14 +817,14 @@ fn run_with(
     write_events(&system, out)?;
     if !quiet {
         for g in &system.groups {
-            eprintln!("{name}: {}", group_line(&system, g));
+            cosim_engine::say!("{name}: {}", group_line(&system, g));
         }
     }
     let summary = match result {
         Ok(s) => s,
         Err(e) => {
             drop(system);
-            eprintln!(
+            cosim_engine::say!(
                 "harness: results up to t = {} kept in {}",
                 e.time,
                 csv.display()
@@ -792,18 +836,18 @@ fn run_with(
     let elapsed = started.elapsed().as_secs_f64();
     match &summary.ending {
         Ending::Completed => {}
-        Ending::Terminated { instance, how } => eprintln!(
+        Ending::Terminated { instance, how } => cosim_engine::say!(
             "{name}: instance {instance} ended the simulation at t = {} ({how}); the results up \
              to there are complete",
             summary.end_time
         ),
-        Ending::Interrupted => eprintln!(
+        Ending::Interrupted => cosim_engine::say!(
             "{name}: interrupted at t = {}; writing the results, report and plots computed so far",
             summary.end_time
         ),
     }
     if !quiet {
-        eprintln!(
+        cosim_engine::say!(
             "{name}: {} steps to t = {} in {elapsed:.2} s ({:.0} steps/s), {} rows",
             summary.steps,
             summary.end_time,
@@ -816,7 +860,7 @@ fn run_with(
         let path = out.join(format!("{name}_out.csv"));
         write_cross_check_csv(&results, &path)?;
         if !quiet {
-            eprintln!("{name}: cross-check results in {}", path.display());
+            cosim_engine::say!("{name}: cross-check results in {}", path.display());
         }
     }
     if opts.plots {
@@ -844,7 +888,7 @@ fn run_with(
         &out.join("index.html"),
     )?;
     if summary.ending == Ending::Interrupted {
-        eprintln!(
+        cosim_engine::say!(
             "harness: interrupted; what was computed is in {}",
             out.display()
         );

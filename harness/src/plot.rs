@@ -154,6 +154,23 @@ where
             .draw(&Text::new(s.label.clone(), (52, y - 8), ("sans-serif", 14)))
             .map_err(|e| anyhow!("{e:?}"))?;
     }
+    // Samples that could not be drawn are said, not hidden.
+    let gaps = left_out(chart);
+    let why = if chart.log_y {
+        "≤ 0 or not finite"
+    } else {
+        "not finite"
+    };
+    for (k, (label, n)) in gaps.iter().enumerate() {
+        let y = 72 + 24 * chart.series.len() as i32 + 18 * k as i32;
+        legend
+            .draw(&Text::new(
+                format!("{label}: {n} samples {why}, not drawn (gaps)"),
+                (8, y),
+                ("sans-serif", 11),
+            ))
+            .map_err(|e| anyhow!("{e:?}"))?;
+    }
     area.present().map_err(|e| anyhow!("{e:?}"))?;
     Ok(())
 }
@@ -193,23 +210,58 @@ where
         .map_err(|e| anyhow!("{e:?}"))?;
     for (i, s) in chart.series.iter().enumerate() {
         let (color, dash) = line_style(i);
-        let pts: Vec<(f64, f64)> = thin(&s.xs, &s.ys)
-            .into_iter()
-            .filter(|(_, v)| v.is_finite() && (!log_y || *v > 0.0))
-            .collect();
         let style = color.stroke_width(2);
-        match dash {
-            None => ctx
-                .draw_series(LineSeries::new(pts, style))
-                .map(|_| ())
-                .map_err(|e| anyhow!("{e:?}"))?,
-            Some((on, off)) => ctx
-                .draw_series(DashedLineSeries::new(pts, on, off, style))
-                .map(|_| ())
-                .map_err(|e| anyhow!("{e:?}"))?,
+        for pts in pieces(&thin(&s.xs, &s.ys), log_y).0 {
+            match dash {
+                None => ctx
+                    .draw_series(LineSeries::new(pts, style))
+                    .map(|_| ())
+                    .map_err(|e| anyhow!("{e:?}"))?,
+                Some((on, off)) => ctx
+                    .draw_series(DashedLineSeries::new(pts, on, off, style))
+                    .map(|_| ())
+                    .map_err(|e| anyhow!("{e:?}"))?,
+            }
         }
     }
     Ok(())
+}
+
+/// The stretches of a line that can be drawn: samples that are not finite
+/// (or, on a log axis, not positive) are left out and the line is broken
+/// there instead of joining its neighbours across the gap (which drew a
+/// slip of about −1.5 as a line at the axis floor). Also returns how many
+/// samples were left out.
+pub fn pieces(pts: &[(f64, f64)], log_y: bool) -> (Vec<Vec<(f64, f64)>>, usize) {
+    let mut out: Vec<Vec<(f64, f64)>> = Vec::new();
+    let mut dropped = 0;
+    let mut open = false;
+    for &(x, y) in pts {
+        if x.is_finite() && y.is_finite() && (!log_y || y > 0.0) {
+            if !open {
+                out.push(Vec::new());
+                open = true;
+            }
+            out.last_mut().expect("pushed").push((x, y));
+        } else {
+            dropped += 1;
+            open = false;
+        }
+    }
+    (out, dropped)
+}
+
+/// How many samples of each series a chart leaves out (see [`pieces`]).
+pub fn left_out(chart: &Chart) -> Vec<(String, usize)> {
+    chart
+        .series
+        .iter()
+        .map(|s| {
+            let pts: Vec<(f64, f64)> = s.xs.iter().copied().zip(s.ys.iter().copied()).collect();
+            (s.label.clone(), pieces(&pts, chart.log_y).1)
+        })
+        .filter(|(_, n)| *n > 0)
+        .collect()
 }
 
 /// Write `<stem>.png` and `<stem>.svg` into `dir`; returns the PNG path.
@@ -441,6 +493,7 @@ pub fn heatmap(
     x: (&str, &[f64]),
     y: (&str, &[f64]),
     values: &[Vec<f64>],
+    failed: &[Vec<u32>],
     threshold: f64,
     unit: &str,
 ) -> Result<PathBuf> {
@@ -454,6 +507,7 @@ pub fn heatmap(
         x,
         y,
         values,
+        failed,
         threshold,
         unit,
     )?;
@@ -463,6 +517,7 @@ pub fn heatmap(
         x,
         y,
         values,
+        failed,
         threshold,
         unit,
     )?;
@@ -499,30 +554,55 @@ where
         BLACK.stroke_width(1),
     ))
     .map_err(e)?;
-    let ticks = 5;
-    for k in 0..ticks {
-        let t = k as f64 / (ticks - 1) as f64;
-        let v = 10f64.powf(lo + (hi - lo) * t);
+    for (t, label) in bar_ticks(lo, hi, unit) {
         let y = bottom - ((bottom - top) as f64 * t) as i32;
         area.draw(&PathElement::new(
             vec![(40, y), (46, y)],
             BLACK.stroke_width(1),
         ))
         .map_err(e)?;
-        area.draw(&Text::new(
-            format!("{v:.3}"),
-            (50, y - 7),
-            ("sans-serif", 13),
-        ))
-        .map_err(e)?;
+        area.draw(&Text::new(label, (50, y - 7), ("sans-serif", 13)))
+            .map_err(e)?;
     }
-    area.draw(&Text::new(
-        format!("[{unit}] (log)"),
-        (6, top - 30),
-        ("sans-serif", 14),
-    ))
-    .map_err(e)?;
+    area.draw(&Text::new("(log scale)", (6, top - 30), ("sans-serif", 14)))
+        .map_err(e)?;
     Ok(())
+}
+
+/// The colour bar's ticks from 10^lo to 10^hi: positions in 0…1 and their
+/// labels with the unit, with as many significant digits as it takes for
+/// the labels to differ (a narrow range such as 0.0631…0.0634 m would
+/// otherwise print one number five times); fewer ticks when even six
+/// digits cannot tell them apart.
+pub fn bar_ticks(lo: f64, hi: f64, unit: &str) -> Vec<(f64, String)> {
+    let label = |v: f64, digits: usize| {
+        let text = if v != 0.0 && (v.abs() >= 1e5 || v.abs() < 1e-3) {
+            format!("{v:.*e}", digits.saturating_sub(1))
+        } else {
+            // Significant digits: decimals from the magnitude.
+            let decimals = (digits as i32 - 1 - v.abs().log10().floor() as i32).max(0) as usize;
+            format!("{v:.decimals$}")
+        };
+        format!("{text} {unit}")
+    };
+    for ticks in [5usize, 3, 2] {
+        for digits in 2..=6 {
+            let list: Vec<(f64, String)> = (0..ticks)
+                .map(|k| {
+                    let t = if ticks == 1 {
+                        0.5
+                    } else {
+                        k as f64 / (ticks - 1) as f64
+                    };
+                    (t, label(10f64.powf(lo + (hi - lo) * t), digits))
+                })
+                .collect();
+            if list.windows(2).all(|w| w[0].1 != w[1].1) {
+                return list;
+            }
+        }
+    }
+    vec![(0.5, label(10f64.powf((lo + hi) / 2.0), 6))]
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -532,6 +612,7 @@ fn draw_heatmap<DB: DrawingBackend>(
     (x_name, xs): (&str, &[f64]),
     (y_name, ys): (&str, &[f64]),
     values: &[Vec<f64>],
+    failed: &[Vec<u32>],
     threshold: f64,
     unit: &str,
 ) -> Result<()>
@@ -605,12 +686,34 @@ where
                 )))
                 .map_err(e)?;
             }
+            let n_failed = failed.get(iy).and_then(|r| r.get(ix)).copied().unwrap_or(0);
+            if n_failed > 0 {
+                // Failed runs: a red cross over the cell (see the legend).
+                ctx.draw_series(std::iter::once(PathElement::new(
+                    vec![(x0 + 0.08, y0 + 0.08), (x0 + 0.92, y0 + 0.92)],
+                    RED.stroke_width(2),
+                )))
+                .map_err(e)?;
+                ctx.draw_series(std::iter::once(PathElement::new(
+                    vec![(x0 + 0.08, y0 + 0.92), (x0 + 0.92, y0 + 0.08)],
+                    RED.stroke_width(2),
+                )))
+                .map_err(e)?;
+                ctx.draw_series(std::iter::once(Text::new(
+                    format!("{n_failed} failed"),
+                    (x0 + 0.12, y0 + 0.85),
+                    ("sans-serif", 12).into_font().color(&RED),
+                )))
+                .map_err(e)?;
+            }
             let text = if v.is_finite() {
                 if *v >= 100.0 {
                     format!("{v:.0}")
                 } else {
                     format!("{v:.3}")
                 }
+            } else if n_failed > 0 {
+                "failed".into()
             } else {
                 "—".into()
             };
@@ -632,6 +735,67 @@ where
     if lo.is_finite() {
         colour_bar(&bar, lo, hi.max(lo + 1e-9), unit)?;
     }
+    let any_failed: u32 = failed.iter().flatten().sum();
+    let (_, bar_h) = bar.dim_in_pixel();
+    let legend = [
+        (
+            "red outline:".to_string(),
+            format!("above {threshold} {unit}"),
+        ),
+        (
+            "red cross:".to_string(),
+            if any_failed > 0 {
+                format!("runs failed ({any_failed})")
+            } else {
+                "runs failed (none)".to_string()
+            },
+        ),
+        ("grey, —:".to_string(), "no run".to_string()),
+    ];
+    for (k, (a, b)) in legend.iter().enumerate() {
+        let y = bar_h as i32 - 70 + 20 * k as i32;
+        bar.draw(&Text::new(format!("{a} {b}"), (2, y), ("sans-serif", 11)))
+            .map_err(e)?;
+    }
     whole.present().map_err(e)?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Regression: `plot --log` joined the samples on either side of the
+    /// ones it dropped, drawing slip_R between 3 and 6 s (about −1.5) as a
+    /// line along the axis floor.
+    #[test]
+    fn a_log_plot_breaks_the_line_where_samples_are_not_positive() {
+        let pts: Vec<(f64, f64)> = [1.0, 2.0, -1.5, -1.5, 0.0, 3.0, f64::NAN, 4.0]
+            .iter()
+            .enumerate()
+            .map(|(k, y)| (k as f64, *y))
+            .collect();
+        let (parts, dropped) = pieces(&pts, true);
+        assert_eq!(dropped, 4);
+        assert_eq!(
+            parts,
+            vec![
+                vec![(0.0, 1.0), (1.0, 2.0)],
+                vec![(5.0, 3.0)],
+                vec![(7.0, 4.0)]
+            ]
+        );
+        let (parts, dropped) = pieces(&pts, false);
+        assert_eq!((parts.len(), dropped), (2, 1));
+        let chart = Chart {
+            log_y: true,
+            series: vec![Series {
+                label: "slip_R".into(),
+                xs: pts.iter().map(|p| p.0).collect(),
+                ys: pts.iter().map(|p| p.1).collect(),
+            }],
+            ..Default::default()
+        };
+        assert_eq!(left_out(&chart), vec![("slip_R".to_string(), 4)]);
+    }
 }

@@ -161,6 +161,14 @@ pub const NN_LIMIT: &str = include_str!("../sweeps/nn-limit.toml");
 /// to 100 N·m (`controller.tau_max`).
 pub const TAU_LIMIT: &str = include_str!("../sweeps/tau-limit.toml");
 
+/// A value as a `--set` or CSV field takes it (text without quotes).
+fn text_of(v: &Value) -> String {
+    match v {
+        Value::Text(t) => t.clone(),
+        other => other.to_string(),
+    }
+}
+
 fn value(v: &toml::Value, what: &str) -> Result<Value> {
     Ok(match v {
         toml::Value::Integer(i) => Value::Int(*i),
@@ -411,14 +419,7 @@ impl Sweep {
     pub fn row_text(&self, row: &Row) -> String {
         let mut s = row.run.index.to_string();
         for (_, v) in &row.run.sets {
-            let _ = write!(
-                s,
-                ",{}",
-                match v {
-                    Value::Text(t) => t.clone(),
-                    other => other.to_string(),
-                }
-            );
+            let _ = write!(s, ",{}", text_of(v));
         }
         match &row.outcome {
             Ok(m) => {
@@ -428,7 +429,12 @@ impl Sweep {
                     m.final_error, m.max_error_after_5s, m.rms_error_after_10s, m.max_abs_torque
                 );
                 for (_, v) in &m.finals {
-                    let _ = write!(s, ",{v}");
+                    // NaN: constant over the run (see execute_with).
+                    if v.is_nan() {
+                        s.push(',');
+                    } else {
+                        let _ = write!(s, ",{v}");
+                    }
                 }
                 s.push_str(",ok");
             }
@@ -451,35 +457,8 @@ impl Sweep {
     /// One run with FMUs from a cache shared by the sweep's runs.
     pub fn execute_with(&self, run: &Run, cache: &cosim_engine::archive::ArchiveCache) -> Row {
         let outcome = (|| -> Result<Metrics, String> {
-            let set = run
-                .sets
-                .iter()
-                .map(|(k, v)| {
-                    format!(
-                        "{k}={}",
-                        match v {
-                            Value::Text(t) => t.clone(),
-                            other => other.to_string(),
-                        }
-                    )
-                })
-                .collect();
-            let mut s = self
-                .base(&Overrides {
-                    set,
-                    ..Default::default()
-                })
-                .map_err(|e| e.report())?;
+            let s = self.scenario(&run.sets)?;
             let m = &self.metrics;
-            let mut cols: Vec<&String> = vec![&m.error];
-            cols.extend(&m.torques);
-            cols.extend(&m.finals);
-            s.record = Some(
-                cols.iter()
-                    .map(|c| Endpoint::parse(c))
-                    .collect::<Result<Vec<_>, _>>()
-                    .map_err(|e| e.to_string())?,
-            );
             let mut sys = System::build_with(s, Verbosity::Quiet, cache).map_err(|e| e.report())?;
             let dir = tempfile::tempdir().map_err(|e| e.to_string())?;
             let csv = dir.path().join("run.csv");
@@ -487,11 +466,33 @@ impl Sweep {
             let r = sys.run(&mut rec, &AtomicU64::new(0));
             drop(rec);
             match r {
-                Ok(_) => sys.finish().map_err(|e| e.to_string())?,
+                Ok(_) => sys.finish().map_err(|e| e.report())?,
                 Err(e) => return Err(e.to_string()),
             }
             let results = Results::read(&csv).map_err(|e| e.to_string())?;
-            Metrics::compute(&results, m).map_err(|e| e.to_string())
+            let mut metrics = Metrics::compute(&results, m).map_err(|e| e.to_string())?;
+            // A run that diverged is a failure, not a point of good (or of
+            // any) tracking: its NaN would drop out of every mean and max.
+            for (what, v) in [
+                ("final error", metrics.final_error),
+                ("peak torque", metrics.max_abs_torque),
+            ] {
+                if !v.is_finite() {
+                    return Err(format!("the run diverged: its {what} is {v}"));
+                }
+            }
+            // Final values of columns that never changed (the FL law's
+            // weight norms: it has no learning weights) say nothing: left
+            // empty in the table.
+            for (name, v) in &mut metrics.finals {
+                let constant = results
+                    .column(name)
+                    .is_some_and(|c| c.iter().all(|x| x.to_bits() == c[0].to_bits()));
+                if constant {
+                    *v = f64::NAN;
+                }
+            }
+            Ok(metrics)
         })();
         Row {
             run: run.clone(),
@@ -499,12 +500,81 @@ impl Sweep {
         }
     }
 
-    /// Run everything on `jobs` threads (0 = all cores); `done` counts runs.
+    /// Check the sweep as `run` checks a scenario, before the first run:
+    /// the base scenario and every value of every grid axis (the other axes
+    /// at their first values, random axes at their bounds) are built into a
+    /// system, so a misspelt key, a value of the wrong type or a base that
+    /// cannot run is an error naming it instead of a sweep of failed runs.
+    pub fn check(&self, cache: &cosim_engine::archive::ArchiveCache) -> Result<()> {
+        let first: Vec<(String, Value)> = self
+            .grid
+            .iter()
+            .map(|a| (a.name.clone(), a.values[0].clone()))
+            .collect();
+        let mut variations: Vec<(String, Vec<(String, Value)>)> = vec![(
+            "the base scenario with each axis at its first value".into(),
+            first.clone(),
+        )];
+        for (i, a) in self.grid.iter().enumerate() {
+            for v in &a.values[1..] {
+                let mut sets = first.clone();
+                sets[i].1 = v.clone();
+                variations.push((format!("grid {} = {}", a.name, text_of(v)), sets));
+            }
+        }
+        for r in &self.random {
+            for bound in [r.min, r.max] {
+                let mut sets = first.clone();
+                sets.push((r.name.clone(), Value::Float(bound)));
+                variations.push((format!("random {} = {bound}", r.name), sets));
+            }
+        }
+        for (what, sets) in variations {
+            let s = self
+                .scenario(&sets)
+                .map_err(|e| anyhow!("sweep {}: {what}: {e}", self.name))?;
+            let sys = System::build_with(s, Verbosity::Quiet, cache)
+                .map_err(|e| anyhow!("sweep {}: {what}: {}", self.name, e.report()))?;
+            sys.finish()
+                .map_err(|e| anyhow!("sweep {}: {what}: {}", self.name, e.report()))?;
+        }
+        Ok(())
+    }
+
+    /// The base scenario with these parameters set and the metrics'
+    /// columns recorded.
+    fn scenario(&self, sets: &[(String, Value)]) -> std::result::Result<Scenario, String> {
+        let set = sets
+            .iter()
+            .map(|(k, v)| format!("{k}={}", text_of(v)))
+            .collect();
+        let mut s = self
+            .base(&Overrides {
+                set,
+                ..Default::default()
+            })
+            .map_err(|e| e.report())?;
+        let m = &self.metrics;
+        let mut cols: Vec<&String> = vec![&m.error];
+        cols.extend(&m.torques);
+        cols.extend(&m.finals);
+        s.record = Some(
+            cols.iter()
+                .map(|c| Endpoint::parse(c))
+                .collect::<Result<Vec<_>, _>>()
+                .map_err(|e| e.to_string())?,
+        );
+        Ok(s)
+    }
+
+    /// Check ([`Sweep::check`]), then run everything on `jobs` threads (0 =
+    /// all cores); `done` counts runs.
     pub fn run_all(&self, jobs: usize, done: &AtomicU64) -> Result<Vec<Row>> {
         let pool = rayon::ThreadPoolBuilder::new().num_threads(jobs).build()?;
         let runs = self.runs();
         // Every run opens the same FMUs: extract them once.
         let cache = cosim_engine::archive::ArchiveCache::default();
+        self.check(&cache)?;
         Ok(pool.install(|| {
             runs.par_iter()
                 .map(|r| {
@@ -582,7 +652,7 @@ impl Sweep {
              last 5 s; tracking counts as lost above {} m), the worst maximum error after the \
              5 s transient (a lapse above {} m) and the worst peak torque over the recorded rows \
              (above {} N·m is beyond what the robot's motors can be expected to give). Cells \
-             above a criterion's bound are outlined in red. {} runs.\n\n",
+             above a criterion's bound are outlined in red, cells with failed runs crossed out. {} runs.\n\n",
             self.name,
             h.x,
             h.y,
@@ -611,7 +681,8 @@ impl Sweep {
                     None => causes.push((f, 1)),
                 }
             }
-            md += "Failed runs (left out of the maps; their rows in sweep.csv say why):\n\n";
+            md += "Failed runs (counted as lost tracking and crossed out on the maps; their rows \
+                   in sweep.csv say why):\n\n";
             for (c, n) in &causes {
                 let _ = writeln!(md, "- {n} × {c}");
             }
@@ -635,14 +706,32 @@ impl Sweep {
             };
             let _ = writeln!(md, "### {label}\n");
             let mut grids = Vec::new();
+            let in_cell = |r: &&Row, xv: &Value, yv: &Value| {
+                r.run.sets[xi].1 == *xv
+                    && r.run.sets[yi].1 == *yv
+                    && per_i.is_none_or(|p| Some(&r.run.sets[p].1) == g.as_ref())
+            };
+            // Failed runs per cell: they count against every criterion.
+            let failed: Vec<Vec<u32>> = ys
+                .iter()
+                .map(|yv| {
+                    xs.iter()
+                        .map(|xv| {
+                            rows.iter()
+                                .filter(|r| in_cell(r, xv, yv) && r.outcome.is_err())
+                                .count() as u32
+                        })
+                        .collect()
+                })
+                .collect();
+            let failed_cells = failed.iter().flatten().filter(|n| **n > 0).count();
             for c in &criteria {
                 let mut grid = vec![vec![f64::NAN; xs.len()]; ys.len()];
                 for (iy, yv) in ys.iter().enumerate() {
                     for (ix, xv) in xs.iter().enumerate() {
                         let vals: Vec<f64> = rows
                             .iter()
-                            .filter(|r| r.run.sets[xi].1 == *xv && r.run.sets[yi].1 == *yv)
-                            .filter(|r| per_i.is_none_or(|p| Some(&r.run.sets[p].1) == g.as_ref()))
+                            .filter(|r| in_cell(r, xv, yv))
                             .filter_map(|r| r.outcome.as_ref().ok().map(c.value))
                             .filter(|v| !v.is_nan())
                             .collect();
@@ -663,13 +752,27 @@ impl Sweep {
                     (&h.x, &xs.iter().map(num).collect::<Vec<_>>()),
                     (&h.y, &ys.iter().map(num).collect::<Vec<_>>()),
                     &grid,
+                    &failed,
                     c.threshold,
                     c.unit,
                 )?;
-                let above = grid.iter().flatten().filter(|e| **e > c.threshold).count();
+                // A cell with a failed run counts as lost whatever its
+                // other runs did.
+                let lost = grid
+                    .iter()
+                    .flatten()
+                    .zip(failed.iter().flatten())
+                    .filter(|(e, f)| **e > c.threshold || **f > 0)
+                    .count();
+                let failed_note = if failed_cells > 0 {
+                    format!(" ({failed_cells} of them with failed runs, marked with a red cross)")
+                } else {
+                    String::new()
+                };
                 let _ = writeln!(
                     md,
-                    "![{stem}]({stem}.png)\n\n{}: above {} {} at {above} of {} grid points.\n",
+                    "![{stem}]({stem}.png)\n\n{}: above {} {} or failed at {lost} of {} grid \
+                     points{failed_note}.\n",
                     c.title,
                     c.threshold,
                     c.unit,
@@ -680,7 +783,7 @@ impl Sweep {
             let (fin, maxe, tau) = (&grids[0], &grids[1], &grids[2]);
             let _ = writeln!(
                 md,
-                "| {} | smallest {} with final error > {} m | final error there [m] | worst max error after 5 s over the row [m] | worst peak torque over the row [N·m] |\n|---|---|---|---|---|",
+                "| {} | smallest {} with final error > {} m or a failed run | final error there [m] | worst max error after 5 s over the row [m] | worst peak torque over the row [N·m] |\n|---|---|---|---|---|",
                 h.y, h.x, h.threshold
             );
             for (iy, yv) in ys.iter().enumerate() {
@@ -691,12 +794,29 @@ impl Sweep {
                         .filter(|v| !v.is_nan())
                         .fold(f64::NAN, f64::max)
                 };
-                let (me, pt) = (worst(maxe), worst(tau));
-                match fin[iy].iter().position(|e| *e > h.threshold) {
+                let shown = |v: f64, digits: usize| {
+                    if v.is_nan() {
+                        "—".to_string()
+                    } else {
+                        format!("{v:.digits$}")
+                    }
+                };
+                let (me, pt) = (shown(worst(maxe), 3), shown(worst(tau), 0));
+                let lost_at =
+                    (0..xs.len()).find(|&ix| fin[iy][ix] > h.threshold || failed[iy][ix] > 0);
+                match lost_at {
+                    Some(ix) if failed[iy][ix] > 0 => {
+                        let _ = writeln!(
+                            md,
+                            "| {yv} | {} | {} of its runs failed | {me} | {pt} |",
+                            edge_low(ix, &xs[ix]),
+                            failed[iy][ix]
+                        );
+                    }
                     Some(ix) => {
                         let _ = writeln!(
                             md,
-                            "| {yv} | {} | {:.4} | {me:.3} | {pt:.0} |",
+                            "| {yv} | {} | {:.4} | {me} | {pt} |",
                             edge_low(ix, &xs[ix]),
                             fin[iy][ix]
                         );
@@ -705,7 +825,7 @@ impl Sweep {
                         let max = fin[iy].iter().cloned().fold(f64::NAN, f64::max);
                         let _ = writeln!(
                             md,
-                            "| {yv} | none up to {} (the grid's largest value; max final error {max:.4}) | | {me:.3} | {pt:.0} |",
+                            "| {yv} | none up to {} (the grid's largest value; max final error {max:.4}) | | {me} | {pt} |",
                             xs[xs.len() - 1]
                         );
                     }

@@ -127,3 +127,87 @@ fn an_fmu_that_never_returns_is_stopped_by_the_timeout_with_results_kept() {
         "rows up to the hanging step are kept: last {last}"
     );
 }
+
+/// Regression: a zip bomb (a small archive that inflates to far more than
+/// any FMU) was extracted until the disk was full. The total size is
+/// capped, declared and actual, with a clear error.
+#[test]
+fn a_zip_bomb_is_refused_with_a_clear_error() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let md = MD.replace("GUID_PLACEHOLDER", GAIN_GUID);
+    let zeros = vec![0u8; 3 << 20];
+    let fmu = zip_with(
+        &d.join("bomb.fmu"),
+        &[
+            ("modelDescription.xml", md.as_bytes()),
+            ("resources/zeros.bin", &zeros),
+        ],
+        None,
+    );
+    assert!(
+        std::fs::metadata(&fmu).unwrap().len() < 100_000,
+        "it compresses"
+    );
+    let dest = d.join("x");
+    std::fs::create_dir(&dest).unwrap();
+    let e = cosim_engine::archive::extract_limited(&fmu, &dest, 1 << 20)
+        .unwrap_err()
+        .report();
+    assert!(
+        e.contains("more than the 1048576 bytes") && e.contains("zip bomb"),
+        "{e}"
+    );
+    // Under the limit it extracts.
+    let dest = d.join("y");
+    std::fs::create_dir(&dest).unwrap();
+    cosim_engine::archive::extract_limited(&fmu, &dest, 4 << 20).unwrap();
+    assert_eq!(
+        std::fs::metadata(dest.join("resources/zeros.bin"))
+            .unwrap()
+            .len(),
+        3 << 20
+    );
+}
+
+/// Regression: extraction folders (`harness-fmu-*` in the temporary
+/// directory) were left behind when a run failed or was stopped by the
+/// watchdog (which exits at once, running no destructors).
+#[test]
+fn extraction_folders_are_removed_when_a_run_fails_or_times_out() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let g = gain_fmu(d, "gain", &Gain::default());
+    let tmp = d.join("tmp");
+    std::fs::create_dir(&tmp).unwrap();
+    for (mode, extra) in [(1, vec![]), (4, vec!["--timeout", "1"])] {
+        let s = scenario(
+            d,
+            &format!("s{mode}.toml"),
+            &format!(
+                "stop_time = 2.0\nstep = 0.01\n[[instance]]\nname = \"g\"\nfmu = \"{}\"\nparameters = {{ mode = {mode}, u = 1.0 }}\n",
+                g.display()
+            ),
+        );
+        let out_dir = d.join(format!("out{mode}"));
+        let mut args = vec![
+            "run",
+            s.to_str().unwrap(),
+            "--no-plots",
+            "--out",
+            out_dir.to_str().unwrap(),
+        ];
+        args.extend(extra);
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_harness"))
+            .args(&args)
+            .env("TMPDIR", &tmp)
+            .output()
+            .unwrap();
+        assert_eq!(out.status.code(), Some(3), "mode {mode}: {}", stderr(&out));
+        let left: Vec<_> = std::fs::read_dir(&tmp)
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .collect();
+        assert!(left.is_empty(), "mode {mode}: left behind {left:?}");
+    }
+}

@@ -454,3 +454,97 @@ fn cli_run_list_and_plot() {
     assert_eq!(out.status.code(), Some(1));
     assert!(stderr(&out).contains("no built-in scenario \"example9\""));
 }
+
+/// Regression: `--set` on a connected input was applied, then overwritten
+/// by the first exchange, while the report's provenance listed it. Now it
+/// is refused, naming the connection (the same for a scenario's own
+/// `parameters`).
+#[test]
+fn a_value_for_a_connected_input_is_refused_naming_the_connection() {
+    let dir = tempfile::tempdir().unwrap();
+    expect_failure(
+        &[
+            "run",
+            "--builtin",
+            "example1-nn",
+            "--stop",
+            "0.1",
+            "--set",
+            "plant.tau_R=1.0",
+        ],
+        dir.path(),
+        1,
+        &[
+            "parameter plant.tau_R",
+            "controller.tau_R -> plant.tau_R",
+            "overwritten at the first exchange",
+        ],
+    );
+    assert!(!dir.path().join("results").exists(), "nothing was run");
+}
+
+/// Regression: options that change nothing said nothing. `--solver` on a
+/// scenario with nothing to integrate, and a stop time that is not a
+/// multiple of the step, get a line in the log; a step that would write a
+/// results file of terabytes is refused unless `--record-interval` thins it.
+#[test]
+fn options_that_change_nothing_are_said_and_absurd_outputs_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let out = harness(
+        &[
+            "run",
+            "--builtin",
+            "example1-fl",
+            "--stop",
+            "0.1",
+            "--solver",
+            "tsit45",
+            "--rtol",
+            "1e-9",
+            "--no-plots",
+            "--out",
+            d.join("a").to_str().unwrap(),
+        ],
+        d,
+    );
+    let err = stderr(&out);
+    assert_eq!(out.status.code(), Some(0), "{err}");
+    assert!(
+        err.contains("solver tsit45, rtol 1e-9 change nothing"),
+        "{err}"
+    );
+    let out = harness(
+        &[
+            "run",
+            "--builtin",
+            "example1-fl",
+            "--stop",
+            "0.1005",
+            "--no-plots",
+            "--out",
+            d.join("b").to_str().unwrap(),
+        ],
+        d,
+    );
+    let err = stderr(&out);
+    assert_eq!(out.status.code(), Some(0), "{err}");
+    assert!(err.contains("the last step is shorter"), "{err}");
+    expect_failure(
+        &[
+            "run",
+            "--builtin",
+            "example1-fl",
+            "--step",
+            "1e-9",
+            "--record-interval",
+            "1e-9",
+            "--out",
+            d.join("c").to_str().unwrap(),
+        ],
+        d,
+        1,
+        &["GB of results", "--record-interval"],
+    );
+    assert!(!d.join("c").join("results.csv").exists());
+}

@@ -40,10 +40,6 @@ static GLOBAL: Counting = Counting;
 
 #[test]
 fn the_step_loop_allocates_nothing() {
-    std::env::set_var(
-        "WMR_FMU_DIR",
-        support::our_fmu("wmr_plant").parent().unwrap(),
-    );
     let ov = Overrides {
         stop_time: Some(3.0),
         ..Default::default()

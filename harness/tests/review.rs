@@ -194,10 +194,15 @@ fn a_run_into_a_folder_of_someone_elses_files_is_refused() {
     // Our own folder is reused, its old figures replaced.
     let (o, out) = run_gain(d, "stop_time = 1.0\nstep = 0.1", "", &[]);
     assert!(o.status.success(), "{}", stderr(&o));
-    std::fs::write(out.join("stale.png"), "old figure").unwrap();
+    assert!(out.join("all.png").exists());
+    // A file the user puts there is theirs: a rerun keeps it.
+    std::fs::write(out.join("my-figure.png"), "the user's").unwrap();
     let (o, out) = run_gain(d, "stop_time = 1.0\nstep = 0.1", "", &["--no-plots"]);
     assert!(o.status.success(), "{}", stderr(&o));
-    assert!(!out.join("stale.png").exists());
+    assert_eq!(
+        std::fs::read_to_string(out.join("my-figure.png")).unwrap(),
+        "the user's"
+    );
     assert!(
         !out.join("all.png").exists(),
         "no figures of the earlier run"

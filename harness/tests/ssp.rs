@@ -176,3 +176,50 @@ fn export_ssp_and_run_it_from_the_command_line() {
         stderr(&out)
     );
 }
+
+/// Regression: exporting a Model Exchange scenario wrote an SSP that ran
+/// as 10 ms Co-Simulation without a word (final error 0.0059 instead of
+/// 0.0065). Interface, integrator, tolerances, feedthrough assertions and
+/// the recorded columns now travel in this master's annotation, and the
+/// run from the SSP equals the run from the TOML.
+#[test]
+fn export_ssp_keeps_the_model_exchange_settings() {
+    let dir = tempfile::tempdir().unwrap();
+    let toml = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("scenarios/model-exchange/example1-me.toml");
+    let ov = Overrides {
+        stop_time: Some(0.5),
+        ..Default::default()
+    };
+    let mut s = Scenario::load(&toml, &ov).unwrap();
+    s.solver.max_step = Some(0.05);
+    s.instances[1].direct_feedthrough = Some(true);
+    s.record = Some(vec![
+        cosim_engine::scenario::Endpoint::parse("controller.pos_error").unwrap(),
+        cosim_engine::scenario::Endpoint::parse("plant.x_P").unwrap(),
+    ]);
+    let (archives, conns) = resolved_connections(&s).unwrap();
+    let mds: Vec<_> = archives.iter().map(|a| &a.description).collect();
+    let ssp = dir.path().join("me.ssp");
+    cosim_engine::ssp::write_archive(&ssp, &s, &mds, &conns).unwrap();
+    let back = Scenario::load(&ssp, &Overrides::default()).unwrap();
+    let interfaces = |s: &Scenario| {
+        s.instances
+            .iter()
+            .map(|i| (i.interface.clone(), i.direct_feedthrough))
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(interfaces(&back), interfaces(&s));
+    assert_eq!(back.solver, s.solver);
+    assert_eq!(back.record, s.record);
+    let (a, b) = (run(dir.path(), s), run(dir.path(), back));
+    assert_eq!(a.names, b.names);
+    assert_eq!(a.columns, b.columns, "the SSP runs as the scenario does");
+    // The command line still wins over the annotation.
+    let ov = Overrides {
+        solver: Some("bdf".into()),
+        ..Default::default()
+    };
+    let cli = Scenario::load(&ssp, &ov).unwrap();
+    assert_eq!(cli.solver.method.name(), "bdf");
+}

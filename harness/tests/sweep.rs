@@ -10,10 +10,6 @@ use harness::sweep::Sweep;
 use support::{gain_fmu, scenario, Gain};
 
 fn sweep(extra: &str) -> Result<Sweep, String> {
-    std::env::set_var(
-        "WMR_FMU_DIR",
-        support::our_fmu("wmr_plant").parent().unwrap(),
-    );
     let text = format!("name = \"t\"\nbase = \"builtin:example1-nn\"\nstop_time = 1.0\n{extra}");
     Sweep::parse(&text, "t.toml", None).map_err(|e| format!("{e:#}"))
 }
@@ -138,11 +134,11 @@ fn findings_have_three_criteria_edges_and_plain_failure_causes() {
     for stem in ["heatmap", "heatmap-max-error", "heatmap-peak-torque"] {
         assert!(out.join(format!("{stem}.png")).is_file(), "{stem}");
         let svg = std::fs::read_to_string(out.join(format!("{stem}.svg"))).unwrap();
-        assert!(svg.contains("(log)"), "{stem}: no colour bar");
+        assert!(svg.contains("(log scale)"), "{stem}: no colour bar");
     }
     assert!(std::fs::read_to_string(out.join("heatmap-peak-torque.svg"))
         .unwrap()
-        .contains("[N·m]"));
+        .contains(" N·m"));
     assert!(md.contains("≤ 1 (the grid's smallest value)"), "{md}");
     assert!(
         md.contains("3 × instance g failed in fmi2DoStep at t = 1")
@@ -153,4 +149,128 @@ fn findings_have_three_criteria_edges_and_plain_failure_causes() {
         !md.contains("RunError") && !md.contains("CallError"),
         "{md}"
     );
+}
+
+/// Regression: a misspelt grid key failed every run, the sweep exited 0
+/// and the findings said "above 0.1 m at 0 of 4 grid points". Now the
+/// grid is checked before the first run, as `run` checks a scenario.
+#[test]
+fn a_misspelt_grid_key_or_a_wrong_value_is_refused_before_any_run() {
+    for (grid, needle) in [
+        ("\"controller.K1x\" = [1.0, 2.0]", "has no variable \"K1x\""),
+        (
+            "\"controller.K1\" = [1.0, \"fast\"]",
+            "grid controller.K1 = fast",
+        ),
+        ("\"robot.K1\" = [1.0]", "robot"),
+    ] {
+        let s = sweep(&format!("[grid]\n{grid}\n")).unwrap();
+        let done = AtomicU64::new(0);
+        let e = format!("{:#}", s.run_all(2, &done).unwrap_err());
+        assert!(e.contains(needle), "{e} should mention {needle}");
+        assert!(
+            !e.contains("Some(") && !e.contains("Float("),
+            "Debug text: {e}"
+        );
+        assert_eq!(
+            done.load(std::sync::atomic::Ordering::Relaxed),
+            0,
+            "no run started"
+        );
+    }
+}
+
+/// Regression: runs that fail (here: an output that turns NaN) were left
+/// out of the maps and the counts, so a sweep of failures read as good
+/// tracking. They count as lost tracking in every finding, are marked on
+/// the heat maps, and `harness sweep` exits 3.
+#[test]
+fn failed_and_diverging_runs_count_as_lost_and_the_sweep_exits_non_zero() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let g = gain_fmu(d, "gain", &Gain::default());
+    scenario(
+        d,
+        "gain.toml",
+        &format!(
+            "stop_time = 3.0\nstep = 0.1\n[[instance]]\nname = \"g\"\nfmu = \"{}\"\nparameters = {{ u = 0.01 }}\n\
+             [metrics]\nerror = \"g.y\"\ntorques = [\"g.y\"]\n",
+            g.display()
+        ),
+    );
+    let file = scenario(
+        d,
+        "sweep.toml",
+        "name = \"gains\"\nbase = \"gain.toml\"\n[grid]\n\"g.mode\" = [0, 2]\n\"g.k\" = [1.0, 2.0, 3.0]\n\
+         [heatmap]\nx = \"g.k\"\ny = \"g.mode\"\nthreshold = 0.1\n",
+    );
+    let sw = Sweep::load(&file).unwrap();
+    let rows = sw.run_all(2, &AtomicU64::new(0)).unwrap();
+    assert_eq!(rows.iter().filter(|r| r.outcome.is_err()).count(), 3);
+    let out = d.join("maps");
+    std::fs::create_dir_all(&out).unwrap();
+    let md = sw.findings(&rows, &out).unwrap();
+    assert!(
+        md.contains("above 0.1 m or failed at 3 of 6 grid points (3 of them with failed runs"),
+        "{md}"
+    );
+    assert!(
+        md.contains("| 2 | ≤ 1 (the grid's smallest value) | 1 of its runs failed |"),
+        "{md}"
+    );
+    let svg = std::fs::read_to_string(out.join("heatmap.svg")).unwrap();
+    assert!(
+        svg.contains("1 failed") && svg.contains("runs failed (3)"),
+        "no legend"
+    );
+    let o = support::harness(
+        &[
+            "sweep",
+            file.to_str().unwrap(),
+            "--out",
+            d.join("cli").to_str().unwrap(),
+        ],
+        d,
+    );
+    assert_eq!(o.status.code(), Some(3), "{}", support::stderr(&o));
+    assert!(
+        support::stderr(&o).contains("3 of 6 runs failed"),
+        "{}",
+        support::stderr(&o)
+    );
+    let csv = std::fs::read_to_string(d.join("cli/sweep.csv")).unwrap();
+    assert_eq!(
+        csv.lines().filter(|l| l.contains("failed:")).count(),
+        3,
+        "{csv}"
+    );
+}
+
+/// The FL law has no learning weights: its rows leave the weight norms
+/// empty instead of printing the constant initial norms.
+#[test]
+fn fl_runs_report_no_weight_norms() {
+    let s = sweep("[grid]\n\"controller.law\" = [0, 1]\n").unwrap();
+    let rows = s.run_all(2, &AtomicU64::new(0)).unwrap();
+    let nn = s.row_text(&rows[0]);
+    let fl = s.row_text(&rows[1]);
+    assert!(nn.ends_with(",ok") && fl.ends_with(",ok"), "{nn}\n{fl}");
+    let fields = |r: &str| r.split(',').map(String::from).collect::<Vec<_>>();
+    let (nn, fl) = (fields(&nn), fields(&fl));
+    let n = nn.len();
+    assert!(nn[n - 3].parse::<f64>().is_ok() && nn[n - 2].parse::<f64>().is_ok());
+    assert_eq!((fl[n - 3].as_str(), fl[n - 2].as_str()), ("", ""));
+}
+
+#[test]
+fn colour_bar_ticks_differ_and_carry_the_unit() {
+    // A narrow range: 0.0631 … 0.0634 m.
+    let ticks = harness::plot::bar_ticks(0.0631f64.log10(), 0.0634f64.log10(), "m");
+    let labels: Vec<&str> = ticks.iter().map(|(_, l)| l.as_str()).collect();
+    assert!(labels.len() >= 2, "{labels:?}");
+    assert!(labels.windows(2).all(|w| w[0] != w[1]), "{labels:?}");
+    assert!(labels.iter().all(|l| l.ends_with(" m")), "{labels:?}");
+    let wide = harness::plot::bar_ticks(-3.0, 2.0, "N·m");
+    assert_eq!(wide.len(), 5);
+    assert!(wide.windows(2).all(|w| w[0].1 != w[1].1), "{wide:?}");
 }

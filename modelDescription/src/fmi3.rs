@@ -458,6 +458,44 @@ impl ModelDescription3 {
             .find(|v| v.attributes().value_reference == vr)
     }
 
+    /// The number of scalar elements of the variable with value reference
+    /// `vr`: 1 for a scalar, the product of its dimensions for an array (a
+    /// dimension given by a structural parameter takes that parameter's
+    /// start value). `None` when a dimension cannot be evaluated or the
+    /// product overflows.
+    pub fn element_count(&self, vr: u32) -> Option<u64> {
+        let v = self.by_value_reference(vr)?;
+        v.attributes().dimensions.iter().try_fold(1u64, |n, d| {
+            let size = match (d.start, d.value_reference) {
+                (Some(s), _) => s,
+                (None, Some(p)) => self
+                    .by_value_reference(p)?
+                    .start_values()
+                    .first()?
+                    .parse()
+                    .ok()?,
+                (None, None) => return None,
+            };
+            n.checked_mul(size)
+        })
+    }
+
+    /// The numbers of continuous states and of event indicators the
+    /// description declares (array elements counted, structural parameters
+    /// at their start values); `None` where a size cannot be evaluated.
+    pub fn declared_state_sizes(&self) -> Option<(u64, u64)> {
+        let count = |list: &[Unknown3]| {
+            list.iter().try_fold(0u64, |n, u| {
+                n.checked_add(self.element_count(u.value_reference)?)
+            })
+        };
+        let s = &self.model_structure;
+        Some((
+            count(&s.continuous_state_derivatives)?,
+            count(&s.event_indicators)?,
+        ))
+    }
+
     /// The `independent` variable (time).
     pub fn independent(&self) -> Option<&Variable3> {
         self.variables()

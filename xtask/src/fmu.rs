@@ -105,11 +105,28 @@ impl Build {
     }
 }
 
-/// Build every FMU crate in release mode and package it.
+/// Build every FMU crate in release mode and package it. Tests, the bench
+/// and the demo all package, sometimes at once: the whole of it runs under
+/// an exclusive lock on `target/fmu/.lock` (the zig venv's set-up
+/// included), each run stages in a folder of its own, and each `.fmu` is
+/// written to a temporary file that is renamed over the old one, so that a
+/// reader never sees a half-written archive.
 pub fn package_all(how: Build) -> Result<Vec<Packaged>> {
     if how == Build::Portable && !(cfg!(target_os = "linux") && cfg!(target_arch = "x86_64")) {
         bail!("the portable build is for Linux x86-64 hosts; use `cargo xtask fmu --native`");
     }
+    let lock_dir = root().join("target/fmu");
+    std::fs::create_dir_all(&lock_dir)?;
+    let lock = std::fs::File::create(lock_dir.join(".lock"))
+        .with_context(|| format!("cannot create {}", lock_dir.join(".lock").display()))?;
+    lock.lock()
+        .with_context(|| format!("cannot lock {}", lock_dir.join(".lock").display()))?;
+    let packaged = package_all_locked(how);
+    drop(lock);
+    packaged
+}
+
+fn package_all_locked(how: Build) -> Result<Vec<Packaged>> {
     let (build_info, loads_on) = how.describe();
     // The describe programs (which write the model descriptions) run here,
     // so they are always native.
@@ -161,7 +178,7 @@ pub fn package_all(how: Build) -> Result<Vec<Packaged>> {
                 (build_info, loads_on),
                 fmi3,
             )?;
-            eprintln!("xtask: wrote {}", path.display());
+            crate::say!("xtask: wrote {}", path.display());
             packaged.push(Packaged {
                 identifier: f.identifier,
                 path,
@@ -180,9 +197,12 @@ fn package(
     (build_info, loads_on): (&str, &str),
     fmi3: bool,
 ) -> Result<PathBuf> {
-    let staging = out_dir.join(format!("{}.staging", f.identifier));
-    if staging.exists() {
-        std::fs::remove_dir_all(&staging)?;
+    // This process's own staging folder (a leftover of a killed run with
+    // the same process id is ours to remove).
+    let staging = out_dir.join(format!("{}.staging-{}", f.identifier, std::process::id()));
+    match std::fs::remove_dir_all(&staging) {
+        Err(e) if e.kind() != std::io::ErrorKind::NotFound => return Err(e.into()),
+        _ => {}
     }
     let describe = release.join(format!(
         "{}-describe{}",
@@ -205,8 +225,9 @@ fn package(
     let bin_dir = format!("binaries/{}", if fmi3 { platform3()? } else { platform()? });
 
     let fmu_path = out_dir.join(format!("{}.fmu", f.identifier));
-    let file = std::fs::File::create(&fmu_path)
-        .with_context(|| format!("cannot create {}", fmu_path.display()))?;
+    let partial = out_dir.join(format!("{}.fmu.partial-{}", f.identifier, std::process::id()));
+    let file = std::fs::File::create(&partial)
+        .with_context(|| format!("cannot create {}", partial.display()))?;
     let mut zip = zip::ZipWriter::new(file);
     // Fixed timestamps: the same sources give the same archive.
     let opts = zip::write::SimpleFileOptions::default()
@@ -228,7 +249,11 @@ fn package(
         zip.start_file(name, opts)?;
         zip.write_all(&data)?;
     }
-    zip.finish()?;
+    zip.finish()?.sync_all()?;
+    // Atomic on one file system: the old archive stays whole until the new
+    // one replaces it (a test loading it meanwhile keeps its open copy).
+    std::fs::rename(&partial, &fmu_path)
+        .with_context(|| format!("cannot move {} to {}", partial.display(), fmu_path.display()))?;
     std::fs::remove_dir_all(&staging)?;
     Ok(fmu_path)
 }

@@ -17,6 +17,17 @@ use anyhow::{bail, Context, Result};
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
+/// `eprintln!` that never panics: tests, the bench and the demo run xtask
+/// with stderr as a pipe or a non-blocking descriptor, where a failed
+/// write would otherwise abort the packaging halfway.
+macro_rules! say {
+    ($($t:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stderr().lock(), $($t)*);
+    }};
+}
+pub(crate) use say;
+
 fn main() -> Result<()> {
     let args: Vec<String> = std::env::args().skip(1).collect();
     match args.first().map(String::as_str) {
@@ -25,7 +36,7 @@ fn main() -> Result<()> {
         Some("demo") => demo(),
         Some("bench") => bench(&args[1..]),
         _ => {
-            eprintln!("usage: cargo xtask <fmu [--native]|test|demo|bench [--repeat N]>");
+            say!("usage: cargo xtask <fmu [--native]|test|demo|bench [--repeat N]>");
             std::process::exit(2);
         }
     }
@@ -42,7 +53,7 @@ pub fn root() -> PathBuf {
 /// Run a command in the workspace root; fail naming it if it fails.
 pub fn run(cmd: &mut Command) -> Result<()> {
     cmd.current_dir(root());
-    eprintln!("xtask: running {cmd:?}");
+    say!("xtask: running {cmd:?}");
     let status = cmd
         .status()
         .with_context(|| format!("cannot start {cmd:?}"))?;
@@ -89,7 +100,7 @@ fn test() -> Result<()> {
             ])
             .arg(root().join("target/debug/examples/lifecycle")))?;
     } else {
-        eprintln!("xtask: NOTE: valgrind is not installed; the memcheck run of the life cycle was skipped");
+        say!("xtask: NOTE: valgrind is not installed; the memcheck run of the life cycle was skipped");
     }
     // rust-fmi as an independent importer: its bindgen build needs libclang.
     if libclang::ensure() {
@@ -118,7 +129,7 @@ fn test() -> Result<()> {
             ])
             .env("WMR_FMU_DIR", &fmu_dir))?;
     } else {
-        eprintln!(
+        say!(
             "xtask: NOTE: the rust-fmi import test did not run: libclang is missing and \
              `apt-get install libclang-dev` failed (see above)"
         );

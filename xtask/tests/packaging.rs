@@ -254,3 +254,43 @@ fn packaged_binaries_load_on_glibc_2_17_and_export_only_the_fmi_api() {
         }
     }
 }
+
+/// The README states the libraries' sizes between `<!-- library-sizes -->`
+/// markers, in MB; each must be within 2 % of what was packaged (a
+/// figure typed by hand and never checked went stale before).
+#[test]
+fn readme_states_the_packaged_library_sizes() {
+    let readme =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../README.md")).unwrap();
+    let block = readme
+        .split("<!-- library-sizes -->")
+        .nth(1)
+        .and_then(|r| r.split("<!-- /library-sizes -->").next())
+        .expect("README has a library-sizes block");
+    let libs = libraries();
+    let mut exact = Vec::new();
+    for id in ["wmr_plant", "wmr_controller"] {
+        let so = format!("{id}.so");
+        let bytes = libs
+            .iter()
+            .filter(|(_, e, _)| e.ends_with(&format!("/{so}")))
+            .map(|(_, _, b)| b.len())
+            .max()
+            .unwrap_or_else(|| panic!("no {so} packaged"));
+        exact.push(format!("`{so}` {:.2} MB", bytes as f64 / 1e6));
+        let stated: f64 = block
+            .split(&format!("`{so}` "))
+            .nth(1)
+            .and_then(|r| r.split(" MB").next())
+            .and_then(|n| n.trim().parse().ok())
+            .unwrap_or_else(|| panic!("the README block names no size for {so}: {block}"));
+        let actual = bytes as f64 / 1e6;
+        eprintln!("{so}: {bytes} bytes ({actual:.3} MB); the README says {stated} MB");
+        assert!(
+            (stated - actual).abs() <= 0.02 * actual,
+            "README says {so} is {stated} MB, the packaged one is {actual:.3} MB; put this \
+             in the library-sizes block: {}",
+            exact.join(", ")
+        );
+    }
+}

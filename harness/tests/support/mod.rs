@@ -134,8 +134,6 @@ pub fn builtin_with(
     name: &str,
     ov: &cosim_engine::scenario::Overrides,
 ) -> cosim_engine::scenario::Scenario {
-    static ENV: std::sync::Once = std::sync::Once::new();
-    ENV.call_once(|| std::env::set_var("WMR_FMU_DIR", our_fmu("wmr_plant").parent().unwrap()));
     let mut s = cosim_engine::scenario::Scenario::parse(
         harness::builtin::get(name).unwrap(),
         name,

@@ -68,6 +68,24 @@ static void logf_(Model *m, fmi2Status s, const char *msg) {
         }                                                                                   \
     } while (0)
 
+/* The calls an importer makes, one name a line, appended to the file
+ * $ME_TRACE names (when it is set): the tests check the order of calls
+ * the standard prescribes. */
+static void trace_(const char *fn) {
+    static const char *path;
+    static int looked;
+    if (!looked) {
+        path = getenv("ME_TRACE");
+        looked = 1;
+    }
+    if (!path) return;
+    FILE *f = fopen(path, "a");
+    if (!f) return;
+    fputs(fn, f);
+    fputc('\n', f);
+    fclose(f);
+}
+
 static void start(Model *m);
 static void compute(Model *m);
 static void indicators(Model *m, double *z);
@@ -227,6 +245,7 @@ FMI2_Export fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2V
 
 FMI2_Export fmi2Status fmi2EnterEventMode(fmi2Component c) {
     Model *m = c;
+    trace_("fmi2EnterEventMode");
     CHECK_MODE(m, m->mode == CONTINUOUS || m->mode == EVENT, "fmi2EnterEventMode");
     m->mode = EVENT;
     return fmi2OK;
@@ -234,6 +253,7 @@ FMI2_Export fmi2Status fmi2EnterEventMode(fmi2Component c) {
 
 FMI2_Export fmi2Status fmi2NewDiscreteStates(fmi2Component c, fmi2EventInfo *info) {
     Model *m = c;
+    trace_("fmi2NewDiscreteStates");
     CHECK_MODE(m, m->mode == EVENT, "fmi2NewDiscreteStates");
     info->newDiscreteStatesNeeded = fmi2False;
     info->terminateSimulation = fmi2False;
@@ -250,6 +270,7 @@ FMI2_Export fmi2Status fmi2NewDiscreteStates(fmi2Component c, fmi2EventInfo *inf
 
 FMI2_Export fmi2Status fmi2EnterContinuousTimeMode(fmi2Component c) {
     Model *m = c;
+    trace_("fmi2EnterContinuousTimeMode");
     CHECK_MODE(m, m->mode == EVENT, "fmi2EnterContinuousTimeMode");
     m->mode = CONTINUOUS;
     return fmi2OK;
@@ -259,6 +280,7 @@ FMI2_Export fmi2Status fmi2CompletedIntegratorStep(fmi2Component c, fmi2Boolean 
                                                    fmi2Boolean *enterEventMode,
                                                    fmi2Boolean *terminate) {
     Model *m = c;
+    trace_("fmi2CompletedIntegratorStep");
     (void)noSet;
     CHECK_MODE(m, m->mode == CONTINUOUS, "fmi2CompletedIntegratorStep");
     *enterEventMode = fmi2False;
@@ -275,6 +297,7 @@ FMI2_Export fmi2Status fmi2SetTime(fmi2Component c, fmi2Real t) {
 
 FMI2_Export fmi2Status fmi2SetContinuousStates(fmi2Component c, const fmi2Real x[], size_t n) {
     Model *m = c;
+    trace_("fmi2SetContinuousStates");
     CHECK_MODE(m, m->mode == CONTINUOUS, "fmi2SetContinuousStates");
     if (n != NX) { logf_(m, fmi2Error, "fmi2SetContinuousStates: wrong number of states"); return fmi2Error; }
     for (size_t k = 0; k < n; k++) m->r[STATE_VR[k]] = x[k];
@@ -283,6 +306,12 @@ FMI2_Export fmi2Status fmi2SetContinuousStates(fmi2Component c, const fmi2Real x
 
 FMI2_Export fmi2Status fmi2GetDerivatives(fmi2Component c, fmi2Real dx[], size_t n) {
     Model *m = c;
+#ifdef LIE_STATUS
+    {
+        int lie;
+        if (lie_status(m, &lie)) return (fmi2Status)lie;
+    }
+#endif
     if (n != NX) { logf_(m, fmi2Error, "fmi2GetDerivatives: wrong number of states"); return fmi2Error; }
     compute(m);
     for (size_t k = 0; k < n; k++) dx[k] = m->r[DER_VR[k]];

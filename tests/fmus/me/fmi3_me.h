@@ -59,6 +59,24 @@ static void logf_(Model *m, fmi3Status s, const char *msg) {
         }                                                                                   \
     } while (0)
 
+/* The calls an importer makes, one name a line, appended to the file
+ * $ME_TRACE names (when it is set): the tests check the order of calls
+ * the standard prescribes. */
+static void trace_(const char *fn) {
+    static const char *path;
+    static int looked;
+    if (!looked) {
+        path = getenv("ME_TRACE");
+        looked = 1;
+    }
+    if (!path) return;
+    FILE *f = fopen(path, "a");
+    if (!f) return;
+    fputs(fn, f);
+    fputc('\n', f);
+    fclose(f);
+}
+
 static void start(Model *m);
 static void compute(Model *m);
 static void indicators(Model *m, double *z);
@@ -131,6 +149,7 @@ fmi3Status fmi3ExitInitializationMode(fmi3Instance c) {
 
 fmi3Status fmi3EnterEventMode(fmi3Instance c) {
     Model *m = c;
+    trace_("fmi3EnterEventMode");
     CHECK_MODE(m, m->mode == CONTINUOUS || m->mode == EVENT, "fmi3EnterEventMode");
     m->mode = EVENT;
     return fmi3OK;
@@ -200,6 +219,7 @@ fmi3Status fmi3UpdateDiscreteStates(fmi3Instance c, fmi3Boolean *needed, fmi3Boo
                                     fmi3Boolean *nominals, fmi3Boolean *values,
                                     fmi3Boolean *defined, fmi3Float64 *next) {
     Model *m = c;
+    trace_("fmi3UpdateDiscreteStates");
     CHECK_MODE(m, m->mode == EVENT, "fmi3UpdateDiscreteStates");
     EventInfo info = {0, 0, 0, 0, 0, 0.0};
     compute(m);
@@ -217,6 +237,7 @@ fmi3Status fmi3UpdateDiscreteStates(fmi3Instance c, fmi3Boolean *needed, fmi3Boo
 
 fmi3Status fmi3EnterContinuousTimeMode(fmi3Instance c) {
     Model *m = c;
+    trace_("fmi3EnterContinuousTimeMode");
     CHECK_MODE(m, m->mode == EVENT, "fmi3EnterContinuousTimeMode");
     m->mode = CONTINUOUS;
     return fmi3OK;
@@ -225,6 +246,7 @@ fmi3Status fmi3EnterContinuousTimeMode(fmi3Instance c) {
 fmi3Status fmi3CompletedIntegratorStep(fmi3Instance c, fmi3Boolean noSet, fmi3Boolean *enter,
                                        fmi3Boolean *terminate) {
     Model *m = c;
+    trace_("fmi3CompletedIntegratorStep");
     (void)noSet;
     CHECK_MODE(m, m->mode == CONTINUOUS, "fmi3CompletedIntegratorStep");
     *enter = false;
@@ -241,6 +263,7 @@ fmi3Status fmi3SetTime(fmi3Instance c, fmi3Float64 t) {
 
 fmi3Status fmi3SetContinuousStates(fmi3Instance c, const fmi3Float64 x[], size_t n) {
     Model *m = c;
+    trace_("fmi3SetContinuousStates");
     CHECK_MODE(m, m->mode == CONTINUOUS, "fmi3SetContinuousStates");
     if (n != NX) { logf_(m, fmi3Error, "fmi3SetContinuousStates: wrong number of states"); return fmi3Error; }
     for (size_t k = 0; k < n; k++) m->r[STATE_VR[k]] = x[k];
@@ -249,6 +272,12 @@ fmi3Status fmi3SetContinuousStates(fmi3Instance c, const fmi3Float64 x[], size_t
 
 fmi3Status fmi3GetContinuousStateDerivatives(fmi3Instance c, fmi3Float64 dx[], size_t n) {
     Model *m = c;
+#ifdef LIE_STATUS
+    {
+        int lie;
+        if (lie_status(m, &lie)) return (fmi3Status)lie;
+    }
+#endif
     if (n != NX) { logf_(m, fmi3Error, "fmi3GetContinuousStateDerivatives: wrong number of states"); return fmi3Error; }
     compute(m);
     for (size_t k = 0; k < n; k++) dx[k] = m->r[DER_VR[k]];
@@ -281,12 +310,21 @@ fmi3Status fmi3GetNominalsOfContinuousStates(fmi3Instance c, fmi3Float64 x[], si
 
 fmi3Status fmi3GetNumberOfEventIndicators(fmi3Instance c, size_t *n) {
     (void)c;
+#ifdef LIE_SIZES
+    if (lie_indicators(c, n)) return fmi3OK;
+#endif
     *n = NZ;
     return fmi3OK;
 }
 
 fmi3Status fmi3GetNumberOfContinuousStates(fmi3Instance c, size_t *n) {
     (void)c;
+#ifdef LIE_SIZES
+    {
+        int status;
+        if (lie_states(c, n, &status)) return (fmi3Status)status;
+    }
+#endif
     *n = NX;
     return fmi3OK;
 }
