@@ -218,7 +218,8 @@ def test_the_plant_alone_in_model_exchange_shows_no_slip_at_its_onset_row(plant_
                 f'parameters = {{ slip_onset = 3.0 }}\n')
         _, _, res, _ = run_master(harness_bin, tmp_path, f"plant-{step}", toml)
         k = int(np.flatnonzero(np.abs(res["time_s"] - 3.0) < 1e-9)[0])
-        rows[step] = (res["plantslip_R"][k], res["plantslip_R"][k + 1])
+        col = next(n for n in res.dtype.names if n.startswith("plantslip_R"))
+        rows[step] = (res[col][k], res[col][k + 1])
     for step, (at, after) in rows.items():
         assert at == 0.0, (step, at)
         assert abs(after) > 0.01, (step, after)

@@ -31,7 +31,10 @@ def test_both_fmus_validate_and_offer_both_interfaces(plant_fmu, controller_fmu)
         assert md.modelExchange and md.coSimulation
         assert md.modelExchange.modelIdentifier == md.coSimulation.modelIdentifier
         assert md.modelExchange.canGetAndSetFMUstate and md.modelExchange.canSerializeFMUstate
-        assert md.numberOfEventIndicators == 0
+    # The plant has time events only; the controller's zeta1 guard three
+    # event indicators (docs/model.md §6, §12).
+    assert read_model_description(str(plant_fmu)).numberOfEventIndicators == 0
+    assert read_model_description(str(controller_fmu)).numberOfEventIndicators == 3
 
 
 def test_plant_states_derivatives_and_dependencies(plant_fmu):
@@ -212,3 +215,46 @@ def test_me_fmu_state_round_trip_and_cs_functions_refused(plant_fmu):
     do_step.argtypes, do_step.restype = [c_void_p, c_double, c_double, c_int], c_int
     assert do_step(inst.fmu.component, 0.1, 0.01, 1) == 3
     inst.terminate()
+
+
+def guard_inputs(stop=4.0):
+    """Measurements and an external target that make ζ1 = x_D - x_M (θ = 0)
+    fall linearly from 0.2 m through zero: it crosses zeta1_min = 0.05 at
+    1.5 s, zero at 2 s and -0.05 at 2.5 s."""
+    t = np.linspace(0.0, stop, 401)
+    dtype = [("time", float), ("x_D_in", float), ("dx_D_in", float)]
+    return np.array([(tt, 0.2 - 0.1 * tt, -0.1) for tt in t], dtype=dtype)
+
+
+GUARD_START = {"trajectory": 2, "law": 1, "dphi_R": 2.0, "dphi_L": 1.0, "y_D_in": 0.3}
+
+
+@pytest.mark.parametrize("interface", ["ModelExchange", "CoSimulation"])
+def test_the_zeta1_guard_switches_at_located_events_in_model_exchange(controller_fmu, interface):
+    # Regression: in Model Exchange h_clamped flipped and tau_R jumped
+    # (51.25 to -57.87 between x_M = -0.001 and +0.001) inside
+    # Continuous-Time Mode, with no event indicator declared. Now the guard
+    # holds its sign between events located on zeta1, zeta1 -/+ zeta1_min;
+    # CVode (FMPy) finds them, and the result matches Co-Simulation.
+    kw = dict(fmi_type=interface, start_values=GUARD_START, input=guard_inputs(), stop_time=4.0,
+              output=["tau_R", "h_clamped", "zeta1"], output_interval=0.001)
+    if interface == "CoSimulation":
+        kw["step_size"] = 0.001
+    r = simulate_fmu(str(controller_fmu), **kw)
+    t, tau, clamped = r["time"], r["tau_R"], r["h_clamped"].astype(bool)
+    on = t[clamped]
+    assert abs(on[0] - 1.5) < 2e-3 and abs(on[-1] - 2.5) < 2e-3, (on[0], on[-1])
+    # tau_R jumps once, where zeta1 crosses zero.
+    jumps = np.flatnonzero(np.abs(np.diff(tau)) > 10.0)
+    assert len(jumps) == 1 and abs(t[jumps[0]] - 2.0) < 2e-3, t[jumps]
+    before, after = tau[t < 1.99], tau[t > 2.01]
+    assert np.all(np.isfinite(tau))
+    assert np.sign(before[-1]) != np.sign(after[0])
+    if interface == "ModelExchange":
+        # FMPy's Co-Simulation row at t holds the torque of the inputs of
+        # t - 1 ms (set before the step that ends at t): shifted by that
+        # step, the two agree away from the switching times.
+        h = 0.001
+        cs = simulate_fmu(str(controller_fmu), **dict(kw, fmi_type="CoSimulation", step_size=h))
+        away = np.all([np.abs(t - te) > 0.01 for te in (1.5, 2.0, 2.5)], axis=0) & (t < 3.9)
+        assert np.abs(tau[away] - np.interp(t[away] + h, cs["time"], cs["tau_R"])).max() < 1e-9

@@ -179,6 +179,12 @@ fn build<M>(table: &ModelTable<M>, token: &str) -> ModelDescription3 {
             }))
             .collect(),
         initial_unknowns,
+        event_indicators: table
+            .vars
+            .iter()
+            .filter(|v| v.event_indicator)
+            .map(|v| dependencies(table, v.value_reference, v))
+            .collect(),
         ..Default::default()
     };
 

@@ -114,7 +114,7 @@ pub trait FmuModel: Clone + Serialize + DeserializeOwned + 'static {
     fn update_derivatives(&mut self, _ctx: &Context, _time: f64) {}
 
     /// Model Exchange: the event indicators z(t, x, u), one per declared
-    /// indicator ([`ModelTable::with_event_indicators`]).
+    /// indicator variable ([`crate::Var::event_indicator`]), in table order.
     fn event_indicators(&mut self, _ctx: &Context, _time: f64, _z: &mut [f64]) {}
 
     /// Model Exchange: the next time event strictly after `time`, if any.

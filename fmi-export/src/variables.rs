@@ -125,6 +125,11 @@ pub struct Var<M> {
     /// Declared in the FMI 3.0 description only (the FMI 2.0 functions do
     /// not know it).
     pub fmi3_only: bool,
+    /// A Model Exchange event indicator (a local continuous Real that the
+    /// model also returns from [`crate::FmuModel::event_indicators`], in
+    /// table order): FMI 2.0 counts them, FMI 3.0 lists them by value
+    /// reference in its ModelStructure.
+    pub event_indicator: bool,
     /// A scalar element of the [`ArrayVar`] with this index (FMI 2.0 only:
     /// FMI 3.0 declares the array itself).
     pub element_of: Option<usize>,
@@ -151,6 +156,7 @@ impl<M> Var<M> {
             enumeration: None,
             structural: false,
             fmi3_only: false,
+            event_indicator: false,
             element_of: None,
             access,
         }
@@ -297,6 +303,19 @@ impl<M> Var<M> {
             } => set(model, s),
             _ => {}
         }
+    }
+
+    /// A Model Exchange event indicator (see [`Var::event_indicator`]'s
+    /// field): a local continuous Real whose dependencies are `depends_on`.
+    pub fn event_indicator(mut self, depends_on: &[&'static str]) -> Self {
+        assert!(
+            matches!(self.access, Access::Real { .. }) && self.causality == Causality::Local,
+            "{}: an event indicator is a local Real",
+            self.name
+        );
+        self.event_indicator = true;
+        self.depends_on = Some(depends_on.to_vec());
+        self
     }
 
     /// The documentation line.
@@ -891,6 +910,7 @@ impl<M> ModelTable<M> {
             event_indicators: 0,
             token3: std::sync::OnceLock::new(),
         };
+        table.event_indicators = table.vars.iter().filter(|v| v.event_indicator).count();
         table.identify();
         table
     }
@@ -905,14 +925,6 @@ impl<M> ModelTable<M> {
     pub fn instantiation_token(&self) -> &str {
         self.token3
             .get_or_init(|| crate::describe3::instantiation_token(self))
-    }
-
-    /// Declare `n` event indicators (the model computes them in
-    /// [`crate::FmuModel::event_indicators`]).
-    pub fn with_event_indicators(mut self, n: usize) -> Self {
-        self.event_indicators = n;
-        self.identify();
-        self
     }
 
     /// The number of continuous states.

@@ -10,7 +10,7 @@
 
 mod variables;
 
-use fmi_export::{Context, FmuModel, ModelError, ModelTable};
+use fmi_export::{Context, EventUpdate, FmuModel, Interface, ModelError, ModelTable};
 use serde::{Deserialize, Serialize};
 use wmr_model::controller::{
     Circle, Controller, ControllerConfig, Evaluation, Gains, Law, Line, Measurement, Target,
@@ -65,6 +65,11 @@ pub struct ControllerFmu {
     out: Out,
     /// The ζ1-guard warning is logged once per instance.
     warned_clamp: bool,
+    /// Model Exchange: `h_clamped` as of the last event (a discrete
+    /// variable changes only at events, docs/model.md §12); `None` in
+    /// Co-Simulation, where it is the guard's state of the moment.
+    #[serde(default)]
+    clamped_at_event: Option<bool>,
 }
 
 /// Outputs computed from the inputs just set and the current weights.
@@ -78,6 +83,8 @@ struct Out {
     w: [f64; 4],
     v: [f64; 4],
     h_clamped: bool,
+    /// ζ1 (docs/model.md §6), watched by the guard's event indicators.
+    zeta1: f64,
 }
 
 impl fmu_common::HasRobot for ControllerFmu {
@@ -118,6 +125,7 @@ impl ControllerFmu {
             robot: self.robot,
             m_hat_scale: self.m_hat_scale,
             zeta1_min: self.zeta1_min,
+            zeta1_side: None,
             tau_max: self.tau_max,
         })
     }
@@ -204,6 +212,19 @@ impl ControllerFmu {
     }
 }
 
+impl ControllerFmu {
+    /// ζ1 and its rate at `time` for the inputs held now (NaN before the
+    /// law is configured consistently).
+    fn zeta1_now(&self, time: f64) -> (f64, f64) {
+        match &self.controller {
+            Some(c) => c.config.zeta1(time, &self.measurement, &self.external),
+            None => self.config().map_or((f64::NAN, f64::NAN), |c| {
+                c.zeta1(time, &self.measurement, &self.external)
+            }),
+        }
+    }
+}
+
 impl Out {
     fn of(ev: &Evaluation, weights: &Weights) -> Out {
         let (w, v) = (&weights.w, &weights.v);
@@ -216,6 +237,7 @@ impl Out {
             w: [w[(0, 0)], w[(1, 0)], w[(0, 1)], w[(1, 1)]],
             v: [v[(0, 0)], v[(1, 0)], v[(3, 0)], v[(4, 0)]],
             h_clamped: ev.ec.clamped,
+            zeta1: ev.ec.zeta[0],
         }
     }
 }
@@ -250,6 +272,7 @@ impl FmuModel for ControllerFmu {
             rate_fwd: Default::default(),
             out: Out::default(),
             warned_clamp: false,
+            clamped_at_event: None,
         }
     }
 
@@ -258,7 +281,14 @@ impl FmuModel for ControllerFmu {
         // FMI 2.0 Model Exchange keeps n_hidden at ME_N_HIDDEN: the layer
         // refuses other values when set and in restored FMU states
         // (`Var::structural`).
-        let controller = Controller::new(self.config()?);
+        let mut config = self.config()?;
+        if ctx.interface() == Interface::ModelExchange {
+            // The guard's sign is held between events; the event iteration
+            // that follows initialization sets it from ζ1 (event_update).
+            config.zeta1_side = Some(1.0);
+            self.clamped_at_event = Some(false);
+        }
+        let controller = Controller::new(config);
         let weights = self.initial_weights()?;
         ctx.debug(&format!(
             "initial weights: |W| = {}, |V| = {}",
@@ -288,6 +318,10 @@ impl FmuModel for ControllerFmu {
                 out
             }
         };
+        let mut out = out;
+        if let Some(c) = self.clamped_at_event {
+            out.h_clamped = c;
+        }
         if out.h_clamped && !self.warned_clamp {
             self.warned_clamp = true;
             ctx.warning(&format!(
@@ -339,6 +373,42 @@ impl FmuModel for ControllerFmu {
                 rates.v.fill(0.0);
             }
         }
+    }
+
+    /// Model Exchange: where the ζ1 guard switches (docs/model.md §6, §12):
+    /// ζ1 itself (the held sign flips where it crosses zero) and ζ1 ∓
+    /// zeta1_min (where `h_clamped` changes). In Continuous-Time Mode the
+    /// guarded ζ1 is side · max(|ζ1|, zeta1_min), continuous; its jump
+    /// happens at the event.
+    fn event_indicators(&mut self, _ctx: &Context, time: f64, z: &mut [f64]) {
+        let (zeta1, _) = self.zeta1_now(time);
+        z.copy_from_slice(&[zeta1, zeta1 - self.zeta1_min, zeta1 + self.zeta1_min]);
+    }
+
+    /// At an event (and once after initialization): the guard takes the
+    /// sign of ζ1 and `h_clamped` its state now.
+    fn event_update(&mut self, ctx: &Context, time: f64) -> Result<EventUpdate, ModelError> {
+        if ctx.interface() != Interface::ModelExchange {
+            return Ok(EventUpdate::default());
+        }
+        let (zeta1, rate) = self.zeta1_now(time);
+        let held = self
+            .controller
+            .as_ref()
+            .and_then(|c| c.config.zeta1_side)
+            .unwrap_or(1.0);
+        let side = wmr_model::controller::errors::guard_side(zeta1, rate, held);
+        let clamped = zeta1.abs() < self.zeta1_min;
+        if let Some(c) = &mut self.controller {
+            if c.config.zeta1_side != Some(side) {
+                ctx.event(&format!(
+                    "t = {time}: zeta1 = {zeta1}: the guard of h takes sign {side}"
+                ));
+            }
+            c.config.zeta1_side = Some(side);
+        }
+        self.clamped_at_event = Some(clamped);
+        Ok(EventUpdate::default())
     }
 
     fn do_step(&mut self, _ctx: &Context, t: f64, h: f64) -> Result<(), ModelError> {

@@ -231,6 +231,19 @@ pub static TABLE: LazyLock<ModelTable<ControllerFmu>> = LazyLock::new(|| {
                     .output(&[])
                     .depends_on(vec!["V_hat[5,1]"])
                     .describe("Hidden-layer weight V[5,1] (kappa_2 input, first hidden unit)"),
+                // The guard's event indicators (Model Exchange, docs/model.md §6, §12).
+                V::real("zeta1", 120, |m| m.out.zeta1)
+                    .event_indicator(POSITION)
+                    .unit("m")
+                    .describe("zeta1, the target's distance ahead of the axle (docs/model.md §6): the event indicator where the guard of h flips its sign"),
+                V::real("zeta1_above_min", 121, |m| m.out.zeta1 - m.zeta1_min)
+                    .event_indicator(POSITION)
+                    .unit("m")
+                    .describe("zeta1 - zeta1_min: the event indicator where h_clamped changes (zeta1 > 0)"),
+                V::real("zeta1_below_min", 122, |m| m.out.zeta1 + m.zeta1_min)
+                    .event_indicator(POSITION)
+                    .unit("m")
+                    .describe("zeta1 + zeta1_min: the event indicator where h_clamped changes (zeta1 < 0)"),
                 V::boolean("h_clamped", 119, |m| m.out.h_clamped)
                     .output(POSITION)
                     .describe("True while the zeta1 guard of h is active (docs/model.md §6)"),

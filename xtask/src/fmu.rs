@@ -225,7 +225,11 @@ fn package(
     let bin_dir = format!("binaries/{}", if fmi3 { platform3()? } else { platform()? });
 
     let fmu_path = out_dir.join(format!("{}.fmu", f.identifier));
-    let partial = out_dir.join(format!("{}.fmu.partial-{}", f.identifier, std::process::id()));
+    let partial = out_dir.join(format!(
+        "{}.fmu.partial-{}",
+        f.identifier,
+        std::process::id()
+    ));
     let file = std::fs::File::create(&partial)
         .with_context(|| format!("cannot create {}", partial.display()))?;
     let mut zip = zip::ZipWriter::new(file);
@@ -252,8 +256,13 @@ fn package(
     zip.finish()?.sync_all()?;
     // Atomic on one file system: the old archive stays whole until the new
     // one replaces it (a test loading it meanwhile keeps its open copy).
-    std::fs::rename(&partial, &fmu_path)
-        .with_context(|| format!("cannot move {} to {}", partial.display(), fmu_path.display()))?;
+    std::fs::rename(&partial, &fmu_path).with_context(|| {
+        format!(
+            "cannot move {} to {}",
+            partial.display(),
+            fmu_path.display()
+        )
+    })?;
     std::fs::remove_dir_all(&staging)?;
     Ok(fmu_path)
 }

@@ -35,7 +35,9 @@ pub fn ensure() -> bool {
     if present() {
         return true;
     }
-    crate::say!("xtask: libclang not found; installing Debian's libclang-dev for the rust-fmi test");
+    crate::say!(
+        "xtask: libclang not found; installing Debian's libclang-dev for the rust-fmi test"
+    );
     let apt = |args: &[&str]| {
         Command::new("apt-get")
             .args(args)

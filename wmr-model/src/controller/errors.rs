@@ -61,13 +61,50 @@ pub struct ErrorCoordinates {
     pub mu: f64,
 }
 
-/// ζ1 ← sign(ζ1) · max(|ζ1|, ζ1_min), sign(0) = +1 (docs/model.md §6 [choice]).
-pub fn guard_zeta1(zeta1: f64, zeta1_min: f64) -> (f64, bool) {
-    if zeta1.abs() >= zeta1_min {
-        (zeta1, false)
+/// The ζ1 guard inside h (docs/model.md §6): the floor of |ζ1|, and
+/// where the sign comes from.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Guard {
+    /// `zeta1_min`.
+    pub min: f64,
+    /// `None`: sign(ζ1) of the moment (Co-Simulation and the monolithic
+    /// model). `Some(±1)`: a sign held between events (Model Exchange,
+    /// §12): the guarded ζ1 is then continuous in time, and its jump from
+    /// +ζ1_min to −ζ1_min happens at the event where ζ1 crosses zero.
+    pub side: Option<f64>,
+}
+
+impl From<f64> for Guard {
+    fn from(min: f64) -> Guard {
+        Guard { min, side: None }
+    }
+}
+
+/// ζ1 ← sign(ζ1) · max(|ζ1|, ζ1_min), sign(0) = +1 (docs/model.md §6
+/// [choice]); with a held side, side · max(|ζ1|, ζ1_min). The flag: |ζ1| is
+/// below the floor.
+pub fn guard_zeta1(zeta1: f64, guard: impl Into<Guard>) -> (f64, bool) {
+    let g = guard.into();
+    match g.side {
+        None if zeta1.abs() >= g.min => (zeta1, false),
+        None => {
+            let sign = if zeta1 < 0.0 { -1.0 } else { 1.0 };
+            (sign * g.min, true)
+        }
+        Some(side) => (side * zeta1.abs().max(g.min), zeta1.abs() < g.min),
+    }
+}
+
+/// The sign the guard holds after an event at which ζ1 has this value and
+/// rate: its sign, or, where an importer located the crossing exactly at
+/// ζ1 = 0, the sign it is heading to (else the sign held so far).
+pub fn guard_side(zeta1: f64, zeta1_rate: f64, held: f64) -> f64 {
+    if zeta1 != 0.0 {
+        zeta1.signum()
+    } else if zeta1_rate != 0.0 {
+        zeta1_rate.signum()
     } else {
-        let sign = if zeta1 < 0.0 { -1.0 } else { 1.0 };
-        (sign * zeta1_min, true)
+        held
     }
 }
 
@@ -90,15 +127,15 @@ pub fn h_inverse(h: &Matrix2<f64>) -> Matrix2<f64> {
 
 impl ErrorCoordinates {
     /// §6 for the measurement `m`, the target `d`, gains Λ = diag(`lambda`)
-    /// and the ζ1 guard `zeta1_min`.
+    /// and the ζ1 guard (`zeta1_min`, or a [`Guard`]).
     pub fn new(
         robot: &RobotParams,
         lambda: &Vector2<f64>,
-        zeta1_min: f64,
+        guard: impl Into<Guard>,
         m: &Measurement,
         d: &Target,
     ) -> ErrorCoordinates {
-        Self::with_sin_cos(robot, lambda, zeta1_min, m, d, m.theta.sin_cos())
+        Self::with_sin_cos(robot, lambda, guard, m, d, m.theta.sin_cos())
     }
 
     /// [`ErrorCoordinates::new`] with `(sin θ, cos θ)` of the measurement
@@ -109,7 +146,7 @@ impl ErrorCoordinates {
     pub fn with_sin_cos(
         robot: &RobotParams,
         lambda: &Vector2<f64>,
-        zeta1_min: f64,
+        guard: impl Into<Guard>,
         m: &Measurement,
         d: &Target,
         (s, c): (f64, f64),
@@ -123,7 +160,7 @@ impl ErrorCoordinates {
         );
         let e = zeta - Vector2::new(robot.c, 0.0);
         let phi = zeta_dot + lambda.component_mul(&e);
-        let (z1, clamped) = guard_zeta1(zeta[0], zeta1_min);
+        let (z1, clamped) = guard_zeta1(zeta[0], guard);
         let h = h_matrix(z1, zeta[1], robot);
         let h_inv = h_inverse(&h);
         let mu = m.mu(robot);

@@ -64,6 +64,10 @@ pub struct ControllerConfig {
     pub m_hat_scale: f64,
     /// Floor of |ζ1| inside h [0.05 m] (docs/model.md §6).
     pub zeta1_min: f64,
+    /// The sign the ζ1 guard holds between events (Model Exchange, §12);
+    /// `None`: the sign of the moment.
+    #[serde(default)]
+    pub zeta1_side: Option<f64>,
     /// Torque limit [0 = none] (docs/model.md §9).
     pub tau_max: f64,
 }
@@ -77,12 +81,29 @@ impl Default for ControllerConfig {
             robot: RobotParams::default(),
             m_hat_scale: 0.7,
             zeta1_min: 0.05,
+            zeta1_side: None,
             tau_max: 0.0,
         }
     }
 }
 
 impl ControllerConfig {
+    /// The ζ1 guard of §6 as configured.
+    pub fn guard(&self) -> errors::Guard {
+        errors::Guard {
+            min: self.zeta1_min,
+            side: self.zeta1_side,
+        }
+    }
+
+    /// ζ1 and ζ̇1 at `t` for the measurement `m`: what the guard's event
+    /// indicators watch, and which way ζ1 is going (docs/model.md §12).
+    pub fn zeta1(&self, t: f64, m: &Measurement, ext: &Target) -> (f64, f64) {
+        let target = self.trajectory.at(t, ext);
+        let ec = ErrorCoordinates::new(&self.robot, &self.gains.lambda, self.guard(), m, &target);
+        (ec.zeta[0], ec.zeta_dot[0])
+    }
+
     /// x̄ and φ at `t` for the measurement `m` (`trig` its heading's sine and
     /// cosine): what the tuning law needs besides the weights.
     pub fn stage_terms(
@@ -94,14 +115,8 @@ impl ControllerConfig {
     ) -> (nn::Xbar, Vector2<f64>) {
         let c = self;
         let target = c.trajectory.at(t, ext);
-        let ec = ErrorCoordinates::with_sin_cos(
-            &c.robot,
-            &c.gains.lambda,
-            c.zeta1_min,
-            m,
-            &target,
-            trig,
-        );
+        let ec =
+            ErrorCoordinates::with_sin_cos(&c.robot, &c.gains.lambda, c.guard(), m, &target, trig);
         (nn::xbar(&m.wheels(), &ec.kappa), ec.phi)
     }
 }
@@ -153,7 +168,7 @@ impl Controller {
     fn coordinates(&self, t: f64, m: &Measurement, ext: &Target) -> (Target, ErrorCoordinates) {
         let c = &self.config;
         let target = c.trajectory.at(t, ext);
-        let ec = ErrorCoordinates::new(&c.robot, &c.gains.lambda, c.zeta1_min, m, &target);
+        let ec = ErrorCoordinates::new(&c.robot, &c.gains.lambda, c.guard(), m, &target);
         (target, ec)
     }
 
