@@ -98,8 +98,11 @@ def test_variable_dependencies_are_the_model_structure(controller_fmu3, plant_fm
         get = raw.dll.fmi3GetVariableDependencies
         get.argtypes = [c_void_p, c_uint32, POINTER(c_size_t), POINTER(c_uint32), POINTER(c_size_t),
                         POINTER(c_int), c_size_t]
+        # Every known: the inputs, the states and the independent variable
+        # (an unknown without a dependencies list may depend on time too).
         knowns = sorted(v.valueReference for v in raw.md.modelVariables
-                        if v.causality == "input" or any(d.variable.derivative is v for d in raw.md.derivatives))
+                        if v.causality in ("input", "independent")
+                        or any(d.variable.derivative is v for d in raw.md.derivatives))
         for u in raw.md.outputs + raw.md.derivatives:
             n = c_size_t()
             assert n_of(c, u.variable.valueReference, byref(n)) == 0

@@ -107,6 +107,25 @@ def test_van_der_pol_agrees_with_fmpy(me_dir, harness_bin, tmp_path, solver, fmi
     assert np.ptp(res["mx0"]) > 3.9  # a limit cycle, not a solution at rest
 
 
+@pytest.mark.parametrize("solver", ["esdirk34", "tr_bdf2"])
+@pytest.mark.parametrize("rtol", ["1e-4", "1e-8", "1e-10"])
+def test_the_sdirk_methods_solve_robertson_as_bdf_does(me_dir, harness_bin, tmp_path, solver, rtol):
+    # Regression: esdirk34 and tr_bdf2 failed on Robertson at every rtol
+    # ("Exceeded maximum number of nonlinear solver failures (50)" at
+    # t = 0.025): diffsol counts Newton failures over the whole solve, not
+    # per step. They now solve it and agree with bdf.
+    toml = for_version(SCENARIOS / "robertson.toml", "2.0")
+    rows = {}
+    for s in (solver, "bdf"):
+        _, err, res, _ = run_master(harness_bin, tmp_path, f"rob-{s}-{rtol}", toml, "--solver", s,
+                                    "--rtol", rtol, fmu_dir=me_dir)
+        rows[s] = res[-1]
+    tol = {"1e-4": 1e-3, "1e-8": 1e-6, "1e-10": 1e-7}[rtol]
+    for v in ("my1", "my3"):
+        assert abs(rows[solver][v] - rows["bdf"][v]) / abs(rows["bdf"][v]) < tol, (v, rows)
+    assert abs(rows[solver]["my2"] - rows["bdf"]["my2"]) / rows["bdf"]["my2"] < 10 * tol
+
+
 def test_robertson_is_solved_by_bdf_and_refused_by_the_explicit_method(me_dir, harness_bin, tmp_path, fmi):
     toml = for_version(SCENARIOS / "robertson.toml", fmi)
     _, err, res, _ = run_master(harness_bin, tmp_path, "rob", toml, fmu_dir=me_dir)
@@ -125,7 +144,7 @@ def test_robertson_is_solved_by_bdf_and_refused_by_the_explicit_method(me_dir, h
     assert np.abs(res["my1"] + res["my2"] + res["my3"] - 1).max() < 1e-7
     code, err, res, _ = run_master(harness_bin, tmp_path, "rob-explicit", toml, "--solver", "tsit45",
                                    check=False, fmu_dir=me_dir)
-    assert code != 0
+    assert code == 3, err
     assert "tsit45 needed more than 200000 steps: the system is stiff" in err
     assert 'use solver = "bdf"' in err
     assert res is not None and 10 < res["time_s"][-1] < 1000  # the results so far are kept
@@ -312,12 +331,13 @@ def test_a_state_event_completes_its_integrator_step_before_event_mode(me_dir, h
     (2, "did not end after 100 rounds (newDiscreteStatesNeeded stays true): an event storm"),
     (3, "the state event does not converge"),
     (4, "integrator failed"),
+    (6, "nextEventTime = NaN: a time event needs a finite time"),
 ])
 def test_misbehaving_me_fmus_fail_clearly_and_keep_the_results(me_dir, harness_bin, tmp_path, mode, message, fmi):
     toml = single(me_dir, "misbehaving", 0.01, fmi=fmi) + f"parameters = {{ mode = {mode} }}\n"
     code, err, res, events = run_master(harness_bin, tmp_path, f"bad{mode}", toml, check=False)
     print(f"FMI {fmi}, mode {mode}: {err.strip().splitlines()[-1]}")
-    assert code != 0
+    assert code == 3, err
     assert message in err, err
     assert "results up to t = " in err
     # The rows before the failure are kept (t_fail = 0.5, chattering at t = 1).
@@ -347,7 +367,7 @@ def test_a_coupled_group_is_one_ode_and_an_algebraic_loop_is_refused(me_dir, har
     assert np.abs(res["by"] - 1.5 * np.exp(-t)).max() < 1e-8
     code, err, _, _ = run_master(harness_bin, tmp_path, "loop", gains(me_dir, '["a.y -> b.u", "b.y -> a.u"]', fmi),
                                  check=False)
-    assert code != 0
+    assert code == 1, err
     assert "algebraic loop" in err and "b.y (depends on b.u) -> a.y (depends on a.u)" in err
 
 

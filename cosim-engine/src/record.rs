@@ -351,6 +351,36 @@ mod tests {
         }
     }
 
+    /// The flusher is what gets rows to the file while the buffer is far
+    /// from full (a long run recording a row every few seconds): without it
+    /// the row stays in the buffer, with it the row arrives within periods.
+    /// (Regression: the CLI test's 60 s limit passed with the flusher
+    /// removed, because 64 KiB of rows filled the buffer anyway.)
+    #[test]
+    fn the_flusher_writes_buffered_rows_and_nothing_else_does() {
+        let d = tempfile::tempdir().unwrap();
+        let rows = |p: &std::path::Path| {
+            std::fs::read_to_string(p)
+                .map_or(0, |t| t.lines().filter(|l| l.starts_with("1.0,")).count())
+        };
+        let cols = [("a.x".to_string(), None)];
+        let quiet = d.path().join("quiet.csv");
+        let mut rec = Recorder::create(&quiet, &cols).unwrap();
+        rec.row(1.0, [Field::Num(2.0)].into_iter()).unwrap();
+        std::thread::sleep(std::time::Duration::from_millis(300));
+        assert_eq!(rows(&quiet), 0, "no flusher: the row waits in the buffer");
+        let flushed = d.path().join("flushed.csv");
+        let mut rec2 = Recorder::create(&flushed, &cols).unwrap();
+        rec2.flush_every(std::time::Duration::from_millis(100));
+        rec2.row(1.0, [Field::Num(2.0)].into_iter()).unwrap();
+        let start = std::time::Instant::now();
+        while rows(&flushed) == 0 {
+            assert!(start.elapsed().as_secs() < 30, "the flusher wrote nothing");
+            std::thread::sleep(std::time::Duration::from_millis(20));
+        }
+        drop((rec, rec2));
+    }
+
     #[test]
     fn strings_are_quoted_and_read_back() {
         let d = tempfile::tempdir().unwrap();

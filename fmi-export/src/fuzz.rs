@@ -233,6 +233,30 @@ pub fn run<M: FmuModel>(api: &Api, sequences: u64, seed: u64, interface: Interfa
                     })
                     .collect()
             };
+            // Every stored Real and Integer, when both reads succeed: what a
+            // refused Integer, Boolean or String set must leave as it was.
+            let stored = |c| {
+                let mut r = vec![0.0; real_vrs.len()];
+                let mut i: Vec<c_int> = vec![0; int_vrs.len()];
+                // SAFETY: the instance the fuzzer drives; arrays of the lengths passed.
+                let ok = unsafe {
+                    (api.get_real)(c, real_vrs.as_ptr(), real_vrs.len(), r.as_mut_ptr())
+                        == fmi2Status::OK
+                        && (api.get_integer)(c, int_vrs.as_ptr(), int_vrs.len(), i.as_mut_ptr())
+                            == fmi2Status::OK
+                };
+                ok.then_some((r, i))
+            };
+            let unchanged = |before: &Option<(Vec<f64>, Vec<c_int>)>,
+                             after: Option<(Vec<f64>, Vec<c_int>)>,
+                             func: &str| {
+                if let (Some((r0, i0)), Some((r1, i1))) = (before, after) {
+                    assert!(
+                        same(r0, &r1) && *i0 == i1,
+                        "a refused {func} changed stored values"
+                    );
+                }
+            };
             // SAFETY: the fuzzer calls the FMU's exported functions with live instance
             // pointers, or the stray ones it means to test, and arrays of at least the lengths
             // it passes.
@@ -342,10 +366,14 @@ pub fn run<M: FmuModel>(api: &Api, sequences: u64, seed: u64, interface: Interfa
                             .iter()
                             .map(|_| (rng.0.next_u64() % 7) as c_int - 2)
                             .collect();
-                        status(
+                        let before = stored(c);
+                        let s = status(
                             &mut report,
                             (api.set_integer)(c, vrs.as_ptr(), vrs.len(), vals.as_ptr()),
                         );
+                        if s == fmi2Status::Error {
+                            unchanged(&before, stored(c), "fmi2SetInteger");
+                        }
                         let mut out = vec![0; vrs.len()];
                         status(
                             &mut report,
@@ -355,10 +383,14 @@ pub fn run<M: FmuModel>(api: &Api, sequences: u64, seed: u64, interface: Interfa
                     10 => {
                         let vrs = pick(&mut rng, &all_vrs);
                         let vals: Vec<c_int> = vrs.iter().map(|_| rng.below(3) as c_int).collect();
-                        status(
+                        let before = stored(c);
+                        let s = status(
                             &mut report,
                             (api.set_boolean)(c, vrs.as_ptr(), vrs.len(), vals.as_ptr()),
                         );
+                        if s == fmi2Status::Error {
+                            unchanged(&before, stored(c), "fmi2SetBoolean");
+                        }
                         let mut out = vec![0; vrs.len()];
                         status(
                             &mut report,
@@ -377,10 +409,14 @@ pub fn run<M: FmuModel>(api: &Api, sequences: u64, seed: u64, interface: Interfa
                                 }
                             })
                             .collect();
-                        status(
+                        let before = stored(c);
+                        let s = status(
                             &mut report,
                             (api.set_string)(c, vrs.as_ptr(), vrs.len(), texts.as_ptr()),
                         );
+                        if s == fmi2Status::Error {
+                            unchanged(&before, stored(c), "fmi2SetString");
+                        }
                         let mut out = vec![null(); vrs.len()];
                         status(
                             &mut report,

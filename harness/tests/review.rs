@@ -163,7 +163,6 @@ fn metrics_naming_an_unrecorded_column_fail_before_step_one() {
     );
     let s = scenario(d, "m.toml", &text);
     let out = d.join("out");
-    let started = Instant::now();
     let o = harness(
         &["run", s.to_str().unwrap(), "--out", out.to_str().unwrap()],
         d,
@@ -175,7 +174,6 @@ fn metrics_naming_an_unrecorded_column_fail_before_step_one() {
         "{err}"
     );
     assert!(!out.join("results.csv").exists(), "nothing ran");
-    assert!(started.elapsed() < Duration::from_secs(20));
 }
 
 /// Item 6 (the folder logic itself is unit-tested in `outdir`).

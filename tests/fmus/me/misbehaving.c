@@ -9,6 +9,7 @@
  *   4  an erratic right-hand side (+-1e8 on alternate calls): no
  *      integrator can meet its tolerance
  *   5  a time event at t_fail that asks to terminate
+ *   6  at the time event at t_fail, the next one announced at NaN
  * x' = -x otherwise (x(0) = 1). VRs: 0 x, 1 der(x), 2 t_fail, 3 mode
  * (Integer), 4 above (Integer, the chattering switch). */
 #define MODEL_GUID "{me-misbehaving-1}"
@@ -49,7 +50,7 @@ static void event(Model *m, EventInfo *info) {
         m->i[1] = m->r[0] > 0.0;
         return;
     }
-    if (mode != 2 && mode != 5) return;
+    if (mode != 2 && mode != 5 && mode != 6) return;
     if (m->initial) {
         info->nextEventTimeDefined = 1;
         info->nextEventTime = m->r[2];
@@ -58,5 +59,9 @@ static void event(Model *m, EventInfo *info) {
     if (m->time >= m->r[2]) {
         if (mode == 2) info->newDiscreteStatesNeeded = 1;
         if (mode == 5) info->terminateSimulation = 1;
+        if (mode == 6) {
+            info->nextEventTimeDefined = 1;
+            info->nextEventTime = NAN;
+        }
     }
 }
