@@ -344,6 +344,18 @@ def test_misbehaving_me_fmus_fail_clearly_and_keep_the_results(me_dir, harness_b
     assert res is not None and res["time_s"][-1] >= 0.49
 
 
+def test_a_step_event_from_completed_integrator_step_is_handled(me_dir, harness_bin, tmp_path, fmi):
+    # completedIntegratorStep's enterEventMode (FMI 2.0 §3.2.2): the first
+    # step that ends at or after t_fail = 0.5 asks for Event Mode once.
+    toml = single(me_dir, "misbehaving", 0.01, fmi=fmi) + "parameters = { mode = 7 }\n"
+    code, err, res, events = run_master(harness_bin, tmp_path, "step-event", toml)
+    assert "events: 0 time, 0 state, 1 step" in err, err
+    events = np.atleast_1d(events)
+    assert list(events["kind"]) == ["step"]
+    assert 0.5 <= float(events["time_s"][0]) < 0.6
+    assert res["mx"][-1] == pytest.approx(math.exp(-2.0), rel=1e-5)
+
+
 def test_misbehaving_me_fmu_terminating_at_a_time_event_ends_cleanly(me_dir, harness_bin, tmp_path, fmi):
     toml = single(me_dir, "misbehaving", 0.01, fmi=fmi) + "parameters = { mode = 5 }\n"
     code, err, res, events = run_master(harness_bin, tmp_path, "bad5", toml)
@@ -433,5 +445,7 @@ def test_the_report_shows_the_continuous_loop_beside_the_cosimulation(harness_bi
     assert [r[0].strip() for r in rows] == ["example1", "example2"], section
     for _, cont, cs, apart in rows:
         # Same law, same tracking: the hold over 1 ms moves P by millimetres.
-        assert abs(float(cont) - float(cs)) < 2e-3 and 1e-5 < float(apart) < 1e-2, section
+        # Measured: final errors 0.0065/0.0063 m (Ex. 1), 0.0070/0.0069 m
+        # (Ex. 2), paths 3.1/3.0 mm apart; bounds within a factor of two.
+        assert abs(float(cont) - float(cs)) < 5e-4 and 1.5e-3 < float(apart) < 6e-3, section
     assert (tmp_path / "example1-nn-continuous" / "results.csv").is_file()

@@ -115,8 +115,10 @@ def monolithic(example, law, stop, tmp_path, n_hidden=10):
 # Stated tolerance of the continuous closed loop against the monolithic
 # reference; both are continuous-time solutions at tight tolerances (scipy
 # DOP853 at 1e-10 here, Dormand–Prince 5(4) at 1e-12 there), so the
-# difference is solver error only: measured ≈ 4e-9 m (Example 1).
-CONTINUOUS_TOLERANCE_M = 1e-5
+# difference is solver error only: measured 4.4e-9 m (Example 1), 1.3e-9 m
+# (Example 2), 5.4e-9 m (FMI 3.0, n_hidden = 3), 9.4e-10 m through the
+# master; the bound is about ten times the largest.
+CONTINUOUS_TOLERANCE_M = 5e-8
 
 
 @pytest.mark.parametrize("example", [1, 2])
@@ -167,7 +169,8 @@ def test_the_1ms_cosimulation_differs_from_the_continuous_loop_by_the_zero_order
     d = np.hypot(cs["plant.x_P"] - xp, cs["plant.y_P"] - yp)
     print(f"1 ms co-simulation vs continuous loop, Example 1 NN, first 10 s: max |dP| = {d.max() * 1e3:.2f} mm "
           f"at t = {cs['time'][d.argmax()]:.2f} s")
-    assert 1e-4 < d.max() < 1e-2
+    # Measured 3.06 mm: the hold's effect, within a factor of two.
+    assert 1.5e-3 < d.max() < 6e-3
 
 
 def test_n_hidden_is_fixed_in_model_exchange_and_free_in_co_simulation(controller_fmu):

@@ -21,12 +21,23 @@ pub struct FmuArchive {
 /// An extraction folder, removed when dropped and listed until then, so
 /// that a process that must exit at once can still remove it
 /// ([`remove_extractions`]).
-struct Extracted(tempfile::TempDir);
+struct Extracted(Option<tempfile::TempDir>);
+
+impl Extracted {
+    fn path(&self) -> &Path {
+        self.0.as_ref().expect("until dropped").path()
+    }
+}
 
 impl Drop for Extracted {
     fn drop(&mut self) {
-        let dir = self.0.path().to_path_buf();
-        live(|l| l.retain(|d| *d != dir));
+        // Removed first, unlisted after: an exit at once in between (a
+        // second Ctrl-C while a run winds down) finds it still listed.
+        if let Some(t) = self.0.take() {
+            let dir = t.path().to_path_buf();
+            let _ = t.close();
+            live(|l| l.retain(|d| *d != dir));
+        }
     }
 }
 
@@ -86,8 +97,8 @@ impl FmuArchive {
             let temp = tempfile::Builder::new().prefix("harness-fmu-").tempdir()?;
             let dir = temp.path().to_path_buf();
             live(|l| l.push(dir.clone()));
-            let temp = Extracted(temp);
-            extract(path, temp.0.path())?;
+            let temp = Extracted(Some(temp));
+            extract(path, temp.path())?;
             (Some(temp), dir)
         };
         let md_path = dir.join("modelDescription.xml");

@@ -366,3 +366,41 @@ fn description_and_documentation_come_from_the_table() {
         assert!(html.contains(&format!("<code>{}</code>", v.name)));
     }
 }
+
+/// A call from a second thread while the first thread's call is still
+/// inside the instance (here: paused in the logger) is refused with
+/// fmi2Error and a log line, never run concurrently on the same instance.
+/// (Until now only re-entry from the logger on the same thread was tested.)
+#[test]
+fn a_second_thread_calling_a_busy_instance_is_refused() {
+    let log = LogCapture::default();
+    let c = instantiate(&log);
+    unsafe { init(c) };
+    let handle = c as usize;
+    let seen = std::sync::Arc::new(std::sync::Mutex::new(None));
+    let s2 = seen.clone();
+    log.on_next_message(Box::new(move |_| {
+        // The first thread waits here, inside fmi2DoStep, until the second
+        // thread's call has returned.
+        let r = std::thread::spawn(move || {
+            let c = handle as fmi2Component;
+            let mut y = 0.0;
+            unsafe { api::get_real::<Toy>(c, &1, 1, &mut y) }
+        })
+        .join()
+        .unwrap();
+        *s2.lock().unwrap() = Some(r);
+    }));
+    unsafe {
+        assert_eq!(api::do_step::<Toy>(c, 0.0, 0.1, 0), fmi2Status::OK);
+        assert_eq!(*seen.lock().unwrap(), Some(fmi2Status::Error));
+        assert!(
+            log.contains("fmi2GetReal: refused: fmi2DoStep of this instance has not returned yet"),
+            "{}",
+            log.dump()
+        );
+        let mut y = 0.0;
+        assert_eq!(api::get_real::<Toy>(c, &1, 1, &mut y), fmi2Status::OK);
+        api::free_instance::<Toy>(c);
+    }
+}

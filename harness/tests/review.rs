@@ -152,6 +152,75 @@ fn sigint_stops_after_the_step_and_writes_results_report_and_plots() {
     }
 }
 
+/// SIGTERM stops a run as SIGINT does; a second signal ends the process at
+/// once (exit 130), and its FMU extraction folders go with it.
+#[test]
+fn sigterm_stops_like_sigint_and_a_second_signal_ends_at_once_leaving_no_folders() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let text = harness::builtin::get("example1-nn")
+        .unwrap()
+        .replace("record_interval = 0.01", "record_interval = 0.5")
+        .replace("stop_time = 40.0", "stop_time = 4000.0");
+    let s = scenario(d, "long.toml", &text);
+    let tmp = d.join("tmp");
+    std::fs::create_dir(&tmp).unwrap();
+    for signals in [&["-TERM"][..], &["-INT", "-INT"][..]] {
+        let out = d.join(format!("out{}", signals.len()));
+        // With plots, the wind-down after the first signal takes long
+        // enough (seconds) for a second one to arrive during it.
+        let child = std::process::Command::new(env!("CARGO_BIN_EXE_harness"))
+            .args([
+                "-q",
+                "run",
+                s.to_str().unwrap(),
+                "--out",
+                out.to_str().unwrap(),
+            ])
+            .env("WMR_FMU_DIR", our_fmu("wmr_plant").parent().unwrap())
+            .env("TMPDIR", &tmp)
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        let csv = out.join("results.csv");
+        let started = Instant::now();
+        let rows = || std::fs::read_to_string(&csv).map_or(0, |t| t.lines().count());
+        while rows() < 3 {
+            assert!(
+                started.elapsed() < Duration::from_secs(120),
+                "the run did not start"
+            );
+            std::thread::sleep(Duration::from_millis(50));
+        }
+        for sig in signals {
+            let kill = std::process::Command::new("kill")
+                .args([*sig, &child.id().to_string()])
+                .status()
+                .unwrap();
+            assert!(kill.success());
+            // Two signals sent at once would reach the handler as one.
+            std::thread::sleep(Duration::from_millis(200));
+        }
+        let o = child.wait_with_output().unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(130), "{signals:?}: {err}");
+        if signals.len() == 1 {
+            assert!(
+                err.contains("interrupted; stopping after the current step"),
+                "{err}"
+            );
+            assert!(out.join("report.md").is_file());
+        } else {
+            assert!(err.contains("interrupted again; stopping now"), "{err}");
+        }
+        let left: Vec<_> = std::fs::read_dir(&tmp)
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .collect();
+        assert!(left.is_empty(), "{signals:?}: left behind {left:?}");
+    }
+}
+
 /// Item 5.
 #[test]
 fn metrics_naming_an_unrecorded_column_fail_before_step_one() {

@@ -285,6 +285,9 @@ FMI2_Export fmi2Status fmi2CompletedIntegratorStep(fmi2Component c, fmi2Boolean 
     CHECK_MODE(m, m->mode == CONTINUOUS, "fmi2CompletedIntegratorStep");
     *enterEventMode = fmi2False;
     *terminate = fmi2False;
+#ifdef STEP_EVENT
+    if (step_event(m)) *enterEventMode = fmi2True;
+#endif
     return fmi2OK;
 }
 

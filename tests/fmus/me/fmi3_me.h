@@ -251,6 +251,9 @@ fmi3Status fmi3CompletedIntegratorStep(fmi3Instance c, fmi3Boolean noSet, fmi3Bo
     CHECK_MODE(m, m->mode == CONTINUOUS, "fmi3CompletedIntegratorStep");
     *enter = false;
     *terminate = false;
+#ifdef STEP_EVENT
+    if (step_event(m)) *enter = true;
+#endif
     return fmi3OK;
 }
 

@@ -10,6 +10,8 @@
  *      integrator can meet its tolerance
  *   5  a time event at t_fail that asks to terminate
  *   6  at the time event at t_fail, the next one announced at NaN
+ *   7  a step event: the first completed integrator step at t >= t_fail
+ *      asks for Event Mode (once)
  * x' = -x otherwise (x(0) = 1). VRs: 0 x, 1 der(x), 2 t_fail, 3 mode
  * (Integer), 4 above (Integer, the chattering switch). */
 #define MODEL_GUID "{me-misbehaving-1}"
@@ -20,7 +22,16 @@
 static const unsigned int STATE_VR[NX] = {0};
 static const unsigned int DER_VR[NX] = {1};
 static const double NOMINAL[NX] = {1.0};
+#define STEP_EVENT
+struct Model;
+static int step_event(struct Model *m);
 #include "me_framework.h"
+
+static int step_event(Model *m) {
+    if (m->i[0] != 7 || m->time < m->r[2] || m->aux[2] != 0.0) return 0;
+    m->aux[2] = 1.0;
+    return 1;
+}
 
 static void start(Model *m) {
     m->r[0] = 1.0;
