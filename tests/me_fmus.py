@@ -104,6 +104,7 @@ MODELS = {
     ),
     "liar": dict(
         guid="{me-liar-1}",
+        cs3=True,  # its FMI 3.0 twin has Co-Simulation too (liar.c)
         description="Lies to its importer on purpose (see liar.c)",
         indicators=0,
         experiment=dict(startTime=0.0, stopTime=1.0),
@@ -198,6 +199,8 @@ def description3(name):
         f' description={quoteattr(m["description"])} generationTool="wmr-fmu tests (hand-written C)">',
         f'  <ModelExchange modelIdentifier="{name}"/>',
     ]
+    if m.get("cs3"):
+        lines.append(f'  <CoSimulation modelIdentifier="{name}" canHandleVariableCommunicationStepSize="true"/>')
     exp = " ".join(f'{k}="{v!r}"' for k, v in m["experiment"].items())
     lines.append(f"  <DefaultExperiment {exp}/>")
     lines.append("  <ModelVariables>")

@@ -260,10 +260,35 @@ def test_a_lying_fmu_gets_a_clear_error_never_a_silent_run(me_dir, harness_bin, 
         pytest.skip("the FMU asks no sizes in FMI 2.0")
     rc, err, res, _ = run_master(harness_bin, tmp_path, f"liar{mode}",
                                  single(me_dir, "liar", 0.1, "", fmi=fmi)
-                                 + "parameters = { mode = %d }\n" % mode, check=False)
+                                 + 'interface = "me"\nparameters = { mode = %d }\n' % mode, check=False)
     assert rc == code, err
     assert message in err, err
     assert "panicked" not in err
+
+
+@pytest.mark.parametrize("mode,message", [
+    (10, "it set eventHandlingNeeded, although it was instantiated with eventModeUsed = false"),
+    (11, "it set earlyReturn before the end of the step"),
+])
+def test_fmi3_co_simulation_step_flags_the_master_cannot_honour_are_errors(me_dir, harness_bin, tmp_path, mode,
+                                                                           message):
+    # Regression: fmi3DoStep's eventHandlingNeeded and earlyReturn were
+    # ignored, and the master recorded values of a step the FMU had not
+    # finished. The FMU is instantiated without Event Mode and without early
+    # return (FMI 3.0 §4.2.1), so either flag is an error at that step.
+    toml = (f'name = "flags"\nstep = 0.1\n[[instance]]\nname = "m"\nfmu = "{me_dir / "liar3.fmu"}"\n'
+            f'interface = "cs"\nparameters = {{ mode = {mode} }}\n')
+    code, err, res, _ = run_master(harness_bin, tmp_path, f"flags{mode}", toml, check=False)
+    assert code == 3, err
+    assert message in err, err
+    assert "instance m failed in fmi3DoStep" in err
+    # Rows up to the step before t_fail = 0.5 are kept; the last whole step
+    # was x' = -x by Euler substeps.
+    assert 0.4 <= res["time_s"][-1] <= 0.5
+    # The same FMU without a lie runs as Co-Simulation to the end.
+    ok = toml.replace(f"mode = {mode}", "mode = 0")
+    _, _, res, _ = run_master(harness_bin, tmp_path, "flags-ok", ok)
+    assert res["time_s"][-1] == 1.0 and abs(res["mx"][-1] - math.exp(-1.0)) < 1e-2
 
 
 @pytest.mark.parametrize("mode,expected", [
@@ -278,7 +303,7 @@ def test_hostile_log_messages_are_shown_safely(me_dir, harness_bin, tmp_path, mo
     if mode == 8 and fmi == "2.0":
         pytest.skip("an FMI 2.0 message is a printf format: the FMU's own formatting reads it")
     rc, err, _, _ = run_master(harness_bin, tmp_path, f"log{mode}",
-                               single(me_dir, "liar", 0.1, "", fmi=fmi) + "parameters = { mode = %d }\n" % mode,
+                               single(me_dir, "liar", 0.1, "", fmi=fmi) + 'interface = "me"\nparameters = { mode = %d }\n' % mode,
                                "-v")
     assert rc == 0
     assert expected in err + "\n", err[-2000:]
@@ -294,7 +319,8 @@ def test_a_closed_pipe_ends_the_run_like_ctrl_c(me_dir, harness_bin, tmp_path, f
     # exit 139). `harness run ... -v 2>&1 | head -c 1` now stops after the
     # running step with the rows so far, exit 130.
     scenario = tmp_path / "chatty.toml"
-    scenario.write_text(single(me_dir, "liar", 0.001, "stop_time = 100.0", fmi=fmi) + "parameters = { mode = 9 }\n")
+    scenario.write_text(single(me_dir, "liar", 0.001, "stop_time = 100.0", fmi=fmi)
+                        + 'interface = "me"\nparameters = { mode = 9 }\n')
     out = tmp_path / "out"
     p = subprocess.Popen([str(harness_bin), "run", str(scenario), "-v", "--no-plots", "--out", str(out)],
                          stdout=subprocess.PIPE, stderr=subprocess.STDOUT)

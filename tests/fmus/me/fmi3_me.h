@@ -104,16 +104,63 @@ fmi3Instance fmi3InstantiateModelExchange(fmi3String name, fmi3String token, fmi
     return m;
 }
 
+#ifdef CO_SIMULATION
+/* Co-Simulation for models that define CO_SIMULATION: the master's step is
+ * explicit Euler substeps of the model's derivatives. A model may define
+ * the hook do_step_flags() to set fmi3DoStep's out-arguments. */
+static void do_step_flags(Model *m, fmi3Float64 t, fmi3Float64 h, fmi3Boolean *event,
+                          fmi3Boolean *early, fmi3Float64 *last);
+#endif
+
 fmi3Instance fmi3InstantiateCoSimulation(fmi3String name, fmi3String token, fmi3String resources,
                                          fmi3Boolean visible, fmi3Boolean logging,
                                          fmi3Boolean eventMode, fmi3Boolean early,
                                          const fmi3ValueReference req[], size_t nreq,
                                          fmi3InstanceEnvironment env, fmi3LogMessageCallback log,
                                          fmi3IntermediateUpdateCallback update) {
-    (void)name; (void)token; (void)resources; (void)visible; (void)logging; (void)eventMode;
-    (void)early; (void)req; (void)nreq; (void)env; (void)log; (void)update;
+    (void)resources; (void)visible; (void)logging; (void)eventMode; (void)early; (void)req;
+    (void)nreq; (void)update;
+#ifdef CO_SIMULATION
+    return fmi3InstantiateModelExchange(name, token, resources, visible, logging, env, log);
+#else
+    (void)name; (void)token; (void)env; (void)log;
     return NULL; /* Model Exchange only */
+#endif
 }
+
+#ifdef CO_SIMULATION
+fmi3Status fmi3DoStep(fmi3Instance c, fmi3Float64 t, fmi3Float64 h, fmi3Boolean noSet,
+                      fmi3Boolean *event, fmi3Boolean *terminate, fmi3Boolean *early,
+                      fmi3Float64 *last) {
+    Model *m = c;
+    (void)noSet;
+    trace_("fmi3DoStep");
+    if (m->mode == EVENT) m->mode = CONTINUOUS; /* Step Mode after initialization */
+    CHECK_MODE(m, m->mode == CONTINUOUS, "fmi3DoStep");
+    const int n = 10;
+    for (int k = 0; k < n; k++) {
+        compute(m);
+        for (size_t i = 0; i < NX; i++) m->r[STATE_VR[i]] += h / n * m->r[DER_VR[i]];
+        m->time = t + h * (k + 1) / n;
+    }
+    m->time = t + h;
+    compute(m);
+    *event = false;
+    *terminate = false;
+    *early = false;
+    *last = t + h;
+    do_step_flags(m, t, h, event, early, last);
+    return fmi3OK;
+}
+#else
+fmi3Status fmi3DoStep(fmi3Instance c, fmi3Float64 t, fmi3Float64 h, fmi3Boolean noSet,
+                      fmi3Boolean *event, fmi3Boolean *terminate, fmi3Boolean *early,
+                      fmi3Float64 *last) {
+    (void)t; (void)h; (void)noSet; (void)event; (void)terminate; (void)early; (void)last;
+    logf_((Model *)c, fmi3Error, "fmi3DoStep is not supported (Model Exchange only)");
+    return fmi3Error;
+}
+#endif
 
 fmi3Instance fmi3InstantiateScheduledExecution(fmi3String name, fmi3String token,
                                                fmi3String resources, fmi3Boolean visible,

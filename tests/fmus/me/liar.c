@@ -13,6 +13,10 @@
  *      safely whatever the importer does)
  *   9  it logs a line at every evaluation (a chatty FMU: the importer's
  *      output may be a pipe that closes)
+ *  10  (FMI 3.0 Co-Simulation) from t >= t_fail fmi3DoStep sets
+ *      eventHandlingNeeded, although the importer uses no Event Mode
+ *  11  (FMI 3.0 Co-Simulation) from t >= t_fail fmi3DoStep returns early
+ *      (earlyReturn, lastSuccessfulTime halfway), although not allowed
  * x' = -x otherwise (x(0) = 1). VRs: 0 x, 1 der(x), 2 t_fail, 3 mode
  * (Integer), 4 logged (Integer: the one message has been logged). */
 #define MODEL_GUID "{me-liar-1}"
@@ -23,6 +27,7 @@
 #define LIE_STATUS
 #ifdef FMI3
 #define LIE_SIZES
+#define CO_SIMULATION
 #endif
 static const unsigned int STATE_VR[NX] = {0};
 static const unsigned int DER_VR[NX] = {1};
@@ -103,5 +108,17 @@ static int lie_indicators(void *c, size_t *n) {
     Model *m = c;
     if (m->i[0] == 3) { *n = (size_t)1 << 40; return 1; }
     return 0;
+}
+#endif
+
+#ifdef CO_SIMULATION
+static void do_step_flags(Model *m, fmi3Float64 t, fmi3Float64 h, fmi3Boolean *event,
+                          fmi3Boolean *early, fmi3Float64 *last) {
+    if (t < m->r[2]) return;
+    if (m->i[0] == 10) *event = true;
+    if (m->i[0] == 11) {
+        *early = true;
+        *last = t + 0.5 * h;
+    }
 }
 #endif
