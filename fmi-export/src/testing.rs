@@ -555,6 +555,39 @@ pub fn rss_kib() -> Option<u64> {
     (words.next() == Some("kB")).then_some(kib)
 }
 
+/// Run `body` as the only test of a process of its own: the resident
+/// memory a test measures is the whole process's, and fuzzers or thread
+/// tests running beside it in the same test binary would make the figure
+/// theirs. The test re-runs its own binary with only itself selected
+/// (`--exact name`, one thread); the child runs `body` and the parent
+/// passes when the child does.
+pub fn in_own_process(name: &str, body: impl FnOnce()) {
+    const CHILD: &str = "WMR_ISOLATED_TEST";
+    if std::env::var(CHILD).as_deref() == Ok(name) {
+        body();
+        return;
+    }
+    let out = std::process::Command::new(std::env::current_exe().expect("the test binary"))
+        .args([name, "--exact", "--nocapture", "--test-threads=1"])
+        .env(CHILD, name)
+        .output()
+        .expect("the test binary runs");
+    let text = format!(
+        "{}{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    eprintln!("{text}");
+    assert!(
+        out.status.success(),
+        "{name} in its own process failed:\n{text}"
+    );
+    assert!(
+        text.contains("1 passed"),
+        "{name} did not run in its own process:\n{text}"
+    );
+}
+
 /// Run `cycle` `cycles` times; the RSS growth in KiB between the first
 /// 10 % and the end (None without /proc/self/status).
 pub fn rss_growth(cycles: usize, mut cycle: impl FnMut()) -> Option<i64> {
@@ -766,22 +799,27 @@ macro_rules! robustness_tests {
 
         #[test]
         fn ten_thousand_instance_cycles_keep_resident_memory_flat() {
-            for interface in [
-                $crate::Interface::CoSimulation,
-                $crate::Interface::ModelExchange,
-            ] {
-                let growth = $crate::testing::instance_cycles::<$model>(
-                    $crate::fmi2_api!(),
-                    10_000,
-                    100,
-                    interface,
-                );
-                let id = <$model as $crate::FmuModel>::table().info.model_identifier;
-                $crate::testing::assert_flat_memory(
-                    growth,
-                    &format!("{id} ({}), 10,000 instance cycles", interface.name()),
-                );
-            }
+            $crate::testing::in_own_process(
+                "ten_thousand_instance_cycles_keep_resident_memory_flat",
+                || {
+                    for interface in [
+                        $crate::Interface::CoSimulation,
+                        $crate::Interface::ModelExchange,
+                    ] {
+                        let growth = $crate::testing::instance_cycles::<$model>(
+                            $crate::fmi2_api!(),
+                            10_000,
+                            100,
+                            interface,
+                        );
+                        let id = <$model as $crate::FmuModel>::table().info.model_identifier;
+                        $crate::testing::assert_flat_memory(
+                            growth,
+                            &format!("{id} ({}), 10,000 instance cycles", interface.name()),
+                        );
+                    }
+                },
+            );
         }
 
         #[test]
@@ -802,30 +840,37 @@ macro_rules! robustness_tests {
 
         #[test]
         fn fmi3_instance_cycles_keep_memory_flat_and_threads_match_serial_runs() {
-            let api = $crate::fmi3_api!();
-            for interface in [
-                $crate::Interface::CoSimulation,
-                $crate::Interface::ModelExchange,
-            ] {
-                let growth = $crate::testing::rss_growth(5_000, || {
-                    $crate::testing::fmi3_run::<$model>(&api, interface, $input, 0.1, $output, 10);
-                });
-                $crate::testing::assert_flat_memory(
-                    growth,
-                    &format!("FMI 3.0 {}, 5,000 instance cycles", interface.name()),
-                );
-                let run = move |k: usize| {
-                    $crate::testing::fmi3_run::<$model>(
-                        &api,
-                        interface,
-                        $input,
-                        0.3 * k as f64,
-                        $output,
-                        1000,
-                    )
-                };
-                $crate::testing::assert_threads_match_serial(run);
-            }
+            $crate::testing::in_own_process(
+                "fmi3_instance_cycles_keep_memory_flat_and_threads_match_serial_runs",
+                || {
+                    let api = $crate::fmi3_api!();
+                    for interface in [
+                        $crate::Interface::CoSimulation,
+                        $crate::Interface::ModelExchange,
+                    ] {
+                        let growth = $crate::testing::rss_growth(5_000, || {
+                            $crate::testing::fmi3_run::<$model>(
+                                &api, interface, $input, 0.1, $output, 10,
+                            );
+                        });
+                        $crate::testing::assert_flat_memory(
+                            growth,
+                            &format!("FMI 3.0 {}, 5,000 instance cycles", interface.name()),
+                        );
+                        let run = move |k: usize| {
+                            $crate::testing::fmi3_run::<$model>(
+                                &api,
+                                interface,
+                                $input,
+                                0.3 * k as f64,
+                                $output,
+                                1000,
+                            )
+                        };
+                        $crate::testing::assert_threads_match_serial(run);
+                    }
+                },
+            );
         }
 
         #[test]
