@@ -447,7 +447,8 @@ def test_me_plant_with_the_cs_controller_is_a_zero_order_hold_on_the_torques(pla
                              "--stop", "10")
     d = np.hypot(mixed["plantx_P_m"] - cs["plantx_P_m"], mixed["planty_P_m"] - cs["planty_P_m"]).max()
     print(f"ME plant + CS controller vs all CS (1 ms): max |dP| = {d:.1e} m")
-    assert d < 1e-4
+    # Measured 2.4e-6 m (bdf at rtol 1e-9, restarted at every point).
+    assert d < 2.5e-5
 
 
 @pytest.mark.parametrize("name,file", [("me-loop", "example1-me.toml"), ("me-mixed", "example1-me-plant.toml"),
