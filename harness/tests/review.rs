@@ -100,18 +100,21 @@ fn a_terminating_discard_ends_the_run_cleanly_at_the_last_successful_time() {
     );
 }
 
-/// Item 4: Ctrl-C killed the master with the last CSV row cut, no report,
-/// no plots; the CSV sat in a buffer for many seconds.
-#[test]
-fn sigint_stops_after_the_step_and_writes_results_report_and_plots() {
-    let dir = tempfile::tempdir().unwrap();
-    let d = dir.path();
+/// A run of Example 1 long enough to be stopped by a signal (4000 s,
+/// a row every 0.5 s), started in `d` with its output in `out` and the
+/// temporary folder `tmp`; returns once three rows are in the CSV (the
+/// flusher writes them within about a second, long before the 64 KiB
+/// buffer would fill).
+fn start_long_run(
+    d: &std::path::Path,
+    out: &std::path::Path,
+    tmp: &std::path::Path,
+) -> std::process::Child {
     let text = harness::builtin::get("example1-nn")
         .unwrap()
         .replace("record_interval = 0.01", "record_interval = 0.5")
         .replace("stop_time = 40.0", "stop_time = 4000.0");
     let s = scenario(d, "long.toml", &text);
-    let out = d.join("out");
     let child = std::process::Command::new(env!("CARGO_BIN_EXE_harness"))
         .args([
             "-q",
@@ -121,26 +124,42 @@ fn sigint_stops_after_the_step_and_writes_results_report_and_plots() {
             out.to_str().unwrap(),
         ])
         .env("WMR_FMU_DIR", our_fmu("wmr_plant").parent().unwrap())
+        .env("TMPDIR", tmp)
         .stderr(std::process::Stdio::piped())
         .spawn()
         .unwrap();
-    // Rows reach the file within about a second although the buffer is far
-    // from full (a row every 0.5 s of simulated time).
     let csv = out.join("results.csv");
     let started = Instant::now();
     let rows = || std::fs::read_to_string(&csv).map_or(0, |t| t.lines().count());
     while rows() < 3 {
         assert!(
-            started.elapsed() < Duration::from_secs(60),
+            started.elapsed() < Duration::from_secs(120),
             "no rows flushed"
         );
-        std::thread::sleep(Duration::from_millis(100));
+        std::thread::sleep(Duration::from_millis(50));
     }
+    child
+}
+
+/// `kill -SIGNAL pid`.
+fn signal(child: &std::process::Child, sig: &str) {
     let kill = std::process::Command::new("kill")
-        .args(["-INT", &child.id().to_string()])
+        .args([sig, &child.id().to_string()])
         .status()
         .unwrap();
     assert!(kill.success());
+}
+
+/// Item 4: Ctrl-C killed the master with the last CSV row cut, no report,
+/// no plots; the CSV sat in a buffer for many seconds.
+#[test]
+fn sigint_stops_after_the_step_and_writes_results_report_and_plots() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let out = d.join("out");
+    let csv = out.join("results.csv");
+    let child = start_long_run(d, &out, &std::env::temp_dir());
+    signal(&child, "-INT");
     let o = child.wait_with_output().unwrap();
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(130), "{err}");
@@ -158,46 +177,15 @@ fn sigint_stops_after_the_step_and_writes_results_report_and_plots() {
 fn sigterm_stops_like_sigint_and_a_second_signal_ends_at_once_leaving_no_folders() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    let text = harness::builtin::get("example1-nn")
-        .unwrap()
-        .replace("record_interval = 0.01", "record_interval = 0.5")
-        .replace("stop_time = 40.0", "stop_time = 4000.0");
-    let s = scenario(d, "long.toml", &text);
     let tmp = d.join("tmp");
     std::fs::create_dir(&tmp).unwrap();
     for signals in [&["-TERM"][..], &["-INT", "-INT"][..]] {
         let out = d.join(format!("out{}", signals.len()));
         // With plots, the wind-down after the first signal takes long
         // enough (seconds) for a second one to arrive during it.
-        let child = std::process::Command::new(env!("CARGO_BIN_EXE_harness"))
-            .args([
-                "-q",
-                "run",
-                s.to_str().unwrap(),
-                "--out",
-                out.to_str().unwrap(),
-            ])
-            .env("WMR_FMU_DIR", our_fmu("wmr_plant").parent().unwrap())
-            .env("TMPDIR", &tmp)
-            .stderr(std::process::Stdio::piped())
-            .spawn()
-            .unwrap();
-        let csv = out.join("results.csv");
-        let started = Instant::now();
-        let rows = || std::fs::read_to_string(&csv).map_or(0, |t| t.lines().count());
-        while rows() < 3 {
-            assert!(
-                started.elapsed() < Duration::from_secs(120),
-                "the run did not start"
-            );
-            std::thread::sleep(Duration::from_millis(50));
-        }
+        let child = start_long_run(d, &out, &tmp);
         for sig in signals {
-            let kill = std::process::Command::new("kill")
-                .args([*sig, &child.id().to_string()])
-                .status()
-                .unwrap();
-            assert!(kill.success());
+            signal(&child, sig);
             // Two signals sent at once would reach the handler as one.
             std::thread::sleep(Duration::from_millis(200));
         }

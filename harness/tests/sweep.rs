@@ -100,6 +100,30 @@ fn sweep_errors_are_clear() {
     assert!(e.contains("no built-in scenario \"nope\""), "{e}");
 }
 
+/// A sweep over the test gain FMU (y = k u) in `d`: `stop` seconds with
+/// input `u`, g.mode × g.k = 1, 2, 3 with the heat map over them; the sweep
+/// file's path.
+fn gain_sweep(d: &std::path::Path, stop: f64, u: f64, modes: &str) -> std::path::PathBuf {
+    let g = gain_fmu(d, "gain", &Gain::default());
+    scenario(
+        d,
+        "gain.toml",
+        &format!(
+            "stop_time = {stop:?}\nstep = 0.1\n[[instance]]\nname = \"g\"\nfmu = \"{}\"\nparameters = {{ u = {u:?} }}\n\
+             [metrics]\nerror = \"g.y\"\ntorques = [\"g.y\"]\n",
+            g.display()
+        ),
+    );
+    scenario(
+        d,
+        "sweep.toml",
+        &format!(
+            "name = \"gains\"\nbase = \"gain.toml\"\n[grid]\n\"g.mode\" = {modes}\n\"g.k\" = [1.0, 2.0, 3.0]\n\
+             [heatmap]\nx = \"g.k\"\ny = \"g.mode\"\nthreshold = 0.1\n"
+        ),
+    )
+}
+
 /// Issue 15 items 4 and 5: the findings judge every grid point by final
 /// error, max error after the transient and peak torque (a heat map each,
 /// with a colour bar and unit), say when the onset is at the grid's edge,
@@ -108,22 +132,7 @@ fn sweep_errors_are_clear() {
 fn findings_have_three_criteria_edges_and_plain_failure_causes() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    let g = gain_fmu(d, "gain", &Gain::default());
-    scenario(
-        d,
-        "gain.toml",
-        &format!(
-            "stop_time = 8.0\nstep = 0.1\n[[instance]]\nname = \"g\"\nfmu = \"{}\"\nparameters = {{ u = 1.0 }}\n\
-             [metrics]\nerror = \"g.y\"\ntorques = [\"g.y\"]\n",
-            g.display()
-        ),
-    );
-    let file = scenario(
-        d,
-        "sweep.toml",
-        "name = \"gains\"\nbase = \"gain.toml\"\n[grid]\n\"g.mode\" = [0, 1]\n\"g.k\" = [1.0, 2.0, 3.0]\n\
-         [heatmap]\nx = \"g.k\"\ny = \"g.mode\"\nthreshold = 0.1\n",
-    );
+    let file = gain_sweep(d, 8.0, 1.0, "[0, 1]");
     let sw = Sweep::load(&file).unwrap();
     let rows = sw
         .run_all(2, &std::sync::atomic::AtomicU64::new(0))
@@ -188,22 +197,7 @@ fn a_misspelt_grid_key_or_a_wrong_value_is_refused_before_any_run() {
 fn failed_and_diverging_runs_count_as_lost_and_the_sweep_exits_non_zero() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    let g = gain_fmu(d, "gain", &Gain::default());
-    scenario(
-        d,
-        "gain.toml",
-        &format!(
-            "stop_time = 3.0\nstep = 0.1\n[[instance]]\nname = \"g\"\nfmu = \"{}\"\nparameters = {{ u = 0.01 }}\n\
-             [metrics]\nerror = \"g.y\"\ntorques = [\"g.y\"]\n",
-            g.display()
-        ),
-    );
-    let file = scenario(
-        d,
-        "sweep.toml",
-        "name = \"gains\"\nbase = \"gain.toml\"\n[grid]\n\"g.mode\" = [0, 2]\n\"g.k\" = [1.0, 2.0, 3.0]\n\
-         [heatmap]\nx = \"g.k\"\ny = \"g.mode\"\nthreshold = 0.1\n",
-    );
+    let file = gain_sweep(d, 3.0, 0.01, "[0, 2]");
     let sw = Sweep::load(&file).unwrap();
     let rows = sw.run_all(2, &AtomicU64::new(0)).unwrap();
     assert_eq!(rows.iter().filter(|r| r.outcome.is_err()).count(), 3);

@@ -68,23 +68,7 @@ static void logf_(Model *m, fmi2Status s, const char *msg) {
         }                                                                                   \
     } while (0)
 
-/* The calls an importer makes, one name a line, appended to the file
- * $ME_TRACE names (when it is set): the tests check the order of calls
- * the standard prescribes. */
-static void trace_(const char *fn) {
-    static const char *path;
-    static int looked;
-    if (!looked) {
-        path = getenv("ME_TRACE");
-        looked = 1;
-    }
-    if (!path) return;
-    FILE *f = fopen(path, "a");
-    if (!f) return;
-    fputs(fn, f);
-    fputc('\n', f);
-    fclose(f);
-}
+#include "me_trace.h"
 
 static void start(Model *m);
 static void compute(Model *m);
