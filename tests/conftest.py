@@ -47,3 +47,11 @@ def harness_bin() -> pathlib.Path:
     if not path.is_file():
         pytest.fail(f"{path} does not exist: run `cargo build --release -p harness` first")
     return path
+
+
+def readme_states(text):
+    """The README states this figure (as the test that measures it formats
+    it): a number in the README that no command checks goes stale."""
+    readme = (ROOT / "README.md").read_text()
+    flat = " ".join(readme.split())
+    assert text in flat, f"README.md does not state {text!r}: update it with the figure this test measured"

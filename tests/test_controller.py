@@ -7,6 +7,7 @@ import pytest
 from fmpy import read_model_description, simulate_fmu
 from fmpy.validation import validate_fmu
 
+from conftest import readme_states
 from cosim import closed_loop
 
 MEAS = dict(x_M=0.2, y_M=0.1, theta=0.3, dx_M=0.4, dy_M=-0.1, dtheta=0.2, dphi_R=3.0, dphi_L=2.0)
@@ -97,3 +98,5 @@ def test_closed_loop_nn_tracks_example_1_and_fl_is_visibly_worse(plant_fmu, cont
           f"FL mean last 5 s {fl[last5].mean():.4f} m")
     assert nn[after].max() < 0.05
     assert fl[last5].mean() > 5 * nn[last5].mean()
+    readme_states(f"max ‖P − D‖ after 10 s {nn[after].max():.3f} m, mean over the last 5 s "
+                  f"{nn[last5].mean():.3f} m; the FL baseline's mean over the last 5 s is {fl[last5].mean():.2f} m")

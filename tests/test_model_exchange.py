@@ -18,10 +18,16 @@ from fmpy.validation import validate_fmu
 
 import reference_model as ref
 import results
-from conftest import ROOT
+from conftest import ROOT, readme_states
 from me_loop import MEInstance, continuous_loop
 
 PLANT_STATES = ["x_M", "y_M", "theta", "dphi_R", "dphi_L"]
+
+
+def short(x):
+    """Two significant digits, as the README writes them (4.4e-9)."""
+    mantissa, exponent = f"{x:.1e}".split("e")
+    return f"{mantissa}e{int(exponent)}"
 
 
 def test_both_fmus_validate_and_offer_both_interfaces(plant_fmu, controller_fmu):
@@ -133,6 +139,7 @@ def test_closed_loop_in_continuous_time_matches_the_monolithic_reference(plant_f
     print(f"Example {example}: ME closed loop vs monolithic continuous reference: max |dP| = {d.max():.2e} m "
           f"({nfev} right-hand-side evaluations of both FMUs)")
     assert d.max() < CONTINUOUS_TOLERANCE_M
+    readme_states(f"Example {example}: {short(d.max())} m")
     # The loop really tracks (not two solutions at rest).
     assert np.ptp(rows[:, 1]) > 5.0
 
@@ -151,6 +158,7 @@ def test_fmi3_closed_loop_with_structural_n_hidden_matches_the_monolithic_refere
     d = np.hypot(rows[:, 1] - ref_rows["x_P"], rows[:, 2] - ref_rows["y_P"])
     print(f"FMI 3.0 ME, n_hidden = {n_hidden}: max |dP| = {d.max():.2e} m vs monolithic ({nfev} evaluations)")
     assert d.max() < CONTINUOUS_TOLERANCE_M
+    readme_states(f"n_hidden = {n_hidden}: {short(d.max())} m")
     assert np.ptp(rows[:, 1]) > 5.0
 
 
@@ -171,6 +179,7 @@ def test_the_1ms_cosimulation_differs_from_the_continuous_loop_by_the_zero_order
           f"at t = {cs['time'][d.argmax()]:.2f} s")
     # Measured 3.06 mm: the hold's effect, within a factor of two.
     assert 1.5e-3 < d.max() < 6e-3
+    readme_states(f"up to **{d.max() * 1e3:.1f} mm** in P")
 
 
 def test_n_hidden_is_fixed_in_model_exchange_and_free_in_co_simulation(controller_fmu):
