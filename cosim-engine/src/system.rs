@@ -92,6 +92,11 @@ pub struct System {
     pub notes: Vec<String>,
 }
 
+/// Every how many steps a row is recorded.
+fn record_every(record_interval: Option<f64>, step: f64) -> u64 {
+    record_interval.map_or(1, |r| ((r / step).round() as u64).max(1))
+}
+
 /// The most CSV a run may write without `record_interval` thinning it.
 pub const MAX_RESULTS_BYTES: f64 = 16e9;
 
@@ -517,9 +522,7 @@ impl System {
         plan.drop_unused_reads(&recorded);
         let timeline = Timeline::new(scenario.start_time, scenario.stop_time, scenario.step)
             .map_err(|e| error!(Scenario, "{}: {e}", scenario.name))?;
-        let every = scenario
-            .record_interval
-            .map_or(1, |r| ((r / timeline.step).round() as u64).max(1));
+        let every = record_every(scenario.record_interval, timeline.step);
         let rows = (timeline.steps / every + 2) as f64;
         let bytes = rows * (recorded.len() + 1) as f64 * BYTES_PER_VALUE;
         if bytes > MAX_RESULTS_BYTES {
@@ -681,10 +684,7 @@ impl System {
     /// stderr ([`crate::console::output_closed`]).
     pub fn run(&mut self, rec: &mut Recorder, progress: &AtomicU64) -> Result<Summary, RunError> {
         let tl = self.timeline;
-        let every = self
-            .scenario
-            .record_interval
-            .map_or(1, |r| ((r / tl.step).round() as u64).max(1));
+        let every = record_every(self.scenario.record_interval, tl.step);
         let io_error = |t: f64, e: std::io::Error| RunError {
             instance: "(master)".into(),
             call: "write results",

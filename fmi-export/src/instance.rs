@@ -906,17 +906,11 @@ impl<M: FmuModel> Instance<M> {
         if s.phase == Phase::ConfigurationMode && !self.fmi3 {
             return Err("the FMU state was saved in FMI 3.0 Configuration Mode".into());
         }
-        // A state saved by an FMI 3.0 instance may carry other structural
-        // values than an FMI 2.0 Model Exchange instance declares.
-        for v in M::table().vars.iter().filter(|v| v.fixed_in_model_exchange) {
-            let x = match &v.access {
-                Access::Integer { get, .. } => f64::from(get(&s.model)),
-                Access::Real { get, .. } => get.read(&s.model),
-                _ => continue,
-            };
-            self.check_model_exchange_fixed(v, x)
-                .map_err(|e| format!("the FMU state is refused: {e}"))?;
-        }
+        // The setters' checks, as for a deserialized state: a state saved by
+        // an FMI 3.0 instance may carry other structural values than an FMI
+        // 2.0 Model Exchange instance declares.
+        self.check_settables(&s.model)
+            .map_err(|e| format!("the FMU state is refused: {e}"))?;
         self.model.clone_from(&s.model);
         self.time = s.time;
         self.time_floor = s.time;
