@@ -21,6 +21,7 @@ from libcosimpy.CosimObserver import CosimObserver
 from libcosimpy.CosimSlave import CosimLocalSlave
 
 import results
+from conftest import readme_states
 
 log_output_level(CosimLogLevel.WARNING)
 
@@ -47,8 +48,12 @@ def variables(ex, index):
     return {v.name.decode(): v.reference for v in ex.slave_variables(index)}
 
 
-@pytest.mark.parametrize("builtin", ["example1-nn", "example1-fl", "example2-nn", "example2-fl"])
-def test_libcosim_runs_the_exported_ssp_close_to_the_master(harness_bin, tmp_path, builtin):
+BUILTINS = ["example1-nn", "example1-fl", "example2-nn", "example2-fl"]
+
+
+def compare(harness_bin, tmp_path, builtin):
+    """libcosim's run of the exported SSP against the master's: the largest
+    difference of pos_error, the largest after 5 s, and the final errors."""
     ssp, master = export(harness_bin, tmp_path, builtin)
     ex = CosimExecution.from_ssp_file(str(ssp))  # step size from the SSD's osp annotation
     assert ex.num_slaves() == 2
@@ -69,9 +74,31 @@ def test_libcosim_runs_the_exported_ssp_close_to_the_master(harness_bin, tmp_pat
     final_lc, final_m = err[last5].mean(), ref[last5].mean()
     print(f"{builtin}: max |difference| {d.max():.2e} m, after 5 s {d[t > 5].max():.2e} m; "
           f"final error libcosim {final_lc:.4f} m, master {final_m:.4f} m")
-    assert d.max() < MAX_DIFF_M
-    assert d[t > 5].max() < MAX_DIFF_AFTER_5S_M
-    assert abs(final_lc - final_m) <= FINAL_ERROR_REL * final_m
+    return d.max(), d[t > 5].max(), abs(final_lc - final_m) / final_m
+
+
+@pytest.fixture(scope="module")
+def measured(harness_bin, tmp_path_factory):
+    return {b: compare(harness_bin, tmp_path_factory.mktemp(b), b) for b in BUILTINS}
+
+
+@pytest.mark.parametrize("builtin", BUILTINS)
+def test_libcosim_runs_the_exported_ssp_close_to_the_master(measured, builtin):
+    d_max, d_after_5s, final_rel = measured[builtin]
+    assert d_max < MAX_DIFF_M
+    assert d_after_5s < MAX_DIFF_AFTER_5S_M
+    assert final_rel <= FINAL_ERROR_REL
+
+
+def test_readme_states_the_libcosim_figures_measured(measured):
+    d_max = max(m[0] for m in measured.values())
+    d_after = max(m[1] for m in measured.values())
+    rel = max(m[2] for m in measured.values())
+    readme_states(f"the tracking errors differ by at most {d_max * 1e3:.1f} mm "
+                  f"(below {np.ceil(d_after * 1e3):.0f} mm after 5 s) and the final errors by "
+                  f"{rel * 100:.0f} %")
+    readme_states(f"it allows {MAX_DIFF_M * 1e3:.0f} mm, {MAX_DIFF_AFTER_5S_M * 1e3:.0f} mm and "
+                  f"{FINAL_ERROR_REL * 100:.0f} %")
 
 
 def test_our_fmus_load_as_libcosim_local_slaves(plant_fmu, controller_fmu):

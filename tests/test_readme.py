@@ -53,13 +53,102 @@ def test_readme_results_table_is_what_the_code_produces(harness_bin, plant_fmu, 
                        capture_output=True, text=True)
     assert p.returncode == 0, p.stderr
     report = (tmp_path / "report.md").read_text()
-    fresh = report[report.index("| run |"):report.index("\n\n**The paper")] + "\n"
     readme = (ROOT / "README.md").read_text()
-    m = re.search(r"<!-- results-table -->\n(.*?)<!-- /results-table -->", readme, re.S)
-    assert m, "README has no results table"
-    assert m.group(1) == fresh, "README's table is stale: run `cargo xtask demo` and copy results/report.md's table"
-    for line in (l for l in report.splitlines() if l.startswith("- example")):
-        assert line in readme, f"README misses the claim line: {line}"
+    for name in ("results-table", "claims"):
+        fresh = block(report, name)
+        assert fresh.count("\n") >= 2, f"the report's {name} block is empty"
+        assert block(readme, name) == fresh, f"README's {name} is stale: run `cargo xtask demo`"
+
+
+def block(text, name):
+    m = re.search(f"<!-- {name} -->\n(.*?)<!-- /{name} -->", text, re.S)
+    assert m, f"no block {name}"
+    return m.group(1)
+
+
+def fingerprint(table, sweep_files):
+    import hashlib
+    text = table + "".join(p.read_text() for p in sweep_files)
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+BUILT_IN_SWEEPS = [ROOT / "harness" / "sweeps" / f for f in
+                   ("slip-disturbance.toml", "nn-limit.toml", "tau-limit.toml")]
+
+
+def test_readme_sweep_summary_belongs_to_its_table_and_the_sweep_files():
+    """The sweep lines are written by `cargo xtask demo`, never typed; their
+    fingerprint (SHA-256 of the results table and the three sweep files)
+    ties them to the table the test above checks against the code, so a
+    model or sweep change without a new main job fails here."""
+    readme = (ROOT / "README.md").read_text()
+    summary = block(readme, "sweep-summary")
+    m = re.search(r"<!-- fingerprint: ([0-9a-f]{64}) -->", summary)
+    assert m, "the README's sweep summary has no fingerprint: run `cargo xtask demo`"
+    assert m.group(1) == fingerprint(block(readme, "results-table"), BUILT_IN_SWEEPS), (
+        "the README's sweep summary is older than its results table or the sweep files: "
+        "run `cargo xtask demo`")
+    # One line per sweep and law, with the run counts the sweep files give.
+    runs = [int(n) for n in re.findall(r"\*\* \((\d+) runs", summary)]
+    assert runs == [490, 490, 30, 30, 147, 147], runs
+
+
+def test_the_sweep_summary_says_what_its_rows_say(harness_bin, plant_fmu, tmp_path):
+    """The summary's generator against a small sweep: every count and worst
+    value recomputed here from sweep.csv (a failed run counts as lost)."""
+    import csv
+    sweep = tmp_path / "small.toml"
+    sweep.write_text('''name = "small"
+base = "builtin:example2-nn"
+stop_time = 6.0
+[grid]
+"controller.law" = [0, 1]
+"plant.disturbance_scale" = [0.0, 3.0]
+"plant.slip_scale" = [0.0, 3.0, 60.0]
+"controller.seed" = [1, 2]
+[heatmap]
+x = "plant.slip_scale"
+y = "plant.disturbance_scale"
+per = "controller.law"
+threshold = 0.05
+max_error = 0.05
+torque_limit = 95.0
+labels = ["NN law", "FL law"]
+''')
+    out = tmp_path / "out"
+    p = subprocess.run([str(harness_bin), "-q", "sweep", str(sweep), "--out", str(out)],
+                       capture_output=True, text=True)
+    assert p.returncode in (0, 3), p.stderr
+    rows = list(csv.DictReader(open(out / "sweep.csv")))
+    findings = (out / "findings.md").read_text()
+    lines = [l for l in findings.splitlines() if l.startswith("- **small, ")]
+    assert len(lines) == 2, findings
+    crits = [("final_error", 0.05, True, 3), ("max_error_after_5s", 0.05, False, 2),
+             ("max_abs_torque", 95.0, False, 0)]
+    for law, line in zip(("0", "1"), lines):
+        mine = [r for r in rows if r["controller.law"] == law]
+        cells = {}
+        for r in mine:
+            cells.setdefault((r["plant.disturbance_scale"], r["plant.slip_scale"]), []).append(r)
+        expect = [f"({len(mine)} runs, {len(cells)} grid points"]
+        for col, bound, mean, digits in crits:
+            lost, worst = 0, float("-inf")
+            for runs in cells.values():
+                ok = [float(r[col]) for r in runs if r["status"] == "ok"]
+                v = (sum(ok) / len(ok) if mean else max(ok)) if ok else float("nan")
+                if v == v:
+                    worst = max(worst, v)
+                if len(ok) < len(runs) or v > bound:
+                    lost += 1
+            expect.append(f"at {lost} of {len(cells)} (worst {worst:.{digits}f} ")
+        failed = sum(r["status"] != "ok" for r in mine)
+        if failed:
+            expect.append(f"; {failed} runs failed (counted as lost)")
+        for e in expect:
+            assert e in line, f"{e!r} not in {line!r}"
+    # The grid holds a slip (60 ×) where FL's runs diverge: the failed
+    # branch above was exercised.
+    assert any(r["status"] != "ok" for r in rows if r["controller.law"] == "1"), rows
 
 
 def test_every_model_reference_names_a_section_of_docs_model_md():

@@ -143,6 +143,31 @@ mod tests {
         assert!(t.has_short_last_step());
     }
 
+    /// The tolerance that decides whether the stop time is a grid point, at
+    /// its boundary: a stop half of `DIVIDES` steps past the last point is
+    /// that point (no sliver of a step), one twice `DIVIDES` past it gets a
+    /// short last step of exactly the remainder.
+    #[test]
+    fn the_stop_is_a_grid_point_up_to_the_tolerance_and_no_further() {
+        for h in [1e-3, 0.1, 0.25] {
+            let n = 400u64;
+            let on_grid = n as f64 * h;
+            let inside = on_grid + 0.5 * DIVIDES * h;
+            let t = Timeline::new(0.0, inside, h).unwrap();
+            assert_eq!((t.full, t.steps), (n, n), "h = {h}");
+            assert_eq!(t.end_of(n - 1), inside, "the last step ends at the stop");
+            let outside = on_grid + 2.0 * DIVIDES * h;
+            let t = Timeline::new(0.0, outside, h).unwrap();
+            assert_eq!((t.full, t.steps), (n, n + 1), "h = {h}");
+            let last = t.step_size(n);
+            assert!(
+                (last - 2.0 * DIVIDES * h).abs()
+                    < 1e-3 * DIVIDES * h + 4.0 * f64::EPSILON * on_grid,
+                "h = {h}: last step {last}"
+            );
+        }
+    }
+
     /// Time events on communication points landed one row early: a step
     /// ended at `t + h` with `t` from the grid, which rounds past the next
     /// grid point for h = 0.2, 0.1, 0.05.

@@ -345,7 +345,7 @@ fn dispatch(cli: Cli, verbosity: Verbosity) -> Result<(), Failure> {
             } else {
                 let out =
                     out.unwrap_or_else(|| Path::new("results").join(format!("sweep-{}", sw.name)));
-                let (_, failed) = sweep_all(&sw, &out, jobs, quiet)?;
+                let (_, _, failed) = sweep_all(&sw, &out, jobs, quiet)?;
                 if failed > 0 {
                     return Err(Failure::SweepFailed(format!(
                         "sweep {}: {failed} of {} runs failed (their rows in {} say why; the \
@@ -434,6 +434,7 @@ fn dispatch(cli: Cli, verbosity: Verbosity) -> Result<(), Failure> {
             }
         }
         Command::Demo { out, no_sweep } => {
+            let started = Instant::now();
             let _out = harness::outdir::prepare(&out)?;
             let mut runs = Vec::new();
             for d in report::DEMO_RUNS {
@@ -464,7 +465,7 @@ fn dispatch(cli: Cli, verbosity: Verbosity) -> Result<(), Failure> {
                 r.label = "NN, continuous time".to_string();
                 continuous.push(r);
             }
-            let findings = if no_sweep {
+            let sweeps = if no_sweep {
                 None
             } else {
                 let sw =
@@ -472,21 +473,34 @@ fn dispatch(cli: Cli, verbosity: Verbosity) -> Result<(), Failure> {
                 // The demo's sweeps explore where tracking is lost: failed
                 // runs are findings there (counted in findings.md), not a
                 // failure of the main job.
-                let (mut f, _) = sweep_all(&sw, &out.join("sweep"), 0, true)?;
-                let limit =
-                    harness::sweep::Sweep::parse(harness::sweep::NN_LIMIT, "nn-limit sweep", None)?;
-                let (g, _) = sweep_all(&limit, &out.join("sweep-nn-limit"), 0, true)?;
-                f.push_str(&g.replace("](heatmap", "](sweep-nn-limit/heatmap"));
-                let tau = harness::sweep::Sweep::parse(
-                    harness::sweep::TAU_LIMIT,
-                    "tau-limit sweep",
-                    None,
-                )?;
-                let (g, _) = sweep_all(&tau, &out.join("sweep-tau-limit"), 0, true)?;
-                f.push_str(&g.replace("](heatmap", "](sweep-tau-limit/heatmap"));
-                Some(f)
+                let (f, s, _) = sweep_all(&sw, &out.join("sweep"), 0, true)?;
+                let mut sweeps = report::Sweeps {
+                    findings: f,
+                    summaries: vec![s],
+                    definitions: vec![harness::sweep::BUILTIN],
+                    elapsed: 0.0,
+                    cores: rayon::current_num_threads(),
+                };
+                for (text, name, dir) in [
+                    (harness::sweep::NN_LIMIT, "nn-limit sweep", "sweep-nn-limit"),
+                    (
+                        harness::sweep::TAU_LIMIT,
+                        "tau-limit sweep",
+                        "sweep-tau-limit",
+                    ),
+                ] {
+                    let more = harness::sweep::Sweep::parse(text, name, None)?;
+                    let (f, s, _) = sweep_all(&more, &out.join(dir), 0, true)?;
+                    sweeps
+                        .findings
+                        .push_str(&f.replace("](heatmap", &format!("]({dir}/heatmap")));
+                    sweeps.summaries.push(s);
+                    sweeps.definitions.push(text);
+                }
+                sweeps.elapsed = started.elapsed().as_secs_f64();
+                Some(sweeps)
             };
-            let text = report::write(&out, &runs, &continuous, findings.as_deref())
+            let text = report::write(&out, &runs, &continuous, sweeps.as_ref())
                 .context("writing the report")?;
             if !quiet {
                 cosim_engine::say_out!("{}", report::table(&runs));
@@ -505,13 +519,13 @@ fn dispatch(cli: Cli, verbosity: Verbosity) -> Result<(), Failure> {
 }
 
 /// Run a whole sweep with a progress bar; write the table, heat maps and findings.
-/// The findings and the number of failed runs.
+/// The findings, the summary lines and the number of failed runs.
 fn sweep_all(
     sw: &harness::sweep::Sweep,
     out: &Path,
     jobs: usize,
     quiet: bool,
-) -> Result<(String, usize)> {
+) -> Result<(String, String, usize)> {
     let n = sw.runs().len() as u64;
     let done = Arc::new(AtomicU64::new(0));
     let progress = Progress::start(done.clone(), n, format!("sweep {}", sw.name), quiet);
@@ -538,7 +552,7 @@ fn sweep_all(
         );
         cosim_engine::say_out!("{findings}");
     }
-    Ok((findings, failed))
+    Ok((findings, sw.summary(&rows), failed))
 }
 
 fn builtin_scenario(name: &str, ov: &Overrides) -> Result<Scenario> {

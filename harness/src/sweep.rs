@@ -18,6 +18,7 @@
 //! y = "plant.disturbance_scale"
 //! per = "controller.law"
 //! threshold = 0.1                  # error above which tracking counts as lost
+//! labels = ["NN law", "FL law"]    # optional names for the values of `per`
 //! ```
 
 use std::fmt::Write as _;
@@ -36,6 +37,8 @@ use cosim_engine::scenario::{Endpoint, MetricsSpec, Overrides, Scenario, Value};
 use cosim_engine::slave::Verbosity;
 use cosim_engine::system::System;
 
+mod findings;
+
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct HeatmapSpec {
@@ -51,6 +54,10 @@ struct HeatmapSpec {
     /// Peak torque that counts as beyond what real motors give [N·m].
     #[serde(default = "default_torque_limit")]
     torque_limit: f64,
+    /// Names for the values of `per`, in their order (`["NN law", "FL law"]`),
+    /// used in the findings' headings and summary instead of `per = value`.
+    #[serde(default)]
+    labels: Vec<String>,
 }
 
 fn default_max_error() -> f64 {
@@ -61,34 +68,8 @@ fn default_torque_limit() -> f64 {
     200.0
 }
 
-/// A failed run's cause in a line: what failed, and the FMU's last word.
-fn plain_cause(e: &str) -> String {
-    let mut lines = e.lines();
-    let first = lines.next().unwrap_or("unknown failure").trim();
-    let first = first.strip_prefix("failed: ").unwrap_or(first);
-    let last_log = e
-        .lines()
-        .rfind(|l| l.trim_start().starts_with('['))
-        .and_then(|l| l.split_once("): ").map(|(_, m)| m.trim().to_string()));
-    match last_log {
-        Some(m) => format!("{first} — the FMU said: {m}"),
-        None => first.to_string(),
-    }
-}
-
 fn default_threshold() -> f64 {
     0.1
-}
-
-/// One criterion of the findings: how a grid point is summarised.
-struct Criterion {
-    stem: &'static str,
-    title: &'static str,
-    unit: &'static str,
-    threshold: f64,
-    value: fn(&Metrics) -> f64,
-    /// Mean over the runs of a grid point (else the worst).
-    mean: bool,
 }
 
 #[derive(Debug, Clone, Deserialize)]
@@ -305,6 +286,23 @@ impl Sweep {
             {
                 if !sweep.grid.iter().any(|g| &g.name == a) {
                     bail!("{origin}: heatmap axis {a:?} is not a grid key");
+                }
+            }
+            if !h.labels.is_empty() {
+                let n = match &h.per {
+                    Some(p) => sweep
+                        .grid
+                        .iter()
+                        .find(|g| &g.name == p)
+                        .map_or(0, |g| g.values.len()),
+                    None => 0,
+                };
+                if n != h.labels.len() {
+                    bail!(
+                        "{origin}: heatmap labels has {} names for {} values of `per`",
+                        h.labels.len(),
+                        n
+                    );
                 }
             }
         }
@@ -595,244 +593,5 @@ impl Sweep {
             s.push('\n');
         }
         s
-    }
-
-    /// Heat maps (one per value of `per`) and the findings, in Markdown.
-    pub fn findings(&self, rows: &[Row], dir: &Path) -> Result<String> {
-        let Some(h) = &self.heatmap else {
-            return Ok(String::new());
-        };
-        let pos = |name: &str| {
-            self.grid
-                .iter()
-                .position(|a| a.name == name)
-                .expect("checked")
-        };
-        let (xi, yi) = (pos(&h.x), pos(&h.y));
-        let per_i = h.per.as_deref().map(pos);
-        let groups: Vec<Option<Value>> = match per_i {
-            Some(p) => self.grid[p].values.iter().cloned().map(Some).collect(),
-            None => vec![None],
-        };
-        let (xs, ys) = (&self.grid[xi].values, &self.grid[yi].values);
-        let num = |v: &Value| match v {
-            Value::Float(f) => *f,
-            Value::Int(i) => *i as f64,
-            _ => f64::NAN,
-        };
-        let criteria = [
-            Criterion {
-                stem: "",
-                title: "mean final error (last 5 s)",
-                unit: "m",
-                threshold: h.threshold,
-                value: |m| m.final_error,
-                mean: true,
-            },
-            Criterion {
-                stem: "-max-error",
-                title: "worst max error after 5 s",
-                unit: "m",
-                threshold: h.max_error,
-                value: |m| m.max_error_after_5s,
-                mean: false,
-            },
-            Criterion {
-                stem: "-peak-torque",
-                title: "worst peak torque (recorded rows)",
-                unit: "N·m",
-                threshold: h.torque_limit,
-                value: |m| m.max_abs_torque,
-                mean: false,
-            },
-        ];
-        let mut md = format!(
-            "## Sweep {}: where tracking is lost\n\nThree criteria per grid point of {} × {} \
-             (every other swept parameter pooled): the mean final error (mean ‖P − D‖ over the \
-             last 5 s; tracking counts as lost above {} m), the worst maximum error after the \
-             5 s transient (a lapse above {} m) and the worst peak torque over the recorded rows \
-             (above {} N·m is beyond what the robot's motors can be expected to give). Cells \
-             above a criterion's bound are outlined in red, cells with failed runs crossed out. {} runs.\n\n",
-            self.name,
-            h.x,
-            h.y,
-            h.threshold,
-            h.max_error,
-            h.torque_limit,
-            rows.len()
-        );
-        let short = rows
-            .iter()
-            .filter_map(|r| r.outcome.as_ref().ok())
-            .any(|m| m.max_error_after_5s.is_nan());
-        if short {
-            md += "Runs shorter than 5 s have no error after the transient (shown as —).\n\n";
-        }
-        let failures: Vec<String> = rows
-            .iter()
-            .filter_map(|r| r.outcome.as_ref().err())
-            .map(|e| plain_cause(e))
-            .collect();
-        if !failures.is_empty() {
-            let mut causes: Vec<(String, usize)> = Vec::new();
-            for f in failures {
-                match causes.iter_mut().find(|(c, _)| *c == f) {
-                    Some((_, n)) => *n += 1,
-                    None => causes.push((f, 1)),
-                }
-            }
-            md += "Failed runs (counted as lost tracking and crossed out on the maps; their rows \
-                   in sweep.csv say why):\n\n";
-            for (c, n) in &causes {
-                let _ = writeln!(md, "- {n} × {c}");
-            }
-            md.push('\n');
-        }
-        let edge_low = |ix: usize, v: &Value| {
-            if ix == 0 {
-                format!("≤ {v} (the grid's smallest value)")
-            } else {
-                v.to_string()
-            }
-        };
-        for g in &groups {
-            let label = match (&h.per, g) {
-                (Some(p), Some(v)) => format!("{p} = {v}"),
-                _ => "all runs".into(),
-            };
-            let base = match g {
-                Some(v) => format!("heatmap-{}", v.to_string().replace('"', "")),
-                None => "heatmap".into(),
-            };
-            let _ = writeln!(md, "### {label}\n");
-            let mut grids = Vec::new();
-            let in_cell = |r: &&Row, xv: &Value, yv: &Value| {
-                r.run.sets[xi].1 == *xv
-                    && r.run.sets[yi].1 == *yv
-                    && per_i.is_none_or(|p| Some(&r.run.sets[p].1) == g.as_ref())
-            };
-            // Failed runs per cell: they count against every criterion.
-            let failed: Vec<Vec<u32>> = ys
-                .iter()
-                .map(|yv| {
-                    xs.iter()
-                        .map(|xv| {
-                            rows.iter()
-                                .filter(|r| in_cell(r, xv, yv) && r.outcome.is_err())
-                                .count() as u32
-                        })
-                        .collect()
-                })
-                .collect();
-            let failed_cells = failed.iter().flatten().filter(|n| **n > 0).count();
-            for c in &criteria {
-                let mut grid = vec![vec![f64::NAN; xs.len()]; ys.len()];
-                for (iy, yv) in ys.iter().enumerate() {
-                    for (ix, xv) in xs.iter().enumerate() {
-                        let vals: Vec<f64> = rows
-                            .iter()
-                            .filter(|r| in_cell(r, xv, yv))
-                            .filter_map(|r| r.outcome.as_ref().ok().map(c.value))
-                            .filter(|v| !v.is_nan())
-                            .collect();
-                        if !vals.is_empty() {
-                            grid[iy][ix] = if c.mean {
-                                vals.iter().sum::<f64>() / vals.len() as f64
-                            } else {
-                                vals.iter().cloned().fold(f64::NEG_INFINITY, f64::max)
-                            };
-                        }
-                    }
-                }
-                let stem = format!("{base}{}", c.stem);
-                crate::plot::heatmap(
-                    dir,
-                    &stem,
-                    &format!("{}: {}, {label}", self.name, c.title),
-                    (&h.x, &xs.iter().map(num).collect::<Vec<_>>()),
-                    (&h.y, &ys.iter().map(num).collect::<Vec<_>>()),
-                    &grid,
-                    &failed,
-                    c.threshold,
-                    c.unit,
-                )?;
-                // A cell with a failed run counts as lost whatever its
-                // other runs did.
-                let lost = grid
-                    .iter()
-                    .flatten()
-                    .zip(failed.iter().flatten())
-                    .filter(|(e, f)| **e > c.threshold || **f > 0)
-                    .count();
-                let failed_note = if failed_cells > 0 {
-                    format!(" ({failed_cells} of them with failed runs, marked with a red cross)")
-                } else {
-                    String::new()
-                };
-                let _ = writeln!(
-                    md,
-                    "![{stem}]({stem}.png)\n\n{}: above {} {} or failed at {lost} of {} grid \
-                     points{failed_note}.\n",
-                    c.title,
-                    c.threshold,
-                    c.unit,
-                    xs.len() * ys.len()
-                );
-                grids.push(grid);
-            }
-            let (fin, maxe, tau) = (&grids[0], &grids[1], &grids[2]);
-            let _ = writeln!(
-                md,
-                "| {} | smallest {} with final error > {} m or a failed run | final error there [m] | worst max error after 5 s over the row [m] | worst peak torque over the row [N·m] |\n|---|---|---|---|---|",
-                h.y, h.x, h.threshold
-            );
-            for (iy, yv) in ys.iter().enumerate() {
-                let worst = |g: &Vec<Vec<f64>>| {
-                    g[iy]
-                        .iter()
-                        .cloned()
-                        .filter(|v| !v.is_nan())
-                        .fold(f64::NAN, f64::max)
-                };
-                let shown = |v: f64, digits: usize| {
-                    if v.is_nan() {
-                        "—".to_string()
-                    } else {
-                        format!("{v:.digits$}")
-                    }
-                };
-                let (me, pt) = (shown(worst(maxe), 3), shown(worst(tau), 0));
-                let lost_at =
-                    (0..xs.len()).find(|&ix| fin[iy][ix] > h.threshold || failed[iy][ix] > 0);
-                match lost_at {
-                    Some(ix) if failed[iy][ix] > 0 => {
-                        let _ = writeln!(
-                            md,
-                            "| {yv} | {} | {} of its runs failed | {me} | {pt} |",
-                            edge_low(ix, &xs[ix]),
-                            failed[iy][ix]
-                        );
-                    }
-                    Some(ix) => {
-                        let _ = writeln!(
-                            md,
-                            "| {yv} | {} | {:.4} | {me} | {pt} |",
-                            edge_low(ix, &xs[ix]),
-                            fin[iy][ix]
-                        );
-                    }
-                    None => {
-                        let max = fin[iy].iter().cloned().fold(f64::NAN, f64::max);
-                        let _ = writeln!(
-                            md,
-                            "| {yv} | none up to {} (the grid's largest value; max final error {max:.4}) | | {me} | {pt} |",
-                            xs[xs.len() - 1]
-                        );
-                    }
-                }
-            }
-            md.push('\n');
-        }
-        Ok(md)
     }
 }

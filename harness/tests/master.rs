@@ -342,6 +342,36 @@ fn wiring_errors_are_named() {
     );
 }
 
+/// After fmi2Fatal the standard allows no call on the instance at all, not
+/// even fmi2Terminate or fmi2FreeInstance. The gain FMU (mode 3) writes
+/// every call that reaches it after its fatal step to `$GAIN_AFTER_FATAL`.
+#[test]
+fn no_call_reaches_an_instance_after_it_returned_fatal() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let g = gain_fmu(d, "gain", &Gain::default());
+    let s = one_gain(d, &g, "", "mode = 3, u = 1.5");
+    let log = d.join("after-fatal.txt");
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_harness"))
+        .args(["run", s.to_str().unwrap(), "--out"])
+        .arg(d.join("out"))
+        .arg("--no-plots")
+        .env("GAIN_AFTER_FATAL", &log)
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(3), "{}", support::stderr(&o));
+    assert!(
+        support::stderr(&o).contains("returned fatal"),
+        "{}",
+        support::stderr(&o)
+    );
+    assert!(
+        !log.exists(),
+        "calls after fmi2Fatal: {}",
+        std::fs::read_to_string(&log).unwrap_or_default()
+    );
+}
+
 #[test]
 fn an_fmu_failing_at_one_second_stops_the_run_cleanly_keeping_rows_to_one_second() {
     let dir = tempfile::tempdir().unwrap();

@@ -90,6 +90,10 @@ fn sweep_errors_are_clear() {
         ("[grid]\n\"plant.slip_scale\" = [1.0]\n[heatmap]\nx = \"plant.slip_scale\"\ny = \"plant.zz\"\n", "heatmap axis \"plant.zz\""),
         ("bogus = 1\n", "bogus"),
         ("[random]\nsamples = 0\n", "samples"),
+        (
+            "[grid]\n\"controller.law\" = [0, 1]\n\"plant.slip_scale\" = [1.0]\n[heatmap]\nx = \"plant.slip_scale\"\ny = \"plant.slip_scale\"\nper = \"controller.law\"\nlabels = [\"NN\"]\n",
+            "labels has 1 names for 2 values",
+        ),
     ] {
         let e = sweep(extra).unwrap_err();
         assert!(e.contains(needle), "{e:?} should mention {needle:?}");

@@ -117,13 +117,36 @@ pub fn package_all(how: Build) -> Result<Vec<Packaged>> {
     }
     let lock_dir = root().join("target/fmu");
     std::fs::create_dir_all(&lock_dir)?;
-    let lock = std::fs::File::create(lock_dir.join(".lock"))
-        .with_context(|| format!("cannot create {}", lock_dir.join(".lock").display()))?;
+    locked(&lock_dir.join(".lock"), || package_all_locked(how))?
+}
+
+/// `f` run under an exclusive lock on the file `path` (created if need
+/// be): other processes, and other threads with their own handle, wait.
+fn locked<T>(path: &Path, f: impl FnOnce() -> T) -> Result<T> {
+    let lock =
+        std::fs::File::create(path).with_context(|| format!("cannot create {}", path.display()))?;
     lock.lock()
-        .with_context(|| format!("cannot lock {}", lock_dir.join(".lock").display()))?;
-    let packaged = package_all_locked(how);
+        .with_context(|| format!("cannot lock {}", path.display()))?;
+    let out = f();
     drop(lock);
-    packaged
+    Ok(out)
+}
+
+/// Write `path` through `write` into a temporary file of this process
+/// beside it, then rename it over `path`: atomic on one file system, so a
+/// reader sees the old file or the new one, never a half-written one.
+fn write_replacing(
+    path: &Path,
+    write: impl FnOnce(std::fs::File) -> Result<std::fs::File>,
+) -> Result<()> {
+    let mut partial = path.as_os_str().to_owned();
+    partial.push(format!(".partial-{}", std::process::id()));
+    let partial = PathBuf::from(partial);
+    let file = std::fs::File::create(&partial)
+        .with_context(|| format!("cannot create {}", partial.display()))?;
+    write(file)?.sync_all()?;
+    std::fs::rename(&partial, path)
+        .with_context(|| format!("cannot move {} to {}", partial.display(), path.display()))
 }
 
 fn package_all_locked(how: Build) -> Result<Vec<Packaged>> {
@@ -225,44 +248,109 @@ fn package(
     let bin_dir = format!("binaries/{}", if fmi3 { platform3()? } else { platform()? });
 
     let fmu_path = out_dir.join(format!("{}.fmu", f.identifier));
-    let partial = out_dir.join(format!(
-        "{}.fmu.partial-{}",
-        f.identifier,
-        std::process::id()
-    ));
-    let file = std::fs::File::create(&partial)
-        .with_context(|| format!("cannot create {}", partial.display()))?;
-    let mut zip = zip::ZipWriter::new(file);
-    // Fixed timestamps: the same sources give the same archive.
-    let opts = zip::write::SimpleFileOptions::default()
-        .compression_method(zip::CompressionMethod::Deflated)
-        .last_modified_time(zip::DateTime::default());
-    let entries: [(String, PathBuf); 3] = [
-        (
-            "modelDescription.xml".into(),
-            staging.join("modelDescription.xml"),
-        ),
-        (
-            "documentation/index.html".into(),
-            staging.join("documentation/index.html"),
-        ),
-        (format!("{bin_dir}/{so_name}"), built),
-    ];
-    for (name, src) in entries {
-        let data = std::fs::read(&src).with_context(|| format!("cannot read {}", src.display()))?;
-        zip.start_file(name, opts)?;
-        zip.write_all(&data)?;
-    }
-    zip.finish()?.sync_all()?;
-    // Atomic on one file system: the old archive stays whole until the new
-    // one replaces it (a test loading it meanwhile keeps its open copy).
-    std::fs::rename(&partial, &fmu_path).with_context(|| {
-        format!(
-            "cannot move {} to {}",
-            partial.display(),
-            fmu_path.display()
-        )
+    write_replacing(&fmu_path, |file| {
+        let mut zip = zip::ZipWriter::new(file);
+        // Fixed timestamps: the same sources give the same archive.
+        let opts = zip::write::SimpleFileOptions::default()
+            .compression_method(zip::CompressionMethod::Deflated)
+            .last_modified_time(zip::DateTime::default());
+        let entries: [(String, PathBuf); 3] = [
+            (
+                "modelDescription.xml".into(),
+                staging.join("modelDescription.xml"),
+            ),
+            (
+                "documentation/index.html".into(),
+                staging.join("documentation/index.html"),
+            ),
+            (format!("{bin_dir}/{so_name}"), built),
+        ];
+        for (name, src) in entries {
+            let data =
+                std::fs::read(&src).with_context(|| format!("cannot read {}", src.display()))?;
+            zip.start_file(name, opts)?;
+            zip.write_all(&data)?;
+        }
+        Ok(zip.finish()?)
     })?;
     std::fs::remove_dir_all(&staging)?;
     Ok(fmu_path)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::sync::atomic::{AtomicBool, Ordering};
+    use std::time::Duration;
+
+    /// Two packagers at once wait for each other: the lock's holders never
+    /// overlap (here threads, each with its own handle on the lock file).
+    #[test]
+    fn packaging_runs_one_at_a_time_under_the_lock() {
+        let dir = tempfile::tempdir().unwrap();
+        let lock = dir.path().join(".lock");
+        let inside = AtomicBool::new(false);
+        let overlaps = std::sync::atomic::AtomicU32::new(0);
+        std::thread::scope(|s| {
+            for _ in 0..4 {
+                s.spawn(|| {
+                    for _ in 0..5 {
+                        locked(&lock, || {
+                            if inside.swap(true, Ordering::SeqCst) {
+                                overlaps.fetch_add(1, Ordering::SeqCst);
+                            }
+                            std::thread::sleep(Duration::from_millis(5));
+                            inside.store(false, Ordering::SeqCst);
+                        })
+                        .unwrap();
+                    }
+                });
+            }
+        });
+        assert_eq!(overlaps.load(Ordering::SeqCst), 0);
+    }
+
+    /// A reader of the archive while it is rewritten sees a whole file,
+    /// the old or the new, never a truncated or mixed one (the `.fmu` was
+    /// truncated in place by `File::create` before).
+    #[test]
+    fn a_reader_never_sees_a_half_written_archive() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("x.fmu");
+        const LEN: usize = 1 << 20;
+        write_replacing(&path, |mut f| {
+            f.write_all(&vec![0u8; LEN])?;
+            Ok(f)
+        })
+        .unwrap();
+        let done = AtomicBool::new(false);
+        let seen = std::thread::scope(|s| {
+            let reader = s.spawn(|| {
+                let mut seen = 0;
+                while !done.load(Ordering::SeqCst) {
+                    let data = std::fs::read(&path).unwrap();
+                    assert_eq!(data.len(), LEN, "a partial archive");
+                    assert!(data.iter().all(|b| *b == data[0]), "a mixed archive");
+                    seen += 1;
+                }
+                seen
+            });
+            for k in 1..=40u8 {
+                write_replacing(&path, |mut f| {
+                    // In pieces, as the zip writer writes.
+                    for _ in 0..16 {
+                        f.write_all(&vec![k; LEN / 16])?;
+                    }
+                    Ok(f)
+                })
+                .unwrap();
+            }
+            done.store(true, Ordering::SeqCst);
+            reader.join().unwrap()
+        });
+        assert!(seen > 0);
+        assert_eq!(std::fs::read(&path).unwrap()[0], 40);
+        // No temporary file is left beside it.
+        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1);
+    }
 }

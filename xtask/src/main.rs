@@ -181,13 +181,44 @@ fn demo() -> Result<()> {
         .args(["demo", "--out"])
         .arg(root().join("results"))
         .env("WMR_FMU_DIR", root().join("target/fmu")))?;
-    // The README's figure.
+    // The README's figures: its marked blocks from the report.
+    let readme = root().join("README.md");
+    let report = std::fs::read_to_string(root().join("results/report.md"))?;
+    let text = splice_blocks(&std::fs::read_to_string(&readme)?, &report);
+    std::fs::write(&readme, text)?;
     std::fs::create_dir_all(root().join("docs"))?;
     std::fs::copy(
         root().join("results/example2-trajectory.png"),
         root().join("docs/example2-trajectory.png"),
     )?;
     Ok(())
+}
+
+/// `into` with every block `<!-- NAME -->…<!-- /NAME -->` that `from` also
+/// has replaced by `from`'s (the report's results table, claims and sweep
+/// summary into the README). A block the report lacks stays as it is.
+fn splice_blocks(into: &str, from: &str) -> String {
+    let block = |text: &str, name: &str| -> Option<(usize, usize)> {
+        let open = format!("<!-- {name} -->\n");
+        let start = text.find(&open)? + open.len();
+        let end = start + text[start..].find(&format!("<!-- /{name} -->"))?;
+        Some((start, end))
+    };
+    let mut out = into.to_string();
+    let mut names = Vec::new();
+    let mut rest = into;
+    while let Some(i) = rest.find("<!-- /") {
+        let tail = &rest[i + 6..];
+        let Some(j) = tail.find(" -->") else { break };
+        names.push(tail[..j].to_string());
+        rest = &tail[j..];
+    }
+    for name in names {
+        if let (Some((a, b)), Some((c, d))) = (block(&out, &name), block(from, &name)) {
+            out.replace_range(a..b, &from[c..d]);
+        }
+    }
+    out
 }
 
 /// The benchmarks: package, build the bench binary in release, run it with
@@ -206,4 +237,20 @@ fn bench(extra: &[String]) -> Result<()> {
         .arg("--python")
         .arg(python::bin(&venv, "python"))
         .args(extra))
+}
+
+#[cfg(test)]
+mod tests {
+    /// The README's blocks take the report's; text outside them, and a
+    /// block the report lacks, stay.
+    #[test]
+    fn splice_blocks_replaces_only_the_blocks_both_have() {
+        let readme =
+            "intro\n<!-- a -->\nold a\n<!-- /a -->\nmiddle\n<!-- b -->\nold b\n<!-- /b -->\nend\n";
+        let report = "x\n<!-- a -->\nnew a\nmore\n<!-- /a -->\ny\n";
+        assert_eq!(
+            super::splice_blocks(readme, report),
+            "intro\n<!-- a -->\nnew a\nmore\n<!-- /a -->\nmiddle\n<!-- b -->\nold b\n<!-- /b -->\nend\n"
+        );
+    }
 }

@@ -1,7 +1,8 @@
 /* A small third-party-style FMI 2.0 Co-Simulation FMU written in C, for the
  * master's tests: y = k * u (direct feedthrough). Parameter `mode` makes it
  * misbehave from t >= fail_time: 1 = fmi2DoStep returns fmi2Error, 2 = the
- * output becomes NaN, 3 = fmi2DoStep returns fmi2Fatal, 4 = fmi2DoStep never
+ * output becomes NaN, 3 = fmi2DoStep returns fmi2Fatal (and any later call
+ * on the instance is written to $GAIN_AFTER_FATAL), 4 = fmi2DoStep never
  * returns, 5 = the FMU finishes: fmi2DoStep returns fmi2Discard halfway
  * through the step and fmi2GetBooleanStatus(fmi2Terminated) says true (as
  * the Reference-FMUs' Stair does), 6 = fmi2Discard without terminating.
@@ -12,6 +13,7 @@
  * fmi2GetVersion / fmi2GetTypesPlatform returns NULL. It logs through the
  * importer's printf-style logger with real format arguments. */
 #include <math.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -40,7 +42,7 @@ typedef struct {
 
 typedef struct {
     double u, k, fail_time, time;
-    int mode, terminated, steps;
+    int mode, terminated, steps, fatal;
     fmi2CallbackFunctions cb;
     char name[64];
     char label[64];
@@ -48,6 +50,20 @@ typedef struct {
 } Gain;
 
 #define EXPORT __attribute__((visibility("default")))
+
+/* After fmi2Fatal the standard allows no further call on the instance, not
+ * even fmi2FreeInstance: each one is appended to the file $GAIN_AFTER_FATAL
+ * names, so a test sees a master that calls on. */
+static void after_fatal(fmi2Component c, const char *fn) {
+    const char *path;
+    FILE *f;
+    if (!c || !((Gain *)c)->fatal || !(path = getenv("GAIN_AFTER_FATAL"))) return;
+    if ((f = fopen(path, "a"))) {
+        fprintf(f, "%s\n", fn);
+        fclose(f);
+    }
+}
+#define CALLED(c) after_fatal((c), __func__)
 
 #ifdef NULL_PLATFORM
 EXPORT const char *fmi2GetTypesPlatform(void) { return NULL; }
@@ -60,7 +76,7 @@ EXPORT const char *fmi2GetVersion(void) { return NULL; }
 EXPORT const char *fmi2GetVersion(void) { return "2.0"; }
 #endif
 
-EXPORT fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean on, size_t n, const fmi2String cats[]) {
+EXPORT fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean on, size_t n, const fmi2String cats[]) { CALLED(c);
     (void)c; (void)on; (void)n; (void)cats;
     return fmi2OK;
 }
@@ -85,26 +101,26 @@ EXPORT fmi2Component fmi2Instantiate(fmi2String name, int type, fmi2String guid,
     return g;
 }
 
-EXPORT void fmi2FreeInstance(fmi2Component c) { free(c); }
+EXPORT void fmi2FreeInstance(fmi2Component c) { CALLED(c); free(c); }
 
 EXPORT fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean td, fmi2Real tol, fmi2Real t0,
-                                      fmi2Boolean sd, fmi2Real t1) {
+                                      fmi2Boolean sd, fmi2Real t1) { CALLED(c);
     (void)td; (void)tol; (void)sd; (void)t1;
     ((Gain *)c)->time = t0;
     return fmi2OK;
 }
 
-EXPORT fmi2Status fmi2EnterInitializationMode(fmi2Component c) { (void)c; return fmi2OK; }
-EXPORT fmi2Status fmi2ExitInitializationMode(fmi2Component c) { (void)c; return fmi2OK; }
-EXPORT fmi2Status fmi2Terminate(fmi2Component c) { (void)c; return fmi2OK; }
-EXPORT fmi2Status fmi2Reset(fmi2Component c) { (void)c; return fmi2OK; }
+EXPORT fmi2Status fmi2EnterInitializationMode(fmi2Component c) { CALLED(c); (void)c; return fmi2OK; }
+EXPORT fmi2Status fmi2ExitInitializationMode(fmi2Component c) { CALLED(c); (void)c; return fmi2OK; }
+EXPORT fmi2Status fmi2Terminate(fmi2Component c) { CALLED(c); (void)c; return fmi2OK; }
+EXPORT fmi2Status fmi2Reset(fmi2Component c) { CALLED(c); (void)c; return fmi2OK; }
 
 static double output(const Gain *g) {
     if (g->mode == 2 && g->time >= g->fail_time) return NAN;
     return g->k * g->u;
 }
 
-EXPORT fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Real v[]) {
+EXPORT fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Real v[]) { CALLED(c);
     Gain *g = (Gain *)c;
     for (size_t i = 0; i < n; i++) {
         switch (vr[i]) {
@@ -118,7 +134,7 @@ EXPORT fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], si
     return fmi2OK;
 }
 
-EXPORT fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Real v[]) {
+EXPORT fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Real v[]) { CALLED(c);
     Gain *g = (Gain *)c;
     for (size_t i = 0; i < n; i++) {
         switch (vr[i]) {
@@ -131,7 +147,7 @@ EXPORT fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], si
     return fmi2OK;
 }
 
-EXPORT fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Integer v[]) {
+EXPORT fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Integer v[]) { CALLED(c);
     for (size_t i = 0; i < n; i++) {
         if (vr[i] == 4) v[i] = ((Gain *)c)->mode;
         else if (vr[i] == 9) v[i] = ((Gain *)c)->steps;
@@ -140,7 +156,7 @@ EXPORT fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[],
     return fmi2OK;
 }
 
-EXPORT fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Integer v[]) {
+EXPORT fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Integer v[]) { CALLED(c);
     for (size_t i = 0; i < n; i++) {
         if (vr[i] != 4) return fmi2Error;
         ((Gain *)c)->mode = v[i];
@@ -148,15 +164,15 @@ EXPORT fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[],
     return fmi2OK;
 }
 
-EXPORT fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Boolean v[]) {
+EXPORT fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Boolean v[]) { CALLED(c);
     (void)c; (void)vr; (void)v;
     return n == 0 ? fmi2OK : fmi2Error;
 }
-EXPORT fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Boolean v[]) {
+EXPORT fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Boolean v[]) { CALLED(c);
     (void)c; (void)vr; (void)v;
     return n == 0 ? fmi2OK : fmi2Error;
 }
-EXPORT fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2String v[]) {
+EXPORT fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2String v[]) { CALLED(c);
     Gain *g = (Gain *)c;
     for (size_t i = 0; i < n; i++) {
         if (vr[i] == 5 || vr[i] == 6) v[i] = g->label;
@@ -165,7 +181,7 @@ EXPORT fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], 
     }
     return fmi2OK;
 }
-EXPORT fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2String v[]) {
+EXPORT fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2String v[]) { CALLED(c);
     Gain *g = (Gain *)c;
     for (size_t i = 0; i < n; i++) {
         if (!v[i]) return fmi2Error;
@@ -176,19 +192,19 @@ EXPORT fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], 
     return fmi2OK;
 }
 
-EXPORT fmi2Status fmi2GetBooleanStatus(fmi2Component c, int kind, fmi2Boolean *v) {
+EXPORT fmi2Status fmi2GetBooleanStatus(fmi2Component c, int kind, fmi2Boolean *v) { CALLED(c);
     if (kind != 3) return fmi2Discard;
     *v = ((Gain *)c)->terminated;
     return fmi2OK;
 }
-EXPORT fmi2Status fmi2GetRealStatus(fmi2Component c, int kind, fmi2Real *v) {
+EXPORT fmi2Status fmi2GetRealStatus(fmi2Component c, int kind, fmi2Real *v) { CALLED(c);
     if (kind != 2) return fmi2Discard;
     *v = ((Gain *)c)->time;
     return fmi2OK;
 }
 
 #ifndef OMIT_DOSTEP
-EXPORT fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean no_prior) {
+EXPORT fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean no_prior) { CALLED(c);
     Gain *g = (Gain *)c;
     (void)no_prior;
     if (g->mode == 1 && t + 0.5 * h >= g->fail_time) {
@@ -204,6 +220,7 @@ EXPORT fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolea
     if (g->mode == 3 && t + 0.5 * h >= g->fail_time) {
         g->cb.logger(g->cb.componentEnvironment, g->name, fmi2Fatal, "logStatusFatal",
                      "fatal at t = %g", t);
+        g->fatal = 1;
         return fmi2Fatal;
     }
     if ((g->mode == 5 || g->mode == 6) && t + 0.5 * h >= g->fail_time) {
