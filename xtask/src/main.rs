@@ -70,91 +70,76 @@ pub fn cargo() -> Command {
 /// Everything CI runs. The FMUs are packaged before the Rust tests because
 /// the master's integration tests load them.
 fn test() -> Result<()> {
-    run(cargo().args(["fmt", "--all", "--", "--check"]))?;
-    run(cargo().args([
-        "clippy",
-        "--workspace",
-        "--all-targets",
-        "--features",
-        "fmi-export/testing",
-        "--",
-        "-D",
-        "warnings",
-    ]))?;
-    let fmus = fmu::package_all(fmu::Build::Portable)?;
-    let fmu_dir = root().join("target/fmu");
-    // The FMU crates' test helpers and fuzzer are behind a feature so that
-    // the shipped FMUs do not carry them; the tests switch it on.
-    run(cargo()
-        .args(["test", "--workspace", "--features", "fmi-export/testing"])
-        .env("WMR_FMU_DIR", &fmu_dir))?;
-    // One memcheck run of the C life cycle (no host but the FMU's own symbols).
-    run(cargo().args(["build", "-p", "fmu-plant", "--example", "lifecycle"]))?;
-    if Command::new("valgrind").arg("--version").output().is_ok() {
-        run(Command::new("valgrind")
-            .args([
-                "-q",
-                "--error-exitcode=1",
-                "--leak-check=full",
-                "--errors-for-leak-kinds=definite",
-            ])
-            .arg(root().join("target/debug/examples/lifecycle")))?;
-    } else {
-        say!("xtask: NOTE: valgrind is not installed; the memcheck run of the life cycle was skipped");
-    }
+    let mut phases = Phases::default();
+    let done = test_phases(&mut phases);
+    phases.print();
+    done
+}
+
+/// The phases of [`test`], each timed. One feature set for every debug
+/// build (clippy, the tests, the examples), so nothing is built twice.
+fn test_phases(phases: &mut Phases) -> Result<()> {
+    phases.time("rustfmt", || {
+        run(cargo().args(["fmt", "--all", "--", "--check"]))
+    })?;
     // rust-fmi as an independent importer: its bindgen build needs libclang.
-    if libclang::ensure() {
-        run(cargo().args([
-            "clippy",
-            "-p",
-            "harness",
-            "--features",
-            "rust-fmi",
-            "--all-targets",
-            "--",
-            "-D",
-            "warnings",
-        ]))?;
-        run(cargo()
-            .args([
-                "test",
-                "-p",
-                "harness",
-                "--features",
-                "rust-fmi",
-                "--test",
-                "rust_fmi",
-                "--test",
-                "rust_fmi3",
-            ])
-            .env("WMR_FMU_DIR", &fmu_dir))?;
-    } else {
+    let rust_fmi = phases.time("libclang", || Ok(libclang::ensure()))?;
+    if !rust_fmi {
         say!(
-            "xtask: NOTE: the rust-fmi import test did not run: libclang is missing and \
+            "xtask: NOTE: the rust-fmi import tests will not run: libclang is missing and \
              `apt-get install libclang-dev` failed (see above)"
         );
     }
+    // The FMU crates' test helpers and fuzzer are behind a feature so that
+    // the shipped FMUs do not carry them; the tests switch it on.
+    let features = if rust_fmi {
+        "fmi-export/testing,harness/rust-fmi"
+    } else {
+        "fmi-export/testing"
+    };
+    phases.time("clippy", || {
+        run(cargo().args([
+            "clippy",
+            "--workspace",
+            "--all-targets",
+            "--features",
+            features,
+            "--",
+            "-D",
+            "warnings",
+        ]))
+    })?;
+    let fmus = phases.time("package the FMUs", || {
+        fmu::package_all(fmu::Build::Portable)
+    })?;
+    let fmu_dir = root().join("target/fmu");
+    // `cargo test` also builds the examples (the C life cycle below).
+    phases.time("Rust tests", || {
+        run(cargo()
+            .args(["test", "--workspace", "--features", features])
+            .env("WMR_FMU_DIR", &fmu_dir))
+    })?;
+    // One memcheck run of the C life cycle (no host but the FMU's own symbols).
+    phases.time("memcheck", || {
+        if Command::new("valgrind").arg("--version").output().is_ok() {
+            run(Command::new("valgrind")
+                .args([
+                    "-q",
+                    "--error-exitcode=1",
+                    "--leak-check=full",
+                    "--errors-for-leak-kinds=definite",
+                ])
+                .arg(root().join("target/debug/examples/lifecycle")))
+        } else {
+            say!("xtask: NOTE: valgrind is not installed; the memcheck run of the life cycle was skipped");
+            Ok(())
+        }
+    })?;
     // The Python suite compares other tools with the master's results, and
     // the Model Exchange loop with the monolithic continuous-time reference.
-    run(cargo().args([
-        "build",
-        "--release",
-        "-p",
-        "harness",
-        "-p",
-        "wmr-bench",
-        "--bin",
-        "harness",
-        "--bin",
-        "continuous-reference",
-    ]))?;
-    let venv = python::venv()?;
+    phases.time("release binaries", build_release_bins)?;
+    let venv = phases.time("Python venv", python::venv)?;
     let mut pytest = Command::new(python::bin(&venv, "python"));
-    let release_bin = |name: &str| {
-        root()
-            .join("target/release")
-            .join(format!("{name}{}", std::env::consts::EXE_SUFFIX))
-    };
     pytest.env("WMR_HARNESS", release_bin("harness")).env(
         "WMR_CONTINUOUS_REFERENCE",
         release_bin("continuous-reference"),
@@ -166,18 +151,62 @@ fn test() -> Result<()> {
         let var = if f.fmi3 { "WMR_FMU3_" } else { "WMR_FMU_" };
         pytest.env(format!("{var}{}", f.identifier.to_uppercase()), &f.path);
     }
-    run(&mut pytest)
+    phases.time("Python tests", || run(&mut pytest))
+}
+
+/// The release binaries the Python suite and the main job use, built by
+/// one command with one feature set, so that `cargo xtask demo` after
+/// `cargo xtask test` builds nothing.
+fn build_release_bins() -> Result<()> {
+    run(cargo().args([
+        "build",
+        "--release",
+        "-p",
+        "harness",
+        "-p",
+        "wmr-bench",
+        "--bin",
+        "harness",
+        "--bin",
+        "continuous-reference",
+    ]))
+}
+
+fn release_bin(name: &str) -> PathBuf {
+    root()
+        .join("target/release")
+        .join(format!("{name}{}", std::env::consts::EXE_SUFFIX))
+}
+
+/// Wall time per phase of `cargo xtask test`, printed at the end (also
+/// when a phase failed: the phases up to it).
+#[derive(Default)]
+struct Phases(Vec<(&'static str, std::time::Duration)>);
+
+impl Phases {
+    fn time<T>(&mut self, name: &'static str, f: impl FnOnce() -> Result<T>) -> Result<T> {
+        let started = std::time::Instant::now();
+        let out = f();
+        self.0.push((name, started.elapsed()));
+        out
+    }
+
+    fn print(&self) {
+        let total: std::time::Duration = self.0.iter().map(|(_, d)| *d).sum();
+        say!("xtask: phase times");
+        for (name, d) in &self.0 {
+            say!("  {name:<18} {:>7.1} s", d.as_secs_f64());
+        }
+        say!("  {:<18} {:>7.1} s", "total", total.as_secs_f64());
+    }
 }
 
 /// The main job: package the FMUs, build the master, run the paper's four
 /// built-in scenarios into `results/` with plots and `results/report.md`.
 fn demo() -> Result<()> {
     fmu::package_all(fmu::Build::Portable)?;
-    run(cargo().args(["build", "--release", "-p", "harness"]))?;
-    let harness = root()
-        .join("target/release")
-        .join(format!("harness{}", std::env::consts::EXE_SUFFIX));
-    run(Command::new(harness)
+    build_release_bins()?;
+    run(Command::new(release_bin("harness"))
         .args(["demo", "--out"])
         .arg(root().join("results"))
         .env("WMR_FMU_DIR", root().join("target/fmu")))?;
