@@ -61,7 +61,7 @@ def test_fmpy_closed_loop_agrees_with_the_rust_master(harness_bin, plant_fmu, co
 def test_cross_check_csv_validates_in_fmpy(harness_bin, plant_fmu, tmp_path):
     """The master's --cross-check-csv output read by FMPy's own CSV reader and
     validated by its validate_result against FMPy's simulation of the same
-    plant with the same inputs (outside review, item 18)."""
+    plant with the same inputs."""
     from fmpy import simulate_fmu
     from fmpy.util import read_csv, validate_result
 

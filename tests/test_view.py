@@ -3,7 +3,7 @@ headless, driven by playwright-core from the npm registry (no browser is
 downloaded). The test installs both when they are missing, loads the page
 with every non-local request refused, checks that the time plot and the
 path were drawn, that dragging zooms, that the report's tables are there,
-and keeps a screenshot (issue 15, item 11)."""
+and keeps a screenshot that must be the README's."""
 
 import json
 import os

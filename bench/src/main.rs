@@ -536,7 +536,7 @@ fn main() -> Result<()> {
             let (archives, conns) = cosim_engine::system::resolved_connections(&s)?;
             let mds: Vec<_> = archives.iter().map(|a| &a.description).collect();
             let ssp = dir.path().join("example1-nn.ssp");
-            cosim_engine::ssp::write_archive(&ssp, &s, &mds, &conns)?;
+            cosim_engine::scenario::ssp::write_archive(&ssp, &s, &mds, &conns)?;
             Some(python_tools(py, &fmu_dir, &ssp, n)?)
         }
         None => None,

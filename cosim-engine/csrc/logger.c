@@ -1,13 +1,13 @@
 /* The master's fmi2CallbackLogger. FMI 2.0 loggers are printf-style
  * variadic functions, which stable Rust cannot define; this shim formats
- * the message and hands the finished text to Rust (harness_log_sink). */
+ * the message and hands the finished text to Rust (cosim_engine_fmi2_log_sink). */
 #include <stdarg.h>
 #include <stdio.h>
 
-extern void harness_log_sink(void *env, const char *instance, int status,
+extern void cosim_engine_fmi2_log_sink(void *env, const char *instance, int status,
                              const char *category, const char *message);
 
-void harness_fmi2_logger(void *env, const char *instance, int status,
+void cosim_engine_fmi2_logger(void *env, const char *instance, int status,
                          const char *category, const char *message, ...) {
     char text[8192];
     va_list args;
@@ -18,5 +18,5 @@ void harness_fmi2_logger(void *env, const char *instance, int status,
         vsnprintf(text, sizeof text, message, args);
         va_end(args);
     }
-    harness_log_sink(env, instance, status, category, text);
+    cosim_engine_fmi2_log_sink(env, instance, status, category, text);
 }

@@ -122,3 +122,32 @@ mod tests {
         );
     }
 }
+
+/// A failure during the run, with everything needed to understand it.
+#[derive(Debug)]
+pub struct RunError {
+    pub instance: String,
+    pub call: &'static str,
+    pub time: f64,
+    pub problem: String,
+    pub log: Vec<String>,
+}
+
+impl std::fmt::Display for RunError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "instance {} failed in {} at t = {}: {}",
+            self.instance, self.call, self.time, self.problem
+        )?;
+        if !self.log.is_empty() {
+            write!(f, "\nlast messages of {}:", self.instance)?;
+            for l in &self.log {
+                write!(f, "\n  {l}")?;
+            }
+        }
+        Ok(())
+    }
+}
+
+impl std::error::Error for RunError {}

@@ -9,9 +9,9 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use fmi_ctypes::fmi2String;
 use model_description::BaseType;
 
+use crate::error::RunError;
+use crate::fmu::slave::{CallError, Slave};
 use crate::plan::{ActionKind, Plan};
-use crate::slave::{CallError, Slave};
-use crate::system::RunError;
 
 /// Scratch buffers of one planned call.
 struct Buffers {

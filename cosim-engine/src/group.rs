@@ -22,11 +22,11 @@ use diffsol::{
     OdeSolverStopReason, VectorHost,
 };
 
+use crate::error::RunError;
 use crate::exchange::{call_error, Exchanger};
+use crate::fmu::slave::{CallError, Slave};
 use crate::plan::Plan;
 use crate::scenario::Method;
-use crate::slave::{CallError, Slave};
-use crate::system::RunError;
 
 type M = NalgebraMat<f64>;
 type V = NalgebraVec<f64>;

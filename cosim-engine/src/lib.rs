@@ -1,29 +1,29 @@
 //! The co-simulation engine: open FMI 2.0 and FMI 3.0 FMUs, Co-Simulation
-//! or Model Exchange ([`archive`], [`slave`]), read a scenario — TOML or SSP — that names instances,
-//! parameters and connections ([`scenario`], [`ssp`]), plan the exchange at
+//! or Model Exchange ([`fmu`]: [`archive`], [`slave`]), read a scenario — TOML or SSP — that names instances,
+//! parameters and connections ([`scenario`], its readers for TOML and SSP), plan the exchange at
 //! a communication point from the outputs' declared dependencies
 //! ([`plan`], carried out by [`exchange`]), integrate the Model Exchange
 //! instances connected to each other as one system of ODEs with events
 //! ([`group`]), step the system on its timeline ([`system`], [`timeline`])
 //! and record the results ([`record`]). Its errors are typed ([`error`]:
 //! what failed, and the cause below it); a failed run is a
-//! [`system::RunError`]. The `harness` CLI (commands, plots, reports,
+//! [`error::RunError`]. The `harness` CLI (commands, plots, reports,
 //! sweeps) is a thin layer on top of it; nothing in the engine or the CLI
 //! prints with a macro that can panic ([`console`]).
 
 #![deny(unsafe_op_in_unsafe_fn)]
 #![deny(clippy::undocumented_unsafe_blocks)]
 
-pub mod archive;
 pub mod console;
 pub mod error;
 pub mod exchange;
+pub mod fmu;
 pub mod group;
-pub mod import3;
 pub mod plan;
 pub mod record;
 pub mod scenario;
-pub mod slave;
-pub mod ssp;
 pub mod system;
 pub mod timeline;
+
+/// The archive and the instance facade at the paths users know.
+pub use fmu::{archive, slave};

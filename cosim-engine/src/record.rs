@@ -328,7 +328,7 @@ mod tests {
         String::from_utf8(out).unwrap()
     }
 
-    /// Regression (outside review, item 3): 2.2250738585072014e-308 was
+    /// Regression: 2.2250738585072014e-308 was
     /// written as a 326-character decimal.
     #[test]
     fn csv_numbers_take_the_exponent_form_where_it_is_shorter_and_read_back_exactly() {

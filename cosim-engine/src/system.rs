@@ -5,46 +5,17 @@
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::Arc;
 
-use crate::error::{error, fail, Context, Result};
+use crate::error::{error, fail, Context, Result, RunError};
 use model_description::{BaseType, Causality, Excluded, ModelDescription};
 
-use crate::archive::FmuArchive;
 use crate::exchange::{call_error, Exchanger};
+use crate::fmu::archive::FmuArchive;
+use crate::fmu::slave::{CallError, Discarded, Interface, Slave, Verbosity, DISCARD};
 use crate::group::{Advance, Group, Member, Settings};
 use crate::plan::{self, Connection, Plan, PlanInstance, VarRef};
 use crate::record::{Field, Recorder};
 use crate::scenario::{Endpoint, Scenario, Value};
-use crate::slave::{CallError, Discarded, Interface, Slave, Verbosity, DISCARD};
 use crate::timeline::Timeline;
-
-/// A failure during the run, with everything needed to understand it.
-#[derive(Debug)]
-pub struct RunError {
-    pub instance: String,
-    pub call: &'static str,
-    pub time: f64,
-    pub problem: String,
-    pub log: Vec<String>,
-}
-
-impl std::fmt::Display for RunError {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(
-            f,
-            "instance {} failed in {} at t = {}: {}",
-            self.instance, self.call, self.time, self.problem
-        )?;
-        if !self.log.is_empty() {
-            write!(f, "\nlast messages of {}:", self.instance)?;
-            for l in &self.log {
-                write!(f, "\n  {l}")?;
-            }
-        }
-        Ok(())
-    }
-}
-
-impl std::error::Error for RunError {}
 
 /// How a run that did not fail ended.
 #[derive(Debug, Clone, PartialEq)]
@@ -454,7 +425,7 @@ impl System {
         Self::build_with(
             scenario,
             verbosity,
-            &crate::archive::ArchiveCache::default(),
+            &crate::fmu::archive::ArchiveCache::default(),
         )
     }
 
@@ -462,7 +433,7 @@ impl System {
     pub fn build_with(
         scenario: Scenario,
         verbosity: Verbosity,
-        cache: &crate::archive::ArchiveCache,
+        cache: &crate::fmu::archive::ArchiveCache,
     ) -> Result<System> {
         let archives = scenario
             .instances

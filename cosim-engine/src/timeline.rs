@@ -196,7 +196,7 @@ mod tests {
         }
     }
 
-    /// Regression (outside review, item 1): `--stop 1e20` and `--step
+    /// Regression: `--stop 1e20` and `--step
     /// 1e-300 --stop 0.1` overflowed the step count to 0 steps, and the run
     /// "succeeded" with one row of the initial state labelled with the stop
     /// time.

@@ -15,7 +15,6 @@ use std::ffi::{c_char, c_int};
 use std::panic::catch_unwind;
 
 use crate::api::{self, guarded, slice, slice_mut, text};
-use crate::describe3::TIME_VR;
 use crate::ffi::*;
 use crate::handle::Handle;
 use crate::instance::{CallResult, Instance};
@@ -23,6 +22,7 @@ use crate::logger::Logger;
 use crate::model::{FmuModel, Interface};
 use crate::phase;
 use crate::variables::Access;
+use crate::variables::TIME_VR;
 
 pub fn get_version() -> *const c_char {
     c"3.0".as_ptr()

@@ -77,7 +77,7 @@ pub fn generation_date_and_time() -> String {
 /// attributes (`generationTool` naming the build, `generationDateAndTime`),
 /// which are not part of what the GUID identifies.
 pub fn model_description<M>(table: &ModelTable<M>) -> md::ModelDescription {
-    let mut d = build(table, &table.guid);
+    let mut d = build(table, table.guid());
     d.generation_tool = Some(format!(
         "wmr-fmu {} (fmi-export; {})",
         env!("CARGO_PKG_VERSION"),
@@ -418,7 +418,7 @@ pub fn documentation_html_with<M>(table: &ModelTable<M>, model_html: &str) -> St
         name = html_escape(info.model_name),
         desc = html_escape(info.description),
         id = html_escape(info.model_identifier),
-        guid = html_escape(&table.guid),
+        guid = html_escape(table.guid()),
         token = html_escape(table.instantiation_token()),
         version = html_escape(info.version),
         t0 = info.start_time,

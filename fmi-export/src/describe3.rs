@@ -13,11 +13,7 @@ use model_description::fmi3::*;
 use model_description::{Causality, Initial, KindList};
 
 use crate::logger::LOG_CATEGORIES;
-use crate::variables::{Access, ArrayVar, Dim, EnumType, ModelTable, Var};
-
-/// The value reference of the independent variable `time` (no table
-/// variable may use it; checked in [`model_description3`]).
-pub const TIME_VR: u32 = 9_999;
+use crate::variables::{Access, ArrayVar, Dim, EnumType, ModelTable, Var, TIME_VR};
 
 /// Namespace of the name-based UUIDs of FMI 3.0 instantiation tokens.
 const TOKEN_NAMESPACE: uuid::Uuid =

@@ -50,7 +50,7 @@ const DEAD_TAG: u64 = 0xdead_dead_dead_dead;
 
 /// The tag of live instances of model `M`.
 pub(crate) fn instance_tag<M: FmuModel>() -> u64 {
-    let t = M::table().tag ^ INSTANCE_SALT;
+    let t = M::table().tag() ^ INSTANCE_SALT;
     // Never the dead tag, whatever the GUID hashes to.
     if t == DEAD_TAG {
         !t

@@ -22,13 +22,8 @@ pub mod describe3;
 /// The C types of both FMI versions (the `fmi-ctypes` crate, shared with
 /// the importer).
 pub use fmi_ctypes as ffi;
-#[cfg(feature = "testing")]
-#[doc(hidden)]
-pub mod fuzz;
-#[cfg(feature = "testing")]
-#[doc(hidden)]
-pub mod fuzz3;
 mod handle;
+mod identity;
 mod instance;
 pub mod logger;
 mod model;
@@ -46,6 +41,7 @@ pub use phase::Phase;
 pub use snapshot::{FORMAT_VERSION as STATE_FORMAT_VERSION, MAGIC as STATE_MAGIC_BYTES};
 pub use variables::{
     Access, ArrayVar, Dim, EnumType, ModelInfo, ModelTable, RealGet, RealSet, Settable, Var, TIME,
+    TIME_VR,
 };
 
 /// Write `modelDescription.xml` and `documentation/index.html` of the model

@@ -90,6 +90,10 @@ impl EnumType {
 /// reference); FMI 2.0 has no such known and leaves it out.
 pub const TIME: &str = "time";
 
+/// The FMI 3.0 value reference of the independent variable `time` (no
+/// table variable may use it; checked when the description is written).
+pub const TIME_VR: u32 = 9_999;
+
 /// One scalar variable: everything FMI 2.0 says about it, plus its accessors.
 pub struct Var<M> {
     pub name: &'static str,
@@ -671,10 +675,11 @@ pub struct ModelTable<M> {
     /// elements), so an instance resolves a value reference in one look-up.
     by_vr_fmi2: VrIndex,
     by_vr_fmi3: VrIndex,
-    pub(crate) guid: String,
+    /// The GUID, made on first use (see `identity`, which fills it).
+    pub(crate) guid: std::sync::OnceLock<String>,
     /// A number derived from the GUID that tags this model's instances, so
     /// that a handle of another model (or of another build) is refused.
-    pub(crate) tag: u64,
+    pub(crate) tag: std::sync::OnceLock<u64>,
     /// The continuous states of Model Exchange, in the order of the state
     /// vector: (index of the state variable, index of its derivative).
     pub(crate) states: Vec<(usize, usize)>,
@@ -689,7 +694,7 @@ pub struct ModelTable<M> {
     pub(crate) event_indicators: usize,
     /// The FMI 3.0 instantiation token, made once (it hashes the whole
     /// FMI 3.0 description; every fmi3Instantiate* compares with it).
-    token3: std::sync::OnceLock<String>,
+    pub(crate) token3: std::sync::OnceLock<String>,
 }
 
 /// Value reference → variable index: a dense array when the value
@@ -901,8 +906,8 @@ impl<M> ModelTable<M> {
             by_vr,
             by_vr_fmi2,
             by_vr_fmi3,
-            guid: String::new(),
-            tag: 0,
+            guid: std::sync::OnceLock::new(),
+            tag: std::sync::OnceLock::new(),
             states,
             arrays,
             array_dims,
@@ -911,20 +916,7 @@ impl<M> ModelTable<M> {
             token3: std::sync::OnceLock::new(),
         };
         table.event_indicators = table.vars.iter().filter(|v| v.event_indicator).count();
-        table.identify();
         table
-    }
-
-    fn identify(&mut self) {
-        self.guid = crate::describe::guid_of(self);
-        self.tag = crate::snapshot::fnv1a(self.guid.as_bytes());
-        self.token3 = std::sync::OnceLock::new();
-    }
-
-    /// The FMI 3.0 instantiation token (see `describe3`).
-    pub fn instantiation_token(&self) -> &str {
-        self.token3
-            .get_or_init(|| crate::describe3::instantiation_token(self))
     }
 
     /// The number of continuous states.
@@ -977,7 +969,7 @@ impl<M> ModelTable<M> {
     /// variable's, or its array's.
     pub(crate) fn known_vr3(&self, name: &str) -> u32 {
         if name == TIME {
-            return crate::describe3::TIME_VR;
+            return TIME_VR;
         }
         if let Some(a) = self.arrays.iter().find(|a| a.name == name) {
             return a.value_reference;
@@ -1063,11 +1055,6 @@ impl<M> ModelTable<M> {
     /// The variable with that name.
     pub fn by_name(&self, name: &str) -> Option<&Var<M>> {
         self.vars.iter().find(|v| v.name == name)
-    }
-
-    /// The GUID derived from the model description's content.
-    pub fn guid(&self) -> &str {
-        &self.guid
     }
 
     /// A model with every start value applied.

@@ -239,7 +239,7 @@ fn fmu_state_pointer_of_another_kind_is_refused() {
     }
 }
 
-/// Regression (outside review, item 12): FMU states that the importer did
+/// Regression: FMU states that the importer did
 /// not free before fmi2FreeInstance leaked (valgrind: definitely lost).
 #[test]
 fn fmu_states_still_outstanding_are_freed_with_the_instance() {
@@ -276,7 +276,7 @@ fn fmu_states_still_outstanding_are_freed_with_the_instance() {
     assert_eq!(drops() - before, 6);
 }
 
-/// Regression (outside review, item 8): a logger that called
+/// Regression: a logger that called
 /// fmi2FreeInstance freed the instance while the call that was logging still
 /// used it (valgrind: invalid write after free). The free is now deferred
 /// until the running call returns.
@@ -301,7 +301,7 @@ fn reentrant_free_from_the_logger_is_deferred_until_the_call_returns() {
     assert_eq!(drops() - before, 1, "freed when fmi2DoStep returned");
 }
 
-/// Regression (outside review, item 8): fmi2Reset from inside the logger
+/// Regression: fmi2Reset from inside the logger
 /// was silently undone by the call that was logging. Re-entrant calls are
 /// now refused with fmi2Error and a log line, and the outer call is intact.
 #[test]

@@ -131,7 +131,7 @@ pub fn model_html() -> String {
 
 #[cfg(test)]
 mod tests {
-    /// Issue 15 item 3: the documentation page carries the model (its
+    /// The documentation page carries the model (its
     /// equations, profiles and citation), not only the variable table.
     #[test]
     fn the_documentation_page_carries_the_model_and_its_citation() {

@@ -11,8 +11,9 @@ fn fmi3_description_declares_what_the_fmi2_one_does() {
 /// alone, and so do the errors computed from them.
 #[test]
 fn outputs_that_change_with_time_list_it() {
-    use fmi_export::describe3::{model_description3, TIME_VR};
+    use fmi_export::describe3::model_description3;
     use fmi_export::FmuModel;
+    use fmi_export::TIME_VR;
     let md = model_description3(wmr_controller::ControllerFmu::table());
     let vr = |name: &str| md.variable(name).unwrap().attributes().value_reference;
     let deps = |name: &str| {

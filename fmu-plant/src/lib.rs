@@ -24,7 +24,7 @@ pub struct PlantFmu {
     slip: SlipProfile,
     disturbance: DisturbanceProfile,
     initial: InitialCondition,
-    /// Largest RK4 substep [s] (default 1e-4, issue: plant FMU).
+    /// Largest RK4 substep [s] (default 1e-4).
     solver_step: f64,
     /// Sensor-noise parameters: std devs on pose and rates, seed.
     noise_pos: f64,

@@ -252,7 +252,7 @@ pub static TABLE: LazyLock<ModelTable<PlantFmu>> = LazyLock::new(|| {
                 .parameter(|m, v| m.noise_seed = v, 1)
                 .min(0.0)
                 .describe("Seed of the ChaCha8 noise stream"),
-            // Solver setting (issue: plant FMU).
+            // Solver setting (docs/model.md §10).
             V::real("solver_step", 230, |m| m.solver_step)
                 .parameter(|m, v| m.solver_step = v, 1e-4)
                 .unit("s")

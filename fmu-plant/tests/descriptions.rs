@@ -12,8 +12,9 @@ fn fmi3_description_declares_what_the_fmi2_one_does() {
 /// fmi3GetVariableDependencies list it.
 #[test]
 fn outputs_and_derivatives_that_change_with_time_list_it() {
-    use fmi_export::describe3::{model_description3, TIME_VR};
+    use fmi_export::describe3::model_description3;
     use fmi_export::FmuModel;
+    use fmi_export::TIME_VR;
     let md = model_description3(wmr_plant::PlantFmu::table());
     let vr = |name: &str| md.variable(name).unwrap().attributes().value_reference;
     let deps = |list: &[fmi_export::model_description::fmi3::Unknown3], name: &str| {

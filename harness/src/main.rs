@@ -17,10 +17,11 @@ use anyhow::{anyhow, Context, Result};
 use clap::{Args, Parser, Subcommand};
 
 use cosim_engine::archive::FmuArchive;
+use cosim_engine::error::RunError;
 use cosim_engine::record::{Recorder, Results};
 use cosim_engine::scenario::{Overrides, Scenario};
 use cosim_engine::slave::Verbosity;
-use cosim_engine::system::{Ending, RunError, System};
+use cosim_engine::system::{Ending, System};
 use harness::metrics::Metrics;
 use harness::report::{self, RunRecord};
 use harness::{builtin, plot};
@@ -307,7 +308,7 @@ fn dispatch(cli: Cli, verbosity: Verbosity) -> Result<(), Failure> {
             };
             let (archives, connections) = cosim_engine::system::resolved_connections(&s)?;
             let mds: Vec<_> = archives.iter().map(|a| &a.description).collect();
-            cosim_engine::ssp::write_archive(&out, &s, &mds, &connections)?;
+            cosim_engine::scenario::ssp::write_archive(&out, &s, &mds, &connections)?;
             if !quiet {
                 cosim_engine::say_out!(
                     "wrote {} ({} components, {} connections)",

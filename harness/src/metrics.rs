@@ -1,4 +1,4 @@
-//! The report's metrics (issue: master, §6): final error = mean ‖P − D‖
+//! The report's metrics (the report's criteria, docs/model.md §11): final error = mean ‖P − D‖
 //! over the last 5 s, max error after 5 s, RMS error over [10 s, end],
 //! max |τ|, and final values (weight norms).
 

@@ -1,4 +1,4 @@
-//! Regression (outside review, item 9): instance and FMU-state tags were the
+//! Regression: instance and FMU-state tags were the
 //! same for both FMUs, so the controller's fmi2DoStep on a plant component
 //! read plant memory as controller fields, and the controller's
 //! fmi2SetFMUstate with a plant state panicked inside `clone_from` of a

@@ -465,7 +465,7 @@ fn cli_run_list_and_plot() {
     ] {
         assert!(o.join(f).is_file(), "{f} missing");
     }
-    // The FL law learns no weights: no weights plot (issue 15, item 6).
+    // The FL law learns no weights: no weights plot.
     assert!(!o.join("weights.svg").exists());
     let r = Results::read(&o.join("results.csv")).unwrap();
     assert!((r.time().last().unwrap() - 6.0).abs() < 1e-12);

@@ -21,7 +21,7 @@ fn example(stop: f64) -> Scenario {
     builtin_with("example1-nn", &ov)
 }
 
-/// Issue 15 item 13: the record interval and the metrics survive an SSP
+/// The record interval and the metrics survive an SSP
 /// round trip (they travel in this master's own annotation).
 #[test]
 fn record_interval_and_metrics_survive_the_ssp_round_trip() {
@@ -31,7 +31,7 @@ fn record_interval_and_metrics_survive_the_ssp_round_trip() {
     let (archives, conns) = resolved_connections(&s).unwrap();
     let mds: Vec<_> = archives.iter().map(|a| &a.description).collect();
     let ssp = dir.path().join("e.ssp");
-    cosim_engine::ssp::write_archive(&ssp, &s, &mds, &conns).unwrap();
+    cosim_engine::scenario::ssp::write_archive(&ssp, &s, &mds, &conns).unwrap();
     let back = Scenario::load(&ssp, &Overrides::default()).unwrap();
     assert_eq!(back.record_interval, Some(0.01));
     assert_eq!(back.metrics, s.metrics);
@@ -47,7 +47,7 @@ fn an_exported_ssp_runs_exactly_like_its_scenario() {
     let mds: Vec<_> = archives.iter().map(|a| &a.description).collect();
     assert_eq!(conns.len(), 10, "8 measurements + 2 torques");
     let ssp = dir.path().join("example.ssp");
-    cosim_engine::ssp::write_archive(&ssp, &s, &mds, &conns).unwrap();
+    cosim_engine::scenario::ssp::write_archive(&ssp, &s, &mds, &conns).unwrap();
     let from_ssp = Scenario::load(&ssp, &Overrides::default()).unwrap();
     assert_eq!((from_ssp.stop_time, from_ssp.step), (2.0, 0.001));
     assert!(
@@ -201,7 +201,7 @@ fn export_ssp_keeps_the_model_exchange_settings() {
     let (archives, conns) = resolved_connections(&s).unwrap();
     let mds: Vec<_> = archives.iter().map(|a| &a.description).collect();
     let ssp = dir.path().join("me.ssp");
-    cosim_engine::ssp::write_archive(&ssp, &s, &mds, &conns).unwrap();
+    cosim_engine::scenario::ssp::write_archive(&ssp, &s, &mds, &conns).unwrap();
     let back = Scenario::load(&ssp, &Overrides::default()).unwrap();
     let interfaces = |s: &Scenario| {
         s.instances

@@ -128,7 +128,7 @@ fn gain_sweep(d: &std::path::Path, stop: f64, u: f64, modes: &str) -> std::path:
     )
 }
 
-/// Issue 15 items 4 and 5: the findings judge every grid point by final
+/// The findings judge every grid point by final
 /// error, max error after the transient and peak torque (a heat map each,
 /// with a colour bar and unit), say when the onset is at the grid's edge,
 /// and give failed runs' causes in plain words.

@@ -1,5 +1,5 @@
 //! Optional sensor noise on the plant's measured outputs (beyond the
-//! paper; issue: robustness studies): zero-mean Gaussian, one sample per
+//! paper; for robustness studies): zero-mean Gaussian, one sample per
 //! communication step, from a seeded ChaCha8 stream so that runs repeat
 //! exactly on every platform.
 

@@ -1,4 +1,4 @@
-//! The model step's results pinned to the bit (issue 14: every optimisation
+//! The model step's results pinned to the bit (every optimisation
 //! of the arithmetic must leave every f64 unchanged). Each case runs the
 //! monolithic closed loop and folds the bits of every exchanged value and
 //! of the weights after each step into one FNV-1a hash; the pinned hashes

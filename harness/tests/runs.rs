@@ -1,5 +1,7 @@
-//! Regression tests for the defects found by outside review, each named for
-//! what it checks (ROBUSTNESS.md lists them with the review's item numbers).
+//! Runs through the CLI off the main path: absurd step counts, terminating
+//! and NULL-returning FMUs, signals, foreign output folders, mismatched
+//! value slices, strings, reports and plots of any FMU. Each test is named
+//! for what it checks (ROBUSTNESS.md lists them beside what they guard).
 
 mod support;
 
@@ -513,7 +515,7 @@ fn results_as_a_cross_check_csv_with_plain_names() {
     assert!(text.starts_with("time,y\n0.0,4.0\n0.1,4.0\n"), "{text}");
 }
 
-/// Issue 15 (CLI polish): a bare `harness run` names --builtin; help texts.
+/// A bare `harness run` names --builtin; help texts.
 #[test]
 fn a_bare_run_names_the_builtin_option_and_every_argument_has_help() {
     let dir = tempfile::tempdir().unwrap();
@@ -552,7 +554,7 @@ fn a_bare_run_names_the_builtin_option_and_every_argument_has_help() {
     assert!(String::from_utf8_lossy(&o.stdout).contains("980 runs"));
 }
 
-/// Issue 15 items 6–8: every report carries its provenance; FL runs show no
+/// Every report carries its provenance; FL runs show no
 /// weight norms and no weights plot; the peak torque says where it is from.
 #[test]
 fn reports_carry_provenance_and_fl_runs_show_no_weights() {
@@ -600,7 +602,7 @@ fn reports_carry_provenance_and_fl_runs_show_no_weights() {
     assert!(out.join("torques.png").exists());
 }
 
-/// Issue 15 items 9 and 10: `harness plot --var … --vs …` plots chosen
+/// `harness plot --var … --vs …` plots chosen
 /// variables of any results file; errors name the file and the columns.
 #[test]
 fn plot_draws_chosen_variables_and_names_what_is_missing() {

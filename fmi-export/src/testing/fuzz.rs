@@ -13,8 +13,8 @@ use std::ptr::{null, null_mut};
 use rand_chacha::ChaCha8Rng;
 use rand_core::{RngCore, SeedableRng};
 
+use super::importer::{Api, LogCapture};
 use crate::ffi::*;
-use crate::testing::{Api, LogCapture};
 use crate::variables::Access;
 use crate::{FmuModel, Interface};
 

@@ -338,53 +338,6 @@ fn resolve_fmu(fmu: &str, base: Option<&Path>) -> Result<PathBuf> {
 }
 
 impl Scenario {
-    /// Parse TOML text; `base` is the folder relative FMU paths start from.
-    pub fn parse(
-        text: &str,
-        origin: &str,
-        base: Option<&Path>,
-        ov: &Overrides,
-    ) -> Result<Scenario> {
-        let file: ScenarioFile = toml::from_str(text)
-            .map_err(|e| error!(Scenario, "{origin}: {}", e.to_string().trim_end()))?;
-        let mut s = Self::from_file(file, origin, base, ov)?;
-        s.digest = sha256_hex(text.as_bytes());
-        Ok(s)
-    }
-
-    /// Read a scenario: TOML, or SSP (`.ssp` archive, `.ssd` file).
-    pub fn load(path: &Path, ov: &Overrides) -> Result<Scenario> {
-        let origin = path.display().to_string();
-        match path.extension().and_then(|e| e.to_str()) {
-            Some("ssp") => {
-                let dir = tempfile::Builder::new().prefix("harness-ssp-").tempdir()?;
-                crate::archive::extract(path, dir.path())?;
-                let ssd_path = dir.path().join("SystemStructure.ssd");
-                let xml = std::fs::read_to_string(&ssd_path)
-                    .with_context(|| format!("{origin}: no SystemStructure.ssd in the archive"))?;
-                let ssd = crate::ssp::Ssd::from_xml(&xml).with_context(|| origin.clone())?;
-                let mut s = crate::ssp::scenario_of(&ssd, dir.path(), &origin, ov)?;
-                s.extracted = Some(std::sync::Arc::new(dir));
-                s.digest = sha256_hex(xml.as_bytes());
-                Ok(s)
-            }
-            Some("ssd") => {
-                let xml = std::fs::read_to_string(path)
-                    .with_context(|| format!("cannot read {origin}"))?;
-                let ssd = crate::ssp::Ssd::from_xml(&xml).with_context(|| origin.clone())?;
-                let dir = path.parent().unwrap_or(Path::new("."));
-                let mut s = crate::ssp::scenario_of(&ssd, dir, &origin, ov)?;
-                s.digest = sha256_hex(xml.as_bytes());
-                Ok(s)
-            }
-            _ => {
-                let text = std::fs::read_to_string(path)
-                    .with_context(|| format!("cannot read scenario {origin}"))?;
-                Self::parse(&text, &origin, path.parent(), ov)
-            }
-        }
-    }
-
     /// Check a parsed file (and apply the overrides).
     pub fn from_file(
         f: ScenarioFile,
@@ -583,8 +536,8 @@ fn experiment(
     }
     let mut experiments = Vec::new();
     for (i, p) in instances.iter().zip(fmu_paths) {
-        let md =
-            crate::archive::read_description(p).with_context(|| format!("instance {}", i.name))?;
+        let md = crate::fmu::archive::read_description(p)
+            .with_context(|| format!("instance {}", i.name))?;
         experiments.push((i.name.as_str(), md.default_experiment));
     }
     let mut pick =
@@ -646,7 +599,7 @@ mod tests {
         Scenario::parse(text, "test.toml", Some(dir.path()), &Overrides::default())
     }
 
-    /// Outside review, item 15: without a stop time or step in the scenario
+    /// Without a stop time or step in the scenario
     /// (or on the command line), the FMU's DefaultExperiment gives them.
     #[test]
     fn the_default_experiment_fills_what_the_scenario_leaves_out() {
@@ -797,7 +750,7 @@ mod tests {
         assert_eq!(s.stop_time, 5.0);
         assert_eq!(s.record_interval, Some(0.5));
         // A record interval that is not a whole number of steps is refused,
-        // not silently rounded (issue 15, CLI polish).
+        // not silently rounded.
         let odd = Overrides {
             record_interval: Some(0.25),
             ..Default::default()

@@ -12,10 +12,10 @@ use std::ptr::{null, null_mut};
 use rand_chacha::ChaCha8Rng;
 use rand_core::{RngCore, SeedableRng};
 
-use crate::describe3::TIME_VR;
+use super::fuzz::{get_vector, same, set_states, status, Report, Rng};
 use crate::ffi::*;
-use crate::fuzz::{get_vector, same, set_states, status, Report, Rng};
 use crate::variables::Access;
+use crate::variables::TIME_VR;
 use crate::{FmuModel, Interface};
 
 type Vr = *const u32;
@@ -123,7 +123,7 @@ pub struct Api3 {
 #[macro_export]
 macro_rules! fmi3_api {
     () => {
-        $crate::fuzz3::Api3 {
+        $crate::testing::fuzz3::Api3 {
             instantiate_me: fmi3InstantiateModelExchange,
             instantiate_cs: fmi3InstantiateCoSimulation,
             free_instance: fmi3FreeInstance,

@@ -16,7 +16,7 @@ use crate::error::{error, fail, Context, Result};
 use model_description::{BaseType, Causality, ModelDescription};
 use serde::{Deserialize, Serialize};
 
-use crate::scenario::{Endpoint, InstanceSpec, Scenario, Value};
+use super::model::{Endpoint, InstanceSpec, Scenario, Value};
 
 pub const NS_SSD: &str = "http://ssp-standard.org/SSP1/SystemStructureDescription";
 pub const NS_SSC: &str = "http://ssp-standard.org/SSP1/SystemStructureCommon";
@@ -765,7 +765,7 @@ pub fn scenario_of(
     ssd: &Ssd,
     dir: &Path,
     origin: &str,
-    ov: &crate::scenario::Overrides,
+    ov: &super::model::Overrides,
 ) -> Result<Scenario> {
     // This master's own settings, when the SSD was written by it.
     let run = ssd
@@ -843,7 +843,7 @@ pub fn scenario_of(
             "{origin}: no fixed step (osp:FixedStepAlgorithm baseStepSize) in the SSD; pass --step"
         )
     })?;
-    let file = crate::scenario::ScenarioFile {
+    let file = super::model::ScenarioFile {
         name: Some(ssd.name.clone()),
         description: ssd.system.description.clone(),
         start_time: Some(de.start_time.unwrap_or(0.0)),
@@ -859,7 +859,7 @@ pub fn scenario_of(
         metrics: ssd
             .harness_annotation()
             .and_then(|a| a.harness_metrics.as_ref())
-            .map(|m| crate::scenario::MetricsSpec {
+            .map(|m| super::model::MetricsSpec {
                 error: m.error.clone(),
                 torques: m.torques.split_whitespace().map(str::to_string).collect(),
                 finals: m.finals.split_whitespace().map(str::to_string).collect(),

@@ -77,7 +77,7 @@ pub fn parse_any(
         .unwrap_or("");
     if version.starts_with('3') {
         let md3 = model_description::from_xml3(xml).map_err(|e| error!(Fmu, "{e}"))?;
-        crate::import3::check_supported(&md3)?;
+        check_supported3(&md3)?;
         let view = md3.scalar_view();
         Ok((view.description, Some(md3), view.excluded))
     } else {
@@ -258,6 +258,39 @@ pub fn extract_limited(zip_path: &Path, dest: &Path, limit: u64) -> Result<()> {
             return Err(too_big("inflates to more than", limit));
         }
         written += n;
+    }
+    Ok(())
+}
+
+/// Refuse what the master does not support in an FMI 3.0 description:
+/// Scheduled Execution only, clocks.
+fn check_supported3(md: &model_description::fmi3::ModelDescription3) -> Result<()> {
+    if md.co_simulation.is_none() && md.model_exchange.is_none() {
+        if md.scheduled_execution.is_some() {
+            fail!(
+                Fmu,
+                "{}: the FMU offers only FMI 3.0 Scheduled Execution, which the master does not support \
+                 (it runs Co-Simulation and Model Exchange)",
+                md.model_name
+            );
+        }
+        fail!(
+            Fmu,
+            "{}: the FMU has neither a Co-Simulation nor a Model Exchange interface",
+            md.model_name
+        );
+    }
+    if let Some(clock) = md
+        .variables()
+        .iter()
+        .find(|v| matches!(v, model_description::fmi3::Variable3::Clock(_)))
+    {
+        fail!(
+            Fmu,
+            "{}: the FMU has FMI 3.0 clocks (variable {:?}), which the master does not support",
+            md.model_name,
+            clock.name()
+        );
     }
     Ok(())
 }

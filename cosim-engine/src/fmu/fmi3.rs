@@ -1,8 +1,8 @@
-//! The FMI 3.0 side of [`Slave`]: the functions of the standard's
+//! The FMI 3.0 side of [`Slave`](super::slave::Slave): the functions of the standard's
 //! `fmi3FunctionTypes.h` resolved from the library, instantiation for
 //! Co-Simulation (without Event Mode, intermediate updates or early return)
 //! and Model Exchange, and each call the master makes, returning the raw
-//! status with the call's name for [`Slave`]'s common check. Clocks and
+//! status with the call's name for [`Slave`](super::slave::Slave)'s common check. Clocks and
 //! Scheduled Execution are refused when the archive is opened
 //! ([`crate::archive`]).
 
@@ -12,9 +12,9 @@ use std::path::Path;
 use fmi_ctypes::fmi3::*;
 use fmi_ctypes::{fmi2EventInfo, fmi2String, fmi3Boolean, FMI3_FALSE, FMI3_TRUE};
 
-use crate::archive::FmuArchive;
+use super::archive::FmuArchive;
+use super::common::{fmi_functions, Discarded, Interface, LogSink, Verbosity};
 use crate::error::{fail, Context, Result};
-use crate::slave::{fmi_functions, Discarded, Interface, LogSink, Verbosity};
 
 fmi_functions! {
     /// The FMI 3.0 functions of both interfaces.
@@ -78,7 +78,7 @@ unsafe extern "C" fn log_message(
 ) {
     // SAFETY: the environment given to the instance is its LogSink; the
     // strings are the FMU's (see `deliver`).
-    unsafe { crate::slave::deliver(env, None, status, category, message) }
+    unsafe { super::common::deliver(env, None, status, category, message) }
 }
 
 /// An FMI 3.0 instance's functions and the state the master keeps for it.
@@ -111,7 +111,7 @@ pub(crate) fn instantiate(
     verbosity: Verbosity,
     interface: Interface,
     sink: &LogSink,
-) -> Result<(crate::slave::Api, fmi_ctypes::fmi2Component)> {
+) -> Result<(Api3, fmi_ctypes::fmi2Component)> {
     let md = &archive.description;
     // SAFETY: an FMI 3.0 library (its description says so).
     let f =
@@ -201,7 +201,7 @@ pub(crate) fn instantiate(
         );
     }
     Ok((
-        crate::slave::Api::V3(Box::new(Api3 {
+        Api3 {
             f,
             cs,
             me,
@@ -210,7 +210,7 @@ pub(crate) fn instantiate(
             ended: None,
             bools: Vec::new(),
             wide: Vec::new(),
-        })),
+        },
         c,
     ))
 }
@@ -300,7 +300,7 @@ impl Api3 {
         let s = unsafe {
             (self.f.get_int64)(c, vr.as_ptr(), vr.len(), self.wide.as_mut_ptr(), vr.len())
         };
-        if !crate::slave::succeeded(s) {
+        if !super::common::succeeded(s) {
             return ("fmi3GetInt64", s);
         }
         for (o, &w) in out.iter_mut().zip(&self.wide) {
@@ -402,10 +402,10 @@ impl Api3 {
             )
         };
         self.ended = Some((terminate != 0, last));
-        if crate::slave::succeeded(s) && terminate != 0 {
-            return ("fmi3DoStep", crate::slave::DISCARD);
+        if super::common::succeeded(s) && terminate != 0 {
+            return ("fmi3DoStep", super::common::DISCARD);
         }
-        if crate::slave::succeeded(s) {
+        if super::common::succeeded(s) {
             // The instance was made with eventModeUsed = false and
             // earlyReturnAllowed = false (FMI 3.0 §4.2.1): it must handle
             // its events inside the step and finish the whole step. One
@@ -499,7 +499,7 @@ impl Api3 {
         let (mut nx, mut nz) = (0, 0);
         // SAFETY: a live Model Exchange instance; the out-pointer is a local.
         let s = unsafe { (me.number_of_states)(c, &mut nx) };
-        if !crate::slave::succeeded(s) {
+        if !super::common::succeeded(s) {
             return (("fmi3GetNumberOfContinuousStates", s), 0, 0);
         }
         // SAFETY: as above.
@@ -580,37 +580,4 @@ impl Api3 {
         (*event, *terminate) = (e != 0, x != 0);
         ("fmi3CompletedIntegratorStep", s)
     }
-}
-
-/// Refuse what the master does not support in an FMI 3.0 description:
-/// Scheduled Execution only, clocks.
-pub(crate) fn check_supported(md: &model_description::fmi3::ModelDescription3) -> Result<()> {
-    if md.co_simulation.is_none() && md.model_exchange.is_none() {
-        if md.scheduled_execution.is_some() {
-            fail!(
-                Fmu,
-                "{}: the FMU offers only FMI 3.0 Scheduled Execution, which the master does not support \
-                 (it runs Co-Simulation and Model Exchange)",
-                md.model_name
-            );
-        }
-        fail!(
-            Fmu,
-            "{}: the FMU has neither a Co-Simulation nor a Model Exchange interface",
-            md.model_name
-        );
-    }
-    if let Some(clock) = md
-        .variables()
-        .iter()
-        .find(|v| matches!(v, model_description::fmi3::Variable3::Clock(_)))
-    {
-        fail!(
-            Fmu,
-            "{}: the FMU has FMI 3.0 clocks (variable {:?}), which the master does not support",
-            md.model_name,
-            clock.name()
-        );
-    }
-    Ok(())
 }

@@ -1,467 +1,36 @@
-//! One FMU instance loaded from its shared library: every symbol the master
-//! needs resolved up front, a logger that captures and prints messages, and
-//! typed calls whose failures name the instance, the call and the time.
+//! One FMU instance loaded from its shared library, FMI 2.0 or 3.0, behind
+//! one set of typed calls (the facade): every symbol resolved up front, a
+//! logger that captures and prints messages, and failures that name the
+//! instance, the call and the time. The versions' own code is in
+//! `fmi2` and [`super::fmi3`], what they share in
+//! `common`.
 
-use std::collections::VecDeque;
-use std::ffi::{c_char, c_int, c_void, CStr, CString};
-use std::path::{Path, PathBuf};
-use std::sync::Mutex;
+use std::ffi::{c_int, CStr, CString};
+use std::path::PathBuf;
 
-use crate::error::{error, fail, Context, Result};
-use fmi_ctypes::fmi2::*;
+use super::archive::FmuArchive;
+use super::fmi2::Api2;
+use crate::error::{error, fail, Result};
 use fmi_ctypes::*;
 use model_description::ModelDescription;
 
-use crate::archive::FmuArchive;
-
-extern "C" {
-    /// The variadic logger in csrc/logger.c.
-    fn harness_fmi2_logger(
-        env: fmi2ComponentEnvironment,
-        instance: fmi2String,
-        status: fmi2Status,
-        category: fmi2String,
-        message: fmi2String,
-        ...
-    );
-    fn calloc(n: usize, size: usize) -> *mut c_void;
-    fn free(p: *mut c_void);
-}
-
-/// `allocateMemory` for the FMU: C's calloc.
-unsafe extern "C" fn allocate(n: usize, size: usize) -> *mut c_void {
-    // SAFETY: calloc accepts any sizes (it returns NULL when it cannot).
-    unsafe { calloc(n, size) }
-}
-
-/// `freeMemory` for the FMU: C's free.
-///
-/// # Safety
-/// `p` is NULL or came from `allocate`.
-unsafe extern "C" fn release(p: *mut c_void) {
-    // SAFETY: the caller's contract.
-    unsafe { free(p) }
-}
-
-/// How much of the FMUs' logging reaches the terminal.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
-pub enum Verbosity {
-    /// Nothing (errors still end up in the error report).
-    Quiet,
-    /// Warnings, errors, fatal.
-    Normal,
-    /// Everything, with the FMUs' debug logging switched on.
-    Debug,
-}
-
-/// Per-instance log: the last lines (for error reports) and the print filter.
-pub struct LogSink {
-    verbosity: Verbosity,
-    /// The instance's name (FMI 3.0 log calls do not pass it).
-    pub(crate) name: String,
-    lines: Mutex<VecDeque<String>>,
-}
-
-const LOG_KEEP: usize = 200;
-
-impl LogSink {
-    fn new(verbosity: Verbosity, name: &str) -> LogSink {
-        LogSink {
-            verbosity,
-            name: name.to_string(),
-            lines: Mutex::new(VecDeque::new()),
-        }
-    }
-
-    /// The last lines the FMU logged.
-    pub fn tail(&self) -> Vec<String> {
-        self.lines
-            .lock()
-            .map(|l| l.iter().cloned().collect())
-            .unwrap_or_default()
-    }
-}
-
-/// Whether a returned status is fmi2OK/fmi3OK or a warning: the only
-/// success. Anything else, including integers outside the enumeration
-/// (−1 from an FMU that did not write its out-argument), is a failure.
-pub(crate) fn succeeded(status: c_int) -> bool {
-    matches!(status, 0 | 1)
-}
-
-fn status_name(status: c_int) -> &'static str {
-    match status {
-        0 => "ok",
-        1 => "warning",
-        2 => "discard",
-        3 => "error",
-        4 => "fatal",
-        5 => "pending",
-        _ => "unknown-status",
-    }
-}
-
-/// Called by the C shim with the formatted message.
-#[no_mangle]
-unsafe extern "C" fn harness_log_sink(
-    env: *mut c_void,
-    instance: *const c_char,
-    status: c_int,
-    category: *const c_char,
-    message: *const c_char,
-) {
-    // SAFETY: the shim passes the environment the FMU was given and the
-    // FMU's strings (see `deliver`).
-    unsafe { deliver(env, Some(instance), status, category, message) }
-}
-
-/// Hand one message from an FMU's logger callback to its [`LogSink`]. No
-/// panic leaves this function: it runs inside a C callback of the FMU, and
-/// unwinding into C is undefined (a panic is caught and the message
-/// dropped). `instance` is `None` for FMI 3.0 (the sink knows the name).
-///
-/// # Safety
-/// `env` is NULL or the boxed `LogSink` the master gave the instance, which
-/// outlives it (a Slave frees its instance first); each string pointer is
-/// NULL or readable up to its NUL or [`MAX_LOG_TEXT`] bytes.
-pub(crate) unsafe fn deliver(
-    env: *mut c_void,
-    instance: Option<*const c_char>,
-    status: c_int,
-    category: *const c_char,
-    message: *const c_char,
-) {
-    if env.is_null() {
-        return;
-    }
-    let _ = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-        // SAFETY: the caller's contract.
-        unsafe {
-            let sink = &*(env as *const LogSink);
-            let name = match instance {
-                Some(p) => c_text(p),
-                None => sink.name.clone(),
-            };
-            sink.log(&name, status, &c_text(category), &c_text(message));
-        }
-    }));
-}
-
-/// The longest text read from one C string of an FMU: a message that has
-/// no NUL within this many bytes is cut there instead of being read on.
-pub const MAX_LOG_TEXT: usize = 64 * 1024;
-
-/// A C string from an FMU or the logger shim as text (NULL: empty; cut at
-/// [`MAX_LOG_TEXT`] bytes).
-///
-/// # Safety
-/// `p` is NULL or readable up to its NUL or [`MAX_LOG_TEXT`] bytes.
-pub(crate) unsafe fn c_text(p: *const c_char) -> String {
-    if p.is_null() {
-        return String::new();
-    }
-    let mut n = 0;
-    // SAFETY: the caller's contract: every byte before the NUL, and at most
-    // MAX_LOG_TEXT of them, is readable.
-    while n < MAX_LOG_TEXT && unsafe { *p.add(n) } != 0 {
-        n += 1;
-    }
-    // SAFETY: the n bytes just read.
-    let bytes = unsafe { std::slice::from_raw_parts(p.cast::<u8>(), n) };
-    let mut text = String::from_utf8_lossy(bytes).into_owned();
-    if n == MAX_LOG_TEXT {
-        text.push_str(" [cut: no end of string within 64 KiB]");
-    }
-    text
-}
-
-impl LogSink {
-    /// Print (as the verbosity says) and keep one message.
-    pub(crate) fn log(&self, instance: &str, status: c_int, category: &str, message: &str) {
-        let sink = self;
-        let line = format!(
-            "[{instance}] {} ({category}): {message}",
-            status_name(status),
-        );
-        let show = match sink.verbosity {
-            Verbosity::Quiet => false,
-            Verbosity::Normal => status != 0,
-            Verbosity::Debug => true,
-        };
-        if show {
-            crate::say!("{line}");
-        }
-        if let Ok(mut lines) = sink.lines.lock() {
-            if lines.len() == LOG_KEEP {
-                lines.pop_front();
-            }
-            lines.push_back(line);
-        }
-    }
-}
-
-/// A struct of C functions resolved from a library by name (required
-/// ones fail the load, optional ones are `None` when absent).
-macro_rules! fmi_functions {
-    ($(#[$doc:meta])* struct $name:ident {
-        $( $field:ident : $sym:literal : $ty:ty ),* $(,)?
-        ; optional: $( $ofield:ident : $osym:literal : $oty:ty ),* $(,)?
-    }) => {
-        $(#[$doc])*
-        #[derive(Clone, Copy)]
-        pub(crate) struct $name { $( pub(crate) $field: $ty, )* $( pub(crate) $ofield: Option<$oty>, )* }
-
-        impl $name {
-            /// Resolve all symbols; the first missing one is named in the error.
-            ///
-            /// # Safety
-            /// The library must be of the FMI version these functions
-            /// belong to: each symbol is taken to have the type the
-            /// standard gives it.
-            pub(crate) unsafe fn load(lib: &libloading::Library, path: &Path) -> Result<$name> {
-                Ok($name {
-                    $(
-                        // SAFETY: the caller's contract (FMI 2.0 prototypes).
-                        $field: *unsafe { lib.get::<$ty>(concat!($sym, "\0").as_bytes()) }
-                            .map_err(|_| {
-                                $crate::error::error!(Fmu, "{}: the shared library does not export {}", path.display(), $sym)
-                            })?,
-                    )*
-                    $(
-                        // SAFETY: as above.
-                        $ofield: unsafe { lib.get::<$oty>(concat!($osym, "\0").as_bytes()) }
-                            .ok()
-                            .map(|s| *s),
-                    )*
-                })
-            }
-        }
-    };
-}
-
-pub(crate) use fmi_functions;
-
-fmi_functions! {
-    /// The FMI 2.0 functions of both interfaces the master calls. The
-    /// optional ones are only needed in rare situations (a step that returns
-    /// fmi2Discard), and some exporters leave them out; fmi2DoStep is
-    /// required of a Co-Simulation instance only.
-    struct Functions {
-        get_types_platform: "fmi2GetTypesPlatform": fmi2GetTypesPlatformTYPE,
-        get_version: "fmi2GetVersion": fmi2GetVersionTYPE,
-        set_debug_logging: "fmi2SetDebugLogging": fmi2SetDebugLoggingTYPE,
-        instantiate: "fmi2Instantiate": fmi2InstantiateTYPE,
-        free_instance: "fmi2FreeInstance": fmi2FreeInstanceTYPE,
-        setup_experiment: "fmi2SetupExperiment": fmi2SetupExperimentTYPE,
-        enter_initialization_mode: "fmi2EnterInitializationMode": fmi2EnterInitializationModeTYPE,
-        exit_initialization_mode: "fmi2ExitInitializationMode": fmi2ExitInitializationModeTYPE,
-        terminate: "fmi2Terminate": fmi2TerminateTYPE,
-        get_real: "fmi2GetReal": fmi2GetRealTYPE,
-        get_integer: "fmi2GetInteger": fmi2GetIntegerTYPE,
-        get_boolean: "fmi2GetBoolean": fmi2GetBooleanTYPE,
-        set_real: "fmi2SetReal": fmi2SetRealTYPE,
-        set_integer: "fmi2SetInteger": fmi2SetIntegerTYPE,
-        set_boolean: "fmi2SetBoolean": fmi2SetBooleanTYPE,
-        set_string: "fmi2SetString": fmi2SetStringTYPE,
-        get_string: "fmi2GetString": fmi2GetStringTYPE;
-        optional:
-        do_step: "fmi2DoStep": fmi2DoStepTYPE,
-        get_real_status: "fmi2GetRealStatus": fmi2GetRealStatusTYPE,
-        get_boolean_status: "fmi2GetBooleanStatus": fmi2GetBooleanStatusTYPE,
-    }
-}
-
-fmi_functions! {
-    /// The Model Exchange functions (FMI 2.0 §3.2), all required of an
-    /// instance imported as Model Exchange.
-    struct MeFunctions {
-        set_time: "fmi2SetTime": fmi2SetTimeTYPE,
-        set_continuous_states: "fmi2SetContinuousStates": fmi2SetContinuousStatesTYPE,
-        get_continuous_states: "fmi2GetContinuousStates": fmi2GetContinuousStatesTYPE,
-        get_derivatives: "fmi2GetDerivatives": fmi2GetDerivativesTYPE,
-        get_event_indicators: "fmi2GetEventIndicators": fmi2GetEventIndicatorsTYPE,
-        get_nominals: "fmi2GetNominalsOfContinuousStates": fmi2GetNominalsOfContinuousStatesTYPE,
-        enter_event_mode: "fmi2EnterEventMode": fmi2EnterEventModeTYPE,
-        new_discrete_states: "fmi2NewDiscreteStates": fmi2NewDiscreteStatesTYPE,
-        enter_continuous_time_mode: "fmi2EnterContinuousTimeMode": fmi2EnterContinuousTimeModeTYPE,
-        completed_integrator_step: "fmi2CompletedIntegratorStep": fmi2CompletedIntegratorStepTYPE;
-        optional:
-    }
-}
-
-/// Which of an FMU's interfaces an instance uses.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Interface {
-    CoSimulation,
-    ModelExchange,
-}
-
-impl Interface {
-    /// The interface a scenario asks for (`interface = "me" | "cs"`), or
-    /// the default: Co-Simulation where the FMU has it, else Model
-    /// Exchange.
-    pub fn choose(md: &ModelDescription, asked: Option<&str>, inst: &str) -> Result<Interface> {
-        let (cs, me) = (md.co_simulation.is_some(), md.model_exchange.is_some());
-        match asked {
-            None if cs => Ok(Interface::CoSimulation),
-            None if me => Ok(Interface::ModelExchange),
-            None => fail!(
-                Fmu,
-                "instance {inst}: {} has neither a Co-Simulation nor a Model Exchange interface",
-                md.model_name
-            ),
-            Some("cs") if cs => Ok(Interface::CoSimulation),
-            Some("me") if me => Ok(Interface::ModelExchange),
-            Some(i @ ("cs" | "me")) => fail!(
-                Scenario,
-                "instance {inst}: interface = {i:?}, but {} has no {} interface",
-                md.model_name,
-                if i == "cs" {
-                    "Co-Simulation"
-                } else {
-                    "Model Exchange"
-                }
-            ),
-            Some(other) => fail!(
-                Scenario,
-                "instance {inst}: interface = {other:?}; use \"cs\" or \"me\""
-            ),
-        }
-    }
-}
-
-/// A failed FMI call: which instance, which call, at what time, with what
-/// status. Carries no heap data, so the step loop can return it freely.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct CallError {
-    pub call: &'static str,
-    pub status: c_int,
-    pub time: f64,
-    /// Set when the master refused the call before making it (the status
-    /// is then fmi2Error): why.
-    pub refused: Option<&'static str>,
-}
-
-/// fmi2Discard.
-pub const DISCARD: c_int = 2;
-
-impl CallError {
-    fn new(call: &'static str, status: c_int, time: f64) -> CallError {
-        CallError {
-            call,
-            status,
-            time,
-            refused: None,
-        }
-    }
-
-    /// The master refused to make the call (the arguments were wrong).
-    pub fn refused(call: &'static str, time: f64, why: &'static str) -> CallError {
-        CallError {
-            call,
-            status: 3,
-            time,
-            refused: Some(why),
-        }
-    }
-
-    /// The status as the standard names it; a value outside the
-    /// standard's enumeration is named with its number (an FMU may return
-    /// any integer).
-    pub fn status_name(&self) -> std::borrow::Cow<'static, str> {
-        match self.refused {
-            Some(why) => why.into(),
-            None if (0..=5).contains(&self.status) => status_name(self.status).into(),
-            None => format!(
-                "the status {}, which is not one of the standard's values (0 to 5)",
-                self.status
-            )
-            .into(),
-        }
-    }
-
-    /// Whether the FMU reported fmi2Fatal (no further calls allowed).
-    /// fmi2Pending (5) is not fatal; it is simply not expected here, since
-    /// the master never asks for asynchronous steps.
-    pub fn is_fatal(&self) -> bool {
-        self.status == 4
-    }
-}
-
-/// How a step ended that did not end normally but did not fail either.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum Discarded {
-    /// The FMU reports fmi2Terminated = true: it has finished, at this
-    /// (last successful) time.
-    Terminated { last_successful_time: f64 },
-    /// A discard that is not a termination (the FMU could not complete the
-    /// step and does not say it has finished).
-    NotTerminated { last_successful_time: Option<f64> },
-}
-
-/// The C string an FMU returned, or an error naming the function when it
-/// returned NULL.
-///
-/// # Safety
-/// `p` must be NULL or point to a NUL-terminated string.
-unsafe fn returned_text(p: *const c_char, func: &str, name: &str) -> Result<String> {
-    if p.is_null() {
-        fail!(
-            Fmu,
-            "instance {name}: {func} returned NULL instead of a string"
-        );
-    }
-    // SAFETY: non-NULL and NUL-terminated by the caller's contract.
-    Ok(unsafe { CStr::from_ptr(p) }.to_string_lossy().into_owned())
-}
-
-/// Where the platform's binaries live inside an FMU (FMI 2.0 §2.4).
-pub fn platform_folder() -> &'static str {
-    match (std::env::consts::OS, std::env::consts::ARCH) {
-        ("linux", "x86_64") => "linux64",
-        ("linux", "x86") => "linux32",
-        ("windows", "x86_64") => "win64",
-        ("windows", "x86") => "win32",
-        ("macos", _) => "darwin64",
-        _ => "unsupported-platform",
-    }
-}
-
-/// Where the platform's binaries live inside an FMI 3.0 FMU (FMI 3.0
-/// §2.5.1.1: architecture-OS).
-pub fn platform_folder3() -> &'static str {
-    match (std::env::consts::OS, std::env::consts::ARCH) {
-        ("linux", "x86_64") => "x86_64-linux",
-        ("linux", "x86") => "x86-linux",
-        ("linux", "aarch64") => "aarch64-linux",
-        ("windows", "x86_64") => "x86_64-windows",
-        ("windows", "x86") => "x86-windows",
-        ("macos", "x86_64") => "x86_64-darwin",
-        ("macos", "aarch64") => "aarch64-darwin",
-        _ => "unsupported-platform",
-    }
-}
-
-/// The FMI 2.0 side of an instance.
-pub(crate) struct Api2 {
-    f: Functions,
-    /// Present for a Model Exchange instance.
-    me: Option<MeFunctions>,
-    /// Owned; freed after fmi2FreeInstance.
-    callbacks: *mut fmi2CallbackFunctions,
-}
+pub(crate) use super::common::succeeded;
+pub use super::common::{
+    platform_folder, platform_folder3, resource_uri, CallError, Discarded, Interface, LogSink,
+    Verbosity, DISCARD, MAX_LOG_TEXT, MAX_ME_SIZE,
+};
 
 /// The C functions of the instance's FMI version. The FMI 2.0 table stays
 /// inline: it is on every call of the Co-Simulation step loop.
 #[allow(clippy::large_enum_variant)]
 pub(crate) enum Api {
     V2(Api2),
-    V3(Box<crate::import3::Api3>),
+    V3(Box<super::fmi3::Api3>),
 }
 
 /// A live FMU instance, FMI 2.0 or 3.0, Co-Simulation or Model Exchange:
 /// one set of typed calls whatever the version (the FMI 3.0 functions in
-/// [`crate::import3`]). Dropping it frees the instance (and terminates it
+/// [`super::fmi3`]). Dropping it frees the instance (and terminates it
 /// first when that is still legal), then unloads the library.
 pub struct Slave {
     pub name: String,
@@ -477,11 +46,6 @@ pub struct Slave {
     _lib: libloading::Library,
     archive: std::sync::Arc<FmuArchive>,
 }
-
-/// The most continuous states or event indicators taken from an FMU whose
-/// description cannot say how many it has (each costs several vectors of
-/// f64 in the group).
-pub const MAX_ME_SIZE: usize = 1 << 24;
 
 /// Dispatch one call to the instance's FMI version: `v2 => |f| ...` gets
 /// the FMI 2.0 functions, `v3 => |f| ...` the FMI 3.0 ones; both give a
@@ -564,11 +128,15 @@ impl Slave {
         })?;
         let sink = Box::new(LogSink::new(verbosity, name));
         let (api, c) = if fmi3 {
-            crate::import3::instantiate(
+            let (a, c) = super::fmi3::instantiate(
                 &lib, &lib_path, &archive, name, verbosity, interface, &sink,
-            )?
+            )?;
+            (Api::V3(Box::new(a)), c)
         } else {
-            Self::instantiate2(&lib, &lib_path, &archive, name, verbosity, interface, &sink)?
+            let (a, c) = super::fmi2::instantiate(
+                &lib, &lib_path, &archive, name, verbosity, interface, &sink,
+            )?;
+            (Api::V2(a), c)
         };
         Ok(Slave {
             name: name.to_string(),
@@ -582,100 +150,6 @@ impl Slave {
             _lib: lib,
             archive,
         })
-    }
-
-    /// The FMI 2.0 functions and the instance.
-    fn instantiate2(
-        lib: &libloading::Library,
-        lib_path: &Path,
-        archive: &FmuArchive,
-        name: &str,
-        verbosity: Verbosity,
-        interface: Interface,
-        sink: &LogSink,
-    ) -> Result<(Api, fmi2Component)> {
-        let md = &archive.description;
-        // SAFETY: an FMI 2.0 library (its description says so).
-        let f = unsafe { Functions::load(lib, lib_path) }
-            .with_context(|| format!("instance {name}"))?;
-        let me = match interface {
-            Interface::CoSimulation => {
-                if f.do_step.is_none() {
-                    fail!(
-                        Fmu,
-                        "instance {name}: {}: the shared library does not export fmi2DoStep",
-                        lib_path.display()
-                    );
-                }
-                None
-            }
-            // SAFETY: as above.
-            Interface::ModelExchange => Some(
-                unsafe { MeFunctions::load(lib, lib_path) }
-                    .with_context(|| format!("instance {name}"))?,
-            ),
-        };
-        // SAFETY: FMI 2.0 prototypes; the result may be NULL (checked).
-        let version = unsafe { returned_text((f.get_version)(), "fmi2GetVersion", name) }?;
-        if !version.starts_with("2.") {
-            fail!(
-                Fmu,
-                "instance {name}: fmi2GetVersion returned {version:?}, not 2.0"
-            );
-        }
-        // SAFETY: as above.
-        let platform =
-            unsafe { returned_text((f.get_types_platform)(), "fmi2GetTypesPlatform", name) }?;
-        if platform != "default" {
-            fail!(
-                Fmu,
-                "instance {name}: fmi2GetTypesPlatform returned {platform:?}, not \"default\""
-            );
-        }
-        let callbacks = fmi2CallbackFunctions {
-            // The C shim is the variadic fmi2CallbackLogger (stable Rust
-            // cannot define one); it takes the status as `int`, which is how
-            // a C enum is passed.
-            logger: Some(harness_fmi2_logger),
-            allocate_memory: Some(allocate),
-            free_memory: Some(release),
-            step_finished: None,
-            component_environment: sink as *const LogSink as *mut c_void,
-        };
-        let c_name = CString::new(name)?;
-        let guid = CString::new(md.guid.as_str())?;
-        let resources = CString::new(resource_uri(&archive.dir.join("resources")))?;
-        let debug = i32::from(verbosity == Verbosity::Debug);
-        // The callbacks struct must stay valid for the instance's life (FMI
-        // 2.0 lets the FMU keep the pointer); the Slave frees it after
-        // fmi2FreeInstance.
-        let callbacks = Box::into_raw(Box::new(callbacks));
-        // SAFETY: FMI 2.0 prototype; NUL-terminated strings and the callbacks
-        // outlive the call (the callbacks the instance).
-        let c = unsafe {
-            (f.instantiate)(
-                c_name.as_ptr(),
-                match interface {
-                    Interface::CoSimulation => FMI2_CO_SIMULATION,
-                    Interface::ModelExchange => FMI2_MODEL_EXCHANGE,
-                },
-                guid.as_ptr(),
-                resources.as_ptr(),
-                callbacks,
-                FMI2_FALSE,
-                debug,
-            )
-        };
-        if c.is_null() {
-            // SAFETY: from Box::into_raw above; the FMU did not keep it.
-            drop(unsafe { Box::from_raw(callbacks) });
-            let log = sink.tail().join("\n  ");
-            fail!(
-                Call,
-                "instance {name}: fmi2Instantiate failed (returned NULL); FMU log:\n  {log}"
-            );
-        }
-        Ok((Api::V2(Api2 { f, me, callbacks }), c))
     }
 
     /// The FMI version of the instance (2 or 3).
@@ -1016,7 +490,7 @@ impl Slave {
         versioned!(self, t,
             // SAFETY: live Model Exchange instance; the array holds x.len() values.
             v2 => |a| ("fmi2GetContinuousStates", match a.me { Some(me) => unsafe { (me.get_continuous_states)(c, x.as_mut_ptr(), x.len()) }, None => NOT_ME }),
-            v3 => |a| a.get_vector(c, crate::import3::Vector::States, x),
+            v3 => |a| a.get_vector(c, super::fmi3::Vector::States, x),
         )
     }
 
@@ -1025,7 +499,7 @@ impl Slave {
         versioned!(self, t,
             // SAFETY: live Model Exchange instance; the array holds dx.len() values.
             v2 => |a| ("fmi2GetDerivatives", match a.me { Some(me) => unsafe { (me.get_derivatives)(c, dx.as_mut_ptr(), dx.len()) }, None => NOT_ME }),
-            v3 => |a| a.get_vector(c, crate::import3::Vector::Derivatives, dx),
+            v3 => |a| a.get_vector(c, super::fmi3::Vector::Derivatives, dx),
         )
     }
 
@@ -1034,7 +508,7 @@ impl Slave {
         versioned!(self, t,
             // SAFETY: live Model Exchange instance; the array holds z.len() values.
             v2 => |a| ("fmi2GetEventIndicators", match a.me { Some(me) => unsafe { (me.get_event_indicators)(c, z.as_mut_ptr(), z.len()) }, None => NOT_ME }),
-            v3 => |a| a.get_vector(c, crate::import3::Vector::Indicators, z),
+            v3 => |a| a.get_vector(c, super::fmi3::Vector::Indicators, z),
         )
     }
 
@@ -1043,7 +517,7 @@ impl Slave {
         versioned!(self, t,
             // SAFETY: live Model Exchange instance; the array holds x.len() values.
             v2 => |a| ("fmi2GetNominalsOfContinuousStates", match a.me { Some(me) => unsafe { (me.get_nominals)(c, x.as_mut_ptr(), x.len()) }, None => NOT_ME }),
-            v3 => |a| a.get_vector(c, crate::import3::Vector::Nominals, x),
+            v3 => |a| a.get_vector(c, super::fmi3::Vector::Nominals, x),
         )
     }
 
@@ -1212,24 +686,6 @@ impl Drop for Slave {
             }
         }
     }
-}
-
-/// `file:///…` URI of a folder, percent-encoding what is not safe in a path.
-pub fn resource_uri(dir: &Path) -> String {
-    let path = dir.to_string_lossy().replace('\\', "/");
-    let mut out = String::from("file://");
-    if !path.starts_with('/') {
-        out.push('/');
-    }
-    for b in path.bytes() {
-        match b {
-            b'A'..=b'Z' | b'a'..=b'z' | b'0'..=b'9' | b'/' | b'-' | b'_' | b'.' | b'~' | b':' => {
-                out.push(b as char)
-            }
-            _ => out.push_str(&format!("%{b:02X}")),
-        }
-    }
-    out
 }
 
 #[cfg(test)]
