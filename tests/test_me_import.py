@@ -126,6 +126,29 @@ def test_the_sdirk_methods_solve_robertson_as_bdf_does(me_dir, harness_bin, tmp_
     assert abs(rows[solver]["my2"] - rows["bdf"]["my2"]) / rows["bdf"]["my2"] < 10 * tol
 
 
+@pytest.mark.parametrize("solver", ["esdirk34", "tr_bdf2"])
+@pytest.mark.parametrize("mu", [100, 1000])
+def test_the_sdirk_methods_solve_stiff_van_der_pol_as_bdf_does(me_dir, harness_bin, tmp_path, solver, mu):
+    # Regression: both failed on Van der Pol with mu = 100 and 1000 (the
+    # run-wide cap on Newton failures); they now follow bdf through the
+    # relaxation oscillation's fast jumps.
+    toml = single(me_dir, "vanderpol", 0.5, f"stop_time = {2 * mu}.0\n") + f"parameters = {{ mu = {mu}.0 }}\n"
+    rows = {}
+    for s in (solver, "bdf"):
+        _, err, res, _ = run_master(harness_bin, tmp_path, f"vdp-{s}-{mu}", toml, "--solver", s,
+                                    "--rtol", "1e-8", "--atol", "1e-10")
+        rows[s] = res
+    a, b = rows[solver], rows["bdf"]
+    assert np.ptp(b["mx0"]) > 3.9, "a relaxation oscillation"
+    # Away from the jumps (where a time shift of the jump dominates), the
+    # trajectories agree.
+    calm = np.abs(np.gradient(b["mx0"], b["time_s"])) < 0.1
+    assert calm.mean() > 0.5
+    d = np.abs(a["mx0"] - b["mx0"])[calm].max() / np.abs(b["mx0"]).max()
+    print(f"Van der Pol mu = {mu}, {solver} against bdf at rtol 1e-8: max relative difference {d:.1e}")
+    assert d < 5e-5  # measured: 3.3e-7 … 5.2e-6
+
+
 def test_robertson_is_solved_by_bdf_and_refused_by_the_explicit_method(me_dir, harness_bin, tmp_path, fmi):
     toml = for_version(SCENARIOS / "robertson.toml", fmi)
     _, err, res, _ = run_master(harness_bin, tmp_path, "rob", toml, fmu_dir=me_dir)

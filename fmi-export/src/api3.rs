@@ -14,13 +14,13 @@
 use std::ffi::{c_char, c_int};
 use std::panic::catch_unwind;
 
-use crate::api::{self, guarded, slice, slice_mut, text};
 use crate::ffi::*;
 use crate::handle::Handle;
 use crate::instance::{CallResult, Instance};
 use crate::logger::Logger;
 use crate::model::{FmuModel, Interface};
 use crate::phase;
+use crate::shared::{self, guarded, slice, slice_mut, text};
 use crate::variables::Access;
 use crate::variables::TIME_VR;
 
@@ -703,7 +703,7 @@ pub unsafe fn get_string<M: FmuModel>(
     // SAFETY: forwarded contract (same argument types as FMI 2.0).
     unsafe {
         scalar_strings::<M>(c, "fmi3GetString", n_vr, n_values, || {
-            api::get_string_as::<M>("fmi3GetString", c, vrs, n_vr, values)
+            shared::get_string_as::<M>("fmi3GetString", c, vrs, n_vr, values)
         })
     }
 }
@@ -720,7 +720,7 @@ pub unsafe fn set_string<M: FmuModel>(
     // SAFETY: forwarded contract (same argument types as FMI 2.0).
     unsafe {
         scalar_strings::<M>(c, "fmi3SetString", n_vr, n_values, || {
-            api::set_string_as::<M>("fmi3SetString", c, vrs, n_vr, values)
+            shared::set_string_as::<M>("fmi3SetString", c, vrs, n_vr, values)
         })
     }
 }

@@ -1,7 +1,7 @@
 //! The FMI 2.0 and FMI 3.0 C boundaries — Co-Simulation and Model Exchange,
 //! both versions from one binary — written once for every FMU of this
-//! project: `api` (FMI 2.0) and `api3` (FMI 3.0) over the same
-//! [`Instance`], `describe` and `describe3` writing both description
+//! project: `api` (FMI 2.0) and `api3` (FMI 3.0) on what they share
+//! (`shared`), over the same [`Instance`], `describe` and `describe3` writing both description
 //! dialects from the same [`ModelTable`].
 //!
 //! A model is plain Rust implementing [`FmuModel`] with a [`ModelTable`]
@@ -28,6 +28,8 @@ mod instance;
 pub mod logger;
 mod model;
 pub mod phase;
+#[doc(hidden)]
+pub mod shared;
 mod snapshot;
 #[cfg(feature = "testing")]
 #[doc(hidden)]
@@ -135,7 +137,7 @@ macro_rules! export_fmu {
             }
             #[no_mangle]
             pub unsafe extern "C" fn fmi2FreeInstance(c: fmi2Component) {
-                api::free_instance::<M>(c)
+                $crate::shared::free_instance::<M>(c)
             }
             #[no_mangle]
             pub unsafe extern "C" fn fmi2SetupExperiment(
@@ -453,7 +455,7 @@ macro_rules! export_fmu3 {
             use super::*;
             use std::ffi::{c_char, c_int};
             use $crate::ffi::*;
-            use $crate::{api, api3};
+            use $crate::api3;
             type M = $model;
             type Vr = *const fmi3ValueReference;
 
@@ -468,7 +470,7 @@ macro_rules! export_fmu3 {
                 n: usize,
                 cats: *const fmi3String,
             ) -> fmi3Status {
-                api::set_debug_logging_as::<M>("fmi3SetDebugLogging", c, c_int::from(on != 0), n, cats)
+                $crate::shared::set_debug_logging_as::<M>("fmi3SetDebugLogging", c, c_int::from(on != 0), n, cats)
             }
             #[no_mangle]
             pub unsafe extern "C" fn fmi3InstantiateModelExchange(
@@ -519,7 +521,7 @@ macro_rules! export_fmu3 {
             }
             #[no_mangle]
             pub unsafe extern "C" fn fmi3FreeInstance(c: fmi3Instance) {
-                api::free_instance::<M>(c)
+                $crate::shared::free_instance::<M>(c)
             }
             #[no_mangle]
             pub unsafe extern "C" fn fmi3EnterInitializationMode(
@@ -534,19 +536,19 @@ macro_rules! export_fmu3 {
             }
             #[no_mangle]
             pub unsafe extern "C" fn fmi3ExitInitializationMode(c: fmi3Instance) -> fmi3Status {
-                api::exit_initialization_mode_as::<M>("fmi3ExitInitializationMode", c)
+                $crate::shared::exit_initialization_mode_as::<M>("fmi3ExitInitializationMode", c)
             }
             #[no_mangle]
             pub unsafe extern "C" fn fmi3EnterEventMode(c: fmi3Instance) -> fmi3Status {
-                api::enter_event_mode_as::<M>("fmi3EnterEventMode", c)
+                $crate::shared::enter_event_mode_as::<M>("fmi3EnterEventMode", c)
             }
             #[no_mangle]
             pub unsafe extern "C" fn fmi3Terminate(c: fmi3Instance) -> fmi3Status {
-                api::terminate_as::<M>("fmi3Terminate", c)
+                $crate::shared::terminate_as::<M>("fmi3Terminate", c)
             }
             #[no_mangle]
             pub unsafe extern "C" fn fmi3Reset(c: fmi3Instance) -> fmi3Status {
-                api::reset_as::<M>("fmi3Reset", c)
+                $crate::shared::reset_as::<M>("fmi3Reset", c)
             }
             #[no_mangle]
             pub unsafe extern "C" fn fmi3GetFloat64(c: fmi3Instance, vr: Vr, n: usize, v: *mut f64, nv: usize) -> fmi3Status {
@@ -643,27 +645,27 @@ macro_rules! export_fmu3 {
             }
             #[no_mangle]
             pub unsafe extern "C" fn fmi3GetFMUState(c: fmi3Instance, s: *mut fmi3FMUState) -> fmi3Status {
-                api::get_fmu_state_as::<M>("fmi3GetFMUState", c, s)
+                $crate::shared::get_fmu_state_as::<M>("fmi3GetFMUState", c, s)
             }
             #[no_mangle]
             pub unsafe extern "C" fn fmi3SetFMUState(c: fmi3Instance, s: fmi3FMUState) -> fmi3Status {
-                api::set_fmu_state_as::<M>("fmi3SetFMUState", c, s)
+                $crate::shared::set_fmu_state_as::<M>("fmi3SetFMUState", c, s)
             }
             #[no_mangle]
             pub unsafe extern "C" fn fmi3FreeFMUState(c: fmi3Instance, s: *mut fmi3FMUState) -> fmi3Status {
-                api::free_fmu_state_as::<M>("fmi3FreeFMUState", c, s)
+                $crate::shared::free_fmu_state_as::<M>("fmi3FreeFMUState", c, s)
             }
             #[no_mangle]
             pub unsafe extern "C" fn fmi3SerializedFMUStateSize(c: fmi3Instance, s: fmi3FMUState, size: *mut usize) -> fmi3Status {
-                api::serialized_fmu_state_size_as::<M>("fmi3SerializedFMUStateSize", c, s, size)
+                $crate::shared::serialized_fmu_state_size_as::<M>("fmi3SerializedFMUStateSize", c, s, size)
             }
             #[no_mangle]
             pub unsafe extern "C" fn fmi3SerializeFMUState(c: fmi3Instance, s: fmi3FMUState, bytes: *mut fmi3Byte, size: usize) -> fmi3Status {
-                api::serialize_fmu_state_as::<M>("fmi3SerializeFMUState", c, s, bytes.cast(), size)
+                $crate::shared::serialize_fmu_state_as::<M>("fmi3SerializeFMUState", c, s, bytes.cast(), size)
             }
             #[no_mangle]
             pub unsafe extern "C" fn fmi3DeserializeFMUState(c: fmi3Instance, bytes: *const fmi3Byte, size: usize, s: *mut fmi3FMUState) -> fmi3Status {
-                api::deserialize_fmu_state_as::<M>("fmi3DeserializeFMUState", c, bytes.cast(), size, s)
+                $crate::shared::deserialize_fmu_state_as::<M>("fmi3DeserializeFMUState", c, bytes.cast(), size, s)
             }
             #[no_mangle]
             pub unsafe extern "C" fn fmi3GetDirectionalDerivative(c: fmi3Instance, _u: Vr, _nu: usize, _k: Vr, _nk: usize, _s: *const f64, _ns: usize, _out: *mut f64, _no: usize) -> fmi3Status {
@@ -707,7 +709,7 @@ macro_rules! export_fmu3 {
             }
             #[no_mangle]
             pub unsafe extern "C" fn fmi3EnterContinuousTimeMode(c: fmi3Instance) -> fmi3Status {
-                api::enter_continuous_time_mode_as::<M>("fmi3EnterContinuousTimeMode", c)
+                $crate::shared::enter_continuous_time_mode_as::<M>("fmi3EnterContinuousTimeMode", c)
             }
             #[no_mangle]
             pub unsafe extern "C" fn fmi3CompletedIntegratorStep(c: fmi3Instance, no_prior: fmi3Boolean, enter: *mut fmi3Boolean, terminate: *mut fmi3Boolean) -> fmi3Status {
@@ -715,11 +717,11 @@ macro_rules! export_fmu3 {
             }
             #[no_mangle]
             pub unsafe extern "C" fn fmi3SetTime(c: fmi3Instance, t: f64) -> fmi3Status {
-                api::set_time_as::<M>("fmi3SetTime", c, t)
+                $crate::shared::set_time_as::<M>("fmi3SetTime", c, t)
             }
             #[no_mangle]
             pub unsafe extern "C" fn fmi3SetContinuousStates(c: fmi3Instance, x: *const f64, n: usize) -> fmi3Status {
-                api::set_continuous_states_as::<M>("fmi3SetContinuousStates", c, x, n)
+                $crate::shared::set_continuous_states_as::<M>("fmi3SetContinuousStates", c, x, n)
             }
             #[no_mangle]
             pub unsafe extern "C" fn fmi3GetContinuousStateDerivatives(c: fmi3Instance, dx: *mut f64, n: usize) -> fmi3Status {

@@ -152,16 +152,15 @@ fn write_replacing(
 fn package_all_locked(how: Build) -> Result<Vec<Packaged>> {
     let (build_info, loads_on) = how.describe();
     // The describe programs (which write the model descriptions) run here,
-    // so they are always native.
-    let mut describe = cargo();
-    describe.args(["build", "--release", "--bins"]);
+    // so they are always native; they are built with the master's release
+    // binaries in one command (one feature resolution, one build of the
+    // dependencies they share).
     let mut libs = cargo();
     libs.args(["build", "--release", "--lib"]);
     for f in FMUS {
-        describe.args(["-p", f.package]);
         libs.args(["-p", f.package]);
     }
-    run(&mut describe)?;
+    crate::build_release_bins()?;
     let target = root().join("target");
     let lib_dir = match how {
         Build::Native => {

@@ -137,6 +137,7 @@ fn test_phases(phases: &mut Phases) -> Result<()> {
     })?;
     // The Python suite compares other tools with the master's results, and
     // the Model Exchange loop with the monolithic continuous-time reference.
+    // Built by packaging already: this only checks that nothing changed.
     phases.time("release binaries", build_release_bins)?;
     let venv = phases.time("Python venv", python::venv)?;
     let mut pytest = Command::new(python::bin(&venv, "python"));
@@ -154,22 +155,18 @@ fn test_phases(phases: &mut Phases) -> Result<()> {
     phases.time("Python tests", || run(&mut pytest))
 }
 
-/// The release binaries the Python suite and the main job use, built by
-/// one command with one feature set, so that `cargo xtask demo` after
-/// `cargo xtask test` builds nothing.
-fn build_release_bins() -> Result<()> {
-    run(cargo().args([
-        "build",
-        "--release",
-        "-p",
-        "harness",
-        "-p",
-        "wmr-bench",
-        "--bin",
-        "harness",
-        "--bin",
-        "continuous-reference",
-    ]))
+/// Every native release binary — the FMUs' describe programs, the master,
+/// the bench and the continuous reference — built by one command with one
+/// feature set: packaging builds them, and the Python suite, the main job
+/// and the bench find them built (`cargo xtask demo` after `cargo xtask
+/// test` builds nothing).
+pub fn build_release_bins() -> Result<()> {
+    let mut cmd = cargo();
+    cmd.args(["build", "--release", "--bins"]);
+    for p in ["fmu-plant", "fmu-controller", "harness", "wmr-bench"] {
+        cmd.args(["-p", p]);
+    }
+    run(&mut cmd)
 }
 
 fn release_bin(name: &str) -> PathBuf {
@@ -205,7 +202,6 @@ impl Phases {
 /// built-in scenarios into `results/` with plots and `results/report.md`.
 fn demo() -> Result<()> {
     fmu::package_all(fmu::Build::Portable)?;
-    build_release_bins()?;
     run(Command::new(release_bin("harness"))
         .args(["demo", "--out"])
         .arg(root().join("results"))
@@ -255,12 +251,9 @@ fn splice_blocks(into: &str, from: &str) -> String {
 fn bench(extra: &[String]) -> Result<()> {
     fmu::package_all(fmu::Build::Portable)?;
     let venv = python::venv()?;
-    // The master's binary too: the Model Exchange section runs it.
-    run(cargo().args(["build", "--release", "-p", "wmr-bench", "-p", "harness"]))?;
-    let bin = root()
-        .join("target/release")
-        .join(format!("wmr-bench{}", std::env::consts::EXE_SUFFIX));
-    run(Command::new(bin)
+    // Packaging built the bench and the master (the Model Exchange section
+    // runs it) with the other release binaries.
+    run(Command::new(release_bin("wmr-bench"))
         .arg("--fmu-dir")
         .arg(root().join("target/fmu"))
         .arg("--python")
