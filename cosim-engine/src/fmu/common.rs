@@ -124,6 +124,9 @@ pub(crate) unsafe fn c_text(p: *const c_char) -> String {
     // SAFETY: the n bytes just read.
     let bytes = unsafe { std::slice::from_raw_parts(p.cast::<u8>(), n) };
     let mut text = String::from_utf8_lossy(bytes).into_owned();
+    // A text of exactly MAX_LOG_TEXT bytes is marked as cut too: telling it
+    // from a longer one would mean reading one byte past what the contract
+    // promises is readable.
     if n == MAX_LOG_TEXT {
         text.push_str(" [cut: no end of string within 64 KiB]");
     }
@@ -370,4 +373,14 @@ pub fn resource_uri(dir: &Path) -> String {
         }
     }
     out
+}
+
+/// The Model Exchange vectors of one signature (both versions read them
+/// the same way).
+#[derive(Clone, Copy)]
+pub enum Vector {
+    States,
+    Derivatives,
+    Indicators,
+    Nominals,
 }

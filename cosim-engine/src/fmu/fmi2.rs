@@ -7,7 +7,8 @@ use std::path::Path;
 
 use super::archive::FmuArchive;
 use super::common::{
-    deliver, fmi_functions, resource_uri, returned_text, Interface, LogSink, Verbosity,
+    deliver, fmi_functions, resource_uri, returned_text, succeeded, Discarded, Interface, LogSink,
+    Vector, Verbosity,
 };
 use crate::error::{fail, Context, Result};
 use fmi_ctypes::fmi2::*;
@@ -205,4 +206,265 @@ pub(super) fn instantiate(
         );
     }
     Ok((Api2 { f, me, callbacks }, c))
+}
+
+/// A call's name and the raw status it returned.
+type Called = (&'static str, c_int);
+
+/// The status of a Model Exchange call refused on a Co-Simulation instance
+/// (fmi2Error; no call is made).
+const NOT_ME: c_int = 3;
+
+/// The calls on a live instance, one per FMI 2.0 function the facade uses.
+///
+/// Every method's unsafe call rests on one argument, made here once: `c`
+/// is the live instance this `Api2` was instantiated with (the facade
+/// holds both and frees the instance last), each function pointer was
+/// resolved from the FMU's library with the standard's prototype, and
+/// every array is passed with its own length (or, for the value
+/// references, with the length the facade checked the values against).
+impl Api2 {
+    fn me(&self) -> Option<MeFunctions> {
+        self.me
+    }
+
+    pub(super) fn set_debug_logging(&self, c: fmi2Component, on: bool) -> Called {
+        // SAFETY: see the impl; no categories.
+        let s = unsafe { (self.f.set_debug_logging)(c, i32::from(on), 0, std::ptr::null()) };
+        ("fmi2SetDebugLogging", s)
+    }
+
+    pub(super) fn setup_experiment(
+        &self,
+        c: fmi2Component,
+        start: f64,
+        stop: Option<f64>,
+    ) -> Called {
+        let (defined, stop_time) = match stop {
+            Some(t) => (FMI2_TRUE, t),
+            None => (FMI2_FALSE, 0.0),
+        };
+        // SAFETY: see the impl.
+        let s = unsafe { (self.f.setup_experiment)(c, FMI2_FALSE, 0.0, start, defined, stop_time) };
+        ("fmi2SetupExperiment", s)
+    }
+
+    pub(super) fn enter_initialization_mode(&self, c: fmi2Component) -> Called {
+        // SAFETY: see the impl.
+        ("fmi2EnterInitializationMode", unsafe {
+            (self.f.enter_initialization_mode)(c)
+        })
+    }
+
+    pub(super) fn exit_initialization_mode(&self, c: fmi2Component) -> Called {
+        // SAFETY: see the impl.
+        ("fmi2ExitInitializationMode", unsafe {
+            (self.f.exit_initialization_mode)(c)
+        })
+    }
+
+    pub(super) fn terminate(&self, c: fmi2Component) -> Called {
+        // SAFETY: see the impl.
+        ("fmi2Terminate", unsafe { (self.f.terminate)(c) })
+    }
+
+    /// Free the instance and the callbacks it was given.
+    ///
+    /// # Safety
+    /// `c` is this `Api2`'s live instance and is not used again.
+    pub(super) unsafe fn free_instance(&self, c: fmi2Component) {
+        // SAFETY: the caller's contract; the callbacks came from
+        // Box::into_raw and the freed instance no longer uses them.
+        unsafe {
+            (self.f.free_instance)(c);
+            drop(Box::from_raw(self.callbacks));
+        }
+    }
+
+    pub(super) fn get_real(&self, c: fmi2Component, vr: &[u32], out: &mut [f64]) -> Called {
+        debug_assert_eq!(vr.len(), out.len());
+        // SAFETY: see the impl.
+        let s = unsafe { (self.f.get_real)(c, vr.as_ptr(), vr.len(), out.as_mut_ptr()) };
+        ("fmi2GetReal", s)
+    }
+
+    pub(super) fn get_integer(&self, c: fmi2Component, vr: &[u32], out: &mut [i32]) -> Called {
+        debug_assert_eq!(vr.len(), out.len());
+        // SAFETY: see the impl.
+        let s = unsafe { (self.f.get_integer)(c, vr.as_ptr(), vr.len(), out.as_mut_ptr()) };
+        ("fmi2GetInteger", s)
+    }
+
+    pub(super) fn get_boolean(&self, c: fmi2Component, vr: &[u32], out: &mut [i32]) -> Called {
+        debug_assert_eq!(vr.len(), out.len());
+        // SAFETY: see the impl.
+        let s = unsafe { (self.f.get_boolean)(c, vr.as_ptr(), vr.len(), out.as_mut_ptr()) };
+        ("fmi2GetBoolean", s)
+    }
+
+    pub(super) fn get_string(
+        &self,
+        c: fmi2Component,
+        vr: &[u32],
+        out: &mut [fmi2String],
+    ) -> Called {
+        debug_assert_eq!(vr.len(), out.len());
+        // SAFETY: see the impl.
+        let s = unsafe { (self.f.get_string)(c, vr.as_ptr(), vr.len(), out.as_mut_ptr()) };
+        ("fmi2GetString", s)
+    }
+
+    pub(super) fn set_real(&self, c: fmi2Component, vr: &[u32], v: &[f64]) -> Called {
+        debug_assert_eq!(vr.len(), v.len());
+        // SAFETY: see the impl.
+        let s = unsafe { (self.f.set_real)(c, vr.as_ptr(), vr.len(), v.as_ptr()) };
+        ("fmi2SetReal", s)
+    }
+
+    pub(super) fn set_integer(&self, c: fmi2Component, vr: &[u32], v: &[i32]) -> Called {
+        debug_assert_eq!(vr.len(), v.len());
+        // SAFETY: see the impl.
+        let s = unsafe { (self.f.set_integer)(c, vr.as_ptr(), vr.len(), v.as_ptr()) };
+        ("fmi2SetInteger", s)
+    }
+
+    pub(super) fn set_boolean(&self, c: fmi2Component, vr: &[u32], v: &[i32]) -> Called {
+        debug_assert_eq!(vr.len(), v.len());
+        // SAFETY: see the impl.
+        let s = unsafe { (self.f.set_boolean)(c, vr.as_ptr(), vr.len(), v.as_ptr()) };
+        ("fmi2SetBoolean", s)
+    }
+
+    /// Strings: each pointer NUL-terminated and alive for the call (the
+    /// facade checks and holds them).
+    pub(super) fn set_string(&self, c: fmi2Component, vr: &[u32], v: &[fmi2String]) -> Called {
+        debug_assert_eq!(vr.len(), v.len());
+        // SAFETY: see the impl and above.
+        let s = unsafe { (self.f.set_string)(c, vr.as_ptr(), vr.len(), v.as_ptr()) };
+        ("fmi2SetString", s)
+    }
+
+    /// One step; `None` for a Model Exchange instance (no fmi2DoStep).
+    pub(super) fn do_step(&self, c: fmi2Component, t: f64, h: f64) -> Option<Called> {
+        let do_step = self.f.do_step?;
+        // SAFETY: see the impl.
+        Some(("fmi2DoStep", unsafe { do_step(c, t, h, FMI2_TRUE) }))
+    }
+
+    /// What a discarded step means (FMI 2.0 §4.2.3): fmi2GetBooleanStatus
+    /// and fmi2GetRealStatus, where the FMU has them.
+    pub(super) fn discarded(&self, c: fmi2Component) -> Discarded {
+        let mut terminated = 0;
+        // SAFETY: see the impl; the out-pointer is a local.
+        let asked = self
+            .f
+            .get_boolean_status
+            .map(|f| unsafe { f(c, FMI2_TERMINATED, &mut terminated) });
+        let mut last = f64::NAN;
+        let time = self.f.get_real_status.and_then(|f| {
+            // SAFETY: see the impl; the out-pointer is a local.
+            let s = unsafe { f(c, FMI2_LAST_SUCCESSFUL_TIME, &mut last) };
+            (succeeded(s) && last.is_finite()).then_some(last)
+        });
+        match (asked, time) {
+            (Some(s), Some(t)) if succeeded(s) && terminated != 0 => Discarded::Terminated {
+                last_successful_time: t,
+            },
+            _ => Discarded::NotTerminated {
+                last_successful_time: time,
+            },
+        }
+    }
+
+    pub(super) fn set_time(&self, c: fmi2Component, t: f64) -> Called {
+        let s = match self.me() {
+            // SAFETY: see the impl.
+            Some(me) => unsafe { (me.set_time)(c, t) },
+            None => NOT_ME,
+        };
+        ("fmi2SetTime", s)
+    }
+
+    pub(super) fn set_continuous_states(&self, c: fmi2Component, x: &[f64]) -> Called {
+        let s = match self.me() {
+            // SAFETY: see the impl.
+            Some(me) => unsafe { (me.set_continuous_states)(c, x.as_ptr(), x.len()) },
+            None => NOT_ME,
+        };
+        ("fmi2SetContinuousStates", s)
+    }
+
+    /// One of the Model Exchange vectors of the same signature.
+    pub(super) fn get_vector(&self, c: fmi2Component, which: Vector, v: &mut [f64]) -> Called {
+        let Some(me) = self.me() else {
+            return (vector_name(which), NOT_ME);
+        };
+        let f = match which {
+            Vector::States => me.get_continuous_states,
+            Vector::Derivatives => me.get_derivatives,
+            Vector::Indicators => me.get_event_indicators,
+            Vector::Nominals => me.get_nominals,
+        };
+        // SAFETY: see the impl.
+        (vector_name(which), unsafe { f(c, v.as_mut_ptr(), v.len()) })
+    }
+
+    pub(super) fn enter_event_mode(&self, c: fmi2Component) -> Called {
+        let s = match self.me() {
+            // SAFETY: see the impl.
+            Some(me) => unsafe { (me.enter_event_mode)(c) },
+            None => NOT_ME,
+        };
+        ("fmi2EnterEventMode", s)
+    }
+
+    /// fmi2NewDiscreteStates; `None` when not a Model Exchange instance.
+    pub(super) fn new_discrete_states(
+        &self,
+        c: fmi2Component,
+        info: &mut fmi2EventInfo,
+    ) -> Option<Called> {
+        let me = self.me()?;
+        // SAFETY: see the impl; `info` is the caller's.
+        Some(("fmi2NewDiscreteStates", unsafe {
+            (me.new_discrete_states)(c, info)
+        }))
+    }
+
+    pub(super) fn enter_continuous_time_mode(&self, c: fmi2Component) -> Called {
+        let s = match self.me() {
+            // SAFETY: see the impl.
+            Some(me) => unsafe { (me.enter_continuous_time_mode)(c) },
+            None => NOT_ME,
+        };
+        ("fmi2EnterContinuousTimeMode", s)
+    }
+
+    /// fmi2CompletedIntegratorStep: (enter event mode, terminate) into the
+    /// two flags.
+    pub(super) fn completed_integrator_step(
+        &self,
+        c: fmi2Component,
+        event: &mut bool,
+        terminate: &mut bool,
+    ) -> Called {
+        let Some(me) = self.me() else {
+            return ("fmi2CompletedIntegratorStep", NOT_ME);
+        };
+        let (mut e, mut x) = (FMI2_FALSE, FMI2_FALSE);
+        // SAFETY: see the impl; the out-pointers are locals.
+        let s = unsafe { (me.completed_integrator_step)(c, FMI2_TRUE, &mut e, &mut x) };
+        (*event, *terminate) = (e != FMI2_FALSE, x != FMI2_FALSE);
+        ("fmi2CompletedIntegratorStep", s)
+    }
+}
+
+/// The FMI 2.0 function that reads a Model Exchange vector.
+fn vector_name(which: Vector) -> &'static str {
+    match which {
+        Vector::States => "fmi2GetContinuousStates",
+        Vector::Derivatives => "fmi2GetDerivatives",
+        Vector::Indicators => "fmi2GetEventIndicators",
+        Vector::Nominals => "fmi2GetNominalsOfContinuousStates",
+    }
 }

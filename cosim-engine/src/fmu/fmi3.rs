@@ -13,7 +13,7 @@ use fmi_ctypes::fmi3::*;
 use fmi_ctypes::{fmi2EventInfo, fmi2String, fmi3Boolean, FMI3_FALSE, FMI3_TRUE};
 
 use super::archive::FmuArchive;
-use super::common::{fmi_functions, Discarded, Interface, LogSink, Verbosity};
+use super::common::{fmi_functions, Discarded, Interface, LogSink, Vector, Verbosity};
 use crate::error::{fail, Context, Result};
 
 fmi_functions! {
@@ -213,15 +213,6 @@ pub(crate) fn instantiate(
         },
         c,
     ))
-}
-
-/// The Model Exchange vectors of one signature.
-#[derive(Clone, Copy)]
-pub enum Vector {
-    States,
-    Derivatives,
-    Indicators,
-    Nominals,
 }
 
 impl Api3 {

@@ -14,11 +14,11 @@ use crate::error::{error, fail, Result};
 use fmi_ctypes::*;
 use model_description::ModelDescription;
 
-pub(crate) use super::common::succeeded;
 pub use super::common::{
     platform_folder, platform_folder3, resource_uri, CallError, Discarded, Interface, LogSink,
     Verbosity, DISCARD, MAX_LOG_TEXT, MAX_ME_SIZE,
 };
+use super::common::{succeeded, Vector};
 
 /// The C functions of the instance's FMI version. The FMI 2.0 table stays
 /// inline: it is on every call of the Co-Simulation step loop.
@@ -172,7 +172,7 @@ impl Slave {
         time: f64,
     ) -> Result<(), CallError> {
         match status {
-            0 | 1 => Ok(()),
+            s if succeeded(s) => Ok(()),
             s => {
                 // Fatal: no call at all any more. Error (or an unknown
                 // status): only fmi2Reset/fmi2FreeInstance may follow, so no
@@ -192,8 +192,7 @@ impl Slave {
     pub fn set_debug_logging(&mut self, on: bool) -> Result<(), CallError> {
         let c = self.c;
         versioned!(self, 0.0,
-            // SAFETY: a live instance; no categories.
-            v2 => |a| ("fmi2SetDebugLogging", unsafe { (a.f.set_debug_logging)(c, i32::from(on), 0, std::ptr::null()) }),
+            v2 => |a| a.set_debug_logging(c, on),
             v3 => |a| a.set_debug_logging(c, on),
         )
     }
@@ -202,13 +201,8 @@ impl Slave {
     /// fmi3EnterInitializationMode: they are kept until then.
     pub fn setup_experiment(&mut self, start: f64, stop: Option<f64>) -> Result<(), CallError> {
         let c = self.c;
-        let (defined, stop_time) = match stop {
-            Some(t) => (FMI2_TRUE, t),
-            None => (FMI2_FALSE, 0.0),
-        };
         versioned!(self, start,
-            // SAFETY: a live instance.
-            v2 => |a| ("fmi2SetupExperiment", unsafe { (a.f.setup_experiment)(c, FMI2_FALSE, 0.0, start, defined, stop_time) }),
+            v2 => |a| a.setup_experiment(c, start, stop),
             v3 => |a| a.setup_experiment(start, stop),
         )
     }
@@ -216,8 +210,7 @@ impl Slave {
     pub fn enter_initialization_mode(&mut self, t: f64) -> Result<(), CallError> {
         let c = self.c;
         versioned!(self, t,
-            // SAFETY: a live instance.
-            v2 => |a| ("fmi2EnterInitializationMode", unsafe { (a.f.enter_initialization_mode)(c) }),
+            v2 => |a| a.enter_initialization_mode(c),
             v3 => |a| a.enter_initialization_mode(c),
         )
     }
@@ -225,8 +218,7 @@ impl Slave {
     pub fn exit_initialization_mode(&mut self, t: f64) -> Result<(), CallError> {
         let c = self.c;
         versioned!(self, t,
-            // SAFETY: a live instance.
-            v2 => |a| ("fmi2ExitInitializationMode", unsafe { (a.f.exit_initialization_mode)(c) }),
+            v2 => |a| a.exit_initialization_mode(c),
             v3 => |a| a.exit_initialization_mode(c),
         )?;
         self.initialized = true;
@@ -251,8 +243,7 @@ impl Slave {
         Self::same_length("fmi2GetReal", vr.len(), out.len(), t)?;
         let c = self.c;
         versioned!(self, t,
-            // SAFETY: live instance; both arrays hold vr.len() elements.
-            v2 => |a| ("fmi2GetReal", unsafe { (a.f.get_real)(c, vr.as_ptr(), vr.len(), out.as_mut_ptr()) }),
+            v2 => |a| a.get_real(c, vr, out),
             v3 => |a| a.get_float64(c, vr, out),
         )
     }
@@ -261,8 +252,7 @@ impl Slave {
         Self::same_length("fmi2GetInteger", vr.len(), out.len(), t)?;
         let c = self.c;
         versioned!(self, t,
-            // SAFETY: live instance; both arrays hold vr.len() elements.
-            v2 => |a| ("fmi2GetInteger", unsafe { (a.f.get_integer)(c, vr.as_ptr(), vr.len(), out.as_mut_ptr()) }),
+            v2 => |a| a.get_integer(c, vr, out),
             v3 => |a| a.get_int32(c, vr, out),
         )
     }
@@ -278,8 +268,7 @@ impl Slave {
         Self::same_length("fmi2GetInteger", vr.len(), out.len(), t)?;
         let c = self.c;
         versioned!(self, t,
-            // SAFETY: live instance; both arrays hold vr.len() elements.
-            v2 => |a| ("fmi2GetInteger", unsafe { (a.f.get_integer)(c, vr.as_ptr(), vr.len(), out.as_mut_ptr()) }),
+            v2 => |a| a.get_integer(c, vr, out),
             v3 => |a| a.get_int64_as_i32(c, vr, out),
         )
     }
@@ -288,8 +277,7 @@ impl Slave {
         Self::same_length("fmi2GetBoolean", vr.len(), out.len(), t)?;
         let c = self.c;
         versioned!(self, t,
-            // SAFETY: live instance; both arrays hold vr.len() elements.
-            v2 => |a| ("fmi2GetBoolean", unsafe { (a.f.get_boolean)(c, vr.as_ptr(), vr.len(), out.as_mut_ptr()) }),
+            v2 => |a| a.get_boolean(c, vr, out),
             v3 => |a| a.get_boolean(c, vr, out),
         )
     }
@@ -308,8 +296,7 @@ impl Slave {
         ptrs.fill(std::ptr::null());
         let c = self.c;
         versioned!(self, t,
-            // SAFETY: live instance; both arrays hold vr.len() elements.
-            v2 => |a| ("fmi2GetString", unsafe { (a.f.get_string)(c, vr.as_ptr(), vr.len(), ptrs.as_mut_ptr()) }),
+            v2 => |a| a.get_string(c, vr, ptrs),
             v3 => |a| a.get_string(c, vr, ptrs),
         )?;
         for (p, o) in ptrs.iter().zip(out.iter_mut()) {
@@ -332,8 +319,7 @@ impl Slave {
         Self::same_length("fmi2SetReal", vr.len(), v.len(), t)?;
         let c = self.c;
         versioned!(self, t,
-            // SAFETY: live instance; both arrays hold vr.len() elements.
-            v2 => |a| ("fmi2SetReal", unsafe { (a.f.set_real)(c, vr.as_ptr(), vr.len(), v.as_ptr()) }),
+            v2 => |a| a.set_real(c, vr, v),
             v3 => |a| a.set_float64(c, vr, v),
         )
     }
@@ -342,8 +328,7 @@ impl Slave {
         Self::same_length("fmi2SetInteger", vr.len(), v.len(), t)?;
         let c = self.c;
         versioned!(self, t,
-            // SAFETY: live instance; both arrays hold vr.len() elements.
-            v2 => |a| ("fmi2SetInteger", unsafe { (a.f.set_integer)(c, vr.as_ptr(), vr.len(), v.as_ptr()) }),
+            v2 => |a| a.set_integer(c, vr, v),
             v3 => |a| a.set_int32(c, vr, v),
         )
     }
@@ -353,8 +338,7 @@ impl Slave {
         Self::same_length("fmi2SetInteger", vr.len(), v.len(), t)?;
         let c = self.c;
         versioned!(self, t,
-            // SAFETY: live instance; both arrays hold vr.len() elements.
-            v2 => |a| ("fmi2SetInteger", unsafe { (a.f.set_integer)(c, vr.as_ptr(), vr.len(), v.as_ptr()) }),
+            v2 => |a| a.set_integer(c, vr, v),
             v3 => |a| a.set_int64_from_i32(c, vr, v),
         )
     }
@@ -363,8 +347,7 @@ impl Slave {
         Self::same_length("fmi2SetBoolean", vr.len(), v.len(), t)?;
         let c = self.c;
         versioned!(self, t,
-            // SAFETY: live instance; both arrays hold vr.len() elements.
-            v2 => |a| ("fmi2SetBoolean", unsafe { (a.f.set_boolean)(c, vr.as_ptr(), vr.len(), v.as_ptr()) }),
+            v2 => |a| a.set_boolean(c, vr, v),
             v3 => |a| a.set_boolean(c, vr, v),
         )
     }
@@ -376,8 +359,7 @@ impl Slave {
         let p = text.as_ptr();
         let c = self.c;
         versioned!(self, t,
-            // SAFETY: live instance; one value reference, one NUL-terminated string.
-            v2 => |a| ("fmi2SetString", unsafe { (a.f.set_string)(c, &vr, 1, &p) }),
+            v2 => |a| a.set_string(c, std::slice::from_ref(&vr), std::slice::from_ref(&p)),
             v3 => |a| a.set_string(c, std::slice::from_ref(&vr), std::slice::from_ref(&p)),
         )
     }
@@ -407,7 +389,7 @@ impl Slave {
         versioned!(self, t,
             // SAFETY: live instance; both arrays hold vr.len() elements, each
             // string NUL-terminated (checked) and alive for the call.
-            v2 => |a| ("fmi2SetString", unsafe { (a.f.set_string)(c, vr.as_ptr(), vr.len(), ptrs.as_ptr()) }),
+            v2 => |a| a.set_string(c, vr, ptrs),
             v3 => |a| a.set_string(c, vr, ptrs),
         )
     }
@@ -417,28 +399,9 @@ impl Slave {
     /// what fmi3DoStep said.)
     pub fn discarded(&mut self) -> Discarded {
         let c = self.c;
-        let a = match &mut self.api {
-            Api::V2(a) => a,
-            Api::V3(a) => return a.discarded(),
-        };
-        let mut terminated = 0;
-        // SAFETY: live instance; the out-pointer is a local.
-        let asked =
-            a.f.get_boolean_status
-                .map(|f| unsafe { f(c, FMI2_TERMINATED, &mut terminated) });
-        let mut last = f64::NAN;
-        let time = a.f.get_real_status.and_then(|f| {
-            // SAFETY: live instance; the out-pointer is a local.
-            let s = unsafe { f(c, FMI2_LAST_SUCCESSFUL_TIME, &mut last) };
-            (succeeded(s) && last.is_finite()).then_some(last)
-        });
-        match (asked, time) {
-            (Some(0 | 1), Some(t)) if terminated != 0 => Discarded::Terminated {
-                last_successful_time: t,
-            },
-            _ => Discarded::NotTerminated {
-                last_successful_time: time,
-            },
+        match &mut self.api {
+            Api::V2(a) => a.discarded(c),
+            Api::V3(a) => a.discarded(),
         }
     }
 
@@ -448,17 +411,11 @@ impl Slave {
     pub fn do_step(&mut self, t: f64, h: f64) -> Result<(), CallError> {
         let c = self.c;
         let (call, s) = match &mut self.api {
-            Api::V2(a) => {
-                let Some(do_step) = a.f.do_step else {
-                    return Err(CallError::refused(
-                        "fmi2DoStep",
-                        t,
-                        "refused by the master: a Model Exchange instance has no fmi2DoStep",
-                    ));
-                };
-                // SAFETY: live instance.
-                ("fmi2DoStep", unsafe { do_step(c, t, h, FMI2_TRUE) })
-            }
+            Api::V2(a) => a.do_step(c, t, h).ok_or(CallError::refused(
+                "fmi2DoStep",
+                t,
+                "refused by the master: a Model Exchange instance has no fmi2DoStep",
+            ))?,
             Api::V3(a) => a.do_step(c, t, h),
         };
         if s == DISCARD {
@@ -470,8 +427,7 @@ impl Slave {
     pub fn set_time(&mut self, t: f64) -> Result<(), CallError> {
         let c = self.c;
         versioned!(self, t,
-            // SAFETY: live Model Exchange instance.
-            v2 => |a| ("fmi2SetTime", match a.me { Some(me) => unsafe { (me.set_time)(c, t) }, None => NOT_ME }),
+            v2 => |a| a.set_time(c, t),
             v3 => |a| a.set_time(c, t),
         )
     }
@@ -479,8 +435,7 @@ impl Slave {
     pub fn set_continuous_states(&mut self, x: &[f64], t: f64) -> Result<(), CallError> {
         let c = self.c;
         versioned!(self, t,
-            // SAFETY: live Model Exchange instance; the array holds x.len() values.
-            v2 => |a| ("fmi2SetContinuousStates", match a.me { Some(me) => unsafe { (me.set_continuous_states)(c, x.as_ptr(), x.len()) }, None => NOT_ME }),
+            v2 => |a| a.set_continuous_states(c, x),
             v3 => |a| a.set_continuous_states(c, x),
         )
     }
@@ -488,44 +443,39 @@ impl Slave {
     pub fn get_continuous_states(&mut self, x: &mut [f64], t: f64) -> Result<(), CallError> {
         let c = self.c;
         versioned!(self, t,
-            // SAFETY: live Model Exchange instance; the array holds x.len() values.
-            v2 => |a| ("fmi2GetContinuousStates", match a.me { Some(me) => unsafe { (me.get_continuous_states)(c, x.as_mut_ptr(), x.len()) }, None => NOT_ME }),
-            v3 => |a| a.get_vector(c, super::fmi3::Vector::States, x),
+            v2 => |a| a.get_vector(c, Vector::States, x),
+            v3 => |a| a.get_vector(c, Vector::States, x),
         )
     }
 
     pub fn get_derivatives(&mut self, dx: &mut [f64], t: f64) -> Result<(), CallError> {
         let c = self.c;
         versioned!(self, t,
-            // SAFETY: live Model Exchange instance; the array holds dx.len() values.
-            v2 => |a| ("fmi2GetDerivatives", match a.me { Some(me) => unsafe { (me.get_derivatives)(c, dx.as_mut_ptr(), dx.len()) }, None => NOT_ME }),
-            v3 => |a| a.get_vector(c, super::fmi3::Vector::Derivatives, dx),
+            v2 => |a| a.get_vector(c, Vector::Derivatives, dx),
+            v3 => |a| a.get_vector(c, Vector::Derivatives, dx),
         )
     }
 
     pub fn get_event_indicators(&mut self, z: &mut [f64], t: f64) -> Result<(), CallError> {
         let c = self.c;
         versioned!(self, t,
-            // SAFETY: live Model Exchange instance; the array holds z.len() values.
-            v2 => |a| ("fmi2GetEventIndicators", match a.me { Some(me) => unsafe { (me.get_event_indicators)(c, z.as_mut_ptr(), z.len()) }, None => NOT_ME }),
-            v3 => |a| a.get_vector(c, super::fmi3::Vector::Indicators, z),
+            v2 => |a| a.get_vector(c, Vector::Indicators, z),
+            v3 => |a| a.get_vector(c, Vector::Indicators, z),
         )
     }
 
     pub fn get_nominals(&mut self, x: &mut [f64], t: f64) -> Result<(), CallError> {
         let c = self.c;
         versioned!(self, t,
-            // SAFETY: live Model Exchange instance; the array holds x.len() values.
-            v2 => |a| ("fmi2GetNominalsOfContinuousStates", match a.me { Some(me) => unsafe { (me.get_nominals)(c, x.as_mut_ptr(), x.len()) }, None => NOT_ME }),
-            v3 => |a| a.get_vector(c, super::fmi3::Vector::Nominals, x),
+            v2 => |a| a.get_vector(c, Vector::Nominals, x),
+            v3 => |a| a.get_vector(c, Vector::Nominals, x),
         )
     }
 
     pub fn enter_event_mode(&mut self, t: f64) -> Result<(), CallError> {
         let c = self.c;
         versioned!(self, t,
-            // SAFETY: live Model Exchange instance.
-            v2 => |a| ("fmi2EnterEventMode", match a.me { Some(me) => unsafe { (me.enter_event_mode)(c) }, None => NOT_ME }),
+            v2 => |a| a.enter_event_mode(c),
             v3 => |a| a.enter_event_mode(c),
         )
     }
@@ -536,19 +486,13 @@ impl Slave {
         let c = self.c;
         let mut info = fmi2EventInfo::default();
         let (call, s) = match &mut self.api {
-            Api::V2(a) => {
-                let Some(me) = a.me else {
-                    return Err(CallError::refused(
-                        "fmi2NewDiscreteStates",
-                        t,
-                        "refused by the master: not a Model Exchange instance",
-                    ));
-                };
-                // SAFETY: live Model Exchange instance; the out-pointer is a local.
-                ("fmi2NewDiscreteStates", unsafe {
-                    (me.new_discrete_states)(c, &mut info)
-                })
-            }
+            Api::V2(a) => a
+                .new_discrete_states(c, &mut info)
+                .ok_or(CallError::refused(
+                    "fmi2NewDiscreteStates",
+                    t,
+                    "refused by the master: not a Model Exchange instance",
+                ))?,
             Api::V3(a) => a.update_discrete_states(c, &mut info),
         };
         self.check(call, s, t)?;
@@ -558,8 +502,7 @@ impl Slave {
     pub fn enter_continuous_time_mode(&mut self, t: f64) -> Result<(), CallError> {
         let c = self.c;
         versioned!(self, t,
-            // SAFETY: live Model Exchange instance.
-            v2 => |a| ("fmi2EnterContinuousTimeMode", match a.me { Some(me) => unsafe { (me.enter_continuous_time_mode)(c) }, None => NOT_ME }),
+            v2 => |a| a.enter_continuous_time_mode(c),
             v3 => |a| a.enter_continuous_time_mode(c),
         )
     }
@@ -569,16 +512,7 @@ impl Slave {
         let c = self.c;
         let (mut event, mut terminate) = (false, false);
         versioned!(self, t,
-            v2 => |a| ("fmi2CompletedIntegratorStep", match a.me {
-                Some(me) => {
-                    let (mut e, mut x) = (FMI2_FALSE, FMI2_FALSE);
-                    // SAFETY: live Model Exchange instance; the out-pointers are locals.
-                    let s = unsafe { (me.completed_integrator_step)(c, FMI2_TRUE, &mut e, &mut x) };
-                    (event, terminate) = (e != FMI2_FALSE, x != FMI2_FALSE);
-                    s
-                }
-                None => NOT_ME,
-            }),
+            v2 => |a| a.completed_integrator_step(c, &mut event, &mut terminate),
             v3 => |a| a.completed_integrator_step(c, &mut event, &mut terminate),
         )?;
         Ok((event, terminate))
@@ -654,18 +588,13 @@ impl Slave {
             self.initialized = false;
             let c = self.c;
             return versioned!(self, f64::NAN,
-                // SAFETY: a live instance.
-                v2 => |a| ("fmi2Terminate", unsafe { (a.f.terminate)(c) }),
+                v2 => |a| a.terminate(c),
                 v3 => |a| a.terminate(c),
             );
         }
         Ok(())
     }
 }
-
-/// The status a refused Model Exchange call on a Co-Simulation FMI 2.0
-/// instance reports (fmi2Error; no call is made).
-const NOT_ME: c_int = 3;
 
 impl Drop for Slave {
     fn drop(&mut self) {
@@ -674,14 +603,8 @@ impl Drop for Slave {
         // (FMI 2.0 §2.1.3); the instance is leaked deliberately.
         if !self.fatal {
             match &self.api {
-                Api::V2(a) => {
-                    // SAFETY: a live instance; the callbacks came from
-                    // Box::into_raw and the instance no longer uses them.
-                    unsafe {
-                        (a.f.free_instance)(self.c);
-                        drop(Box::from_raw(a.callbacks));
-                    }
-                }
+                // SAFETY: the live instance, not used again.
+                Api::V2(a) => unsafe { a.free_instance(self.c) },
                 Api::V3(a) => a.free_instance(self.c),
             }
         }
