@@ -389,6 +389,10 @@ def test_misbehaving_me_fmus_fail_clearly_and_keep_the_results(me_dir, harness_b
     assert code == 3, err
     assert message in err, err
     assert "results up to t = " in err
+    if mode == 1:
+        # The call is named in the FMU's own version.
+        call = "fmi3GetContinuousStateDerivatives" if fmi == "3.0" else "fmi2GetDerivatives"
+        assert call in err and ("fmi2" not in err if fmi == "3.0" else "fmi3" not in err), err
     # The rows before the failure are kept (t_fail = 0.5, chattering at t = 1).
     assert res is not None and res["time_s"][-1] >= 0.49
 

@@ -24,7 +24,7 @@ use diffsol::{
 
 use crate::error::RunError;
 use crate::exchange::{call_error, Exchanger};
-use crate::fmu::slave::{CallError, Slave};
+use crate::fmu::slave::{CallError, Slave, Vector};
 use crate::plan::Plan;
 use crate::scenario::Method;
 
@@ -315,25 +315,17 @@ fn read_members(
     t: f64,
     out: &mut [f64],
 ) -> Result<(), RunError> {
-    let (offsets, call, name) = match what {
-        Read::States => (
-            &layout.xoff,
-            "fmi2GetContinuousStates",
-            "a non-finite state",
-        ),
+    let (offsets, which, name) = match what {
+        Read::States => (&layout.xoff, Vector::States, "a non-finite state"),
         Read::Nominals => (
             &layout.xoff,
-            "fmi2GetNominalsOfContinuousStates",
+            Vector::Nominals,
             "a nominal that is not positive and finite",
         ),
-        Read::Derivatives => (
-            &layout.xoff,
-            "fmi2GetDerivatives",
-            "a non-finite derivative",
-        ),
+        Read::Derivatives => (&layout.xoff, Vector::Derivatives, "a non-finite derivative"),
         Read::Indicators => (
             &layout.zoff,
-            "fmi2GetEventIndicators",
+            Vector::Indicators,
             "a non-finite event indicator",
         ),
     };
@@ -359,7 +351,7 @@ fn read_members(
             _ => !x.is_finite(),
         };
         if let Some(k) = v.iter().position(bad) {
-            return Err(non_finite(s, call, t, name, k, v[k]));
+            return Err(non_finite(s, s.vector_call(which), t, name, k, v[k]));
         }
     }
     Ok(())

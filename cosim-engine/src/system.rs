@@ -725,7 +725,7 @@ impl System {
                             end_time: ts,
                             ending: Ending::Terminated {
                                 instance: self.slaves[i].name.clone(),
-                                how: "fmi2DoStep returned fmi2Discard with fmi2Terminated = true",
+                                how: self.slaves[i].terminated_how(),
                             },
                         });
                     }

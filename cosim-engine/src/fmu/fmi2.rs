@@ -460,7 +460,7 @@ impl Api2 {
 }
 
 /// The FMI 2.0 function that reads a Model Exchange vector.
-fn vector_name(which: Vector) -> &'static str {
+pub(super) fn vector_name(which: Vector) -> &'static str {
     match which {
         Vector::States => "fmi2GetContinuousStates",
         Vector::Derivatives => "fmi2GetDerivatives",

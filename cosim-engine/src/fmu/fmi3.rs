@@ -463,14 +463,14 @@ impl Api3 {
                 REFUSED,
             );
         };
-        let (call, f) = match which {
-            Vector::States => ("fmi3GetContinuousStates", me.get_continuous_states),
-            Vector::Derivatives => ("fmi3GetContinuousStateDerivatives", me.get_derivatives),
-            Vector::Indicators => ("fmi3GetEventIndicators", me.get_event_indicators),
-            Vector::Nominals => ("fmi3GetNominalsOfContinuousStates", me.get_nominals),
+        let f = match which {
+            Vector::States => me.get_continuous_states,
+            Vector::Derivatives => me.get_derivatives,
+            Vector::Indicators => me.get_event_indicators,
+            Vector::Nominals => me.get_nominals,
         };
         // SAFETY: a live Model Exchange instance; v.len() values.
-        (call, unsafe { f(c, v.as_mut_ptr(), v.len()) })
+        (vector_name(which), unsafe { f(c, v.as_mut_ptr(), v.len()) })
     }
 
     /// The numbers of continuous states and event indicators, as the FMU
@@ -570,5 +570,15 @@ impl Api3 {
         let s = unsafe { (me.completed_integrator_step)(c, FMI3_TRUE, &mut e, &mut x) };
         (*event, *terminate) = (e != 0, x != 0);
         ("fmi3CompletedIntegratorStep", s)
+    }
+}
+
+/// The FMI 3.0 function that reads a Model Exchange vector.
+pub(super) fn vector_name(which: Vector) -> &'static str {
+    match which {
+        Vector::States => "fmi3GetContinuousStates",
+        Vector::Derivatives => "fmi3GetContinuousStateDerivatives",
+        Vector::Indicators => "fmi3GetEventIndicators",
+        Vector::Nominals => "fmi3GetNominalsOfContinuousStates",
     }
 }

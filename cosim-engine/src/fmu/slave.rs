@@ -14,11 +14,11 @@ use crate::error::{error, fail, Result};
 use fmi_ctypes::*;
 use model_description::ModelDescription;
 
+use super::common::succeeded;
 pub use super::common::{
     platform_folder, platform_folder3, resource_uri, CallError, Discarded, Interface, LogSink,
-    Verbosity, DISCARD, MAX_LOG_TEXT, MAX_ME_SIZE,
+    Vector, Verbosity, DISCARD, MAX_LOG_TEXT, MAX_ME_SIZE,
 };
-use super::common::{succeeded, Vector};
 
 /// The C functions of the instance's FMI version. The FMI 2.0 table stays
 /// inline: it is on every call of the Co-Simulation step loop.
@@ -152,6 +152,23 @@ impl Slave {
         })
     }
 
+    /// The function of the instance's version that reads a Model Exchange
+    /// vector (for messages about what it returned).
+    pub fn vector_call(&self, which: Vector) -> &'static str {
+        match self.api {
+            Api::V2(_) => super::fmi2::vector_name(which),
+            Api::V3(_) => super::fmi3::vector_name(which),
+        }
+    }
+
+    /// How the instance said that it has finished (for the run's ending).
+    pub fn terminated_how(&self) -> &'static str {
+        match self.api {
+            Api::V2(_) => "fmi2DoStep returned fmi2Discard with fmi2Terminated = true",
+            Api::V3(_) => "fmi3DoStep returned terminateSimulation = true",
+        }
+    }
+
     /// The FMI version of the instance (2 or 3).
     pub fn fmi_version(&self) -> u32 {
         match self.api {
@@ -225,6 +242,16 @@ impl Slave {
         Ok(())
     }
 
+    /// The name of a call in the instance's version, for the master's own
+    /// refusals (the FMU's statuses come back with the name of the function
+    /// that returned them).
+    fn call_name(&self, fmi2: &'static str, fmi3: &'static str) -> &'static str {
+        match self.api {
+            Api::V2(_) => fmi2,
+            Api::V3(_) => fmi3,
+        }
+    }
+
     /// Refuse a call whose value slice does not match its value references:
     /// the FMU would read or write past the slice.
     fn same_length(call: &'static str, vrs: usize, values: usize, t: f64) -> Result<(), CallError> {
@@ -240,7 +267,12 @@ impl Slave {
     }
 
     pub fn get_real(&mut self, vr: &[u32], out: &mut [f64], t: f64) -> Result<(), CallError> {
-        Self::same_length("fmi2GetReal", vr.len(), out.len(), t)?;
+        Self::same_length(
+            self.call_name("fmi2GetReal", "fmi3GetFloat64"),
+            vr.len(),
+            out.len(),
+            t,
+        )?;
         let c = self.c;
         versioned!(self, t,
             v2 => |a| a.get_real(c, vr, out),
@@ -249,7 +281,12 @@ impl Slave {
     }
 
     pub fn get_integer(&mut self, vr: &[u32], out: &mut [i32], t: f64) -> Result<(), CallError> {
-        Self::same_length("fmi2GetInteger", vr.len(), out.len(), t)?;
+        Self::same_length(
+            self.call_name("fmi2GetInteger", "fmi3GetInt32"),
+            vr.len(),
+            out.len(),
+            t,
+        )?;
         let c = self.c;
         versioned!(self, t,
             v2 => |a| a.get_integer(c, vr, out),
@@ -265,7 +302,12 @@ impl Slave {
         out: &mut [i32],
         t: f64,
     ) -> Result<(), CallError> {
-        Self::same_length("fmi2GetInteger", vr.len(), out.len(), t)?;
+        Self::same_length(
+            self.call_name("fmi2GetInteger", "fmi3GetInt64"),
+            vr.len(),
+            out.len(),
+            t,
+        )?;
         let c = self.c;
         versioned!(self, t,
             v2 => |a| a.get_integer(c, vr, out),
@@ -274,7 +316,12 @@ impl Slave {
     }
 
     pub fn get_boolean(&mut self, vr: &[u32], out: &mut [i32], t: f64) -> Result<(), CallError> {
-        Self::same_length("fmi2GetBoolean", vr.len(), out.len(), t)?;
+        Self::same_length(
+            self.call_name("fmi2GetBoolean", "fmi3GetBoolean"),
+            vr.len(),
+            out.len(),
+            t,
+        )?;
         let c = self.c;
         versioned!(self, t,
             v2 => |a| a.get_boolean(c, vr, out),
@@ -291,8 +338,18 @@ impl Slave {
         out: &mut [Vec<u8>],
         t: f64,
     ) -> Result<(), CallError> {
-        Self::same_length("fmi2GetString", vr.len(), ptrs.len(), t)?;
-        Self::same_length("fmi2GetString", vr.len(), out.len(), t)?;
+        Self::same_length(
+            self.call_name("fmi2GetString", "fmi3GetString"),
+            vr.len(),
+            ptrs.len(),
+            t,
+        )?;
+        Self::same_length(
+            self.call_name("fmi2GetString", "fmi3GetString"),
+            vr.len(),
+            out.len(),
+            t,
+        )?;
         ptrs.fill(std::ptr::null());
         let c = self.c;
         versioned!(self, t,
@@ -303,7 +360,7 @@ impl Slave {
             o.clear();
             if p.is_null() {
                 return Err(CallError::refused(
-                    "fmi2GetString",
+                    self.call_name("fmi2GetString", "fmi3GetString"),
                     t,
                     "returned a NULL string",
                 ));
@@ -316,7 +373,12 @@ impl Slave {
     }
 
     pub fn set_real(&mut self, vr: &[u32], v: &[f64], t: f64) -> Result<(), CallError> {
-        Self::same_length("fmi2SetReal", vr.len(), v.len(), t)?;
+        Self::same_length(
+            self.call_name("fmi2SetReal", "fmi3SetFloat64"),
+            vr.len(),
+            v.len(),
+            t,
+        )?;
         let c = self.c;
         versioned!(self, t,
             v2 => |a| a.set_real(c, vr, v),
@@ -325,7 +387,12 @@ impl Slave {
     }
 
     pub fn set_integer(&mut self, vr: &[u32], v: &[i32], t: f64) -> Result<(), CallError> {
-        Self::same_length("fmi2SetInteger", vr.len(), v.len(), t)?;
+        Self::same_length(
+            self.call_name("fmi2SetInteger", "fmi3SetInt32"),
+            vr.len(),
+            v.len(),
+            t,
+        )?;
         let c = self.c;
         versioned!(self, t,
             v2 => |a| a.set_integer(c, vr, v),
@@ -335,7 +402,12 @@ impl Slave {
 
     /// Enumerations: Integer in FMI 2.0, Int64 in FMI 3.0.
     pub fn set_enumeration(&mut self, vr: &[u32], v: &[i32], t: f64) -> Result<(), CallError> {
-        Self::same_length("fmi2SetInteger", vr.len(), v.len(), t)?;
+        Self::same_length(
+            self.call_name("fmi2SetInteger", "fmi3SetInt64"),
+            vr.len(),
+            v.len(),
+            t,
+        )?;
         let c = self.c;
         versioned!(self, t,
             v2 => |a| a.set_integer(c, vr, v),
@@ -344,7 +416,12 @@ impl Slave {
     }
 
     pub fn set_boolean(&mut self, vr: &[u32], v: &[i32], t: f64) -> Result<(), CallError> {
-        Self::same_length("fmi2SetBoolean", vr.len(), v.len(), t)?;
+        Self::same_length(
+            self.call_name("fmi2SetBoolean", "fmi3SetBoolean"),
+            vr.len(),
+            v.len(),
+            t,
+        )?;
         let c = self.c;
         versioned!(self, t,
             v2 => |a| a.set_boolean(c, vr, v),
@@ -354,7 +431,11 @@ impl Slave {
 
     pub fn set_string(&mut self, vr: u32, v: &str, t: f64) -> Result<(), CallError> {
         let text = CString::new(v).map_err(|_| {
-            CallError::refused("fmi2SetString", t, "the text contains a NUL character")
+            CallError::refused(
+                self.call_name("fmi2SetString", "fmi3SetString"),
+                t,
+                "the text contains a NUL character",
+            )
         })?;
         let p = text.as_ptr();
         let c = self.c;
@@ -373,12 +454,22 @@ impl Slave {
         ptrs: &mut [fmi2String],
         t: f64,
     ) -> Result<(), CallError> {
-        Self::same_length("fmi2SetString", vr.len(), values.len(), t)?;
-        Self::same_length("fmi2SetString", vr.len(), ptrs.len(), t)?;
+        Self::same_length(
+            self.call_name("fmi2SetString", "fmi3SetString"),
+            vr.len(),
+            values.len(),
+            t,
+        )?;
+        Self::same_length(
+            self.call_name("fmi2SetString", "fmi3SetString"),
+            vr.len(),
+            ptrs.len(),
+            t,
+        )?;
         for (p, v) in ptrs.iter_mut().zip(values) {
             if v.last() != Some(&0) || v[..v.len() - 1].contains(&0) {
                 return Err(CallError::refused(
-                    "fmi2SetString",
+                    self.call_name("fmi2SetString", "fmi3SetString"),
                     t,
                     "refused by the master: a string is not NUL-terminated exactly once",
                 ));
