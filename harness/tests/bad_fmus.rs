@@ -35,7 +35,7 @@ fn run_one(dir: &Path, fmu: &Path, extra: &[&str]) -> std::process::Output {
     harness(&args, dir)
 }
 
-const MD: &str = include_str!("fmus/gain.xml");
+const MD: &str = include_str!("../../tests/fmus/cs/gain.xml");
 
 #[test]
 fn zip_slip_and_symlink_entries_are_refused_and_nothing_is_written_outside() {

@@ -1,5 +1,5 @@
 //! Test support: our packaged FMUs, and third-party FMUs built here from C
-//! (tests/fmus/gain.c) with hand-written model descriptions.
+//! (tests/fmus/cs/gain.c at the workspace root) with hand-written model descriptions.
 
 #![allow(dead_code)]
 
@@ -38,9 +38,9 @@ pub struct Gain<'a> {
 
 pub const GAIN_GUID: &str = "{3rd-party-gain-0001}";
 
-/// Build `dir/<name>.fmu` from tests/fmus/gain.c.
+/// Build `dir/<name>.fmu` from tests/fmus/cs/gain.c.
 pub fn gain_fmu(dir: &Path, name: &str, opts: &Gain) -> PathBuf {
-    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fmus");
+    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/fmus/cs");
     let so = dir.join(format!("{name}.so"));
     let cc = std::env::var("CC").unwrap_or_else(|_| "cc".into());
     let mut cmd = Command::new(cc);
