@@ -421,7 +421,8 @@ pub struct Sweeps {
     pub summaries: Vec<String>,
     /// The sweep files' texts, for the fingerprint.
     pub definitions: Vec<&'static str>,
-    /// The whole main job's wall time [s] and the cores it ran on.
+    /// The wall time [s] of `harness demo` (the runs and sweeps, without
+    /// packaging and building) and the cores it ran on.
     pub elapsed: f64,
     pub cores: usize,
 }
@@ -435,7 +436,7 @@ impl Sweeps {
         let mut s: String = self.summaries.concat();
         let _ = writeln!(
             s,
-            "\nThe whole main job took {:.1} minutes on {} cores here.\n",
+            "\nThe main job's runs and sweeps took {:.1} minutes on {} cores here.\n",
             self.elapsed / 60.0,
             self.cores
         );
@@ -469,7 +470,8 @@ pub fn write(
           communication step, the paper's slip from t = 2 s and its torque disturbance \
           (docs/model.md §4, §11). Error = ‖P − D‖ with P from the measured pose; final error = \
           its mean over the last 5 s.\n\n";
-    s += &block("results-table", &table(runs));
+    let results_table = table(runs);
+    s += &block("results-table", &results_table);
     s += "\n**The paper's claim** (docs/model.md §11): the NN law drives the position error of P \
           to a small neighbourhood of zero, while the feedback-linearization baseline keeps a \
           visibly larger error once the slips start.\n\n**Our numbers:**\n\n";
@@ -504,7 +506,7 @@ pub fn write(
     s += &block("claims", &claims);
     if let Some(sw) = sweeps {
         s += "\n**Beyond the paper, in short** (the sweeps' findings below):\n\n";
-        s += &block("sweep-summary", &sw.summary_block(&table(runs)));
+        s += &block("sweep-summary", &sw.summary_block(&results_table));
     }
     s += &continuous_section(runs, continuous);
     s += "\n## Figures\n\n";

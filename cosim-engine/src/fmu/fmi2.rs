@@ -221,8 +221,8 @@ const NOT_ME: c_int = 3;
 /// is the live instance this `Api2` was instantiated with (the facade
 /// holds both and frees the instance last), each function pointer was
 /// resolved from the FMU's library with the standard's prototype, and
-/// every array is passed with its own length (or, for the value
-/// references, with the length the facade checked the values against).
+/// every array is passed with its own length (the value references
+/// with the values' length: the facade refuses slices that differ).
 impl Api2 {
     fn me(&self) -> Option<MeFunctions> {
         self.me
@@ -282,21 +282,18 @@ impl Api2 {
     }
 
     pub(super) fn get_real(&self, c: fmi2Component, vr: &[u32], out: &mut [f64]) -> Called {
-        debug_assert_eq!(vr.len(), out.len());
         // SAFETY: see the impl.
         let s = unsafe { (self.f.get_real)(c, vr.as_ptr(), vr.len(), out.as_mut_ptr()) };
         ("fmi2GetReal", s)
     }
 
     pub(super) fn get_integer(&self, c: fmi2Component, vr: &[u32], out: &mut [i32]) -> Called {
-        debug_assert_eq!(vr.len(), out.len());
         // SAFETY: see the impl.
         let s = unsafe { (self.f.get_integer)(c, vr.as_ptr(), vr.len(), out.as_mut_ptr()) };
         ("fmi2GetInteger", s)
     }
 
     pub(super) fn get_boolean(&self, c: fmi2Component, vr: &[u32], out: &mut [i32]) -> Called {
-        debug_assert_eq!(vr.len(), out.len());
         // SAFETY: see the impl.
         let s = unsafe { (self.f.get_boolean)(c, vr.as_ptr(), vr.len(), out.as_mut_ptr()) };
         ("fmi2GetBoolean", s)
@@ -308,28 +305,24 @@ impl Api2 {
         vr: &[u32],
         out: &mut [fmi2String],
     ) -> Called {
-        debug_assert_eq!(vr.len(), out.len());
         // SAFETY: see the impl.
         let s = unsafe { (self.f.get_string)(c, vr.as_ptr(), vr.len(), out.as_mut_ptr()) };
         ("fmi2GetString", s)
     }
 
     pub(super) fn set_real(&self, c: fmi2Component, vr: &[u32], v: &[f64]) -> Called {
-        debug_assert_eq!(vr.len(), v.len());
         // SAFETY: see the impl.
         let s = unsafe { (self.f.set_real)(c, vr.as_ptr(), vr.len(), v.as_ptr()) };
         ("fmi2SetReal", s)
     }
 
     pub(super) fn set_integer(&self, c: fmi2Component, vr: &[u32], v: &[i32]) -> Called {
-        debug_assert_eq!(vr.len(), v.len());
         // SAFETY: see the impl.
         let s = unsafe { (self.f.set_integer)(c, vr.as_ptr(), vr.len(), v.as_ptr()) };
         ("fmi2SetInteger", s)
     }
 
     pub(super) fn set_boolean(&self, c: fmi2Component, vr: &[u32], v: &[i32]) -> Called {
-        debug_assert_eq!(vr.len(), v.len());
         // SAFETY: see the impl.
         let s = unsafe { (self.f.set_boolean)(c, vr.as_ptr(), vr.len(), v.as_ptr()) };
         ("fmi2SetBoolean", s)
@@ -338,7 +331,6 @@ impl Api2 {
     /// Strings: each pointer NUL-terminated and alive for the call (the
     /// facade checks and holds them).
     pub(super) fn set_string(&self, c: fmi2Component, vr: &[u32], v: &[fmi2String]) -> Called {
-        debug_assert_eq!(vr.len(), v.len());
         // SAFETY: see the impl and above.
         let s = unsafe { (self.f.set_string)(c, vr.as_ptr(), vr.len(), v.as_ptr()) };
         ("fmi2SetString", s)

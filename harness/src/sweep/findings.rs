@@ -225,9 +225,14 @@ impl Sweep {
             return String::new();
         };
         let (xs, ys, judged) = self.judge(h, rows);
+        self.summary_of(h, &xs, &ys, &judged)
+    }
+
+    /// The summary lines of groups already judged.
+    fn summary_of(&self, h: &HeatmapSpec, xs: &[Value], ys: &[Value], judged: &[Judged]) -> String {
         let points = xs.len() * ys.len();
         let mut md = String::new();
-        for j in &judged {
+        for j in judged {
             let _ = write!(
                 md,
                 "- **{}, {}** ({} runs, {points} grid points of {} × {}):",
@@ -295,7 +300,7 @@ impl Sweep {
             h.torque_limit,
             rows.len()
         );
-        md += &self.summary(rows);
+        md += &self.summary_of(h, &xs, &ys, &judged);
         md.push('\n');
         let short = rows
             .iter()
