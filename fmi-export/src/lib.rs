@@ -31,9 +31,6 @@ pub mod phase;
 #[doc(hidden)]
 pub mod shared;
 mod snapshot;
-#[cfg(feature = "testing")]
-#[doc(hidden)]
-pub mod testing;
 mod variables;
 
 pub use instance::{Instance, TIME_TOLERANCE};

@@ -967,7 +967,7 @@ impl<M> ModelTable<M> {
 
     /// The FMI 3.0 value reference a dependency name stands for: the
     /// variable's, or its array's.
-    pub(crate) fn known_vr3(&self, name: &str) -> u32 {
+    pub fn known_vr3(&self, name: &str) -> u32 {
         if name == TIME {
             return TIME_VR;
         }
@@ -982,7 +982,7 @@ impl<M> ModelTable<M> {
     }
 
     /// The array an FMI 3.0 value reference names: (index, derivative?).
-    pub(crate) fn array_by_vr3(&self, vr: u32) -> Option<(usize, bool)> {
+    pub fn array_by_vr3(&self, vr: u32) -> Option<(usize, bool)> {
         self.arrays.iter().enumerate().find_map(|(k, a)| {
             (vr == a.value_reference)
                 .then_some((k, false))

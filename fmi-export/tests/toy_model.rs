@@ -7,8 +7,8 @@ use std::ptr::{null, null_mut};
 use std::sync::LazyLock;
 
 use fmi_export::ffi::*;
-use fmi_export::testing::LogCapture;
 use fmi_export::{api, Context, FmuModel, ModelError, ModelInfo, ModelTable, Settable, Var};
+use fmu_testkit::LogCapture;
 use serde::{Deserialize, Serialize};
 
 #[derive(Clone, Serialize, Deserialize)]

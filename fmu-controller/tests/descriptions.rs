@@ -3,7 +3,7 @@
 
 #[test]
 fn fmi3_description_declares_what_the_fmi2_one_does() {
-    fmi_export::testing::check_fmi3_matches_fmi2::<wmr_controller::ControllerFmu>();
+    fmu_testkit::check_fmi3_matches_fmi2::<wmr_controller::ControllerFmu>();
 }
 
 /// Regression: the FMI 3.0 dependencies omitted the independent variable:

@@ -253,7 +253,7 @@ fn n_hidden_set_in_configuration_mode_sizes_the_arrays_and_the_state_vector() {
         );
         assert_eq!(fmi3FreeFMUState(c, &mut state), OK);
         fmi3FreeInstance(c);
-        let capture = fmi_export::testing::LogCapture::default();
+        let capture = fmu_testkit::LogCapture::default();
         let functions = capture.callbacks();
         let guid = std::ffi::CString::new(ControllerFmu::table().guid()).unwrap();
         let c2 = fmi2Instantiate(
@@ -320,7 +320,7 @@ fn fmi2_knows_neither_n_sigma_nor_the_arrays_and_fmi3_not_the_elements() {
         assert!(last_message().contains("unknown value reference 1000"));
         fmi3FreeInstance(c3);
 
-        let capture = fmi_export::testing::LogCapture::default();
+        let capture = fmu_testkit::LogCapture::default();
         let functions = capture.callbacks();
         let c2 = fmi2Instantiate(
             c"cs2".as_ptr(),

@@ -4,4 +4,4 @@
 
 use wmr_controller::*;
 
-fmi_export::no_alloc_test!(ControllerFmu);
+fmu_testkit::no_alloc_test!(ControllerFmu);

@@ -5,4 +5,4 @@
 
 use wmr_controller::*;
 
-fmi_export::robustness_tests!(ControllerFmu, input = "x_M", output = "tau_R");
+fmu_testkit::robustness_tests!(ControllerFmu, input = "x_M", output = "tau_R");

@@ -5,11 +5,11 @@
 use std::ptr::null_mut;
 
 use fmi_export::ffi::*;
-use fmi_export::testing::Slave;
+use fmu_testkit::Slave;
 use wmr_plant::*;
 
 fn main() {
-    let f = Slave::<PlantFmu>::new(fmi_export::fmi2_api!(), "valgrind");
+    let f = Slave::<PlantFmu>::new(fmu_testkit::fmi2_api!(), "valgrind");
     f.set("tau_R", 1.0);
     f.set("noise_pos", 0.001);
     f.initialize();
@@ -36,7 +36,7 @@ fn main() {
 
     // FMU states the importer never freed go with the instance (a leak
     // before; memcheck's leak check fails the run on one).
-    let g = Slave::<PlantFmu>::new(fmi_export::fmi2_api!(), "outstanding");
+    let g = Slave::<PlantFmu>::new(fmu_testkit::fmi2_api!(), "outstanding");
     g.initialize();
     let (_kept, bytes) = g.save();
     let (st, _kept_too) = g.deserialize(&bytes);
@@ -45,8 +45,10 @@ fn main() {
 
     // fmi2FreeInstance from inside the importer's logger is deferred until
     // the call that is logging returns (a use after free before).
-    let h =
-        std::mem::ManuallyDrop::new(Slave::<PlantFmu>::new(fmi_export::fmi2_api!(), "reentrant"));
+    let h = std::mem::ManuallyDrop::new(Slave::<PlantFmu>::new(
+        fmu_testkit::fmi2_api!(),
+        "reentrant",
+    ));
     let c = h.c as usize;
     h.log.on_next_message(Box::new(move |_| {
         // SAFETY: the live instance; the free is what is tested.
@@ -65,7 +67,7 @@ fn main() {
     // Model Exchange: initialization, the event iteration, continuous-time
     // mode with the importer's states, the onset event, a saved state,
     // refused NaN states, termination.
-    let m = Slave::<PlantFmu>::new_model_exchange(fmi_export::fmi2_api!(), "me");
+    let m = Slave::<PlantFmu>::new_model_exchange(fmu_testkit::fmi2_api!(), "me");
     m.set("tau_R", 2.0);
     m.initialize();
     // SAFETY: the live instance and arrays of the lengths passed.

@@ -5,8 +5,8 @@ use std::ffi::{c_char, CString};
 use std::ptr::{null, null_mut};
 
 use fmi_export::ffi::*;
-use fmi_export::testing::{LogCapture, Slave};
 use fmi_export::FmuModel;
+use fmu_testkit::{LogCapture, Slave};
 use wmr_plant::*;
 
 fn vr(name: &str) -> u32 {
@@ -23,7 +23,7 @@ fn guid() -> CString {
 type Fmu = Slave<PlantFmu>;
 
 fn new() -> Fmu {
-    Slave::new(fmi_export::fmi2_api!(), "plant")
+    Slave::new(fmu_testkit::fmi2_api!(), "plant")
 }
 
 /// Initialized with stopTime 40 s.
@@ -670,7 +670,7 @@ fn misaligned_stray_state_and_instance_pointers_are_refused() {
 // ---- Model Exchange (docs/model.md §12) ----
 
 fn model_exchange() -> Fmu {
-    Slave::new_model_exchange(fmi_export::fmi2_api!(), "plant-me")
+    Slave::new_model_exchange(fmu_testkit::fmi2_api!(), "plant-me")
 }
 
 fn me_states(f: &Fmu) -> [f64; 5] {
@@ -920,7 +920,7 @@ fn model_exchange_refuses_sensor_noise_and_foreign_interface_states() {
 /// within a rejected step, not behind an accepted one).
 #[test]
 fn model_exchange_refuses_event_mode_twice_and_time_going_back() {
-    let fmu: Slave<PlantFmu> = Slave::new_model_exchange(fmi_export::fmi2_api!(), "plant");
+    let fmu: Slave<PlantFmu> = Slave::new_model_exchange(fmu_testkit::fmi2_api!(), "plant");
     fmu.initialize();
     // SAFETY: the test's own live instance; out-pointers are locals.
     unsafe {

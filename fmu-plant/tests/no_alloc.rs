@@ -4,4 +4,4 @@
 
 use wmr_plant::*;
 
-fmi_export::no_alloc_test!(PlantFmu);
+fmu_testkit::no_alloc_test!(PlantFmu);

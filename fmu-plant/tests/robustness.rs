@@ -5,4 +5,4 @@
 
 use wmr_plant::*;
 
-fmi_export::robustness_tests!(PlantFmu, input = "tau_R", output = "x_P");
+fmu_testkit::robustness_tests!(PlantFmu, input = "tau_R", output = "x_P");

@@ -143,6 +143,28 @@ fn start_long_run(
     child
 }
 
+/// The child's output once it has exited; killed and failed when it is
+/// still running after `limit` (a signal that did not end it).
+fn wait_within(
+    mut child: std::process::Child,
+    limit: Duration,
+    what: &[&str],
+) -> std::process::Output {
+    let started = Instant::now();
+    while child.try_wait().unwrap().is_none() {
+        if started.elapsed() > limit {
+            let _ = child.kill();
+            let o = child.wait_with_output().unwrap();
+            panic!(
+                "{what:?}: still running {limit:?} after the signals:\n{}",
+                String::from_utf8_lossy(&o.stderr)
+            );
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    child.wait_with_output().unwrap()
+}
+
 /// `kill -SIGNAL pid`.
 fn signal(child: &std::process::Child, sig: &str) {
     let kill = std::process::Command::new("kill")
@@ -183,15 +205,24 @@ fn sigterm_stops_like_sigint_and_a_second_signal_ends_at_once_leaving_no_folders
     std::fs::create_dir(&tmp).unwrap();
     for signals in [&["-TERM"][..], &["-INT", "-INT"][..]] {
         let out = d.join(format!("out{}", signals.len()));
-        // With plots, the wind-down after the first signal takes long
-        // enough (seconds) for a second one to arrive during it.
         let child = start_long_run(d, &out, &tmp);
+        if signals.len() == 2 {
+            // The wind-down after the first signal must still be running
+            // when the second arrives, however fast the build: a FIFO in
+            // place of report.md holds it (opening a FIFO for writing
+            // waits for a reader, and none comes).
+            let fifo = std::process::Command::new("mkfifo")
+                .arg(out.join("report.md"))
+                .status()
+                .unwrap();
+            assert!(fifo.success());
+        }
         for sig in signals {
             signal(&child, sig);
             // Two signals sent at once would reach the handler as one.
             std::thread::sleep(Duration::from_millis(200));
         }
-        let o = child.wait_with_output().unwrap();
+        let o = wait_within(child, Duration::from_secs(60), signals);
         let err = String::from_utf8_lossy(&o.stderr);
         assert_eq!(o.status.code(), Some(130), "{signals:?}: {err}");
         if signals.len() == 1 {

@@ -76,34 +76,23 @@ fn test() -> Result<()> {
     done
 }
 
-/// The phases of [`test`], each timed. One feature set for every debug
-/// build (clippy, the tests, the examples), so nothing is built twice.
+/// The phases of [`test`], each timed. One feature set ([`features`]) and
+/// one profile (release) for every build, so nothing is built twice.
 fn test_phases(phases: &mut Phases) -> Result<()> {
     phases.time("rustfmt", || {
         run(cargo().args(["fmt", "--all", "--", "--check"]))
     })?;
-    // rust-fmi as an independent importer: its bindgen build needs libclang.
-    let rust_fmi = phases.time("libclang", || Ok(libclang::ensure()))?;
-    if !rust_fmi {
-        say!(
-            "xtask: NOTE: the rust-fmi import tests will not run: libclang is missing and \
-             `apt-get install libclang-dev` failed (see above)"
-        );
-    }
-    // The FMU crates' test helpers and fuzzer are behind a feature so that
-    // the shipped FMUs do not carry them; the tests switch it on.
-    let features = if rust_fmi {
-        "fmi-export/testing,harness/rust-fmi"
-    } else {
-        "fmi-export/testing"
-    };
+    // pip waits on the network and the disk, the builds on the cores: the
+    // venv is made while they run.
+    let venv = std::thread::spawn(python::venv);
+    let features = phases.time("libclang", || Ok(features()))?;
     phases.time("clippy", || {
         run(cargo().args([
             "clippy",
             "--workspace",
             "--all-targets",
             "--features",
-            features,
+            &features,
             "--",
             "-D",
             "warnings",
@@ -113,10 +102,13 @@ fn test_phases(phases: &mut Phases) -> Result<()> {
         fmu::package_all(fmu::Build::Portable)
     })?;
     let fmu_dir = root().join("target/fmu");
-    // `cargo test` also builds the examples (the C life cycle below).
+    // `cargo test` also builds the examples (the C life cycle below). In
+    // the release profile, with the release binaries' feature set: the
+    // tests reuse every dependency packaging built, and the Python suite
+    // runs the binaries the Rust tests ran.
     phases.time("Rust tests", || {
         run(cargo()
-            .args(["test", "--workspace", "--features", features])
+            .args(["test", "--release", "--workspace", "--features", &features])
             .env("WMR_FMU_DIR", &fmu_dir))
     })?;
     // One memcheck run of the C life cycle (no host but the FMU's own symbols).
@@ -129,7 +121,7 @@ fn test_phases(phases: &mut Phases) -> Result<()> {
                     "--leak-check=full",
                     "--errors-for-leak-kinds=definite",
                 ])
-                .arg(root().join("target/debug/examples/lifecycle")))
+                .arg(root().join("target/release/examples/lifecycle")))
         } else {
             say!("xtask: NOTE: valgrind is not installed; the memcheck run of the life cycle was skipped");
             Ok(())
@@ -139,14 +131,20 @@ fn test_phases(phases: &mut Phases) -> Result<()> {
     // the Model Exchange loop with the monolithic continuous-time reference.
     // Built by packaging already: this only checks that nothing changed.
     phases.time("release binaries", build_release_bins)?;
-    let venv = phases.time("Python venv", python::venv)?;
+    let venv = phases.time("Python venv (the rest)", || {
+        venv.join()
+            .unwrap_or_else(|_| Err(anyhow::anyhow!("the venv's set-up panicked")))
+    })?;
     let mut pytest = Command::new(python::bin(&venv, "python"));
     pytest.env("WMR_HARNESS", release_bin("harness")).env(
         "WMR_CONTINUOUS_REFERENCE",
         release_bin("continuous-reference"),
     );
+    // On every core (pytest-xdist; at most four workers, each of which
+    // builds its own session fixtures).
+    let workers = std::thread::available_parallelism().map_or(1, |n| n.get().min(4));
     pytest
-        .args(["-m", "pytest", "-q", "tests"])
+        .args(["-m", "pytest", "-q", "-n", &workers.to_string(), "tests"])
         .env("WMR_FMU_DIR", &fmu_dir);
     for f in &fmus {
         let var = if f.fmi3 { "WMR_FMU3_" } else { "WMR_FMU_" };
@@ -162,11 +160,33 @@ fn test_phases(phases: &mut Phases) -> Result<()> {
 /// test` builds nothing).
 pub fn build_release_bins() -> Result<()> {
     let mut cmd = cargo();
-    cmd.args(["build", "--release", "--bins"]);
+    cmd.args(["build", "--release", "--bins", "--features", &features()]);
     for p in ["fmu-plant", "fmu-controller", "harness", "wmr-bench"] {
         cmd.args(["-p", p]);
     }
     run(&mut cmd)
+}
+
+/// The one feature set of every build of `cargo xtask test`, `demo` and
+/// `bench` (cargo builds a crate once per feature set, so two sets would
+/// build most of the dependencies twice): rust-fmi, the independent
+/// importer of the tests, whenever libclang is there or apt-get installs
+/// it (its bindgen build needs it). The shipped binaries do not call it.
+pub fn features() -> String {
+    static FEATURES: std::sync::OnceLock<String> = std::sync::OnceLock::new();
+    FEATURES
+        .get_or_init(|| {
+            if libclang::ensure() {
+                "harness/rust-fmi".into()
+            } else {
+                say!(
+                    "xtask: NOTE: the rust-fmi import tests will not run: libclang is missing and \
+                     `apt-get install libclang-dev` failed (see above)"
+                );
+                String::new()
+            }
+        })
+        .clone()
 }
 
 fn release_bin(name: &str) -> PathBuf {
@@ -192,9 +212,9 @@ impl Phases {
         let total: std::time::Duration = self.0.iter().map(|(_, d)| *d).sum();
         say!("xtask: phase times");
         for (name, d) in &self.0 {
-            say!("  {name:<18} {:>7.1} s", d.as_secs_f64());
+            say!("  {name:<24} {:>7.1} s", d.as_secs_f64());
         }
-        say!("  {:<18} {:>7.1} s", "total", total.as_secs_f64());
+        say!("  {:<24} {:>7.1} s", "total", total.as_secs_f64());
     }
 }
 

@@ -12,11 +12,9 @@ use std::ptr::{null, null_mut};
 use rand_chacha::ChaCha8Rng;
 use rand_core::{RngCore, SeedableRng};
 
-use super::fuzz::{get_vector, same, set_states, status, Report, Rng};
-use crate::ffi::*;
-use crate::variables::Access;
-use crate::variables::TIME_VR;
-use crate::{FmuModel, Interface};
+use super::common::{get_vector, same, set_states, status, Report, Rng};
+use fmi_export::ffi::*;
+use fmi_export::{Access, FmuModel, Interface, TIME_VR};
 
 type Vr = *const u32;
 type S = fmi3Status;
@@ -123,7 +121,7 @@ pub struct Api3 {
 #[macro_export]
 macro_rules! fmi3_api {
     () => {
-        $crate::testing::fuzz3::Api3 {
+        $crate::fuzz::fmi3::Api3 {
             instantiate_me: fmi3InstantiateModelExchange,
             instantiate_cs: fmi3InstantiateCoSimulation,
             free_instance: fmi3FreeInstance,
@@ -175,7 +173,7 @@ pub fn run<M: FmuModel>(api: &Api3, sequences: u64, seed: u64, interface: Interf
     let mut rng = Rng(ChaCha8Rng::seed_from_u64(seed));
     let table = M::table();
     let mut report = Report::default();
-    let token = CString::new(crate::describe3::instantiation_token(table)).unwrap();
+    let token = CString::new(table.instantiation_token()).unwrap();
     // FMI 3.0 scalars (the arrays' FMI 2.0 elements are not variables here).
     let reals: Vec<u32> = table
         .vars

@@ -1,24 +1,18 @@
-//! Test suites every FMU crate runs on itself through its real C symbols:
-//! the fuzzers of both versions ([`fuzz`], [`fuzz3`]), memory and thread
-//! checks, and the FMI 3.0 against FMI 2.0 comparison, on the importer
-//! ([`importer`]). Behind the `testing` feature: the shipped FMUs do not
-//! carry them.
+//! The suites every FMU crate runs on itself through its real C symbols:
+//! the fuzzers of both versions, memory and thread checks, the FMI 3.0
+//! against FMI 2.0 comparison, and the macros that declare them as tests.
 
-pub mod fuzz;
-pub mod fuzz3;
-mod importer;
-
-pub use importer::*;
-
-use crate::ffi::*;
+use crate::importer::{Api, Slave};
+use fmi_export::ffi::*;
+use fmi_export::model_description;
 use std::ffi::CString;
 
 /// One fuzz run sized by `WMR_FUZZ_SEQUENCES` (default 1e5) and seeded by
 /// `WMR_FUZZ_SEED` (default 1): `run(n, seed)` does the work; the report is
 /// printed and must show successes and errors.
-fn fuzz_sized<M: crate::FmuModel>(
+fn fuzz_sized<M: fmi_export::FmuModel>(
     what: &str,
-    run: impl FnOnce(u64, u64) -> crate::testing::fuzz::Report,
+    run: impl FnOnce(u64, u64) -> crate::fuzz::Report,
 ) {
     let var = |k: &str, d: u64| {
         std::env::var(k)
@@ -42,19 +36,19 @@ fn fuzz_sized<M: crate::FmuModel>(
 }
 
 /// The FMI 2.0 fuzzer on instances of `interface` (see [`fuzz_sized`]).
-pub fn fuzz_with_env<M: crate::FmuModel>(api: Api, interface: crate::Interface) {
+pub fn fuzz_with_env<M: fmi_export::FmuModel>(api: Api, interface: fmi_export::Interface) {
     fuzz_sized::<M>(&format!("FMI 2.0 {}", interface.name()), |n, seed| {
-        crate::testing::fuzz::run::<M>(&api, n, seed, interface)
+        crate::fuzz::fmi2::run::<M>(&api, n, seed, interface)
     });
 }
 
 /// The FMI 3.0 fuzzer on instances of `interface` (see [`fuzz_sized`]).
-pub fn fuzz3_with_env<M: crate::FmuModel>(
-    api: crate::testing::fuzz3::Api3,
-    interface: crate::Interface,
+pub fn fuzz3_with_env<M: fmi_export::FmuModel>(
+    api: crate::fuzz::fmi3::Api3,
+    interface: fmi_export::Interface,
 ) {
     fuzz_sized::<M>(&format!("FMI 3.0 {}", interface.name()), |n, seed| {
-        crate::testing::fuzz3::run::<M>(&api, n, seed, interface)
+        crate::fuzz::fmi3::run::<M>(&api, n, seed, interface)
     });
 }
 
@@ -143,13 +137,13 @@ where
 
 /// `cycles` × (instantiate → initialize → `steps` steps of 1 ms → free);
 /// returns the RSS growth in KiB between the first 10 % and the end.
-pub fn instance_cycles<M: crate::FmuModel>(
+pub fn instance_cycles<M: fmi_export::FmuModel>(
     api: Api,
     cycles: usize,
     steps: usize,
-    interface: crate::Interface,
+    interface: fmi_export::Interface,
 ) -> Option<i64> {
-    let me = interface == crate::Interface::ModelExchange;
+    let me = interface == fmi_export::Interface::ModelExchange;
     rss_growth(cycles, || {
         let s = if me {
             Slave::<M>::new_model_exchange(api, "cycle")
@@ -176,9 +170,9 @@ pub fn instance_cycles<M: crate::FmuModel>(
 /// `interface`, set `input` to `value`, initialize, then `steps` steps of
 /// 1 ms (fmi3DoStep, or in Model Exchange the importer's explicit Euler step
 /// on the states), reading `output` after each; freed at the end.
-pub fn fmi3_run<M: crate::FmuModel>(
-    api: &crate::testing::fuzz3::Api3,
-    interface: crate::Interface,
+pub fn fmi3_run<M: fmi_export::FmuModel>(
+    api: &crate::fuzz::fmi3::Api3,
+    interface: fmi_export::Interface,
     input: &str,
     value: f64,
     output: &str,
@@ -189,7 +183,7 @@ pub fn fmi3_run<M: crate::FmuModel>(
     let vr = |n: &str| table.by_name(n).unwrap().value_reference;
     let (vin, vout) = ([vr(input)], [vr(output)]);
     let nx = table.state_count();
-    let me = interface == crate::Interface::ModelExchange;
+    let me = interface == fmi_export::Interface::ModelExchange;
     let mut out = Vec::with_capacity(steps);
     // SAFETY: a test helper calling the FMU's exported functions on its
     // live instance, with arrays of the lengths passed.
@@ -281,53 +275,55 @@ macro_rules! robustness_tests {
     ($model:ty, input = $input:literal, output = $output:literal) => {
         #[test]
         fn random_call_sequences_never_crash_and_errors_change_nothing() {
-            $crate::testing::fuzz_with_env::<$model>(
+            $crate::fuzz_with_env::<$model>(
                 $crate::fmi2_api!(),
-                $crate::Interface::CoSimulation,
+                $crate::fmi_export::Interface::CoSimulation,
             );
         }
 
         #[test]
         fn random_fmi3_co_simulation_sequences_never_crash_and_errors_change_nothing() {
-            $crate::testing::fuzz3_with_env::<$model>(
+            $crate::fuzz3_with_env::<$model>(
                 $crate::fmi3_api!(),
-                $crate::Interface::CoSimulation,
+                $crate::fmi_export::Interface::CoSimulation,
             );
         }
 
         #[test]
         fn random_fmi3_model_exchange_sequences_never_crash_and_errors_change_nothing() {
-            $crate::testing::fuzz3_with_env::<$model>(
+            $crate::fuzz3_with_env::<$model>(
                 $crate::fmi3_api!(),
-                $crate::Interface::ModelExchange,
+                $crate::fmi_export::Interface::ModelExchange,
             );
         }
 
         #[test]
         fn random_model_exchange_sequences_never_crash_and_errors_change_nothing() {
-            $crate::testing::fuzz_with_env::<$model>(
+            $crate::fuzz_with_env::<$model>(
                 $crate::fmi2_api!(),
-                $crate::Interface::ModelExchange,
+                $crate::fmi_export::Interface::ModelExchange,
             );
         }
 
         #[test]
         fn ten_thousand_instance_cycles_keep_resident_memory_flat() {
-            $crate::testing::in_own_process(
+            $crate::in_own_process(
                 "ten_thousand_instance_cycles_keep_resident_memory_flat",
                 || {
                     for interface in [
-                        $crate::Interface::CoSimulation,
-                        $crate::Interface::ModelExchange,
+                        $crate::fmi_export::Interface::CoSimulation,
+                        $crate::fmi_export::Interface::ModelExchange,
                     ] {
-                        let growth = $crate::testing::instance_cycles::<$model>(
+                        let growth = $crate::instance_cycles::<$model>(
                             $crate::fmi2_api!(),
                             10_000,
                             100,
                             interface,
                         );
-                        let id = <$model as $crate::FmuModel>::table().info.model_identifier;
-                        $crate::testing::assert_flat_memory(
+                        let id = <$model as $crate::fmi_export::FmuModel>::table()
+                            .info
+                            .model_identifier;
+                        $crate::assert_flat_memory(
                             growth,
                             &format!("{id} ({}), 10,000 instance cycles", interface.name()),
                         );
@@ -339,40 +335,41 @@ macro_rules! robustness_tests {
         #[test]
         fn eight_instances_on_threads_match_one_by_one_bit_for_bit() {
             let run = |k: usize| -> Vec<f64> {
-                let f = $crate::testing::Slave::<$model>::new($crate::fmi2_api!(), "thread");
+                let f = $crate::Slave::<$model>::new($crate::fmi2_api!(), "thread");
                 f.initialize();
                 f.set($input, 0.3 * k as f64);
                 (0..1500)
                     .map(|j| {
-                        assert_eq!(f.step(j as f64 * 1e-3, 1e-3), $crate::ffi::fmi2Status::OK);
+                        assert_eq!(
+                            f.step(j as f64 * 1e-3, 1e-3),
+                            $crate::fmi_export::ffi::fmi2Status::OK
+                        );
                         f.get($output)
                     })
                     .collect()
             };
-            $crate::testing::assert_threads_match_serial(run);
+            $crate::assert_threads_match_serial(run);
         }
 
         #[test]
         fn fmi3_instance_cycles_keep_memory_flat_and_threads_match_serial_runs() {
-            $crate::testing::in_own_process(
+            $crate::in_own_process(
                 "fmi3_instance_cycles_keep_memory_flat_and_threads_match_serial_runs",
                 || {
                     let api = $crate::fmi3_api!();
                     for interface in [
-                        $crate::Interface::CoSimulation,
-                        $crate::Interface::ModelExchange,
+                        $crate::fmi_export::Interface::CoSimulation,
+                        $crate::fmi_export::Interface::ModelExchange,
                     ] {
-                        let growth = $crate::testing::rss_growth(5_000, || {
-                            $crate::testing::fmi3_run::<$model>(
-                                &api, interface, $input, 0.1, $output, 10,
-                            );
+                        let growth = $crate::rss_growth(5_000, || {
+                            $crate::fmi3_run::<$model>(&api, interface, $input, 0.1, $output, 10);
                         });
-                        $crate::testing::assert_flat_memory(
+                        $crate::assert_flat_memory(
                             growth,
                             &format!("FMI 3.0 {}, 5,000 instance cycles", interface.name()),
                         );
                         let run = move |k: usize| {
-                            $crate::testing::fmi3_run::<$model>(
+                            $crate::fmi3_run::<$model>(
                                 &api,
                                 interface,
                                 $input,
@@ -381,7 +378,7 @@ macro_rules! robustness_tests {
                                 1000,
                             )
                         };
-                        $crate::testing::assert_threads_match_serial(run);
+                        $crate::assert_threads_match_serial(run);
                     }
                 },
             );
@@ -390,21 +387,22 @@ macro_rules! robustness_tests {
         #[test]
         fn eight_model_exchange_instances_on_threads_match_one_by_one_bit_for_bit() {
             let run = |k: usize| -> Vec<f64> {
-                let f = $crate::testing::Slave::<$model>::new_model_exchange(
-                    $crate::fmi2_api!(),
-                    "thread-me",
-                );
+                let f =
+                    $crate::Slave::<$model>::new_model_exchange($crate::fmi2_api!(), "thread-me");
                 f.set($input, 0.3 * k as f64);
                 f.initialize();
                 f.enter_continuous_time();
                 (0..1500)
                     .map(|j| {
-                        assert_eq!(f.euler(j as f64 * 1e-3, 1e-3), $crate::ffi::fmi2Status::OK);
+                        assert_eq!(
+                            f.euler(j as f64 * 1e-3, 1e-3),
+                            $crate::fmi_export::ffi::fmi2Status::OK
+                        );
                         f.get($output)
                     })
                     .collect()
             };
-            $crate::testing::assert_threads_match_serial(run);
+            $crate::assert_threads_match_serial(run);
         }
     };
 }
@@ -455,11 +453,11 @@ macro_rules! no_alloc_test {
         #[test]
         fn the_step_path_allocates_nothing() {
             use std::sync::atomic::Ordering;
-            use $crate::model_description::{BaseType, Causality};
+            use $crate::fmi_export::model_description::{BaseType, Causality};
             let api = $crate::fmi2_api!();
-            let f = $crate::testing::Slave::<$model>::new(api, "no-alloc");
+            let f = $crate::Slave::<$model>::new(api, "no-alloc");
             f.initialize();
-            let table = <$model as $crate::FmuModel>::table();
+            let table = <$model as $crate::fmi_export::FmuModel>::table();
             let real = |c: Causality| -> Vec<u32> {
                 table
                     .vars
@@ -473,7 +471,12 @@ macro_rules! no_alloc_test {
             let mut outputs = vec![0.0; outs.len()];
             // SAFETY: the live instance; arrays of the lengths passed.
             let st = unsafe { (api.get_real)(f.c, ins.as_ptr(), ins.len(), inputs.as_mut_ptr()) };
-            assert_eq!(st, $crate::ffi::fmi2Status::OK, "{}", f.log.dump());
+            assert_eq!(
+                st,
+                $crate::fmi_export::ffi::fmi2Status::OK,
+                "{}",
+                f.log.dump()
+            );
             let mut step = |k: usize| {
                 let t = k as f64 * 1e-3;
                 // SAFETY: the live instance; arrays of the lengths passed.
@@ -485,7 +488,7 @@ macro_rules! no_alloc_test {
                 }
             };
             for k in 0..100 {
-                let ok = $crate::ffi::fmi2Status::OK;
+                let ok = $crate::fmi_export::ffi::fmi2Status::OK;
                 assert_eq!(step(k), (ok, ok, ok), "{}", f.log.dump());
             }
             // The counter sees allocations (so a zero below means something).
@@ -500,7 +503,7 @@ macro_rules! no_alloc_test {
             }
             COUNTING.store(false, Ordering::SeqCst);
             let n = ALLOCATIONS.load(Ordering::SeqCst);
-            let ok = $crate::ffi::fmi2Status::OK;
+            let ok = $crate::fmi_export::ffi::fmi2Status::OK;
             assert!(
                 statuses.iter().all(|s| *s == (ok, ok, ok)),
                 "{}",
@@ -519,12 +522,12 @@ macro_rules! no_alloc_test {
 /// its elements at the structural parameters' start values (and the
 /// structural parameters are UInt64 `structuralParameter`s, FMI 3.0-only
 /// ones included). Both parse with this crate's readers.
-pub fn check_fmi3_matches_fmi2<M: crate::FmuModel>() {
+pub fn check_fmi3_matches_fmi2<M: fmi_export::FmuModel>() {
     use model_description::fmi3::Variable3;
     let table = M::table();
-    let md2 = model_description::from_xml(&crate::describe::model_description_xml(table))
+    let md2 = model_description::from_xml(&fmi_export::describe::model_description_xml(table))
         .expect("the FMI 2.0 description parses");
-    let md3 = model_description::from_xml3(&crate::describe3::model_description3_xml(table))
+    let md3 = model_description::from_xml3(&fmi_export::describe3::model_description3_xml(table))
         .expect("the FMI 3.0 description parses");
     assert_eq!(md3.independent().unwrap().name(), "time");
     let is_element = |name: &str| table.by_name(name).is_some_and(|v| v.element_of.is_some());
@@ -653,10 +656,10 @@ pub fn check_fmi3_matches_fmi2<M: crate::FmuModel>() {
         let on_time = table
             .by_value_reference(o3.value_reference)
             .and_then(|v| v.depends_on.as_ref())
-            .is_some_and(|d| d.contains(&crate::variables::TIME));
+            .is_some_and(|d| d.contains(&fmi_export::TIME));
         if let Some(d) = &mut d2 {
             if on_time {
-                d.push(crate::variables::TIME_VR);
+                d.push(fmi_export::TIME_VR);
             }
             d.sort_unstable();
             d.dedup();

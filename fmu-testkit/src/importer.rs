@@ -6,7 +6,7 @@
 use std::ffi::{c_char, CStr};
 use std::sync::Mutex;
 
-use crate::ffi::{fmi2CallbackFunctions, fmi2ComponentEnvironment, fmi2Status};
+use fmi_export::ffi::{fmi2CallbackFunctions, fmi2ComponentEnvironment, fmi2Status};
 
 /// One message the FMU logged.
 #[derive(Debug, Clone)]
@@ -137,7 +137,7 @@ unsafe extern "C" fn capture(
     }
 }
 
-use crate::ffi::*;
+use fmi_export::ffi::*;
 use std::ffi::{c_int, CString};
 
 /// The exported functions of one FMU crate, as function pointers, so that
@@ -227,7 +227,7 @@ pub struct Api {
 #[macro_export]
 macro_rules! fmi2_api {
     () => {
-        $crate::testing::Api {
+        $crate::Api {
             instantiate: fmi2Instantiate,
             free_instance: fmi2FreeInstance,
             setup_experiment: fmi2SetupExperiment,
@@ -273,14 +273,14 @@ macro_rules! fmi2_api {
 /// One instance driven through an [`Api`], with a log capture; freed on drop.
 /// Getters and setters take variable names and panic with the FMU's log
 /// when a call fails, so tests read as the scenario they check.
-pub struct Slave<M: crate::FmuModel> {
+pub struct Slave<M: fmi_export::FmuModel> {
     pub api: Api,
     pub c: fmi2Component,
     pub log: Box<LogCapture>,
     _model: std::marker::PhantomData<M>,
 }
 
-impl<M: crate::FmuModel> Slave<M> {
+impl<M: fmi_export::FmuModel> Slave<M> {
     /// Instantiate as Co-Simulation with the model's own GUID.
     pub fn new(api: Api, name: &str) -> Self {
         Self::new_as(api, name, FMI2_CO_SIMULATION)
@@ -499,7 +499,7 @@ impl<M: crate::FmuModel> Slave<M> {
     }
 }
 
-impl<M: crate::FmuModel> Drop for Slave<M> {
+impl<M: fmi_export::FmuModel> Drop for Slave<M> {
     fn drop(&mut self) {
         // SAFETY: a test helper calling the FMU's exported functions on its live instance,
         // with arrays of the lengths passed.
