@@ -4,7 +4,7 @@
 //! a communication point from the outputs' declared dependencies
 //! ([`plan`], carried out by [`exchange`]), integrate the Model Exchange
 //! instances connected to each other as one system of ODEs with events
-//! ([`group`]), step the system on its timeline ([`system`], [`timeline`])
+//! ([`me`]), build and step the system on its timeline ([`system`], [`timeline`])
 //! and record the results ([`record`]). Its errors are typed ([`error`]:
 //! what failed, and the cause below it); a failed run is a
 //! [`error::RunError`]. The `harness` CLI (commands, plots, reports,
@@ -18,7 +18,7 @@ pub mod console;
 pub mod error;
 pub mod exchange;
 pub mod fmu;
-pub mod group;
+pub mod me;
 pub mod plan;
 pub mod record;
 pub mod scenario;
@@ -27,3 +27,13 @@ pub mod timeline;
 
 /// The archive and the instance facade at the paths users know.
 pub use fmu::{archive, slave};
+
+// The engine's API in one place: what a master built on this crate names.
+// (Code inside the crate imports each name from the module that defines it.)
+pub use error::{Error, Result, RunError};
+pub use fmu::archive::{ArchiveCache, FmuArchive};
+pub use fmu::slave::{Interface, Slave, Verbosity};
+pub use me::group::Group;
+pub use record::{Recorder, Results};
+pub use scenario::Scenario;
+pub use system::{Ending, Summary, System};

@@ -5,19 +5,19 @@
 //! kept in the table. This sits above the table and both description
 //! writers, so that the table does not know how descriptions are written.
 
-use crate::variables::ModelTable;
+use crate::table::ModelTable;
 
 impl<M> ModelTable<M> {
     /// The GUID derived from the FMI 2.0 description's content.
     pub fn guid(&self) -> &str {
-        self.guid.get_or_init(|| crate::describe::guid_of(self))
+        self.guid.get_or_init(|| crate::fmi2::xml::guid_of(self))
     }
 
     /// The FMI 3.0 instantiation token (it hashes the whole FMI 3.0
     /// description; every fmi3Instantiate* compares with it).
     pub fn instantiation_token(&self) -> &str {
         self.token3
-            .get_or_init(|| crate::describe3::instantiation_token(self))
+            .get_or_init(|| crate::fmi3::xml::instantiation_token(self))
     }
 
     /// The tag of this model's instances (from the GUID: another build of

@@ -12,7 +12,7 @@ use crate::logger::Logger;
 use crate::model::{Context, EventUpdate, FmuModel, Interface};
 use crate::phase::Phase;
 use crate::snapshot::{Snapshot, StateBox};
-use crate::variables::{Access, ModelTable, Segment, Var};
+use crate::table::{Access, ModelTable, Segment, Var};
 
 /// Relative tolerance for matching `currentCommunicationPoint` against the
 /// instance time and a step's end against `stopTime`.
@@ -980,7 +980,7 @@ impl<M: FmuModel> Instance<M> {
 /// One element of the state vector (see `Instance::for_each_state`).
 enum StateRef<M: 'static> {
     Scalar(&'static Var<M>, &'static Var<M>),
-    Element(&'static crate::variables::ArrayVar<M>, usize, usize),
+    Element(&'static crate::table::ArrayVar<M>, usize, usize),
 }
 
 impl<M> StateRef<M> {

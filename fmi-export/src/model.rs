@@ -5,7 +5,7 @@ use serde::Serialize;
 
 use crate::ffi::fmi2Status;
 use crate::logger::{Category, Logger};
-use crate::variables::ModelTable;
+use crate::table::ModelTable;
 
 /// A failure of the model's own computation, reported as `fmi2Error` with
 /// this message. The model promises its state is unchanged when it returns one.

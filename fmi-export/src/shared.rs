@@ -4,8 +4,8 @@
 //! instance check, the state machine, `catch_unwind`, the logged error), the
 //! checked views of C arrays and strings, and each call whose meaning is
 //! the same in both versions, as `<name>_as` taking the calling
-//! function's name for its messages. [`crate::api`] (FMI 2.0) and
-//! [`crate::api3`] (FMI 3.0) give them their names; neither imports the
+//! function's name for its messages. [`crate::fmi2::functions`] (FMI 2.0) and
+//! [`crate::fmi3::functions`] (FMI 3.0) give them their names; neither imports the
 //! other.
 
 use std::ffi::{c_char, CStr};

@@ -7,7 +7,8 @@ use std::ptr::{null, null_mut};
 use std::sync::LazyLock;
 
 use fmi_export::ffi::*;
-use fmi_export::{api, Context, FmuModel, ModelError, ModelInfo, ModelTable, Settable, Var};
+use fmi_export::fmi2::functions as api;
+use fmi_export::{Context, FmuModel, ModelError, ModelInfo, ModelTable, Settable, Var};
 use fmu_testkit::LogCapture;
 use serde::{Deserialize, Serialize};
 
@@ -344,7 +345,7 @@ fn reentrant_calls_from_the_logger_are_refused() {
 
 #[test]
 fn description_and_documentation_come_from_the_table() {
-    let xml = fmi_export::describe::model_description_xml(Toy::table());
+    let xml = fmi_export::fmi2::xml::model_description_xml(Toy::table());
     let md = fmi_export::model_description::from_xml(&xml).unwrap();
     assert_eq!(md.guid, Toy::table().guid());
     assert_eq!(md.variables().len(), 6);

@@ -11,7 +11,7 @@ fn fmi3_description_declares_what_the_fmi2_one_does() {
 /// alone, and so do the errors computed from them.
 #[test]
 fn outputs_that_change_with_time_list_it() {
-    use fmi_export::describe3::model_description3;
+    use fmi_export::fmi3::xml::model_description3;
     use fmi_export::FmuModel;
     use fmi_export::TIME_VR;
     let md = model_description3(wmr_controller::ControllerFmu::table());

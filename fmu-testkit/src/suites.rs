@@ -525,9 +525,9 @@ macro_rules! no_alloc_test {
 pub fn check_fmi3_matches_fmi2<M: fmi_export::FmuModel>() {
     use model_description::fmi3::Variable3;
     let table = M::table();
-    let md2 = model_description::from_xml(&fmi_export::describe::model_description_xml(table))
+    let md2 = model_description::from_xml(&fmi_export::fmi2::xml::model_description_xml(table))
         .expect("the FMI 2.0 description parses");
-    let md3 = model_description::from_xml3(&fmi_export::describe3::model_description3_xml(table))
+    let md3 = model_description::from_xml3(&fmi_export::fmi3::xml::model_description3_xml(table))
         .expect("the FMI 3.0 description parses");
     assert_eq!(md3.independent().unwrap().name(), "time");
     let is_element = |name: &str| table.by_name(name).is_some_and(|v| v.element_of.is_some());

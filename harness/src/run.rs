@@ -234,7 +234,7 @@ fn write_events(system: &System, out: &Path) -> Result<(), Failure> {
     Ok(())
 }
 
-fn group_names(system: &System, g: &cosim_engine::group::Group) -> String {
+fn group_names(system: &System, g: &cosim_engine::Group) -> String {
     g.members()
         .iter()
         .map(|m| system.slaves[m.inst].name.as_str())
@@ -243,7 +243,7 @@ fn group_names(system: &System, g: &cosim_engine::group::Group) -> String {
 }
 
 /// What a Model Exchange group's integrator did, in one line.
-fn group_line(system: &System, g: &cosim_engine::group::Group) -> String {
+fn group_line(system: &System, g: &cosim_engine::Group) -> String {
     let st = g.stats();
     let s = g.settings;
     format!(

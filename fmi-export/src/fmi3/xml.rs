@@ -13,7 +13,7 @@ use model_description::fmi3::*;
 use model_description::{Causality, Initial, KindList};
 
 use crate::logger::LOG_CATEGORIES;
-use crate::variables::{Access, ArrayVar, Dim, EnumType, ModelTable, Var, TIME_VR};
+use crate::table::{Access, ArrayVar, Dim, EnumType, ModelTable, Var, TIME_VR};
 
 /// Namespace of the name-based UUIDs of FMI 3.0 instantiation tokens.
 const TOKEN_NAMESPACE: uuid::Uuid =
@@ -35,9 +35,9 @@ pub fn model_description3<M>(table: &ModelTable<M>) -> ModelDescription3 {
     d.generation_tool = Some(format!(
         "wmr-fmu {} (fmi-export, FMI 3.0 dialect; {})",
         env!("CARGO_PKG_VERSION"),
-        crate::describe::build_info()
+        crate::description_common::build_info()
     ));
-    d.generation_date_and_time = Some(crate::describe::generation_date_and_time());
+    d.generation_date_and_time = Some(crate::description_common::generation_date_and_time());
     d
 }
 
@@ -99,7 +99,7 @@ fn build<M>(table: &ModelTable<M>, token: &str) -> ModelDescription3 {
         .into_iter()
         .map(|u| md::Unit {
             name: u.to_string(),
-            base_unit: crate::describe::base_unit(u),
+            base_unit: crate::description_common::base_unit(u),
             display_units: vec![],
         })
         .collect();

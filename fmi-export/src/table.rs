@@ -328,7 +328,7 @@ impl<M> Var<M> {
         self
     }
 
-    /// The unit (must be one `describe::unit_definition` knows).
+    /// The unit (must be one `description_common::base_unit` knows).
     pub fn unit(mut self, unit: &'static str) -> Self {
         self.unit = Some(unit);
         self

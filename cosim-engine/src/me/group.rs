@@ -17,10 +17,7 @@ use std::cell::RefCell;
 use std::ffi::c_void;
 use std::sync::atomic::AtomicUsize;
 
-use diffsol::{
-    NalgebraLU, NalgebraMat, NalgebraVec, OdeBuilder, OdeEquations, OdeSolverMethod,
-    OdeSolverStopReason, VectorHost,
-};
+use diffsol::{OdeBuilder, OdeEquations, OdeSolverMethod, OdeSolverStopReason, VectorHost};
 
 use crate::error::RunError;
 use crate::exchange::{call_error, Exchanger};
@@ -28,9 +25,10 @@ use crate::fmu::slave::{CallError, Slave, Vector};
 use crate::plan::Plan;
 use crate::scenario::Method;
 
-type M = NalgebraMat<f64>;
-type V = NalgebraVec<f64>;
-type LS = NalgebraLU<f64>;
+use super::solver::{
+    at_stop, master_error, solver_failed, Engine, Eqn, InitFn, JacFn, Problem, RhsFn, Solver,
+    EXPLICIT_STEP_LIMIT, LS, M, V,
+};
 
 /// Rounds of `fmi2NewDiscreteStates` at one event before the master gives
 /// up (an FMU that always asks for another round is an event storm).
@@ -105,66 +103,6 @@ pub enum Advance {
         time: f64,
     },
 }
-
-/// The integrator's closures: boxed, so that the problem's type can be
-/// named and kept in the group between communication points.
-type RhsFn = Box<dyn Fn(&V, &V, f64, &mut V) + Send>;
-type JacFn = Box<dyn Fn(&V, &V, f64, &V, &mut V) + Send>;
-type InitFn = Box<dyn Fn(&V, f64, &mut V) + Send>;
-type Eqn = diffsol::OdeSolverEquations<
-    M,
-    diffsol::Closure<M, RhsFn, JacFn>,
-    diffsol::ConstantClosure<M, InitFn>,
-    diffsol::UnitCallable<M>,
-    diffsol::UnitCallable<M>,
-    diffsol::UnitCallable<M>,
->;
-type Problem = diffsol::OdeSolverProblem<Eqn>;
-
-/// One of diffsol's solvers on the group's problem.
-enum Solver {
-    Bdf(diffsol::Bdf<'static, Eqn, diffsol::NewtonNonlinearSolver<M, LS, diffsol::NoLineSearch>>),
-    Sdirk(diffsol::Sdirk<'static, Eqn, LS>),
-    Explicit(diffsol::ExplicitRk<'static, Eqn>),
-}
-
-/// The problem and its solver, kept for the whole run: a multistep method
-/// keeps its history and its Jacobian across communication points. The
-/// closures reach the FMUs through `bridge`, which points at the group's
-/// [`Bridge`] only while [`Group::advance`] or [`Group::initialize`] runs
-/// (null otherwise).
-///
-/// The solver borrows the problem for its whole life, so the two live in
-/// one value. The problem is owned through a raw pointer rather than a
-/// `Box`: moving a `Box` asserts that it is the only way to the value
-/// (Stacked Borrows), which would invalidate the solver's shared borrow
-/// each time the Engine moves (it is taken out of and put back into the
-/// integration at every segment). Soundness rests on three facts: the
-/// problem is allocated once (`Box::into_raw`) and never moved or
-/// mutated, only shared references to it are ever made, and `Drop` ends
-/// the solver before it frees the problem.
-struct Engine {
-    solver: std::mem::ManuallyDrop<Solver>,
-    problem: std::ptr::NonNull<Problem>,
-}
-
-impl Drop for Engine {
-    fn drop(&mut self) {
-        // SAFETY: the solver is dropped exactly once, here, before the
-        // problem it borrows; the problem came from Box::into_raw in
-        // Group::engine and is freed exactly once, here, after the last
-        // borrow of it (the solver's) has ended.
-        unsafe {
-            std::mem::ManuallyDrop::drop(&mut self.solver);
-            drop(Box::from_raw(self.problem.as_ptr()));
-        }
-    }
-}
-
-// SAFETY: the Engine is the only owner of the problem (nothing else holds
-// the pointer) and the solver's closures are `Send`; moving both to
-// another thread together is what moving a Box<Problem> would be.
-unsafe impl Send for Engine {}
 
 /// Where the closures find the bridge of the running call.
 type BridgeSlot = std::sync::Arc<std::sync::atomic::AtomicPtr<c_void>>;
@@ -276,16 +214,6 @@ fn non_finite(s: &Slave, call: &'static str, t: f64, what: &str, k: usize, v: f6
         CallError::refused(call, t, "a bad value"),
         format!("returned {what} [{k}] = {v}"),
     )
-}
-
-fn master_error(call: &'static str, time: f64, problem: String) -> RunError {
-    RunError {
-        instance: "(master)".into(),
-        call,
-        time,
-        problem,
-        log: vec![],
-    }
 }
 
 /// Whether an indicator changed sign between `z0` and `z1` (one that was
@@ -537,41 +465,6 @@ enum EventKind {
     State,
     Step,
 }
-
-fn solver_failed(method: Method, t: f64, e: diffsol::error::DiffsolError) -> RunError {
-    use diffsol::error::{DiffsolError as D, OdeSolverError as O};
-    // Only a failure of the step-size control says "stiff" about an
-    // explicit method; other failures get no advice that may be wrong.
-    let stiff = matches!(
-        e,
-        D::OdeSolverError(O::StepSizeTooSmall { .. } | O::TooManyErrorTestFailures { .. })
-    );
-    let hint = if method.is_explicit() && stiff {
-        "; an explicit method failing like this usually means a stiff system: use solver = \"bdf\""
-    } else {
-        ""
-    };
-    master_error(
-        "integrator",
-        t,
-        format!("the {} integrator failed: {e}{hint}", method.name()),
-    )
-}
-
-/// Whether diffsol refused a stop time because it is within its round-off
-/// (100 ε (|t| + |h|)) of the current time: the stop is reached.
-fn at_stop(e: &diffsol::error::DiffsolError) -> bool {
-    matches!(
-        e,
-        diffsol::error::DiffsolError::OdeSolverError(
-            diffsol::error::OdeSolverError::StopTimeAtCurrentTime
-        )
-    )
-}
-
-/// An explicit method that needs more steps than this in one run is
-/// stopped: the system is almost certainly stiff.
-pub const EXPLICIT_STEP_LIMIT: u64 = 200_000;
 
 /// Step `solver` from `st.t` to `t_stop` (in chunks of `max_step`), checking
 /// each accepted step for state and step events.

@@ -21,8 +21,8 @@ use crate::logger::Logger;
 use crate::model::{FmuModel, Interface};
 use crate::phase;
 use crate::shared::{self, guarded, slice, slice_mut, text};
-use crate::variables::Access;
-use crate::variables::TIME_VR;
+use crate::table::Access;
+use crate::table::TIME_VR;
 
 pub fn get_version() -> *const c_char {
     c"3.0".as_ptr()

@@ -1,0 +1,99 @@
+//! A system of FMU instances ready to run: FMUs opened, parameters and
+//! connections checked against their model descriptions, the exchange plan
+//! derived, the instances created ([`build`]: [`System::build`]); then
+//! stepped from start to stop ([`run`]: [`System::run`]).
+
+mod build;
+mod run;
+
+use std::sync::atomic::AtomicBool;
+use std::sync::Arc;
+
+use model_description::BaseType;
+
+use crate::exchange::Exchanger;
+use crate::fmu::slave::Slave;
+use crate::me::group::Group;
+use crate::plan::Plan;
+use crate::scenario::Scenario;
+use crate::timeline::Timeline;
+
+pub use build::{resolved_connections, NamedConnection};
+
+/// How a run that did not fail ended.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Ending {
+    /// At the stop time.
+    Completed,
+    /// An FMU reported that it has finished at this time: a Co-Simulation
+    /// one by fmi2Discard from fmi2DoStep with fmi2Terminated = true (at its
+    /// last successful time), a Model Exchange one by terminateSimulation.
+    Terminated {
+        instance: String,
+        /// How it said so.
+        how: &'static str,
+    },
+    /// SIGINT/SIGTERM: stopped after the step that was running.
+    Interrupted,
+}
+
+/// What a finished run did.
+#[derive(Debug, Clone)]
+pub struct Summary {
+    pub steps: u64,
+    pub rows: u64,
+    pub end_time: f64,
+    pub ending: Ending,
+}
+
+pub struct System {
+    pub scenario: Scenario,
+    pub slaves: Vec<Slave>,
+    pub plan: Plan,
+    /// Slot indices recorded, in column order.
+    pub recorded: Vec<usize>,
+    pub timeline: Timeline,
+    ex: Exchanger,
+    /// The Model Exchange instances, integrated in groups.
+    pub groups: Vec<Group>,
+    /// The instance being called (index + 1; 0 = none), for a watchdog.
+    pub busy: Arc<std::sync::atomic::AtomicUsize>,
+    /// Set (by a signal handler) to stop after the step that is running.
+    pub interrupt: Arc<AtomicBool>,
+    /// What the run will do differently from what its settings may make
+    /// one expect (settings that change nothing, a shorter last step), one
+    /// line each, for the log.
+    pub notes: Vec<String>,
+}
+
+/// Every how many steps a row is recorded.
+fn record_every(record_interval: Option<f64>, step: f64) -> u64 {
+    record_interval.map_or(1, |r| ((r / step).round() as u64).max(1))
+}
+
+/// The most CSV a run may write without `record_interval` thinning it.
+pub const MAX_RESULTS_BYTES: f64 = 16e9;
+
+/// Bytes per recorded value in results.csv, at most (a shortest-round-trip
+/// f64 and its comma).
+const BYTES_PER_VALUE: f64 = 25.0;
+
+impl System {
+    /// Whether recorded column `k` holds text (a String variable).
+    pub fn is_text_column(&self, k: usize) -> bool {
+        self.plan.slots[self.recorded[k]].ty == BaseType::String
+    }
+
+    /// Column names (`instance.variable`) and units of the recorded values.
+    pub fn columns(&self) -> Vec<(String, Option<String>)> {
+        self.recorded
+            .iter()
+            .map(|&s| {
+                (
+                    self.plan.slots[s].name.clone(),
+                    self.plan.slots[s].unit.clone(),
+                )
+            })
+            .collect()
+    }
+}

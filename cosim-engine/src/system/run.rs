@@ -1,0 +1,228 @@
+//! Running a built [`System`]: the stepping loop and the end of a run.
+
+use std::sync::atomic::{AtomicU64, Ordering};
+
+use crate::error::{fail, Result, RunError};
+use model_description::BaseType;
+
+use crate::exchange::call_error;
+use crate::fmu::slave::{CallError, Discarded, Interface, DISCARD};
+use crate::me::group::Advance;
+use crate::record::{Field, Recorder};
+
+use super::{record_every, Ending, Summary, System};
+
+impl System {
+    fn error(&self, inst: usize, e: CallError, problem: String) -> RunError {
+        call_error(&self.slaves[inst], e, problem)
+    }
+
+    /// One exchange at time `t` following the plan (with `outputs_only`,
+    /// only the reads: after an FMU has terminated, nothing is set).
+    fn exchange(&mut self, t: f64, outputs_only: bool) -> Result<(), RunError> {
+        self.ex
+            .run(&self.plan, &mut self.slaves, t, outputs_only, &self.busy)
+    }
+
+    fn record(&self, rec: &mut Recorder, t: f64) -> std::io::Result<()> {
+        rec.row(
+            t,
+            self.recorded.iter().map(|&s| {
+                if self.plan.slots[s].ty == BaseType::String {
+                    let b = &self.ex.texts[s];
+                    Field::Text(b.strip_suffix(&[0]).unwrap_or(b))
+                } else {
+                    Field::Num(self.ex.values[s])
+                }
+            }),
+        )
+    }
+
+    /// The stepping loop: exchange, record, step every instance, from
+    /// start to stop (see [`Timeline`]). `progress` counts steps. No heap
+    /// allocation happens here on the success path.
+    ///
+    /// A step that returns fmi2Discard from an FMU that reports
+    /// fmi2Terminated ends the run cleanly at that FMU's last successful
+    /// time, with a last row of the outputs there; any other Discard is an
+    /// error. [`System::interrupt`] ends the run after the running step,
+    /// with a last row at the time reached; so does a closed stdout or
+    /// stderr ([`crate::console::output_closed`]).
+    pub fn run(&mut self, rec: &mut Recorder, progress: &AtomicU64) -> Result<Summary, RunError> {
+        let tl = self.timeline;
+        let every = record_every(self.scenario.record_interval, tl.step);
+        let io_error = |t: f64, e: std::io::Error| RunError {
+            instance: "(master)".into(),
+            call: "write results",
+            time: t,
+            problem: e.to_string(),
+            log: vec![],
+        };
+        let mut rows = 0;
+        if !self.groups.is_empty() {
+            // The ME instances are in Event Mode after initialization: their
+            // inputs from outside first, then the initial event iteration.
+            let t0 = tl.time(0);
+            self.exchange(t0, false)?;
+            for g in 0..self.groups.len() {
+                if let Advance::Terminated { member, time } =
+                    self.groups[g].initialize(&mut self.slaves, &self.busy)?
+                {
+                    return self.terminated(rec, progress, g, member, time, 0, rows, f64::NAN);
+                }
+            }
+        }
+        for k in 0..tl.steps {
+            let t = tl.time(k);
+            let hk = tl.step_size(k);
+            self.exchange(t, false)?;
+            for g in self.groups.iter_mut().filter(|g| g.fed_from_outside) {
+                g.inputs_changed();
+            }
+            let mut last_row = f64::NAN;
+            if k % every == 0 {
+                self.record(rec, t).map_err(|e| io_error(t, e))?;
+                rows += 1;
+                last_row = t;
+            }
+            for g in 0..self.groups.len() {
+                if let Advance::Terminated { member, time } =
+                    self.groups[g].advance(&mut self.slaves, tl.end_of(k), &self.busy)?
+                {
+                    return self.terminated(rec, progress, g, member, time, k + 1, rows, last_row);
+                }
+            }
+            for i in 0..self.slaves.len() {
+                if self.slaves[i].interface == Interface::ModelExchange {
+                    continue;
+                }
+                self.busy.store(i + 1, Ordering::Relaxed);
+                let Err(e) = self.slaves[i].do_step(t, hk) else {
+                    continue;
+                };
+                if e.status != DISCARD {
+                    return Err(self.error(i, e, format!("returned {}", e.status_name())));
+                }
+                match self.slaves[i].discarded() {
+                    Discarded::Terminated {
+                        last_successful_time: ts,
+                    } => {
+                        if ts != last_row {
+                            self.exchange(ts, true)?;
+                            self.record(rec, ts).map_err(|e| io_error(ts, e))?;
+                            rows += 1;
+                        }
+                        rec.flush().map_err(|e| io_error(ts, e))?;
+                        progress.store(k + 1, Ordering::Relaxed);
+                        return Ok(Summary {
+                            steps: k + 1,
+                            rows,
+                            end_time: ts,
+                            ending: Ending::Terminated {
+                                instance: self.slaves[i].name.clone(),
+                                how: self.slaves[i].terminated_how(),
+                            },
+                        });
+                    }
+                    Discarded::NotTerminated {
+                        last_successful_time,
+                    } => {
+                        let reached = last_successful_time.map_or(String::new(), |ts| {
+                            format!("; its last successful time is {ts} s")
+                        });
+                        return Err(self.error(
+                            i,
+                            e,
+                            format!(
+                                "returned fmi2Discard for the step from t = {t} s to {} s without \
+                                 terminating (fmi2Terminated is false){reached}; the master does \
+                                 not repeat steps with a smaller size",
+                                t + hk
+                            ),
+                        ));
+                    }
+                }
+            }
+            progress.store(k + 1, Ordering::Relaxed);
+            let stop = self.interrupt.load(Ordering::Relaxed) || crate::console::output_closed();
+            if stop && k + 1 < tl.steps {
+                let t = tl.time(k + 1);
+                self.exchange(t, false)?;
+                self.record(rec, t).map_err(|e| io_error(t, e))?;
+                rec.flush().map_err(|e| io_error(t, e))?;
+                return Ok(Summary {
+                    steps: k + 1,
+                    rows: rows + 1,
+                    end_time: t,
+                    ending: Ending::Interrupted,
+                });
+            }
+        }
+        let t1 = tl.stop;
+        self.exchange(t1, false)?;
+        self.record(rec, t1).map_err(|e| io_error(t1, e))?;
+        rec.flush().map_err(|e| io_error(t1, e))?;
+        Ok(Summary {
+            steps: tl.steps,
+            rows: rows + 1,
+            end_time: t1,
+            ending: Ending::Completed,
+        })
+    }
+
+    /// A Model Exchange member asked to terminate at `time`: a last row
+    /// there, and the run ends cleanly.
+    #[allow(clippy::too_many_arguments)]
+    fn terminated(
+        &mut self,
+        rec: &mut Recorder,
+        progress: &AtomicU64,
+        group: usize,
+        member: usize,
+        time: f64,
+        steps: u64,
+        mut rows: u64,
+        last_row: f64,
+    ) -> Result<Summary, RunError> {
+        let io_error = |e: std::io::Error| RunError {
+            instance: "(master)".into(),
+            call: "write results",
+            time,
+            problem: e.to_string(),
+            log: vec![],
+        };
+        if time != last_row {
+            self.exchange(time, true)?;
+            self.record(rec, time).map_err(io_error)?;
+            rows += 1;
+        }
+        rec.flush().map_err(io_error)?;
+        progress.store(steps, Ordering::Relaxed);
+        let inst = self.groups[group].members()[member].inst;
+        Ok(Summary {
+            steps,
+            rows,
+            end_time: time,
+            ending: Ending::Terminated {
+                instance: self.slaves[inst].name.clone(),
+                how: "it set terminateSimulation",
+            },
+        })
+    }
+
+    /// Terminate and free every instance, in reverse order of creation.
+    pub fn finish(mut self) -> Result<()> {
+        let mut problems = Vec::new();
+        while let Some(s) = self.slaves.pop() {
+            let name = s.name.clone();
+            if let Err(e) = s.finish() {
+                problems.push(format!("{name}: {} returned {}", e.call, e.status_name()));
+            }
+        }
+        if problems.is_empty() {
+            Ok(())
+        } else {
+            fail!(Call, "terminating: {}", problems.join("; "))
+        }
+    }
+}
