@@ -216,6 +216,12 @@ pub mod fmi2 {
         unsafe extern "C" fn(fmi2Component, Vrs, usize, *const fmi2String) -> fmi2StatusInt;
     pub type fmi2DoStepTYPE =
         unsafe extern "C" fn(fmi2Component, fmi2Real, fmi2Real, fmi2Boolean) -> fmi2StatusInt;
+    pub type fmi2GetFMUstateTYPE =
+        unsafe extern "C" fn(fmi2Component, *mut fmi2FMUstate) -> fmi2StatusInt;
+    pub type fmi2SetFMUstateTYPE =
+        unsafe extern "C" fn(fmi2Component, fmi2FMUstate) -> fmi2StatusInt;
+    pub type fmi2FreeFMUstateTYPE =
+        unsafe extern "C" fn(fmi2Component, *mut fmi2FMUstate) -> fmi2StatusInt;
     /// `fmi2StatusKind` as `c_int`.
     pub type fmi2GetRealStatusTYPE =
         unsafe extern "C" fn(fmi2Component, c_int, *mut fmi2Real) -> fmi2StatusInt;

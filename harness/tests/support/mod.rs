@@ -7,19 +7,11 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
-/// A packaged FMU of this workspace (built by `cargo xtask fmu`).
-pub fn our_fmu(id: &str) -> PathBuf {
-    let dir = std::env::var_os("WMR_FMU_DIR")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("../target/fmu"));
-    let p = dir.join(format!("{id}.fmu"));
-    assert!(
-        p.is_file(),
-        "{} is missing: run `cargo xtask fmu` (or `cargo xtask test`) first",
-        p.display()
-    );
-    p
-}
+// The engine's test support (our FMUs, in-process runs), one file for both
+// crates' tests.
+#[path = "../../../cosim-engine/tests/support/mod.rs"]
+mod engine;
+pub use engine::{our_fmu, run_in};
 
 /// How to build the test gain FMU.
 #[derive(Default, Clone)]
@@ -103,29 +95,6 @@ pub fn scenario(dir: &Path, name: &str, text: &str) -> PathBuf {
     let p = dir.join(name);
     std::fs::write(&p, text).unwrap();
     p
-}
-
-/// Run a scenario in-process to completion; its results (written to a
-/// fresh CSV in `dir`), or the run's error as text.
-pub fn run_in(
-    dir: &Path,
-    s: cosim_engine::scenario::Scenario,
-) -> Result<cosim_engine::record::Results, String> {
-    use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
-    static RUN: AtomicUsize = AtomicUsize::new(0);
-    let mut sys = cosim_engine::system::System::build(s, cosim_engine::slave::Verbosity::Quiet)
-        .map_err(|e| format!("{e:#}"))?;
-    let csv = dir.join(format!("run{}.csv", RUN.fetch_add(1, Ordering::Relaxed)));
-    let mut rec = cosim_engine::record::Recorder::create(&csv, &sys.columns()).unwrap();
-    let r = sys.run(&mut rec, &AtomicU64::new(0));
-    drop(rec);
-    match r {
-        Ok(_) => {
-            sys.finish().unwrap();
-            Ok(cosim_engine::record::Results::read(&csv).unwrap())
-        }
-        Err(e) => Err(e.to_string()),
-    }
 }
 
 /// A built-in scenario with our FMUs found through WMR_FMU_DIR; with a stop

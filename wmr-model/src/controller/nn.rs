@@ -94,8 +94,8 @@ macro_rules! avx_dispatch {
     };
 }
 
-/// Σ a_k b_k in the summation order of nalgebra 0.35's `dot` (which the
-/// first implementation used through `tr_mul_to`): blocks of eight products
+/// Σ a_k b_k in the summation order of nalgebra's `dot` (0.34 and 0.35
+/// alike; the first implementation used it through `tr_mul_to`): blocks of eight products
 /// into eight accumulators, the accumulators added pairwise (0+4, 1+5, 2+6,
 /// 3+7), then the remaining products one by one. Keeping this order keeps
 /// every result bit-identical to that implementation while the loop stays a

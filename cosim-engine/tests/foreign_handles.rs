@@ -7,26 +7,19 @@
 
 mod support;
 
-use std::ffi::{c_char, c_int, c_void, CString};
+use std::ffi::CString;
 use std::ptr::null_mut;
 
 use cosim_engine::archive::FmuArchive;
 
-type Component = *mut c_void;
-type Instantiate = unsafe extern "C" fn(
-    *const c_char,
-    c_int,
-    *const c_char,
-    *const c_char,
-    *const c_void,
-    c_int,
-    c_int,
-) -> Component;
-type OneArg = unsafe extern "C" fn(Component) -> c_int;
-type Free = unsafe extern "C" fn(Component);
-type DoStep = unsafe extern "C" fn(Component, f64, f64, c_int) -> c_int;
-type GetState = unsafe extern "C" fn(Component, *mut *mut c_void) -> c_int;
-type SetState = unsafe extern "C" fn(Component, *mut c_void) -> c_int;
+// The prototypes of fmi2FunctionTypes.h, as the master declares them.
+use fmi_ctypes::fmi2::{
+    fmi2DoStepTYPE as DoStep, fmi2EnterInitializationModeTYPE as OneArg,
+    fmi2FreeFMUstateTYPE as FreeState, fmi2FreeInstanceTYPE as Free,
+    fmi2GetFMUstateTYPE as GetState, fmi2InstantiateTYPE as Instantiate,
+    fmi2SetFMUstateTYPE as SetState,
+};
+use fmi_ctypes::fmi2Component as Component;
 
 struct Lib {
     _archive: FmuArchive,
@@ -86,7 +79,7 @@ fn handles_and_states_of_the_other_model_are_refused() {
     let plant_step: DoStep = plant.sym("fmi2DoStep");
     let plant_get_state: GetState = plant.sym("fmi2GetFMUstate");
     let ctrl_set_state: SetState = ctrl.sym("fmi2SetFMUstate");
-    let plant_free_state: GetState = plant.sym("fmi2FreeFMUstate");
+    let plant_free_state: FreeState = plant.sym("fmi2FreeFMUstate");
     // SAFETY: every pointer passed is a live object of one of the two
     // libraries; refusing the foreign ones is what is tested.
     unsafe {

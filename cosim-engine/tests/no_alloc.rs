@@ -44,7 +44,7 @@ fn the_step_loop_allocates_nothing() {
         stop_time: Some(3.0),
         ..Default::default()
     };
-    let text = harness::builtin::get("example1-nn").unwrap();
+    let text = &support::example_text("example1-nn");
     let s = Scenario::parse(text, "example1-nn", None, &ov).unwrap();
     let mut sys = System::build(s, Verbosity::Quiet).unwrap();
     let dir = tempfile::tempdir().unwrap();
