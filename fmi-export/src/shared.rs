@@ -35,6 +35,13 @@ pub(crate) fn panic_text(p: &(dyn std::any::Any + Send)) -> String {
 /// # Safety
 /// `c` must be NULL or point to at least 8 readable bytes (see
 /// [`Handle::from_component`]).
+///
+/// This is the one argument the exported functions' unsafe blocks cite:
+/// each exported function is an `unsafe fn` whose caller gives the FMI
+/// argument types (its `# Safety`), which covers `c` here; inside `body`,
+/// every other pointer argument is read or written only through [`slice`],
+/// [`slice_mut`] and [`text`], after their NULL checks and with the lengths
+/// the caller gave (their own `# Safety` sections).
 pub(crate) unsafe fn guarded<M: FmuModel>(
     c: fmi2Component,
     func: &'static str,
@@ -168,9 +175,8 @@ pub unsafe fn set_debug_logging_as<M: FmuModel>(
     n: usize,
     categories: *const fmi2String,
 ) -> fmi2Status {
-    // SAFETY: the caller's contract (the FMI 2.0 argument types) is
-    // forwarded to the guard; inside, pointers are dereferenced only after
-    // their NULL checks, and arrays are read with the lengths given.
+    // SAFETY: the argument stated on `guarded` (this function's contract,
+    // forwarded).
     unsafe {
         guarded::<M>(c, func, phase::NOT_FATAL, |inst| {
             let cats = slice(categories, n, "categories")?;
@@ -196,9 +202,8 @@ pub unsafe fn exit_initialization_mode_as<M: FmuModel>(
     func: &'static str,
     c: fmi2Component,
 ) -> fmi2Status {
-    // SAFETY: the caller's contract (the FMI 2.0 argument types) is
-    // forwarded to the guard; inside, pointers are dereferenced only after
-    // their NULL checks, and arrays are read with the lengths given.
+    // SAFETY: the argument stated on `guarded` (this function's contract,
+    // forwarded).
     unsafe { guarded::<M>(c, func, phase::INIT_MODE, |i| i.exit_initialization()) }
 }
 
@@ -209,9 +214,8 @@ pub unsafe fn exit_initialization_mode_as<M: FmuModel>(
 /// As for the guard; pointer arguments as the FMI function's.
 #[doc(hidden)]
 pub unsafe fn terminate_as<M: FmuModel>(func: &'static str, c: fmi2Component) -> fmi2Status {
-    // SAFETY: the caller's contract (the FMI 2.0 argument types) is
-    // forwarded to the guard; inside, pointers are dereferenced only after
-    // their NULL checks, and arrays are read with the lengths given.
+    // SAFETY: the argument stated on `guarded` (this function's contract,
+    // forwarded).
     unsafe { guarded::<M>(c, func, phase::TERMINATE, |i| i.terminate()) }
 }
 
@@ -222,9 +226,8 @@ pub unsafe fn terminate_as<M: FmuModel>(func: &'static str, c: fmi2Component) ->
 /// As for the guard; pointer arguments as the FMI function's.
 #[doc(hidden)]
 pub unsafe fn reset_as<M: FmuModel>(func: &'static str, c: fmi2Component) -> fmi2Status {
-    // SAFETY: the caller's contract (the FMI 2.0 argument types) is
-    // forwarded to the guard; inside, pointers are dereferenced only after
-    // their NULL checks, and arrays are read with the lengths given.
+    // SAFETY: the argument stated on `guarded` (this function's contract,
+    // forwarded).
     unsafe { guarded::<M>(c, func, phase::NOT_FATAL, |i| i.reset()) }
 }
 
@@ -241,9 +244,8 @@ pub unsafe fn get_string_as<M: FmuModel>(
     n: usize,
     value: *mut fmi2String,
 ) -> fmi2Status {
-    // SAFETY: the caller's contract (the FMI 2.0 argument types) is
-    // forwarded to the guard; inside, pointers are dereferenced only after
-    // their NULL checks, and arrays are read with the lengths given.
+    // SAFETY: the argument stated on `guarded` (this function's contract,
+    // forwarded).
     unsafe {
         guarded::<M>(c, func, phase::GET, |inst| {
             let vr = slice(vr, n, "vr")?;
@@ -266,9 +268,8 @@ pub unsafe fn set_real_as<M: FmuModel>(
     n: usize,
     value: *const f64,
 ) -> fmi2Status {
-    // SAFETY: the caller's contract (the FMI 2.0 argument types) is
-    // forwarded to the guard; inside, pointers are dereferenced only after
-    // their NULL checks, and arrays are read with the lengths given.
+    // SAFETY: the argument stated on `guarded` (this function's contract,
+    // forwarded).
     unsafe {
         guarded::<M>(c, func, phase::SET, |inst| {
             inst.set_real(slice(vr, n, "vr")?, slice(value, n, "value")?)
@@ -289,9 +290,8 @@ pub unsafe fn set_string_as<M: FmuModel>(
     n: usize,
     value: *const fmi2String,
 ) -> fmi2Status {
-    // SAFETY: the caller's contract (the FMI 2.0 argument types) is
-    // forwarded to the guard; inside, pointers are dereferenced only after
-    // their NULL checks, and arrays are read with the lengths given.
+    // SAFETY: the argument stated on `guarded` (this function's contract,
+    // forwarded).
     unsafe {
         guarded::<M>(c, func, phase::SET, |inst| {
             let values = slice(value, n, "value")?
@@ -314,9 +314,8 @@ pub unsafe fn get_fmu_state_as<M: FmuModel>(
     c: fmi2Component,
     state: *mut fmi2FMUstate,
 ) -> fmi2Status {
-    // SAFETY: the caller's contract (the FMI 2.0 argument types) is
-    // forwarded to the guard; inside, pointers are dereferenced only after
-    // their NULL checks, and arrays are read with the lengths given.
+    // SAFETY: the argument stated on `guarded` (this function's contract,
+    // forwarded).
     unsafe {
         guarded::<M>(c, func, phase::NOT_FATAL, |inst| {
             if state.is_null() {
@@ -345,9 +344,8 @@ pub unsafe fn set_fmu_state_as<M: FmuModel>(
     c: fmi2Component,
     state: fmi2FMUstate,
 ) -> fmi2Status {
-    // SAFETY: the caller's contract (the FMI 2.0 argument types) is
-    // forwarded to the guard; inside, pointers are dereferenced only after
-    // their NULL checks, and arrays are read with the lengths given.
+    // SAFETY: the argument stated on `guarded` (this function's contract,
+    // forwarded).
     unsafe {
         guarded::<M>(c, func, phase::NOT_FATAL, |inst| {
             let snapshot = inst.state(state)?.snapshot.clone();
@@ -368,9 +366,8 @@ pub unsafe fn free_fmu_state_as<M: FmuModel>(
     c: fmi2Component,
     state: *mut fmi2FMUstate,
 ) -> fmi2Status {
-    // SAFETY: the caller's contract (the FMI 2.0 argument types) is
-    // forwarded to the guard; inside, pointers are dereferenced only after
-    // their NULL checks, and arrays are read with the lengths given.
+    // SAFETY: the argument stated on `guarded` (this function's contract,
+    // forwarded).
     unsafe {
         guarded::<M>(c, func, phase::ANY, |inst| {
             if state.is_null() {
@@ -403,9 +400,8 @@ pub unsafe fn serialized_fmu_state_size_as<M: FmuModel>(
     state: fmi2FMUstate,
     size: *mut usize,
 ) -> fmi2Status {
-    // SAFETY: the caller's contract (the FMI 2.0 argument types) is
-    // forwarded to the guard; inside, pointers are dereferenced only after
-    // their NULL checks, and arrays are read with the lengths given.
+    // SAFETY: the argument stated on `guarded` (this function's contract,
+    // forwarded).
     unsafe {
         guarded::<M>(c, func, phase::NOT_FATAL, |inst| {
             if size.is_null() {
@@ -430,9 +426,8 @@ pub unsafe fn serialize_fmu_state_as<M: FmuModel>(
     bytes: *mut fmi2Byte,
     size: usize,
 ) -> fmi2Status {
-    // SAFETY: the caller's contract (the FMI 2.0 argument types) is
-    // forwarded to the guard; inside, pointers are dereferenced only after
-    // their NULL checks, and arrays are read with the lengths given.
+    // SAFETY: the argument stated on `guarded` (this function's contract,
+    // forwarded).
     unsafe {
         guarded::<M>(c, func, phase::NOT_FATAL, |inst| {
             let data = encode(inst.state(state)?);
@@ -463,9 +458,8 @@ pub unsafe fn deserialize_fmu_state_as<M: FmuModel>(
     size: usize,
     state: *mut fmi2FMUstate,
 ) -> fmi2Status {
-    // SAFETY: the caller's contract (the FMI 2.0 argument types) is
-    // forwarded to the guard; inside, pointers are dereferenced only after
-    // their NULL checks, and arrays are read with the lengths given.
+    // SAFETY: the argument stated on `guarded` (this function's contract,
+    // forwarded).
     unsafe {
         guarded::<M>(c, func, phase::NOT_FATAL, |inst| {
             if state.is_null() {

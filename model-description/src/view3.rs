@@ -7,13 +7,14 @@
 //! listed with the reason, so that a scenario naming one gets an error that
 //! says why rather than "no such variable".
 
+use crate::description::{CoSimulation, DefaultExperiment, ModelDescription, ModelExchange};
 use crate::fmi3::{ModelDescription3, Unknown3, Variable3};
 use crate::structure::{IndexList, KindList, ModelStructure, Unknown, Unknowns};
+use crate::units::UnitDefinitions;
 use crate::variables::{
     BooleanAttributes, EnumerationAttributes, IntegerAttributes, ModelVariables, RealAttributes,
     ScalarVariable, StringAttributes,
 };
-use crate::{CoSimulation, DefaultExperiment, ModelDescription, ModelExchange, UnitDefinitions};
 
 /// A variable of the FMI 3.0 file that the view leaves out.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -60,7 +61,7 @@ impl ModelDescription3 {
         let mut kept: Vec<&Variable3> = Vec::new();
         for v in self.variables() {
             let a = v.attributes();
-            let why = if a.causality == Some(crate::Causality::Independent) {
+            let why = if a.causality == Some(crate::variables::Causality::Independent) {
                 None // time: FMI 2.0 descriptions do not list it
             } else if v.is_array() {
                 Some("it is an array".to_string())

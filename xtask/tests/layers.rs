@@ -1,7 +1,9 @@
 //! The workspace's crates have no import circles between their modules:
 //! every module (one file) is a room, a `crate::…`, `super::…` or
 //! `self::…` path in its code is a door to the module it names, and the
-//! doors never lead round in a circle. Read from the source text (paths in
+//! doors never lead round in a circle (a re-exported name is a door to the
+//! module that defines it), and inside a crate no code names the root's
+//! re-exports. Read from the source text (paths in
 //! comments and strings are left out), so the check needs no compiler
 //! plug-in; `cargo xtask test` runs it with the other tests.
 
@@ -184,26 +186,46 @@ fn segments(s: &str) -> Vec<String> {
 
 /// The import graph of one crate: module → modules its code names.
 fn graph(src: &Path) -> Graph {
-    let mut files = Vec::new();
-    let mut stack = vec![src.to_path_buf()];
-    while let Some(d) = stack.pop() {
-        for e in std::fs::read_dir(&d).unwrap() {
-            let p = e.unwrap().path();
-            if p.is_dir() {
-                stack.push(p);
-            } else if p.extension().is_some_and(|x| x == "rs") {
-                files.push(p);
-            }
-        }
-    }
+    let files = rust_files(src);
     let modules: BTreeSet<Vec<String>> = files.iter().map(|f| module_of(src, f)).collect();
+    let reexports: BTreeMap<Vec<String>, BTreeMap<String, Vec<String>>> = files
+        .iter()
+        .map(|f| {
+            let m = module_of(src, f);
+            let code = code_only(&std::fs::read_to_string(f).unwrap());
+            let r = reexports_of(&code, &m, &modules);
+            (m, r)
+        })
+        .collect();
     // The longest module that is a prefix of `path`.
-    let resolve = |path: &[String]| -> Vec<String> {
+    let longest = |path: &[String]| -> Vec<String> {
         (0..=path.len())
             .rev()
             .map(|n| path[..n].to_vec())
             .find(|p| modules.contains(p))
             .unwrap_or_default()
+    };
+    // The module that defines what `path` names: a name a module
+    // re-exports (`pub use`) leads on to the module it comes from, so that
+    // `crate::Name` of a root re-export is a door to the defining module,
+    // not to the root every module may name.
+    let resolve = |path: &[String]| -> Vec<String> {
+        let mut path = path.to_vec();
+        for _ in 0..8 {
+            let r = longest(&path);
+            let next = path
+                .get(r.len())
+                .and_then(|name| reexports.get(&r).and_then(|m| m.get(name)));
+            match next {
+                Some(target) => {
+                    let mut p = target.clone();
+                    p.extend_from_slice(&path[r.len() + 1..]);
+                    path = p;
+                }
+                None => return r,
+            }
+        }
+        longest(&path)
     };
     let mut g = BTreeMap::new();
     for f in &files {
@@ -240,6 +262,83 @@ fn graph(src: &Path) -> Graph {
         g.insert(m, to);
     }
     g
+}
+
+/// The names module `m` re-exports (`pub use` / `pub(crate) use`) that
+/// come from a module of this crate: name → the full path it stands for.
+fn reexports_of(
+    code: &str,
+    m: &[String],
+    modules: &BTreeSet<Vec<String>>,
+) -> BTreeMap<String, Vec<String>> {
+    let mut out = BTreeMap::new();
+    for start in ["pub use ", "pub(crate) use ", "pub(super) use "] {
+        let mut from = 0;
+        while let Some(k) = code[from..].find(start) {
+            let at = from + k + start.len();
+            let end = at + code[at..].find(';').unwrap_or(code.len() - at);
+            from = end;
+            let stmt: String = code[at..end]
+                .split_whitespace()
+                .collect::<Vec<_>>()
+                .join(" ");
+            let (prefix, items) = match stmt.find("::{") {
+                Some(b) => (
+                    stmt[..b].to_string(),
+                    stmt[b + 3..stmt.len().saturating_sub(1)]
+                        .split(',')
+                        .map(|s| s.trim().to_string())
+                        .filter(|s| !s.is_empty())
+                        .collect::<Vec<_>>(),
+                ),
+                None => (String::new(), vec![stmt.clone()]),
+            };
+            for item in items {
+                let (path, alias) = match item.split_once(" as ") {
+                    Some((p, a)) => (p.trim().to_string(), Some(a.trim().to_string())),
+                    None => (item.clone(), None),
+                };
+                let full_text = if prefix.is_empty() {
+                    path
+                } else {
+                    format!("{prefix}::{path}")
+                };
+                let segs: Vec<String> = full_text
+                    .split("::")
+                    .map(|s| s.trim().to_string())
+                    .collect();
+                let mut full: Vec<String> = match segs[0].as_str() {
+                    "crate" => vec![],
+                    "self" => m.to_vec(),
+                    "super" => m[..m.len().saturating_sub(1)].to_vec(),
+                    // A child module of `m` (2018 paths), else another crate.
+                    first => {
+                        let mut child = m.to_vec();
+                        child.push(first.to_string());
+                        if !modules.contains(&child) {
+                            continue;
+                        }
+                        m.to_vec()
+                    }
+                };
+                let skip = usize::from(matches!(segs[0].as_str(), "crate" | "self" | "super"));
+                for s in &segs[skip..] {
+                    match s.as_str() {
+                        "super" => {
+                            full.pop();
+                        }
+                        "self" | "*" => {}
+                        _ => full.push(s.clone()),
+                    }
+                }
+                let name = alias.unwrap_or_else(|| full.last().cloned().unwrap_or_default());
+                if !name.is_empty() && name != "*" && name != "self" {
+                    out.insert(name, full);
+                }
+            }
+        }
+    }
+    out
 }
 
 type Graph = BTreeMap<Vec<String>, BTreeSet<Vec<String>>>;
@@ -348,4 +447,130 @@ fn the_circle_check_can_fail() {
         .map(|c| c.iter().map(|m| shown(m)).collect())
         .collect();
     assert_eq!(names, [["a", "b", "fmu::slave"]], "a → b → fmu::slave → a");
+}
+
+/// The `.rs` files under `src`.
+fn rust_files(src: &Path) -> Vec<PathBuf> {
+    let mut files = Vec::new();
+    let mut stack = vec![src.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                stack.push(p);
+            } else if p.extension().is_some_and(|x| x == "rs") {
+                files.push(p);
+            }
+        }
+    }
+    files.sort();
+    files
+}
+
+/// Every `crate::Name` in the crate at `src` (outside `lib.rs`) where Name
+/// is one of the root's re-exports of its own modules. Macros' `$crate::…`
+/// paths are the users' paths (their code is expanded in other crates) and
+/// are left out.
+fn root_names_used_inside(src: &Path) -> Vec<String> {
+    let lib = src.join("lib.rs");
+    let Ok(lib_code) = std::fs::read_to_string(&lib) else {
+        return vec![];
+    };
+    let files = rust_files(src);
+    let modules: BTreeSet<Vec<String>> = files.iter().map(|f| module_of(src, f)).collect();
+    let root = reexports_of(&code_only(&lib_code), &[], &modules);
+    let mut found = Vec::new();
+    for f in files {
+        if f == lib || f.strip_prefix(src).unwrap().starts_with("bin") {
+            continue;
+        }
+        let code = code_only(&std::fs::read_to_string(&f).unwrap()).replace("$crate", "$krate");
+        for (head, segs) in paths(&code) {
+            if head == "crate" && root.contains_key(&segs[0]) {
+                let rel = f.strip_prefix(src).unwrap().display();
+                found.push(format!("{rel}: crate::{}", segs.join("::")));
+            }
+        }
+    }
+    found
+}
+
+/// Code inside a crate names the module that defines a name, never the
+/// crate root's re-export of it: the root is the crate's face to its users.
+#[test]
+fn inside_a_crate_names_come_from_their_modules_not_the_root() {
+    let mut found = Vec::new();
+    for src in crates() {
+        let name = src
+            .parent()
+            .unwrap()
+            .file_name()
+            .unwrap()
+            .to_string_lossy()
+            .into_owned();
+        found.extend(
+            root_names_used_inside(&src)
+                .into_iter()
+                .map(|h| format!("{name}/src/{h}")),
+        );
+    }
+    assert!(
+        found.is_empty(),
+        "root re-exports named inside their crate:\n{}",
+        found.join("\n")
+    );
+    // The check can fail.
+    let dir = tempfile::tempdir().unwrap();
+    let src = dir.path();
+    std::fs::write(src.join("lib.rs"), "mod a; mod b;\npub use b::X;\n").unwrap();
+    std::fs::write(
+        src.join("a.rs"),
+        "use crate::X;\nmacro_rules! m { () => { $crate::X } }\n",
+    )
+    .unwrap();
+    std::fs::write(src.join("b.rs"), "pub struct X;\n").unwrap();
+    assert_eq!(root_names_used_inside(src), ["a.rs: crate::X"]);
+}
+
+/// A name a module re-exports is a door to the module that defines it: a
+/// circle through the crate root's `pub use` (or a `mod.rs`'s) is found.
+#[test]
+fn a_circle_through_a_re_export_is_found() {
+    let dir = tempfile::tempdir().unwrap();
+    let src = dir.path();
+    std::fs::create_dir_all(src.join("sys")).unwrap();
+    std::fs::write(
+        src.join("lib.rs"),
+        "mod a; mod b; mod sys;\npub use b::X;\npub use crate::sys::{run::Run as Go, Y};\n",
+    )
+    .unwrap();
+    std::fs::write(src.join("a.rs"), "use crate::X;\npub fn f() {}\n").unwrap();
+    std::fs::write(src.join("b.rs"), "pub struct X;\n").unwrap();
+    std::fs::write(src.join("sys/mod.rs"), "mod run;\npub struct Y;\n").unwrap();
+    std::fs::write(src.join("sys/run.rs"), "pub struct Run;\n").unwrap();
+    assert!(circles(&graph(src)).is_empty());
+    // b → a, and a → b only through the root's re-export of X.
+    std::fs::write(
+        src.join("b.rs"),
+        "pub struct X;\nfn g() { crate::a::f() }\n",
+    )
+    .unwrap();
+    let names: Vec<Vec<String>> = circles(&graph(src))
+        .iter()
+        .map(|c| c.iter().map(|m| shown(m)).collect())
+        .collect();
+    assert_eq!(names, [["a", "b"]]);
+    // An aliased item of a group: crate::Go is sys::run's Run.
+    std::fs::write(src.join("b.rs"), "pub struct X;\n").unwrap();
+    std::fs::write(src.join("a.rs"), "use crate::Go;\npub fn f() {}\n").unwrap();
+    std::fs::write(
+        src.join("sys/run.rs"),
+        "pub struct Run;\nfn h() { crate::a::f() }\n",
+    )
+    .unwrap();
+    let names: Vec<Vec<String>> = circles(&graph(src))
+        .iter()
+        .map(|c| c.iter().map(|m| shown(m)).collect())
+        .collect();
+    assert_eq!(names, [["a", "sys::run"]]);
 }

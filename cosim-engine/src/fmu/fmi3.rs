@@ -4,7 +4,7 @@
 //! and Model Exchange, and each call the master makes, returning the raw
 //! status with the call's name for [`Slave`](super::slave::Slave)'s common check. Clocks and
 //! Scheduled Execution are refused when the archive is opened
-//! ([`crate::archive`]).
+//! ([`crate::fmu::archive`]).
 
 use std::ffi::{c_char, c_int, c_void, CStr, CString};
 use std::path::Path;

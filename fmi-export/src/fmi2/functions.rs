@@ -178,9 +178,8 @@ pub unsafe fn setup_experiment<M: FmuModel>(
     stop_defined: fmi2Boolean,
     stop: f64,
 ) -> fmi2Status {
-    // SAFETY: the caller's contract (the FMI 2.0 argument types) is
-    // forwarded to the guard; inside, pointers are dereferenced only after
-    // their NULL checks, and arrays are read with the lengths given.
+    // SAFETY: the argument stated on `guarded` (this function's contract,
+    // forwarded).
     unsafe {
         guarded::<M>(c, "fmi2SetupExperiment", phase::INSTANTIATED, |inst| {
             inst.setup_experiment(
@@ -195,9 +194,8 @@ pub unsafe fn setup_experiment<M: FmuModel>(
 /// # Safety
 /// As for the guard.
 pub unsafe fn enter_initialization_mode<M: FmuModel>(c: fmi2Component) -> fmi2Status {
-    // SAFETY: the caller's contract (the FMI 2.0 argument types) is
-    // forwarded to the guard; inside, pointers are dereferenced only after
-    // their NULL checks, and arrays are read with the lengths given.
+    // SAFETY: the argument stated on `guarded` (this function's contract,
+    // forwarded).
     unsafe {
         guarded::<M>(c, "fmi2EnterInitializationMode", phase::INSTANTIATED, |i| {
             i.enter_initialization()
@@ -219,9 +217,8 @@ pub unsafe fn get_real<M: FmuModel>(
     n: usize,
     value: *mut f64,
 ) -> fmi2Status {
-    // SAFETY: the caller's contract (the FMI 2.0 argument types) is
-    // forwarded to the guard; inside, pointers are dereferenced only after
-    // their NULL checks, and arrays are read with the lengths given.
+    // SAFETY: the argument stated on `guarded` (this function's contract,
+    // forwarded).
     unsafe {
         guarded::<M>(c, "fmi2GetReal", phase::GET, |inst| {
             let vr = slice(vr, n, "vr")?;
@@ -239,9 +236,8 @@ pub unsafe fn get_integer<M: FmuModel>(
     n: usize,
     value: *mut fmi2Integer,
 ) -> fmi2Status {
-    // SAFETY: the caller's contract (the FMI 2.0 argument types) is
-    // forwarded to the guard; inside, pointers are dereferenced only after
-    // their NULL checks, and arrays are read with the lengths given.
+    // SAFETY: the argument stated on `guarded` (this function's contract,
+    // forwarded).
     unsafe {
         guarded::<M>(c, "fmi2GetInteger", phase::GET, |inst| {
             let vr = slice(vr, n, "vr")?;
@@ -259,9 +255,8 @@ pub unsafe fn get_boolean<M: FmuModel>(
     n: usize,
     value: *mut fmi2Boolean,
 ) -> fmi2Status {
-    // SAFETY: the caller's contract (the FMI 2.0 argument types) is
-    // forwarded to the guard; inside, pointers are dereferenced only after
-    // their NULL checks, and arrays are read with the lengths given.
+    // SAFETY: the argument stated on `guarded` (this function's contract,
+    // forwarded).
     unsafe {
         guarded::<M>(c, "fmi2GetBoolean", phase::GET, |inst| {
             let vr = slice(vr, n, "vr")?;
@@ -283,9 +278,8 @@ pub unsafe fn set_integer<M: FmuModel>(
     n: usize,
     value: *const fmi2Integer,
 ) -> fmi2Status {
-    // SAFETY: the caller's contract (the FMI 2.0 argument types) is
-    // forwarded to the guard; inside, pointers are dereferenced only after
-    // their NULL checks, and arrays are read with the lengths given.
+    // SAFETY: the argument stated on `guarded` (this function's contract,
+    // forwarded).
     unsafe {
         guarded::<M>(c, "fmi2SetInteger", phase::SET, |inst| {
             inst.set_integer(slice(vr, n, "vr")?, slice(value, n, "value")?, Some)
@@ -301,9 +295,8 @@ pub unsafe fn set_boolean<M: FmuModel>(
     n: usize,
     value: *const fmi2Boolean,
 ) -> fmi2Status {
-    // SAFETY: the caller's contract (the FMI 2.0 argument types) is
-    // forwarded to the guard; inside, pointers are dereferenced only after
-    // their NULL checks, and arrays are read with the lengths given.
+    // SAFETY: the argument stated on `guarded` (this function's contract,
+    // forwarded).
     unsafe {
         guarded::<M>(c, "fmi2SetBoolean", phase::SET, |inst| {
             inst.set_boolean(slice(vr, n, "vr")?, slice(value, n, "value")?)
@@ -328,9 +321,8 @@ fmi2_name!(deserialize_fmu_state = deserialize_fmu_state_as("fmi2DeSerializeFMUs
 /// # Safety
 /// As for the guard.
 pub unsafe fn get_directional_derivative<M: FmuModel>(c: fmi2Component) -> fmi2Status {
-    // SAFETY: the caller's contract (the FMI 2.0 argument types) is
-    // forwarded to the guard; inside, pointers are dereferenced only after
-    // their NULL checks, and arrays are read with the lengths given.
+    // SAFETY: the argument stated on `guarded` (this function's contract,
+    // forwarded).
     unsafe {
         guarded::<M>(
             c,
@@ -344,9 +336,8 @@ pub unsafe fn get_directional_derivative<M: FmuModel>(c: fmi2Component) -> fmi2S
 /// # Safety
 /// As for the guard.
 pub unsafe fn set_real_input_derivatives<M: FmuModel>(c: fmi2Component) -> fmi2Status {
-    // SAFETY: the caller's contract (the FMI 2.0 argument types) is
-    // forwarded to the guard; inside, pointers are dereferenced only after
-    // their NULL checks, and arrays are read with the lengths given.
+    // SAFETY: the argument stated on `guarded` (this function's contract,
+    // forwarded).
     unsafe {
         guarded::<M>(c, "fmi2SetRealInputDerivatives", phase::SET, |_| {
             Err(
@@ -360,9 +351,8 @@ pub unsafe fn set_real_input_derivatives<M: FmuModel>(c: fmi2Component) -> fmi2S
 /// # Safety
 /// As for the guard.
 pub unsafe fn get_real_output_derivatives<M: FmuModel>(c: fmi2Component) -> fmi2Status {
-    // SAFETY: the caller's contract (the FMI 2.0 argument types) is
-    // forwarded to the guard; inside, pointers are dereferenced only after
-    // their NULL checks, and arrays are read with the lengths given.
+    // SAFETY: the argument stated on `guarded` (this function's contract,
+    // forwarded).
     unsafe {
         guarded::<M>(
             c,
@@ -381,18 +371,16 @@ pub unsafe fn do_step<M: FmuModel>(
     h: f64,
     _no_set_prior: fmi2Boolean,
 ) -> fmi2Status {
-    // SAFETY: the caller's contract (the FMI 2.0 argument types) is
-    // forwarded to the guard; inside, pointers are dereferenced only after
-    // their NULL checks, and arrays are read with the lengths given.
+    // SAFETY: the argument stated on `guarded` (this function's contract,
+    // forwarded).
     unsafe { guarded::<M>(c, "fmi2DoStep", phase::STEP_COMPLETE, |i| i.do_step(t, h)) }
 }
 
 /// # Safety
 /// As for the guard.
 pub unsafe fn cancel_step<M: FmuModel>(c: fmi2Component) -> fmi2Status {
-    // SAFETY: the caller's contract (the FMI 2.0 argument types) is
-    // forwarded to the guard; inside, pointers are dereferenced only after
-    // their NULL checks, and arrays are read with the lengths given.
+    // SAFETY: the argument stated on `guarded` (this function's contract,
+    // forwarded).
     unsafe { guarded::<M>(c, "fmi2CancelStep", phase::CANCEL, |_| Ok(fmi2Status::OK)) }
 }
 
@@ -410,9 +398,8 @@ pub unsafe fn get_status<M: FmuModel>(
     kind: c_int,
     value: *mut fmi2Status,
 ) -> fmi2Status {
-    // SAFETY: the caller's contract (the FMI 2.0 argument types) is
-    // forwarded to the guard; inside, pointers are dereferenced only after
-    // their NULL checks, and arrays are read with the lengths given.
+    // SAFETY: the argument stated on `guarded` (this function's contract,
+    // forwarded).
     unsafe {
         guarded::<M>(c, "fmi2GetStatus", phase::STATUS, |inst| {
             if value.is_null() {
@@ -430,9 +417,8 @@ pub unsafe fn get_real_status<M: FmuModel>(
     kind: c_int,
     value: *mut f64,
 ) -> fmi2Status {
-    // SAFETY: the caller's contract (the FMI 2.0 argument types) is
-    // forwarded to the guard; inside, pointers are dereferenced only after
-    // their NULL checks, and arrays are read with the lengths given.
+    // SAFETY: the argument stated on `guarded` (this function's contract,
+    // forwarded).
     unsafe {
         guarded::<M>(c, "fmi2GetRealStatus", phase::STATUS, |inst| {
             if value.is_null() {
@@ -455,9 +441,8 @@ pub unsafe fn get_integer_status<M: FmuModel>(
     kind: c_int,
     value: *mut fmi2Integer,
 ) -> fmi2Status {
-    // SAFETY: the caller's contract (the FMI 2.0 argument types) is
-    // forwarded to the guard; inside, pointers are dereferenced only after
-    // their NULL checks, and arrays are read with the lengths given.
+    // SAFETY: the argument stated on `guarded` (this function's contract,
+    // forwarded).
     unsafe {
         guarded::<M>(c, "fmi2GetIntegerStatus", phase::STATUS, |inst| {
             if value.is_null() {
@@ -475,9 +460,8 @@ pub unsafe fn get_boolean_status<M: FmuModel>(
     kind: c_int,
     value: *mut fmi2Boolean,
 ) -> fmi2Status {
-    // SAFETY: the caller's contract (the FMI 2.0 argument types) is
-    // forwarded to the guard; inside, pointers are dereferenced only after
-    // their NULL checks, and arrays are read with the lengths given.
+    // SAFETY: the argument stated on `guarded` (this function's contract,
+    // forwarded).
     unsafe {
         guarded::<M>(c, "fmi2GetBooleanStatus", phase::STATUS, |inst| {
             if value.is_null() {
@@ -501,9 +485,8 @@ pub unsafe fn get_string_status<M: FmuModel>(
     kind: c_int,
     value: *mut fmi2String,
 ) -> fmi2Status {
-    // SAFETY: the caller's contract (the FMI 2.0 argument types) is
-    // forwarded to the guard; inside, pointers are dereferenced only after
-    // their NULL checks, and arrays are read with the lengths given.
+    // SAFETY: the argument stated on `guarded` (this function's contract,
+    // forwarded).
     unsafe {
         guarded::<M>(c, "fmi2GetStringStatus", phase::STATUS, |inst| {
             if value.is_null() {

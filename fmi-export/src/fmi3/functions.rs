@@ -386,7 +386,7 @@ enum IntKind {
 }
 
 impl IntKind {
-    fn of<M>(v: &crate::Var<M>) -> IntKind {
+    fn of<M>(v: &crate::table::Var<M>) -> IntKind {
         if v.structural {
             IntKind::UInt64
         } else if v.enumeration.is_some() {
