@@ -26,11 +26,11 @@ use std::sync::atomic::AtomicU64;
 use std::time::Instant;
 
 use anyhow::{anyhow, bail, Context, Result};
-use cosim_engine::archive::FmuArchive;
-use cosim_engine::record::{Recorder, Results};
 use cosim_engine::scenario::{Endpoint, Overrides, Scenario};
-use cosim_engine::slave::{Slave, Verbosity};
-use cosim_engine::system::System;
+use cosim_engine::FmuArchive;
+use cosim_engine::System;
+use cosim_engine::{Recorder, Results};
+use cosim_engine::{Slave, Verbosity};
 use wmr_model::closed_loop::{measurement, ClosedLoop};
 use wmr_model::controller::{Controller, ControllerConfig, Target, Weights};
 use wmr_model::plant::{InitialCondition, Input, Plant};

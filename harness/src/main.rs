@@ -14,11 +14,11 @@ use std::time::Instant;
 use anyhow::{anyhow, Context, Result};
 use clap::{Args, Parser, Subcommand};
 
-use cosim_engine::archive::FmuArchive;
-use cosim_engine::error::RunError;
-use cosim_engine::record::Results;
-use cosim_engine::scenario::{Overrides, Scenario};
-use cosim_engine::slave::Verbosity;
+use cosim_engine::FmuArchive;
+use cosim_engine::Results;
+use cosim_engine::RunError;
+use cosim_engine::Verbosity;
+use cosim_engine::{Overrides, Scenario};
 use harness::report;
 use harness::{builtin, plot};
 
@@ -206,8 +206,8 @@ impl From<anyhow::Error> for Failure {
     }
 }
 
-impl From<cosim_engine::error::Error> for Failure {
-    fn from(e: cosim_engine::error::Error) -> Self {
+impl From<cosim_engine::Error> for Failure {
+    fn from(e: cosim_engine::Error) -> Self {
         Failure::Input(e.into())
     }
 }

@@ -4,8 +4,8 @@
 
 use anyhow::{anyhow, Result};
 
-use cosim_engine::record::Results;
-use cosim_engine::scenario::MetricsSpec;
+use cosim_engine::MetricsSpec;
+use cosim_engine::Results;
 
 #[derive(Debug, Clone, PartialEq)]
 pub struct Metrics {

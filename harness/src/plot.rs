@@ -9,7 +9,7 @@ use anyhow::{anyhow, Result};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
-use cosim_engine::record::Results;
+use cosim_engine::Results;
 
 /// One line of a chart.
 pub struct Series {

@@ -10,7 +10,7 @@ use anyhow::Result;
 
 use crate::metrics::Metrics;
 use crate::plot::{self, Chart, Series};
-use cosim_engine::record::Results;
+use cosim_engine::Results;
 
 /// One run of the main job: which built-in, what it overrides, how the
 /// report groups and labels it.

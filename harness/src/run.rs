@@ -10,10 +10,10 @@ use std::time::{Duration, Instant};
 
 use anyhow::{anyhow, Context, Result};
 
-use cosim_engine::record::{Recorder, Results};
-use cosim_engine::scenario::{Overrides, Scenario};
-use cosim_engine::slave::Verbosity;
 use cosim_engine::system::{Ending, System};
+use cosim_engine::Verbosity;
+use cosim_engine::{Overrides, Scenario};
+use cosim_engine::{Recorder, Results};
 use harness::metrics::Metrics;
 use harness::report::{self, RunRecord};
 use harness::{builtin, plot};
@@ -454,7 +454,7 @@ fn default_metrics(r: &Results) -> Result<Option<Metrics>> {
         .iter()
         .filter_map(|s| r.find(s).map(|(n, _)| n.to_string()))
         .collect();
-    let spec = cosim_engine::scenario::MetricsSpec {
+    let spec = cosim_engine::MetricsSpec {
         error: error.to_string(),
         torques,
         finals: vec![],

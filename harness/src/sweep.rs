@@ -32,10 +32,10 @@ use rayon::prelude::*;
 use serde::Deserialize;
 
 use crate::metrics::Metrics;
-use cosim_engine::record::{Recorder, Results};
-use cosim_engine::scenario::{Endpoint, MetricsSpec, Overrides, Scenario, Value};
-use cosim_engine::slave::Verbosity;
-use cosim_engine::system::System;
+use cosim_engine::System;
+use cosim_engine::Verbosity;
+use cosim_engine::{Endpoint, MetricsSpec, Overrides, Scenario, Value};
+use cosim_engine::{Recorder, Results};
 
 mod findings;
 
@@ -315,7 +315,7 @@ impl Sweep {
         Self::parse(&text, &path.display().to_string(), path.parent())
     }
 
-    fn base(&self, ov: &Overrides) -> cosim_engine::error::Result<Scenario> {
+    fn base(&self, ov: &Overrides) -> cosim_engine::Result<Scenario> {
         let ov = Overrides {
             stop_time: self.stop_time,
             ..ov.clone()
@@ -449,11 +449,11 @@ impl Sweep {
     /// Run one variation in its own instances; results go to a temporary
     /// file that is removed afterwards.
     pub fn execute(&self, run: &Run) -> Row {
-        self.execute_with(run, &cosim_engine::archive::ArchiveCache::default())
+        self.execute_with(run, &cosim_engine::ArchiveCache::default())
     }
 
     /// One run with FMUs from a cache shared by the sweep's runs.
-    pub fn execute_with(&self, run: &Run, cache: &cosim_engine::archive::ArchiveCache) -> Row {
+    pub fn execute_with(&self, run: &Run, cache: &cosim_engine::ArchiveCache) -> Row {
         let outcome = (|| -> Result<Metrics, String> {
             let s = self.scenario(&run.sets)?;
             let m = &self.metrics;
@@ -503,7 +503,7 @@ impl Sweep {
     /// at their first values, random axes at their bounds) are built into a
     /// system, so a misspelt key, a value of the wrong type or a base that
     /// cannot run is an error naming it instead of a sweep of failed runs.
-    pub fn check(&self, cache: &cosim_engine::archive::ArchiveCache) -> Result<()> {
+    pub fn check(&self, cache: &cosim_engine::ArchiveCache) -> Result<()> {
         let first: Vec<(String, Value)> = self
             .grid
             .iter()
@@ -571,7 +571,7 @@ impl Sweep {
         let pool = rayon::ThreadPoolBuilder::new().num_threads(jobs).build()?;
         let runs = self.runs();
         // Every run opens the same FMUs: extract them once.
-        let cache = cosim_engine::archive::ArchiveCache::default();
+        let cache = cosim_engine::ArchiveCache::default();
         self.check(&cache)?;
         Ok(pool.install(|| {
             runs.par_iter()

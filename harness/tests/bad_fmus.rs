@@ -120,7 +120,7 @@ fn an_fmu_that_never_returns_is_stopped_by_the_timeout_with_results_kept() {
         "{err}"
     );
     assert!(t0.elapsed().as_secs_f64() < 20.0);
-    let r = cosim_engine::record::Results::read(&d.join("out/results.csv")).unwrap();
+    let r = cosim_engine::Results::read(&d.join("out/results.csv")).unwrap();
     let last = *r.time().last().unwrap();
     assert!(
         (last - 1.0).abs() < 1e-9,

@@ -4,8 +4,8 @@
 
 mod support;
 
-use cosim_engine::record::Results;
-use cosim_engine::scenario::{MetricsSpec, Overrides, Scenario};
+use cosim_engine::Results;
+use cosim_engine::{MetricsSpec, Overrides, Scenario};
 use harness::metrics::Metrics;
 use support::*;
 

@@ -8,9 +8,9 @@ mod support;
 use std::path::Path;
 use std::time::{Duration, Instant};
 
-use cosim_engine::archive::FmuArchive;
-use cosim_engine::record::Results;
-use cosim_engine::slave::{Slave, Verbosity};
+use cosim_engine::FmuArchive;
+use cosim_engine::Results;
+use cosim_engine::{Slave, Verbosity};
 use support::*;
 
 fn run_gain(

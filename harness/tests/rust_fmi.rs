@@ -6,7 +6,7 @@
 
 mod support;
 
-use cosim_engine::archive::FmuArchive;
+use cosim_engine::FmuArchive;
 use fmi::fmi2::import::Fmi2Import;
 use fmi::fmi2::instance::{CoSimulation, Common};
 use support::our_fmu;

@@ -3,9 +3,9 @@
 
 mod support;
 
-use cosim_engine::record::Results;
-use cosim_engine::scenario::{Overrides, Scenario};
 use cosim_engine::system::resolved_connections;
+use cosim_engine::Results;
+use cosim_engine::{Overrides, Scenario};
 use support::*;
 
 fn run(dir: &std::path::Path, s: Scenario) -> Results {
@@ -195,8 +195,8 @@ fn export_ssp_keeps_the_model_exchange_settings() {
     s.solver.max_step = Some(0.05);
     s.instances[1].direct_feedthrough = Some(true);
     s.record = Some(vec![
-        cosim_engine::scenario::Endpoint::parse("controller.pos_error").unwrap(),
-        cosim_engine::scenario::Endpoint::parse("plant.x_P").unwrap(),
+        cosim_engine::Endpoint::parse("controller.pos_error").unwrap(),
+        cosim_engine::Endpoint::parse("plant.x_P").unwrap(),
     ]);
     let (archives, conns) = resolved_connections(&s).unwrap();
     let mds: Vec<_> = archives.iter().map(|a| &a.description).collect();

@@ -5,7 +5,7 @@ mod support;
 
 use std::sync::atomic::AtomicU64;
 
-use cosim_engine::scenario::Value;
+use cosim_engine::Value;
 use harness::sweep::Sweep;
 use support::{gain_fmu, scenario, Gain};
 

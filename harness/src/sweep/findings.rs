@@ -12,7 +12,7 @@ use anyhow::Result;
 
 use super::{HeatmapSpec, Row, Sweep};
 use crate::metrics::Metrics;
-use cosim_engine::scenario::Value;
+use cosim_engine::Value;
 
 /// One criterion of the findings: how a grid point is summarised.
 struct Criterion {

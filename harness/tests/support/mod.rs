@@ -99,17 +99,9 @@ pub fn scenario(dir: &Path, name: &str, text: &str) -> PathBuf {
 
 /// A built-in scenario with our FMUs found through WMR_FMU_DIR; with a stop
 /// override it records every step, for exact comparisons.
-pub fn builtin_with(
-    name: &str,
-    ov: &cosim_engine::scenario::Overrides,
-) -> cosim_engine::scenario::Scenario {
-    let mut s = cosim_engine::scenario::Scenario::parse(
-        harness::builtin::get(name).unwrap(),
-        name,
-        None,
-        ov,
-    )
-    .unwrap();
+pub fn builtin_with(name: &str, ov: &cosim_engine::Overrides) -> cosim_engine::Scenario {
+    let mut s = cosim_engine::Scenario::parse(harness::builtin::get(name).unwrap(), name, None, ov)
+        .unwrap();
     if ov.stop_time.is_some() {
         s.record_interval = None;
     }
@@ -119,7 +111,7 @@ pub fn builtin_with(
 /// An importer's Example 1 rows (τ_R, pos_error, x_P at every 1 ms point
 /// up to `stop`) equal the master's own run value for value.
 pub fn assert_rows_match_master_example1(rows: &[(f64, f64, f64)], stop: f64) {
-    let ov = cosim_engine::scenario::Overrides {
+    let ov = cosim_engine::Overrides {
         stop_time: Some(stop),
         ..Default::default()
     };
