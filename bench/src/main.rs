@@ -14,6 +14,9 @@
 //! breakdown of where the time goes and an accuracy study of the substeps.
 //!
 //! Usage: wmr-bench --fmu-dir target/fmu --python .venv/bin/python [--repeat 5]
+//!
+//! Over 700 lines on purpose: one program, the benchmark table's sections in
+//! the order PERFORMANCE.md prints them.
 
 #![deny(unsafe_op_in_unsafe_fn)]
 #![deny(clippy::undocumented_unsafe_blocks)]

@@ -1,6 +1,10 @@
 //! One FMU instance: the model, its time, its place in the state machine,
 //! and the safe implementation of every API call on checked Rust arguments.
-//! `api` turns raw C arguments into these calls.
+//! `fmi2::functions` and `fmi3::functions` turn raw C arguments into these calls.
+//!
+//! Over 700 lines on purpose: one cohesive thing, the instance's state and one
+//! safe method per FMI call, which all keep the same invariants (phase, time,
+//! the model's values).
 
 use std::ffi::{c_char, CString};
 use std::path::PathBuf;
@@ -244,7 +248,7 @@ impl<M: FmuModel> Instance<M> {
 
     /// The variable of a value reference in this instance's FMI version:
     /// FMI 2.0 knows the arrays' scalar elements, FMI 3.0 the FMI 3.0-only
-    /// variables (and the arrays themselves, see `api3`).
+    /// variables (and the arrays themselves, see `fmi3::functions`).
     #[inline(always)]
     fn var(&self, vr: u32) -> Result<&'static Var<M>, String> {
         match self.table.in_version(vr, self.fmi3) {
@@ -971,7 +975,7 @@ impl<M: FmuModel> Instance<M> {
         self.logger.log(fmi2Status::Error, message);
     }
 
-    /// Used by `api` for warnings about tolerated arguments.
+    /// Used by `fmi2::functions` for warnings about tolerated arguments.
     pub(crate) fn log_warning(&self, message: &str) {
         self.logger.log(fmi2Status::Warning, message);
     }

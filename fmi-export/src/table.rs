@@ -1,7 +1,11 @@
 //! The one declaration of each FMU variable. From a model's table of
-//! [`Var`]s come its `modelDescription.xml` (see `describe`), the value
+//! [`Var`]s come its `modelDescription.xml` (see `fmi2::xml`, `fmi3::xml`), the value
 //! reference dispatch of every get/set call, the start values applied at
 //! instantiation and reset, and the generated documentation.
+//!
+//! Over 700 lines on purpose: one cohesive thing, the table's declarations with
+//! the checks and lookups made from them (value-reference dispatch, arrays,
+//! states), which all read the same private indices.
 
 use std::collections::HashMap;
 

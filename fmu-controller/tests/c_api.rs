@@ -3,14 +3,14 @@
 //! guard, non-finite inputs and weights.
 
 use fmi_export::ffi::*;
-use fmu_testkit::Slave;
+use fmu_testkit::TestInstance;
 use wmr_controller::*;
 use wmr_model::controller::{Controller, ControllerConfig, Law, Measurement, Target, Weights};
 
-type Fmu = Slave<ControllerFmu>;
+type Fmu = TestInstance<ControllerFmu>;
 
 fn new() -> Fmu {
-    Slave::new(fmu_testkit::fmi2_api!(), "controller")
+    TestInstance::new(fmu_testkit::fmi2_api!(), "controller")
 }
 
 /// A fixed measurement, the one the unit tests and the Python test use.
@@ -242,7 +242,10 @@ fn row_major(w: &Weights) -> Vec<f64> {
 
 #[test]
 fn model_exchange_states_are_the_weights_and_their_derivatives_the_tuning_law() {
-    let f = Slave::<ControllerFmu>::new_model_exchange(fmu_testkit::fmi2_api!(), "controller-me");
+    let f = TestInstance::<ControllerFmu>::new_model_exchange(
+        fmu_testkit::fmi2_api!(),
+        "controller-me",
+    );
     set_measurement(&f);
     f.initialize();
     let init = Weights::init(10, 0.0, 1.0, 1);
@@ -296,7 +299,10 @@ fn x_moved(x: &[f64]) -> Vec<f64> {
 
 #[test]
 fn n_hidden_is_fixed_in_model_exchange_with_a_reason() {
-    let f = Slave::<ControllerFmu>::new_model_exchange(fmu_testkit::fmi2_api!(), "controller-me");
+    let f = TestInstance::<ControllerFmu>::new_model_exchange(
+        fmu_testkit::fmi2_api!(),
+        "controller-me",
+    );
     let vr = Fmu::vr("n_hidden");
     unsafe {
         assert_eq!(fmi2SetInteger(f.c, &vr, 1, &20), fmi2Status::Error);
@@ -309,7 +315,7 @@ fn n_hidden_is_fixed_in_model_exchange_with_a_reason() {
         assert_eq!(fmi2SetInteger(f.c, &vr, 1, &10), fmi2Status::OK);
     }
     // Law 1 learns nothing: zero derivatives.
-    let g = Slave::<ControllerFmu>::new_model_exchange(fmu_testkit::fmi2_api!(), "fl-me");
+    let g = TestInstance::<ControllerFmu>::new_model_exchange(fmu_testkit::fmi2_api!(), "fl-me");
     let law = Fmu::vr("law");
     unsafe {
         assert_eq!(fmi2SetInteger(g.c, &law, 1, &1), fmi2Status::OK);

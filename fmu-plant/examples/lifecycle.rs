@@ -5,11 +5,11 @@
 use std::ptr::null_mut;
 
 use fmi_export::ffi::*;
-use fmu_testkit::Slave;
+use fmu_testkit::TestInstance;
 use wmr_plant::*;
 
 fn main() {
-    let f = Slave::<PlantFmu>::new(fmu_testkit::fmi2_api!(), "valgrind");
+    let f = TestInstance::<PlantFmu>::new(fmu_testkit::fmi2_api!(), "valgrind");
     f.set("tau_R", 1.0);
     f.set("noise_pos", 0.001);
     f.initialize();
@@ -36,7 +36,7 @@ fn main() {
 
     // FMU states the importer never freed go with the instance (a leak
     // before; memcheck's leak check fails the run on one).
-    let g = Slave::<PlantFmu>::new(fmu_testkit::fmi2_api!(), "outstanding");
+    let g = TestInstance::<PlantFmu>::new(fmu_testkit::fmi2_api!(), "outstanding");
     g.initialize();
     let (_kept, bytes) = g.save();
     let (st, _kept_too) = g.deserialize(&bytes);
@@ -45,7 +45,7 @@ fn main() {
 
     // fmi2FreeInstance from inside the importer's logger is deferred until
     // the call that is logging returns (a use after free before).
-    let h = std::mem::ManuallyDrop::new(Slave::<PlantFmu>::new(
+    let h = std::mem::ManuallyDrop::new(TestInstance::<PlantFmu>::new(
         fmu_testkit::fmi2_api!(),
         "reentrant",
     ));
@@ -60,14 +60,14 @@ fn main() {
         "{}",
         h.log.dump()
     );
-    // The instance is gone: only the log is left to drop (not the Slave,
+    // The instance is gone: only the log is left to drop (not the TestInstance,
     // whose Drop would free the instance a second time).
     // SAFETY: `h` is never used or dropped again.
     drop(unsafe { std::ptr::read(&h.log) });
     // Model Exchange: initialization, the event iteration, continuous-time
     // mode with the importer's states, the onset event, a saved state,
     // refused NaN states, termination.
-    let m = Slave::<PlantFmu>::new_model_exchange(fmu_testkit::fmi2_api!(), "me");
+    let m = TestInstance::<PlantFmu>::new_model_exchange(fmu_testkit::fmi2_api!(), "me");
     m.set("tau_R", 2.0);
     m.initialize();
     // SAFETY: the live instance and arrays of the lengths passed.

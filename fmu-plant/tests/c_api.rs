@@ -6,7 +6,7 @@ use std::ptr::{null, null_mut};
 
 use fmi_export::ffi::*;
 use fmi_export::FmuModel;
-use fmu_testkit::{LogCapture, Slave};
+use fmu_testkit::{LogCapture, TestInstance};
 use wmr_plant::*;
 
 fn vr(name: &str) -> u32 {
@@ -20,10 +20,10 @@ fn guid() -> CString {
     CString::new(PlantFmu::table().guid()).unwrap()
 }
 
-type Fmu = Slave<PlantFmu>;
+type Fmu = TestInstance<PlantFmu>;
 
 fn new() -> Fmu {
-    Slave::new(fmu_testkit::fmi2_api!(), "plant")
+    TestInstance::new(fmu_testkit::fmi2_api!(), "plant")
 }
 
 /// Initialized with stopTime 40 s.
@@ -670,7 +670,7 @@ fn misaligned_stray_state_and_instance_pointers_are_refused() {
 // ---- Model Exchange (docs/model.md §12) ----
 
 fn model_exchange() -> Fmu {
-    Slave::new_model_exchange(fmu_testkit::fmi2_api!(), "plant-me")
+    TestInstance::new_model_exchange(fmu_testkit::fmi2_api!(), "plant-me")
 }
 
 fn me_states(f: &Fmu) -> [f64; 5] {
@@ -920,7 +920,8 @@ fn model_exchange_refuses_sensor_noise_and_foreign_interface_states() {
 /// within a rejected step, not behind an accepted one).
 #[test]
 fn model_exchange_refuses_event_mode_twice_and_time_going_back() {
-    let fmu: Slave<PlantFmu> = Slave::new_model_exchange(fmu_testkit::fmi2_api!(), "plant");
+    let fmu: TestInstance<PlantFmu> =
+        TestInstance::new_model_exchange(fmu_testkit::fmi2_api!(), "plant");
     fmu.initialize();
     // SAFETY: the test's own live instance; out-pointers are locals.
     unsafe {

@@ -1,7 +1,7 @@
 //! The test importer: an FMU crate's exported FMI 2.0 functions as a table
-//! ([`Api`], made by [`crate::fmi2_api!`]), a logger that records every
+//! ([`Exports2`], made by [`crate::fmi2_api!`]), a logger that records every
 //! message ([`LogCapture`]) and one instance driven through them
-//! ([`Slave`]). Not part of the FMU's C interface.
+//! ([`TestInstance`]). Not part of the FMU's C interface.
 
 use std::ffi::{c_char, CStr};
 use std::sync::Mutex;
@@ -144,7 +144,7 @@ use std::ffi::{c_int, CString};
 /// one test helper drives any of our FMUs through its real C symbols.
 /// Build it with [`crate::fmi2_api!`].
 #[derive(Clone, Copy)]
-pub struct Api {
+pub struct Exports2 {
     pub instantiate: unsafe extern "C" fn(
         fmi2String,
         c_int,
@@ -223,11 +223,11 @@ pub struct Api {
     ) -> fmi2Status,
 }
 
-/// The [`Api`] of the FMU crate whose exported functions are in scope.
+/// The [`Exports2`] of the FMU crate whose exported functions are in scope.
 #[macro_export]
 macro_rules! fmi2_api {
     () => {
-        $crate::Api {
+        $crate::Exports2 {
             instantiate: fmi2Instantiate,
             free_instance: fmi2FreeInstance,
             setup_experiment: fmi2SetupExperiment,
@@ -270,29 +270,29 @@ macro_rules! fmi2_api {
     };
 }
 
-/// One instance driven through an [`Api`], with a log capture; freed on drop.
+/// One instance driven through an [`Exports2`], with a log capture; freed on drop.
 /// Getters and setters take variable names and panic with the FMU's log
 /// when a call fails, so tests read as the scenario they check.
-pub struct Slave<M: fmi_export::FmuModel> {
-    pub api: Api,
+pub struct TestInstance<M: fmi_export::FmuModel> {
+    pub api: Exports2,
     pub c: fmi2Component,
     pub log: Box<LogCapture>,
     _model: std::marker::PhantomData<M>,
 }
 
-impl<M: fmi_export::FmuModel> Slave<M> {
+impl<M: fmi_export::FmuModel> TestInstance<M> {
     /// Instantiate as Co-Simulation with the model's own GUID.
-    pub fn new(api: Api, name: &str) -> Self {
+    pub fn new(api: Exports2, name: &str) -> Self {
         Self::new_as(api, name, FMI2_CO_SIMULATION)
     }
 
     /// Instantiate for Model Exchange.
-    pub fn new_model_exchange(api: Api, name: &str) -> Self {
+    pub fn new_model_exchange(api: Exports2, name: &str) -> Self {
         Self::new_as(api, name, FMI2_MODEL_EXCHANGE)
     }
 
     /// Instantiate as `fmu_type` (fmi2ModelExchange or fmi2CoSimulation).
-    pub fn new_as(api: Api, name: &str, fmu_type: c_int) -> Self {
+    pub fn new_as(api: Exports2, name: &str, fmu_type: c_int) -> Self {
         let log = Box::new(LogCapture::default());
         let cb = log.callbacks();
         let guid = CString::new(M::table().guid()).unwrap();
@@ -311,7 +311,7 @@ impl<M: fmi_export::FmuModel> Slave<M> {
             )
         };
         assert!(!c.is_null(), "instantiate failed: {}", log.dump());
-        Slave {
+        TestInstance {
             api,
             c,
             log,
@@ -327,7 +327,7 @@ impl<M: fmi_export::FmuModel> Slave<M> {
             .value_reference
     }
 
-    /// Model Exchange, after [`Slave::initialize`]: the event iteration and
+    /// Model Exchange, after [`TestInstance::initialize`]: the event iteration and
     /// continuous-time mode.
     pub fn enter_continuous_time(&self) {
         let mut info = fmi2EventInfo::default();
@@ -499,7 +499,7 @@ impl<M: fmi_export::FmuModel> Slave<M> {
     }
 }
 
-impl<M: fmi_export::FmuModel> Drop for Slave<M> {
+impl<M: fmi_export::FmuModel> Drop for TestInstance<M> {
     fn drop(&mut self) {
         // SAFETY: a test helper calling the FMU's exported functions on its live instance,
         // with arrays of the lengths passed.

@@ -11,7 +11,7 @@ pub mod fuzz;
 pub mod importer;
 pub mod suites;
 
-pub use importer::{Api, Hook, LogCapture, Logged, Slave};
+pub use importer::{Exports2, Hook, LogCapture, Logged, TestInstance};
 pub use suites::*;
 
 /// The exporter the macros of this crate name (`$crate::fmi_export`).

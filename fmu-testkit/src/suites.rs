@@ -2,7 +2,7 @@
 //! the fuzzers of both versions, memory and thread checks, the FMI 3.0
 //! against FMI 2.0 comparison, and the macros that declare them as tests.
 
-use crate::importer::{Api, Slave};
+use crate::importer::{Exports2, TestInstance};
 use fmi_export::ffi::*;
 use fmi_export::model_description;
 use std::ffi::CString;
@@ -36,7 +36,7 @@ fn fuzz_sized<M: fmi_export::FmuModel>(
 }
 
 /// The FMI 2.0 fuzzer on instances of `interface` (see [`fuzz_sized`]).
-pub fn fuzz_with_env<M: fmi_export::FmuModel>(api: Api, interface: fmi_export::Interface) {
+pub fn fuzz_with_env<M: fmi_export::FmuModel>(api: Exports2, interface: fmi_export::Interface) {
     fuzz_sized::<M>(&format!("FMI 2.0 {}", interface.name()), |n, seed| {
         crate::fuzz::fmi2::run::<M>(&api, n, seed, interface)
     });
@@ -44,7 +44,7 @@ pub fn fuzz_with_env<M: fmi_export::FmuModel>(api: Api, interface: fmi_export::I
 
 /// The FMI 3.0 fuzzer on instances of `interface` (see [`fuzz_sized`]).
 pub fn fuzz3_with_env<M: fmi_export::FmuModel>(
-    api: crate::fuzz::fmi3::Api3,
+    api: crate::fuzz::fmi3::Exports3,
     interface: fmi_export::Interface,
 ) {
     fuzz_sized::<M>(&format!("FMI 3.0 {}", interface.name()), |n, seed| {
@@ -138,7 +138,7 @@ where
 /// `cycles` × (instantiate → initialize → `steps` steps of 1 ms → free);
 /// returns the RSS growth in KiB between the first 10 % and the end.
 pub fn instance_cycles<M: fmi_export::FmuModel>(
-    api: Api,
+    api: Exports2,
     cycles: usize,
     steps: usize,
     interface: fmi_export::Interface,
@@ -146,9 +146,9 @@ pub fn instance_cycles<M: fmi_export::FmuModel>(
     let me = interface == fmi_export::Interface::ModelExchange;
     rss_growth(cycles, || {
         let s = if me {
-            Slave::<M>::new_model_exchange(api, "cycle")
+            TestInstance::<M>::new_model_exchange(api, "cycle")
         } else {
-            Slave::<M>::new(api, "cycle")
+            TestInstance::<M>::new(api, "cycle")
         };
         s.initialize();
         if me {
@@ -171,7 +171,7 @@ pub fn instance_cycles<M: fmi_export::FmuModel>(
 /// 1 ms (fmi3DoStep, or in Model Exchange the importer's explicit Euler step
 /// on the states), reading `output` after each; freed at the end.
 pub fn fmi3_run<M: fmi_export::FmuModel>(
-    api: &crate::fuzz::fmi3::Api3,
+    api: &crate::fuzz::fmi3::Exports3,
     interface: fmi_export::Interface,
     input: &str,
     value: f64,
@@ -335,7 +335,7 @@ macro_rules! robustness_tests {
         #[test]
         fn eight_instances_on_threads_match_one_by_one_bit_for_bit() {
             let run = |k: usize| -> Vec<f64> {
-                let f = $crate::Slave::<$model>::new($crate::fmi2_api!(), "thread");
+                let f = $crate::TestInstance::<$model>::new($crate::fmi2_api!(), "thread");
                 f.initialize();
                 f.set($input, 0.3 * k as f64);
                 (0..1500)
@@ -387,8 +387,10 @@ macro_rules! robustness_tests {
         #[test]
         fn eight_model_exchange_instances_on_threads_match_one_by_one_bit_for_bit() {
             let run = |k: usize| -> Vec<f64> {
-                let f =
-                    $crate::Slave::<$model>::new_model_exchange($crate::fmi2_api!(), "thread-me");
+                let f = $crate::TestInstance::<$model>::new_model_exchange(
+                    $crate::fmi2_api!(),
+                    "thread-me",
+                );
                 f.set($input, 0.3 * k as f64);
                 f.initialize();
                 f.enter_continuous_time();
@@ -455,7 +457,7 @@ macro_rules! no_alloc_test {
             use std::sync::atomic::Ordering;
             use $crate::fmi_export::model_description::{BaseType, Causality};
             let api = $crate::fmi2_api!();
-            let f = $crate::Slave::<$model>::new(api, "no-alloc");
+            let f = $crate::TestInstance::<$model>::new(api, "no-alloc");
             f.initialize();
             let table = <$model as $crate::fmi_export::FmuModel>::table();
             let real = |c: Causality| -> Vec<u32> {

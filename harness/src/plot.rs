@@ -1,6 +1,9 @@
 //! PNG and SVG plots of results (plotters, DejaVu Sans embedded so that no
 //! system font is needed): the paper's figures in kind — P against the
 //! target in the plane, errors against time, torques, weights.
+//!
+//! Over 700 lines on purpose: one cohesive thing, the figures of a run, each a
+//! short function over the same drawing helpers.
 
 use std::path::{Path, PathBuf};
 use std::sync::Once;

@@ -12,6 +12,10 @@
 //! The FMUs are called only from inside [`Group::initialize`] and
 //! [`Group::advance`], which borrow the system's instances for the call:
 //! the integrator and its closures live no longer than that.
+//!
+//! Over 700 lines on purpose: one cohesive thing, the group's integration loop
+//! and its event handling, which share the integration state and the bridge to
+//! the FMUs; diffsol's side is in `solver`.
 
 use std::cell::RefCell;
 use std::ffi::c_void;

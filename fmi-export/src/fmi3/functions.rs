@@ -1,6 +1,6 @@
 //! The FMI 3.0 C boundary (Model Exchange and Co-Simulation) as generic
 //! functions over a model, on the same [`Instance`] and the same checks as
-//! FMI 2.0 (`api`): what FMI 3.0 adds or spells differently is translated
+//! FMI 2.0 (`crate::fmi2::functions`): what FMI 3.0 adds or spells differently is translated
 //! here — instantiation per interface with a plain logger, initialization
 //! with the experiment, typed getters and setters (`Int64` for
 //! enumerations, one-byte Booleans, the independent variable `time`),
@@ -10,6 +10,10 @@
 //! Scheduled Execution, clocks, reconfiguration, derivatives of outputs and
 //! the types our models do not use are refused with fmi3Error and a log line.
 //! [`crate::export_fmu3!`] emits the `extern "C"` symbols.
+//!
+//! Over 700 lines on purpose: one cohesive thing, one body per function of
+//! `fmi3Functions.h` (as `fmi2/functions.rs` holds FMI 2.0's), each a few lines
+//! over `shared` and the instance.
 
 use std::ffi::{c_char, c_int};
 use std::panic::catch_unwind;

@@ -1,5 +1,5 @@
 //! The FMI 3.0 `modelDescription.xml` of a model, from the same
-//! [`ModelTable`] as its FMI 2.0 description (see `describe`): one
+//! [`ModelTable`] as its FMI 2.0 description (see `crate::fmi2::xml`): one
 //! declaration, both dialects. What FMI 3.0 spells differently is decided
 //! here: variables as `<Float64>`, `<Int32>`, `<Boolean>`, `<String>` and,
 //! for the declared modes, `<Enumeration>` with `<EnumerationType>`s; the

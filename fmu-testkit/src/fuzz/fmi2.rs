@@ -14,14 +14,14 @@ use rand_chacha::ChaCha8Rng;
 use rand_core::{RngCore, SeedableRng};
 
 use super::common::{get_vector, same, set_states, status, Report, Rng};
-use crate::importer::{Api, LogCapture};
+use crate::importer::{Exports2, LogCapture};
 use fmi_export::ffi::*;
 use fmi_export::{Access, FmuModel, Interface};
 
 /// Run `sequences` random call sequences, mostly on instances of
 /// `interface` (Model Exchange sequences add the ME functions to the mix);
 /// panics (failing the test) when an invariant breaks.
-pub fn run<M: FmuModel>(api: &Api, sequences: u64, seed: u64, interface: Interface) -> Report {
+pub fn run<M: FmuModel>(api: &Exports2, sequences: u64, seed: u64, interface: Interface) -> Report {
     let me = interface == Interface::ModelExchange;
     let (usual, other) = if me {
         (FMI2_MODEL_EXCHANGE, FMI2_CO_SIMULATION)

@@ -21,7 +21,7 @@ type S = fmi3Status;
 
 /// The FMI 3.0 functions the fuzzer calls (see [`crate::fmi3_api!`]).
 #[derive(Clone, Copy)]
-pub struct Api3 {
+pub struct Exports3 {
     pub instantiate_me: unsafe extern "C" fn(
         fmi3String,
         fmi3String,
@@ -117,11 +117,11 @@ pub struct Api3 {
     ) -> S,
 }
 
-/// The [`Api3`] of the FMU crate whose exported functions are in scope.
+/// The [`Exports3`] of the FMU crate whose exported functions are in scope.
 #[macro_export]
 macro_rules! fmi3_api {
     () => {
-        $crate::fuzz::fmi3::Api3 {
+        $crate::fuzz::fmi3::Exports3 {
             instantiate_me: fmi3InstantiateModelExchange,
             instantiate_cs: fmi3InstantiateCoSimulation,
             free_instance: fmi3FreeInstance,
@@ -169,7 +169,7 @@ macro_rules! fmi3_api {
 unsafe extern "C" fn quiet(_: *mut c_void, _: S, _: fmi3String, _: fmi3String) {}
 
 /// Run `sequences` random FMI 3.0 call sequences on instances of `interface`.
-pub fn run<M: FmuModel>(api: &Api3, sequences: u64, seed: u64, interface: Interface) -> Report {
+pub fn run<M: FmuModel>(api: &Exports3, sequences: u64, seed: u64, interface: Interface) -> Report {
     let mut rng = Rng(ChaCha8Rng::seed_from_u64(seed));
     let table = M::table();
     let mut report = Report::default();
