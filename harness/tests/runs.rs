@@ -2,6 +2,7 @@
 //! and NULL-returning FMUs, signals, foreign output folders, mismatched
 //! value slices, strings, reports and plots of any FMU. Each test is named
 //! for what it checks (ROBUSTNESS.md lists them beside what they guard).
+//! Just over 700 lines: one test file for the CLI's runs off the main path.
 
 mod support;
 

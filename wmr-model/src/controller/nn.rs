@@ -1,6 +1,9 @@
 //! The three-layer neural network of docs/model.md §7 (paper eqs. 15, 23, 27, 28):
 //! input x̄ (5), hidden layer of N2 sigmoids plus bias, output f̂ (2), and the
 //! e-modified back-propagation tuning laws of Ŵ and V̂.
+//!
+//! Over 700 lines with its unit tests (660 of code): one cohesive thing, the
+//! network and the tuning laws that update it, kept beside each other.
 
 use nalgebra::{DMatrix, SVector, Vector2};
 use rand_chacha::ChaCha8Rng;
