@@ -381,6 +381,7 @@ def test_a_state_event_completes_its_integrator_step_before_event_mode(me_dir, h
     (3, "the state event does not converge"),
     (4, "integrator failed"),
     (6, "nextEventTime = NaN: a time event needs a finite time"),
+    (8, "it gave nextEventTime = 0.4 s, not after the event at 0.5 s"),
 ])
 def test_misbehaving_me_fmus_fail_clearly_and_keep_the_results(me_dir, harness_bin, tmp_path, mode, message, fmi):
     toml = single(me_dir, "misbehaving", 0.01, fmi=fmi) + f"parameters = {{ mode = {mode} }}\n"
@@ -389,10 +390,14 @@ def test_misbehaving_me_fmus_fail_clearly_and_keep_the_results(me_dir, harness_b
     assert code == 3, err
     assert message in err, err
     assert "results up to t = " in err
+    # The calls are named in the FMU's own version, and only in it.
+    assert ("fmi2" not in err if fmi == "3.0" else "fmi3" not in err), err
     if mode == 1:
-        # The call is named in the FMU's own version.
         call = "fmi3GetContinuousStateDerivatives" if fmi == "3.0" else "fmi2GetDerivatives"
-        assert call in err and ("fmi2" not in err if fmi == "3.0" else "fmi3" not in err), err
+        assert call in err, err
+    if mode in (2, 6, 8):
+        call = "fmi3UpdateDiscreteStates" if fmi == "3.0" else "fmi2NewDiscreteStates"
+        assert call in err, err
     # The rows before the failure are kept (t_fail = 0.5, chattering at t = 1).
     assert res is not None and res["time_s"][-1] >= 0.49
 

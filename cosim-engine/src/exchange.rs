@@ -153,7 +153,8 @@ impl Exchanger {
                         _ => f64::from(buf.int[k]),
                     };
                     if !v.is_finite() {
-                        let e = CallError::refused("fmi2GetReal", t, "a non-finite value");
+                        let call = slaves[a.inst].call_name("fmi2GetReal", "fmi3GetFloat64");
+                        let e = CallError::refused(call, t, "a non-finite value");
                         let name = &plan.slots[slot].name;
                         return Err(call_error(
                             &slaves[a.inst],

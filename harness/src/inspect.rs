@@ -104,6 +104,29 @@ pub fn report(md: &ModelDescription) -> String {
             v.description.as_deref().unwrap_or("")
         );
     }
+    let enums: Vec<String> = md
+        .variables()
+        .iter()
+        .filter(|v| !md.enumeration_items(v).is_empty())
+        .map(|v| {
+            let items: Vec<String> = md
+                .enumeration_items(v)
+                .iter()
+                .map(|i| format!("{} = {}", i.name, i.value))
+                .collect();
+            format!("  {:<22} {}", v.name, items.join(", "))
+        })
+        .collect();
+    if !enums.is_empty() {
+        // Values can be given by these names in scenarios and `--set`.
+        let _ = writeln!(
+            s,
+            "\nenumeration items (by name or value in scenarios and --set):"
+        );
+        for line in enums {
+            let _ = writeln!(s, "{line}");
+        }
+    }
     let _ = writeln!(s, "\noutputs and their direct dependencies:");
     for u in md.model_structure.outputs() {
         let name = md

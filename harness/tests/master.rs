@@ -95,6 +95,36 @@ fn inspect_works_on_a_third_party_fmu() {
         "{text}"
     );
     assert!(text.contains("y                      <- u"), "{text}");
+    // y's unit comes from its declared type.
+    let y = text.lines().find(|l| l.starts_with("y ")).unwrap();
+    assert!(y.contains("N.m"), "{y}");
+}
+
+/// `inspect` lists the enumeration items users can name: FMI 3.0 (our
+/// controller) and FMI 2.0 (the gain's TypeDefinitions).
+#[test]
+fn inspect_lists_the_enumeration_items() {
+    let dir = tempfile::tempdir().unwrap();
+    let inspect = |fmu: &std::path::Path| {
+        let out = harness(&["inspect", fmu.to_str().unwrap()], dir.path());
+        assert!(out.status.success(), "{}", stderr(&out));
+        String::from_utf8_lossy(&out.stdout).into_owned()
+    };
+    let text = inspect(&our_fmu("fmi3/wmr_controller"));
+    assert!(text.contains("enumeration items"), "{text}");
+    assert!(
+        text.contains("law                    neuralNetwork = 0, feedbackLinearization = 1"),
+        "{text}"
+    );
+    assert!(
+        text.contains("trajectory             line = 0, circle = 1, external = 2"),
+        "{text}"
+    );
+    let text = inspect(&gain_fmu(dir.path(), "gain", &Gain::default()));
+    assert!(
+        text.contains("scale                  single = 1, double = 2"),
+        "{text}"
+    );
 }
 
 fn one_gain(
@@ -295,6 +325,97 @@ fn wiring_errors_are_named() {
         1,
         &["parameter g.mode", "does not fit its type Integer"],
     );
+    // A unit that comes from a declared type is checked too: the gain's y
+    // is N.m through its TypeDefinitions only.
+    let s = scenario(
+        d,
+        "declared.toml",
+        &format!(
+            "stop_time = 1.0\nstep = 0.01\nconnections = [\"a.y -> c.x_D_in\"]\n[[instance]]\nname = \"a\"\nfmu = \"{}\"\n[[instance]]\nname = \"c\"\nfmu = \"{}\"\n",
+            g.display(),
+            our_fmu("wmr_controller").display()
+        ),
+    );
+    expect_failure(
+        &["run", s.to_str().unwrap()],
+        d,
+        1,
+        &["unit \"N.m\" does not match \"m\""],
+    );
+}
+
+/// A third-party FMI 2.0 Enumeration (the gain's `scale`, items from its
+/// TypeDefinitions) is set by item name or number; other values are refused
+/// with the items listed.
+#[test]
+fn an_fmi2_enumeration_is_set_by_item_name() {
+    let tmp = tempfile::tempdir().unwrap();
+    let d = tmp.path();
+    let g = gain_fmu(d, "gain", &Gain::default());
+    let y_with = |scale: &str| {
+        let s = one_gain(d, &g, "", &format!("u = 1.5, scale = {scale}"));
+        let out = d.join(format!("out-{}", scale.replace('"', "")));
+        let o = harness(
+            &[
+                "run",
+                s.to_str().unwrap(),
+                "--no-plots",
+                "-q",
+                "--out",
+                out.to_str().unwrap(),
+            ],
+            d,
+        );
+        assert!(o.status.success(), "{scale}: {}", stderr(&o));
+        let r = Results::read(&out.join("results.csv")).unwrap();
+        *r.column("g.y").unwrap().last().unwrap()
+    };
+    assert_eq!(y_with("\"single\""), 3.0);
+    assert_eq!(y_with("\"double\""), 6.0);
+    assert_eq!(y_with("2"), 6.0);
+    for (bad, why) in [("\"triple\"", "names no item"), ("3", "is no item")] {
+        let s = one_gain(d, &g, "", &format!("scale = {bad}"));
+        expect_failure(
+            &["run", s.to_str().unwrap()],
+            d,
+            1,
+            &[
+                "parameter g.scale",
+                why,
+                "its items are single = 1, double = 2",
+            ],
+        );
+    }
+}
+
+/// Integers as users write them: an integral float is an Integer.
+#[test]
+fn an_integral_float_sets_an_integer() {
+    let tmp = tempfile::tempdir().unwrap();
+    let d = tmp.path();
+    let g = gain_fmu(d, "gain", &Gain::default());
+    let s = one_gain(d, &g, "", "mode = 0.0");
+    let o = harness(&["run", s.to_str().unwrap(), "--no-plots"], d);
+    assert!(o.status.success(), "{}", stderr(&o));
+    for bad in ["mode=1e10", "mode=-0.25", "mode=nan"] {
+        let s = one_gain(d, &g, "", "");
+        let o = harness(
+            &[
+                "run",
+                s.to_str().unwrap(),
+                "--no-plots",
+                "--set",
+                &format!("g.{bad}"),
+            ],
+            d,
+        );
+        assert!(!o.status.success(), "{bad}");
+        assert!(
+            stderr(&o).contains("does not fit its type Integer"),
+            "{bad}: {}",
+            stderr(&o)
+        );
+    }
 }
 
 /// After fmi2Fatal the standard allows no call on the instance at all, not

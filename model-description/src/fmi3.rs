@@ -112,6 +112,8 @@ pub struct TypeDefinition3 {
     pub quantity: Option<String>,
     #[serde(rename = "@unit", skip_serializing_if = "Option::is_none")]
     pub unit: Option<String>,
+    #[serde(rename = "@displayUnit", skip_serializing_if = "Option::is_none")]
+    pub display_unit: Option<String>,
     #[serde(rename = "@min", skip_serializing_if = "Option::is_none")]
     pub min: Option<String>,
     #[serde(rename = "@max", skip_serializing_if = "Option::is_none")]

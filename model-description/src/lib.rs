@@ -8,6 +8,7 @@
 
 use serde::Serialize as _;
 
+mod declared;
 mod description;
 pub mod fmi3;
 mod structure;

@@ -8,9 +8,12 @@
 //! says why rather than "no such variable".
 
 use crate::description::{CoSimulation, DefaultExperiment, ModelDescription, ModelExchange};
-use crate::fmi3::{ModelDescription3, Unknown3, Variable3};
+use crate::fmi3::{ModelDescription3, TypeDefinition3, TypeDefinitionKind3, Unknown3, Variable3};
 use crate::structure::{IndexList, KindList, ModelStructure, Unknown, Unknowns};
-use crate::units::UnitDefinitions;
+use crate::units::{
+    EnumerationItem, EnumerationType, IntegerType, NoAttributes, RealType, SimpleType,
+    TypeDefinitions, UnitDefinitions,
+};
 use crate::variables::{
     BooleanAttributes, EnumerationAttributes, IntegerAttributes, ModelVariables, RealAttributes,
     ScalarVariable, StringAttributes,
@@ -36,20 +39,83 @@ fn parse<T: std::str::FromStr>(s: Option<&str>) -> Option<T> {
 }
 
 impl ModelDescription3 {
+    /// The type a variable declares.
+    fn declared(&self, v: &Variable3) -> Option<&TypeDefinition3> {
+        let t = v.attributes().declared_type.as_deref()?;
+        self.type_definitions
+            .as_ref()?
+            .types
+            .iter()
+            .map(|k| k.definition())
+            .find(|d| d.name == t)
+    }
+
     /// The unit of a variable: its own, else its declared type's.
     fn unit_of(&self, v: &Variable3) -> Option<String> {
-        let a = v.attributes();
-        a.unit.clone().or_else(|| {
-            let t = a.declared_type.as_deref()?;
-            self.type_definitions
-                .as_ref()?
-                .types
-                .iter()
-                .map(|k| k.definition())
-                .find(|d| d.name == t)?
-                .unit
-                .clone()
-        })
+        v.attributes()
+            .unit
+            .clone()
+            .or_else(|| self.declared(v)?.unit.clone())
+    }
+
+    /// The type definitions the view's variables can declare, in FMI 2.0
+    /// terms (Float64 as Real, Int32 as Integer, Enumeration items as 32-bit
+    /// values); the other kinds belong to variables the view leaves out.
+    fn simple_types(&self) -> Option<TypeDefinitions> {
+        let defined = self.type_definitions.as_ref()?;
+        let types = defined
+            .types
+            .iter()
+            .filter_map(|k| {
+                let d = k.definition();
+                let mut t = SimpleType {
+                    name: d.name.clone(),
+                    description: d.description.clone(),
+                    ..Default::default()
+                };
+                match k {
+                    TypeDefinitionKind3::Float64Type(_) => {
+                        t.real = Some(RealType {
+                            quantity: d.quantity.clone(),
+                            unit: d.unit.clone(),
+                            display_unit: d.display_unit.clone(),
+                            min: parse(d.min.as_deref()),
+                            max: parse(d.max.as_deref()),
+                            nominal: parse(d.nominal.as_deref()),
+                        })
+                    }
+                    TypeDefinitionKind3::Int32Type(_) => {
+                        t.integer = Some(IntegerType {
+                            quantity: d.quantity.clone(),
+                            min: parse(d.min.as_deref()),
+                            max: parse(d.max.as_deref()),
+                        })
+                    }
+                    TypeDefinitionKind3::BooleanType(_) => t.boolean = Some(NoAttributes {}),
+                    TypeDefinitionKind3::StringType(_) => t.string = Some(NoAttributes {}),
+                    TypeDefinitionKind3::EnumerationType(_) => {
+                        let items = d
+                            .items
+                            .iter()
+                            .map(|i| {
+                                Some(EnumerationItem {
+                                    name: i.name.clone(),
+                                    value: i32::try_from(i.value).ok()?,
+                                    description: i.description.clone(),
+                                })
+                            })
+                            .collect::<Option<Vec<_>>>()?;
+                        t.enumeration = Some(EnumerationType {
+                            quantity: d.quantity.clone(),
+                            items,
+                        })
+                    }
+                    _ => return None,
+                }
+                Some(t)
+            })
+            .collect();
+        Some(TypeDefinitions { types })
     }
 
     /// The scalar FMI 2.0-shaped view (see the module documentation).
@@ -85,6 +151,10 @@ impl ModelDescription3 {
                             .is_some_and(|s| s.parse::<i32>().is_err())
                         {
                             Some("its start value does not fit 32 bits".to_string())
+                        } else if self.declared(v).is_some_and(|d| {
+                            d.items.iter().any(|i| i32::try_from(i.value).is_err())
+                        }) {
+                            Some("the items of its type do not fit 32 bits".to_string())
                         } else {
                             kept.push(v);
                             index_of
@@ -243,7 +313,7 @@ impl ModelDescription3 {
             unit_definitions: self.unit_definitions.as_ref().map(|u| UnitDefinitions {
                 units: u.units.clone(),
             }),
-            type_definitions: None,
+            type_definitions: self.simple_types(),
             log_categories: None,
             default_experiment: self.default_experiment.as_ref().map(|d| DefaultExperiment {
                 start_time: d.start_time,

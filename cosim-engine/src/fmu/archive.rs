@@ -75,15 +75,27 @@ pub fn parse_any(
         .find("fmiVersion")
         .and_then(|i| xml[i..].split(['"', '\'']).nth(1))
         .unwrap_or("");
-    if version.starts_with('3') {
+    let (mut md, md3, excluded) = if version.starts_with('3') {
         let md3 = model_description::from_xml3(xml).map_err(|e| error!(Fmu, "{e}"))?;
         check_supported3(&md3)?;
         let view = md3.scalar_view();
-        Ok((view.description, Some(md3), view.excluded))
+        (view.description, Some(md3), view.excluded)
     } else {
         let md = model_description::from_xml(xml).map_err(|e| error!(Fmu, "{e}"))?;
-        Ok((md, None, Vec::new()))
+        (md, None, Vec::new())
+    };
+    // Units, bounds and enumeration items a variable takes from its declared
+    // type: without them headers, the unit check and item names miss them.
+    let problems = md.apply_declared_types();
+    if !problems.is_empty() {
+        fail!(
+            Fmu,
+            "{}: malformed TypeDefinitions: {}",
+            md.model_name,
+            problems.join("; ")
+        );
     }
+    Ok((md, md3, excluded))
 }
 
 impl FmuArchive {

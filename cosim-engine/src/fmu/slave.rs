@@ -4,6 +4,10 @@
 //! instance, the call and the time. The versions' own code is in
 //! `fmi2` and [`super::fmi3`], what they share in
 //! `common`.
+//!
+//! Over 700 lines with its unit tests: one cohesive thing, the facade, one
+//! method per FMI call the master makes; splitting it would split pairs of
+//! calls (get/set, enter/exit) that must be read together.
 
 use std::ffi::{c_int, CStr, CString};
 use std::path::PathBuf;
@@ -169,6 +173,15 @@ impl Slave {
         }
     }
 
+    /// How the instance said that it could not complete a step without
+    /// finishing: its discard status and the flag it left false.
+    pub fn discarded_how(&self) -> (&'static str, &'static str) {
+        match self.api {
+            Api::V2(_) => ("fmi2Discard", "fmi2Terminated"),
+            Api::V3(_) => ("fmi3Discard", "terminateSimulation"),
+        }
+    }
+
     /// The FMI version of the instance (2 or 3).
     pub fn fmi_version(&self) -> u32 {
         match self.api {
@@ -245,7 +258,7 @@ impl Slave {
     /// The name of a call in the instance's version, for the master's own
     /// refusals (the FMU's statuses come back with the name of the function
     /// that returned them).
-    fn call_name(&self, fmi2: &'static str, fmi3: &'static str) -> &'static str {
+    pub(crate) fn call_name(&self, fmi2: &'static str, fmi3: &'static str) -> &'static str {
         match self.api {
             Api::V2(_) => fmi2,
             Api::V3(_) => fmi3,

@@ -401,7 +401,10 @@ impl Bridge<'_> {
                             ),
                         ));
                     }
-                    next = Some(next.map_or(te, |n: f64| n.min(te)));
+                    // The earliest event, and the member that asked for it.
+                    if next.is_none_or(|(n, _)| te < n) {
+                        next = Some((te, m.inst));
+                    }
                 }
             }
             self.ex
@@ -433,16 +436,17 @@ impl Bridge<'_> {
                 *v *= atol;
             }
         }
-        if let Some(te) = next {
+        if let Some((te, inst)) = next {
             if te <= t {
-                return Err(master_error(
-                    "fmi2NewDiscreteStates",
-                    t,
-                    format!("a member gave nextEventTime = {te} s, not after the event at {t} s"),
+                let s = &self.slaves[inst];
+                return Err(call_error(
+                    s,
+                    CallError::refused(update_call(s), t, "a time event in the past"),
+                    format!("it gave nextEventTime = {te} s, not after the event at {t} s"),
                 ));
             }
         }
-        st.next_event = next;
+        st.next_event = next.map(|(te, _)| te);
         st.t = t;
         let y = std::mem::take(&mut st.y);
         let r = self.set_point(t, &y);

@@ -18,11 +18,15 @@
 //! direct_feedthrough = false  # optional: override a ModelStructure that
 //!                             # declares no dependencies
 //! ```
+//!
+//! Over 700 lines with its unit tests (570 of code): one cohesive thing, the
+//! neutral scenario model both readers produce.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use crate::error::{error, fail, Context, Result};
+use crate::fmu::slave::Interface;
 use serde::Deserialize;
 
 /// A parameter or start value as written in the scenario.
@@ -535,9 +539,14 @@ fn experiment(
         return Ok((start, stop, step));
     }
     let mut experiments = Vec::new();
+    // Whether every instance runs as Model Exchange (an interface the FMU
+    // lacks is left to the build, which names the problem).
+    let mut only_me = true;
     for (i, p) in instances.iter().zip(fmu_paths) {
         let md = crate::fmu::archive::read_description(p)
             .with_context(|| format!("instance {}", i.name))?;
+        only_me &= Interface::choose(&md, i.interface.as_deref(), &i.name)
+            .is_ok_and(|f| f == Interface::ModelExchange);
         experiments.push((i.name.as_str(), md.default_experiment));
     }
     let mut pick =
@@ -561,9 +570,23 @@ fn experiment(
     let stop = pick("stop_time", stop, |d| d.stop_time).ok_or_else(|| {
         error!(Scenario, "no stop_time: the scenario gives none and no FMU's DefaultExperiment has a stopTime (pass --stop)")
     })?;
-    let step = pick("step", step, |d| d.step_size).ok_or_else(|| {
-        error!(Scenario, "no step: the scenario gives none and no FMU's DefaultExperiment has a stepSize (pass --step)")
-    })?;
+    let step = match pick("step", step, |d| d.step_size) {
+        Some(h) => h,
+        // Model Exchange alone needs no communication step, only an output
+        // interval: FMPy's default, 500 intervals over the run.
+        None if only_me && !instances.is_empty() => {
+            let h = (stop - start) / 500.0;
+            notes.push(format!(
+                "step = {h} s, (stop_time - start_time)/500 as FMPy does: the scenario and \
+                 the DefaultExperiments give none, and every instance is Model Exchange"
+            ));
+            h
+        }
+        None => fail!(
+            Scenario,
+            "no step: the scenario gives none and no FMU's DefaultExperiment has a stepSize (pass --step)"
+        ),
+    };
     Ok((start, stop, step))
 }
 
@@ -573,11 +596,16 @@ mod tests {
 
     /// An FMU file with only a model description (enough for parsing).
     fn fake_fmu(path: &Path, experiment: &str) {
+        fake_fmu_of(path, r#"<CoSimulation modelIdentifier="a"/>"#, experiment)
+    }
+
+    /// The same with the interfaces given.
+    fn fake_fmu_of(path: &Path, interfaces: &str, experiment: &str) {
         use std::io::Write;
         let md = format!(
             r#"<?xml version="1.0"?>
 <fmiModelDescription fmiVersion="2.0" modelName="a" guid="{{a}}">
-  <CoSimulation modelIdentifier="a"/>
+  {interfaces}
   {experiment}
   <ModelVariables/>
   <ModelStructure/>
@@ -624,6 +652,49 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("no stop_time") && e.contains("--stop"), "{e}");
+    }
+
+    /// Model Exchange alone takes FMPy's output interval, (stop − start)/500,
+    /// where nothing gives a step; a Co-Simulation instance still needs one.
+    #[test]
+    fn model_exchange_alone_needs_no_step() {
+        let dir = tempfile::tempdir().unwrap();
+        let both = r#"<ModelExchange modelIdentifier="a"/><CoSimulation modelIdentifier="a"/>"#;
+        let parse =
+            |text: &str| Scenario::parse(text, "t", Some(dir.path()), &Overrides::default());
+        let me =
+            "stop_time = 4.0\n[[instance]]\nname = \"a\"\nfmu = \"a.fmu\"\ninterface = \"me\"\n";
+        fake_fmu_of(
+            &dir.path().join("a.fmu"),
+            both,
+            r#"<DefaultExperiment startTime="1"/>"#,
+        );
+        let s = parse(me).unwrap();
+        assert_eq!((s.start_time, s.stop_time, s.step), (1.0, 4.0, 3.0 / 500.0));
+        assert!(
+            s.notes.iter().any(|n| n.contains("/500 as FMPy does")),
+            "{:?}",
+            s.notes
+        );
+        // The DefaultExperiment's stepSize comes first.
+        fake_fmu_of(
+            &dir.path().join("a.fmu"),
+            both,
+            r#"<DefaultExperiment stepSize="0.5"/>"#,
+        );
+        assert_eq!(parse(me).unwrap().step, 0.5);
+        // An FMU with only Model Exchange is run as Model Exchange.
+        fake_fmu_of(
+            &dir.path().join("a.fmu"),
+            r#"<ModelExchange modelIdentifier="a"/>"#,
+            "",
+        );
+        let only = "stop_time = 4.0\n[[instance]]\nname = \"a\"\nfmu = \"a.fmu\"\n";
+        assert_eq!(parse(only).unwrap().step, 4.0 / 500.0);
+        // Co-Simulation (the default of an FMU that has both) needs a step.
+        fake_fmu_of(&dir.path().join("a.fmu"), both, "");
+        let e = parse(only).unwrap_err().to_string();
+        assert!(e.contains("no step") && e.contains("--step"), "{e}");
     }
 
     const OK: &str = r#"

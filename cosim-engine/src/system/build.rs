@@ -258,15 +258,24 @@ fn apply_parameter(
         )
     };
     let vr = v.value_reference;
+    // An integer as users write it: `3`, or `3.0` (integral floats), 32 bits.
+    let integer = |value: &Value| -> Result<i32> {
+        let whole = match *value {
+            Value::Int(i) => i32::try_from(i).ok(),
+            Value::Float(x) if x.fract() == 0.0 && x.abs() <= f64::from(i32::MAX) => Some(x as i32),
+            _ => None,
+        };
+        whole.ok_or_else(bad)
+    };
     let r = match (v.base_type().expect("checked"), value) {
         (BaseType::Real, Value::Float(x)) => slave.set_real(&[vr], &[*x], 0.0),
         (BaseType::Real, Value::Int(i)) => slave.set_real(&[vr], &[*i as f64], 0.0),
-        (BaseType::Integer, Value::Int(i)) => {
-            let i = i32::try_from(*i).map_err(|_| bad())?;
-            slave.set_integer(&[vr], &[i], 0.0)
+        (BaseType::Integer, Value::Int(_) | Value::Float(_)) => {
+            slave.set_integer(&[vr], &[integer(value)?], 0.0)
         }
-        (BaseType::Enumeration, Value::Int(i)) => {
-            let i = i32::try_from(*i).map_err(|_| bad())?;
+        (BaseType::Enumeration, Value::Int(_) | Value::Float(_) | Value::Text(_)) => {
+            let i = enumeration_value(md, &v, value, integer)
+                .map_err(|why| error!(Scenario, "parameter {inst}.{name}: value {value} {why}"))?;
             slave.set_enumeration(&[vr], &[i], 0.0)
         }
         (BaseType::Boolean, Value::Bool(b)) => slave.set_boolean(&[vr], &[i32::from(*b)], 0.0),
@@ -282,6 +291,42 @@ fn apply_parameter(
             slave.log_tail().join("\n  ")
         )
     })
+}
+
+/// An Enumeration value given by its item's name (case as declared) or by
+/// its number, checked against the declared type's items where the file
+/// lists them; the refusal lists them.
+fn enumeration_value(
+    md: &ModelDescription,
+    v: &model_description::ScalarVariable,
+    value: &Value,
+    integer: impl Fn(&Value) -> Result<i32>,
+) -> std::result::Result<i32, String> {
+    let items = md.enumeration_items(v);
+    let listed = || {
+        let list: Vec<String> = items
+            .iter()
+            .map(|i| format!("{} = {}", i.name, i.value))
+            .collect();
+        format!("its items are {}", list.join(", "))
+    };
+    let found = match value {
+        Value::Text(t) => match items.iter().find(|i| i.name == *t) {
+            Some(i) => i.value,
+            None if items.is_empty() => {
+                return Err(format!(
+                    "is not a number, and its type {:?} lists no items to name",
+                    v.declared_type().unwrap_or("")
+                ))
+            }
+            None => return Err(format!("names no item of its type; {}", listed())),
+        },
+        _ => integer(value).map_err(|_| "is not a whole 32-bit number".to_string())?,
+    };
+    if !items.is_empty() && !items.iter().any(|i| i.value == found) {
+        return Err(format!("is no item of its type; {}", listed()));
+    }
+    Ok(found)
 }
 
 /// The Model Exchange instances in groups: those connected to each other

@@ -130,13 +130,14 @@ impl System {
                         let reached = last_successful_time.map_or(String::new(), |ts| {
                             format!("; its last successful time is {ts} s")
                         });
+                        let (status, flag) = self.slaves[i].discarded_how();
                         return Err(self.error(
                             i,
                             e,
                             format!(
-                                "returned fmi2Discard for the step from t = {t} s to {} s without \
-                                 terminating (fmi2Terminated is false){reached}; the master does \
-                                 not repeat steps with a smaller size",
+                                "returned {status} for the step from t = {t} s to {} s without \
+                                 terminating ({flag} is false){reached}; the master does not \
+                                 repeat steps with a smaller size",
                                 t + hk
                             ),
                         ));

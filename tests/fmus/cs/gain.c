@@ -8,7 +8,8 @@
  * the Reference-FMUs' Stair does), 6 = fmi2Discard without terminating.
  * Strings: parameter `label` and output `label_out` (= label), input
  * `text_in` and output `echo` (= text_in, direct feedthrough); a local
- * `steps` counts the steps. Build with -DOMIT_DOSTEP to get a library that
+ * `steps` counts the steps; the Enumeration parameter `scale` (VR 10, items
+ * single = 1, double = 2) multiplies y. Build with -DOMIT_DOSTEP to get a library that
  * lacks fmi2DoStep, -DNULL_VERSION / -DNULL_PLATFORM for one whose
  * fmi2GetVersion / fmi2GetTypesPlatform returns NULL. It logs through the
  * importer's printf-style logger with real format arguments. */
@@ -42,7 +43,7 @@ typedef struct {
 
 typedef struct {
     double u, k, fail_time, time;
-    int mode, terminated, steps, fatal;
+    int mode, terminated, steps, fatal, scale;
     fmi2CallbackFunctions cb;
     char name[64];
     char label[64];
@@ -94,6 +95,7 @@ EXPORT fmi2Component fmi2Instantiate(fmi2String name, int type, fmi2String guid,
     }
     Gain *g = (Gain *)calloc(1, sizeof(Gain));
     g->k = 2.0;
+    g->scale = 1;
     g->fail_time = 1.0;
     strcpy(g->label, "gain");
     g->cb = *cb;
@@ -117,7 +119,7 @@ EXPORT fmi2Status fmi2Reset(fmi2Component c) { CALLED(c); (void)c; return fmi2OK
 
 static double output(const Gain *g) {
     if (g->mode == 2 && g->time >= g->fail_time) return NAN;
-    return g->k * g->u;
+    return g->k * g->u * g->scale;
 }
 
 EXPORT fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Real v[]) { CALLED(c);
@@ -151,6 +153,7 @@ EXPORT fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[],
     for (size_t i = 0; i < n; i++) {
         if (vr[i] == 4) v[i] = ((Gain *)c)->mode;
         else if (vr[i] == 9) v[i] = ((Gain *)c)->steps;
+        else if (vr[i] == 10) v[i] = ((Gain *)c)->scale;
         else return fmi2Error;
     }
     return fmi2OK;
@@ -158,8 +161,9 @@ EXPORT fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[],
 
 EXPORT fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Integer v[]) { CALLED(c);
     for (size_t i = 0; i < n; i++) {
-        if (vr[i] != 4) return fmi2Error;
-        ((Gain *)c)->mode = v[i];
+        if (vr[i] == 4) ((Gain *)c)->mode = v[i];
+        else if (vr[i] == 10 && (v[i] == 1 || v[i] == 2)) ((Gain *)c)->scale = v[i];
+        else return fmi2Error;
     }
     return fmi2OK;
 }

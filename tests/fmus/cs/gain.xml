@@ -4,6 +4,11 @@
 <fmiModelDescription fmiVersion="2.0" modelName="Gain" guid="GUID_PLACEHOLDER"
     generationTool="hand-written test fixture" variableNamingConvention="flat">
   <CoSimulation modelIdentifier="gain" canHandleVariableCommunicationStepSize="true"/>
+  <!-- y takes its unit from a declared type only (FMI 2.0 §2.2.3). -->
+  <TypeDefinitions>
+    <SimpleType name="Torque"><Real quantity="Torque" unit="N.m"/></SimpleType>
+    <SimpleType name="Scale"><Enumeration><Item name="single" value="1"/><Item name="double" value="2"/></Enumeration></SimpleType>
+  </TypeDefinitions>
   <LogCategories><Category name="logStatusError"/></LogCategories>
   <DefaultExperiment startTime="0" stopTime="2" stepSize="0.01"/>
   <VendorAnnotations><Tool name="Other"><Whatever a="1"/></Tool></VendorAnnotations>
@@ -13,7 +18,7 @@
       <Annotations><Tool name="Other"><Hint/></Tool></Annotations>
     </ScalarVariable>
     <ScalarVariable name="y" valueReference="1" causality="output" variability="continuous" initial="calculated">
-      <Real unit="N.m"/>
+      <Real declaredType="Torque"/>
     </ScalarVariable>
     <ScalarVariable name="k" valueReference="2" causality="parameter" variability="fixed" initial="exact">
       <Real start="2"/>
@@ -38,6 +43,9 @@
     </ScalarVariable>
     <ScalarVariable name="steps" valueReference="9" causality="local" variability="discrete" initial="calculated">
       <Integer/>
+    </ScalarVariable>
+    <ScalarVariable name="scale" valueReference="10" causality="parameter" variability="fixed">
+      <Enumeration declaredType="Scale" start="1"/>
     </ScalarVariable>
   </ModelVariables>
   <ModelStructure>

@@ -12,6 +12,8 @@
  *   6  at the time event at t_fail, the next one announced at NaN
  *   7  a step event: the first completed integrator step at t >= t_fail
  *      asks for Event Mode (once)
+ *   8  at the time event at t_fail, the next one announced in the past
+ *      (at t_fail - 0.1)
  * x' = -x otherwise (x(0) = 1). VRs: 0 x, 1 der(x), 2 t_fail, 3 mode
  * (Integer), 4 above (Integer, the chattering switch). */
 #define MODEL_GUID "{me-misbehaving-1}"
@@ -61,7 +63,7 @@ static void event(Model *m, EventInfo *info) {
         m->i[1] = m->r[0] > 0.0;
         return;
     }
-    if (mode != 2 && mode != 5 && mode != 6) return;
+    if (mode != 2 && mode != 5 && mode != 6 && mode != 8) return;
     if (m->initial) {
         info->nextEventTimeDefined = 1;
         info->nextEventTime = m->r[2];
@@ -73,6 +75,10 @@ static void event(Model *m, EventInfo *info) {
         if (mode == 6) {
             info->nextEventTimeDefined = 1;
             info->nextEventTime = NAN;
+        }
+        if (mode == 8) {
+            info->nextEventTimeDefined = 1;
+            info->nextEventTime = m->r[2] - 0.1;
         }
     }
 }

@@ -48,13 +48,23 @@ fn connector(v: &model_description::ScalarVariable) -> Option<Connector> {
 }
 
 fn parameter(name: &str, v: &Value, md: &ModelDescription) -> Parameter {
-    let ty = md.variable(name).and_then(|x| x.base_type());
+    let var = md.variable(name);
+    let ty = var.and_then(|x| x.base_type());
+    // An Enumeration item given by name is written as its value, which is
+    // what SSP's Integer parameters of other tools read.
+    let item = var
+        .zip(match v {
+            Value::Text(s) => Some(s),
+            _ => None,
+        })
+        .and_then(|(x, s)| md.enumeration_items(x).iter().find(|i| i.name == *s));
     let text = ValueAttr {
-        value: match v {
-            Value::Bool(b) => b.to_string(),
-            Value::Int(i) => i.to_string(),
-            Value::Float(x) => x.to_string(),
-            Value::Text(s) => s.clone(),
+        value: match (v, item) {
+            (_, Some(i)) => i.value.to_string(),
+            (Value::Bool(b), _) => b.to_string(),
+            (Value::Int(i), _) => i.to_string(),
+            (Value::Float(x), _) => x.to_string(),
+            (Value::Text(s), _) => s.clone(),
         },
     };
     let mut p = Parameter {
