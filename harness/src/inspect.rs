@@ -1,11 +1,19 @@
 //! `harness inspect FMU`: variables, capabilities and model structure of
-//! any FMI 2.0 FMU.
+//! any FMI 2.0 or FMI 3.0 FMU.
 
-use model_description::{BaseType, ModelDescription, StartValue};
+use model_description::fmi3::ModelDescription3;
+use model_description::{BaseType, Excluded, ModelDescription, StartValue};
 use std::fmt::Write;
 
-/// A human-readable report of the model description.
-pub fn report(md: &ModelDescription) -> String {
+/// A human-readable report of the model description: `md` as the master
+/// exchanges it (an FMI 3.0 FMU's scalar view), `fmi3` its own FMI 3.0
+/// description (state counts with array elements), `excluded` what the
+/// view leaves out and why — said, not dropped.
+pub fn report(
+    md: &ModelDescription,
+    fmi3: Option<&ModelDescription3>,
+    excluded: &[Excluded],
+) -> String {
     let mut s = String::new();
     let _ = writeln!(s, "model      {}", md.model_name);
     let _ = writeln!(s, "FMI        {}", md.fmi_version);
@@ -45,6 +53,15 @@ pub fn report(md: &ModelDescription) -> String {
             let _ = writeln!(s, "no Co-Simulation interface");
         }
     }
+    // FMI 3.0 counts array elements (fmi3GetNumberOfContinuousStates);
+    // structural parameters at their start values.
+    let (states, indicators) = match fmi3.and_then(|d| d.declared_state_sizes()) {
+        Some((x, z)) => (x, z),
+        None => (
+            md.model_structure.derivatives().len() as u64,
+            u64::from(md.number_of_event_indicators.unwrap_or(0)),
+        ),
+    };
     match &md.model_exchange {
         Some(me) => {
             let _ = writeln!(
@@ -52,8 +69,8 @@ pub fn report(md: &ModelDescription) -> String {
                 "model exchange, modelIdentifier {}: {} states, {} event indicators \
                  (the master integrates it: `interface = \"me\"`{})",
                 me.model_identifier,
-                md.model_structure.derivatives().len(),
-                md.number_of_event_indicators.unwrap_or(0),
+                states,
+                indicators,
                 if md.co_simulation.is_some() {
                     ""
                 } else {
@@ -125,6 +142,12 @@ pub fn report(md: &ModelDescription) -> String {
         );
         for line in enums {
             let _ = writeln!(s, "{line}");
+        }
+    }
+    if !excluded.is_empty() {
+        let _ = writeln!(s, "\nnot exchanged by the master (FMI 3.0):");
+        for x in excluded {
+            let _ = writeln!(s, "  {:<22} {}", x.name, x.why);
         }
     }
     let _ = writeln!(s, "\noutputs and their direct dependencies:");

@@ -44,11 +44,14 @@ struct Cli {
 
 #[derive(Args)]
 #[command(
-    after_help = "Either a SCENARIO file or --builtin NAME: `harness list-builtins` \
-                        lists the built-in ones (example1-nn, example1-fl, example2-nn, example2-fl)."
+    after_help = "Either a SCENARIO file, an FMU to run alone or --builtin NAME: \
+                  `harness list-builtins` lists the built-in ones (example1-nn, example1-fl, \
+                  example2-nn, example2-fl)."
 )]
 struct RunArgs {
-    /// A scenario: TOML, or SSP (.ssp archive or .ssd file). Or use --builtin.
+    /// A scenario: TOML, or SSP (.ssp archive or .ssd file); or one FMU (a
+    /// .fmu file or an unzipped FMU folder) run alone with every output
+    /// recorded, as `fmpy simulate` runs it. Or use --builtin.
     #[arg(conflicts_with = "builtin")]
     scenario: Option<PathBuf>,
     /// Run a built-in scenario instead of a file (see `harness list-builtins`).
@@ -57,6 +60,9 @@ struct RunArgs {
     /// Output folder (default: results/<scenario name>).
     #[arg(long)]
     out: Option<PathBuf>,
+    /// Override the start time [s].
+    #[arg(long)]
+    start: Option<f64>,
     /// Override the stop time [s].
     #[arg(long)]
     stop: Option<f64>,
@@ -78,9 +84,14 @@ struct RunArgs {
     /// Override the integrator's largest step [s].
     #[arg(long, value_name = "SECONDS")]
     max_step: Option<f64>,
-    /// Override a parameter or start value: instance.variable=value (repeatable).
+    /// Override a parameter or start value: instance.variable=value
+    /// (repeatable; a single FMU's variables need no instance).
     #[arg(long = "set", value_name = "INST.VAR=VALUE")]
     set: Vec<String>,
+    /// A single FMU's interface: cs or me (default: Co-Simulation where
+    /// the FMU has it, else Model Exchange).
+    #[arg(long, value_name = "cs|me")]
+    interface: Option<String>,
     /// Skip the plots.
     #[arg(long)]
     no_plots: bool,
@@ -245,6 +256,7 @@ fn dispatch(cli: Cli, verbosity: Verbosity) -> Result<(), Failure> {
     match cli.command {
         Command::Run(args) => {
             let ov = Overrides {
+                start_time: args.start,
                 stop_time: args.stop,
                 step: args.step,
                 record_interval: args.record_interval,
@@ -254,7 +266,18 @@ fn dispatch(cli: Cli, verbosity: Verbosity) -> Result<(), Failure> {
                 atol: args.atol,
                 max_step: args.max_step,
             };
+            let one_fmu = |p: &Path| {
+                p.extension().is_some_and(|e| e.eq_ignore_ascii_case("fmu"))
+                    || p.join("modelDescription.xml").is_file()
+            };
+            if args.interface.is_some() && !args.scenario.as_deref().is_some_and(one_fmu) {
+                return Err(Failure::Input(anyhow!(
+                    "--interface chooses a single FMU's interface; in a scenario each \
+                     [[instance]] chooses with `interface = \"cs\"` or `\"me\"`"
+                )));
+            }
             let scenario = match (&args.scenario, &args.builtin) {
+                (Some(p), _) if one_fmu(p) => Scenario::of_fmu(p, args.interface.as_deref(), &ov)?,
                 (Some(p), _) => Scenario::load(p, &ov)?,
                 (None, Some(name)) => builtin_scenario(name, &ov)?,
                 (None, None) => {
@@ -366,7 +389,12 @@ fn dispatch(cli: Cli, verbosity: Verbosity) -> Result<(), Failure> {
             let archive = FmuArchive::open(&fmu)?;
             cosim_engine::say_out!(
                 "{}",
-                harness::inspect::report(&archive.description).trim_end_matches('\n')
+                harness::inspect::report(
+                    &archive.description,
+                    archive.fmi3.as_ref(),
+                    &archive.excluded
+                )
+                .trim_end_matches('\n')
             );
         }
         Command::Plot {

@@ -112,6 +112,15 @@ fn inspect_lists_the_enumeration_items() {
     };
     let text = inspect(&our_fmu("fmi3/wmr_controller"));
     assert!(text.contains("enumeration items"), "{text}");
+    // The states as fmi3GetNumberOfContinuousStates counts them: the
+    // arrays' elements, (n_hidden + 1)·2 + 5·n_hidden at n_hidden = 10.
+    assert!(text.contains(": 72 states,"), "{text}");
+    // What the master cannot exchange is said with the reason.
+    assert!(text.contains("not exchanged by the master"), "{text}");
+    assert!(
+        text.contains("W_hat                  it is an array"),
+        "{text}"
+    );
     assert!(
         text.contains("law                    neuralNetwork = 0, feedbackLinearization = 1"),
         "{text}"

@@ -15,6 +15,65 @@ pub use model::*;
 use crate::error::{Context, Result};
 
 impl Scenario {
+    /// One FMU run alone, as `fmpy simulate` runs it: an instance named for
+    /// the file (its stem, dots made underscores), Co-Simulation where the
+    /// FMU has it else Model Exchange (`interface` chooses), start, stop and
+    /// step from `ov`, else its DefaultExperiment (stop else start + 1 s,
+    /// FMPy's default), every output recorded. `ov.set` may name the variables
+    /// without the instance, as FMPy's start values do.
+    pub fn of_fmu(path: &Path, interface: Option<&str>, ov: &Overrides) -> Result<Scenario> {
+        let origin = path.display().to_string();
+        let md = crate::fmu::archive::read_description(path)?;
+        let name: String = path
+            .file_stem()
+            .and_then(|s| s.to_str())
+            .unwrap_or("fmu")
+            .chars()
+            .map(|c| {
+                if c.is_alphanumeric() || c == '_' {
+                    c
+                } else {
+                    '_'
+                }
+            })
+            .collect();
+        let absolute = std::path::absolute(path).with_context(|| origin.clone())?;
+        let mut text = format!("name = {}\n", toml::Value::String(name.clone()));
+        let given = |v: Option<f64>| v.is_some();
+        let de = md.default_experiment.as_ref();
+        let mut notes = Vec::new();
+        if !given(ov.stop_time) && de.and_then(|d| d.stop_time).is_none() {
+            let start = ov
+                .start_time
+                .or(de.and_then(|d| d.start_time))
+                .unwrap_or(0.0);
+            text += &format!("stop_time = {:?}\n", start + 1.0);
+            notes.push(
+                "stop_time = start_time + 1 s: neither --stop nor the DefaultExperiment gives \
+                 one (FMPy's default)"
+                    .to_string(),
+            );
+        }
+        text += &format!(
+            "[[instance]]\nname = {}\nfmu = {}\n",
+            toml::Value::String(name.clone()),
+            toml::Value::String(absolute.display().to_string())
+        );
+        if let Some(i) = interface {
+            text += &format!("interface = {}\n", toml::Value::String(i.to_string()));
+        }
+        let mut ov = ov.clone();
+        let prefix = format!("{name}.");
+        for s in &mut ov.set {
+            if !s.starts_with(&prefix) {
+                *s = format!("{prefix}{s}");
+            }
+        }
+        let mut s = Scenario::parse(&text, &origin, None, &ov)?;
+        s.notes.extend(notes);
+        Ok(s)
+    }
+
     /// Read a scenario: TOML, or SSP (`.ssp` archive, `.ssd` file).
     pub fn load(path: &Path, ov: &Overrides) -> Result<Scenario> {
         let origin = path.display().to_string();

@@ -281,6 +281,7 @@ pub fn sha256_hex(bytes: &[u8]) -> String {
 /// Overrides from the command line.
 #[derive(Debug, Clone, Default)]
 pub struct Overrides {
+    pub start_time: Option<f64>,
     pub stop_time: Option<f64>,
     pub step: Option<f64>,
     pub record_interval: Option<f64>,
@@ -506,6 +507,7 @@ impl Scenario {
             notes,
             digest: String::new(),
             overrides: [
+                ov.start_time.map(|t| format!("--start {t}")),
                 ov.stop_time.map(|t| format!("--stop {t}")),
                 ov.step.map(|h| format!("--step {h}")),
                 ov.record_interval.map(|r| format!("--record-interval {r}")),
@@ -533,6 +535,7 @@ fn experiment(
     fmu_paths: &[PathBuf],
     notes: &mut Vec<String>,
 ) -> Result<(f64, f64, f64)> {
+    let start = ov.start_time.or(start);
     let stop = ov.stop_time.or(stop);
     let step = ov.step.or(step);
     if let (Some(start), Some(stop), Some(step)) = (start, stop, step) {
@@ -573,12 +576,14 @@ fn experiment(
     let step = match pick("step", step, |d| d.step_size) {
         Some(h) => h,
         // Model Exchange alone needs no communication step, only an output
-        // interval: FMPy's default, 500 intervals over the run.
+        // interval: FMPy's default for one.
         None if only_me && !instances.is_empty() => {
-            let h = (stop - start) / 500.0;
+            let h = auto_interval(stop - start);
             notes.push(format!(
-                "step = {h} s, (stop_time - start_time)/500 as FMPy does: the scenario and \
-                 the DefaultExperiments give none, and every instance is Model Exchange"
+                "step = {h} s, FMPy's output interval for a {} s run (at most 1000 rows): \
+                 the scenario and the DefaultExperiments give none, and every instance is \
+                 Model Exchange",
+                stop - start
             ));
             h
         }
@@ -588,6 +593,18 @@ fn experiment(
         ),
     };
     Ok((start, stop, step))
+}
+
+/// FMPy's output interval for a Model Exchange run of `t` seconds that
+/// gives none (`fmpy.simulate_fmu`, 0.3.32): the power of ten nearest
+/// t/1000 (NumPy rounds half to even), doubled until the run has at most
+/// 1000 intervals. Following it puts our rows where FMPy's are.
+fn auto_interval(t: f64) -> f64 {
+    let mut h = 10f64.powf(t.log10().round_ties_even() - 3.0);
+    while t / h > 1000.0 {
+        h *= 2.0;
+    }
+    h
 }
 
 #[cfg(test)]
@@ -654,8 +671,28 @@ mod tests {
         assert!(e.contains("no stop_time") && e.contains("--stop"), "{e}");
     }
 
-    /// Model Exchange alone takes FMPy's output interval, (stop − start)/500,
-    /// where nothing gives a step; a Co-Simulation instance still needs one.
+    /// FMPy's intervals, as `fmpy.simulate_fmu` chooses them for Model
+    /// Exchange (measured: its rows for these run lengths).
+    #[test]
+    fn the_output_interval_is_fmpys() {
+        let fmpy = [
+            (1.0, 0.001),
+            (3.0, 0.004),
+            (4.0, 0.01),
+            (10.0, 0.01),
+            (20.0, 0.02),
+            (40.0, 0.1),
+            (1000.0, 1.0),
+            (0.5, 0.001),
+        ];
+        for (t, h) in fmpy {
+            let got = auto_interval(t);
+            assert!((got - h).abs() <= 1e-12 * h, "t = {t}: {got}, FMPy {h}");
+        }
+    }
+
+    /// Model Exchange alone takes FMPy's output interval where nothing gives
+    /// a step; a Co-Simulation instance still needs one.
     #[test]
     fn model_exchange_alone_needs_no_step() {
         let dir = tempfile::tempdir().unwrap();
@@ -670,9 +707,9 @@ mod tests {
             r#"<DefaultExperiment startTime="1"/>"#,
         );
         let s = parse(me).unwrap();
-        assert_eq!((s.start_time, s.stop_time, s.step), (1.0, 4.0, 3.0 / 500.0));
+        assert_eq!((s.start_time, s.stop_time, s.step), (1.0, 4.0, 0.004));
         assert!(
-            s.notes.iter().any(|n| n.contains("/500 as FMPy does")),
+            s.notes.iter().any(|n| n.contains("FMPy's output interval")),
             "{:?}",
             s.notes
         );
@@ -690,7 +727,7 @@ mod tests {
             "",
         );
         let only = "stop_time = 4.0\n[[instance]]\nname = \"a\"\nfmu = \"a.fmu\"\n";
-        assert_eq!(parse(only).unwrap().step, 4.0 / 500.0);
+        assert_eq!(parse(only).unwrap().step, 0.01);
         // Co-Simulation (the default of an FMU that has both) needs a step.
         fake_fmu_of(&dir.path().join("a.fmu"), both, "");
         let e = parse(only).unwrap_err().to_string();
