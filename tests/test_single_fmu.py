@@ -2,6 +2,7 @@
 `fmpy simulate` runs it — compared with FMPy on our FMUs (Co-Simulation bit
 for bit, Model Exchange within the tolerance) and on the C test FMUs."""
 
+import re
 import subprocess
 
 import numpy as np
@@ -15,14 +16,14 @@ import me_fmus
 PLANT_INPUTS = {"tau_R": 6.0, "tau_L": 5.0, "slip_profile": 1}
 
 
-def run_alone(harness_bin, fmu, out, *args, check=True):
+def run_alone(harness_bin, fmu, out, *args, check=True, name=None):
     """`harness run FMU`; (its plain-named cross-check CSV, stderr)."""
     p = subprocess.run([str(harness_bin), "run", str(fmu), "--out", str(out), "--no-plots",
                         "--cross-check-csv", *args], capture_output=True, text=True)
     if not check:
         return p.returncode, p.stderr
     assert p.returncode == 0, p.stderr
-    return read_csv(out / f"{fmu.stem}_out.csv"), p.stderr
+    return read_csv(out / f"{name or fmu.stem}_out.csv"), p.stderr
 
 
 def sets(values):
@@ -111,3 +112,98 @@ def test_single_fmu_options_are_checked(harness_bin, plant_fmu, tmp_path):
     scenario.write_text(f'stop_time = 1.0\nstep = 0.1\n[[instance]]\nname = "p"\nfmu = "{plant_fmu}"\n')
     code, err = run_alone(harness_bin, scenario, tmp_path / "d", "--interface", "me", check=False)
     assert code == 1 and "--interface chooses a single FMU's interface" in err, err
+
+
+# Input signals: a ramp, a jump at 1 s (two rows at one time) and a table
+# that ends before the run (its last values hold, and the run says so).
+SIGNALS = np.array([(0.0, 0.0, 0.0), (1.0, 6.0, 4.0), (1.0, 2.0, 2.0), (2.0, 5.0, 5.0)],
+                   dtype=[("time", float), ("tau_R", float), ("tau_L", float)])
+
+
+def write_signals(path, header="time [s],tau_R [N.m],tau_L [N.m]"):
+    path.write_text(header + "\n" + "".join(f"{float(t)!r},{float(a)!r},{float(b)!r}\n" for t, a, b in SIGNALS))
+    return path
+
+
+@pytest.mark.parametrize("fmi3", [False, True])
+def test_input_signals_match_fmpys_input_in_co_simulation(harness_bin, plant_fmu, plant_fmu3, tmp_path, fmi3):
+    fmu = plant_fmu3 if fmi3 else plant_fmu
+    csv = write_signals(tmp_path / "signals.csv")
+    ours, err = run_alone(harness_bin, fmu, tmp_path / "out", "--stop", "3", "--step", "0.001", "--input", str(csv))
+    assert "cover 0 s to 2 s of the run's 0 s to 3 s" in err, err
+    theirs = simulate_fmu(str(fmu), stop_time=3.0, output_interval=0.001, input=SIGNALS)
+    assert len(ours) == len(theirs) == 3001
+    for name in ["x_P", "y_P", "theta", "dphi_R", "dphi_L"]:
+        np.testing.assert_allclose(ours[name], theirs[name], rtol=1e-10, atol=1e-12, err_msg=name)
+    # The signals drove the run: with no input the robot stays at rest.
+    assert np.ptp(ours["dphi_R"]) > 1.0
+
+
+# Held values with a jump at 1 s: constant between events, where FMPy's
+# CVode run is exact too.
+STEPS = np.array([(0.0, 1.0, 1.0), (1.0, 1.0, 1.0), (1.0, 3.0, 2.0), (3.0, 3.0, 2.0)],
+                 dtype=[("time", float), ("tau_R", float), ("tau_L", float)])
+
+
+def test_input_signals_match_fmpys_input_in_model_exchange(harness_bin, plant_fmu, tmp_path):
+    csv = tmp_path / "steps.csv"
+    csv.write_text("time,tau_R,tau_L\n" + "".join(f"{float(t)!r},{float(a)!r},{float(b)!r}\n" for t, a, b in STEPS))
+    me = ("--interface", "me", "--stop", "3", "--step", "0.01", "--rtol", "1e-10")
+    ours, err = run_alone(harness_bin, plant_fmu, tmp_path / "out", *me, "--input", str(csv))
+    # The jump at 1 s is a time event of the integration, beside the plant's own.
+    _, without = run_alone(harness_bin, plant_fmu, tmp_path / "none", *me)
+    events = [int(re.search(r"events: (\d+) time", e).group(1)) for e in (err, without)]
+    assert events[0] == events[1] + 1, (err, without)
+    theirs = simulate_fmu(str(plant_fmu), fmi_type="ModelExchange", stop_time=3.0, output_interval=0.01,
+                          relative_tolerance=1e-10, input=STEPS)
+    theirs = theirs[np.append(np.diff(theirs["time"]) > 0, True)]
+    assert len(ours) == len(theirs) == 301
+    for name in ["x_P", "y_P", "theta", "dphi_R", "dphi_L"]:
+        np.testing.assert_allclose(ours[name], theirs[name], rtol=0, atol=1e-7, err_msg=name)
+    assert np.ptp(ours["dphi_R"]) > 1.0
+
+
+def test_interpolated_inputs_in_model_exchange_are_the_limit_of_co_simulation(harness_bin, plant_fmu, tmp_path):
+    # FMPy's CVode sets inputs only at output points and root evaluations
+    # (fmpy/sundials: f() does not apply them), so on a ramp it holds each
+    # value over CVode's whole internal step: no reference there. The master
+    # sets them at every right-hand side; Co-Simulation holds them over each
+    # step, so its error against the Model Exchange run must shrink with
+    # the step, about linearly, towards it.
+    csv = write_signals(tmp_path / "signals.csv")
+    me, _ = run_alone(harness_bin, plant_fmu, tmp_path / "me", "--interface", "me", "--stop", "3",
+                      "--step", "0.01", "--rtol", "1e-10", "--input", str(csv))
+    errors = []
+    for h, every in [(0.001, 10), (0.0001, 100)]:
+        cs, _ = run_alone(harness_bin, plant_fmu, tmp_path / f"cs{every}", "--stop", "3", "--step", str(h),
+                          "--input", str(csv))
+        errors.append(np.max(np.abs(cs["x_P"][::every] - me["x_P"])))
+    print("Co-Simulation against Model Exchange, h = 1 ms, 0.1 ms:", errors)
+    assert errors[1] < errors[0] / 5, errors
+    assert errors[1] < 1e-3, errors
+
+
+def test_a_scenario_names_each_instances_signal_table(harness_bin, plant_fmu, tmp_path):
+    write_signals(tmp_path / "signals.csv")
+    scenario = tmp_path / "with-inputs.toml"
+    scenario.write_text(f'name = "wmr_plant"\nstop_time = 3.0\nstep = 0.001\n[[instance]]\nname = "wmr_plant"\n'
+                        f'fmu = "{plant_fmu}"\ninputs = "signals.csv"\n')
+    from_scenario, _ = run_alone(harness_bin, scenario, tmp_path / "a", name="wmr_plant")
+    alone, _ = run_alone(harness_bin, plant_fmu, tmp_path / "b", "--stop", "3", "--step", "0.001",
+                         "--input", str(tmp_path / "signals.csv"))
+    for name in alone.dtype.names:
+        np.testing.assert_array_equal(from_scenario[name], alone[name], err_msg=name)
+
+
+@pytest.mark.parametrize("header,rows,message", [
+    ("time,tau_X", "0,1\n", 'input signal "tau_X"'),
+    ("time,x_P", "0,1\n", 'causality="output"; a signal table feeds inputs only'),
+    ("time,tau_R [rad]", "0,1\n", "the table's unit \"rad\" is not the input's \"N.m\""),
+    ("time,tau_R", "0,1\n-1,2\n", "line 3: time -1 s goes back"),
+    ("time,tau_R", "0,1\n1,oops\n", "line 3, column 2"),
+])
+def test_bad_signal_tables_are_refused(harness_bin, plant_fmu, tmp_path, header, rows, message):
+    csv = tmp_path / "bad.csv"
+    csv.write_text(header + "\n" + rows)
+    code, err = run_alone(harness_bin, plant_fmu, tmp_path / "out", "--input", str(csv), check=False)
+    assert code == 1 and message in err, err

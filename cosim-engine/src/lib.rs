@@ -22,6 +22,7 @@ pub mod me;
 pub mod plan;
 pub mod record;
 pub mod scenario;
+pub mod signals;
 pub mod system;
 pub mod timeline;
 

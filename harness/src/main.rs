@@ -92,6 +92,12 @@ struct RunArgs {
     /// the FMU has it, else Model Exchange).
     #[arg(long, value_name = "cs|me")]
     interface: Option<String>,
+    /// A single FMU's input signals: a CSV file with `time` and one column
+    /// per input (units in brackets optional), as FMPy's `--input-file`;
+    /// Real inputs interpolated, the others held. (A scenario gives each
+    /// instance its table with `inputs = "file.csv"`.)
+    #[arg(long, value_name = "CSV")]
+    input: Option<PathBuf>,
     /// Skip the plots.
     #[arg(long)]
     no_plots: bool,
@@ -109,7 +115,7 @@ struct RunArgs {
 #[derive(Subcommand)]
 enum Command {
     /// Run a scenario: results.csv, plots and report.md in the output folder.
-    Run(RunArgs),
+    Run(Box<RunArgs>),
     /// List the built-in scenarios.
     ListBuiltins,
     /// Show the variables, capabilities and model structure of an FMU.
@@ -276,8 +282,16 @@ fn dispatch(cli: Cli, verbosity: Verbosity) -> Result<(), Failure> {
                      [[instance]] chooses with `interface = \"cs\"` or `\"me\"`"
                 )));
             }
+            if args.input.is_some() && !args.scenario.as_deref().is_some_and(one_fmu) {
+                return Err(Failure::Input(anyhow!(
+                    "--input feeds a single FMU's inputs; in a scenario each [[instance]] \
+                     names its table with `inputs = \"file.csv\"`"
+                )));
+            }
             let scenario = match (&args.scenario, &args.builtin) {
-                (Some(p), _) if one_fmu(p) => Scenario::of_fmu(p, args.interface.as_deref(), &ov)?,
+                (Some(p), _) if one_fmu(p) => {
+                    Scenario::of_fmu(p, args.interface.as_deref(), args.input.as_deref(), &ov)?
+                }
                 (Some(p), _) => Scenario::load(p, &ov)?,
                 (None, Some(name)) => builtin_scenario(name, &ov)?,
                 (None, None) => {

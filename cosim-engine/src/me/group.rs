@@ -20,6 +20,7 @@
 use std::cell::RefCell;
 use std::ffi::c_void;
 use std::sync::atomic::AtomicUsize;
+use std::sync::Arc;
 
 use diffsol::{OdeBuilder, OdeEquations, OdeSolverMethod, OdeSolverStopReason, VectorHost};
 
@@ -28,6 +29,7 @@ use crate::exchange::{call_error, Exchanger};
 use crate::fmu::slave::{CallError, Slave, Vector};
 use crate::plan::Plan;
 use crate::scenario::Method;
+use crate::signals::SignalInput;
 
 use super::solver::{
     at_stop, master_error, solver_failed, Engine, Eqn, InitFn, JacFn, Problem, RhsFn, Solver,
@@ -147,6 +149,9 @@ struct Layout {
     xoff: Vec<usize>,
     zoff: Vec<usize>,
     nx: usize,
+    /// Members' inputs fed from signal tables: set at every point, their
+    /// jumps and changes events (`input_events`).
+    signals: Vec<SignalInput>,
 }
 
 /// The integration's state.
@@ -163,6 +168,9 @@ struct Integration {
     /// Absolute tolerance per state (atol × nominal).
     atol: Vec<f64>,
     next_event: Option<f64>,
+    /// The signal tables' event times, and the first not yet handled.
+    input_events: Vec<f64>,
+    input_next: usize,
     engine: Option<Engine>,
     /// The nominals changed: the problem is built again with the new atol.
     rebuild: bool,
@@ -197,6 +205,9 @@ struct Bridge<'a> {
     /// f(t, x) at the last Jacobian base point, for finite differences.
     base: (f64, Vec<f64>, Vec<f64>),
     scratch: Vec<f64>,
+    /// Where the running segment of integration began: held signals take
+    /// their value after a change there, and before one at its end.
+    seg_start: f64,
 }
 
 /// The event update call of the member's FMI version, for messages.
@@ -300,6 +311,13 @@ impl Bridge<'_> {
                 s.set_continuous_states(&x[off..off + m.nx], t)
                     .map_err(|e| status(s, e))?;
             }
+        }
+        // Inputs from tables at t: interpolated every time, held ones as
+        // they are after a change at the segment's start (an event).
+        let after_event = t <= self.seg_start;
+        for sig in &self.layout.signals {
+            let s = &mut self.slaves[sig.inst];
+            sig.set(s, t, after_event).map_err(|e| status(s, e))?;
         }
         self.ex
             .run(&self.layout.plan, self.slaves, t, false, self.busy)
@@ -667,6 +685,7 @@ impl Group {
                 xoff,
                 zoff,
                 nx,
+                signals: Vec::new(),
             },
             ex,
             settings,
@@ -679,6 +698,8 @@ impl Group {
                 dy: vec![0.0; n],
                 atol: vec![settings.atol; n],
                 next_event: None,
+                input_events: Vec::new(),
+                input_next: 0,
                 engine: None,
                 rebuild: false,
                 restart: true,
@@ -692,6 +713,25 @@ impl Group {
 
     pub fn members(&self) -> &[Member] {
         &self.layout.members
+    }
+
+    /// Feed members' inputs from signal tables: set at every right-hand
+    /// side, their jumps and changes after `t0` made time events.
+    pub fn feed_signals(&mut self, signals: Vec<SignalInput>, t0: f64) {
+        let mut events: Vec<f64> = Vec::new();
+        for s in &signals {
+            let held: Vec<usize> = signals
+                .iter()
+                .filter(|o| o.held && Arc::ptr_eq(&o.signals, &s.signals))
+                .map(|o| o.column)
+                .collect();
+            events.extend(s.signals.events(&held).into_iter().filter(|&t| t > t0));
+        }
+        events.sort_by(f64::total_cmp);
+        events.dedup();
+        self.st.input_events = events;
+        self.st.input_next = 0;
+        self.layout.signals = signals;
     }
 
     pub fn stats(&self) -> Statistics {
@@ -728,6 +768,7 @@ impl Group {
             rhs: 0,
             base: (f64::NAN, Vec::new(), Vec::new()),
             scratch: Vec::new(),
+            seg_start: f64::NEG_INFINITY,
         })
     }
 
@@ -804,11 +845,17 @@ impl Group {
         // on (at the stop time, it never comes).
         let start = st.t;
         loop {
-            let deferred = st.next_event.filter(|&te| te <= start);
+            // The members' next time event, or the signal tables' next.
+            let next_event = match (st.next_event, st.input_events.get(st.input_next)) {
+                (Some(a), Some(&b)) => Some(a.min(b)),
+                (a, b) => a.or(b.copied()),
+            };
+            let deferred = next_event.filter(|&te| te <= start);
             if st.t >= t1 && deferred.is_none() {
                 break;
             }
-            let time_event = deferred.or(st.next_event.filter(|&te| te < t1));
+            let time_event = deferred.or(next_event.filter(|&te| te < t1));
+            bridge.borrow_mut().seg_start = st.t;
             let t_stop = time_event.unwrap_or(t1);
             // A stretch too short for an integrator step (a time event a
             // rounding error away from a communication point): the states
@@ -864,11 +911,20 @@ impl Group {
                     }
                 }
             }
+            while st
+                .input_events
+                .get(st.input_next)
+                .is_some_and(|&te| te <= t)
+            {
+                st.input_next += 1;
+            }
             let mut b = bridge.borrow_mut();
             for m in &b.layout.members {
                 let s = &mut b.slaves[m.inst];
                 s.enter_event_mode(t).map_err(|e| status(s, e))?;
             }
+            // The event iteration sees the held inputs after a change at t.
+            b.seg_start = t;
             if let Some(member) = b.iterate(st, settings.atol, t, false)? {
                 return Ok(Advance::Terminated { member, time: t });
             }

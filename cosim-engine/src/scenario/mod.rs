@@ -19,9 +19,15 @@ impl Scenario {
     /// the file (its stem, dots made underscores), Co-Simulation where the
     /// FMU has it else Model Exchange (`interface` chooses), start, stop and
     /// step from `ov`, else its DefaultExperiment (stop else start + 1 s,
-    /// FMPy's default), every output recorded. `ov.set` may name the variables
-    /// without the instance, as FMPy's start values do.
-    pub fn of_fmu(path: &Path, interface: Option<&str>, ov: &Overrides) -> Result<Scenario> {
+    /// FMPy's default), every output recorded. `ov.set` may name the
+    /// variables without the instance, as FMPy's start values do; `inputs`,
+    /// a signal table for its inputs (as FMPy's `input=`).
+    pub fn of_fmu(
+        path: &Path,
+        interface: Option<&str>,
+        inputs: Option<&Path>,
+        ov: &Overrides,
+    ) -> Result<Scenario> {
         let origin = path.display().to_string();
         let md = crate::fmu::archive::read_description(path)?;
         let name: String = path
@@ -61,6 +67,13 @@ impl Scenario {
         );
         if let Some(i) = interface {
             text += &format!("interface = {}\n", toml::Value::String(i.to_string()));
+        }
+        if let Some(p) = inputs {
+            let p = std::path::absolute(p).with_context(|| p.display().to_string())?;
+            text += &format!(
+                "inputs = {}\n",
+                toml::Value::String(p.display().to_string())
+            );
         }
         let mut ov = ov.clone();
         let prefix = format!("{name}.");

@@ -80,6 +80,9 @@ pub struct InstanceSpec {
     /// `"cs"` or `"me"`: which interface of an FMU that has both (default:
     /// Co-Simulation where present).
     pub interface: Option<String>,
+    /// Input signals for this instance's inputs: a CSV file (relative to
+    /// the scenario), `time` then one column per input (see `signals`).
+    pub inputs: Option<String>,
 }
 
 /// `[metrics]`: which recorded columns the report's metrics use.
@@ -172,6 +175,8 @@ pub struct Scenario {
     pub instances: Vec<InstanceSpec>,
     /// Where each instance's FMU was found.
     pub fmu_paths: Vec<PathBuf>,
+    /// Where each instance's input signals are, if it has any.
+    pub input_paths: Vec<Option<PathBuf>>,
     pub connections: Vec<(Endpoint, Endpoint)>,
     pub record: Option<Vec<Endpoint>>,
     pub metrics: Option<MetricsSpec>,
@@ -395,6 +400,18 @@ impl Scenario {
                 resolve_fmu(&i.fmu, base).map_err(|e| err(format!("instance {}: {e}", i.name)))
             })
             .collect::<Result<Vec<_>>>()?;
+        let input_paths = instances
+            .iter()
+            .map(|i| {
+                i.inputs.as_ref().map(|p| {
+                    let p = Path::new(p);
+                    match base {
+                        Some(b) if p.is_relative() => b.join(p),
+                        _ => p.to_path_buf(),
+                    }
+                })
+            })
+            .collect();
         let mut notes = Vec::new();
         let (start, stop, step) = experiment(
             [f.start_time, f.stop_time, f.step],
@@ -499,6 +516,7 @@ impl Scenario {
             auto_connect: f.auto_connect,
             instances,
             fmu_paths,
+            input_paths,
             connections,
             record,
             metrics: f.metrics,

@@ -2,8 +2,10 @@
 //! connections against their model descriptions, derive the exchange plan
 //! and the Model Exchange groups, instantiate and initialize.
 
+use std::sync::Arc;
+
 use crate::error::{error, fail, Context, Result};
-use model_description::{BaseType, Causality, Excluded, ModelDescription};
+use model_description::{BaseType, Causality, Excluded, ModelDescription, Variability};
 
 use crate::exchange::Exchanger;
 use crate::fmu::archive::FmuArchive;
@@ -11,6 +13,7 @@ use crate::fmu::slave::{CallError, Interface, Slave, Verbosity};
 use crate::me::group::{Group, Member, Settings};
 use crate::plan::{self, Connection, PlanInstance, VarRef};
 use crate::scenario::{Endpoint, Scenario, Value};
+use crate::signals::{SignalInput, Signals};
 use crate::timeline::Timeline;
 
 use super::{record_every, System, BYTES_PER_VALUE, MAX_RESULTS_BYTES};
@@ -329,6 +332,117 @@ fn enumeration_value(
     Ok(found)
 }
 
+/// The inputs each instance takes from its signal table, checked: every
+/// column names an unconnected input of that instance, of a type a table of
+/// numbers can hold (Integers, Enumerations whole 32-bit numbers, Booleans
+/// 0/1), with the unit the variable declares where both give one. A table
+/// that ends before the run or starts after it is noted.
+fn signal_inputs(
+    s: &Scenario,
+    mds: &[&ModelDescription],
+    conns: &[Connection],
+    notes: &mut Vec<String>,
+) -> Result<Vec<SignalInput>> {
+    let mut out = Vec::new();
+    for (i, (spec, path)) in s.instances.iter().zip(&s.input_paths).enumerate() {
+        let Some(path) = path else { continue };
+        let table =
+            Arc::new(Signals::read(path).with_context(|| format!("instance {}", spec.name))?);
+        let md = mds[i];
+        for (c, name) in table.names.iter().enumerate() {
+            let what = format!(
+                "instance {}: input signal {name:?} of {}",
+                spec.name,
+                path.display()
+            );
+            let v = md.variable(name).ok_or_else(|| {
+                error!(
+                    Scenario,
+                    "{what}: {} has no variable of that name", md.model_name
+                )
+            })?;
+            if v.causality() != Causality::Input {
+                fail!(
+                    Scenario,
+                    "{what}: it has causality=\"{}\"; a signal table feeds inputs only",
+                    v.causality()
+                );
+            }
+            if let Some(cn) = conns
+                .iter()
+                .find(|cn| cn.to.inst == i && md.variables()[cn.to.var].name == *name)
+            {
+                fail!(
+                    Scenario,
+                    "{what}: the input is also connected (from {}.{}); feed it once",
+                    s.instances[cn.from.inst].name,
+                    mds[cn.from.inst].variables()[cn.from.var].name
+                );
+            }
+            if spec.parameters.contains_key(name) {
+                fail!(
+                    Scenario,
+                    "{what}: the scenario also gives it a value; give one of the two"
+                );
+            }
+            let ty = v.base_type().expect("checked when the FMU was opened");
+            let column = &table.columns[c];
+            let whole = column
+                .iter()
+                .all(|x| x.fract() == 0.0 && x.abs() <= f64::from(i32::MAX));
+            match ty {
+                BaseType::String => fail!(
+                    Scenario,
+                    "{what}: a String input cannot come from a table of numbers"
+                ),
+                BaseType::Boolean if column.iter().any(|&x| x != 0.0 && x != 1.0) => {
+                    fail!(
+                        Scenario,
+                        "{what}: a Boolean input takes 0/1 or true/false only"
+                    )
+                }
+                BaseType::Integer | BaseType::Enumeration if !whole => {
+                    fail!(
+                        Scenario,
+                        "{what}: an {ty} input takes whole 32-bit numbers only"
+                    )
+                }
+                _ => {}
+            }
+            if let (Some(a), Some(b)) = (table.units[c].as_deref(), v.unit()) {
+                if a != b && !a.is_empty() {
+                    fail!(
+                        Scenario,
+                        "{what}: the table's unit {a:?} is not the input's {b:?}"
+                    );
+                }
+            }
+            let continuous = ty == BaseType::Real && v.variability() == Variability::Continuous;
+            out.push(SignalInput {
+                inst: i,
+                name: name.clone(),
+                vr: v.value_reference,
+                ty,
+                held: !continuous,
+                signals: table.clone(),
+                column: c,
+            });
+        }
+        let (a, b) = table.span();
+        if a > s.start_time || b < s.stop_time {
+            notes.push(format!(
+                "input signals of {} ({}) cover {a} s to {b} s of the run's {} s to {} s: \
+                 outside them the first and last rows hold",
+                spec.name,
+                path.display(),
+                s.start_time,
+                s.stop_time
+            ));
+        }
+    }
+    Ok(out)
+}
+
 /// The Model Exchange instances in groups: those connected to each other
 /// (either way) are integrated together. Each group gets the plan of its
 /// internal connections (an algebraic loop through them is refused here)
@@ -517,12 +631,15 @@ impl System {
                 }
             }
         }
+        let mut notes = Vec::new();
+        let signals = signal_inputs(&scenario, &mds, &conns, &mut notes)?;
         let mut slaves = Vec::new();
-        for ((spec, archive), &interface) in scenario
+        for (i, ((spec, archive), &interface)) in scenario
             .instances
             .iter()
             .zip(archives.iter().cloned())
             .zip(&interfaces)
+            .enumerate()
         {
             let excluded = archive.excluded.clone();
             let mut slave = Slave::instantiate_as(archive, &spec.name, verbosity, interface)?;
@@ -546,13 +663,30 @@ impl System {
             slave
                 .enter_initialization_mode(t0)
                 .map_err(|e| fail(&slave, e))?;
+            // The inputs' values at the start, as FMPy sets them before the
+            // initialization ends.
+            for s in signals.iter().filter(|s| s.inst == i) {
+                s.set(&mut slave, t0, false).map_err(|e| fail(&slave, e))?;
+            }
             slave
                 .exit_initialization_mode(t0)
                 .map_err(|e| fail(&slave, e))?;
             slaves.push(slave);
         }
-        let groups = groups(&scenario, &plan_instances, &conns, &interfaces, &mut slaves)?;
-        let mut notes = Vec::new();
+        let (me_signals, signals): (Vec<SignalInput>, Vec<SignalInput>) = signals
+            .into_iter()
+            .partition(|s| interfaces[s.inst] == Interface::ModelExchange);
+        let mut groups = groups(&scenario, &plan_instances, &conns, &interfaces, &mut slaves)?;
+        for g in &mut groups {
+            let mine: Vec<SignalInput> = me_signals
+                .iter()
+                .filter(|s| g.members().iter().any(|m| m.inst == s.inst))
+                .cloned()
+                .collect();
+            if !mine.is_empty() {
+                g.feed_signals(mine, scenario.start_time);
+            }
+        }
         let given = scenario.solver.given();
         if groups.is_empty() && !given.is_empty() {
             notes.push(format!(
@@ -579,6 +713,7 @@ impl System {
             timeline,
             ex,
             groups,
+            signals,
             busy: Default::default(),
             interrupt: Default::default(),
             notes,

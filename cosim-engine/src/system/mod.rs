@@ -16,6 +16,7 @@ use crate::fmu::slave::Slave;
 use crate::me::group::Group;
 use crate::plan::Plan;
 use crate::scenario::Scenario;
+use crate::signals::SignalInput;
 use crate::timeline::Timeline;
 
 pub use build::{resolved_connections, NamedConnection};
@@ -56,6 +57,10 @@ pub struct System {
     ex: Exchanger,
     /// The Model Exchange instances, integrated in groups.
     pub groups: Vec<Group>,
+    /// Inputs of Co-Simulation instances fed from signal tables, set at
+    /// every communication point (those of Model Exchange instances are
+    /// their group's).
+    pub signals: Vec<SignalInput>,
     /// The instance being called (index + 1; 0 = none), for a watchdog.
     pub busy: Arc<std::sync::atomic::AtomicUsize>,
     /// Set (by a signal handler) to stop after the step that is running.

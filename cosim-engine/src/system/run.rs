@@ -20,6 +20,21 @@ impl System {
     /// One exchange at time `t` following the plan (with `outputs_only`,
     /// only the reads: after an FMU has terminated, nothing is set).
     fn exchange(&mut self, t: f64, outputs_only: bool) -> Result<(), RunError> {
+        if !outputs_only {
+            // Signal tables first (they feed unconnected inputs): the step
+            // from t sees the values after a jump at t, and outputs read
+            // now reflect them.
+            for s in &self.signals {
+                let slave = &mut self.slaves[s.inst];
+                s.set(slave, t, true).map_err(|e| {
+                    call_error(
+                        slave,
+                        e,
+                        format!("refused input signal {} = its table's value", s.name),
+                    )
+                })?;
+            }
+        }
         self.ex
             .run(&self.plan, &mut self.slaves, t, outputs_only, &self.busy)
     }

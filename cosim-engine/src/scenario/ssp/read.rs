@@ -100,6 +100,7 @@ pub fn scenario_of(
             parameters,
             direct_feedthrough: own.and_then(|i| i.direct_feedthrough),
             interface: own.and_then(|i| i.interface.clone()),
+            inputs: None,
         });
     }
     let connections = ssd

@@ -235,6 +235,17 @@ pub fn write_archive(
     mds: &[&ModelDescription],
     connections: &[(Endpoint, Endpoint)],
 ) -> Result<()> {
+    // SSP has no place for a signal table that this writer fills; leaving
+    // the inputs out would export another experiment without a word.
+    if let Some(i) = s.instances.iter().find(|i| i.inputs.is_some()) {
+        crate::error::fail!(
+            Scenario,
+            "instance {} has input signals (inputs = {:?}): the SSP export does not carry them \
+             yet; export the scenario without them",
+            i.name,
+            i.inputs.as_deref().unwrap_or("")
+        );
+    }
     let mut names: Vec<String> = Vec::new();
     let mut files: Vec<(String, &PathBuf)> = Vec::new();
     for p in &s.fmu_paths {
