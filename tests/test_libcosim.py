@@ -122,3 +122,45 @@ def test_our_fmus_load_as_libcosim_local_slaves(plant_fmu, controller_fmu):
     print(f"libcosim, our FMUs, 5 s of Example 1 (NN): pos_error {e:.4f} m")
     # Measured 0.0098 m (the NN law tracking; FL would be about 0.15 m).
     assert np.isfinite(e) and e < 0.03, e
+
+
+def test_libcosim_applies_the_exported_linear_transformation_as_the_master_does(harness_bin, plant_fmu,
+                                                                                controller_fmu, tmp_path):
+    # An open chain (the plant driven by constant torques, its x_M scaled
+    # into the controller's input): no loop, so libcosim's Jacobi order and
+    # the master's Gauss–Seidel order see the same values, one step apart
+    # in libcosim (it transfers after stepping).
+    scenario = tmp_path / "scaled.toml"
+    scenario.write_text(
+        'name = "scaled"\nstop_time = 1.0\nstep = 0.001\n'
+        'connections = [{ from = "plant.x_M", to = "controller.x_M", gain = 2.0, offset = 0.5 }]\n'
+        'record = ["plant.x_M", "controller.x_M"]\n'
+        f'[[instance]]\nname = "plant"\nfmu = "{plant_fmu}"\nparameters = {{ tau_R = 6.0, tau_L = 5.0 }}\n'
+        f'[[instance]]\nname = "controller"\nfmu = "{controller_fmu}"\n')
+    ssp = tmp_path / "scaled.ssp"
+    p = subprocess.run([str(harness_bin), "-q", "export-ssp", str(scenario), "--out", str(ssp)],
+                       capture_output=True, text=True)
+    assert p.returncode == 0, p.stderr
+    out = tmp_path / "master"
+    p = subprocess.run([str(harness_bin), "-q", "run", str(ssp), "--out", str(out), "--no-plots"],
+                       capture_output=True, text=True)
+    assert p.returncode == 0, p.stderr
+    master = results.read(out / "results.csv")
+    np.testing.assert_array_equal(master["controller.x_M"], 2.0 * master["plant.x_M"] + 0.5)
+    assert np.ptp(master["plant.x_M"]) > 0.05
+    ex = CosimExecution.from_ssp_file(str(ssp))
+    pi, ci = ex.slave_index_from_instance_name("plant"), ex.slave_index_from_instance_name("controller")
+    obs = CosimObserver.create_last_value()
+    ex.add_observer(obs)
+    before = master["plant.x_M"][0]
+    for k in range(1, 1001):
+        ex.step(1)
+        x_plant = obs.last_real_values(pi, [variables(ex, pi)["x_M"]])[0]
+        x_ctrl = obs.last_real_values(ci, [variables(ex, ci)["x_M"]])[0]
+        # libcosim's plant is the master's to round-off (its step times
+        # differ in the last bits), and its transfer applies the same
+        # factor and offset — to the value of the step before, as
+        # libcosim's inputs lag one step (see above).
+        assert x_plant == pytest.approx(master["plant.x_M"][k], rel=1e-12), k
+        assert x_ctrl == 2.0 * before + 0.5, (k, x_ctrl, before)
+        before = x_plant

@@ -108,8 +108,12 @@ impl Exchanger {
                     slave.set_strings(&a.vrs, &buf.text, &mut buf.ptrs, t)
                 }
                 (ActionKind::Set, BaseType::Real) => {
-                    for (b, &src) in buf.real.iter_mut().zip(&a.slots) {
-                        *b = self.values[src];
+                    for (k, (b, &src)) in buf.real.iter_mut().zip(&a.slots).enumerate() {
+                        let v = self.values[src];
+                        *b = match a.transforms.get(k).copied().flatten() {
+                            Some((gain, offset)) => gain * v + offset,
+                            None => v,
+                        };
                     }
                     slave.set_real(&a.vrs, &buf.real, t)
                 }

@@ -28,10 +28,15 @@ pub struct VarRef {
 }
 
 /// A checked connection output → input.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Connection {
     pub from: VarRef,
     pub to: VarRef,
+    /// A Real connection's linear transformation, input = gain · output +
+    /// offset (SSP's LinearTransformation, a unit conversion, or both), if
+    /// it has one: without, the value passes as it is (bit for bit, the
+    /// sign of a zero too).
+    pub transform: Option<(f64, f64)>,
 }
 
 /// A value the master holds: one output of one instance, or a probe (any
@@ -67,6 +72,9 @@ pub struct Action {
     pub targets: Vec<String>,
     /// A Get of probes (after every Set of the exchange).
     pub probes: bool,
+    /// Set of Reals: per input, its connection's (gain, offset), if any
+    /// (empty when no input of the action has one).
+    pub transforms: Vec<Option<(f64, f64)>>,
 }
 
 /// Everything the stepping loop needs, computed once before the run.
@@ -163,10 +171,30 @@ pub fn plan(instances: &[PlanInstance], connections: &[Connection]) -> Result<Pl
         .collect();
 
     let order = variable_order(instances, &slots, &deps, &source)?;
-    let actions = match instance_order(instances, &slots, &deps, &source) {
+    let mut actions = match instance_order(instances, &slots, &deps, &source) {
         Some(inst_order) => instance_plan(instances, &slots, &deps, &source, &inst_order),
         None => variable_plan(instances, &slots, &deps, &source, &order),
     };
+    // The transformations, per input of each Set (inputs are fed once).
+    let transform_of: HashMap<(usize, u32), (f64, f64)> = connections
+        .iter()
+        .filter_map(|c| {
+            let vr = instances[c.to.inst].md.variables()[c.to.var].value_reference;
+            Some(((c.to.inst, vr), c.transform?))
+        })
+        .collect();
+    if !transform_of.is_empty() {
+        for a in actions.iter_mut().filter(|a| a.kind == ActionKind::Set) {
+            let t: Vec<Option<(f64, f64)>> = a
+                .vrs
+                .iter()
+                .map(|&vr| transform_of.get(&(a.inst, vr)).copied())
+                .collect();
+            if t.iter().any(Option::is_some) {
+                a.transforms = t;
+            }
+        }
+    }
     Ok(Plan { slots, actions })
 }
 
@@ -242,6 +270,7 @@ impl Plan {
                 slots: vec![slot],
                 targets: vec![String::new()],
                 probes: true,
+                transforms: Vec::new(),
             });
         }
         slot
@@ -384,6 +413,7 @@ fn push(
         slots: vec![slot],
         targets: vec![target],
         probes: false,
+        transforms: Vec::new(),
     });
 }
 
@@ -552,6 +582,7 @@ mod tests {
         Connection {
             from: find(from),
             to: find(to),
+            transform: None,
         }
     }
 

@@ -223,3 +223,208 @@ fn export_ssp_keeps_the_model_exchange_settings() {
     let cli = Scenario::load(&ssp, &ov).unwrap();
     assert_eq!(cli.solver.method.name(), "bdf");
 }
+
+/// Unit definitions for the gain's N.m and a kN.m input (FMI 2.0 §2.2.2).
+const KILO: &[(&str, &str)] = &[
+    (
+        "  <!-- y takes its unit",
+        "  <UnitDefinitions>\n    <Unit name=\"N.m\"><BaseUnit kg=\"1\" m=\"2\" s=\"-2\"/></Unit>\n    <Unit name=\"kN.m\"><BaseUnit kg=\"1\" m=\"2\" s=\"-2\" factor=\"1000\"/></Unit>\n    <Unit name=\"s\"><BaseUnit s=\"1\"/></Unit>\n  </UnitDefinitions>\n  <!-- y takes its unit",
+    ),
+    ("<Real start=\"0\" unit=\"N.m\"/>", "<Real start=\"0\" unit=\"kN.m\"/>"),
+];
+
+/// Two gains in a chain, `a.y` (= 2 · 1.5 = 3 N·m) feeding `b.u` through
+/// the connection given.
+fn chain(d: &std::path::Path, connection: &str, b_units: &[(&str, &str)]) -> std::path::PathBuf {
+    let a = gain_fmu(
+        d,
+        "ga",
+        &Gain {
+            xml_replace: &KILO[..1],
+            ..Default::default()
+        },
+    );
+    let b = gain_fmu(
+        d,
+        "gb",
+        &Gain {
+            xml_replace: b_units,
+            ..Default::default()
+        },
+    );
+    scenario(
+        d,
+        "chain.toml",
+        &format!(
+            "stop_time = 0.3\nstep = 0.1\nconnections = [{connection}]\nrecord = [\"a.y\", \"b.u\", \"b.y\"]\n\
+             [[instance]]\nname = \"a\"\nfmu = \"{}\"\nparameters = {{ u = 1.5 }}\n\
+             [[instance]]\nname = \"b\"\nfmu = \"{}\"\n",
+            a.display(),
+            b.display()
+        ),
+    )
+}
+
+fn load(p: &std::path::Path) -> Scenario {
+    Scenario::load(p, &Overrides::default()).unwrap()
+}
+
+#[test]
+fn a_connection_scales_and_offsets_its_value() {
+    let tmp = tempfile::tempdir().unwrap();
+    let d = tmp.path();
+    let s = chain(
+        d,
+        r#"{ from = "a.y", to = "b.u", gain = 2.0, offset = 0.5 }"#,
+        KILO[..1].as_ref(),
+    );
+    let r = run(d, load(&s));
+    assert!(r.column("a.y").unwrap().iter().all(|&y| y == 3.0));
+    assert!(
+        r.column("b.u").unwrap().iter().all(|&u| u == 6.5),
+        "{:?}",
+        r.column("b.u")
+    );
+    assert!(r.column("b.y").unwrap().iter().all(|&y| y == 13.0));
+    // Through SSP: written as ssc:LinearTransformation, read back the same.
+    let sc = load(&s);
+    let (archives, conns) = resolved_connections(&sc).unwrap();
+    let mds: Vec<_> = archives.iter().map(|a| &a.description).collect();
+    let ssp = d.join("chain.ssp");
+    cosim_engine::scenario::ssp::write_archive(&ssp, &sc, &mds, &conns).unwrap();
+    let unpacked = d.join("unpacked");
+    cosim_engine::archive::extract(&ssp, &unpacked).unwrap();
+    let ssd = std::fs::read_to_string(unpacked.join("SystemStructure.ssd")).unwrap();
+    assert!(
+        ssd.contains(r#"<ssc:LinearTransformation factor="2" offset="0.5"/>"#),
+        "{ssd}"
+    );
+    assert_eq!(run(d, load(&ssp)).columns, r.columns);
+    // Not on other types, and the numbers must be numbers.
+    let s = chain(
+        d,
+        r#"{ from = "a.label_out", to = "b.text_in", gain = 2.0 }"#,
+        &[],
+    );
+    let e = cosim_engine::System::build(load(&s), cosim_engine::Verbosity::Quiet)
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(e.contains("applies to Real connections only"), "{e}");
+    let s = chain(d, r#"{ from = "a.y", to = "b.u", gain = nan }"#, &[]);
+    let e = Scenario::load(&s, &Overrides::default())
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("gain must be a finite number"), "{e}");
+}
+
+#[test]
+fn units_of_one_dimension_convert_when_asked_and_only_then() {
+    let tmp = tempfile::tempdir().unwrap();
+    let d = tmp.path();
+    // a.y is N.m, b.u kN.m: refused as it is, converted when asked.
+    let s = chain(d, r#""a.y -> b.u""#, KILO);
+    let e = cosim_engine::System::build(load(&s), cosim_engine::Verbosity::Quiet)
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(
+        e.contains("unit \"N.m\" does not match \"kN.m\"") && e.contains("convert_units"),
+        "{e}"
+    );
+    let s = chain(
+        d,
+        r#"{ from = "a.y", to = "b.u", convert_units = true }"#,
+        KILO,
+    );
+    let r = run(d, load(&s));
+    assert!(
+        r.column("b.u").unwrap().iter().all(|&u| u == 0.003),
+        "{:?}",
+        r.column("b.u")
+    );
+    // Written as ssc:UnitConversion and read back the same.
+    let sc = load(&s);
+    let (archives, conns) = resolved_connections(&sc).unwrap();
+    let mds: Vec<_> = archives.iter().map(|a| &a.description).collect();
+    let ssp = d.join("units.ssp");
+    cosim_engine::scenario::ssp::write_archive(&ssp, &sc, &mds, &conns).unwrap();
+    assert_eq!(run(d, load(&ssp)).columns, r.columns);
+    // Another dimension has no conversion.
+    let seconds = [
+        KILO[0],
+        (
+            "<Real start=\"0\" unit=\"N.m\"/>",
+            "<Real start=\"0\" unit=\"s\"/>",
+        ),
+    ];
+    let s = chain(
+        d,
+        r#"{ from = "a.y", to = "b.u", convert_units = true }"#,
+        &seconds,
+    );
+    let e = cosim_engine::System::build(load(&s), cosim_engine::Verbosity::Quiet)
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(e.contains("of different dimensions"), "{e}");
+}
+
+#[test]
+fn an_external_ssv_parameter_set_is_read() {
+    let dir = tempfile::tempdir().unwrap();
+    let res = dir.path().join("resources");
+    std::fs::create_dir_all(&res).unwrap();
+    gain_fmu(&res, "gain", &Gain::default());
+    std::fs::write(
+        res.join("a.ssv"),
+        r#"<?xml version="1.0" encoding="UTF-8"?>
+<ssv:ParameterSet xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues" version="1.0" name="a">
+  <ssv:Parameters>
+    <ssv:Parameter name="k"><ssv:Real value="0.25"/></ssv:Parameter>
+    <ssv:Parameter name="u"><ssv:Real value="2"/></ssv:Parameter>
+  </ssv:Parameters>
+</ssv:ParameterSet>
+"#,
+    )
+    .unwrap();
+    let ssd = |source: &str| {
+        format!(
+            r#"<?xml version="1.0" encoding="UTF-8"?>
+<ssd:SystemStructureDescription xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription"
+    xmlns:ssc="http://ssp-standard.org/SSP1/SystemStructureCommon" name="one" version="1.0">
+  <ssd:System name="one">
+    <ssd:Elements>
+      <ssd:Component name="a" type="application/x-fmu-sharedlibrary" source="resources/gain.fmu">
+        <ssd:ParameterBindings><ssd:ParameterBinding source="{source}"/></ssd:ParameterBindings>
+      </ssd:Component>
+    </ssd:Elements>
+  </ssd:System>
+  <ssd:DefaultExperiment startTime="0" stopTime="0.2"/>
+</ssd:SystemStructureDescription>
+"#
+        )
+    };
+    let path = dir.path().join("one.ssd");
+    let ov = Overrides {
+        step: Some(0.1),
+        ..Default::default()
+    };
+    std::fs::write(&path, ssd("resources/a.ssv")).unwrap();
+    let r = run(dir.path(), Scenario::load(&path, &ov).unwrap());
+    assert!(
+        r.column("a.y").unwrap().iter().all(|&y| y == 0.5),
+        "{:?}",
+        r.column("a.y")
+    );
+    std::fs::write(&path, ssd("resources/missing.ssv")).unwrap();
+    let e = Scenario::load(&path, &ov).unwrap_err().report();
+    assert!(
+        e.contains("parameter set resources/missing.ssv: cannot read"),
+        "{e}"
+    );
+    std::fs::write(res.join("bad.ssv"), "<ssd:System/>").unwrap();
+    std::fs::write(&path, ssd("resources/bad.ssv")).unwrap();
+    let e = Scenario::load(&path, &ov).unwrap_err().report();
+    assert!(e.contains("not ssv:ParameterSet"), "{e}");
+}

@@ -116,7 +116,7 @@ pub struct ScenarioFile {
     #[serde(rename = "instance")]
     pub instances: Vec<InstanceSpec>,
     #[serde(default)]
-    pub connections: Vec<String>,
+    pub connections: Vec<ConnectionSpec>,
     pub record: Option<Vec<String>>,
     pub metrics: Option<MetricsSpec>,
     /// The Model Exchange integrator: `"bdf"` (default), `"esdirk34"`,
@@ -130,6 +130,45 @@ pub struct ScenarioFile {
     pub atol: Option<f64>,
     /// Largest integrator step in seconds (default: none).
     pub max_step: Option<f64>,
+}
+
+/// A connection as written: `"a.y -> b.u"`, or a table that adds a
+/// transformation: `{ from = "a.y", to = "b.u", gain = 2.0, offset = 0.5,
+/// convert_units = true }` (input = gain · output + offset, after the unit
+/// conversion; SSP's LinearTransformation and UnitConversion).
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(untagged)]
+pub enum ConnectionSpec {
+    Text(String),
+    Table(ConnectionTable),
+}
+
+/// The table form of a connection.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ConnectionTable {
+    pub from: String,
+    pub to: String,
+    pub gain: Option<f64>,
+    pub offset: Option<f64>,
+    #[serde(default)]
+    pub convert_units: bool,
+}
+
+/// What a connection does to the value on its way (Real connections only).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Transform {
+    pub gain: Option<f64>,
+    pub offset: Option<f64>,
+    /// Convert from the output's unit to the input's (both declared by the
+    /// FMUs, of the same dimension): a lossless scale and offset.
+    pub convert_units: bool,
+}
+
+impl Transform {
+    pub fn is_identity(&self) -> bool {
+        self.gain.is_none() && self.offset.is_none() && !self.convert_units
+    }
 }
 
 /// `instance.variable` as written.
@@ -178,6 +217,8 @@ pub struct Scenario {
     /// Where each instance's input signals are, if it has any.
     pub input_paths: Vec<Option<PathBuf>>,
     pub connections: Vec<(Endpoint, Endpoint)>,
+    /// Per connection (in the same order), what it does to the value.
+    pub transforms: Vec<Transform>,
     pub record: Option<Vec<Endpoint>>,
     pub metrics: Option<MetricsSpec>,
     /// The integrator of the Model Exchange instances.
@@ -454,7 +495,30 @@ impl Scenario {
             }
         };
         let mut connections = Vec::new();
-        for (k, c) in f.connections.iter().enumerate() {
+        let mut transforms = Vec::new();
+        for (k, spec) in f.connections.iter().enumerate() {
+            let (c, transform) = match spec {
+                ConnectionSpec::Text(c) => (c.clone(), Transform::default()),
+                ConnectionSpec::Table(t) => {
+                    for (key, v) in [("gain", t.gain), ("offset", t.offset)] {
+                        if v.is_some_and(|x| !x.is_finite()) {
+                            return Err(err(format!(
+                                "connections[{k}] ({} -> {}): {key} must be a finite number",
+                                t.from, t.to
+                            )));
+                        }
+                    }
+                    (
+                        format!("{} -> {}", t.from, t.to),
+                        Transform {
+                            gain: t.gain,
+                            offset: t.offset,
+                            convert_units: t.convert_units,
+                        },
+                    )
+                }
+            };
+            transforms.push(transform);
             let what = format!("connections[{k}] {c:?}");
             let (a, b) = c.split_once("->").ok_or_else(|| {
                 err(format!(
@@ -518,6 +582,7 @@ impl Scenario {
             fmu_paths,
             input_paths,
             connections,
+            transforms,
             record,
             metrics: f.metrics,
             solver,

@@ -12,7 +12,7 @@ use crate::fmu::archive::FmuArchive;
 use crate::fmu::slave::{CallError, Interface, Slave, Verbosity};
 use crate::me::group::{Group, Member, Settings};
 use crate::plan::{self, Connection, PlanInstance, VarRef};
-use crate::scenario::{Endpoint, Scenario, Value};
+use crate::scenario::{Endpoint, Scenario, Transform, Value};
 use crate::signals::{SignalInput, Signals};
 use crate::timeline::Timeline;
 
@@ -39,6 +39,36 @@ fn compatible(a: BaseType, b: BaseType) -> bool {
     a == b || matches!((a, b), (Integer, Enumeration) | (Enumeration, Integer))
 }
 
+/// The scale and offset that take a value in unit `a` (declared in the
+/// first description's UnitDefinitions) to unit `b` (in the second's):
+/// both must have a BaseUnit of the same dimension (FMI 2.0 §2.2.2:
+/// value in SI = factor · value + offset).
+fn unit_conversion(
+    (a, ma): (&str, &ModelDescription),
+    (b, mb): (&str, &ModelDescription),
+) -> std::result::Result<(f64, f64), String> {
+    let base = |u: &str, md: &ModelDescription| {
+        md.unit_definitions
+            .as_ref()
+            .and_then(|d| d.units.iter().find(|x| x.name == u))
+            .and_then(|x| x.base_unit.clone())
+            .ok_or(format!(
+                "unit {u:?} has no BaseUnit in the UnitDefinitions of {}, so it cannot be converted",
+                md.model_name
+            ))
+    };
+    let (ba, bb) = (base(a, ma)?, base(b, mb)?);
+    let dims = |u: &model_description::BaseUnit| [u.kg, u.m, u.s, u.a, u.k, u.mol, u.cd, u.rad];
+    if dims(&ba) != dims(&bb) {
+        return Err(format!(
+            "units {a:?} and {b:?} are of different dimensions; no conversion exists"
+        ));
+    }
+    let (fa, oa) = (ba.factor.unwrap_or(1.0), ba.offset.unwrap_or(0.0));
+    let (fb, ob) = (bb.factor.unwrap_or(1.0), bb.offset.unwrap_or(0.0));
+    Ok((fa / fb, (oa - ob) / fb))
+}
+
 /// Check and resolve the connections (explicit ones, then the same-name rule).
 fn connections(
     s: &Scenario,
@@ -52,7 +82,12 @@ fn connections(
             .expect("checked")
     };
     let mut out: Vec<Connection> = Vec::new();
-    let check = |out: &mut Vec<Connection>, from: VarRef, to: VarRef, text: &str| -> Result<()> {
+    let check = |out: &mut Vec<Connection>,
+                 from: VarRef,
+                 to: VarRef,
+                 text: &str,
+                 tf: Transform|
+     -> Result<()> {
         let (a, b) = (
             &mds[from.inst].variables()[from.var],
             &mds[to.inst].variables()[to.var],
@@ -83,13 +118,38 @@ fn connections(
                 "connection {text}: type {ta} cannot feed type {tb}"
             );
         }
-        if let (Some(ua), Some(ub)) = (a.unit(), b.unit()) {
-            if ua != ub {
-                fail!(
-                    Scenario,
-                    "connection {text}: unit {ua:?} does not match {ub:?}"
+        if !tf.is_identity() && ta != BaseType::Real {
+            fail!(
+                Scenario,
+                "connection {text}: a gain, offset or unit conversion applies to Real \
+                 connections only, and this one is {ta}"
+            );
+        }
+        // The unit conversion, as a scale and offset (identity if none).
+        let mut transform = (!tf.is_identity()).then_some((1.0, 0.0));
+        match (a.unit(), b.unit()) {
+            (Some(ua), Some(ub)) if ua != ub && !tf.convert_units => fail!(
+                Scenario,
+                "connection {text}: unit {ua:?} does not match {ub:?} (`convert_units = true` \
+                 in the connection's table converts between units of one dimension)"
+            ),
+            (Some(ua), Some(ub)) if ua != ub => {
+                transform = Some(
+                    unit_conversion((ua, mds[from.inst]), (ub, mds[to.inst]))
+                        .map_err(|why| error!(Scenario, "connection {text}: {why}"))?,
                 );
             }
+            (ua, ub) if tf.convert_units && (ua.is_none() || ub.is_none()) => fail!(
+                Scenario,
+                "connection {text}: convert_units needs a unit on both sides; {} declares none",
+                if ua.is_none() { &a.name } else { &b.name }
+            ),
+            _ => {}
+        }
+        if let Some((k, o)) = &mut transform {
+            let (g, off) = (tf.gain.unwrap_or(1.0), tf.offset.unwrap_or(0.0));
+            *o = g * *o + off;
+            *k *= g;
         }
         if let Some(prev) = out.iter().find(|c| c.to == to) {
             let p = &mds[prev.from.inst].variables()[prev.from.var].name;
@@ -99,10 +159,14 @@ fn connections(
                 s.instances[prev.from.inst].name
             );
         }
-        out.push(Connection { from, to });
+        out.push(Connection {
+            from,
+            to,
+            transform,
+        });
         Ok(())
     };
-    for (a, b) in &s.connections {
+    for ((a, b), tf) in s.connections.iter().zip(&s.transforms) {
         let text = format!("{a} -> {b}");
         let from = VarRef {
             inst: idx(&a.instance),
@@ -122,7 +186,7 @@ fn connections(
                 &b.variable,
             )?,
         };
-        check(&mut out, from, to, &text)?;
+        check(&mut out, from, to, &text, *tf)?;
     }
     if s.auto_connect {
         for (bi, b) in mds.iter().enumerate() {
@@ -149,7 +213,7 @@ fn connections(
                             "{}.{} -> {}.{} (auto_connect)",
                             s.instances[from.inst].name, v.name, s.instances[bi].name, v.name
                         );
-                        check(&mut out, *from, to, &text)?;
+                        check(&mut out, *from, to, &text, Transform::default())?;
                     }
                     many => {
                         let names: Vec<String> = many

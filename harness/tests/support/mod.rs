@@ -26,6 +26,8 @@ pub struct Gain<'a> {
     pub no_binary: bool,
     /// Extra preprocessor symbols (NULL_VERSION, NULL_PLATFORM).
     pub defines: &'a [&'a str],
+    /// Text replacements in gain.xml (another unit, more definitions).
+    pub xml_replace: &'a [(&'a str, &'a str)],
 }
 
 pub const GAIN_GUID: &str = "{3rd-party-gain-0001}";
@@ -58,9 +60,13 @@ pub fn gain_fmu(dir: &Path, name: &str, opts: &Gain) -> PathBuf {
         "cc failed: {}",
         String::from_utf8_lossy(&out.stderr)
     );
-    let xml = std::fs::read_to_string(src.join("gain.xml"))
+    let mut xml = std::fs::read_to_string(src.join("gain.xml"))
         .unwrap()
         .replace("GUID_PLACEHOLDER", GAIN_GUID);
+    for (from, to) in opts.xml_replace {
+        assert!(xml.contains(from), "gain.xml has no {from:?}");
+        xml = xml.replace(from, to);
+    }
     let fmu = dir.join(format!("{name}.fmu"));
     let mut zip = zip::ZipWriter::new(std::fs::File::create(&fmu).unwrap());
     let o = zip::write::SimpleFileOptions::default();

@@ -121,6 +121,43 @@ pub struct ParameterSet {
     pub parameters: Parameters,
 }
 
+impl ParameterSet {
+    /// An `.ssv` file (SSP 1.0 §6): a `ssv:ParameterSet`.
+    pub fn from_xml(xml: &str, what: &str) -> Result<ParameterSet> {
+        check_root(xml, what, "ParameterSet", "ssv")?;
+        quick_xml::de::from_str(xml).map_err(|e| error!(Scenario, "malformed {what}: {e}"))
+    }
+}
+
+/// Refuse entity declarations (no expansion bombs) and a document whose
+/// root is not `prefix:root` (the deserializer matches local names only).
+fn check_root(xml: &str, what: &str, root: &str, prefix: &str) -> Result<()> {
+    if xml.contains("<!ENTITY") {
+        fail!(
+            Scenario,
+            "DTD entity declarations are not allowed in {what}"
+        );
+    }
+    let mut reader = quick_xml::Reader::from_str(xml);
+    let found = loop {
+        match reader.read_event() {
+            Ok(quick_xml::events::Event::Start(e) | quick_xml::events::Event::Empty(e)) => {
+                break e.local_name().into_inner().to_string()
+            }
+            Ok(quick_xml::events::Event::Eof) => fail!(Scenario, "malformed {what}: no element"),
+            Ok(_) => {}
+            Err(e) => fail!(Scenario, "malformed {what}: {e}"),
+        }
+    };
+    if found != root {
+        fail!(
+            Scenario,
+            "malformed {what}: the root element is {found:?}, not {prefix}:{root}"
+        );
+    }
+    Ok(())
+}
+
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 #[serde(default)]
 pub struct ParameterValues {
@@ -190,6 +227,36 @@ pub struct Connection {
     pub end_element: String,
     #[serde(rename = "@endConnector")]
     pub end_connector: String,
+    /// SSP 1.0 §5.3.5: input = factor · output + offset.
+    #[serde(
+        rename = "ssc:LinearTransformation",
+        alias = "LinearTransformation",
+        skip_serializing_if = "Option::is_none"
+    )]
+    pub linear_transformation: Option<LinearTransformation>,
+    /// SSP 1.0 §5.3.5: convert through the named unit's definition.
+    #[serde(
+        rename = "ssc:UnitConversion",
+        alias = "UnitConversion",
+        skip_serializing_if = "Option::is_none"
+    )]
+    pub unit_conversion: Option<UnitConversion>,
+}
+
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(default)]
+pub struct LinearTransformation {
+    #[serde(rename = "@factor", skip_serializing_if = "Option::is_none")]
+    pub factor: Option<f64>,
+    #[serde(rename = "@offset", skip_serializing_if = "Option::is_none")]
+    pub offset: Option<f64>,
+}
+
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(default)]
+pub struct UnitConversion {
+    #[serde(rename = "@unit")]
+    pub unit: String,
 }
 
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
@@ -390,29 +457,12 @@ pub struct Ssd {
 
 impl Ssd {
     pub fn from_xml(xml: &str) -> Result<Ssd> {
-        if xml.contains("<!ENTITY") {
-            fail!(
-                Scenario,
-                "DTD entity declarations are not allowed in an SSD"
-            );
-        }
-        // The deserializer matches local names; check the root element here.
-        let mut reader = quick_xml::Reader::from_str(xml);
-        let root = loop {
-            match reader.read_event() {
-                Ok(quick_xml::events::Event::Start(e) | quick_xml::events::Event::Empty(e)) => {
-                    break e.local_name().into_inner().to_string()
-                }
-                Ok(quick_xml::events::Event::Eof) => {
-                    fail!(Scenario, "malformed SystemStructure.ssd: no element")
-                }
-                Ok(_) => {}
-                Err(e) => fail!(Scenario, "malformed SystemStructure.ssd: {e}"),
-            }
-        };
-        if root != "SystemStructureDescription" {
-            fail!(Scenario, "malformed SystemStructure.ssd: the root element is {root:?}, not ssd:SystemStructureDescription");
-        }
+        check_root(
+            xml,
+            "SystemStructure.ssd",
+            "SystemStructureDescription",
+            "ssd",
+        )?;
         quick_xml::de::from_str(xml)
             .map_err(|e| error!(Scenario, "malformed SystemStructure.ssd: {e}"))
     }

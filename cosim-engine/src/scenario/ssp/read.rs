@@ -6,7 +6,7 @@ use std::path::Path;
 use crate::error::{error, fail, Context, Result};
 
 use super::format::*;
-use crate::scenario::model::{InstanceSpec, Scenario, Value};
+use crate::scenario::model::{ConnectionSpec, ConnectionTable, InstanceSpec, Scenario, Value};
 
 pub(super) fn value_of(p: &Parameter) -> Result<Value> {
     let bad = |t: &str, v: &str| error!(Scenario, "parameter {}: {v:?} is not a valid {t}", p.name);
@@ -77,18 +77,27 @@ pub fn scenario_of(
     for c in &ssd.system.elements.components {
         let mut parameters = std::collections::BTreeMap::new();
         for b in c.parameter_bindings.iter().flat_map(|p| &p.bindings) {
-            if let Some(src) = &b.source {
-                fail!(Scenario, "{origin}: component {}: external parameter file {src:?} is not supported; inline the values", c.name);
-            }
-            // The first parameter set applies, as in libcosim.
-            if let Some(v) = &b.values {
-                for p in &v.set.parameters.parameters {
-                    parameters.entry(p.name.clone()).or_insert(
-                        value_of(p).with_context(|| format!("{origin}: component {}", c.name))?,
-                    );
+            // An external `.ssv` file (relative to the SSD), else the values
+            // inline; the first parameter set applies, as in libcosim.
+            let external;
+            let set = match (&b.source, &b.values) {
+                (Some(src), _) => {
+                    let path = dir.join(src);
+                    let what = format!("{origin}: component {}: parameter set {src}", c.name);
+                    let xml = std::fs::read_to_string(&path)
+                        .with_context(|| format!("{what}: cannot read {}", path.display()))?;
+                    external = ParameterSet::from_xml(&xml, &what)?;
+                    &external
                 }
-                break;
+                (None, Some(v)) => &v.set,
+                (None, None) => continue,
+            };
+            for p in &set.parameters.parameters {
+                parameters.entry(p.name.clone()).or_insert(
+                    value_of(p).with_context(|| format!("{origin}: component {}", c.name))?,
+                );
             }
+            break;
         }
         let own = run
             .iter()
@@ -109,10 +118,21 @@ pub fn scenario_of(
         .iter()
         .flat_map(|c| &c.connections)
         .map(|c| {
-            format!(
-                "{}.{} -> {}.{}",
-                c.start_element, c.start_connector, c.end_element, c.end_connector
-            )
+            let (from, to) = (
+                format!("{}.{}", c.start_element, c.start_connector),
+                format!("{}.{}", c.end_element, c.end_connector),
+            );
+            let lt = c.linear_transformation.as_ref();
+            if lt.is_none() && c.unit_conversion.is_none() {
+                return ConnectionSpec::Text(format!("{from} -> {to}"));
+            }
+            ConnectionSpec::Table(ConnectionTable {
+                from,
+                to,
+                gain: lt.and_then(|l| l.factor),
+                offset: lt.and_then(|l| l.offset),
+                convert_units: c.unit_conversion.is_some(),
+            })
         })
         .collect::<Vec<_>>();
     let de = ssd.default_experiment.clone().unwrap_or_default();

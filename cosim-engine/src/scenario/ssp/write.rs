@@ -162,11 +162,40 @@ pub fn ssd_of(
             connections: Some(Connections {
                 connections: connections
                     .iter()
-                    .map(|(a, b)| Connection {
-                        start_element: a.instance.clone(),
-                        start_connector: a.variable.clone(),
-                        end_element: b.instance.clone(),
-                        end_connector: b.variable.clone(),
+                    .map(|(a, b)| {
+                        // An explicit connection's transformation (auto
+                        // connections have none).
+                        let tf = s
+                            .connections
+                            .iter()
+                            .zip(&s.transforms)
+                            .find(|((x, y), _)| x == a && y == b)
+                            .map(|(_, t)| *t)
+                            .unwrap_or_default();
+                        let unit = mds
+                            .get(
+                                s.instances
+                                    .iter()
+                                    .position(|i| i.name == b.instance)
+                                    .unwrap_or(usize::MAX),
+                            )
+                            .and_then(|md| md.variable(&b.variable))
+                            .and_then(|v| v.unit())
+                            .map(str::to_string);
+                        Connection {
+                            start_element: a.instance.clone(),
+                            start_connector: a.variable.clone(),
+                            end_element: b.instance.clone(),
+                            end_connector: b.variable.clone(),
+                            linear_transformation: (tf.gain.is_some() || tf.offset.is_some())
+                                .then_some(LinearTransformation {
+                                    factor: tf.gain,
+                                    offset: tf.offset,
+                                }),
+                            unit_conversion: tf.convert_units.then(|| UnitConversion {
+                                unit: unit.unwrap_or_default(),
+                            }),
+                        }
                     })
                     .collect(),
             }),
@@ -235,6 +264,17 @@ pub fn write_archive(
     mds: &[&ModelDescription],
     connections: &[(Endpoint, Endpoint)],
 ) -> Result<()> {
+    // SSP gives a connection one transformation: a gain or offset with a
+    // unit conversion cannot be written as one.
+    for ((a, b), t) in s.connections.iter().zip(&s.transforms) {
+        if t.convert_units && (t.gain.is_some() || t.offset.is_some()) {
+            crate::error::fail!(
+                Scenario,
+                "connection {a} -> {b}: SSP gives a connection either a LinearTransformation \
+                 or a UnitConversion, and this one has both; export it with one"
+            );
+        }
+    }
     // SSP has no place for a signal table that this writer fills; leaving
     // the inputs out would export another experiment without a word.
     if let Some(i) = s.instances.iter().find(|i| i.inputs.is_some()) {
