@@ -16,6 +16,7 @@ import pytest
 from fmpy import extract, read_model_description, simulate_fmu
 from fmpy.validation import validate_fmu
 
+import results
 from cosim import closed_loop
 from test_other_tools import BUILTINS, VENV_BIN
 
@@ -182,3 +183,53 @@ def test_fmu_manipulation_toolbox_checks_the_fmi3_fmus(plant_fmu3, controller_fm
                            capture_output=True, text=True)
         print(p.stdout[-2000:], p.stderr[-2000:])
         assert p.returncode == 0, p.stdout + p.stderr
+
+
+def master_loop(harness_bin, tmp_path, plant, ctrl, n_hidden, stop, interface=None, extra=""):
+    """The built-in Example 1 through the Rust master on these FMUs, with
+    the controller's structural n_hidden set from the scenario; every step
+    recorded."""
+    me = f'interface = "{interface}"\n' if interface else ""
+    scenario = tmp_path / f"n{n_hidden}{interface or ''}.toml"
+    scenario.write_text(
+        f'name = "n{n_hidden}"\nstop_time = {stop}\nstep = 0.001\nauto_connect = true\n{extra}'
+        f'[[instance]]\nname = "plant"\nfmu = "{plant}"\nparameters = {{ slip_profile = 1, disturbance_profile = 1 }}\n{me}'
+        f'[[instance]]\nname = "controller"\nfmu = "{ctrl}"\n'
+        f'parameters = {{ law = "neuralNetwork", trajectory = 0, n_hidden = {n_hidden} }}\n{me}')
+    out = tmp_path / f"out-{n_hidden}{interface or ''}"
+    p = subprocess.run([str(harness_bin), "run", str(scenario), "--out", str(out), "--no-plots", "-q"],
+                       capture_output=True, text=True)
+    assert p.returncode == 0, p.stderr
+    return results.read(out / "results.csv")
+
+
+@pytest.mark.parametrize("n_hidden", [3, 20])
+def test_the_master_sets_n_hidden_in_configuration_mode_as_fmpy_does(harness_bin, plant_fmu3, controller_fmu3,
+                                                                     tmp_path, n_hidden):
+    ours = master_loop(harness_bin, tmp_path, plant_fmu3, controller_fmu3, n_hidden, 2.0)
+    t, theirs = closed_loop(plant_fmu3, controller_fmu3, 2.0,
+                            plant_params={"slip_profile": 1, "disturbance_profile": 1},
+                            ctrl_params={"law": 0, "trajectory": 0, "n_hidden": n_hidden})
+    assert len(ours["time"]) == len(t) == 2001
+    for name in ["plant.x_P", "plant.y_P", "controller.tau_R", "controller.tau_L", "controller.pos_error",
+                 "controller.W_norm"]:
+        assert np.array_equal(ours[name].view(np.uint64), theirs[name].view(np.uint64)), name
+    default = master_loop(harness_bin, tmp_path, plant_fmu3, controller_fmu3, 10, 2.0)
+    assert not np.array_equal(ours["controller.tau_R"], default["controller.tau_R"])
+
+
+def test_n_hidden_sizes_the_model_exchange_states(harness_bin, plant_fmu3, controller_fmu3, tmp_path):
+    # (20 + 1)·2 + 5·20 = 142 weight states: the master reads the structural
+    # parameters back after Configuration Mode (n_sigma follows n_hidden)
+    # and checks the FMU's count against the description at those values;
+    # the loop then integrates that network, as the monolithic reference of
+    # the same network does.
+    from test_model_exchange import CONTINUOUS_TOLERANCE_M, monolithic
+    ours = master_loop(harness_bin, tmp_path, plant_fmu3, controller_fmu3, 20, 10.0, interface="me",
+                       extra='solver = "tsit45"\nrtol = 1e-10\natol = 1e-10\n')
+    ref = monolithic(1, 0, 10.0, tmp_path, n_hidden=20)
+    rows = np.rint(ref["time"] / 0.001).astype(int)
+    d = np.hypot(ours["plant.x_P"][rows] - ref["x_P"], ours["plant.y_P"][rows] - ref["y_P"])
+    print(f"FMI 3.0 ME through the master, n_hidden = 20: max |dP| = {d.max():.2e} m vs monolithic")
+    assert d.max() < CONTINUOUS_TOLERANCE_M
+    assert np.ptp(ours["plant.x_P"]) > 1.0

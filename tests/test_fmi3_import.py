@@ -117,7 +117,11 @@ def test_clocks_and_scheduled_execution_are_refused_by_name(harness_bin, tmp_pat
 
 def test_a_variable_the_master_cannot_exchange_is_named_with_the_reason(plant_fmu, harness_bin, tmp_path):
     toml = fmi3_copy((ROOT / "harness" / "scenarios" / "example1-nn.toml").read_text())
-    code, err, _, _ = run_master(harness_bin, tmp_path, "uint64", toml, "--stop", "0.01",
-                                 "--set", "controller.n_hidden=5", check=False, fmu_dir=plant_fmu.parent)
+    code, err, _, _ = run_master(harness_bin, tmp_path, "array", toml, "--stop", "0.01",
+                                 "--set", "controller.W_hat=5", check=False, fmu_dir=plant_fmu.parent)
     assert code == 1
-    assert "controller.n_hidden: the master cannot set this FMI 3.0 variable: its type is UInt64" in err, err
+    assert "controller.W_hat: the master cannot set this FMI 3.0 variable: it is an array" in err, err
+    # A UInt64 structural parameter is set (in Configuration Mode).
+    code, err, _, _ = run_master(harness_bin, tmp_path, "uint64", toml, "--stop", "0.01",
+                                 "--set", "controller.n_hidden=5", fmu_dir=plant_fmu.parent)
+    assert code == 0, err

@@ -321,6 +321,12 @@ pub mod fmi3 {
         unsafe extern "C" fn(fmi3Instance, Vrs, usize, *const i64, usize) -> fmi3StatusInt;
     pub type fmi3SetBooleanTYPE =
         unsafe extern "C" fn(fmi3Instance, Vrs, usize, *const fmi3Boolean, usize) -> fmi3StatusInt;
+    pub type fmi3GetUInt64TYPE =
+        unsafe extern "C" fn(fmi3Instance, Vrs, usize, *mut u64, usize) -> fmi3StatusInt;
+    pub type fmi3SetUInt64TYPE =
+        unsafe extern "C" fn(fmi3Instance, Vrs, usize, *const u64, usize) -> fmi3StatusInt;
+    pub type fmi3EnterConfigurationModeTYPE = unsafe extern "C" fn(fmi3Instance) -> fmi3StatusInt;
+    pub type fmi3ExitConfigurationModeTYPE = unsafe extern "C" fn(fmi3Instance) -> fmi3StatusInt;
     pub type fmi3SetStringTYPE =
         unsafe extern "C" fn(fmi3Instance, Vrs, usize, *const fmi3String, usize) -> fmi3StatusInt;
     pub type fmi3DoStepTYPE = unsafe extern "C" fn(

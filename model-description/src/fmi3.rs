@@ -466,16 +466,25 @@ impl ModelDescription3 {
     /// start value). `None` when a dimension cannot be evaluated or the
     /// product overflows.
     pub fn element_count(&self, vr: u32) -> Option<u64> {
+        self.element_count_with(vr, &[])
+    }
+
+    /// The same with structural parameters set to other values than their
+    /// start values (`set`: value reference, value).
+    pub fn element_count_with(&self, vr: u32, set: &[(u32, u64)]) -> Option<u64> {
         let v = self.by_value_reference(vr)?;
         v.attributes().dimensions.iter().try_fold(1u64, |n, d| {
             let size = match (d.start, d.value_reference) {
                 (Some(s), _) => s,
-                (None, Some(p)) => self
-                    .by_value_reference(p)?
-                    .start_values()
-                    .first()?
-                    .parse()
-                    .ok()?,
+                (None, Some(p)) => match set.iter().find(|(r, _)| *r == p) {
+                    Some(&(_, value)) => value,
+                    None => self
+                        .by_value_reference(p)?
+                        .start_values()
+                        .first()?
+                        .parse()
+                        .ok()?,
+                },
                 (None, None) => return None,
             };
             n.checked_mul(size)
@@ -486,9 +495,14 @@ impl ModelDescription3 {
     /// description declares (array elements counted, structural parameters
     /// at their start values); `None` where a size cannot be evaluated.
     pub fn declared_state_sizes(&self) -> Option<(u64, u64)> {
+        self.declared_state_sizes_with(&[])
+    }
+
+    /// The same with structural parameters set (value reference, value).
+    pub fn declared_state_sizes_with(&self, set: &[(u32, u64)]) -> Option<(u64, u64)> {
         let count = |list: &[Unknown3]| {
             list.iter().try_fold(0u64, |n, u| {
-                n.checked_add(self.element_count(u.value_reference)?)
+                n.checked_add(self.element_count_with(u.value_reference, set)?)
             })
         };
         let s = &self.model_structure;

@@ -36,6 +36,11 @@ fmi_functions! {
         set_boolean: "fmi3SetBoolean": fmi3SetBooleanTYPE,
         set_string: "fmi3SetString": fmi3SetStringTYPE;
         optional:
+        // Structural parameters (FMI 3.0 §2.3.2, Configuration Mode).
+        enter_configuration_mode: "fmi3EnterConfigurationMode": fmi3EnterConfigurationModeTYPE,
+        exit_configuration_mode: "fmi3ExitConfigurationMode": fmi3ExitConfigurationModeTYPE,
+        set_uint64: "fmi3SetUInt64": fmi3SetUInt64TYPE,
+        get_uint64: "fmi3GetUInt64": fmi3GetUInt64TYPE,
     }
 }
 
@@ -333,6 +338,55 @@ impl Api3 {
         ("fmi3SetFloat64", unsafe {
             (self.f.set_float64)(c, vr.as_ptr(), vr.len(), v.as_ptr(), v.len())
         })
+    }
+
+    /// Set UInt64 structural parameters in Configuration Mode (entered and
+    /// left here, before the initialization), and read back the values of
+    /// all of them (`all`, into `values`): one may follow another.
+    pub(crate) fn configure(
+        &mut self,
+        c: *mut c_void,
+        vr: &[u32],
+        v: &[u64],
+        all: &[u32],
+        values: &mut [u64],
+    ) -> Called {
+        let (Some(enter), Some(exit), Some(set), Some(get)) = (
+            self.f.enter_configuration_mode,
+            self.f.exit_configuration_mode,
+            self.f.set_uint64,
+            self.f.get_uint64,
+        ) else {
+            return (
+                "fmi3EnterConfigurationMode (the FMU exports no Configuration Mode functions)",
+                REFUSED,
+            );
+        };
+        // SAFETY: a live instance in Instantiated state; vr.len() values.
+        let s = unsafe { enter(c) };
+        if s != 0 {
+            return ("fmi3EnterConfigurationMode", s);
+        }
+        // SAFETY: as above, in Configuration Mode.
+        let s = unsafe { set(c, vr.as_ptr(), vr.len(), v.as_ptr(), v.len()) };
+        if s != 0 {
+            return ("fmi3SetUInt64", s);
+        }
+        // SAFETY: as above; values.len() == all.len() (the caller's).
+        let s = unsafe {
+            get(
+                c,
+                all.as_ptr(),
+                all.len(),
+                values.as_mut_ptr(),
+                values.len(),
+            )
+        };
+        if s != 0 {
+            return ("fmi3GetUInt64", s);
+        }
+        // SAFETY: as above.
+        ("fmi3ExitConfigurationMode", unsafe { exit(c) })
     }
 
     pub(crate) fn set_int32(&mut self, c: *mut c_void, vr: &[u32], v: &[i32]) -> Called {

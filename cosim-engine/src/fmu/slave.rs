@@ -49,6 +49,9 @@ pub struct Slave {
     fatal: bool,
     _lib: libloading::Library,
     archive: std::sync::Arc<FmuArchive>,
+    /// FMI 3.0 structural parameters set in Configuration Mode (value
+    /// reference, value): the sizes of arrays that depend on them.
+    structural: Vec<(u32, u64)>,
 }
 
 /// Dispatch one call to the instance's FMI version: `v2 => |f| ...` gets
@@ -153,6 +156,7 @@ impl Slave {
             fatal: false,
             _lib: lib,
             archive,
+            structural: Vec::new(),
         })
     }
 
@@ -171,6 +175,44 @@ impl Slave {
             Api::V2(_) => "fmi2DoStep returned fmi2Discard with fmi2Terminated = true",
             Api::V3(_) => "fmi3DoStep returned terminateSimulation = true",
         }
+    }
+
+    /// Set FMI 3.0 structural parameters (UInt64) in Configuration Mode,
+    /// before the initialization (FMI 3.0 §2.3.2); arrays that depend on
+    /// them take their shape from these values.
+    pub fn configure(&mut self, vr: &[u32], values: &[u64]) -> Result<(), CallError> {
+        let c = self.c;
+        let (call, s) = match &mut self.api {
+            Api::V2(_) => {
+                return Err(CallError::refused(
+                    "fmi3EnterConfigurationMode",
+                    f64::NAN,
+                    "refused by the master: an FMI 2.0 FMU has no structural parameters",
+                ))
+            }
+            Api::V3(a) => {
+                // Every UInt64 structural parameter, read back after the
+                // set: array sizes use the FMU's values (n_sigma follows
+                // n_hidden in our controller unless set).
+                let all: Vec<u32> = self
+                    .archive
+                    .fmi3
+                    .iter()
+                    .flat_map(|md| md.variables())
+                    .filter(|v| {
+                        v.attributes().causality
+                            == Some(model_description::Causality::StructuralParameter)
+                            && matches!(v, model_description::fmi3::Variable3::UInt64(_))
+                    })
+                    .map(|v| v.attributes().value_reference)
+                    .collect();
+                let mut read = vec![0u64; all.len()];
+                let r = a.configure(c, vr, values, &all, &mut read);
+                self.structural = all.into_iter().zip(read).collect();
+                r
+            }
+        };
+        self.check(call, s, f64::NAN)
     }
 
     /// How the instance said that it could not complete a step without
@@ -660,7 +702,7 @@ impl Slave {
             .archive
             .fmi3
             .as_ref()
-            .and_then(|md| md.declared_state_sizes());
+            .and_then(|md| md.declared_state_sizes_with(&self.structural));
         let inst = &self.name;
         match declared {
             Some(d) if d == (nx as u64, nz as u64) => Ok((nx, nz)),

@@ -396,6 +396,52 @@ fn enumeration_value(
     Ok(found)
 }
 
+/// The FMI 3.0 structural parameters among an instance's values (name,
+/// value reference, value), checked: UInt64 (the type array dimensions
+/// take), a whole non-negative number.
+fn structural_parameters(
+    spec: &crate::scenario::InstanceSpec,
+    md3: Option<&model_description::fmi3::ModelDescription3>,
+) -> Result<Vec<(String, u32, u64)>> {
+    let Some(md3) = md3 else {
+        return Ok(Vec::new());
+    };
+    let mut out = Vec::new();
+    for (name, value) in &spec.parameters {
+        let Some(v) = md3
+            .variables()
+            .iter()
+            .find(|v| v.attributes().name == *name)
+        else {
+            continue;
+        };
+        if v.attributes().causality != Some(Causality::StructuralParameter) {
+            continue;
+        }
+        let what = format!("parameter {}.{name} (a structural parameter)", spec.name);
+        if !matches!(v, model_description::fmi3::Variable3::UInt64(_)) {
+            fail!(
+                Scenario,
+                "{what}: its type is {}; the master sets UInt64 structural parameters only",
+                v.type_name()
+            );
+        }
+        let n = match *value {
+            Value::Int(i) => u64::try_from(i).ok(),
+            Value::Float(x)
+                if x.fract() == 0.0 && (0.0..=9.007_199_254_740_992e15).contains(&x) =>
+            {
+                Some(x as u64)
+            }
+            _ => None,
+        };
+        let n =
+            n.ok_or_else(|| error!(Scenario, "{what}: value {value} is not a whole number ≥ 0"))?;
+        out.push((name.clone(), v.attributes().value_reference, n));
+    }
+    Ok(out)
+}
+
 /// The inputs each instance takes from its signal table, checked: every
 /// column names an unconnected input of that instance, of a type a table of
 /// numbers can hold (Integers, Enumerations whole 32-bit numbers, Booleans
@@ -706,10 +752,8 @@ impl System {
             .enumerate()
         {
             let excluded = archive.excluded.clone();
+            let structural = structural_parameters(spec, archive.fmi3.as_ref())?;
             let mut slave = Slave::instantiate_as(archive, &spec.name, verbosity, interface)?;
-            for (name, value) in &spec.parameters {
-                apply_parameter(&mut slave, &excluded, name, value)?;
-            }
             let fail = |s: &Slave, e: CallError| {
                 error!(
                     Call,
@@ -720,6 +764,18 @@ impl System {
                     s.log_tail().join("\n  ")
                 )
             };
+            if !structural.is_empty() {
+                let (vrs, values): (Vec<u32>, Vec<u64>) =
+                    structural.iter().map(|&(_, vr, v)| (vr, v)).unzip();
+                slave
+                    .configure(&vrs, &values)
+                    .map_err(|e| fail(&slave, e))?;
+            }
+            for (name, value) in &spec.parameters {
+                if structural.iter().all(|(n, ..)| n != name) {
+                    apply_parameter(&mut slave, &excluded, name, value)?;
+                }
+            }
             let t0 = scenario.start_time;
             slave
                 .setup_experiment(t0, Some(scenario.stop_time))
