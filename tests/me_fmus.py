@@ -77,15 +77,16 @@ MODELS = {
     ),
     "gain": dict(
         guid="{me-gain-1}",
-        description="y = k u + x, x' = -x: direct feedthrough from u to y",
+        description="y = k u + x + n, x' = n - x: direct feedthrough from u to y; n a discrete input",
         indicators=0,
         experiment=dict(startTime=0.0, stopTime=1.0),
         variables=[
             ("u", "Real", "input", "continuous", None, 0.0, {}),
-            ("y", "Real", "output", "continuous", "calculated", None, {"deps": ["u", "x"]}),
+            ("y", "Real", "output", "continuous", "calculated", None, {"deps": ["u", "x", "n"]}),
             ("k", "Real", "parameter", "fixed", "exact", 0.5, {}),
             ("x", "Real", "local", "continuous", "exact", 1.0, {}),
             ("der(x)", "Real", "local", "continuous", "calculated", None, {"der": "x"}),
+            ("n", "Integer", "input", "discrete", None, 0, {}),
         ],
     ),
     "misbehaving": dict(

@@ -207,3 +207,33 @@ def test_bad_signal_tables_are_refused(harness_bin, plant_fmu, tmp_path, header,
     csv.write_text(header + "\n" + rows)
     code, err = run_alone(harness_bin, plant_fmu, tmp_path / "out", "--input", str(csv), check=False)
     assert code == 1 and message in err, err
+
+
+@pytest.mark.parametrize("fmi3", [False, True])
+def test_a_held_input_changes_only_at_its_events(harness_bin, tmp_path, fmi3):
+    # The C gain (ME): x' = n - x, y = k u + x + n, n a discrete Integer
+    # input. The table ramps u and steps n at 0.3005 s and 0.5505 s (between
+    # rows of the 1 ms output interval): each change is a time event, n
+    # holds in between, x follows the closed form; FMPy's input= agrees.
+    me_fmus.build("gain", tmp_path, fmi3=fmi3)
+    fmu = tmp_path / f"gain{'3' if fmi3 else ''}.fmu"
+    table = np.array([(0.0, 0.0, 0), (0.3005, 0.3005, 2), (0.5505, 0.5505, -1), (1.0, 1.0, -1)],
+                     dtype=[("time", float), ("u", float), ("n", np.int32)])
+    csv = tmp_path / "held.csv"
+    csv.write_text("time,u,n\n" + "".join(f"{t!r},{u!r},{n}\n" for t, u, n in table.tolist()))
+    ours, err = run_alone(harness_bin, fmu, tmp_path / "out", "--rtol", "1e-10", "--input", str(csv))
+    assert "events: 2 time" in err, err
+    t = ours["time"]
+    t1, t2 = 0.3005, 0.5505
+    x1 = np.exp(-t1)
+    x2 = 2 + (x1 - 2) * np.exp(-(t2 - t1))
+    x = np.where(t < t1, np.exp(-t), np.where(t < t2, 2 + (x1 - 2) * np.exp(-(t - t1)),
+                                              -1 + (x2 + 1) * np.exp(-(t - t2))))
+    n = np.where(t < t1, 0, np.where(t < t2, 2, -1))
+    np.testing.assert_allclose(ours["y"], 0.5 * t + x + n, rtol=0, atol=1e-7)
+    theirs = simulate_fmu(str(fmu), input=table, relative_tolerance=1e-10)
+    # FMPy adds a row at each event; the rows on the output grid compare.
+    on_grid = np.abs(theirs["time"] * 1000 - np.rint(theirs["time"] * 1000)) < 1e-6
+    theirs = theirs[on_grid]
+    assert len(theirs) == len(ours) == 1001
+    np.testing.assert_allclose(ours["y"], theirs["y"], rtol=0, atol=1e-7)
