@@ -28,6 +28,10 @@ log_output_level(CosimLogLevel.WARNING)
 MAX_DIFF_M = 8e-3
 MAX_DIFF_AFTER_5S_M = 2e-3
 FINAL_ERROR_REL = 0.10
+# What libcosim passes over an SSP connection with ssc:UnitConversion m -> mm
+# (measured: 1, it ignores the conversion, although the SSD defines both
+# units in ssd:Units; 1000 would be the converted value).
+LIBCOSIM_UNIT_CONVERSION_RATIO = 1.0
 
 
 def export(harness_bin, tmp_path, builtin):
@@ -164,3 +168,107 @@ def test_libcosim_applies_the_exported_linear_transformation_as_the_master_does(
         assert x_plant == pytest.approx(master["plant.x_M"][k], rel=1e-12), k
         assert x_ctrl == 2.0 * before + 0.5, (k, x_ctrl, before)
         before = x_plant
+
+
+def controller_in_millimetres(controller_fmu, path):
+    """A copy of the controller whose description says its x_M input is in
+    mm (UnitDefinitions: mm = 0.001 m): the same binary, another unit."""
+    import zipfile
+    with zipfile.ZipFile(controller_fmu) as src, zipfile.ZipFile(path, "w") as dst:
+        for item in src.infolist():
+            data = src.read(item.filename)
+            if item.filename == "modelDescription.xml":
+                text = data.decode()
+                text = text.replace('<Unit name="m">', '<Unit name="mm">\n      <BaseUnit m="1" factor="0.001"/>\n'
+                                    '    </Unit>\n    <Unit name="m">', 1)
+                head, sep, rest = text.partition('<ScalarVariable name="x_M"')
+                rest = rest.replace('<Real unit="m"', '<Real unit="mm"', 1)
+                data = (head + sep + rest).encode()
+            dst.writestr(item, data)
+    return path
+
+
+def test_a_unit_conversion_on_a_connection_and_what_libcosim_does_with_it(harness_bin, plant_fmu, controller_fmu,
+                                                                           tmp_path):
+    ctrl = controller_in_millimetres(controller_fmu, tmp_path / "wmr_controller_mm.fmu")
+    scenario = tmp_path / "mm.toml"
+    scenario.write_text(
+        'name = "mm"\nstop_time = 0.5\nstep = 0.001\n'
+        'connections = [{ from = "plant.x_M", to = "controller.x_M", convert_units = true }]\n'
+        'record = ["plant.x_M", "controller.x_M"]\n'
+        f'[[instance]]\nname = "plant"\nfmu = "{plant_fmu}"\nparameters = {{ tau_R = 6.0, tau_L = 5.0 }}\n'
+        f'[[instance]]\nname = "controller"\nfmu = "{ctrl}"\n')
+    ssp = tmp_path / "mm.ssp"
+    p = subprocess.run([str(harness_bin), "-q", "export-ssp", str(scenario), "--out", str(ssp)],
+                       capture_output=True, text=True)
+    assert p.returncode == 0, p.stderr
+    out = tmp_path / "master"
+    p = subprocess.run([str(harness_bin), "-q", "run", str(ssp), "--out", str(out), "--no-plots"],
+                       capture_output=True, text=True)
+    assert p.returncode == 0, p.stderr
+    master = results.read(out / "results.csv")
+    # m -> mm: the value times 1000 (1/0.001, one rounding).
+    np.testing.assert_array_equal(master["controller.x_M"], master["plant.x_M"] * (1.0 / 0.001))
+    ex = CosimExecution.from_ssp_file(str(ssp))
+    pi, ci = ex.slave_index_from_instance_name("plant"), ex.slave_index_from_instance_name("controller")
+    obs = CosimObserver.create_last_value()
+    ex.add_observer(obs)
+    before = master["plant.x_M"][0]
+    ratios = []
+    for _ in range(100):
+        ex.step(1)
+        x_ctrl = obs.last_real_values(ci, [variables(ex, ci)["x_M"]])[0]
+        ratios.append(x_ctrl / before)
+        before = obs.last_real_values(pi, [variables(ex, pi)["x_M"]])[0]
+    print(f"libcosim's controller.x_M / plant.x_M over a unit-converted connection: {min(ratios)} … {max(ratios)}")
+    # libcosim (libcosimpy's) passes the raw value: a unit-converted SSP is
+    # 1000 times off there; README says so. Should it start converting,
+    # this fails and the README's sentence is to be changed with it.
+    assert np.allclose(ratios, LIBCOSIM_UNIT_CONVERSION_RATIO, rtol=1e-12), ratios[:3]
+
+
+def test_an_external_ssv_parameter_set_runs_the_same_here_and_in_libcosim(harness_bin, plant_fmu, tmp_path):
+    """The plant's values moved from the SSD into resources/plant.ssv (a
+    ssd:ParameterBinding with source=): both masters read them."""
+    import re
+    import zipfile
+    scenario = tmp_path / "ssv.toml"
+    scenario.write_text(
+        'name = "ssv"\nstop_time = 0.5\nstep = 0.001\nrecord = ["plant.x_M"]\n'
+        f'[[instance]]\nname = "plant"\nfmu = "{plant_fmu}"\nparameters = {{ tau_R = 6.0, tau_L = 5.0 }}\n')
+    inline = tmp_path / "inline.ssp"
+    p = subprocess.run([str(harness_bin), "-q", "export-ssp", str(scenario), "--out", str(inline)],
+                       capture_output=True, text=True)
+    assert p.returncode == 0, p.stderr
+    external = tmp_path / "external.ssp"
+    with zipfile.ZipFile(inline) as src, zipfile.ZipFile(external, "w") as dst:
+        for item in src.infolist():
+            data = src.read(item.filename)
+            if item.filename == "SystemStructure.ssd":
+                ssd = data.decode()
+                m = re.search(r"<ssd:ParameterBinding>\s*<ssd:ParameterValues>\s*(<ssv:ParameterSet.*?</ssv:ParameterSet>)"
+                              r"\s*</ssd:ParameterValues>\s*</ssd:ParameterBinding>", ssd, re.S)
+                assert m, ssd
+                ssv = m.group(1).replace("<ssv:ParameterSet ", '<ssv:ParameterSet xmlns:ssv='
+                                         '"http://ssp-standard.org/SSP1/SystemStructureParameterValues" ', 1)
+                dst.writestr("resources/plant.ssv", '<?xml version="1.0" encoding="UTF-8"?>\n' + ssv + "\n")
+                data = (ssd[:m.start()] + '<ssd:ParameterBinding source="resources/plant.ssv"/>'
+                        + ssd[m.end():]).encode()
+            dst.writestr(item, data)
+    runs = {}
+    for name, ssp in [("inline", inline), ("external", external)]:
+        out = tmp_path / name
+        p = subprocess.run([str(harness_bin), "-q", "run", str(ssp), "--out", str(out), "--no-plots"],
+                           capture_output=True, text=True)
+        assert p.returncode == 0, p.stderr
+        runs[name] = results.read(out / "results.csv")["plant.x_M"]
+    np.testing.assert_array_equal(runs["external"], runs["inline"])
+    assert np.ptp(runs["inline"]) > 0.05
+    ex = CosimExecution.from_ssp_file(str(external))
+    pi = ex.slave_index_from_instance_name("plant")
+    obs = CosimObserver.create_last_value()
+    ex.add_observer(obs)
+    for k in range(1, 501):
+        ex.step(1)
+        x = obs.last_real_values(pi, [variables(ex, pi)["x_M"]])[0]
+        assert x == pytest.approx(runs["inline"][k], rel=1e-12), k
