@@ -314,6 +314,22 @@ def test_fmi3_co_simulation_step_flags_the_master_cannot_honour_are_errors(me_di
     assert res["time_s"][-1] == 1.0 and abs(res["mx"][-1] - math.exp(-1.0)) < 1e-2
 
 
+def test_fmi3_co_simulation_discard_and_termination_are_told_in_fmi3_terms(me_dir, harness_bin, tmp_path):
+    # fmi3Discard without terminateSimulation is an error; terminateSimulation
+    # ends the run cleanly at that step; both messages speak FMI 3.0 only.
+    def run(mode, check):
+        toml = (f'name = "stop{mode}"\nstep = 0.1\n[[instance]]\nname = "m"\nfmu = "{me_dir / "liar3.fmu"}"\n'
+                f'interface = "cs"\nparameters = {{ mode = {mode} }}\n')
+        return run_master(harness_bin, tmp_path, f"stop{mode}", toml, check=check)
+    code, err, res, _ = run(12, False)
+    assert code == 3, err
+    assert "returned fmi3Discard for the step from t = 0.5 s" in err and "(terminateSimulation is false)" in err, err
+    assert "fmi2" not in err, err
+    code, err, res, _ = run(13, True)
+    assert "fmi3DoStep returned terminateSimulation = true" in err and "fmi2" not in err, err
+    assert res["time_s"][-1] == pytest.approx(0.6)
+
+
 @pytest.mark.parametrize("mode,expected", [
     (6, "[m] ok (): \n"),
     (7, "[m] ok (logAll): progress 100% %s %d %n %% done\n"),

@@ -94,6 +94,9 @@ fmi3Instance fmi3InstantiateModelExchange(fmi3String name, fmi3String token, fmi
  * the hook do_step_flags() to set fmi3DoStep's out-arguments. */
 static void do_step_flags(Model *m, fmi3Float64 t, fmi3Float64 h, fmi3Boolean *event,
                           fmi3Boolean *early, fmi3Float64 *last);
+#ifdef DO_STEP_STATUS
+static fmi3Status do_step_status(Model *m, fmi3Float64 t, fmi3Boolean *terminate);
+#endif
 #endif
 
 fmi3Instance fmi3InstantiateCoSimulation(fmi3String name, fmi3String token, fmi3String resources,
@@ -134,7 +137,12 @@ fmi3Status fmi3DoStep(fmi3Instance c, fmi3Float64 t, fmi3Float64 h, fmi3Boolean 
     *early = false;
     *last = t + h;
     do_step_flags(m, t, h, event, early, last);
+#ifdef DO_STEP_STATUS
+    /* A model may also choose the status and terminateSimulation. */
+    return do_step_status(m, t, terminate);
+#else
     return fmi3OK;
+#endif
 }
 #else
 fmi3Status fmi3DoStep(fmi3Instance c, fmi3Float64 t, fmi3Float64 h, fmi3Boolean noSet,

@@ -17,6 +17,10 @@
  *      eventHandlingNeeded, although the importer uses no Event Mode
  *  11  (FMI 3.0 Co-Simulation) from t >= t_fail fmi3DoStep returns early
  *      (earlyReturn, lastSuccessfulTime halfway), although not allowed
+ *  12  (FMI 3.0 Co-Simulation) from t >= t_fail fmi3DoStep returns
+ *      fmi3Discard without terminateSimulation
+ *  13  (FMI 3.0 Co-Simulation) at t >= t_fail fmi3DoStep sets
+ *      terminateSimulation (it has finished)
  * x' = -x otherwise (x(0) = 1). VRs: 0 x, 1 der(x), 2 t_fail, 3 mode
  * (Integer), 4 logged (Integer: the one message has been logged). */
 #define MODEL_GUID "{me-liar-1}"
@@ -28,6 +32,7 @@
 #ifdef FMI3
 #define LIE_SIZES
 #define CO_SIMULATION
+#define DO_STEP_STATUS
 #endif
 static const unsigned int STATE_VR[NX] = {0};
 static const unsigned int DER_VR[NX] = {1};
@@ -112,6 +117,13 @@ static int lie_indicators(void *c, size_t *n) {
 #endif
 
 #ifdef CO_SIMULATION
+static fmi3Status do_step_status(Model *m, fmi3Float64 t, fmi3Boolean *terminate) {
+    if (t < m->r[2]) return fmi3OK;
+    if (m->i[0] == 12) return fmi3Discard;
+    if (m->i[0] == 13) *terminate = true;
+    return fmi3OK;
+}
+
 static void do_step_flags(Model *m, fmi3Float64 t, fmi3Float64 h, fmi3Boolean *event,
                           fmi3Boolean *early, fmi3Float64 *last) {
     if (t < m->r[2]) return;
