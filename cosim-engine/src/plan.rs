@@ -4,6 +4,8 @@
 //! they depend on have been set; FMUs without feedthrough feed first; inputs
 //! no output depends on are set last, before the step. A cycle of direct
 //! feedthrough is an algebraic loop and is refused, naming its variables.
+//!
+//! Just over 700 lines with its unit tests (about 530 of code).
 
 use std::collections::{BTreeSet, HashMap};
 

@@ -19,7 +19,7 @@
 //!                             # declares no dependencies
 //! ```
 //!
-//! Over 700 lines with its unit tests (570 of code): one cohesive thing, the
+//! Over 700 lines with its unit tests (about 690 of code): one cohesive thing, the
 //! neutral scenario model both readers produce.
 
 use std::collections::BTreeMap;

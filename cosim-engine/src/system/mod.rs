@@ -1,10 +1,12 @@
 //! A system of FMU instances ready to run: FMUs opened, parameters and
 //! connections checked against their model descriptions, the exchange plan
-//! derived, the instances created ([`build`]: [`System::build`]); then
+//! derived, the instances created ([`build`]: [`System::build`], with what
+//! each instance is given besides its connections in [`values`]); then
 //! stepped from start to stop ([`run`]: [`System::run`]).
 
 mod build;
 mod run;
+mod values;
 
 use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
