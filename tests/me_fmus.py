@@ -83,7 +83,7 @@ MODELS = {
         variables=[
             ("u", "Real", "input", "continuous", None, 0.0, {}),
             ("y", "Real", "output", "continuous", "calculated", None, {"deps": ["u", "x", "n"]}),
-            ("k", "Real", "parameter", "fixed", "exact", 0.5, {}),
+            ("k", "Real", "parameter", "fixed", "exact", 0.5, {"aliases3": ["gain"]}),
             ("x", "Real", "local", "continuous", "exact", 1.0, {}),
             ("der(x)", "Real", "local", "continuous", "calculated", None, {"der": "x"}),
             ("n", "Integer", "input", "discrete", None, 0, {}),
@@ -217,7 +217,13 @@ def description3(name):
             attrs += f' derivative="{vr_of[extra["der"]]}"'
         if "nominal" in extra:
             attrs += f' nominal="{extra["nominal"]}"'
-        lines.append(f"    <{TYPES3[typ]} {attrs}/>")
+        aliases = extra.get("aliases3", [])
+        if aliases:
+            lines.append(f"    <{TYPES3[typ]} {attrs}>")
+            lines.extend(f"      <Alias name={quoteattr(a)}/>" for a in aliases)
+            lines.append(f"    </{TYPES3[typ]}>")
+        else:
+            lines.append(f"    <{TYPES3[typ]} {attrs}/>")
     lines.append("  </ModelVariables>")
     lines.append("  <ModelStructure>")
     outputs = [v for v in vars_ if v[2] == "output"]

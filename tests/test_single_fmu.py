@@ -237,3 +237,23 @@ def test_a_held_input_changes_only_at_its_events(harness_bin, tmp_path, fmi3):
     theirs = theirs[on_grid]
     assert len(theirs) == len(ours) == 1001
     np.testing.assert_allclose(ours["y"], theirs["y"], rtol=0, atol=1e-7)
+
+
+def test_fmi3_aliases_name_their_variables(harness_bin, tmp_path):
+    # The C gain's FMI 3.0 description calls k also `gain` (<Alias>): a
+    # scenario's record and --set may use either name; the column keeps the
+    # variable's own name. (An alias on an output makes FMPy 0.3.32's
+    # validator expect the alias among the InitialUnknowns, which list value
+    # references: its quirk, so the alias sits on the parameter.)
+    me_fmus.build("gain", tmp_path, fmi3=True)
+    fmu = tmp_path / "gain3.fmu"
+    scenario = tmp_path / "alias.toml"
+    scenario.write_text(f'name = "alias"\nstop_time = 1.0\nrecord = ["m.y", "m.gain"]\n[[instance]]\nname = "m"\n'
+                        f'fmu = "{fmu}"\nparameters = {{ u = 2.0 }}\n')
+    by_alias, _ = run_alone(harness_bin, scenario, tmp_path / "a", "--set", "m.gain=1.5", name="alias")
+    by_name, _ = run_alone(harness_bin, fmu, tmp_path / "b", "--set", "u=2.0", "--set", "k=1.5")
+    assert by_alias.dtype.names == ("time", "y", "k")
+    assert (by_alias["k"] == 1.5).all()
+    np.testing.assert_array_equal(by_alias["y"], by_name["y"])
+    # y = k u + x with x = e^-t: the alias really set k.
+    np.testing.assert_allclose(by_alias["y"], 1.5 * 2.0 + np.exp(-by_alias["time"]), atol=1e-6)

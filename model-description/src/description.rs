@@ -136,6 +136,10 @@ pub struct ModelDescription {
     pub unit_definitions: Option<UnitDefinitions>,
     #[serde(rename = "TypeDefinitions", skip_serializing_if = "Option::is_none")]
     pub type_definitions: Option<TypeDefinitions>,
+    /// (alias, variable) pairs: other names of variables (FMI 3.0's
+    /// `<Alias>`, carried into the scalar view; FMI 2.0 has no such element).
+    #[serde(skip)]
+    pub aliases: Vec<(String, String)>,
     #[serde(rename = "LogCategories", skip_serializing_if = "Option::is_none")]
     pub log_categories: Option<LogCategories>,
     #[serde(rename = "DefaultExperiment", skip_serializing_if = "Option::is_none")]
@@ -153,8 +157,18 @@ impl ModelDescription {
         &self.model_variables.variables
     }
 
-    /// The variable of that name.
+    /// The variable's own name for `name`, which may be an alias (FMI 3.0
+    /// `<Alias>`, in [`ModelDescription::aliases`]).
+    pub fn resolve<'a>(&'a self, name: &'a str) -> &'a str {
+        self.aliases
+            .iter()
+            .find(|(a, _)| a == name)
+            .map_or(name, |(_, v)| v.as_str())
+    }
+
+    /// The variable of that name (or alias).
     pub fn variable(&self, name: &str) -> Option<&ScalarVariable> {
+        let name = self.resolve(name);
         self.variables().iter().find(|v| v.name == name)
     }
 
@@ -164,8 +178,9 @@ impl ModelDescription {
         self.variables().get(i)
     }
 
-    /// The 1-based ModelStructure index of the named variable.
+    /// The 1-based ModelStructure index of the named variable (or alias).
     pub fn index_of(&self, name: &str) -> Option<u32> {
+        let name = self.resolve(name);
         self.variables()
             .iter()
             .position(|v| v.name == name)

@@ -272,6 +272,21 @@ pub struct VariableAttributes3 {
     pub dimensions: Vec<Dimension3>,
     #[serde(rename = "Start", skip_serializing_if = "Vec::is_empty")]
     pub start_elements: Vec<StartElement3>,
+    /// Other names of this variable (FMI 3.0 §2.4.7.5).
+    #[serde(rename = "Alias", skip_serializing_if = "Vec::is_empty")]
+    pub aliases: Vec<Alias3>,
+}
+
+/// `<Alias>`: another name for the variable it is in.
+#[derive(Debug, Clone, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(default)]
+pub struct Alias3 {
+    #[serde(rename = "@name")]
+    pub name: String,
+    #[serde(rename = "@description", skip_serializing_if = "Option::is_none")]
+    pub description: Option<String>,
+    #[serde(rename = "@displayUnit", skip_serializing_if = "Option::is_none")]
+    pub display_unit: Option<String>,
 }
 
 /// One variable element of `<ModelVariables>`, named for its type.

@@ -167,12 +167,26 @@ impl ModelDescription3 {
                 }
             };
             if let Some(why) = why {
+                // Its aliases are left out with it, for the same reason.
+                for al in &a.aliases {
+                    excluded.push(Excluded {
+                        name: al.name.clone(),
+                        why: format!("it is an alias of {}, and {why}", a.name),
+                    });
+                }
                 excluded.push(Excluded {
                     name: a.name.clone(),
                     why,
                 });
             }
         }
+        let aliases = kept
+            .iter()
+            .flat_map(|v| {
+                let a = v.attributes();
+                a.aliases.iter().map(|al| (al.name.clone(), a.name.clone()))
+            })
+            .collect();
         let variables = kept
             .iter()
             .map(|v| {
@@ -314,6 +328,7 @@ impl ModelDescription3 {
                 units: u.units.clone(),
             }),
             type_definitions: self.simple_types(),
+            aliases,
             log_categories: None,
             default_experiment: self.default_experiment.as_ref().map(|d| DefaultExperiment {
                 start_time: d.start_time,

@@ -100,3 +100,27 @@ fn the_view_keeps_the_scalars_and_names_what_it_leaves_out() {
         Some(1e-7)
     );
 }
+
+/// `<Alias>` names resolve to their variable in the view; an alias of a
+/// variable the view leaves out is left out with it, saying whose.
+#[test]
+fn aliases_resolve_and_follow_their_variable() {
+    let xml = XML
+        .replace(
+            r#"<Float64 name="x" valueReference="1" causality="output" declaredType="Length" start="1"/>"#,
+            r#"<Float64 name="x" valueReference="1" causality="output" declaredType="Length" start="1"><Alias name="position"/></Float64>"#,
+        )
+        .replace(
+            r#"<Float32 name="f" valueReference="8" causality="output"/>"#,
+            r#"<Float32 name="f" valueReference="8" causality="output"><Alias name="force"/></Float32>"#,
+        );
+    let view = from_xml3(&xml).unwrap().scalar_view();
+    let md = &view.description;
+    assert_eq!(md.resolve("position"), "x");
+    assert_eq!(md.variable("position").unwrap().value_reference, 1);
+    assert_eq!(md.index_of("position"), md.index_of("x"));
+    // No variable of the alias's name is added (no second column).
+    assert!(md.variables().iter().all(|v| v.name != "position"));
+    let force = view.excluded.iter().find(|x| x.name == "force").unwrap();
+    assert_eq!(force.why, "it is an alias of f, and its type is Float32");
+}

@@ -22,7 +22,7 @@ use super::{record_every, System, BYTES_PER_VALUE, MAX_RESULTS_BYTES};
 fn find_var(md: &ModelDescription, excluded: &[Excluded], inst: &str, var: &str) -> Result<usize> {
     md.variables()
         .iter()
-        .position(|v| v.name == var)
+        .position(|v| v.name == md.resolve(var))
         .ok_or_else(|| match excluded.iter().find(|x| x.name == var) {
             Some(x) => error!(
                 Scenario,

@@ -24,9 +24,9 @@ pub(super) fn refuse_connected_parameters(
 ) -> Result<()> {
     for (i, spec) in s.instances.iter().enumerate() {
         for name in spec.parameters.keys() {
-            let fed = conns
-                .iter()
-                .find(|c| c.to.inst == i && mds[i].variables()[c.to.var].name == *name);
+            let fed = conns.iter().find(|c| {
+                c.to.inst == i && mds[i].variables()[c.to.var].name == mds[i].resolve(name)
+            });
             if let Some(c) = fed {
                 let from = &s.instances[c.from.inst].name;
                 let var = &mds[c.from.inst].variables()[c.from.var].name;
@@ -162,11 +162,10 @@ pub(super) fn structural_parameters(
     };
     let mut out = Vec::new();
     for (name, value) in &spec.parameters {
-        let Some(v) = md3
-            .variables()
-            .iter()
-            .find(|v| v.attributes().name == *name)
-        else {
+        let Some(v) = md3.variables().iter().find(|v| {
+            let a = v.attributes();
+            a.name == *name || a.aliases.iter().any(|al| al.name == *name)
+        }) else {
             continue;
         };
         if v.attributes().causality != Some(Causality::StructuralParameter) {
@@ -234,7 +233,7 @@ pub(super) fn signal_inputs(
             }
             if let Some(cn) = conns
                 .iter()
-                .find(|cn| cn.to.inst == i && md.variables()[cn.to.var].name == *name)
+                .find(|cn| cn.to.inst == i && md.variables()[cn.to.var].name == md.resolve(name))
             {
                 fail!(
                     Scenario,
