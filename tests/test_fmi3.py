@@ -17,6 +17,7 @@ from fmpy import extract, read_model_description, simulate_fmu
 from fmpy.validation import validate_fmu
 
 import results
+from conftest import readme_states
 from cosim import closed_loop
 from test_other_tools import BUILTINS, VENV_BIN
 
@@ -224,7 +225,7 @@ def test_n_hidden_sizes_the_model_exchange_states(harness_bin, plant_fmu3, contr
     # and checks the FMU's count against the description at those values;
     # the loop then integrates that network, as the monolithic reference of
     # the same network does.
-    from test_model_exchange import CONTINUOUS_TOLERANCE_M, monolithic
+    from test_model_exchange import CONTINUOUS_TOLERANCE_M, monolithic, short
     ours = master_loop(harness_bin, tmp_path, plant_fmu3, controller_fmu3, 20, 10.0, interface="me",
                        extra='solver = "tsit45"\nrtol = 1e-10\natol = 1e-10\n')
     ref = monolithic(1, 0, 10.0, tmp_path, n_hidden=20)
@@ -232,4 +233,5 @@ def test_n_hidden_sizes_the_model_exchange_states(harness_bin, plant_fmu3, contr
     d = np.hypot(ours["plant.x_P"][rows] - ref["x_P"], ours["plant.y_P"][rows] - ref["y_P"])
     print(f"FMI 3.0 ME through the master, n_hidden = 20: max |dP| = {d.max():.2e} m vs monolithic")
     assert d.max() < CONTINUOUS_TOLERANCE_M
+    readme_states(f"the monolithic reference of that network to {short(d.max())} m")
     assert np.ptp(ours["plant.x_P"]) > 1.0

@@ -128,28 +128,37 @@ def test_our_fmus_load_as_libcosim_local_slaves(plant_fmu, controller_fmu):
     assert np.isfinite(e) and e < 0.03, e
 
 
+def export_and_run(harness_bin, tmp_path, name, text):
+    """Write scenario `text`, export it as `name`.ssp and run that SSP
+    through the master; (the .ssp, the master's results)."""
+    scenario = tmp_path / f"{name}.toml"
+    scenario.write_text(text)
+    ssp = tmp_path / f"{name}.ssp"
+    p = subprocess.run([str(harness_bin), "-q", "export-ssp", str(scenario), "--out", str(ssp)],
+                       capture_output=True, text=True)
+    assert p.returncode == 0, p.stderr
+    return ssp, run_ssp(harness_bin, tmp_path / f"{name}-master", ssp)
+
+
+def run_ssp(harness_bin, out, ssp):
+    p = subprocess.run([str(harness_bin), "-q", "run", str(ssp), "--out", str(out), "--no-plots"],
+                       capture_output=True, text=True)
+    assert p.returncode == 0, p.stderr
+    return results.read(out / "results.csv")
+
+
 def test_libcosim_applies_the_exported_linear_transformation_as_the_master_does(harness_bin, plant_fmu,
                                                                                 controller_fmu, tmp_path):
     # An open chain (the plant driven by constant torques, its x_M scaled
     # into the controller's input): no loop, so libcosim's Jacobi order and
     # the master's Gauss–Seidel order see the same values, one step apart
     # in libcosim (it transfers after stepping).
-    scenario = tmp_path / "scaled.toml"
-    scenario.write_text(
+    ssp, master = export_and_run(harness_bin, tmp_path, "scaled",
         'name = "scaled"\nstop_time = 1.0\nstep = 0.001\n'
         'connections = [{ from = "plant.x_M", to = "controller.x_M", gain = 2.0, offset = 0.5 }]\n'
         'record = ["plant.x_M", "controller.x_M"]\n'
         f'[[instance]]\nname = "plant"\nfmu = "{plant_fmu}"\nparameters = {{ tau_R = 6.0, tau_L = 5.0 }}\n'
         f'[[instance]]\nname = "controller"\nfmu = "{controller_fmu}"\n')
-    ssp = tmp_path / "scaled.ssp"
-    p = subprocess.run([str(harness_bin), "-q", "export-ssp", str(scenario), "--out", str(ssp)],
-                       capture_output=True, text=True)
-    assert p.returncode == 0, p.stderr
-    out = tmp_path / "master"
-    p = subprocess.run([str(harness_bin), "-q", "run", str(ssp), "--out", str(out), "--no-plots"],
-                       capture_output=True, text=True)
-    assert p.returncode == 0, p.stderr
-    master = results.read(out / "results.csv")
     np.testing.assert_array_equal(master["controller.x_M"], 2.0 * master["plant.x_M"] + 0.5)
     assert np.ptp(master["plant.x_M"]) > 0.05
     ex = CosimExecution.from_ssp_file(str(ssp))
@@ -191,22 +200,12 @@ def controller_in_millimetres(controller_fmu, path):
 def test_a_unit_conversion_on_a_connection_and_what_libcosim_does_with_it(harness_bin, plant_fmu, controller_fmu,
                                                                            tmp_path):
     ctrl = controller_in_millimetres(controller_fmu, tmp_path / "wmr_controller_mm.fmu")
-    scenario = tmp_path / "mm.toml"
-    scenario.write_text(
+    ssp, master = export_and_run(harness_bin, tmp_path, "mm",
         'name = "mm"\nstop_time = 0.5\nstep = 0.001\n'
         'connections = [{ from = "plant.x_M", to = "controller.x_M", convert_units = true }]\n'
         'record = ["plant.x_M", "controller.x_M"]\n'
         f'[[instance]]\nname = "plant"\nfmu = "{plant_fmu}"\nparameters = {{ tau_R = 6.0, tau_L = 5.0 }}\n'
         f'[[instance]]\nname = "controller"\nfmu = "{ctrl}"\n')
-    ssp = tmp_path / "mm.ssp"
-    p = subprocess.run([str(harness_bin), "-q", "export-ssp", str(scenario), "--out", str(ssp)],
-                       capture_output=True, text=True)
-    assert p.returncode == 0, p.stderr
-    out = tmp_path / "master"
-    p = subprocess.run([str(harness_bin), "-q", "run", str(ssp), "--out", str(out), "--no-plots"],
-                       capture_output=True, text=True)
-    assert p.returncode == 0, p.stderr
-    master = results.read(out / "results.csv")
     # m -> mm: the value times 1000 (1/0.001, one rounding).
     np.testing.assert_array_equal(master["controller.x_M"], master["plant.x_M"] * (1.0 / 0.001))
     ex = CosimExecution.from_ssp_file(str(ssp))
@@ -232,14 +231,9 @@ def test_an_external_ssv_parameter_set_runs_the_same_here_and_in_libcosim(harnes
     ssd:ParameterBinding with source=): both masters read them."""
     import re
     import zipfile
-    scenario = tmp_path / "ssv.toml"
-    scenario.write_text(
+    inline, from_inline = export_and_run(harness_bin, tmp_path, "inline",
         'name = "ssv"\nstop_time = 0.5\nstep = 0.001\nrecord = ["plant.x_M"]\n'
         f'[[instance]]\nname = "plant"\nfmu = "{plant_fmu}"\nparameters = {{ tau_R = 6.0, tau_L = 5.0 }}\n')
-    inline = tmp_path / "inline.ssp"
-    p = subprocess.run([str(harness_bin), "-q", "export-ssp", str(scenario), "--out", str(inline)],
-                       capture_output=True, text=True)
-    assert p.returncode == 0, p.stderr
     external = tmp_path / "external.ssp"
     with zipfile.ZipFile(inline) as src, zipfile.ZipFile(external, "w") as dst:
         for item in src.infolist():
@@ -255,13 +249,8 @@ def test_an_external_ssv_parameter_set_runs_the_same_here_and_in_libcosim(harnes
                 data = (ssd[:m.start()] + '<ssd:ParameterBinding source="resources/plant.ssv"/>'
                         + ssd[m.end():]).encode()
             dst.writestr(item, data)
-    runs = {}
-    for name, ssp in [("inline", inline), ("external", external)]:
-        out = tmp_path / name
-        p = subprocess.run([str(harness_bin), "-q", "run", str(ssp), "--out", str(out), "--no-plots"],
-                           capture_output=True, text=True)
-        assert p.returncode == 0, p.stderr
-        runs[name] = results.read(out / "results.csv")["plant.x_M"]
+    runs = {"inline": from_inline["plant.x_M"],
+            "external": run_ssp(harness_bin, tmp_path / "external", external)["plant.x_M"]}
     np.testing.assert_array_equal(runs["external"], runs["inline"])
     assert np.ptp(runs["inline"]) > 0.05
     ex = CosimExecution.from_ssp_file(str(external))

@@ -12,6 +12,7 @@ from fmpy.util import read_csv
 
 import cosim
 import me_fmus
+from conftest import readme_states
 
 PLANT_INPUTS = {"tau_R": 6.0, "tau_L": 5.0, "slip_profile": 1}
 
@@ -181,6 +182,19 @@ def test_interpolated_inputs_in_model_exchange_are_the_limit_of_co_simulation(ha
     print("Co-Simulation against Model Exchange, h = 1 ms, 0.1 ms:", errors)
     assert errors[1] < errors[0] / 5, errors
     assert errors[1] < 1e-3, errors
+    readme_states(f"({errors[0] * 1e3:.1f} mm at 1 ms, {errors[1] * 1e3:.2f} mm at 0.1 ms)")
+
+
+def test_a_jump_between_communication_points_is_said_for_co_simulation(harness_bin, plant_fmu, tmp_path):
+    # Co-Simulation gets inputs at communication points only: a jump off the
+    # grid reaches the FMU up to a step late, and the run says so; on the
+    # grid it says nothing.
+    for at, said in [(1.0, False), (1.0005, True)]:
+        csv = tmp_path / f"jump{at}.csv"
+        csv.write_text(f"time,tau_R,tau_L\n0,0,0\n{at!r},1,1\n{at!r},2,2\n3,2,2\n")
+        _, err = run_alone(harness_bin, plant_fmu, tmp_path / f"out{at}", "--stop", "2", "--step", "0.001",
+                           "--input", str(csv))
+        assert ("fall between communication points (the first at 1.0005 s)" in err) == said, err
 
 
 def test_a_scenario_names_each_instances_signal_table(harness_bin, plant_fmu, tmp_path):

@@ -45,10 +45,9 @@ impl Scenario {
             .collect();
         let absolute = std::path::absolute(path).with_context(|| origin.clone())?;
         let mut text = format!("name = {}\n", toml::Value::String(name.clone()));
-        let given = |v: Option<f64>| v.is_some();
         let de = md.default_experiment.as_ref();
         let mut notes = Vec::new();
-        if !given(ov.stop_time) && de.and_then(|d| d.stop_time).is_none() {
+        if ov.stop_time.is_none() && de.and_then(|d| d.stop_time).is_none() {
             let start = ov
                 .start_time
                 .or(de.and_then(|d| d.start_time))

@@ -15,25 +15,9 @@ use crate::signals::SignalInput;
 use crate::timeline::Timeline;
 
 use super::values::{
-    apply_parameter, refuse_connected_parameters, signal_inputs, structural_parameters,
+    apply_parameter, find_var, refuse_connected_parameters, signal_inputs, structural_parameters,
 };
 use super::{record_every, System, BYTES_PER_VALUE, MAX_RESULTS_BYTES};
-
-fn find_var(md: &ModelDescription, excluded: &[Excluded], inst: &str, var: &str) -> Result<usize> {
-    md.variables()
-        .iter()
-        .position(|v| v.name == md.resolve(var))
-        .ok_or_else(|| match excluded.iter().find(|x| x.name == var) {
-            Some(x) => error!(
-                Scenario,
-                "{inst}.{var}: the master cannot exchange this FMI 3.0 variable: {}", x.why
-            ),
-            None => error!(
-                Scenario,
-                "{inst}.{var}: {} ({}) has no variable {var:?}", inst, md.model_name
-            ),
-        })
-}
 
 fn compatible(a: BaseType, b: BaseType) -> bool {
     use BaseType::*;
@@ -450,7 +434,7 @@ impl System {
             }
         }
         let mut notes = Vec::new();
-        let signals = signal_inputs(&scenario, &mds, &conns, &mut notes)?;
+        let signals = signal_inputs(&scenario, &mds, &excluded, &interfaces, &conns, &mut notes)?;
         let mut slaves = Vec::new();
         for (i, ((spec, archive), &interface)) in scenario
             .instances

@@ -9,10 +9,33 @@ use std::sync::Arc;
 use model_description::{BaseType, Causality, Excluded, ModelDescription, Variability};
 
 use crate::error::{error, fail, Context, Result};
-use crate::fmu::slave::Slave;
+use crate::fmu::slave::{Interface, Slave};
 use crate::plan::Connection;
 use crate::scenario::{Scenario, Value};
 use crate::signals::{SignalInput, Signals};
+
+/// The index of `inst.var` (a name or an FMI 3.0 alias) in its description;
+/// a variable the FMI 3.0 view leaves out is named with the reason.
+pub(super) fn find_var(
+    md: &ModelDescription,
+    excluded: &[Excluded],
+    inst: &str,
+    var: &str,
+) -> Result<usize> {
+    md.variables()
+        .iter()
+        .position(|v| v.name == md.resolve(var))
+        .ok_or_else(|| match excluded.iter().find(|x| x.name == var) {
+            Some(x) => error!(
+                Scenario,
+                "{inst}.{var}: the master cannot exchange this FMI 3.0 variable: {}", x.why
+            ),
+            None => error!(
+                Scenario,
+                "{inst}.{var}: {} ({}) has no variable {var:?}", inst, md.model_name
+            ),
+        })
+}
 
 /// A value given for an input that a connection feeds would be
 /// overwritten at the first exchange: refused, naming the connection,
@@ -203,6 +226,8 @@ pub(super) fn structural_parameters(
 pub(super) fn signal_inputs(
     s: &Scenario,
     mds: &[&ModelDescription],
+    excluded: &[&[Excluded]],
+    interfaces: &[Interface],
     conns: &[Connection],
     notes: &mut Vec<String>,
 ) -> Result<Vec<SignalInput>> {
@@ -218,12 +243,9 @@ pub(super) fn signal_inputs(
                 spec.name,
                 path.display()
             );
-            let v = md.variable(name).ok_or_else(|| {
-                error!(
-                    Scenario,
-                    "{what}: {} has no variable of that name", md.model_name
-                )
-            })?;
+            let index = find_var(md, excluded[i], &spec.name, name)
+                .map_err(|e| error!(Scenario, "{what}: {e}"))?;
+            let v = &md.variables()[index];
             if v.causality() != Causality::Input {
                 fail!(
                     Scenario,
@@ -242,7 +264,7 @@ pub(super) fn signal_inputs(
                     mds[cn.from.inst].variables()[cn.from.var].name
                 );
             }
-            if spec.parameters.contains_key(name) {
+            if spec.parameters.keys().any(|p| md.resolve(p) == v.name) {
                 fail!(
                     Scenario,
                     "{what}: the scenario also gives it a value; give one of the two"
@@ -290,6 +312,34 @@ pub(super) fn signal_inputs(
                 signals: table.clone(),
                 column: c,
             });
+        }
+        // A Co-Simulation instance gets its inputs at communication points
+        // only: a jump or change between them reaches it up to a step late.
+        if interfaces[i] == Interface::CoSimulation {
+            let held: Vec<usize> = out
+                .iter()
+                .filter(|x| x.inst == i && x.held)
+                .map(|x| x.column)
+                .collect();
+            let between: Vec<f64> = table
+                .events(&held)
+                .into_iter()
+                .filter(|&e| {
+                    let k = (e - s.start_time) / s.step;
+                    e > s.start_time && e < s.stop_time && (k - k.round()).abs() > 1e-9 * k.max(1.0)
+                })
+                .collect();
+            if let Some(first) = between.first() {
+                notes.push(format!(
+                    "input signals of {} ({}): {} jump(s) or change(s) fall between communication \
+                     points (the first at {first} s); a Co-Simulation instance gets them at the next \
+                     point, up to one step ({} s) late — the master does not shorten steps",
+                    spec.name,
+                    path.display(),
+                    between.len(),
+                    s.step
+                ));
+            }
         }
         let (a, b) = table.span();
         if a > s.start_time || b < s.stop_time {
