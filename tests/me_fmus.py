@@ -242,12 +242,16 @@ def description3(name):
     return "\n".join(lines) + "\n"
 
 
-def stubs3():
-    """C definitions of every FMI 3.0 function fmi3_me.h does not
-    implement, from the standard's fmi3FunctionTypes.h: each logs that it
-    is not supported and returns fmi3Error."""
+def stubs3(framework=SRC / "fmi3_me.h"):
+    """C definitions of every FMI 3.0 function the framework (fmi3_me.h by
+    default) does not implement, from the standard's fmi3FunctionTypes.h:
+    each logs that it is not supported and returns fmi3Error. Functions a
+    framework defines through its NUMERIC(Type, …) macro count as done."""
     types = (HEADERS / "fmi3FunctionTypes.h").read_text()
-    done = set(re.findall(r"^\w[\w ]*\*?\s*(fmi3\w+)\(", (SRC / "fmi3_me.h").read_text(), re.M))
+    text = Path(framework).read_text()
+    done = set(re.findall(r"^\w[\w ]*\*?\s*(fmi3\w+)\(", text, re.M))
+    for t in re.findall(r"^NUMERIC\((\w+),", text, re.M):
+        done |= {f"fmi3Get{t}", f"fmi3Set{t}"}
     out = []
     for ret, fn, params in re.findall(r"typedef\s+(\w+)\s+(fmi3\w+)TYPE\s*\((.*?)\);", types, re.S):
         if fn in done:

@@ -115,12 +115,18 @@ def test_clocks_and_scheduled_execution_are_refused_by_name(harness_bin, tmp_pat
     assert code == 1 and "only FMI 3.0 Scheduled Execution" in err, err
 
 
-def test_a_variable_the_master_cannot_exchange_is_named_with_the_reason(plant_fmu, harness_bin, tmp_path):
+def test_an_fmi3_array_is_set_whole_or_by_element_and_refused_with_the_reason(plant_fmu, harness_bin, tmp_path):
     toml = fmi3_copy((ROOT / "harness" / "scenarios" / "example1-nn.toml").read_text())
     code, err, _, _ = run_master(harness_bin, tmp_path, "array", toml, "--stop", "0.01",
                                  "--set", "controller.W_hat=5", check=False, fmu_dir=plant_fmu.parent)
     assert code == 1
-    assert "controller.W_hat: the master cannot set this FMI 3.0 variable: it is an array" in err, err
+    assert ("parameter controller.W_hat: it is an array of shape [11, 2]; give its 22 values as a list"
+            in err), err
+    # The weights are local states: a list or an element is refused as such.
+    code, err, _, _ = run_master(harness_bin, tmp_path, "array", toml, "--stop", "0.01",
+                                 "--set", "controller.W_hat[2,1]=5", check=False, fmu_dir=plant_fmu.parent)
+    assert code == 1
+    assert 'parameter controller.W_hat[2,1]: it has causality="local"' in err, err
     # A UInt64 structural parameter is set (in Configuration Mode).
     code, err, _, _ = run_master(harness_bin, tmp_path, "uint64", toml, "--stop", "0.01",
                                  "--set", "controller.n_hidden=5", fmu_dir=plant_fmu.parent)

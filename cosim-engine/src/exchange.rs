@@ -16,7 +16,10 @@ use crate::plan::{ActionKind, Plan};
 /// Scratch buffers of one planned call.
 struct Buffers {
     real: Vec<f64>,
+    /// Booleans and Enumerations.
     int: Vec<i32>,
+    /// Integers (64 bits: FMI 3.0 has Int64 and UInt64).
+    wide: Vec<i64>,
     ptrs: Vec<fmi2String>,
     text: Vec<Vec<u8>>,
 }
@@ -49,6 +52,7 @@ impl Exchanger {
             .map(|a| Buffers {
                 real: vec![0.0; a.vrs.len()],
                 int: vec![0; a.vrs.len()],
+                wide: vec![0; a.vrs.len()],
                 ptrs: vec![std::ptr::null(); a.vrs.len()],
                 text: vec![Vec::new(); a.vrs.len()],
             })
@@ -99,7 +103,7 @@ impl Exchanger {
                 (ActionKind::Get, BaseType::Enumeration) => {
                     slave.get_enumeration(&a.vrs, &mut buf.int, t)
                 }
-                (ActionKind::Get, _) => slave.get_integer(&a.vrs, &mut buf.int, t),
+                (ActionKind::Get, _) => slave.get_integer(&a.vrs, &mut buf.wide, t),
                 (ActionKind::Set, BaseType::String) => {
                     for (k, &src) in a.slots.iter().enumerate() {
                         buf.text[k].clear();
@@ -117,6 +121,13 @@ impl Exchanger {
                     }
                     slave.set_real(&a.vrs, &buf.real, t)
                 }
+                (ActionKind::Set, BaseType::Integer) => {
+                    // Integer slots hold whole numbers of at most 2^53.
+                    for (b, &src) in buf.wide.iter_mut().zip(&a.slots) {
+                        *b = self.values[src] as i64;
+                    }
+                    slave.set_integer(&a.vrs, &buf.wide, t)
+                }
                 (ActionKind::Set, ty) => {
                     for (b, &src) in buf.int.iter_mut().zip(&a.slots) {
                         *b = self.values[src] as i32;
@@ -124,7 +135,7 @@ impl Exchanger {
                     match ty {
                         BaseType::Boolean => slave.set_boolean(&a.vrs, &buf.int, t),
                         BaseType::Enumeration => slave.set_enumeration(&a.vrs, &buf.int, t),
-                        _ => slave.set_integer(&a.vrs, &buf.int, t),
+                        _ => unreachable!("Integers are set above"),
                     }
                 }
             };
@@ -153,6 +164,25 @@ impl Exchanger {
                             dst.clear();
                             dst.extend_from_slice(&buf.text[k]);
                             continue;
+                        }
+                        BaseType::Integer => {
+                            let i = buf.wide[k];
+                            // An f64 slot holds integers exactly up to 2^53.
+                            if i.unsigned_abs() > 1 << 53 {
+                                let call =
+                                    slaves[a.inst].call_name("fmi2GetInteger", "fmi3GetInt64");
+                                let e = CallError::refused(call, t, "an integer beyond 2^53");
+                                let name = &plan.slots[slot].name;
+                                return Err(call_error(
+                                    &slaves[a.inst],
+                                    e,
+                                    format!(
+                                        "returned {name} = {i}, beyond 2^53, which the master's \
+                                         exchange cannot hold exactly"
+                                    ),
+                                ));
+                            }
+                            i as f64
                         }
                         _ => f64::from(buf.int[k]),
                     };

@@ -228,8 +228,8 @@ impl SignalInput {
         match self.ty {
             BaseType::Real => slave.set_real(&vr, &[v], t),
             // Integers were read as f64: exact below 2^53; checked when
-            // bound that the column holds whole 32-bit numbers.
-            BaseType::Integer => slave.set_integer(&vr, &[v as i32], t),
+            // bound that the column holds whole numbers.
+            BaseType::Integer => slave.set_integer(&vr, &[v as i64], t),
             BaseType::Enumeration => slave.set_enumeration(&vr, &[v as i32], t),
             BaseType::Boolean => slave.set_boolean(&vr, &[i32::from(v != 0.0)], t),
             BaseType::String => unreachable!("refused when bound"),

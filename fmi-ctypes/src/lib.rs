@@ -325,6 +325,47 @@ pub mod fmi3 {
         unsafe extern "C" fn(fmi3Instance, Vrs, usize, *mut u64, usize) -> fmi3StatusInt;
     pub type fmi3SetUInt64TYPE =
         unsafe extern "C" fn(fmi3Instance, Vrs, usize, *const u64, usize) -> fmi3StatusInt;
+    pub type fmi3GetFloat32TYPE =
+        unsafe extern "C" fn(fmi3Instance, Vrs, usize, *mut f32, usize) -> fmi3StatusInt;
+    pub type fmi3SetFloat32TYPE =
+        unsafe extern "C" fn(fmi3Instance, Vrs, usize, *const f32, usize) -> fmi3StatusInt;
+    pub type fmi3GetInt8TYPE =
+        unsafe extern "C" fn(fmi3Instance, Vrs, usize, *mut i8, usize) -> fmi3StatusInt;
+    pub type fmi3SetInt8TYPE =
+        unsafe extern "C" fn(fmi3Instance, Vrs, usize, *const i8, usize) -> fmi3StatusInt;
+    pub type fmi3GetUInt8TYPE =
+        unsafe extern "C" fn(fmi3Instance, Vrs, usize, *mut u8, usize) -> fmi3StatusInt;
+    pub type fmi3SetUInt8TYPE =
+        unsafe extern "C" fn(fmi3Instance, Vrs, usize, *const u8, usize) -> fmi3StatusInt;
+    pub type fmi3GetInt16TYPE =
+        unsafe extern "C" fn(fmi3Instance, Vrs, usize, *mut i16, usize) -> fmi3StatusInt;
+    pub type fmi3SetInt16TYPE =
+        unsafe extern "C" fn(fmi3Instance, Vrs, usize, *const i16, usize) -> fmi3StatusInt;
+    pub type fmi3GetUInt16TYPE =
+        unsafe extern "C" fn(fmi3Instance, Vrs, usize, *mut u16, usize) -> fmi3StatusInt;
+    pub type fmi3SetUInt16TYPE =
+        unsafe extern "C" fn(fmi3Instance, Vrs, usize, *const u16, usize) -> fmi3StatusInt;
+    pub type fmi3GetUInt32TYPE =
+        unsafe extern "C" fn(fmi3Instance, Vrs, usize, *mut u32, usize) -> fmi3StatusInt;
+    pub type fmi3SetUInt32TYPE =
+        unsafe extern "C" fn(fmi3Instance, Vrs, usize, *const u32, usize) -> fmi3StatusInt;
+    /// `fmi3GetBinary`: sizes and pointers to the FMU's bytes, one each per value.
+    pub type fmi3GetBinaryTYPE = unsafe extern "C" fn(
+        fmi3Instance,
+        Vrs,
+        usize,
+        *mut usize,
+        *mut *const fmi3Byte,
+        usize,
+    ) -> fmi3StatusInt;
+    pub type fmi3SetBinaryTYPE = unsafe extern "C" fn(
+        fmi3Instance,
+        Vrs,
+        usize,
+        *const usize,
+        *const *const fmi3Byte,
+        usize,
+    ) -> fmi3StatusInt;
     pub type fmi3EnterConfigurationModeTYPE = unsafe extern "C" fn(fmi3Instance) -> fmi3StatusInt;
     pub type fmi3ExitConfigurationModeTYPE = unsafe extern "C" fn(fmi3Instance) -> fmi3StatusInt;
     pub type fmi3SetStringTYPE =

@@ -2,7 +2,7 @@
 //! any FMI 2.0 or FMI 3.0 FMU.
 
 use model_description::fmi3::ModelDescription3;
-use model_description::{BaseType, Excluded, ModelDescription, StartValue};
+use model_description::{BaseType, Excluded, ModelDescription, ScalarVariable, StartValue};
 use std::fmt::Write;
 
 /// A human-readable report of the model description: `md` as the master
@@ -96,10 +96,20 @@ pub fn report(
     }
     let _ = writeln!(
         s,
-        "\n{:<24} {:>6} {:<8} {:<12} {:<11} {:<10} {:<8}  description",
+        "\n{:<24} {:>6} {:<11} {:<12} {:<11} {:<10} {:<8}  description",
         "name", "vr", "type", "causality", "variability", "start", "unit"
     );
     for v in md.variables() {
+        // An FMI 3.0 array is one row, named with its shape (the view has a
+        // variable per element, `name[i,j]`, which the columns carry).
+        let Some(name) = shown(v) else { continue };
+        let ty = match &v.fmi3 {
+            Some(e) => e.ty.name().to_string(),
+            None => v
+                .base_type()
+                .map_or("?".to_string(), |t: BaseType| t.to_string()),
+        };
+        let vr = v.fmi3.as_ref().map_or(v.value_reference, |e| e.vr);
         let start = match v.start() {
             Some(StartValue::Real(x)) => format!("{x:?}"),
             Some(StartValue::Integer(x)) => x.to_string(),
@@ -107,13 +117,28 @@ pub fn report(
             Some(StartValue::String(x)) => format!("{x:?}"),
             None => String::new(),
         };
+        // FMI 3.0: the file's own text (64-bit values, the array's first).
+        let start = match (&v.fmi3, fmi3) {
+            (Some(e), Some(d)) => {
+                let all = d
+                    .by_value_reference(e.vr)
+                    .map(|x| x.start_values())
+                    .unwrap_or_default();
+                match all.as_slice() {
+                    [] => String::new(),
+                    [one] if e.ty == model_description::Type3::String => format!("{one:?}"),
+                    [one] => one.to_string(),
+                    [first, ..] => format!("{first} …"),
+                }
+            }
+            _ => start,
+        };
         let _ = writeln!(
             s,
-            "{:<24} {:>6} {:<8} {:<12} {:<11} {:<10} {:<8}  {}",
-            v.name,
-            v.value_reference,
-            v.base_type()
-                .map_or("?".to_string(), |t: BaseType| t.to_string()),
+            "{:<24} {:>6} {:<11} {:<12} {:<11} {:<10} {:<8}  {}",
+            name,
+            vr,
+            ty,
             v.causality().to_string(),
             v.variability().to_string(),
             start,
@@ -152,23 +177,49 @@ pub fn report(
     }
     let _ = writeln!(s, "\noutputs and their direct dependencies:");
     for u in md.model_structure.outputs() {
-        let name = md
-            .variable_by_index(u.index)
-            .map_or("?", |v| v.name.as_str());
+        let Some(name) = md.variable_by_index(u.index).and_then(shown) else {
+            continue;
+        };
         let deps = match &u.dependencies {
             None => "(all inputs)".to_string(),
             Some(d) if d.0.is_empty() => "(none)".to_string(),
             Some(d) => {
-                d.0.iter()
-                    .map(|&i| {
-                        md.variable_by_index(i)
-                            .map_or("?".to_string(), |v| v.name.clone())
-                    })
-                    .collect::<Vec<_>>()
-                    .join(", ")
+                let mut names: Vec<String> = Vec::new();
+                for v in d.0.iter().filter_map(|&i| md.variable_by_index(i)) {
+                    let n = array_name(v);
+                    if !names.contains(&n) {
+                        names.push(n);
+                    }
+                }
+                names.join(", ")
             }
         };
         let _ = writeln!(s, "  {name:<22} <- {deps}");
     }
     s
+}
+
+/// The name a row shows: a scalar's own, an FMI 3.0 array's with its
+/// shape on its first element (`m[2,3]`), none on its other elements.
+fn shown(v: &ScalarVariable) -> Option<String> {
+    match v
+        .fmi3
+        .as_ref()
+        .and_then(|e| Some((e.index, e.array.as_ref()?)))
+    {
+        None => Some(v.name.clone()),
+        Some((0, (name, shape))) => {
+            let dims: Vec<String> = shape.iter().map(|d| d.to_string()).collect();
+            Some(format!("{name}[{}]", dims.join(",")))
+        }
+        Some(_) => None,
+    }
+}
+
+/// A variable's name, or its array's for an element.
+fn array_name(v: &ScalarVariable) -> String {
+    match v.fmi3.as_ref().and_then(|e| e.array.as_ref()) {
+        Some((name, _)) => name.clone(),
+        None => v.name.clone(),
+    }
 }

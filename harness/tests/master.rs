@@ -115,12 +115,13 @@ fn inspect_lists_the_enumeration_items() {
     // The states as fmi3GetNumberOfContinuousStates counts them: the
     // arrays' elements, (n_hidden + 1)·2 + 5·n_hidden at n_hidden = 10.
     assert!(text.contains(": 72 states,"), "{text}");
-    // What the master cannot exchange is said with the reason.
-    assert!(text.contains("not exchanged by the master"), "{text}");
+    // Arrays are one row each, with their shape and FMI 3.0 type.
     assert!(
-        text.contains("W_hat                  it is an array"),
+        text.lines()
+            .any(|l| l.starts_with("W_hat[") && l.contains(" Float64 ")),
         "{text}"
     );
+    assert!(!text.contains("W_hat[1,1]"), "{text}");
     assert!(
         text.contains("law                    neuralNetwork = 0, feedbackLinearization = 1"),
         "{text}"

@@ -488,22 +488,9 @@ impl ModelDescription3 {
     /// start values (`set`: value reference, value).
     pub fn element_count_with(&self, vr: u32, set: &[(u32, u64)]) -> Option<u64> {
         let v = self.by_value_reference(vr)?;
-        v.attributes().dimensions.iter().try_fold(1u64, |n, d| {
-            let size = match (d.start, d.value_reference) {
-                (Some(s), _) => s,
-                (None, Some(p)) => match set.iter().find(|(r, _)| *r == p) {
-                    Some(&(_, value)) => value,
-                    None => self
-                        .by_value_reference(p)?
-                        .start_values()
-                        .first()?
-                        .parse()
-                        .ok()?,
-                },
-                (None, None) => return None,
-            };
-            n.checked_mul(size)
-        })
+        self.shape_with(v, set)?
+            .iter()
+            .try_fold(1u64, |n, &d| n.checked_mul(d))
     }
 
     /// The numbers of continuous states and of event indicators the

@@ -10,6 +10,7 @@ use serde::Serialize as _;
 
 mod declared;
 mod description;
+mod element3;
 pub mod fmi3;
 mod structure;
 mod units;
@@ -19,6 +20,7 @@ mod view3;
 pub use description::{
     Category, CoSimulation, DefaultExperiment, LogCategories, ModelDescription, ModelExchange,
 };
+pub use element3::{subscript, Element3, Type3};
 pub use structure::{DependencyKind, IndexList, KindList, ModelStructure, Unknown, Unknowns};
 pub use units::{
     BaseUnit, DisplayUnit, EnumerationItem, EnumerationType, IntegerType, NoAttributes, RealType,

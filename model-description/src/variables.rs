@@ -90,6 +90,20 @@ impl std::fmt::Display for BaseType {
     }
 }
 
+impl crate::element3::Type3 {
+    /// The base type the view gives it.
+    pub fn base(self) -> BaseType {
+        use crate::element3::Type3::*;
+        match self {
+            Float32 | Float64 => BaseType::Real,
+            Int8 | UInt8 | Int16 | UInt16 | Int32 | UInt32 | Int64 | UInt64 => BaseType::Integer,
+            Boolean => BaseType::Boolean,
+            String | Binary => BaseType::String,
+            Enumeration => BaseType::Enumeration,
+        }
+    }
+}
+
 /// `<Real>` inside a `<ScalarVariable>`.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 #[serde(default)]
@@ -215,6 +229,10 @@ pub struct ScalarVariable {
     pub string: Option<StringAttributes>,
     #[serde(rename = "Enumeration", skip_serializing_if = "Option::is_none")]
     pub enumeration: Option<EnumerationAttributes>,
+    /// In the scalar view of an FMI 3.0 description: the variable's FMI 3.0
+    /// type and, for an array element, its array (not part of any file).
+    #[serde(skip)]
+    pub fmi3: Option<crate::element3::Element3>,
 }
 
 impl ScalarVariable {

@@ -1,13 +1,20 @@
 //! An FMI 3.0 description seen as the scalar FMI 2.0 shape an importer
-//! exchanges through: Float64 as Real, Int32 as Integer, Boolean, String,
-//! Enumeration (exchanged as Int64 by FMI 3.0, held as 32-bit integers
-//! here), ModelStructure by index instead of value reference. Variables an
-//! FMI 2.0-shaped master cannot exchange (the other numeric types, Binary,
-//! Clocks, arrays, the independent variable) are left out of the view and
-//! listed with the reason, so that a scenario naming one gets an error that
-//! says why rather than "no such variable".
+//! exchanges through: Float32 and Float64 as Real, the integer types Int8
+//! … UInt64 as Integer (exchanged in 64 bits), Boolean, String, Binary as
+//! String (hex text), Enumeration (held as 32-bit integers here), and each
+//! element of an array as a variable of its own named `name[i,j]`
+//! (1-based, row-major); ModelStructure by index instead of value
+//! reference. Each view variable says in [`ScalarVariable::fmi3`] how the
+//! FMU reaches it. What an FMI 2.0-shaped master cannot exchange (clocks,
+//! arrays whose dimensions cannot be evaluated or have no elements, the
+//! independent variable) is left out of the view and listed with the
+//! reason, so that a scenario naming one gets an error that says why
+//! rather than "no such variable".
+
+use std::collections::{HashMap, HashSet};
 
 use crate::description::{CoSimulation, DefaultExperiment, ModelDescription, ModelExchange};
+use crate::element3::{subscript, Element3, Type3};
 use crate::fmi3::{ModelDescription3, TypeDefinition3, TypeDefinitionKind3, Unknown3, Variable3};
 use crate::structure::{IndexList, KindList, ModelStructure, Unknown, Unknowns};
 use crate::units::{
@@ -15,16 +22,18 @@ use crate::units::{
     TypeDefinitions, UnitDefinitions,
 };
 use crate::variables::{
-    BooleanAttributes, EnumerationAttributes, IntegerAttributes, ModelVariables, RealAttributes,
-    ScalarVariable, StringAttributes,
+    BaseType, BooleanAttributes, EnumerationAttributes, IntegerAttributes, ModelVariables,
+    RealAttributes, ScalarVariable, StringAttributes,
 };
 
 /// A variable of the FMI 3.0 file that the view leaves out.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Excluded {
     pub name: String,
-    /// E.g. "its type is UInt64", "it is an array".
+    /// E.g. "it is clocked", "its dimensions cannot be evaluated".
     pub why: String,
+    /// Whether it is an output (a run that records every output names it).
+    pub output: bool,
 }
 
 /// The view and what it leaves out.
@@ -33,6 +42,9 @@ pub struct View3 {
     pub description: ModelDescription,
     pub excluded: Vec<Excluded>,
 }
+
+/// The most elements of one array the view gives variables of their own.
+pub const MAX_ELEMENTS: usize = 1 << 20;
 
 fn parse<T: std::str::FromStr>(s: Option<&str>) -> Option<T> {
     s.and_then(|s| s.trim().parse().ok())
@@ -118,170 +130,278 @@ impl ModelDescription3 {
         Some(TypeDefinitions { types })
     }
 
-    /// The scalar FMI 2.0-shaped view (see the module documentation).
-    pub fn scalar_view(&self) -> View3 {
-        let mut excluded = Vec::new();
-        // Value reference -> 1-based index in the view (the first variable
-        // of an alias set).
-        let mut index_of = std::collections::HashMap::new();
-        let mut kept: Vec<&Variable3> = Vec::new();
-        for v in self.variables() {
-            let a = v.attributes();
-            let why = if a.causality == Some(crate::variables::Causality::Independent) {
-                None // time: FMI 2.0 descriptions do not list it
-            } else if v.is_array() {
-                Some("it is an array".to_string())
-            } else if a.clocks.is_some() {
-                Some("it is clocked".to_string())
-            } else {
-                match v {
-                    Variable3::Float64(_)
-                    | Variable3::Int32(_)
-                    | Variable3::Boolean(_)
-                    | Variable3::String(_) => {
-                        kept.push(v);
-                        index_of
-                            .entry(a.value_reference)
-                            .or_insert(kept.len() as u32);
-                        continue;
-                    }
-                    Variable3::Enumeration(_) => {
-                        if v.start_values()
-                            .first()
-                            .is_some_and(|s| s.parse::<i32>().is_err())
-                        {
-                            Some("its start value does not fit 32 bits".to_string())
-                        } else if self.declared(v).is_some_and(|d| {
-                            d.items.iter().any(|i| i32::try_from(i.value).is_err())
-                        }) {
-                            Some("the items of its type do not fit 32 bits".to_string())
-                        } else {
-                            kept.push(v);
-                            index_of
-                                .entry(a.value_reference)
-                                .or_insert(kept.len() as u32);
-                            continue;
-                        }
-                    }
-                    other => Some(format!("its type is {}", other.type_name())),
-                }
-            };
-            if let Some(why) = why {
-                // Its aliases are left out with it, for the same reason.
-                for al in &a.aliases {
-                    excluded.push(Excluded {
-                        name: al.name.clone(),
-                        why: format!("it is an alias of {}, and {why}", a.name),
-                    });
-                }
-                excluded.push(Excluded {
-                    name: a.name.clone(),
-                    why,
-                });
+    /// The FMI 2.0 type element of a view variable of FMI 3.0 type `ty`
+    /// (`start`: this element's start value as text).
+    fn typed_attributes(
+        &self,
+        v: &Variable3,
+        ty: Type3,
+        start: Option<String>,
+        sv: &mut ScalarVariable,
+    ) {
+        let a = v.attributes();
+        match ty.base() {
+            BaseType::Real => {
+                sv.real = Some(RealAttributes {
+                    declared_type: a.declared_type.clone(),
+                    quantity: a.quantity.clone(),
+                    unit: self.unit_of(v),
+                    min: parse(a.min.as_deref()),
+                    max: parse(a.max.as_deref()),
+                    nominal: parse(a.nominal.as_deref()),
+                    start: parse(start.as_deref()),
+                    reinit: a.reinit,
+                    ..Default::default()
+                })
+            }
+            // Bounds and starts beyond 32 bits are not kept in the view
+            // (the values themselves are exchanged in 64 bits).
+            BaseType::Integer => {
+                sv.integer = Some(IntegerAttributes {
+                    declared_type: a.declared_type.clone(),
+                    quantity: a.quantity.clone(),
+                    min: parse(a.min.as_deref()),
+                    max: parse(a.max.as_deref()),
+                    start: parse(start.as_deref()),
+                })
+            }
+            BaseType::Boolean => {
+                sv.boolean = Some(BooleanAttributes {
+                    declared_type: a.declared_type.clone(),
+                    start: start.as_deref().map(|s| s == "true" || s == "1"),
+                })
+            }
+            BaseType::String => {
+                sv.string = Some(StringAttributes {
+                    declared_type: a.declared_type.clone(),
+                    start,
+                })
+            }
+            BaseType::Enumeration => {
+                sv.enumeration = Some(EnumerationAttributes {
+                    declared_type: a.declared_type.clone().unwrap_or_default(),
+                    quantity: a.quantity.clone(),
+                    min: parse(a.min.as_deref()),
+                    max: parse(a.max.as_deref()),
+                    start: parse(start.as_deref()),
+                })
             }
         }
-        let aliases = kept
+    }
+
+    /// The scalar FMI 2.0-shaped view (see the module documentation), with
+    /// structural parameters at their start values.
+    pub fn scalar_view(&self) -> View3 {
+        self.scalar_view_with(&[])
+    }
+
+    /// The shape of an array variable (`Some(vec![])` for a scalar), with
+    /// structural parameters set (`set`: value reference, value) or at
+    /// their start values; `None` when a dimension cannot be evaluated.
+    pub fn shape_with(&self, v: &Variable3, set: &[(u32, u64)]) -> Option<Vec<u64>> {
+        v.attributes()
+            .dimensions
             .iter()
-            .flat_map(|v| {
-                let a = v.attributes();
-                a.aliases.iter().map(|al| (al.name.clone(), a.name.clone()))
+            .map(|d| match (d.start, d.value_reference) {
+                (Some(s), _) => Some(s),
+                (None, Some(p)) => match set.iter().find(|(r, _)| *r == p) {
+                    Some(&(_, value)) => Some(value),
+                    None => self
+                        .by_value_reference(p)?
+                        .start_values()
+                        .first()?
+                        .parse()
+                        .ok(),
+                },
+                (None, None) => None,
             })
-            .collect();
-        let variables = kept
+            .collect()
+    }
+
+    /// The view's type and shape of a variable, or why the view leaves it out.
+    fn exchanged(&self, v: &Variable3, set: &[(u32, u64)]) -> Result<(Type3, Vec<usize>), String> {
+        if v.attributes().clocks.is_some() {
+            return Err("it is clocked".into());
+        }
+        let ty = match v {
+            Variable3::Float32(_) => Type3::Float32,
+            Variable3::Float64(_) => Type3::Float64,
+            Variable3::Int8(_) => Type3::Int8,
+            Variable3::UInt8(_) => Type3::UInt8,
+            Variable3::Int16(_) => Type3::Int16,
+            Variable3::UInt16(_) => Type3::UInt16,
+            Variable3::Int32(_) => Type3::Int32,
+            Variable3::UInt32(_) => Type3::UInt32,
+            Variable3::Int64(_) => Type3::Int64,
+            Variable3::UInt64(_) => Type3::UInt64,
+            Variable3::Boolean(_) => Type3::Boolean,
+            Variable3::String(_) => Type3::String,
+            Variable3::Binary(_) => Type3::Binary,
+            Variable3::Enumeration(_) => Type3::Enumeration,
+            Variable3::Clock(_) => return Err("it is a clock".into()),
+        };
+        if ty == Type3::Enumeration {
+            if v.start_values().iter().any(|s| s.parse::<i32>().is_err()) {
+                return Err("its start value does not fit 32 bits".into());
+            }
+            if self
+                .declared(v)
+                .is_some_and(|d| d.items.iter().any(|i| i32::try_from(i.value).is_err()))
+            {
+                return Err("the items of its type do not fit 32 bits".into());
+            }
+        }
+        let shape = self
+            .shape_with(v, set)
+            .ok_or("its dimensions cannot be evaluated")?;
+        let count = shape
             .iter()
-            .map(|v| {
-                let a = v.attributes();
-                let start = v.start_values().first().map(|s| s.to_string());
+            .try_fold(1u64, |n, &d| n.checked_mul(d))
+            .filter(|&n| n <= MAX_ELEMENTS as u64)
+            .ok_or(format!(
+                "it has more than {MAX_ELEMENTS} elements, the most the master exchanges per array"
+            ))?;
+        if count == 0 {
+            return Err("it has no elements (a dimension is 0)".into());
+        }
+        Ok((ty, shape.iter().map(|&d| d as usize).collect()))
+    }
+
+    /// The view with structural parameters set (`set`: value reference,
+    /// value): arrays whose dimensions refer to them take that shape.
+    pub fn scalar_view_with(&self, set: &[(u32, u64)]) -> View3 {
+        let mut excluded = Vec::new();
+        // FMI 3.0 value reference -> the 1-based view indices of its elements.
+        let mut index_of: HashMap<u32, Vec<u32>> = HashMap::new();
+        let mut variables: Vec<ScalarVariable> = Vec::new();
+        let mut aliases = Vec::new();
+        // (view position, the state's value reference, element) of Real
+        // variables that are derivatives: filled once every index is known.
+        let mut derivatives = Vec::new();
+        // Array elements get value references of their own, unused by the FMU.
+        let used: HashSet<u32> = self
+            .variables()
+            .iter()
+            .map(|v| v.attributes().value_reference)
+            .collect();
+        let mut next = used.iter().max().map_or(0, |m| m.wrapping_add(1));
+        let mut fresh = || {
+            while used.contains(&next) {
+                next = next.wrapping_add(1);
+            }
+            next = next.wrapping_add(1);
+            next.wrapping_sub(1)
+        };
+        for v in self.variables() {
+            let a = v.attributes();
+            if a.causality == Some(crate::variables::Causality::Independent) {
+                continue; // time: FMI 2.0 descriptions do not list it
+            }
+            let (ty, shape) = match self.exchanged(v, set) {
+                Ok(x) => x,
+                Err(why) => {
+                    // Its aliases are left out with it, for the same reason.
+                    for al in &a.aliases {
+                        excluded.push(Excluded {
+                            name: al.name.clone(),
+                            why: format!("it is an alias of {}, and {why}", a.name),
+                            output: false,
+                        });
+                    }
+                    excluded.push(Excluded {
+                        name: a.name.clone(),
+                        why,
+                        output: a.causality == Some(crate::variables::Causality::Output),
+                    });
+                    continue;
+                }
+            };
+            let len: usize = shape.iter().product();
+            let starts = v.start_values();
+            let array = !shape.is_empty();
+            for k in 0..len {
+                let sub = if array {
+                    subscript(&shape, k)
+                } else {
+                    String::new()
+                };
+                let start = match starts.len() {
+                    n if n == len => Some(starts[k].to_string()),
+                    1 => Some(starts[0].to_string()),
+                    _ => None,
+                };
                 let mut sv = ScalarVariable {
-                    name: a.name.clone(),
-                    value_reference: a.value_reference,
+                    name: format!("{}{sub}", a.name),
+                    value_reference: if array { fresh() } else { a.value_reference },
                     description: a.description.clone(),
                     causality: a.causality,
                     variability: a.variability,
                     initial: a.initial,
                     can_handle_multiple_set_per_time_instant: a
                         .can_handle_multiple_set_per_time_instant,
+                    fmi3: Some(Element3 {
+                        ty,
+                        vr: a.value_reference,
+                        index: k,
+                        len,
+                        array: array.then(|| (a.name.clone(), shape.clone())),
+                    }),
                     ..Default::default()
                 };
-                match v {
-                    Variable3::Float64(_) => {
-                        sv.real = Some(RealAttributes {
-                            declared_type: a.declared_type.clone(),
-                            quantity: a.quantity.clone(),
-                            unit: self.unit_of(v),
-                            min: parse(a.min.as_deref()),
-                            max: parse(a.max.as_deref()),
-                            nominal: parse(a.nominal.as_deref()),
-                            start: parse(start.as_deref()),
-                            derivative: a.derivative.and_then(|vr| index_of.get(&vr).copied()),
-                            reinit: a.reinit,
-                            ..Default::default()
-                        })
-                    }
-                    Variable3::Int32(_) => {
-                        sv.integer = Some(IntegerAttributes {
-                            declared_type: a.declared_type.clone(),
-                            quantity: a.quantity.clone(),
-                            min: parse(a.min.as_deref()),
-                            max: parse(a.max.as_deref()),
-                            start: parse(start.as_deref()),
-                        })
-                    }
-                    Variable3::Boolean(_) => {
-                        sv.boolean = Some(BooleanAttributes {
-                            declared_type: a.declared_type.clone(),
-                            start: start.as_deref().map(|s| s == "true" || s == "1"),
-                        })
-                    }
-                    Variable3::String(_) => {
-                        sv.string = Some(StringAttributes {
-                            declared_type: a.declared_type.clone(),
-                            start,
-                        })
-                    }
-                    _ => {
-                        sv.enumeration = Some(EnumerationAttributes {
-                            declared_type: a.declared_type.clone().unwrap_or_default(),
-                            quantity: a.quantity.clone(),
-                            min: parse(a.min.as_deref()),
-                            max: parse(a.max.as_deref()),
-                            start: parse(start.as_deref()),
-                        })
-                    }
+                self.typed_attributes(v, ty, start, &mut sv);
+                if let (Some(state), BaseType::Real) = (a.derivative, ty.base()) {
+                    derivatives.push((variables.len(), state, k));
                 }
-                sv
-            })
-            .collect();
+                for al in &a.aliases {
+                    aliases.push((format!("{}{sub}", al.name), sv.name.clone()));
+                }
+                variables.push(sv);
+                index_of
+                    .entry(a.value_reference)
+                    .or_default()
+                    .push(variables.len() as u32);
+            }
+        }
+        for (at, state, k) in derivatives {
+            let of = index_of.get(&state).and_then(|ix| ix.get(k)).copied();
+            if let Some(r) = variables[at].real.as_mut() {
+                r.derivative = of;
+            }
+        }
         let unknowns = |list: &[Unknown3]| -> Option<Unknowns> {
-            let unknowns: Vec<Unknown> = list
-                .iter()
-                .filter_map(|u| {
-                    let index = *index_of.get(&u.value_reference)?;
-                    let (dependencies, dependencies_kind) = match &u.dependencies {
-                        None => (None, None),
-                        Some(deps) => {
-                            let kinds = u.dependencies_kind.as_ref().map(|k| &k.0);
-                            let mut d = Vec::new();
-                            let mut k = Vec::new();
-                            for (i, vr) in deps.0.iter().enumerate() {
-                                if let Some(&ix) = index_of.get(vr) {
-                                    d.push(ix);
-                                    if let Some(kind) = kinds.and_then(|ks| ks.get(i)) {
-                                        k.push(*kind);
-                                    }
+            let mut unknowns: Vec<Unknown> = Vec::new();
+            for u in list {
+                let Some(elements) = index_of.get(&u.value_reference) else {
+                    continue;
+                };
+                // An array's dependencies are its elements' (each element
+                // is taken to depend on every element of what it names).
+                let (dependencies, dependencies_kind) = match &u.dependencies {
+                    None => (None, None),
+                    Some(deps) => {
+                        let kinds = u.dependencies_kind.as_ref().map(|k| &k.0);
+                        let mut d = Vec::new();
+                        let mut k = Vec::new();
+                        for (i, vr) in deps.0.iter().enumerate() {
+                            for &ix in index_of.get(vr).into_iter().flatten() {
+                                d.push(ix);
+                                if let Some(kind) = kinds.and_then(|ks| ks.get(i)) {
+                                    k.push(*kind);
                                 }
                             }
-                            let kinds = kinds.map(|_| KindList(k));
-                            (Some(IndexList(d)), kinds)
                         }
-                    };
-                    Some(Unknown {
+                        let kinds = kinds.map(|_| KindList(k));
+                        (Some(IndexList(d)), kinds)
+                    }
+                };
+                for &index in elements {
+                    unknowns.push(Unknown {
                         index,
-                        dependencies,
-                        dependencies_kind,
-                    })
-                })
-                .collect();
+                        dependencies: dependencies.clone(),
+                        dependencies_kind: dependencies_kind.clone(),
+                    });
+                }
+            }
             (!unknowns.is_empty()).then_some(Unknowns { unknowns })
         };
         let s = &self.model_structure;

@@ -1,7 +1,7 @@
 //! The scalar FMI 2.0-shaped view of an FMI 3.0 description, as the master
 //! imports it.
 
-use model_description::{from_xml3, BaseType, Causality};
+use model_description::{from_xml3, BaseType, Causality, Element3, Type3};
 
 const XML: &str = r#"<?xml version="1.0" encoding="UTF-8"?>
 <fmiModelDescription fmiVersion="3.0" modelName="m" instantiationToken="{tok}">
@@ -20,6 +20,8 @@ const XML: &str = r#"<?xml version="1.0" encoding="UTF-8"?>
     <Enumeration name="mode" valueReference="6" causality="parameter" variability="fixed" start="1" declaredType="Modes"/>
     <Boolean name="on" valueReference="7" causality="output" variability="discrete" start="true"/>
     <Float32 name="f" valueReference="8" causality="output"/>
+    <Float64 name="lost" valueReference="9"><Dimension valueReference="7"/></Float64>
+    <UInt8 name="m" valueReference="10" causality="output" start="1 2 3 4 5 6"><Dimension start="2"/><Dimension start="3"/></UInt8>
   </ModelVariables>
   <ModelStructure>
     <Output valueReference="1" dependencies="1 5 8"/>
@@ -38,20 +40,66 @@ fn the_view_keeps_the_scalars_and_names_what_it_leaves_out() {
     let view = md3.scalar_view();
     let md = &view.description;
     let names: Vec<&str> = md.variables().iter().map(|v| v.name.as_str()).collect();
-    assert_eq!(names, ["x", "der(x)", "k", "mode", "on"]);
+    assert_eq!(
+        names,
+        [
+            "x", "der(x)", "n", "w[1]", "w[2]", "w[3]", "k", "mode", "on", "f", "m[1,1]", "m[1,2]",
+            "m[1,3]", "m[2,1]", "m[2,2]", "m[2,3]"
+        ]
+    );
     let why: Vec<(&str, &str)> = view
         .excluded
         .iter()
         .map(|e| (e.name.as_str(), e.why.as_str()))
         .collect();
+    assert_eq!(why, [("lost", "its dimensions cannot be evaluated")]);
+    // Every type is reached in its own FMI 3.0 type; elements name their array.
+    let f = md.variable("f").unwrap();
+    assert_eq!(f.base_type(), Some(BaseType::Real));
+    assert_eq!(f.fmi3.as_ref().unwrap().ty, Type3::Float32);
+    let n = md.variable("n").unwrap();
+    assert_eq!(n.base_type(), Some(BaseType::Integer));
+    assert_eq!(n.fmi3.as_ref().unwrap().ty, Type3::UInt64);
+    let m = md.variable("m[2,1]").unwrap();
     assert_eq!(
-        why,
-        [
-            ("n", "its type is UInt64"),
-            ("w", "it is an array"),
-            ("f", "its type is Float32")
-        ]
+        m.fmi3,
+        Some(Element3 {
+            ty: Type3::UInt8,
+            vr: 10,
+            index: 3,
+            len: 6,
+            array: Some(("m".into(), vec![2, 3]))
+        })
     );
+    assert_eq!(
+        m.integer.as_ref().unwrap().start,
+        Some(4),
+        "its own start value"
+    );
+    assert_eq!(
+        md.variable("w[2]").unwrap().real.as_ref().unwrap().start,
+        Some(0.0)
+    );
+    // Elements get value references of their own, none the FMU uses.
+    let mut vrs: Vec<u32> = md.variables().iter().map(|v| v.value_reference).collect();
+    vrs.sort();
+    vrs.dedup();
+    assert_eq!(vrs.len(), md.variables().len());
+    assert!(md
+        .variables()
+        .iter()
+        .filter(|v| v.fmi3.as_ref().unwrap().array.is_some())
+        .all(|v| v.value_reference > 10));
+    // A structural parameter's value reshapes the arrays that follow it.
+    let two = md3.scalar_view_with(&[(3, 2)]);
+    let ws: Vec<&str> = two
+        .description
+        .variables()
+        .iter()
+        .filter(|v| v.name.starts_with("w["))
+        .map(|v| v.name.as_str())
+        .collect();
+    assert_eq!(ws, ["w[1]", "w[2]"]);
     let x = md.variable("x").unwrap();
     assert_eq!(x.base_type(), Some(BaseType::Real));
     assert_eq!(x.unit(), Some("m"), "the declared type's unit");
@@ -76,13 +124,16 @@ fn the_view_keeps_the_scalars_and_names_what_it_leaves_out() {
     );
     assert_eq!(md.variable("on").unwrap().causality(), Causality::Output);
     let s = &md.model_structure;
-    // Outputs by index; the Float32 output and the dependency on it dropped.
+    // Outputs by index (the Float32 one and the dependency on it kept).
     let outs: Vec<(u32, Option<Vec<u32>>)> = s
         .outputs()
         .iter()
         .map(|u| (u.index, u.dependencies.as_ref().map(|d| d.0.clone())))
         .collect();
-    assert_eq!(outs, [(1, Some(vec![1, 3])), (5, Some(vec![]))]);
+    assert_eq!(
+        outs,
+        [(1, Some(vec![1, 7, 10])), (9, Some(vec![])), (10, None)]
+    );
     assert_eq!(s.derivatives().len(), 1);
     assert_eq!(s.derivatives()[0].index, 2);
     assert_eq!(md.number_of_event_indicators, Some(1));
@@ -121,6 +172,15 @@ fn aliases_resolve_and_follow_their_variable() {
     assert_eq!(md.index_of("position"), md.index_of("x"));
     // No variable of the alias's name is added (no second column).
     assert!(md.variables().iter().all(|v| v.name != "position"));
-    let force = view.excluded.iter().find(|x| x.name == "force").unwrap();
-    assert_eq!(force.why, "it is an alias of f, and its type is Float32");
+    assert_eq!(md.resolve("force"), "f");
+    let xml = xml.replace(
+        r#"<Float64 name="lost" valueReference="9">"#,
+        r#"<Float64 name="lost" valueReference="9"><Alias name="gone"/>"#,
+    );
+    let view = from_xml3(&xml).unwrap().scalar_view();
+    let gone = view.excluded.iter().find(|x| x.name == "gone").unwrap();
+    assert_eq!(
+        gone.why,
+        "it is an alias of lost, and its dimensions cannot be evaluated"
+    );
 }

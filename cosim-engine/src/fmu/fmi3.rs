@@ -41,6 +41,22 @@ fmi_functions! {
         exit_configuration_mode: "fmi3ExitConfigurationMode": fmi3ExitConfigurationModeTYPE,
         set_uint64: "fmi3SetUInt64": fmi3SetUInt64TYPE,
         get_uint64: "fmi3GetUInt64": fmi3GetUInt64TYPE,
+        // The other types (required by the standard, looked for only when
+        // a variable has the type: `fmi3_values`).
+        get_float32: "fmi3GetFloat32": fmi3GetFloat32TYPE,
+        set_float32: "fmi3SetFloat32": fmi3SetFloat32TYPE,
+        get_int8: "fmi3GetInt8": fmi3GetInt8TYPE,
+        set_int8: "fmi3SetInt8": fmi3SetInt8TYPE,
+        get_uint8: "fmi3GetUInt8": fmi3GetUInt8TYPE,
+        set_uint8: "fmi3SetUInt8": fmi3SetUInt8TYPE,
+        get_int16: "fmi3GetInt16": fmi3GetInt16TYPE,
+        set_int16: "fmi3SetInt16": fmi3SetInt16TYPE,
+        get_uint16: "fmi3GetUInt16": fmi3GetUInt16TYPE,
+        set_uint16: "fmi3SetUInt16": fmi3SetUInt16TYPE,
+        get_uint32: "fmi3GetUInt32": fmi3GetUInt32TYPE,
+        set_uint32: "fmi3SetUInt32": fmi3SetUInt32TYPE,
+        get_binary: "fmi3GetBinary": fmi3GetBinaryTYPE,
+        set_binary: "fmi3SetBinary": fmi3SetBinaryTYPE,
     }
 }
 
@@ -88,7 +104,7 @@ unsafe extern "C" fn log_message(
 
 /// An FMI 3.0 instance's functions and the state the master keeps for it.
 pub struct Api3 {
-    f: Functions3,
+    pub(super) f: Functions3,
     cs: Option<Cs3>,
     me: Option<Me3>,
     /// From setup_experiment, for fmi3EnterInitializationMode.

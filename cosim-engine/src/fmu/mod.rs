@@ -7,4 +7,5 @@ pub mod archive;
 mod common;
 mod fmi2;
 pub mod fmi3;
+mod fmi3_values;
 pub mod slave;

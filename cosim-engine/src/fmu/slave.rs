@@ -16,7 +16,10 @@ use super::archive::FmuArchive;
 use super::fmi2::Api2;
 use crate::error::{error, fail, Result};
 use fmi_ctypes::*;
-use model_description::ModelDescription;
+use model_description::{Element3, ModelDescription, Type3};
+use std::collections::HashMap;
+
+use super::fmi3_values::Val;
 
 use super::common::succeeded;
 pub use super::common::{
@@ -52,6 +55,25 @@ pub struct Slave {
     /// FMI 3.0 structural parameters set in Configuration Mode (value
     /// reference, value): the sizes of arrays that depend on them.
     structural: Vec<(u32, u64)>,
+    /// FMI 3.0: what the view leaves out of this instance's variables.
+    pub excluded: Vec<model_description::Excluded>,
+    /// FMI 3.0: the view's value references that are not passed to the FMU
+    /// as they are (other types, array elements; `fmi3_values`).
+    elements: HashMap<u32, Element3>,
+    /// Scratch: FMI 2.0 Integers, values of translated calls.
+    ints: Vec<i32>,
+    vals: Vec<Val>,
+}
+
+/// The view's value references of `md` that `fmi3_values` translates.
+fn translated_elements(md: &ModelDescription) -> HashMap<u32, Element3> {
+    md.variables()
+        .iter()
+        .filter_map(|v| {
+            let e = v.fmi3.as_ref()?;
+            (!e.is_direct()).then(|| (v.value_reference, e.clone()))
+        })
+        .collect()
 }
 
 /// Dispatch one call to the instance's FMI version: `v2 => |f| ...` gets
@@ -147,6 +169,10 @@ impl Slave {
         };
         Ok(Slave {
             name: name.to_string(),
+            elements: translated_elements(&archive.description),
+            excluded: archive.excluded.clone(),
+            ints: Vec::new(),
+            vals: Vec::new(),
             description: archive.description.clone(),
             interface,
             api,
@@ -212,7 +238,57 @@ impl Slave {
                 r
             }
         };
-        self.check(call, s, f64::NAN)
+        self.check(call, s, f64::NAN)?;
+        self.reshape();
+        Ok(())
+    }
+
+    /// The view of an FMI 3.0 instance with its structural parameters'
+    /// values: arrays that depend on them take their shape (the view the
+    /// archive holds has the start values).
+    fn reshape(&mut self) {
+        let Some(md3) = self.archive.fmi3.as_ref() else {
+            return;
+        };
+        let view = md3.scalar_view_with(&self.structural);
+        let mut md = view.description;
+        // The declared types were checked when the archive was opened.
+        let _ = md.apply_declared_types();
+        self.elements = translated_elements(&md);
+        self.description = md;
+        self.excluded = view.excluded;
+    }
+
+    /// Whether a batch has values the view translates (FMI 3.0 only).
+    fn translated(&self, vr: &[u32]) -> bool {
+        !self.elements.is_empty() && vr.iter().any(|v| self.elements.contains_key(v))
+    }
+
+    /// Read a translated batch into `self.vals` (`direct`: the FMI 3.0
+    /// type of the batch's untranslated value references).
+    fn get_translated(&mut self, vr: &[u32], direct: Type3, t: f64) -> Result<(), CallError> {
+        self.vals.clear();
+        self.vals.resize(vr.len(), Val::I(0));
+        let c = self.c;
+        let Api::V3(a) = &mut self.api else {
+            unreachable!("only FMI 3.0 views translate")
+        };
+        match a.get_values(c, &self.elements, vr, direct, &mut self.vals) {
+            Ok(()) => Ok(()),
+            Err((call, s)) => self.check(call, s, t),
+        }
+    }
+
+    /// Write a translated batch from `self.vals`.
+    fn set_translated(&mut self, vr: &[u32], direct: Type3, t: f64) -> Result<(), CallError> {
+        let c = self.c;
+        let Api::V3(a) = &mut self.api else {
+            unreachable!("only FMI 3.0 views translate")
+        };
+        match a.set_values(c, &self.elements, vr, direct, &self.vals) {
+            Ok(()) => Ok(()),
+            Err((call, s)) => self.check(call, s, t),
+        }
     }
 
     /// How the instance said that it could not complete a step without
@@ -328,6 +404,13 @@ impl Slave {
             out.len(),
             t,
         )?;
+        if self.translated(vr) {
+            self.get_translated(vr, Type3::Float64, t)?;
+            for (o, v) in out.iter_mut().zip(&self.vals) {
+                *o = if let Val::F(x) = v { *x } else { f64::NAN };
+            }
+            return Ok(());
+        }
         let c = self.c;
         versioned!(self, t,
             v2 => |a| a.get_real(c, vr, out),
@@ -335,18 +418,34 @@ impl Slave {
         )
     }
 
-    pub fn get_integer(&mut self, vr: &[u32], out: &mut [i32], t: f64) -> Result<(), CallError> {
+    /// Integers in 64 bits (FMI 2.0's are 32; FMI 3.0 has Int8 … UInt64).
+    pub fn get_integer(&mut self, vr: &[u32], out: &mut [i64], t: f64) -> Result<(), CallError> {
         Self::same_length(
             self.call_name("fmi2GetInteger", "fmi3GetInt32"),
             vr.len(),
             out.len(),
             t,
         )?;
+        if self.translated(vr) {
+            self.get_translated(vr, Type3::Int32, t)?;
+            for (o, v) in out.iter_mut().zip(&self.vals) {
+                *o = if let Val::I(x) = v { *x } else { 0 };
+            }
+            return Ok(());
+        }
         let c = self.c;
-        versioned!(self, t,
-            v2 => |a| a.get_integer(c, vr, out),
-            v3 => |a| a.get_int32(c, vr, out),
-        )
+        let mut ints = std::mem::take(&mut self.ints);
+        ints.clear();
+        ints.resize(vr.len(), 0);
+        let r = versioned!(self, t,
+            v2 => |a| a.get_integer(c, vr, &mut ints),
+            v3 => |a| a.get_int32(c, vr, &mut ints),
+        );
+        for (o, &i) in out.iter_mut().zip(&ints) {
+            *o = i64::from(i);
+        }
+        self.ints = ints;
+        r
     }
 
     /// Enumerations: Integer in FMI 2.0, Int64 in FMI 3.0 (values outside
@@ -363,6 +462,25 @@ impl Slave {
             out.len(),
             t,
         )?;
+        if self.translated(vr) {
+            self.get_translated(vr, Type3::Enumeration, t)?;
+            for (o, v) in out.iter_mut().zip(&self.vals) {
+                match v {
+                    Val::I(x) => match i32::try_from(*x) {
+                        Ok(x) => *o = x,
+                        Err(_) => {
+                            return Err(CallError::refused(
+                                "fmi3GetInt64",
+                                t,
+                                "returned an Enumeration value outside 32 bits",
+                            ))
+                        }
+                    },
+                    _ => *o = 0,
+                }
+            }
+            return Ok(());
+        }
         let c = self.c;
         versioned!(self, t,
             v2 => |a| a.get_integer(c, vr, out),
@@ -377,6 +495,13 @@ impl Slave {
             out.len(),
             t,
         )?;
+        if self.translated(vr) {
+            self.get_translated(vr, Type3::Boolean, t)?;
+            for (o, v) in out.iter_mut().zip(&self.vals) {
+                *o = i32::from(matches!(v, Val::B(true)));
+            }
+            return Ok(());
+        }
         let c = self.c;
         versioned!(self, t,
             v2 => |a| a.get_boolean(c, vr, out),
@@ -405,6 +530,17 @@ impl Slave {
             out.len(),
             t,
         )?;
+        if self.translated(vr) {
+            self.get_translated(vr, Type3::String, t)?;
+            for (o, v) in out.iter_mut().zip(&self.vals) {
+                o.clear();
+                if let Val::T(text) = v {
+                    o.extend_from_slice(text);
+                }
+                o.push(0);
+            }
+            return Ok(());
+        }
         ptrs.fill(std::ptr::null());
         let c = self.c;
         versioned!(self, t,
@@ -434,6 +570,11 @@ impl Slave {
             v.len(),
             t,
         )?;
+        if self.translated(vr) {
+            self.vals.clear();
+            self.vals.extend(v.iter().map(|&x| Val::F(x)));
+            return self.set_translated(vr, Type3::Float64, t);
+        }
         let c = self.c;
         versioned!(self, t,
             v2 => |a| a.set_real(c, vr, v),
@@ -441,18 +582,41 @@ impl Slave {
         )
     }
 
-    pub fn set_integer(&mut self, vr: &[u32], v: &[i32], t: f64) -> Result<(), CallError> {
+    /// Integers in 64 bits; a value outside the variable's type is refused.
+    pub fn set_integer(&mut self, vr: &[u32], v: &[i64], t: f64) -> Result<(), CallError> {
         Self::same_length(
             self.call_name("fmi2SetInteger", "fmi3SetInt32"),
             vr.len(),
             v.len(),
             t,
         )?;
+        if self.translated(vr) {
+            self.vals.clear();
+            self.vals.extend(v.iter().map(|&x| Val::I(x)));
+            return self.set_translated(vr, Type3::Int32, t);
+        }
+        let mut ints = std::mem::take(&mut self.ints);
+        ints.clear();
+        for &x in v {
+            match i32::try_from(x) {
+                Ok(x) => ints.push(x),
+                Err(_) => {
+                    self.ints = ints;
+                    return Err(CallError::refused(
+                        self.call_name("fmi2SetInteger", "fmi3SetInt32"),
+                        t,
+                        "refused by the master: a value outside 32 bits for a 32-bit Integer",
+                    ));
+                }
+            }
+        }
         let c = self.c;
-        versioned!(self, t,
-            v2 => |a| a.set_integer(c, vr, v),
-            v3 => |a| a.set_int32(c, vr, v),
-        )
+        let r = versioned!(self, t,
+            v2 => |a| a.set_integer(c, vr, &ints),
+            v3 => |a| a.set_int32(c, vr, &ints),
+        );
+        self.ints = ints;
+        r
     }
 
     /// Enumerations: Integer in FMI 2.0, Int64 in FMI 3.0.
@@ -463,6 +627,11 @@ impl Slave {
             v.len(),
             t,
         )?;
+        if self.translated(vr) {
+            self.vals.clear();
+            self.vals.extend(v.iter().map(|&x| Val::I(x.into())));
+            return self.set_translated(vr, Type3::Enumeration, t);
+        }
         let c = self.c;
         versioned!(self, t,
             v2 => |a| a.set_integer(c, vr, v),
@@ -477,6 +646,11 @@ impl Slave {
             v.len(),
             t,
         )?;
+        if self.translated(vr) {
+            self.vals.clear();
+            self.vals.extend(v.iter().map(|&x| Val::B(x != 0)));
+            return self.set_translated(vr, Type3::Boolean, t);
+        }
         let c = self.c;
         versioned!(self, t,
             v2 => |a| a.set_boolean(c, vr, v),
@@ -485,6 +659,11 @@ impl Slave {
     }
 
     pub fn set_string(&mut self, vr: u32, v: &str, t: f64) -> Result<(), CallError> {
+        if self.translated(&[vr]) {
+            self.vals.clear();
+            self.vals.push(Val::T(v.as_bytes().to_vec()));
+            return self.set_translated(&[vr], Type3::String, t);
+        }
         let text = CString::new(v).map_err(|_| {
             CallError::refused(
                 self.call_name("fmi2SetString", "fmi3SetString"),
@@ -521,6 +700,15 @@ impl Slave {
             ptrs.len(),
             t,
         )?;
+        if self.translated(vr) {
+            self.vals.clear();
+            self.vals.extend(
+                values
+                    .iter()
+                    .map(|v| Val::T(v.strip_suffix(&[0]).unwrap_or(v).to_vec())),
+            );
+            return self.set_translated(vr, Type3::String, t);
+        }
         for (p, v) in ptrs.iter_mut().zip(values) {
             if v.last() != Some(&0) || v[..v.len() - 1].contains(&0) {
                 return Err(CallError::refused(

@@ -135,7 +135,9 @@ pub struct ScenarioFile {
 /// A connection as written: `"a.y -> b.u"`, or a table that adds a
 /// transformation: `{ from = "a.y", to = "b.u", gain = 2.0, offset = 0.5,
 /// convert_units = true }` (input = gain · output + offset, after the unit
-/// conversion; SSP's LinearTransformation and UnitConversion).
+/// conversion; SSP's LinearTransformation and UnitConversion), and
+/// `convert_type = true` to let an FMI 3.0 output feed an input of a wider
+/// type.
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(untagged)]
 pub enum ConnectionSpec {
@@ -153,6 +155,8 @@ pub struct ConnectionTable {
     pub offset: Option<f64>,
     #[serde(default)]
     pub convert_units: bool,
+    #[serde(default)]
+    pub convert_type: bool,
 }
 
 /// What a connection does to the value on its way (Real connections only).
@@ -163,6 +167,9 @@ pub struct Transform {
     /// Convert from the output's unit to the input's (both declared by the
     /// FMUs, of the same dimension): a lossless scale and offset.
     pub convert_units: bool,
+    /// Let an FMI 3.0 output feed an input of a wider type (Float32 into
+    /// Float64, Int8 into Int32 …): no value changes.
+    pub convert_type: bool,
 }
 
 impl Transform {
@@ -514,6 +521,7 @@ impl Scenario {
                             gain: t.gain,
                             offset: t.offset,
                             convert_units: t.convert_units,
+                            convert_type: t.convert_type,
                         },
                     )
                 }

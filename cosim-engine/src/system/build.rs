@@ -3,7 +3,7 @@
 //! and the Model Exchange groups, instantiate and initialize.
 
 use crate::error::{error, fail, Context, Result};
-use model_description::{BaseType, Causality, Excluded, ModelDescription};
+use model_description::{BaseType, Causality, Excluded, ModelDescription, Type3};
 
 use crate::exchange::Exchanger;
 use crate::fmu::archive::FmuArchive;
@@ -15,13 +15,26 @@ use crate::signals::SignalInput;
 use crate::timeline::Timeline;
 
 use super::values::{
-    apply_parameter, find_var, refuse_connected_parameters, signal_inputs, structural_parameters,
+    apply_parameter, find_vars, refuse_connected_parameters, signal_inputs, structural_parameters,
 };
 use super::{record_every, System, BYTES_PER_VALUE, MAX_RESULTS_BYTES};
 
 fn compatible(a: BaseType, b: BaseType) -> bool {
     use BaseType::*;
     a == b || matches!((a, b), (Integer, Enumeration) | (Enumeration, Integer))
+}
+
+/// A variable's type in FMI 3.0 terms (an FMI 2.0 Real is a Float64, an
+/// Integer an Int32).
+fn type3(v: &model_description::ScalarVariable) -> Type3 {
+    match (&v.fmi3, v.base_type()) {
+        (Some(e), _) => e.ty,
+        (None, Some(BaseType::Real)) => Type3::Float64,
+        (None, Some(BaseType::Integer)) => Type3::Int32,
+        (None, Some(BaseType::Boolean)) => Type3::Boolean,
+        (None, Some(BaseType::Enumeration)) => Type3::Enumeration,
+        (None, _) => Type3::String,
+    }
 }
 
 /// The scale and offset that take a value in unit `a` (declared in the
@@ -103,6 +116,27 @@ fn connections(
                 "connection {text}: type {ta} cannot feed type {tb}"
             );
         }
+        let (ya, yb) = (type3(a), type3(b));
+        if ya != yb && ta == tb {
+            if !ya.converts_losslessly_to(yb) {
+                fail!(
+                    Scenario,
+                    "connection {text}: an FMI 3.0 {} cannot feed a {} without changing values; \
+                     the master converts only to a type that holds every value",
+                    ya.name(),
+                    yb.name()
+                );
+            }
+            if !tf.convert_type {
+                fail!(
+                    Scenario,
+                    "connection {text}: a {} output feeds a {} input (`convert_type = true` in \
+                     the connection's table lets it: every value is kept)",
+                    ya.name(),
+                    yb.name()
+                );
+            }
+        }
         if !tf.is_identity() && ta != BaseType::Real {
             fail!(
                 Scenario,
@@ -153,25 +187,24 @@ fn connections(
     };
     for ((a, b), tf) in s.connections.iter().zip(&s.transforms) {
         let text = format!("{a} -> {b}");
-        let from = VarRef {
-            inst: idx(&a.instance),
-            var: find_var(
-                mds[idx(&a.instance)],
-                excluded[idx(&a.instance)],
-                &a.instance,
-                &a.variable,
-            )?,
-        };
-        let to = VarRef {
-            inst: idx(&b.instance),
-            var: find_var(
-                mds[idx(&b.instance)],
-                excluded[idx(&b.instance)],
-                &b.instance,
-                &b.variable,
-            )?,
-        };
-        check(&mut out, from, to, &text, *tf)?;
+        let (ia, ib) = (idx(&a.instance), idx(&b.instance));
+        let (from, shape_a) = find_vars(mds[ia], excluded[ia], &a.instance, &a.variable)?;
+        let (to, shape_b) = find_vars(mds[ib], excluded[ib], &b.instance, &b.variable)?;
+        // Arrays connect whole, element by element, when the shapes match.
+        if shape_a != shape_b {
+            fail!(
+                Scenario,
+                "connection {text}: the shapes differ ({} and {}); connect elements \
+                 (name[i,j]) instead",
+                shape_text(&shape_a),
+                shape_text(&shape_b)
+            );
+        }
+        for (f, t) in from.into_iter().zip(to) {
+            let from = VarRef { inst: ia, var: f };
+            let to = VarRef { inst: ib, var: t };
+            check(&mut out, from, to, &text, *tf)?;
+        }
     }
     if s.auto_connect {
         for (bi, b) in mds.iter().enumerate() {
@@ -218,6 +251,27 @@ fn connections(
         }
     }
     Ok(out)
+}
+
+/// A shape as users read it: "a scalar", "an array of shape [2, 3]".
+fn shape_text(shape: &[usize]) -> String {
+    if shape.is_empty() {
+        "a scalar".into()
+    } else {
+        format!("an array of shape {shape:?}")
+    }
+}
+
+/// The error of a failed call while the instances are set up.
+fn call_failed(s: &Slave, e: CallError) -> crate::error::Error {
+    error!(
+        Call,
+        "instance {}: {} returned {}; FMU log:\n  {}",
+        s.name,
+        e.call,
+        e.status_name(),
+        s.log_tail().join("\n  ")
+    )
 }
 
 /// A connection as `(from, to)` endpoints.
@@ -352,8 +406,34 @@ impl System {
             .zip(&archives)
             .map(|(i, a)| Interface::choose(&a.description, i.interface.as_deref(), &i.name))
             .collect::<Result<Vec<_>>>()?;
-        let mds: Vec<&ModelDescription> = archives.iter().map(|a| &a.description).collect();
-        let excluded: Vec<&[Excluded]> = archives.iter().map(|a| &a.excluded[..]).collect();
+        // Instantiated first: FMI 3.0 structural parameters are set in
+        // Configuration Mode, and arrays that depend on them take their
+        // shape from the FMU's values, which the connections, the plan and
+        // the columns then see.
+        let mut slaves = Vec::new();
+        for ((spec, archive), &interface) in scenario
+            .instances
+            .iter()
+            .zip(archives.iter().cloned())
+            .zip(&interfaces)
+        {
+            let structural = structural_parameters(spec, archive.fmi3.as_ref())?;
+            let mut slave = Slave::instantiate_as(archive, &spec.name, verbosity, interface)?;
+            if !structural.is_empty() {
+                let (vrs, values): (Vec<u32>, Vec<u64>) =
+                    structural.iter().map(|&(_, vr, v)| (vr, v)).unzip();
+                slave
+                    .configure(&vrs, &values)
+                    .map_err(|e| call_failed(&slave, e))?;
+            }
+            slaves.push((slave, structural));
+        }
+        let views: Vec<ModelDescription> =
+            slaves.iter().map(|(s, _)| s.description.clone()).collect();
+        let excluded_views: Vec<Vec<Excluded>> =
+            slaves.iter().map(|(s, _)| s.excluded.clone()).collect();
+        let mds: Vec<&ModelDescription> = views.iter().collect();
+        let excluded: Vec<&[Excluded]> = excluded_views.iter().map(|e| &e[..]).collect();
         let conns = connections(&scenario, &mds, &excluded)?;
         refuse_connected_parameters(&scenario, &mds, &conns)?;
         let plan_instances: Vec<PlanInstance> = scenario
@@ -372,21 +452,26 @@ impl System {
             Some(list) => {
                 let mut cols = Vec::new();
                 for e in list {
-                    let name = e.to_string();
-                    let slot = match plan.slot(&name) {
-                        Some(s) => s,
-                        None => {
-                            let inst = scenario
-                                .instances
-                                .iter()
-                                .position(|i| i.name == e.instance)
-                                .expect("checked when parsing");
-                            let var = find_var(mds[inst], excluded[inst], &e.instance, &e.variable)
-                                .context("record")?;
-                            plan.add_probe(&plan_instances, VarRef { inst, var })
-                        }
-                    };
-                    cols.push(slot);
+                    if let Some(slot) = plan.slot(&e.to_string()) {
+                        cols.push(slot);
+                        continue;
+                    }
+                    let inst = scenario
+                        .instances
+                        .iter()
+                        .position(|i| i.name == e.instance)
+                        .expect("checked when parsing");
+                    // A whole FMI 3.0 array: a column per element.
+                    let (vars, _) = find_vars(mds[inst], excluded[inst], &e.instance, &e.variable)
+                        .context("record")?;
+                    for var in vars {
+                        let column = format!("{}.{}", e.instance, mds[inst].variables()[var].name);
+                        let slot = match plan.slot(&column) {
+                            Some(s) => s,
+                            None => plan.add_probe(&plan_instances, VarRef { inst, var }),
+                        };
+                        cols.push(slot);
+                    }
                 }
                 cols
             }
@@ -434,35 +519,24 @@ impl System {
             }
         }
         let mut notes = Vec::new();
-        let signals = signal_inputs(&scenario, &mds, &excluded, &interfaces, &conns, &mut notes)?;
-        let mut slaves = Vec::new();
-        for (i, ((spec, archive), &interface)) in scenario
-            .instances
-            .iter()
-            .zip(archives.iter().cloned())
-            .zip(&interfaces)
-            .enumerate()
-        {
-            let excluded = archive.excluded.clone();
-            let structural = structural_parameters(spec, archive.fmi3.as_ref())?;
-            let mut slave = Slave::instantiate_as(archive, &spec.name, verbosity, interface)?;
-            let fail = |s: &Slave, e: CallError| {
-                error!(
-                    Call,
-                    "instance {}: {} returned {}; FMU log:\n  {}",
-                    s.name,
-                    e.call,
-                    e.status_name(),
-                    s.log_tail().join("\n  ")
-                )
-            };
-            if !structural.is_empty() {
-                let (vrs, values): (Vec<u32>, Vec<u64>) =
-                    structural.iter().map(|&(_, vr, v)| (vr, v)).unzip();
-                slave
-                    .configure(&vrs, &values)
-                    .map_err(|e| fail(&slave, e))?;
+        if scenario.record.is_none() {
+            // Every output is recorded: one the master cannot read is named.
+            for (spec, ex) in scenario.instances.iter().zip(&excluded) {
+                for x in ex.iter().filter(|x| x.output) {
+                    notes.push(format!(
+                        "output {}.{} is not recorded: {}",
+                        spec.name, x.name, x.why
+                    ));
+                }
             }
+        }
+        let signals = signal_inputs(&scenario, &mds, &excluded, &interfaces, &conns, &mut notes)?;
+        let fail = call_failed;
+        let mut ready = Vec::new();
+        for (i, (spec, (mut slave, structural))) in
+            scenario.instances.iter().zip(slaves).enumerate()
+        {
+            let excluded = slave.excluded.clone();
             for (name, value) in &spec.parameters {
                 if structural.iter().all(|(n, ..)| n != name) {
                     apply_parameter(&mut slave, &excluded, name, value)?;
@@ -483,8 +557,9 @@ impl System {
             slave
                 .exit_initialization_mode(t0)
                 .map_err(|e| fail(&slave, e))?;
-            slaves.push(slave);
+            ready.push(slave);
         }
+        let mut slaves = ready;
         let (me_signals, signals): (Vec<SignalInput>, Vec<SignalInput>) = signals
             .into_iter()
             .partition(|s| interfaces[s.inst] == Interface::ModelExchange);

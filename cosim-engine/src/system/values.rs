@@ -37,6 +37,39 @@ pub(super) fn find_var(
         })
 }
 
+/// The view's variables a name stands for: the variable (or alias) of
+/// that name, else every element of the FMI 3.0 array of that name, in
+/// row-major order, with the array's shape (empty for a scalar).
+pub(super) fn find_vars(
+    md: &ModelDescription,
+    excluded: &[Excluded],
+    inst: &str,
+    var: &str,
+) -> Result<(Vec<usize>, Vec<usize>)> {
+    let elements: Vec<usize> = md
+        .variables()
+        .iter()
+        .enumerate()
+        .filter(|(_, v)| {
+            v.fmi3
+                .as_ref()
+                .and_then(|e| e.array.as_ref())
+                .is_some_and(|(name, _)| name == var)
+        })
+        .map(|(i, _)| i)
+        .collect();
+    match elements.first() {
+        Some(&first) => {
+            let shape = md.variables()[first]
+                .fmi3
+                .as_ref()
+                .and_then(|e| e.array.as_ref());
+            Ok((elements, shape.map(|(_, s)| s.clone()).unwrap_or_default()))
+        }
+        None => Ok((vec![find_var(md, excluded, inst, var)?], Vec::new())),
+    }
+}
+
 /// A value given for an input that a connection feeds would be
 /// overwritten at the first exchange: refused, naming the connection,
 /// rather than listed as applied and silently lost.
@@ -75,6 +108,42 @@ pub(super) fn apply_parameter(
 ) -> Result<()> {
     let inst = slave.name.clone();
     let md = &slave.description;
+    // A whole FMI 3.0 array: its values as a list, row-major.
+    if md.variable(name).is_none() {
+        let (elements, shape) =
+            find_vars(md, excluded, &inst, name).unwrap_or((Vec::new(), Vec::new()));
+        if !shape.is_empty() {
+            let Value::Text(list) = value else {
+                fail!(
+                    Scenario,
+                    "parameter {inst}.{name}: it is an array of shape {shape:?}; give its {} \
+                     values as a list (\"1 2 3\"), row-major, or set elements ({name}[1])",
+                    elements.len()
+                );
+            };
+            let values: Vec<&str> = list
+                .split(|c: char| c.is_whitespace() || c == ',')
+                .filter(|x| !x.is_empty())
+                .collect();
+            if values.len() != elements.len() {
+                fail!(
+                    Scenario,
+                    "parameter {inst}.{name}: {} values for an array of shape {shape:?} ({} \
+                     elements)",
+                    values.len(),
+                    elements.len()
+                );
+            }
+            let names: Vec<String> = elements
+                .iter()
+                .map(|&i| md.variables()[i].name.clone())
+                .collect();
+            for (element, text) in names.iter().zip(values) {
+                apply_parameter(slave, excluded, element, &Value::parse(text))?;
+            }
+            return Ok(());
+        }
+    }
     let v = md
         .variable(name)
         .ok_or_else(|| match excluded.iter().find(|x| x.name == name) {
@@ -95,21 +164,33 @@ pub(super) fn apply_parameter(
         );
     }
     let bad = || {
+        let ty = match v.fmi3.as_ref().map(|e| (e.ty, e.ty.range())) {
+            Some((t, Some((lo, hi)))) => format!("{} ({lo} to {hi})", t.name()),
+            Some((t, None)) => t.name().to_string(),
+            None => v.base_type().expect("checked").to_string(),
+        };
         error!(
             Scenario,
-            "parameter {inst}.{name}: value {value} does not fit its type {}",
-            v.base_type().unwrap()
+            "parameter {inst}.{name}: value {value} does not fit its type {ty}"
         )
     };
     let vr = v.value_reference;
-    // An integer as users write it: `3`, or `3.0` (integral floats), 32 bits.
-    let integer = |value: &Value| -> Result<i32> {
+    // An integer as users write it: `3`, or `3.0` (integral floats); the
+    // FMU's type bounds it (FMI 3.0 Int8 … UInt64, FMI 2.0 32 bits).
+    let integer = |value: &Value| -> Result<i64> {
         let whole = match *value {
-            Value::Int(i) => i32::try_from(i).ok(),
-            Value::Float(x) if x.fract() == 0.0 && x.abs() <= f64::from(i32::MAX) => Some(x as i32),
+            Value::Int(i) => Some(i),
+            Value::Float(x) if x.fract() == 0.0 && x.abs() <= 2f64.powi(53) => Some(x as i64),
             _ => None,
         };
-        whole.ok_or_else(bad)
+        let (lo, hi) = v
+            .fmi3
+            .as_ref()
+            .and_then(|e| e.ty.range())
+            .unwrap_or((i32::MIN.into(), i32::MAX.into()));
+        whole
+            .filter(|&i| (lo..=hi).contains(&i128::from(i)))
+            .ok_or_else(bad)
     };
     let r = match (v.base_type().expect("checked"), value) {
         (BaseType::Real, Value::Float(x)) => slave.set_real(&[vr], &[*x], 0.0),
@@ -118,7 +199,8 @@ pub(super) fn apply_parameter(
             slave.set_integer(&[vr], &[integer(value)?], 0.0)
         }
         (BaseType::Enumeration, Value::Int(_) | Value::Float(_) | Value::Text(_)) => {
-            let i = enumeration_value(md, &v, value, integer)
+            let small = |x: &Value| integer(x).and_then(|i| i32::try_from(i).map_err(|_| bad()));
+            let i = enumeration_value(md, &v, value, small)
                 .map_err(|why| error!(Scenario, "parameter {inst}.{name}: value {value} {why}"))?;
             slave.set_enumeration(&[vr], &[i], 0.0)
         }

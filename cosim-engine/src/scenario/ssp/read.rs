@@ -123,15 +123,16 @@ pub fn scenario_of(
                 format!("{}.{}", c.end_element, c.end_connector),
             );
             let lt = c.linear_transformation.as_ref();
-            if lt.is_none() && c.unit_conversion.is_none() {
-                return ConnectionSpec::Text(format!("{from} -> {to}"));
-            }
+            // SSP 1.0's connector types do not tell Float32 from Float64
+            // or Int8 from Int32: a connection between them is one SSP
+            // allows, converted when it keeps every value.
             ConnectionSpec::Table(ConnectionTable {
                 from,
                 to,
                 gain: lt.and_then(|l| l.factor),
                 offset: lt.and_then(|l| l.offset),
                 convert_units: c.unit_conversion.is_some(),
+                convert_type: true,
             })
         })
         .collect::<Vec<_>>();
