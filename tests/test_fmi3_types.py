@@ -239,3 +239,32 @@ def test_an_output_the_master_cannot_read_is_named_not_dropped(harness_bin, type
     assert said == ["echo3: output echo3.ramp is not recorded: its dimensions cannot be evaluated"] or \
         said == ["output echo3.ramp is not recorded: its dimensions cannot be evaluated"], said
     assert "echo3.Float32_out" in columns(tmp_path / "o" / "results.csv")
+
+
+def test_fmi3_inputs_of_any_type_come_from_a_signal_table(harness_bin, typed, tmp_path):
+    table = tmp_path / "in.csv"
+    table.write_text("time,Float32_in,UInt32_in,Int64_in\n0,0,4000000000,-5\n1,1,4000000001,7\n")
+    run(harness_bin, [typed["echo3"], "--input", table, "--step", H, "--out", tmp_path / "o"], tmp_path)
+    r = columns(tmp_path / "o" / "results.csv")
+    # Float32 interpolated (then rounded to float32), integers held.
+    assert [float(x) for x in r["echo3.Float32_out"]] == [float(np.float32(k * H)) for k in range(9)]
+    assert [float(x) for x in r["echo3.UInt32_out"]] == [4000000000.0] * 8 + [4000000001.0]
+    assert [float(x) for x in r["echo3.Int64_out"]] == [-5.0] * 8 + [7.0]
+    table.write_text("time,Int8_in\n0,200\n")
+    p = run(harness_bin, [typed["echo3"], "--input", table, "--out", tmp_path / "o"], tmp_path, ok=False)
+    assert "an Int8 input takes whole numbers from -128 to 127 only" in p.stderr, p.stderr
+
+
+def test_the_fmi3_value_paths_are_clean_under_memcheck(harness_bin, typed, tmp_path):
+    # Whole arrays, a partial array set (read, then written whole), Binary
+    # sizes and pointers, a reshaped array: memcheck sees every byte the
+    # master passes to the FMU and reads back.
+    import shutil
+    if not shutil.which("valgrind"):
+        pytest.skip("valgrind is not installed")
+    for fmu, extra in [(typed["echo3"], ["--set=n=5", "--set=m_in[1,2]=7", "--set=Binary_in=abcd"]),
+                       (typed["statespace3"], ["--interface", "me", "--stop", "1", "--set=A=0 1 -2 -0.5"])]:
+        p = subprocess.run(["valgrind", "-q", "--error-exitcode=9", str(harness_bin), "run", str(fmu),
+                            "--no-plots", "-q", "--out", str(tmp_path / fmu.stem), *extra],
+                           capture_output=True, text=True)
+        assert p.returncode == 0, p.stderr[-3000:]

@@ -519,7 +519,7 @@ impl Api3 {
             all.push(if partial {
                 self.read(c, *ty, &g.vrs, g.n)?
             } else {
-                vec![Val::I(0); g.n]
+                (0..g.n).map(|_| Val::I(0)).collect()
             });
         }
         for (v, &(g, fvr, index)) in vals.iter().zip(&places) {

@@ -268,7 +268,7 @@ impl Slave {
     /// type of the batch's untranslated value references).
     fn get_translated(&mut self, vr: &[u32], direct: Type3, t: f64) -> Result<(), CallError> {
         self.vals.clear();
-        self.vals.resize(vr.len(), Val::I(0));
+        self.vals.extend((0..vr.len()).map(|_| Val::I(0)));
         let c = self.c;
         let Api::V3(a) = &mut self.api else {
             unreachable!("only FMI 3.0 views translate")

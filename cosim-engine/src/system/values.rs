@@ -302,8 +302,8 @@ pub(super) fn structural_parameters(
 
 /// The inputs each instance takes from its signal table, checked: every
 /// column names an unconnected input of that instance, of a type a table of
-/// numbers can hold (Integers, Enumerations whole 32-bit numbers, Booleans
-/// 0/1), with the unit the variable declares where both give one. A table
+/// numbers can hold (Integers whole numbers in their type's range,
+/// Enumerations in 32 bits, Booleans 0/1), with the unit the variable declares where both give one. A table
 /// that ends before the run or starts after it is noted.
 pub(super) fn signal_inputs(
     s: &Scenario,
@@ -354,9 +354,21 @@ pub(super) fn signal_inputs(
             }
             let ty = v.base_type().expect("checked when the FMU was opened");
             let column = &table.columns[c];
-            let whole = column
-                .iter()
-                .all(|x| x.fract() == 0.0 && x.abs() <= f64::from(i32::MAX));
+            // The variable's own range (FMI 3.0 Int8 … UInt64; 32 bits
+            // for FMI 2.0 and Enumerations), within the 2^53 that the
+            // table's doubles hold exactly.
+            let (lo, hi) = match (&v.fmi3, ty) {
+                (Some(e), BaseType::Integer) => e.ty.range().expect("an integer type"),
+                _ => (i32::MIN.into(), i32::MAX.into()),
+            };
+            let exact = 2f64.powi(53);
+            let whole = column.iter().all(|&x| {
+                x.fract() == 0.0
+                    && x.abs() <= exact
+                    && (lo as f64) <= x
+                    && x <= (hi as f64).min(exact)
+            });
+            let range = format!("whole numbers from {lo} to {}", hi.min(1 << 53));
             match ty {
                 BaseType::String => fail!(
                     Scenario,
@@ -371,7 +383,10 @@ pub(super) fn signal_inputs(
                 BaseType::Integer | BaseType::Enumeration if !whole => {
                     fail!(
                         Scenario,
-                        "{what}: an {ty} input takes whole 32-bit numbers only"
+                        "{what}: an {} input takes {range} only",
+                        v.fmi3
+                            .as_ref()
+                            .map_or(ty.to_string(), |e| e.ty.name().to_string())
                     )
                 }
                 _ => {}
