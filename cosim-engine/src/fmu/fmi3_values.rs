@@ -436,7 +436,8 @@ struct Group {
     vrs: Vec<u32>,
     /// Where the array's values start, and its length.
     at: HashMap<u32, (usize, usize)>,
-    named: HashMap<u32, usize>,
+    /// The distinct elements of each array the batch names.
+    named: HashMap<u32, std::collections::HashSet<usize>>,
     n: usize,
 }
 
@@ -473,7 +474,7 @@ fn groups(
             group.vrs.push(fvr);
             group.n += len;
         }
-        *group.named.entry(fvr).or_default() += 1;
+        group.named.entry(fvr).or_default().insert(index);
         places.push((g, fvr, index));
     }
     (out, places)
@@ -515,7 +516,7 @@ impl Api3 {
         let (groups, places) = groups(elements, vrs, direct);
         let mut all = Vec::with_capacity(groups.len());
         for (ty, g) in &groups {
-            let partial = g.vrs.iter().any(|v| g.named[v] < g.at[v].1);
+            let partial = g.vrs.iter().any(|v| g.named[v].len() < g.at[v].1);
             all.push(if partial {
                 self.read(c, *ty, &g.vrs, g.n)?
             } else {
@@ -573,5 +574,10 @@ mod tests {
             places,
             [(0, 1, 0), (1, 7, 2), (2, 5, 0), (1, 7, 0), (0, 2, 0)]
         );
+        // Two of the array's three elements: a set must read it first.
+        assert_eq!(groups[1].1.named[&7].len(), 2);
+        // Named twice, one element still missing: still partial.
+        let (again, _) = super::groups(&elements, &[100, 100, 101], Type3::Float64);
+        assert_eq!(again[0].1.named[&7].len(), 2);
     }
 }
