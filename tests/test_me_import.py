@@ -443,7 +443,7 @@ def gains(me_dir, connections, fmi):
             + "".join(f'[[instance]]\nname = "{n}"\nfmu = "{me_dir / fmu_file("gain", fmi)}"\n' for n in "ab"))
 
 
-def test_a_coupled_group_is_one_ode_and_an_algebraic_loop_is_refused(me_dir, harness_bin, tmp_path, fmi):
+def test_a_coupled_group_is_one_ode_and_an_algebraic_loop_is_solved_in_it(me_dir, harness_bin, tmp_path, fmi):
     # a.y = k a.u + x_a with a.u = 0; b.y = k a.y + x_b: in closed form,
     # x = exp(-t), a.y = exp(-t), b.y = 1.5 exp(-t), with no hold on b.u.
     _, err, res, _ = run_master(harness_bin, tmp_path, "chain", gains(me_dir, '["a.y -> b.u"]', fmi),
@@ -451,10 +451,15 @@ def test_a_coupled_group_is_one_ode_and_an_algebraic_loop_is_refused(me_dir, har
     assert "Model Exchange a+b:" in err
     t = res["time_s"]
     assert np.abs(res["by"] - 1.5 * np.exp(-t)).max() < 1e-8
-    code, err, _, _ = run_master(harness_bin, tmp_path, "loop", gains(me_dir, '["a.y -> b.u", "b.y -> a.u"]', fmi),
-                                 check=False)
-    assert code == 1, err
-    assert "algebraic loop" in err and "b.y (depends on b.u) -> a.y (depends on a.u)" in err
+    # Both ways: a.y = k b.y + x, b.y = k a.y + x, x = exp(-t): the loop
+    # is solved in every right-hand side, a.y = b.y = exp(-t) / (1 - k).
+    code, err, res, _ = run_master(harness_bin, tmp_path, "loop",
+                                   gains(me_dir, '["a.y -> b.u", "b.y -> a.u"]', fmi), "--rtol", "1e-10")
+    assert code == 0, err
+    assert "algebraic loop a.y, b.y (torn at a.y): inside a Model Exchange group, solved in every right-hand side" in err, err
+    t = res["time_s"]
+    assert np.abs(res["ay"] - 2 * np.exp(-t)).max() < 1e-8
+    assert np.abs(res["by"] - 2 * np.exp(-t)).max() < 1e-8
 
 
 @pytest.mark.parametrize("example", [1, 2])

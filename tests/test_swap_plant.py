@@ -84,3 +84,28 @@ def test_without_libpython_the_master_says_what_to_do(unicycle_dir, harness_bin,
                         str(unicycle_dir / "nopy")], capture_output=True, text=True, env=env)
     assert p.returncode == 1
     assert "hint: the FMU expects a Python interpreter" in p.stderr, p.stderr
+
+
+def test_without_direct_feedthrough_false_the_declared_loop_is_solved(unicycle_dir, controller_fmu, harness_bin):
+    # pythonfmu declares no dependencies: FMI reads every output as
+    # depending on every input, a loop with the controller's feedthrough.
+    # The master solves it (the substitution step after the first guess is
+    # the fixed point: the plant's outputs do not really depend on the
+    # torques) and the run equals the declared one.
+    text = (unicycle_dir / "swap-unicycle.toml").read_text().replace("direct_feedthrough = false\n", "")
+    assert "\ndirect_feedthrough" not in text
+    (unicycle_dir / "swap-loop.toml").write_text(text)
+    env = python_host_environment()
+    env["WMR_FMU_DIR"] = str(controller_fmu.parent)
+    out = {}
+    for name in ["swap-unicycle", "swap-loop"]:
+        p = subprocess.run([str(harness_bin), "run", str(unicycle_dir / f"{name}.toml"), "--stop", "2",
+                            "--out", str(unicycle_dir / f"short-{name}"), "--no-plots"],
+                           capture_output=True, text=True, env=env)
+        assert p.returncode == 0, p.stderr
+        out[name] = (results.read(unicycle_dir / f"short-{name}" / "results.csv"), p.stdout + p.stderr)
+    log = out["swap-loop"][1]
+    assert "algebraic loop" in log and "2.00 evaluations per exchange on average" in log, log
+    a, b = out["swap-unicycle"][0], out["swap-loop"][0]
+    for col in ["robot.pos_x", "robot.yaw", "controller.tau_R", "controller.pos_error"]:
+        assert np.max(np.abs(a[col] - b[col])) <= 1e-12, col

@@ -71,6 +71,20 @@ MODELS = {
             ("y", 6, "Float64", "output", "continuous", None, [], {"deps": [1]}),
         ],
     ),
+    "loopgain3": dict(
+        guid="{typed-loopgain-1}",
+        description="y = a·((1 − nl)·u + nl·tanh(u)) + b + sin(w·t): direct feedthrough, for loops",
+        experiment=dict(startTime=0.0, stopTime=1.0, stepSize=0.01),
+        states=[], derivatives=[],
+        variables=[
+            ("u", 1, "Float64", "input", "continuous", "0", [], {}),
+            ("y", 2, "Float64", "output", "continuous", None, [], {"deps": [1]}),
+            ("a", 3, "Float64", "parameter", "fixed", "0.5", [], {}),
+            ("b", 4, "Float64", "parameter", "fixed", "1", [], {}),
+            ("w", 5, "Float64", "parameter", "fixed", "0", [], {}),
+            ("nl", 6, "Float64", "parameter", "fixed", "0", [], {}),
+        ],
+    ),
 }
 
 

@@ -11,6 +11,7 @@ use model_description::BaseType;
 
 use crate::error::RunError;
 use crate::fmu::slave::{CallError, Slave};
+use crate::loops::{Failure, LoopSolver, LoopStats};
 use crate::plan::{ActionKind, Plan};
 
 /// Scratch buffers of one planned call.
@@ -31,6 +32,8 @@ pub struct Exchanger {
     pub values: Vec<f64>,
     /// String slots: the bytes with a terminating NUL (empty for others).
     pub texts: Vec<Vec<u8>>,
+    /// One solver per algebraic loop of the plan.
+    solvers: Vec<LoopSolver>,
 }
 
 /// The error of a call on `slave`, with its last log lines.
@@ -74,12 +77,18 @@ impl Exchanger {
             buffers,
             values: vec![0.0; plan.slots.len()],
             texts,
+            solvers: plan
+                .loops
+                .iter()
+                .map(|b| LoopSolver::new(b.tears.len()))
+                .collect(),
         }
     }
 
     /// One exchange at time `t` following `plan` (built with this
     /// exchanger); with `outputs_only`, only the reads. `busy` is set to the
-    /// index + 1 of the instance being called.
+    /// index + 1 of the instance being called. An algebraic loop's block
+    /// is repeated until its torn outputs agree ([`crate::loops`]).
     pub fn run(
         &mut self,
         plan: &Plan,
@@ -88,118 +97,199 @@ impl Exchanger {
         outputs_only: bool,
         busy: &AtomicUsize,
     ) -> Result<(), RunError> {
-        for (a, buf) in plan.actions.iter().zip(self.buffers.iter_mut()) {
-            if outputs_only && a.kind == ActionKind::Set {
-                continue;
-            }
-            busy.store(a.inst + 1, Ordering::Relaxed);
-            let slave = &mut slaves[a.inst];
-            let r = match (a.kind, a.ty) {
-                (ActionKind::Get, BaseType::Real) => slave.get_real(&a.vrs, &mut buf.real, t),
-                (ActionKind::Get, BaseType::Boolean) => slave.get_boolean(&a.vrs, &mut buf.int, t),
-                (ActionKind::Get, BaseType::String) => {
-                    slave.get_strings(&a.vrs, &mut buf.ptrs, &mut buf.text, t)
+        let mut i = 0;
+        while i < plan.actions.len() {
+            match plan.loops.iter().position(|b| b.start == i) {
+                Some(l) if !outputs_only && plan.loops[l].start < plan.loops[l].end => {
+                    self.solve(plan, l, slaves, t, busy)?;
+                    i = plan.loops[l].end;
                 }
-                (ActionKind::Get, BaseType::Enumeration) => {
-                    slave.get_enumeration(&a.vrs, &mut buf.int, t)
-                }
-                (ActionKind::Get, _) => slave.get_integer(&a.vrs, &mut buf.wide, t),
-                (ActionKind::Set, BaseType::String) => {
-                    for (k, &src) in a.slots.iter().enumerate() {
-                        buf.text[k].clear();
-                        buf.text[k].extend_from_slice(&self.texts[src]);
+                _ => {
+                    if !(outputs_only && plan.actions[i].kind == ActionKind::Set) {
+                        self.act(plan, i, slaves, t, busy)?;
                     }
-                    slave.set_strings(&a.vrs, &buf.text, &mut buf.ptrs, t)
-                }
-                (ActionKind::Set, BaseType::Real) => {
-                    for (k, (b, &src)) in buf.real.iter_mut().zip(&a.slots).enumerate() {
-                        let v = self.values[src];
-                        *b = match a.transforms.get(k).copied().flatten() {
-                            Some((gain, offset)) => gain * v + offset,
-                            None => v,
-                        };
-                    }
-                    slave.set_real(&a.vrs, &buf.real, t)
-                }
-                (ActionKind::Set, BaseType::Integer) => {
-                    // Integer slots hold whole numbers of at most 2^53.
-                    for (b, &src) in buf.wide.iter_mut().zip(&a.slots) {
-                        *b = self.values[src] as i64;
-                    }
-                    slave.set_integer(&a.vrs, &buf.wide, t)
-                }
-                (ActionKind::Set, ty) => {
-                    for (b, &src) in buf.int.iter_mut().zip(&a.slots) {
-                        *b = self.values[src] as i32;
-                    }
-                    match ty {
-                        BaseType::Boolean => slave.set_boolean(&a.vrs, &buf.int, t),
-                        BaseType::Enumeration => slave.set_enumeration(&a.vrs, &buf.int, t),
-                        _ => unreachable!("Integers are set above"),
-                    }
-                }
-            };
-            if let Err(e) = r {
-                let what = if a.kind == ActionKind::Set {
-                    a.targets.join(", ")
-                } else {
-                    a.slots
-                        .iter()
-                        .map(|&s| plan.slots[s].name.as_str())
-                        .collect::<Vec<_>>()
-                        .join(", ")
-                };
-                return Err(call_error(
-                    &slaves[a.inst],
-                    e,
-                    format!("returned {} ({what})", e.status_name()),
-                ));
-            }
-            if a.kind == ActionKind::Get {
-                for (k, &slot) in a.slots.iter().enumerate() {
-                    let v = match a.ty {
-                        BaseType::Real => buf.real[k],
-                        BaseType::String => {
-                            let dst = &mut self.texts[slot];
-                            dst.clear();
-                            dst.extend_from_slice(&buf.text[k]);
-                            continue;
-                        }
-                        BaseType::Integer => {
-                            let i = buf.wide[k];
-                            // An f64 slot holds integers exactly up to 2^53.
-                            if i.unsigned_abs() > 1 << 53 {
-                                let call =
-                                    slaves[a.inst].call_name("fmi2GetInteger", "fmi3GetInt64");
-                                let e = CallError::refused(call, t, "an integer beyond 2^53");
-                                let name = &plan.slots[slot].name;
-                                return Err(call_error(
-                                    &slaves[a.inst],
-                                    e,
-                                    format!(
-                                        "returned {name} = {i}, beyond 2^53, which the master's \
-                                         exchange cannot hold exactly"
-                                    ),
-                                ));
-                            }
-                            i as f64
-                        }
-                        _ => f64::from(buf.int[k]),
-                    };
-                    if !v.is_finite() {
-                        let call = slaves[a.inst].call_name("fmi2GetReal", "fmi3GetFloat64");
-                        let e = CallError::refused(call, t, "a non-finite value");
-                        let name = &plan.slots[slot].name;
-                        return Err(call_error(
-                            &slaves[a.inst],
-                            e,
-                            format!("returned a non-finite output {name} = {v}"),
-                        ));
-                    }
-                    self.values[slot] = v;
+                    i += 1;
                 }
             }
         }
+        Ok(())
+    }
+
+    /// Solve loop `l` of the plan: its torn outputs' slots hold the first
+    /// guess (read just before its block).
+    fn solve(
+        &mut self,
+        plan: &Plan,
+        l: usize,
+        slaves: &mut [Slave],
+        t: f64,
+        busy: &AtomicUsize,
+    ) -> Result<(), RunError> {
+        let b = &plan.loops[l];
+        // Taken out for the solve (no allocation: its buffers move).
+        let mut solver = std::mem::take(&mut self.solvers[l]);
+        for (x, &s) in solver.guess_mut().iter_mut().zip(&b.tears) {
+            *x = self.values[s];
+        }
+        let r = solver.solve(&b.settings, b.real, |x, g| {
+            for (v, &s) in x.iter().zip(&b.tears) {
+                self.values[s] = *v;
+            }
+            for i in b.start..b.end {
+                self.act(plan, i, slaves, t, busy)?;
+            }
+            for (v, &s) in g.iter_mut().zip(&b.tears) {
+                *v = self.values[s];
+            }
+            Ok(())
+        });
+        self.solvers[l] = solver;
+        match r {
+            Ok(_) => Ok(()),
+            Err(Failure::Eval(e)) => Err(e),
+            Err(Failure::NotConverged(n)) => Err(RunError {
+                instance: "(master)".into(),
+                call: "algebraic loop",
+                time: t,
+                problem: format!(
+                    "the algebraic loop through {} did not converge in {} iterations: \
+                     |residual| {:.3e} at {} (tolerance {:e}, method {}; [loops] tolerance, \
+                     max_iterations and method tune it)",
+                    plan.describe_loop(b),
+                    n.iterations,
+                    n.residual,
+                    plan.slots[b.tears[n.worst]].name,
+                    b.settings.tolerance,
+                    b.settings.method.name()
+                ),
+                log: Vec::new(),
+            }),
+        }
+    }
+
+    /// What each loop of the plan took so far.
+    pub fn loop_stats(&self) -> Vec<LoopStats> {
+        self.solvers.iter().map(|s| s.stats).collect()
+    }
+
+    /// Carry out action `i` of the plan.
+    fn act(
+        &mut self,
+        plan: &Plan,
+        i: usize,
+        slaves: &mut [Slave],
+        t: f64,
+        busy: &AtomicUsize,
+    ) -> Result<(), RunError> {
+        let a = &plan.actions[i];
+        let buf = &mut self.buffers[i];
+        busy.store(a.inst + 1, Ordering::Relaxed);
+        let slave = &mut slaves[a.inst];
+        let r = match (a.kind, a.ty) {
+            (ActionKind::Get, BaseType::Real) => slave.get_real(&a.vrs, &mut buf.real, t),
+            (ActionKind::Get, BaseType::Boolean) => slave.get_boolean(&a.vrs, &mut buf.int, t),
+            (ActionKind::Get, BaseType::String) => {
+                slave.get_strings(&a.vrs, &mut buf.ptrs, &mut buf.text, t)
+            }
+            (ActionKind::Get, BaseType::Enumeration) => {
+                slave.get_enumeration(&a.vrs, &mut buf.int, t)
+            }
+            (ActionKind::Get, _) => slave.get_integer(&a.vrs, &mut buf.wide, t),
+            (ActionKind::Set, BaseType::String) => {
+                for (k, &src) in a.slots.iter().enumerate() {
+                    buf.text[k].clear();
+                    buf.text[k].extend_from_slice(&self.texts[src]);
+                }
+                slave.set_strings(&a.vrs, &buf.text, &mut buf.ptrs, t)
+            }
+            (ActionKind::Set, BaseType::Real) => {
+                for (k, (b, &src)) in buf.real.iter_mut().zip(&a.slots).enumerate() {
+                    let v = self.values[src];
+                    *b = match a.transforms.get(k).copied().flatten() {
+                        Some((gain, offset)) => gain * v + offset,
+                        None => v,
+                    };
+                }
+                slave.set_real(&a.vrs, &buf.real, t)
+            }
+            (ActionKind::Set, BaseType::Integer) => {
+                // Integer slots hold whole numbers of at most 2^53.
+                for (b, &src) in buf.wide.iter_mut().zip(&a.slots) {
+                    *b = self.values[src] as i64;
+                }
+                slave.set_integer(&a.vrs, &buf.wide, t)
+            }
+            (ActionKind::Set, ty) => {
+                for (b, &src) in buf.int.iter_mut().zip(&a.slots) {
+                    *b = self.values[src] as i32;
+                }
+                match ty {
+                    BaseType::Boolean => slave.set_boolean(&a.vrs, &buf.int, t),
+                    BaseType::Enumeration => slave.set_enumeration(&a.vrs, &buf.int, t),
+                    _ => unreachable!("Integers are set above"),
+                }
+            }
+        };
+        if let Err(e) = r {
+            let what = if a.kind == ActionKind::Set {
+                a.targets.join(", ")
+            } else {
+                a.slots
+                    .iter()
+                    .map(|&s| plan.slots[s].name.as_str())
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            };
+            return Err(call_error(
+                &slaves[a.inst],
+                e,
+                format!("returned {} ({what})", e.status_name()),
+            ));
+        }
+        if a.kind == ActionKind::Get {
+            for (k, &slot) in a.slots.iter().enumerate() {
+                let v = match a.ty {
+                    BaseType::Real => buf.real[k],
+                    BaseType::String => {
+                        let dst = &mut self.texts[slot];
+                        dst.clear();
+                        dst.extend_from_slice(&buf.text[k]);
+                        continue;
+                    }
+                    BaseType::Integer => {
+                        let i = buf.wide[k];
+                        // An f64 slot holds integers exactly up to 2^53.
+                        if i.unsigned_abs() > 1 << 53 {
+                            let call = slaves[a.inst].call_name("fmi2GetInteger", "fmi3GetInt64");
+                            let e = CallError::refused(call, t, "an integer beyond 2^53");
+                            let name = &plan.slots[slot].name;
+                            return Err(call_error(
+                                &slaves[a.inst],
+                                e,
+                                format!(
+                                    "returned {name} = {i}, beyond 2^53, which the master's \
+                                     exchange cannot hold exactly"
+                                ),
+                            ));
+                        }
+                        i as f64
+                    }
+                    _ => f64::from(buf.int[k]),
+                };
+                if !v.is_finite() {
+                    let call = slaves[a.inst].call_name("fmi2GetReal", "fmi3GetFloat64");
+                    let e = CallError::refused(call, t, "a non-finite value");
+                    let name = &plan.slots[slot].name;
+                    return Err(call_error(
+                        &slaves[a.inst],
+                        e,
+                        format!("returned a non-finite output {name} = {v}"),
+                    ));
+                }
+                self.values[slot] = v;
+            }
+        }
+
         Ok(())
     }
 }

@@ -18,6 +18,7 @@ pub mod console;
 pub mod error;
 pub mod exchange;
 pub mod fmu;
+pub mod loops;
 pub mod me;
 pub mod plan;
 pub mod record;

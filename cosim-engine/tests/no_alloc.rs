@@ -38,31 +38,46 @@ unsafe impl GlobalAlloc for Counting {
 #[global_allocator]
 static GLOBAL: Counting = Counting;
 
-#[test]
-fn the_step_loop_allocates_nothing() {
+/// Allocations while `System::run` runs `text` (3 s of it), and the
+/// system after the run.
+fn counted(text: &str) -> (u64, System) {
     let ov = Overrides {
         stop_time: Some(3.0),
         ..Default::default()
     };
-    let text = &support::example_text("example1-nn");
     let s = Scenario::parse(text, "example1-nn", None, &ov).unwrap();
     let mut sys = System::build(s, Verbosity::Quiet).unwrap();
     let dir = tempfile::tempdir().unwrap();
     let mut rec = Recorder::create(&dir.path().join("r.csv"), &sys.columns()).unwrap();
     let progress = AtomicU64::new(0);
+    COUNTING.store(true, Ordering::SeqCst);
+    let summary = sys.run(&mut rec, &progress).unwrap();
+    COUNTING.store(false, Ordering::SeqCst);
+    assert_eq!(summary.steps, 3000);
+    (ALLOCATIONS.swap(0, Ordering::SeqCst), sys)
+}
+
+/// One test (the counter is global): the paper's loop, then the same with
+/// the plant declared as feeding through, an algebraic loop solved at
+/// every exchange (its solver's buffers are allocated when it is built).
+#[test]
+fn the_step_loop_allocates_nothing() {
     // The counter sees allocations (so a zero below means something).
     COUNTING.store(true, Ordering::SeqCst);
     drop(std::hint::black_box(vec![1u8; 16]));
     COUNTING.store(false, Ordering::SeqCst);
     assert_eq!(ALLOCATIONS.swap(0, Ordering::SeqCst), 1);
-    COUNTING.store(true, Ordering::SeqCst);
-    let summary = sys.run(&mut rec, &progress).unwrap();
-    COUNTING.store(false, Ordering::SeqCst);
-    assert_eq!(summary.steps, 3000);
-    assert_eq!(
-        ALLOCATIONS.load(Ordering::SeqCst),
-        0,
-        "allocations during 3000 steps"
+    let text = support::example_text("example1-nn");
+    let (allocations, sys) = counted(&text);
+    assert_eq!(allocations, 0, "allocations during 3000 steps");
+    sys.finish().unwrap();
+    let looped = text.replace(
+        "parameters = { slip_profile = 1, disturbance_profile = 1 }",
+        "parameters = { slip_profile = 1, disturbance_profile = 1 }\ndirect_feedthrough = true",
     );
+    assert_ne!(looped, text);
+    let (allocations, sys) = counted(&looped);
+    assert_eq!(sys.loop_report().len(), 1, "{:?}", sys.loop_report());
+    assert_eq!(allocations, 0, "allocations during 3000 steps with a loop");
     sys.finish().unwrap();
 }

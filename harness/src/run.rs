@@ -348,6 +348,7 @@ pub(crate) fn run_with(
             return Err(Failure::Run(e));
         }
     };
+    let loops = system.loop_report();
     system.finish()?;
     let elapsed = started.elapsed().as_secs_f64();
     match &summary.ending {
@@ -370,6 +371,9 @@ pub(crate) fn run_with(
             summary.steps as f64 / elapsed,
             summary.rows
         );
+        for line in &loops {
+            cosim_engine::say!("{name}: {line}");
+        }
     }
     let results = Results::read(&csv)?;
     if opts.cross_check_csv {

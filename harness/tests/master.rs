@@ -287,16 +287,15 @@ fn wiring_errors_are_named() {
         1,
         &["connection a.u -> b.u: u has causality=\"input\", not an output"],
     );
+    // Two gains feeding each other: an algebraic loop, solved (y = 0 is
+    // its fixed point), named in the log.
     let s = two("\"a.y -> b.u\", \"b.y -> a.u\"");
-    expect_failure(
-        &["run", s.to_str().unwrap()],
-        d,
-        1,
-        &[
-            "algebraic loop",
-            "a.y (depends on a.u)",
-            "b.y (depends on b.u)",
-        ],
+    let out = harness(&["run", s.to_str().unwrap(), "--no-plots"], d);
+    let log = format!("{}{}", String::from_utf8_lossy(&out.stdout), stderr(&out));
+    assert!(out.status.success(), "{log}");
+    assert!(
+        log.contains("algebraic loop a.y, b.y (torn at a.y)"),
+        "{log}"
     );
     let s = two("\"a.y -> b.k\"");
     expect_failure(

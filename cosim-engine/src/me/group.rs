@@ -664,6 +664,22 @@ impl Group {
     /// A group of `members` whose connections to each other are `plan`
     /// (built over all of the system's instances, with only the group's
     /// internal connections).
+    /// The group's algebraic loops as users read them.
+    pub fn loops(&self) -> Vec<String> {
+        let plan = &self.layout.plan;
+        plan.loops.iter().map(|b| plan.describe_loop(b)).collect()
+    }
+
+    /// The group's algebraic loops and what solving them took, one line each.
+    pub fn loop_report(&self) -> Vec<String> {
+        let plan = &self.layout.plan;
+        plan.loops
+            .iter()
+            .zip(self.ex.loop_stats())
+            .map(|(b, st)| crate::loops::report(&plan.describe_loop(b), &st, "right-hand side"))
+            .collect()
+    }
+
     pub fn new(members: Vec<Member>, plan: Plan, settings: Settings, t0: f64) -> Group {
         let mut xoff = Vec::new();
         let mut zoff = Vec::new();

@@ -16,7 +16,8 @@
 //! fmu = "wmr_plant.fmu"       # relative to this file, else the FMU search path
 //! parameters = { slip_profile = 1 }
 //! direct_feedthrough = false  # optional: override a ModelStructure that
-//!                             # declares no dependencies
+//!                             # declares no dependencies (true: every
+//!                             # output on every input)
 //! ```
 //!
 //! Over 700 lines with its unit tests (about 690 of code): one cohesive thing, the
@@ -28,6 +29,8 @@ use std::path::{Path, PathBuf};
 use crate::error::{error, fail, Context, Result};
 use crate::fmu::slave::Interface;
 use serde::Deserialize;
+
+use crate::loops::{LoopMethod, LoopSettings};
 
 /// A parameter or start value as written in the scenario.
 #[derive(Debug, Clone, PartialEq, Deserialize)]
@@ -75,7 +78,9 @@ pub struct InstanceSpec {
     pub parameters: BTreeMap<String, Value>,
     /// `false` asserts that no output depends directly on an input, for
     /// FMUs whose ModelStructure omits dependencies (FMI then means "may
-    /// depend on all inputs", e.g. pythonfmu's). Default: as declared.
+    /// depend on all inputs", e.g. pythonfmu's); `true` takes every output
+    /// to depend on every input (an FMU as such exporters describe it).
+    /// Default: as declared.
     pub direct_feedthrough: Option<bool>,
     /// `"cs"` or `"me"`: which interface of an FMU that has both (default:
     /// Co-Simulation where present).
@@ -130,6 +135,20 @@ pub struct ScenarioFile {
     pub atol: Option<f64>,
     /// Largest integrator step in seconds (default: none).
     pub max_step: Option<f64>,
+    /// How algebraic loops are solved (default: Newton, tolerance 1e-10).
+    pub loops: Option<LoopsSpec>,
+}
+
+/// `[loops]`: how the master solves algebraic loops ([`LoopSettings`]).
+#[derive(Debug, Clone, Default, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LoopsSpec {
+    pub tolerance: Option<f64>,
+    pub max_iterations: Option<u32>,
+    /// `"newton"` (default; the fixed point as fallback) or `"fixed_point"`.
+    pub method: Option<String>,
+    /// The fixed point's step in (0, 1] (default 0.5).
+    pub relaxation: Option<f64>,
 }
 
 /// A connection as written: `"a.y -> b.u"`, or a table that adds a
@@ -230,6 +249,8 @@ pub struct Scenario {
     pub metrics: Option<MetricsSpec>,
     /// The integrator of the Model Exchange instances.
     pub solver: SolverOptions,
+    /// How algebraic loops are solved.
+    pub loops: LoopSettings,
     /// Keeps an extracted `.ssp` alive while its FMUs are in use.
     pub extracted: Option<std::sync::Arc<tempfile::TempDir>>,
     /// What was taken from the FMUs rather than the file (for the log).
@@ -564,6 +585,41 @@ impl Scenario {
                 max_step: positive("max_step", ov.max_step.or(f.max_step))?,
             }
         };
+        let loops = {
+            let d = LoopSettings::default();
+            let l = f.loops.clone().unwrap_or_default();
+            let method = match l.method.as_deref() {
+                None | Some("newton") => LoopMethod::Newton,
+                Some("fixed_point") => LoopMethod::FixedPoint,
+                Some(m) => {
+                    return Err(err(format!(
+                        "[loops] method {m:?} is not \"newton\" or \"fixed_point\""
+                    )))
+                }
+            };
+            let tolerance = l.tolerance.unwrap_or(d.tolerance);
+            if !(tolerance.is_finite() && tolerance > 0.0) {
+                return Err(err(format!(
+                    "[loops] tolerance {tolerance} must be a positive number"
+                )));
+            }
+            let relaxation = l.relaxation.unwrap_or(d.relaxation);
+            if !(relaxation > 0.0 && relaxation <= 1.0) {
+                return Err(err(format!(
+                    "[loops] relaxation {relaxation} must be in (0, 1]"
+                )));
+            }
+            let max_iterations = l.max_iterations.unwrap_or(d.max_iterations);
+            if max_iterations == 0 {
+                return Err(err("[loops] max_iterations must be at least 1".into()));
+            }
+            LoopSettings {
+                tolerance,
+                max_iterations,
+                method,
+                relaxation,
+            }
+        };
         let record = match f.record {
             None => None,
             Some(list) => Some(
@@ -594,6 +650,7 @@ impl Scenario {
             record,
             metrics: f.metrics,
             solver,
+            loops,
             extracted: None,
             notes,
             digest: String::new(),

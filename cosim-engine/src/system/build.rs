@@ -301,7 +301,7 @@ pub fn resolved_connections(s: &Scenario) -> Result<(Vec<FmuArchive>, Vec<NamedC
 
 /// The Model Exchange instances in groups: those connected to each other
 /// (either way) are integrated together. Each group gets the plan of its
-/// internal connections (an algebraic loop through them is refused here)
+/// internal connections (an algebraic loop through them is solved in every right-hand side)
 /// and the integrator settings: the scenario's, else rtol from the members'
 /// DefaultExperiment tolerance (the tightest), else 1e-6; atol = rtol.
 fn groups(
@@ -344,6 +344,7 @@ fn groups(
                 names.join(", ")
             )
         })?;
+        gplan.set_loop_settings(s.loops);
         gplan.drop_unused_reads(&[]);
         let members = inside
             .iter()
@@ -443,10 +444,11 @@ impl System {
             .map(|(i, md)| PlanInstance {
                 name: &i.name,
                 md,
-                no_feedthrough: i.direct_feedthrough == Some(false),
+                feedthrough: i.direct_feedthrough,
             })
             .collect();
         let mut plan = plan::plan(&plan_instances, &conns)?;
+        plan.set_loop_settings(scenario.loops);
         let recorded = match &scenario.record {
             None => (0..plan.slots.len()).collect(),
             Some(list) => {
@@ -519,6 +521,18 @@ impl System {
             }
         }
         let mut notes = Vec::new();
+        for b in &plan.loops {
+            notes.push(format!(
+                "algebraic loop {}: solved at every exchange ({}, tolerance {:e}; [loops])",
+                plan.describe_loop(b),
+                if b.real {
+                    b.settings.method.name()
+                } else {
+                    "substitution: a torn output is not a Real"
+                },
+                b.settings.tolerance
+            ));
+        }
         if scenario.record.is_none() {
             // Every output is recorded: one the master cannot read is named.
             for (spec, ex) in scenario.instances.iter().zip(&excluded) {
@@ -564,6 +578,14 @@ impl System {
             .into_iter()
             .partition(|s| interfaces[s.inst] == Interface::ModelExchange);
         let mut groups = groups(&scenario, &plan_instances, &conns, &interfaces, &mut slaves)?;
+        for l in groups.iter().flat_map(Group::loops) {
+            notes.push(format!(
+                "algebraic loop {l}: inside a Model Exchange group, solved in every right-hand side \
+                 ({}, tolerance {:e}; [loops])",
+                scenario.loops.method.name(),
+                scenario.loops.tolerance
+            ));
+        }
         for g in &mut groups {
             let mine: Vec<SignalInput> = me_signals
                 .iter()

@@ -73,6 +73,24 @@ pub struct System {
     pub notes: Vec<String>,
 }
 
+impl System {
+    /// The algebraic loops of the run and what solving them took, one line
+    /// each (the exchange's, then each Model Exchange group's).
+    pub fn loop_report(&self) -> Vec<String> {
+        let mut out: Vec<String> = self
+            .plan
+            .loops
+            .iter()
+            .zip(self.ex.loop_stats())
+            .map(|(b, st)| crate::loops::report(&self.plan.describe_loop(b), &st, "exchange"))
+            .collect();
+        for g in &self.groups {
+            out.extend(g.loop_report());
+        }
+        out
+    }
+}
+
 /// Every how many steps a row is recorded.
 fn record_every(record_interval: Option<f64>, step: f64) -> u64 {
     record_interval.map_or(1, |r| ((r / step).round() as u64).max(1))

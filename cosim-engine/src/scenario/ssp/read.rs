@@ -177,6 +177,8 @@ pub fn scenario_of(
         rtol: run.and_then(|r| r.rtol),
         atol: run.and_then(|r| r.atol),
         max_step: run.and_then(|r| r.max_step),
+        // The export refuses scenarios that set them.
+        loops: None,
     };
     Scenario::from_file(file, origin, Some(dir), ov)
 }

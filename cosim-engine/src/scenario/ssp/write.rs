@@ -286,6 +286,15 @@ pub fn write_archive(
             i.inputs.as_deref().unwrap_or("")
         );
     }
+    // Nor for the loop solver's settings: the import would solve with the
+    // defaults, another experiment.
+    if s.loops != crate::loops::LoopSettings::default() {
+        crate::error::fail!(
+            Scenario,
+            "the scenario sets [loops] (how algebraic loops are solved): the SSP export does not \
+             carry it yet; export it with the default settings"
+        );
+    }
     let mut names: Vec<String> = Vec::new();
     let mut files: Vec<(String, &PathBuf)> = Vec::new();
     for p in &s.fmu_paths {

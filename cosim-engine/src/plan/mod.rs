@@ -3,22 +3,24 @@
 //! the dependency graph. An FMU's outputs are read only after the inputs
 //! they depend on have been set; FMUs without feedthrough feed first; inputs
 //! no output depends on are set last, before the step. A cycle of direct
-//! feedthrough is an algebraic loop and is refused, naming its variables.
-//!
-//! Just over 700 lines with its unit tests (about 530 of code).
+//! feedthrough is an algebraic loop: its outputs form a block of actions
+//! that the exchange repeats until the loop's torn outputs agree
+//! ([`crate::loops`]); the unit tests are in `tests.rs`.
 
 use std::collections::{BTreeSet, HashMap};
 
-use crate::error::{fail, Result};
+use crate::error::Result;
+use crate::loops::{self, LoopBlock, LoopSettings};
 use model_description::{BaseType, Causality, ModelDescription};
 
 /// One instance as the planner sees it.
 pub struct PlanInstance<'a> {
     pub name: &'a str,
     pub md: &'a ModelDescription,
-    /// The user asserts no output depends directly on an input, whatever
-    /// ModelStructure says (see `direct_feedthrough` in scenario files).
-    pub no_feedthrough: bool,
+    /// `direct_feedthrough` of the scenario: `Some(false)`, no output
+    /// depends directly on an input; `Some(true)`, every output on every
+    /// input; `None`, as ModelStructure declares.
+    pub feedthrough: Option<bool>,
 }
 
 /// `instance.variable` resolved to indices.
@@ -84,6 +86,8 @@ pub struct Action {
 pub struct Plan {
     pub slots: Vec<Slot>,
     pub actions: Vec<Action>,
+    /// The algebraic loops, each a block of `actions`.
+    pub loops: Vec<LoopBlock>,
 }
 
 /// The inputs output `o` of `md` depends on directly (0-based indices);
@@ -158,10 +162,21 @@ pub fn plan(instances: &[PlanInstance], connections: &[Connection]) -> Result<Pl
         .iter()
         .map(|s| {
             let pi = &instances[s.var.inst];
-            if pi.no_feedthrough {
+            if pi.feedthrough == Some(false) {
                 return Vec::new();
             }
-            output_dependencies(pi.md, s.var.var)
+            let inputs = if pi.feedthrough == Some(true) {
+                pi.md
+                    .variables()
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, v)| v.causality() == Causality::Input)
+                    .map(|(i, _)| i)
+                    .collect()
+            } else {
+                output_dependencies(pi.md, s.var.var)
+            };
+            inputs
                 .into_iter()
                 .map(|var| VarRef {
                     inst: s.var.inst,
@@ -172,10 +187,23 @@ pub fn plan(instances: &[PlanInstance], connections: &[Connection]) -> Result<Pl
         })
         .collect();
 
-    let order = variable_order(instances, &slots, &deps, &source)?;
-    let mut actions = match instance_order(instances, &slots, &deps, &source) {
-        Some(inst_order) => instance_plan(instances, &slots, &deps, &source, &inst_order),
-        None => variable_plan(instances, &slots, &deps, &source, &order),
+    // succ[s]: the outputs that depend directly on output s.
+    let mut succ: Vec<Vec<usize>> = vec![Vec::new(); slots.len()];
+    for (s, d) in deps.iter().enumerate() {
+        for input in d {
+            succ[source[input]].push(s);
+        }
+    }
+    let components = loops::components(&succ);
+    let (mut actions, loop_blocks) = if components.iter().any(|c| loops::is_loop(c, &succ)) {
+        loop_plan(instances, &slots, &deps, &source, &succ, &components)
+    } else {
+        let order = variable_order(&succ);
+        let actions = match instance_order(instances, &slots, &deps, &source) {
+            Some(inst_order) => instance_plan(instances, &slots, &deps, &source, &inst_order),
+            None => variable_plan(instances, &slots, &deps, &source, &order),
+        };
+        (actions, Vec::new())
     };
     // The transformations, per input of each Set (inputs are fed once).
     let transform_of: HashMap<(usize, u32), (f64, f64)> = connections
@@ -197,7 +225,11 @@ pub fn plan(instances: &[PlanInstance], connections: &[Connection]) -> Result<Pl
             }
         }
     }
-    Ok(Plan { slots, actions })
+    Ok(Plan {
+        slots,
+        actions,
+        loops: loop_blocks,
+    })
 }
 
 impl Plan {
@@ -234,7 +266,37 @@ impl Plan {
             let mut k = keep.iter();
             a.targets.retain(|_| *k.next().expect("one flag per value"));
         }
+        // A loop's block keeps its place among the actions that are left.
+        let mut kept_before = Vec::with_capacity(self.actions.len() + 1);
+        let mut n = 0;
+        for a in &self.actions {
+            kept_before.push(n);
+            n += usize::from(!a.vrs.is_empty());
+        }
+        kept_before.push(n);
+        for b in &mut self.loops {
+            b.start = kept_before[b.start];
+            b.end = kept_before[b.end];
+        }
         self.actions.retain(|a| !a.vrs.is_empty());
+    }
+
+    /// The scenario's settings for every loop of the plan.
+    pub fn set_loop_settings(&mut self, s: LoopSettings) {
+        for b in &mut self.loops {
+            b.settings = s;
+        }
+    }
+
+    /// A loop as users read it: its outputs and the torn ones.
+    pub fn describe_loop(&self, b: &LoopBlock) -> String {
+        let names = |list: &[usize]| {
+            list.iter()
+                .map(|&s| self.slots[s].name.as_str())
+                .collect::<Vec<_>>()
+                .join(", ")
+        };
+        format!("{} (torn at {})", names(&b.members), names(&b.tears))
     }
 
     /// Add a probe: a slot for a variable that is not an output (a
@@ -279,22 +341,13 @@ impl Plan {
     }
 }
 
-/// Topological order of the output slots; an error naming a cycle if any.
-fn variable_order(
-    instances: &[PlanInstance],
-    slots: &[Slot],
-    deps: &[Vec<VarRef>],
-    source: &HashMap<VarRef, usize>,
-) -> Result<Vec<usize>> {
-    let n = slots.len();
+/// Topological order of the output slots (`succ`: the outputs each one
+/// feeds; the graph has no cycle), the lowest slot first among the ready.
+fn variable_order(succ: &[Vec<usize>]) -> Vec<usize> {
+    let n = succ.len();
     let mut indegree = vec![0usize; n];
-    let mut succ: Vec<Vec<usize>> = vec![Vec::new(); n];
-    for (s, d) in deps.iter().enumerate() {
-        for input in d {
-            let src = source[input];
-            succ[src].push(s);
-            indegree[s] += 1;
-        }
+    for &t in succ.iter().flatten() {
+        indegree[t] += 1;
     }
     let mut ready: BTreeSet<usize> = (0..n).filter(|&s| indegree[s] == 0).collect();
     let mut order = Vec::with_capacity(n);
@@ -307,43 +360,8 @@ fn variable_order(
             }
         }
     }
-    if order.len() == n {
-        return Ok(order);
-    }
-    // Walk predecessors among the unresolved slots until one repeats.
-    let stuck: BTreeSet<usize> = (0..n).filter(|&s| indegree[s] > 0).collect();
-    let mut path = vec![*stuck.first().expect("some slot is stuck")];
-    loop {
-        let s = *path.last().unwrap();
-        let (input, pred) = deps[s]
-            .iter()
-            .map(|i| (i, source[i]))
-            .find(|(_, p)| stuck.contains(p))
-            .expect("a stuck slot has a stuck predecessor");
-        let _ = input;
-        if let Some(pos) = path.iter().position(|&p| p == pred) {
-            let cycle: Vec<usize> = path[pos..].iter().rev().copied().collect();
-            let text: Vec<String> = cycle
-                .iter()
-                .map(|&s| {
-                    let feeds = deps[s]
-                        .iter()
-                        .filter(|i| cycle.contains(&source[i]))
-                        .map(|i| name_of(instances, *i))
-                        .collect::<Vec<_>>()
-                        .join(", ");
-                    format!("{} (depends on {feeds})", slots[s].name)
-                })
-                .collect();
-            fail!(
-                Plan,
-                "algebraic loop: these outputs depend directly on each other through the \
-                 connections: {}",
-                text.join(" -> ")
-            );
-        }
-        path.push(pred);
-    }
+    debug_assert_eq!(order.len(), n, "checked acyclic");
+    order
 }
 
 /// Instance-level topological order (B after A when a connection A → B
@@ -389,9 +407,12 @@ fn instance_order(
 }
 
 /// Append a variable to the plan, merging it into the last action when
-/// that is the same kind of call on the same instance and type.
+/// that is the same kind of call on the same instance and type and comes
+/// after `fence` (a loop's block is not merged with what is around it).
+#[allow(clippy::too_many_arguments)]
 fn push(
     actions: &mut Vec<Action>,
+    fence: usize,
     kind: ActionKind,
     inst: usize,
     ty: BaseType,
@@ -399,7 +420,8 @@ fn push(
     slot: usize,
     target: String,
 ) {
-    if let Some(a) = actions.last_mut() {
+    let mergeable = actions.len() > fence;
+    if let Some(a) = actions.last_mut().filter(|_| mergeable) {
         if a.kind == kind && a.inst == inst && a.ty == ty {
             a.vrs.push(vr);
             a.slots.push(slot);
@@ -422,6 +444,7 @@ fn push(
 /// Append the Set of connected input `r` from its source's slot.
 fn push_set(
     actions: &mut Vec<Action>,
+    fence: usize,
     instances: &[PlanInstance],
     source: &HashMap<VarRef, usize>,
     r: VarRef,
@@ -429,6 +452,7 @@ fn push_set(
     let v = &instances[r.inst].md.variables()[r.var];
     push(
         actions,
+        fence,
         ActionKind::Set,
         r.inst,
         v.base_type().expect("checked"),
@@ -457,12 +481,13 @@ fn instance_plan(
             .flat_map(|(i, _)| deps[i].iter().copied())
             .collect();
         for r in needed {
-            push_set(&mut actions, instances, source, r);
+            push_set(&mut actions, 0, instances, source, r);
             set.insert(r);
         }
         for (i, s) in slots.iter().enumerate().filter(|(_, s)| s.var.inst == inst) {
             push(
                 &mut actions,
+                0,
                 ActionKind::Get,
                 inst,
                 s.ty,
@@ -472,7 +497,7 @@ fn instance_plan(
             );
         }
     }
-    set_remaining(instances, source, &mut set, &mut actions);
+    set_remaining(instances, source, &mut set, &mut actions, 0);
     actions
 }
 
@@ -490,12 +515,13 @@ fn variable_plan(
     for &s in order {
         for r in &deps[s] {
             if set.insert(*r) {
-                push_set(&mut actions, instances, source, *r);
+                push_set(&mut actions, 0, instances, source, *r);
             }
         }
         let slot = &slots[s];
         push(
             &mut actions,
+            0,
             ActionKind::Get,
             slot.var.inst,
             slot.ty,
@@ -504,8 +530,106 @@ fn variable_plan(
             String::new(),
         );
     }
-    set_remaining(instances, source, &mut set, &mut actions);
+    set_remaining(instances, source, &mut set, &mut actions, 0);
     actions
+}
+
+/// With algebraic loops: the outputs component by component in dependency
+/// order; a loop's outputs (each preceded by the inputs it needs, a torn
+/// output's inputs set from its guess) form a block of their own, after a
+/// read of its torn outputs that gives the first guess.
+fn loop_plan(
+    instances: &[PlanInstance],
+    slots: &[Slot],
+    deps: &[Vec<VarRef>],
+    source: &HashMap<VarRef, usize>,
+    succ: &[Vec<usize>],
+    components: &[Vec<usize>],
+) -> (Vec<Action>, Vec<LoopBlock>) {
+    let mut actions = Vec::new();
+    let mut blocks = Vec::new();
+    let mut set: BTreeSet<VarRef> = BTreeSet::new();
+    let mut fence = 0;
+    let emit = |actions: &mut Vec<Action>, set: &mut BTreeSet<VarRef>, fence: usize, s: usize| {
+        for r in &deps[s] {
+            if set.insert(*r) {
+                push_set(actions, fence, instances, source, *r);
+            }
+        }
+        let slot = &slots[s];
+        push(
+            actions,
+            fence,
+            ActionKind::Get,
+            slot.var.inst,
+            slot.ty,
+            slot.vr,
+            s,
+            String::new(),
+        );
+    };
+    for c in components {
+        if !loops::is_loop(c, succ) {
+            emit(&mut actions, &mut set, fence, c[0]);
+            continue;
+        }
+        let tears = loops::tear(c, succ);
+        fence = actions.len();
+        for &t in &tears {
+            let slot = &slots[t];
+            push(
+                &mut actions,
+                fence,
+                ActionKind::Get,
+                slot.var.inst,
+                slot.ty,
+                slot.vr,
+                t,
+                String::new(),
+            );
+        }
+        let start = actions.len();
+        fence = start;
+        // Inside the loop, in dependency order with the torn outputs'
+        // edges cut (their values are the guess).
+        let mut indegree: HashMap<usize, usize> = c.iter().map(|&s| (s, 0)).collect();
+        for &s in c.iter().filter(|s| !tears.contains(s)) {
+            for w in &succ[s] {
+                if let Some(d) = indegree.get_mut(w) {
+                    *d += 1;
+                }
+            }
+        }
+        let mut ready: BTreeSet<usize> = c.iter().copied().filter(|s| indegree[s] == 0).collect();
+        while let Some(s) = ready.pop_first() {
+            emit(&mut actions, &mut set, fence, s);
+            if tears.contains(&s) {
+                continue;
+            }
+            for &w in &succ[s] {
+                if let Some(d) = indegree.get_mut(&w) {
+                    *d -= 1;
+                    if *d == 0 {
+                        ready.insert(w);
+                    }
+                }
+            }
+        }
+        // The inputs the loop's outputs need were set inside it: they are
+        // set again at every iteration.
+        let real = tears.iter().all(|&t| slots[t].ty == BaseType::Real);
+        blocks.push(LoopBlock {
+            start,
+            end: actions.len(),
+            tears,
+            members: c.clone(),
+            real,
+            settings: LoopSettings::default(),
+        });
+        fence = actions.len();
+    }
+    set_remaining(instances, source, &mut set, &mut actions, fence);
+    (actions, blocks)
 }
 
 fn set_remaining(
@@ -513,6 +637,7 @@ fn set_remaining(
     source: &HashMap<VarRef, usize>,
     set: &mut BTreeSet<VarRef>,
     actions: &mut Vec<Action>,
+    fence: usize,
 ) {
     let mut rest: Vec<VarRef> = source
         .keys()
@@ -521,193 +646,10 @@ fn set_remaining(
         .collect();
     rest.sort();
     for r in rest {
-        push_set(actions, instances, source, r);
+        push_set(actions, fence, instances, source, r);
         set.insert(r);
     }
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-
-    /// A model description with inputs `u*`, outputs `y*` and the given
-    /// dependencies (`None` = attribute absent).
-    fn md(inputs: &[&str], outputs: &[(&str, Option<&[&str]>)]) -> ModelDescription {
-        let mut xml = String::from(
-            "<fmiModelDescription fmiVersion=\"2.0\" modelName=\"m\" guid=\"g\">\
-             <CoSimulation modelIdentifier=\"m\"/><ModelVariables>",
-        );
-        let mut vr = 0;
-        for i in inputs {
-            xml += &format!("<ScalarVariable name=\"{i}\" valueReference=\"{vr}\" causality=\"input\"><Real start=\"0\"/></ScalarVariable>");
-            vr += 1;
-        }
-        for (o, _) in outputs {
-            xml += &format!("<ScalarVariable name=\"{o}\" valueReference=\"{vr}\" causality=\"output\"><Real/></ScalarVariable>");
-            vr += 1;
-        }
-        xml += "</ModelVariables><ModelStructure><Outputs>";
-        for (k, (_, deps)) in outputs.iter().enumerate() {
-            let idx = inputs.len() + k + 1;
-            match deps {
-                None => xml += &format!("<Unknown index=\"{idx}\"/>"),
-                Some(d) => {
-                    let list: Vec<String> = d
-                        .iter()
-                        .map(|n| (inputs.iter().position(|i| i == n).unwrap() + 1).to_string())
-                        .collect();
-                    xml += &format!(
-                        "<Unknown index=\"{idx}\" dependencies=\"{}\"/>",
-                        list.join(" ")
-                    );
-                }
-            }
-        }
-        xml += "</Outputs></ModelStructure></fmiModelDescription>";
-        model_description::from_xml(&xml).unwrap()
-    }
-
-    fn conn(mds: &[(&str, &ModelDescription)], from: &str, to: &str) -> Connection {
-        let find = |s: &str| {
-            let (i, v) = s.split_once('.').unwrap();
-            let inst = mds.iter().position(|(n, _)| *n == i).unwrap();
-            VarRef {
-                inst,
-                var: mds[inst]
-                    .1
-                    .variables()
-                    .iter()
-                    .position(|x| x.name == v)
-                    .unwrap(),
-            }
-        };
-        Connection {
-            from: find(from),
-            to: find(to),
-            transform: None,
-        }
-    }
-
-    /// Plan instances of these (name, description) pairs, feedthrough as declared.
-    fn instances<'a>(mds: &[(&'a str, &'a ModelDescription)]) -> Vec<PlanInstance<'a>> {
-        mds.iter()
-            .map(|&(name, md)| PlanInstance {
-                name,
-                md,
-                no_feedthrough: false,
-            })
-            .collect()
-    }
-
-    fn describe(p: &Plan, inst: &[&str]) -> Vec<String> {
-        p.actions
-            .iter()
-            .map(|a| {
-                format!(
-                    "{:?} {} {:?}",
-                    a.kind,
-                    inst[a.inst],
-                    a.slots
-                        .iter()
-                        .map(|&s| p.slots[s].name.clone())
-                        .collect::<Vec<_>>()
-                )
-            })
-            .collect()
-    }
-
-    #[test]
-    fn plant_without_feedthrough_feeds_first_and_torques_are_set_last() {
-        // Declared second, evaluated first: the plant has no feedthrough.
-        let ctrl = md(&["x"], &[("tau", Some(&["x"])), ("norm", Some(&[]))]);
-        let plant = md(&["tau"], &[("x", Some(&[]))]);
-        let mds = [("ctrl", &ctrl), ("plant", &plant)];
-        let inst = instances(&mds);
-        let c = [
-            conn(&mds, "plant.x", "ctrl.x"),
-            conn(&mds, "ctrl.tau", "plant.tau"),
-        ];
-        let p = plan(&inst, &c).unwrap();
-        assert_eq!(
-            describe(&p, &["ctrl", "plant"]),
-            vec![
-                "Get plant [\"plant.x\"]",
-                "Set ctrl [\"plant.x\"]",
-                "Get ctrl [\"ctrl.tau\", \"ctrl.norm\"]",
-                "Set plant [\"ctrl.tau\"]",
-            ]
-        );
-    }
-
-    /// Outputs nobody reads (not connected, not recorded) are not read;
-    /// recording one keeps its read.
-    #[test]
-    fn unused_outputs_are_not_read() {
-        let ctrl = md(&["x"], &[("tau", Some(&["x"])), ("norm", Some(&[]))]);
-        let plant = md(&["tau"], &[("x", Some(&[])), ("spare", Some(&[]))]);
-        let mds = [("ctrl", &ctrl), ("plant", &plant)];
-        let inst = instances(&mds);
-        let c = [
-            conn(&mds, "plant.x", "ctrl.x"),
-            conn(&mds, "ctrl.tau", "plant.tau"),
-        ];
-        let mut p = plan(&inst, &c).unwrap();
-        let mut q = p.clone();
-        p.drop_unused_reads(&[]);
-        assert_eq!(
-            describe(&p, &["ctrl", "plant"]),
-            vec![
-                "Get plant [\"plant.x\"]",
-                "Set ctrl [\"plant.x\"]",
-                "Get ctrl [\"ctrl.tau\"]",
-                "Set plant [\"ctrl.tau\"]",
-            ]
-        );
-        let norm = q.slot("ctrl.norm").unwrap();
-        q.drop_unused_reads(&[norm]);
-        assert_eq!(
-            describe(&q, &["ctrl", "plant"])[2],
-            "Get ctrl [\"ctrl.tau\", \"ctrl.norm\"]"
-        );
-        let vrs: Vec<u32> = q.actions[2].vrs.clone();
-        assert_eq!(vrs.len(), 2, "values and slots stay paired");
-    }
-
-    #[test]
-    fn algebraic_loop_is_named() {
-        let a = md(&["u"], &[("y", None)]);
-        let b = md(&["u"], &[("y", Some(&["u"]))]);
-        let mds = [("a", &a), ("b", &b)];
-        let inst = instances(&mds);
-        let c = [conn(&mds, "a.y", "b.u"), conn(&mds, "b.y", "a.u")];
-        let err = plan(&inst, &c).unwrap_err().to_string();
-        assert!(err.contains("algebraic loop"), "{err}");
-        assert!(
-            err.contains("a.y (depends on a.u)") && err.contains("b.y (depends on b.u)"),
-            "{err}"
-        );
-    }
-
-    /// Two instances that feed each other through different variables
-    /// without a variable-level loop: the instance graph is cyclic, so the
-    /// plan interleaves per variable.
-    #[test]
-    fn interleaved_plan_when_only_instances_form_a_cycle() {
-        let a = md(&["u1", "u2"], &[("y1", Some(&[])), ("y2", Some(&["u2"]))]);
-        let b = md(&["v"], &[("z", Some(&["v"]))]);
-        let mds = [("a", &a), ("b", &b)];
-        let inst = instances(&mds);
-        let c = [conn(&mds, "a.y1", "b.v"), conn(&mds, "b.z", "a.u2")];
-        let p = plan(&inst, &c).unwrap();
-        assert_eq!(
-            describe(&p, &["a", "b"]),
-            vec![
-                "Get a [\"a.y1\"]",
-                "Set b [\"a.y1\"]",
-                "Get b [\"b.z\"]",
-                "Set a [\"b.z\"]",
-                "Get a [\"a.y2\"]",
-            ]
-        );
-    }
-}
+mod tests;

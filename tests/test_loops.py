@@ -1,0 +1,152 @@
+"""Algebraic loops solved by the Rust master, not refused: two
+direct-feedthrough gains in a loop (Co-Simulation and a Model Exchange
+group), against their closed-form fixed point; a nonlinear loop against
+scipy's root; a loop that has no solution, named with its residual."""
+
+import math
+import pathlib
+import shutil
+import subprocess
+
+import numpy as np
+import pytest
+
+import types_fmus
+import results
+from test_fmi3_types import columns
+
+SCENARIOS = pathlib.Path(__file__).resolve().parents[1] / "harness" / "scenarios" / "loops"
+
+
+@pytest.fixture(scope="module")
+def gain(tmp_path_factory):
+    return types_fmus.build("loopgain3", tmp_path_factory.mktemp("loop"))
+
+
+def pair(tmp_path, fmu, p1, p2, extra="", interface=None):
+    me = f'interface = "{interface}"\n' if interface else ""
+    # `extra` (a [loops] table) last: the keys after a table header are its.
+    text = (f'name = "loop"\nstop_time = 1.0\nstep = 0.01\n'
+            'connections = ["g1.y -> g2.u", "g2.y -> g1.u"]\n'
+            f'[[instance]]\nname = "g1"\nfmu = "{fmu}"\nparameters = {{ {p1} }}\n{me}'
+            f'[[instance]]\nname = "g2"\nfmu = "{fmu}"\nparameters = {{ {p2} }}\n{me}{extra}')
+    path = tmp_path / "loop.toml"
+    path.write_text(text)
+    return path
+
+
+def run(harness_bin, scenario, tmp_path, ok=True):
+    p = subprocess.run([str(harness_bin), "run", str(scenario), "--out", str(tmp_path / "o"), "--no-plots"],
+                       capture_output=True, text=True)
+    if ok:
+        assert p.returncode == 0, p.stderr
+    return p
+
+
+@pytest.mark.parametrize("interface", ["cs", "me"])
+def test_a_linear_loop_of_two_gains_is_its_closed_form_fixed_point(harness_bin, gain, tmp_path, interface):
+    # y1 = a1·y2 + b1 + s(t), y2 = a2·y1 + b2 + s(t), s = sin(w t):
+    # y1 = (a1·(b2 + s) + b1 + s) / (1 − a1·a2).
+    a1, b1, a2, b2, w = 0.5, 1.0, -3.0, 0.25, 2.0
+    s = pair(tmp_path, gain, f"a = {a1}, b = {b1}, w = {w}", f"a = {a2}, b = {b2}, w = {w}",
+             interface=interface)
+    p = run(harness_bin, s, tmp_path)
+    r = columns(tmp_path / "o" / "results.csv")
+    t = np.array([float(x) for x in r["time"]])
+    sn = np.sin(w * t)
+    want1 = (a1 * (b2 + sn) + b1 + sn) / (1 - a1 * a2)
+    want2 = a2 * want1 + b2 + sn
+    y1 = np.array([float(x) for x in r["g1.y"]])
+    y2 = np.array([float(x) for x in r["g2.y"]])
+    assert len(t) == 101
+    assert np.abs(y1 - want1).max() < 1e-12 and np.abs(y2 - want2).max() < 1e-12
+    # The log names the loop and how it was solved, and what it took:
+    # linear, so Newton needs its Jacobian once and then one step.
+    log = p.stdout + p.stderr
+    assert "algebraic loop g1.y, g2.y (torn at g1.y)" in log, log
+    if interface == "cs":
+        assert "solved at every exchange (newton, tolerance 1e-10; [loops])" in log, log
+        line = next(x for x in log.splitlines() if "solves," in x)
+        assert "101 solves" in line, line
+        assert "at most 4" in line, line
+
+
+def test_a_nonlinear_loop_converges_to_the_root(harness_bin, gain, tmp_path):
+    # y1 = 2·tanh(y2) + 1, y2 = −0.8·y1 + 0.3: one equation in y1.
+    s = pair(tmp_path, gain, "a = 2.0, b = 1.0, nl = 1.0", "a = -0.8, b = 0.3")
+    run(harness_bin, s, tmp_path)
+    r = columns(tmp_path / "o" / "results.csv")
+    y1 = float(r["g1.y"][-1])
+    f = lambda y: 2 * math.tanh(-0.8 * y + 0.3) + 1 - y  # noqa: E731
+    lo, hi = -5.0, 5.0
+    for _ in range(200):
+        mid = (lo + hi) / 2
+        lo, hi = (mid, hi) if f(lo) * f(mid) > 0 else (lo, mid)
+    assert abs(y1 - lo) < 1e-9, (y1, lo)
+
+
+@pytest.mark.parametrize("extra, needles", [
+    ("", ["algebraic loop", "did not converge in 100 iterations", "g1.y, g2.y (torn at g1.y)",
+          "[loops] tolerance, max_iterations and method tune it"]),
+    ('[loops]\nmethod = "fixed_point"\nmax_iterations = 7\n', ["did not converge in 7 iterations"]),
+])
+def test_a_loop_without_a_solution_is_named_with_its_residual(harness_bin, gain, tmp_path, extra, needles):
+    # y1 = y2 + 1, y2 = y1: no fixed point.
+    s = pair(tmp_path, gain, "a = 1.0, b = 1.0", "a = 1.0, b = 0.0", extra=extra)
+    p = run(harness_bin, s, tmp_path, ok=False)
+    assert p.returncode == 3, p.stderr
+    for n in needles:
+        assert n in p.stderr, p.stderr
+    assert "|residual|" in p.stderr
+
+
+@pytest.mark.parametrize("loops, needle", [
+    ('method = "secant"', '[loops] method "secant" is not "newton" or "fixed_point"'),
+    ("tolerance = -1.0", "[loops] tolerance -1 must be a positive number"),
+    ("relaxation = 1.5", "[loops] relaxation 1.5 must be in (0, 1]"),
+    ("max_iterations = 0", "[loops] max_iterations must be at least 1"),
+    ("damping = 1.0", "unknown field `damping`"),
+])
+def test_bad_loop_settings_are_refused(harness_bin, gain, tmp_path, loops, needle):
+    s = pair(tmp_path, gain, "a = 0.5", "a = 0.5", extra=f"[loops]\n{loops}\n")
+    p = run(harness_bin, s, tmp_path, ok=False)
+    assert p.returncode == 1 and needle in p.stderr, p.stderr
+
+
+def test_the_two_gains_scenario_file_runs_as_documented(harness_bin, gain, tmp_path):
+    shutil.copy(SCENARIOS / "two-gains.toml", tmp_path / "two-gains.toml")
+    shutil.copy(gain, tmp_path / "loopgain3.fmu")
+    p = run(harness_bin, tmp_path / "two-gains.toml", tmp_path)
+    r = columns(tmp_path / "o" / "results.csv")
+    t = np.array([float(x) for x in r["time"]])
+    s = np.sin(2.0 * t)
+    want = (0.5 * (0.25 + s) + 1.0 + s) / (1 + 0.5 * 3.0)
+    assert np.abs(np.array([float(x) for x in r["g1.y"]]) - want).max() < 1e-12
+    line = next(x for x in (p.stdout + p.stderr).splitlines() if "solves," in x)
+    # 4 evaluations at the first exchange (a substitution step, which does
+    # not converge, then the Jacobian and a Newton step), 2 at the 100 after.
+    assert "101 solves, 2.02 evaluations per exchange on average, at most 4" in line, line
+
+
+def test_a_loop_only_declared_costs_one_evaluation_and_changes_nothing(harness_bin, plant_fmu, controller_fmu,
+                                                                      tmp_path):
+    # Example 1 with the plant declared as feeding through (every output on
+    # every input): torn at the torques (the smaller cut), whose first guess
+    # is stale; the substitution step that follows is the fixed point, bit
+    # for bit the declared run.
+    env_dir = str(plant_fmu.parent)
+    runs = {}
+    for name, path in [("loop", SCENARIOS / "example1-nn-declared-loop.toml"),
+                       ("declared", SCENARIOS.parent / "example1-nn.toml")]:
+        p = subprocess.run([str(harness_bin), "run", str(path), "--stop", "5", "--no-plots",
+                            "--out", str(tmp_path / name)], capture_output=True, text=True,
+                           env={**__import__("os").environ, "WMR_FMU_DIR": env_dir})
+        assert p.returncode == 0, p.stderr
+        runs[name] = (results.read(tmp_path / name / "results.csv"), p.stdout + p.stderr)
+    (loop, log), (declared, _) = runs["loop"], runs["declared"]
+    assert "algebraic loop" in log and "torn at" in log, log
+    line = next(x for x in log.splitlines() if "solves," in x)
+    assert "(torn at controller.tau_R, controller.tau_L)" in line, line
+    assert "5001 solves, 2.00 evaluations per exchange on average, at most 2" in line, line
+    for col in ["plant.x_P", "plant.y_P", "controller.tau_R", "controller.pos_error"]:
+        assert np.array_equal(loop[col], declared[col]), col
