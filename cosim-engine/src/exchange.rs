@@ -34,6 +34,9 @@ pub struct Exchanger {
     pub texts: Vec<Vec<u8>>,
     /// One solver per algebraic loop of the plan.
     solvers: Vec<LoopSolver>,
+    /// Per instance: its inputs hold at this exchange (multi-rate: it is
+    /// between steps of its own), so its Sets are skipped. Empty: none.
+    pub held: Vec<bool>,
 }
 
 /// The error of a call on `slave`, with its last log lines.
@@ -82,6 +85,7 @@ impl Exchanger {
                 .iter()
                 .map(|b| LoopSolver::new(b.tears.len()))
                 .collect(),
+            held: Vec::new(),
         }
     }
 
@@ -182,6 +186,9 @@ impl Exchanger {
         busy: &AtomicUsize,
     ) -> Result<(), RunError> {
         let a = &plan.actions[i];
+        if a.kind == ActionKind::Set && self.held.get(a.inst) == Some(&true) {
+            return Ok(());
+        }
         let buf = &mut self.buffers[i];
         busy.store(a.inst + 1, Ordering::Relaxed);
         let slave = &mut slaves[a.inst];

@@ -88,6 +88,10 @@ pub struct InstanceSpec {
     /// Input signals for this instance's inputs: a CSV file (relative to
     /// the scenario), `time` then one column per input (see `signals`).
     pub inputs: Option<String>,
+    /// Multi-rate: a Co-Simulation instance steps every `step_multiple`
+    /// base steps over that many steps at once (libcosim's decimation
+    /// factor); its inputs hold between its steps. Default 1.
+    pub step_multiple: Option<u64>,
 }
 
 /// `[metrics]`: which recorded columns the report's metrics use.

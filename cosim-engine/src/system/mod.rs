@@ -50,6 +50,8 @@ pub struct Summary {
 }
 
 pub struct System {
+    /// Multi-rate: per instance, base steps per step of its own.
+    pub multiples: Vec<u64>,
     pub scenario: Scenario,
     pub slaves: Vec<Slave>,
     pub plan: Plan,

@@ -87,9 +87,17 @@ impl System {
                 }
             }
         }
+        let multirate = self.multiples.iter().any(|&m| m > 1);
         for k in 0..tl.steps {
             let t = tl.time(k);
             let hk = tl.step_size(k);
+            if multirate {
+                // Between steps of its own an instance's inputs hold.
+                self.ex.held.clear();
+                self.ex
+                    .held
+                    .extend(self.multiples.iter().map(|&m| k % m != 0));
+            }
             self.exchange(t, false)?;
             for g in self.groups.iter_mut().filter(|g| g.fed_from_outside) {
                 g.inputs_changed();
@@ -111,6 +119,19 @@ impl System {
                 if self.slaves[i].interface == Interface::ModelExchange {
                     continue;
                 }
+                // Multi-rate: a step of its own every m base steps, over
+                // m steps (to the stop time at the end).
+                let m = self.multiples[i];
+                if !k.is_multiple_of(m) {
+                    continue;
+                }
+                let hk = if m == 1 {
+                    hk
+                } else if k + m <= tl.full {
+                    tl.step * m as f64
+                } else {
+                    tl.stop - t
+                };
                 self.busy.store(i + 1, Ordering::Relaxed);
                 let Err(e) = self.slaves[i].do_step(t, hk) else {
                     continue;
@@ -175,6 +196,8 @@ impl System {
             }
         }
         let t1 = tl.stop;
+        // Every instance has reached the stop time.
+        self.ex.held.clear();
         self.exchange(t1, false)?;
         self.record(rec, t1).map_err(|e| io_error(t1, e))?;
         rec.flush().map_err(|e| io_error(t1, e))?;

@@ -340,6 +340,9 @@ pub struct HarnessInstance {
     pub interface: Option<String>,
     #[serde(rename = "@directFeedthrough", skip_serializing_if = "Option::is_none")]
     pub direct_feedthrough: Option<bool>,
+    /// Multi-rate: base steps per step of this instance.
+    #[serde(rename = "@stepMultiple", skip_serializing_if = "Option::is_none")]
+    pub step_multiple: Option<u64>,
 }
 
 /// `harness:Metrics`: the report's metric columns (space-separated lists).

@@ -110,6 +110,7 @@ pub fn scenario_of(
             direct_feedthrough: own.and_then(|i| i.direct_feedthrough),
             interface: own.and_then(|i| i.interface.clone()),
             inputs: None,
+            step_multiple: own.and_then(|i| i.step_multiple),
         });
     }
     let connections = ssd

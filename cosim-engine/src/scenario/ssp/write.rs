@@ -235,11 +235,16 @@ pub fn ssd_of(
                             instances: s
                                 .instances
                                 .iter()
-                                .filter(|i| i.interface.is_some() || i.direct_feedthrough.is_some())
+                                .filter(|i| {
+                                    i.interface.is_some()
+                                        || i.direct_feedthrough.is_some()
+                                        || i.step_multiple.is_some()
+                                })
                                 .map(|i| HarnessInstance {
                                     name: i.name.clone(),
                                     interface: i.interface.clone(),
                                     direct_feedthrough: i.direct_feedthrough,
+                                    step_multiple: i.step_multiple,
                                 })
                                 .collect(),
                         }),
