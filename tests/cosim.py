@@ -89,10 +89,13 @@ class Slave:
 
 
 def closed_loop(plant_fmu, ctrl_fmu, stop, step=1e-3, plant_params=None, ctrl_params=None,
-                plant_names=None, plant_instance="plant"):
+                plant_names=None, plant_instance="plant", jacobi=False):
     """Run the loop; returns (times, {"instance.output": values}) with a row
     per communication point and one at the stop time. `plant_names` maps
-    the controller's names (x_M, ..., tau_R, tau_L) to another plant's."""
+    the controller's names (x_M, ..., tau_R, tau_L) to another plant's.
+    With `jacobi`, every point after the start reads all outputs of both
+    before it sets any input (the controller's torques then reflect the
+    measurements of the previous point)."""
     names = plant_names or {}
     rename = lambda n: names.get(n, n)
     plant = Slave(plant_fmu, plant_instance, plant_params)
@@ -107,10 +110,16 @@ def closed_loop(plant_fmu, ctrl_fmu, stop, step=1e-3, plant_params=None, ctrl_pa
     try:
         for k in range(n + 1):
             t = k * step
-            p_out = plant.outputs()
-            ctrl.set_real(c_meas, plant.get_real(p_meas))
-            c_out = ctrl.outputs()
-            plant.set_real(p_tau, ctrl.get_real(c_tau))
+            if jacobi and k > 0:
+                p_out, meas = plant.outputs(), plant.get_real(p_meas)
+                c_out, tau = ctrl.outputs(), ctrl.get_real(c_tau)
+                ctrl.set_real(c_meas, meas)
+                plant.set_real(p_tau, tau)
+            else:
+                p_out = plant.outputs()
+                ctrl.set_real(c_meas, plant.get_real(p_meas))
+                c_out = ctrl.outputs()
+                plant.set_real(p_tau, ctrl.get_real(c_tau))
             rows[k] = p_out + c_out
             if k < n:
                 plant.fmu.doStep(currentCommunicationPoint=t, communicationStepSize=step)

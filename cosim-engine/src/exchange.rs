@@ -14,6 +14,20 @@ use crate::fmu::slave::{CallError, Slave};
 use crate::loops::{Failure, LoopSolver, LoopStats};
 use crate::plan::{ActionKind, Plan};
 
+/// Which of a plan's actions an exchange carries out.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Pass {
+    /// Everything, in the plan's order, algebraic loops solved.
+    All,
+    /// The reads only (after an FMU has terminated nothing is set).
+    OutputsOnly,
+    /// Jacobi's first half: every output read, before any input is set
+    /// (probes not yet; loops not solved: nothing is set).
+    Reads,
+    /// Jacobi's second half: every input set, then the probes read.
+    Writes,
+}
+
 /// Scratch buffers of one planned call.
 struct Buffers {
     real: Vec<f64>,
@@ -90,26 +104,34 @@ impl Exchanger {
     }
 
     /// One exchange at time `t` following `plan` (built with this
-    /// exchanger); with `outputs_only`, only the reads. `busy` is set to the
-    /// index + 1 of the instance being called. An algebraic loop's block
-    /// is repeated until its torn outputs agree ([`crate::loops`]).
+    /// exchanger), the actions `pass` selects. `busy` is set to the
+    /// instance being called, plus one. An algebraic loop's block is
+    /// repeated until its torn outputs agree ([`crate::loops`]).
     pub fn run(
         &mut self,
         plan: &Plan,
         slaves: &mut [Slave],
         t: f64,
-        outputs_only: bool,
+        pass: Pass,
         busy: &AtomicUsize,
     ) -> Result<(), RunError> {
         let mut i = 0;
         while i < plan.actions.len() {
             match plan.loops.iter().position(|b| b.start == i) {
-                Some(l) if !outputs_only && plan.loops[l].start < plan.loops[l].end => {
+                Some(l) if pass == Pass::All && plan.loops[l].start < plan.loops[l].end => {
                     self.solve(plan, l, slaves, t, busy)?;
                     i = plan.loops[l].end;
                 }
                 _ => {
-                    if !(outputs_only && plan.actions[i].kind == ActionKind::Set) {
+                    let a = &plan.actions[i];
+                    let set = a.kind == ActionKind::Set;
+                    let wanted = match pass {
+                        Pass::All => true,
+                        Pass::OutputsOnly => !set,
+                        Pass::Reads => !set && !a.probes,
+                        Pass::Writes => set || a.probes,
+                    };
+                    if wanted {
                         self.act(plan, i, slaves, t, busy)?;
                     }
                     i += 1;

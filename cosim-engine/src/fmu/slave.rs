@@ -76,6 +76,17 @@ fn translated_elements(md: &ModelDescription) -> HashMap<u32, Element3> {
         .collect()
 }
 
+// SAFETY: what keeps `Slave` from being `Send` is the instance handle, a
+// raw pointer the FMU gave. A `Slave` is called only through `&mut self`,
+// so by one thread at a time, and the FMU's logger writes to the instance's
+// own `LogSink` (a mutex) on the calling thread. Neither FMI 2.0 nor 3.0
+// ties an instance to the thread that instantiated it; the importer must
+// not call one instance from two threads at once, which `&mut` rules out.
+// An FMU that says it can be instantiated only once per process is never
+// called from another thread than the master's (the Jacobi steps keep it
+// there). libcosim steps its slaves on worker threads in the same way.
+unsafe impl Send for Slave {}
+
 /// Dispatch one call to the instance's FMI version: `v2 => |f| ...` gets
 /// the FMI 2.0 functions, `v3 => |f| ...` the FMI 3.0 ones; both give a
 /// raw status and the call's name.

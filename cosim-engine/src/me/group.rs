@@ -25,7 +25,7 @@ use std::sync::Arc;
 use diffsol::{OdeBuilder, OdeEquations, OdeSolverMethod, OdeSolverStopReason, VectorHost};
 
 use crate::error::RunError;
-use crate::exchange::{call_error, Exchanger};
+use crate::exchange::{call_error, Exchanger, Pass};
 use crate::fmu::slave::{CallError, Slave, Vector};
 use crate::plan::Plan;
 use crate::scenario::Method;
@@ -320,7 +320,7 @@ impl Bridge<'_> {
             sig.set(s, t, after_event).map_err(|e| status(s, e))?;
         }
         self.ex
-            .run(&self.layout.plan, self.slaves, t, false, self.busy)
+            .run(&self.layout.plan, self.slaves, t, Pass::All, self.busy)
     }
 
     fn derivatives(&mut self, t: f64, x: &[f64], dx: &mut [f64]) -> Result<(), RunError> {
@@ -426,7 +426,7 @@ impl Bridge<'_> {
                 }
             }
             self.ex
-                .run(&layout.plan, self.slaves, t, false, self.busy)?;
+                .run(&layout.plan, self.slaves, t, Pass::All, self.busy)?;
             if again.is_empty() {
                 break;
             }

@@ -141,6 +141,30 @@ pub struct ScenarioFile {
     pub max_step: Option<f64>,
     /// How algebraic loops are solved (default: Newton, tolerance 1e-10).
     pub loops: Option<LoopsSpec>,
+    /// The co-simulation algorithm: `"gauss_seidel"` (default) or
+    /// `"jacobi"`.
+    pub algorithm: Option<String>,
+}
+
+/// The order of a communication point's exchange and steps.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Algorithm {
+    /// Outputs read in dependency order, each after the inputs it depends
+    /// on are set; instances step one after another.
+    #[default]
+    GaussSeidel,
+    /// After the start: every output read before any input is set, then
+    /// all inputs set and every instance stepped, in parallel.
+    Jacobi,
+}
+
+impl Algorithm {
+    pub fn name(self) -> &'static str {
+        match self {
+            Algorithm::GaussSeidel => "gauss_seidel",
+            Algorithm::Jacobi => "jacobi",
+        }
+    }
 }
 
 /// `[loops]`: how the master solves algebraic loops ([`LoopSettings`]).
@@ -255,6 +279,7 @@ pub struct Scenario {
     pub solver: SolverOptions,
     /// How algebraic loops are solved.
     pub loops: LoopSettings,
+    pub algorithm: Algorithm,
     /// Keeps an extracted `.ssp` alive while its FMUs are in use.
     pub extracted: Option<std::sync::Arc<tempfile::TempDir>>,
     /// What was taken from the FMUs rather than the file (for the log).
@@ -624,6 +649,15 @@ impl Scenario {
                 relaxation,
             }
         };
+        let algorithm = match f.algorithm.as_deref() {
+            None | Some("gauss_seidel") => Algorithm::GaussSeidel,
+            Some("jacobi") => Algorithm::Jacobi,
+            Some(a) => {
+                return Err(err(format!(
+                    "algorithm {a:?} is not \"gauss_seidel\" or \"jacobi\""
+                )))
+            }
+        };
         let record = match f.record {
             None => None,
             Some(list) => Some(
@@ -655,6 +689,7 @@ impl Scenario {
             metrics: f.metrics,
             solver,
             loops,
+            algorithm,
             extracted: None,
             notes,
             digest: String::new(),

@@ -521,11 +521,51 @@ impl System {
             }
         }
         let multiples = step_multiples(&scenario, &mds, &interfaces, &timeline)?;
+        let serial: Vec<bool> = mds
+            .iter()
+            .map(|md| {
+                md.co_simulation
+                    .as_ref()
+                    .is_some_and(|c| c.can_be_instantiated_only_once_per_process)
+            })
+            .collect();
+        let n = serial.len();
         let mut notes = Vec::new();
+        let jacobi = scenario.algorithm == crate::scenario::Algorithm::Jacobi;
+        if jacobi {
+            let cs: Vec<usize> = (0..n)
+                .filter(|&i| interfaces[i] == Interface::CoSimulation)
+                .collect();
+            let kept: Vec<&str> = cs
+                .iter()
+                .filter(|&&i| serial[i])
+                .map(|&i| scenario.instances[i].name.as_str())
+                .collect();
+            notes.push(format!(
+                "Jacobi: after the start every output is read before any input is set; {} \
+                 Co-Simulation instances step at once on {} worker threads{}",
+                cs.len(),
+                rayon::current_num_threads(),
+                if kept.is_empty() {
+                    String::new()
+                } else {
+                    format!(
+                        " ({} on the master's thread: its FMU can be instantiated only once per \
+                         process)",
+                        kept.join(", ")
+                    )
+                }
+            ));
+        }
         for b in &plan.loops {
             notes.push(format!(
-                "algebraic loop {}: solved at every exchange ({}, tolerance {:e}; [loops])",
+                "algebraic loop {}: solved {} ({}, tolerance {:e}; [loops])",
                 plan.describe_loop(b),
+                if jacobi {
+                    "at the start (Jacobi sets no input before it has read every output after it)"
+                } else {
+                    "at every exchange"
+                },
                 if b.real {
                     b.settings.method.name()
                 } else {
@@ -630,6 +670,8 @@ impl System {
             interrupt: Default::default(),
             notes,
             multiples,
+            serial,
+            stepped: vec![Ok(()); n],
         })
     }
 }

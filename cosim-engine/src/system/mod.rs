@@ -52,6 +52,11 @@ pub struct Summary {
 pub struct System {
     /// Multi-rate: per instance, base steps per step of its own.
     pub multiples: Vec<u64>,
+    /// Jacobi: per instance, whether its FMU may be instantiated only once
+    /// per process (it steps on the master's thread, not a worker's).
+    serial: Vec<bool>,
+    /// Jacobi: the parallel steps' results, per instance.
+    stepped: Vec<Result<(), crate::fmu::slave::CallError>>,
     pub scenario: Scenario,
     pub slaves: Vec<Slave>,
     pub plan: Plan,

@@ -5,12 +5,13 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use crate::error::{fail, Result, RunError};
 use model_description::BaseType;
 
-use crate::exchange::call_error;
+use crate::exchange::{call_error, Pass};
 use crate::fmu::slave::{CallError, Discarded, Interface, DISCARD};
 use crate::me::group::Advance;
 use crate::record::{Field, Recorder};
 
 use super::{record_every, Ending, Summary, System};
+use crate::scenario::Algorithm;
 
 impl System {
     fn error(&self, inst: usize, e: CallError, problem: String) -> RunError {
@@ -18,25 +19,74 @@ impl System {
     }
 
     /// One exchange at time `t` following the plan (with `outputs_only`,
-    /// only the reads: after an FMU has terminated, nothing is set).
-    fn exchange(&mut self, t: f64, outputs_only: bool) -> Result<(), RunError> {
+    /// only the reads: after an FMU has terminated, nothing is set). With
+    /// `jacobi`: every output read, then the signal tables and every input
+    /// set (Jacobi after the start).
+    fn exchange(&mut self, t: f64, outputs_only: bool, jacobi: bool) -> Result<(), RunError> {
+        if jacobi && !outputs_only {
+            self.ex
+                .run(&self.plan, &mut self.slaves, t, Pass::Reads, &self.busy)?;
+            self.set_signals(t)?;
+            return self
+                .ex
+                .run(&self.plan, &mut self.slaves, t, Pass::Writes, &self.busy);
+        }
         if !outputs_only {
-            // Signal tables first (they feed unconnected inputs): the step
-            // from t sees the values after a jump at t, and outputs read
-            // now reflect them.
-            for s in &self.signals {
-                let slave = &mut self.slaves[s.inst];
-                s.set(slave, t, true).map_err(|e| {
-                    call_error(
-                        slave,
-                        e,
-                        format!("refused input signal {} = its table's value", s.name),
-                    )
-                })?;
+            self.set_signals(t)?;
+        }
+        let pass = if outputs_only {
+            Pass::OutputsOnly
+        } else {
+            Pass::All
+        };
+        self.ex
+            .run(&self.plan, &mut self.slaves, t, pass, &self.busy)
+    }
+
+    /// The inputs fed from signal tables, at `t` (after a jump there).
+    fn set_signals(&mut self, t: f64) -> Result<(), RunError> {
+        // Before the plan's Sets (they feed unconnected inputs): the step
+        // from t sees the values after a jump at t, and outputs read after
+        // them reflect them.
+        for s in &self.signals {
+            let slave = &mut self.slaves[s.inst];
+            s.set(slave, t, true).map_err(|e| {
+                call_error(
+                    slave,
+                    e,
+                    format!("refused input signal {} = its table's value", s.name),
+                )
+            })?;
+        }
+        Ok(())
+    }
+
+    /// Jacobi: every Co-Simulation instance due at base step `k` steps
+    /// from `t`, on rayon's worker threads (those whose FMU says it can be
+    /// instantiated only once per process on this thread, one after
+    /// another); the results wait in `stepped` for the step loop, which
+    /// handles them in instance order.
+    fn step_in_parallel(&mut self, k: u64, t: f64, hk: f64) {
+        use rayon::prelude::*;
+        let tl = self.timeline;
+        let (multiples, serial) = (&self.multiples, &self.serial);
+        self.slaves
+            .par_iter_mut()
+            .zip(self.stepped.par_iter_mut())
+            .enumerate()
+            .filter(|(i, (s, _))| !serial[*i] && s.interface == Interface::CoSimulation)
+            .for_each(|(i, (s, r))| {
+                if let Some(h) = own_step(&tl, multiples[i], k, t, hk) {
+                    *r = s.do_step(t, h);
+                }
+            });
+        for i in 0..self.slaves.len() {
+            if self.serial[i] && self.slaves[i].interface == Interface::CoSimulation {
+                if let Some(h) = own_step(&tl, self.multiples[i], k, t, hk) {
+                    self.stepped[i] = self.slaves[i].do_step(t, h);
+                }
             }
         }
-        self.ex
-            .run(&self.plan, &mut self.slaves, t, outputs_only, &self.busy)
     }
 
     fn record(&self, rec: &mut Recorder, t: f64) -> std::io::Result<()> {
@@ -78,7 +128,7 @@ impl System {
             // The ME instances are in Event Mode after initialization: their
             // inputs from outside first, then the initial event iteration.
             let t0 = tl.time(0);
-            self.exchange(t0, false)?;
+            self.exchange(t0, false, false)?;
             for g in 0..self.groups.len() {
                 if let Advance::Terminated { member, time } =
                     self.groups[g].initialize(&mut self.slaves, &self.busy)?
@@ -88,6 +138,7 @@ impl System {
             }
         }
         let multirate = self.multiples.iter().any(|&m| m > 1);
+        let jacobi = self.scenario.algorithm == Algorithm::Jacobi;
         for k in 0..tl.steps {
             let t = tl.time(k);
             let hk = tl.step_size(k);
@@ -98,7 +149,7 @@ impl System {
                     .held
                     .extend(self.multiples.iter().map(|&m| k % m != 0));
             }
-            self.exchange(t, false)?;
+            self.exchange(t, false, jacobi && k > 0)?;
             for g in self.groups.iter_mut().filter(|g| g.fed_from_outside) {
                 g.inputs_changed();
             }
@@ -115,25 +166,23 @@ impl System {
                     return self.terminated(rec, progress, g, member, time, k + 1, rows, last_row);
                 }
             }
+            if jacobi {
+                self.step_in_parallel(k, t, hk);
+            }
             for i in 0..self.slaves.len() {
                 if self.slaves[i].interface == Interface::ModelExchange {
                     continue;
                 }
-                // Multi-rate: a step of its own every m base steps, over
-                // m steps (to the stop time at the end).
-                let m = self.multiples[i];
-                if !k.is_multiple_of(m) {
+                let Some(hk) = own_step(&tl, self.multiples[i], k, t, hk) else {
                     continue;
-                }
-                let hk = if m == 1 {
-                    hk
-                } else if k + m <= tl.full {
-                    tl.step * m as f64
-                } else {
-                    tl.stop - t
                 };
                 self.busy.store(i + 1, Ordering::Relaxed);
-                let Err(e) = self.slaves[i].do_step(t, hk) else {
+                let stepped = if jacobi {
+                    std::mem::replace(&mut self.stepped[i], Ok(()))
+                } else {
+                    self.slaves[i].do_step(t, hk)
+                };
+                let Err(e) = stepped else {
                     continue;
                 };
                 if e.status != DISCARD {
@@ -144,7 +193,7 @@ impl System {
                         last_successful_time: ts,
                     } => {
                         if ts != last_row {
-                            self.exchange(ts, true)?;
+                            self.exchange(ts, true, false)?;
                             self.record(rec, ts).map_err(|e| io_error(ts, e))?;
                             rows += 1;
                         }
@@ -184,7 +233,7 @@ impl System {
             let stop = self.interrupt.load(Ordering::Relaxed) || crate::console::output_closed();
             if stop && k + 1 < tl.steps {
                 let t = tl.time(k + 1);
-                self.exchange(t, false)?;
+                self.exchange(t, false, jacobi)?;
                 self.record(rec, t).map_err(|e| io_error(t, e))?;
                 rec.flush().map_err(|e| io_error(t, e))?;
                 return Ok(Summary {
@@ -198,7 +247,7 @@ impl System {
         let t1 = tl.stop;
         // Every instance has reached the stop time.
         self.ex.held.clear();
-        self.exchange(t1, false)?;
+        self.exchange(t1, false, jacobi && tl.steps > 0)?;
         self.record(rec, t1).map_err(|e| io_error(t1, e))?;
         rec.flush().map_err(|e| io_error(t1, e))?;
         Ok(Summary {
@@ -231,7 +280,7 @@ impl System {
             log: vec![],
         };
         if time != last_row {
-            self.exchange(time, true)?;
+            self.exchange(time, true, false)?;
             self.record(rec, time).map_err(io_error)?;
             rows += 1;
         }
@@ -263,5 +312,20 @@ impl System {
         } else {
             fail!(Call, "terminating: {}", problems.join("; "))
         }
+    }
+}
+
+/// Multi-rate: an instance with step multiple `m` steps at base step `k`
+/// (at `t`, the base step being `hk`) when k is a multiple of m, over m
+/// base steps (to the stop time at the end); `None` in between.
+fn own_step(tl: &crate::timeline::Timeline, m: u64, k: u64, t: f64, hk: f64) -> Option<f64> {
+    if !k.is_multiple_of(m) {
+        None
+    } else if m == 1 {
+        Some(hk)
+    } else if k + m <= tl.full {
+        Some(tl.step * m as f64)
+    } else {
+        Some(tl.stop - t)
     }
 }

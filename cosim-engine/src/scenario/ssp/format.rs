@@ -321,6 +321,9 @@ pub struct HarnessRun {
     pub atol: Option<f64>,
     #[serde(rename = "@maxStep", skip_serializing_if = "Option::is_none")]
     pub max_step: Option<f64>,
+    /// `jacobi` (absent: Gauss–Seidel).
+    #[serde(rename = "@algorithm", skip_serializing_if = "Option::is_none")]
+    pub algorithm: Option<String>,
     #[serde(
         rename = "harness:Instance",
         alias = "Instance",

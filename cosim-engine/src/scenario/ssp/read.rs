@@ -180,6 +180,7 @@ pub fn scenario_of(
         max_step: run.and_then(|r| r.max_step),
         // The export refuses scenarios that set them.
         loops: None,
+        algorithm: run.and_then(|r| r.algorithm.clone()),
     };
     Scenario::from_file(file, origin, Some(dir), ov)
 }

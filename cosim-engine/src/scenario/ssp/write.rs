@@ -7,7 +7,7 @@ use crate::error::{Context, Result};
 use model_description::{BaseType, Causality, ModelDescription};
 
 use super::format::*;
-use crate::scenario::model::{Endpoint, Scenario, Value};
+use crate::scenario::model::{Algorithm, Endpoint, Scenario, Value};
 
 /// The SSD unit definition of an FMU unit, from the FMU's UnitDefinitions.
 fn unit_definition(md: &ModelDescription, name: &str) -> Option<Unit> {
@@ -232,6 +232,8 @@ pub fn ssd_of(
                             rtol: s.solver.rtol,
                             atol: s.solver.atol,
                             max_step: s.solver.max_step,
+                            algorithm: (s.algorithm != Algorithm::GaussSeidel)
+                                .then(|| s.algorithm.name().to_string()),
                             instances: s
                                 .instances
                                 .iter()
