@@ -29,6 +29,8 @@ use std::sync::atomic::AtomicU64;
 use std::time::Instant;
 
 use anyhow::{anyhow, bail, Context, Result};
+
+mod algorithms;
 use cosim_engine::scenario::{Endpoint, Overrides, Scenario};
 use cosim_engine::FmuArchive;
 use cosim_engine::System;
@@ -701,6 +703,9 @@ fn main() -> Result<()> {
         eprintln!("bench: Model Exchange, the master's integrators and FMPy (Python)");
         md += &model_exchange(py, &fmu_dir)?;
     }
+    eprintln!("bench: Jacobi vs Gauss–Seidel ×{n}");
+    let example1 = harness::builtin::get("example1-nn").expect("built-in");
+    md += &algorithms::section(n, example1, dir.path())?;
     if args.iter().any(|a| a == "--no-sweep") {
         md += "\nThe sweep timings were skipped (--no-sweep).\n";
     } else {

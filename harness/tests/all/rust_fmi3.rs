@@ -5,7 +5,7 @@
 //! switches the slip on there. Enabled by the `rust-fmi` feature.
 #![cfg(feature = "rust-fmi")]
 
-mod support;
+use crate::support;
 
 use fmi::fmi3::import::Fmi3Import;
 use fmi::fmi3::{CoSimulation, Common, Fmi3Model, GetSet, ModelExchange};

@@ -2,7 +2,7 @@
 //! packaged FMUs gives, step for step, the bits of `wmr_model::closed_loop`
 //! (the same math stepped together in one process).
 
-mod support;
+use crate::support;
 
 use cosim_engine::scenario::Overrides;
 use support::{example_with, run_in};

@@ -2,7 +2,7 @@
 //! the paper's examples, wiring with name mapping, and every error path the
 //! master issue lists.
 
-mod support;
+use crate::support;
 
 use cosim_engine::Results;
 use cosim_engine::{MetricsSpec, Overrides, Scenario};

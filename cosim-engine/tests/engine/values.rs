@@ -2,7 +2,7 @@
 //! Enumeration by its item's name or number, an Integer as an integral
 //! float; what is refused names the items.
 
-mod support;
+use crate::support;
 
 use cosim_engine::{Overrides, Results, Scenario};
 use support::*;

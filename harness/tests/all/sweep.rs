@@ -1,7 +1,7 @@
 //! Sweeps: run order, grid forms, Monte-Carlo reproducibility, parallel
 //! runs equal to one-by-one runs, and clear errors.
 
-mod support;
+use crate::support;
 
 use std::sync::atomic::AtomicU64;
 

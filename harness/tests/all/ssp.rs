@@ -1,7 +1,7 @@
 //! SSP: scenarios exported as `.ssp` archives run the same as the scenario
 //! itself; `.ssd` files shaped like other tools' are read and run.
 
-mod support;
+use crate::support;
 
 use cosim_engine::system::resolved_connections;
 use cosim_engine::Results;

@@ -4,7 +4,7 @@
 //! crate needs libclang to build); `cargo xtask test` turns it on.
 #![cfg(feature = "rust-fmi")]
 
-mod support;
+use crate::support;
 
 use cosim_engine::FmuArchive;
 use fmi::fmi2::import::Fmi2Import;

@@ -4,7 +4,7 @@
 //! for what it checks (ROBUSTNESS.md lists them beside what they guard).
 //! Just over 700 lines: one test file for the CLI's runs off the main path.
 
-mod support;
+use crate::support;
 
 use std::path::Path;
 use std::time::{Duration, Instant};

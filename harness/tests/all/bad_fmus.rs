@@ -1,7 +1,7 @@
 //! The master against broken FMUs: every one gets a clear error and a
 //! non-zero exit, never a crash or a write outside its folders.
 
-mod support;
+use crate::support;
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -35,7 +35,7 @@ fn run_one(dir: &Path, fmu: &Path, extra: &[&str]) -> std::process::Output {
     harness(&args, dir)
 }
 
-const MD: &str = include_str!("../../tests/fmus/cs/gain.xml");
+const MD: &str = include_str!("../../../tests/fmus/cs/gain.xml");
 
 #[test]
 fn zip_slip_and_symlink_entries_are_refused_and_nothing_is_written_outside() {

@@ -5,7 +5,7 @@
 //! garbage `Vec`. Both packaged libraries are loaded into this one process
 //! and handed each other's pointers.
 
-mod support;
+use crate::support;
 
 use std::ffi::CString;
 use std::ptr::null_mut;
