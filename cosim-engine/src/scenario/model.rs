@@ -10,6 +10,7 @@
 //! auto_connect = true         # outputs to inputs of the same name
 //! connections = ["ctrl.tau_R -> plant.tau_R"]   # explicit, with any names
 //! record = ["ctrl.pos_error"] # optional, default: all outputs
+//! algorithm = "jacobi"        # optional, default "gauss_seidel"
 //!
 //! [[instance]]
 //! name = "plant"
@@ -18,9 +19,14 @@
 //! direct_feedthrough = false  # optional: override a ModelStructure that
 //!                             # declares no dependencies (true: every
 //!                             # output on every input)
+//! step_multiple = 5           # optional multi-rate: a step every 5 base steps
+//!
+//! [loops]                     # optional: how algebraic loops are solved
+//! method = "newton"           # or "fixed_point"; tolerance, max_iterations,
+//!                             # relaxation
 //! ```
 //!
-//! Over 700 lines with its unit tests (about 690 of code): one cohesive thing, the
+//! Over 700 lines with its unit tests (about 760 of code): one cohesive thing, the
 //! neutral scenario model both readers produce.
 
 use std::collections::BTreeMap;
