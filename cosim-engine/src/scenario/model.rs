@@ -26,7 +26,7 @@
 //!                             # relaxation
 //! ```
 //!
-//! Over 700 lines with its unit tests (about 760 of code): one cohesive thing, the
+//! Over 1000 lines with its unit tests (about 800 of code): one cohesive thing, the
 //! neutral scenario model both readers produce.
 
 use std::collections::BTreeMap;
