@@ -5,9 +5,10 @@
 //! `fmi2` and [`super::fmi3`], what they share in
 //! `common`.
 //!
-//! Over 700 lines with its unit tests: one cohesive thing, the facade, one
+//! Over 1000 lines with its unit tests: one cohesive thing, the facade, one
 //! method per FMI call the master makes; splitting it would split pairs of
-//! calls (get/set, enter/exit) that must be read together.
+//! calls (get/set, enter/exit) that must be read together. (What FMI 3.0
+//! values need beyond a plain call is in `fmi3_values`.)
 
 use std::ffi::{c_int, CStr, CString};
 use std::path::PathBuf;

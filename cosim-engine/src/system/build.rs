@@ -14,6 +14,7 @@ use crate::scenario::{Endpoint, Scenario, Transform};
 use crate::signals::SignalInput;
 use crate::timeline::Timeline;
 
+use super::schedule::step_multiples;
 use super::values::{
     apply_parameter, find_vars, refuse_connected_parameters, signal_inputs, structural_parameters,
 };
@@ -674,58 +675,4 @@ impl System {
             stepped: vec![Ok(()); n],
         })
     }
-}
-
-/// Each instance's step multiple (multi-rate; 1 unless the scenario says
-/// otherwise), checked: a whole number ≥ 1, Co-Simulation only, and an
-/// instance whose last step of its own is shorter (the run's steps are not
-/// a multiple of it, or the run ends with a shorter step) must handle
-/// variable communication steps.
-fn step_multiples(
-    s: &Scenario,
-    mds: &[&ModelDescription],
-    interfaces: &[Interface],
-    timeline: &Timeline,
-) -> Result<Vec<u64>> {
-    s.instances
-        .iter()
-        .zip(mds)
-        .zip(interfaces)
-        .map(|((i, md), f)| {
-            let Some(m) = i.step_multiple else {
-                return Ok(1);
-            };
-            if m == 0 {
-                fail!(
-                    Scenario,
-                    "instance {}: step_multiple must be a whole number of base steps, at least 1",
-                    i.name
-                );
-            }
-            if *f == Interface::ModelExchange && m != 1 {
-                fail!(
-                    Scenario,
-                    "instance {}: step_multiple applies to Co-Simulation instances; a Model \
-                     Exchange instance is integrated by the master, not stepped",
-                    i.name
-                );
-            }
-            let uneven = !timeline.steps.is_multiple_of(m) || timeline.has_short_last_step();
-            let variable = md
-                .co_simulation
-                .as_ref()
-                .is_some_and(|c| c.can_handle_variable_communication_step_size);
-            if m > 1 && uneven && !variable {
-                fail!(
-                    Scenario,
-                    "instance {}: with step_multiple = {m} its last step is shorter ({} base \
-                     steps are not a multiple of {m}), but it cannot handle variable \
-                     communication steps",
-                    i.name,
-                    timeline.steps
-                );
-            }
-            Ok(m)
-        })
-        .collect()
 }

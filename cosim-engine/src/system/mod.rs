@@ -1,11 +1,13 @@
 //! A system of FMU instances ready to run: FMUs opened, parameters and
 //! connections checked against their model descriptions, the exchange plan
 //! derived, the instances created ([`build`]: [`System::build`], with what
-//! each instance is given besides its connections in [`values`]); then
-//! stepped from start to stop ([`run`]: [`System::run`]).
+//! each instance is given besides its connections in [`values`], when each
+//! steps in [`schedule`]); then stepped from start to stop ([`run`]:
+//! [`System::run`]).
 
 mod build;
 mod run;
+mod schedule;
 mod values;
 
 use std::sync::atomic::AtomicBool;

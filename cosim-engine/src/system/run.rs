@@ -10,6 +10,7 @@ use crate::fmu::slave::{CallError, Discarded, Interface, DISCARD};
 use crate::me::group::Advance;
 use crate::record::{Field, Recorder};
 
+use super::schedule::own_step;
 use super::{record_every, Ending, Summary, System};
 use crate::scenario::Algorithm;
 
@@ -312,20 +313,5 @@ impl System {
         } else {
             fail!(Call, "terminating: {}", problems.join("; "))
         }
-    }
-}
-
-/// Multi-rate: an instance with step multiple `m` steps at base step `k`
-/// (at `t`, the base step being `hk`) when k is a multiple of m, over m
-/// base steps (to the stop time at the end); `None` in between.
-fn own_step(tl: &crate::timeline::Timeline, m: u64, k: u64, t: f64, hk: f64) -> Option<f64> {
-    if !k.is_multiple_of(m) {
-        None
-    } else if m == 1 {
-        Some(hk)
-    } else if k + m <= tl.full {
-        Some(tl.step * m as f64)
-    } else {
-        Some(tl.stop - t)
     }
 }
