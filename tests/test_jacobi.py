@@ -85,3 +85,42 @@ def test_libcosim_runs_the_exported_jacobi_scenario_as_the_master_does(harness_b
     print(f"Jacobi: master vs libcosim over 10 s: max |dx_P| = {dx:.1e} m, max |dtau_R| = {dtau.max():.1e} N.m")
     assert dx < 1e-9 and dtau.max() < 1e-6
     assert dtau[0] == 0.0
+
+
+def test_an_fmu_instantiable_once_per_process_gets_one_instance_and_the_masters_thread(harness_bin, tmp_path):
+    """canBeInstantiatedOnlyOncePerProcess: a second instance would share
+    the FMU's globals, so it is refused; under Jacobi the one instance steps
+    on the master's thread."""
+    import zipfile
+    import types_fmus
+    normal = types_fmus.build("loopgain3", tmp_path / "normal")
+    once = tmp_path / "once.fmu"
+    with zipfile.ZipFile(normal) as zin, zipfile.ZipFile(once, "w") as zout:
+        for item in zin.namelist():
+            data = zin.read(item)
+            if item == "modelDescription.xml":
+                data = data.replace(b'<CoSimulation modelIdentifier="loopgain3"',
+                                    b'<CoSimulation modelIdentifier="loopgain3" '
+                                    b'canBeInstantiatedOnlyOncePerProcess="true"')
+            zout.writestr(item, data)
+
+    def scenario(name, second):
+        path = tmp_path / f"{name}.toml"
+        path.write_text(f'name = "{name}"\nstop_time = 0.1\nstep = 0.01\nalgorithm = "jacobi"\n'
+                        f'[[instance]]\nname = "g1"\nfmu = "{once}"\n'
+                        f'[[instance]]\nname = "g2"\nfmu = "{second}"\n')
+        return subprocess.run([str(harness_bin), "run", str(path), "--out", str(tmp_path / name), "--no-plots"],
+                              capture_output=True, text=True)
+
+    p = scenario("two", once)
+    assert p.returncode == 1, p.stderr
+    assert ("instances g1 and g2 both use the FMU loopgain3, which can be instantiated only once per process"
+            in p.stderr), p.stderr
+    # Another FMU beside it (the same model from another file counts as the
+    # same FMU: it is refused too).
+    assert scenario("copy", normal).returncode == 1
+    p = scenario("one", types_fmus.build("statespace3", tmp_path / "other"))
+    assert p.returncode == 0, p.stderr
+    assert ("2 Co-Simulation instances step at once on" in p.stderr + p.stdout and
+            "(g1 on the master's thread: its FMU can be instantiated only once per process)" in p.stderr + p.stdout), \
+        p.stderr + p.stdout

@@ -568,11 +568,24 @@ impl Sweep {
     /// Check ([`Sweep::check`]), then run everything on `jobs` threads (0 =
     /// all cores); `done` counts runs.
     pub fn run_all(&self, jobs: usize, done: &AtomicU64) -> Result<Vec<Row>> {
-        let pool = rayon::ThreadPoolBuilder::new().num_threads(jobs).build()?;
         let runs = self.runs();
         // Every run opens the same FMUs: extract them once.
         let cache = cosim_engine::ArchiveCache::default();
         self.check(&cache)?;
+        // An FMU that can be instantiated only once per process allows one
+        // run at a time (each run frees its instances before the next).
+        let once = self.once_per_process(&cache)?;
+        let jobs = if once.is_empty() {
+            jobs
+        } else {
+            cosim_engine::say!(
+                "sweep {}: {} can be instantiated only once per process: the runs go one at a time",
+                self.name,
+                once.join(", ")
+            );
+            1
+        };
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(jobs).build()?;
         Ok(pool.install(|| {
             runs.par_iter()
                 .map(|r| {
@@ -582,6 +595,30 @@ impl Sweep {
                 })
                 .collect()
         }))
+    }
+
+    /// The base scenario's FMUs that declare canBeInstantiatedOnlyOncePerProcess
+    /// (for either interface), by model name.
+    fn once_per_process(&self, cache: &cosim_engine::ArchiveCache) -> Result<Vec<String>> {
+        let s = self
+            .scenario(&[])
+            .map_err(|e| anyhow!("sweep {}: {e}", self.name))?;
+        let mut out = Vec::new();
+        for p in &s.fmu_paths {
+            let md = &cache.open(p)?.description;
+            let once = md
+                .co_simulation
+                .as_ref()
+                .is_some_and(|c| c.can_be_instantiated_only_once_per_process)
+                || md
+                    .model_exchange
+                    .as_ref()
+                    .is_some_and(|m| m.can_be_instantiated_only_once_per_process);
+            if once && !out.contains(&md.model_name) {
+                out.push(md.model_name.clone());
+            }
+        }
+        Ok(out)
     }
 
     /// The table as CSV text.

@@ -254,6 +254,47 @@ fn connections(
     Ok(out)
 }
 
+/// An FMU that says it can be instantiated only once per process
+/// (`canBeInstantiatedOnlyOncePerProcess`, for the interface used) gets one
+/// instance per run: a second would share its globals and could give wrong
+/// results without a word.
+fn refuse_second_instances(
+    s: &Scenario,
+    archives: &[std::sync::Arc<FmuArchive>],
+    interfaces: &[Interface],
+) -> Result<()> {
+    for (i, (a, f)) in archives.iter().zip(interfaces).enumerate() {
+        let md = &a.description;
+        let once = match f {
+            Interface::CoSimulation => md
+                .co_simulation
+                .as_ref()
+                .is_some_and(|c| c.can_be_instantiated_only_once_per_process),
+            Interface::ModelExchange => md
+                .model_exchange
+                .as_ref()
+                .is_some_and(|m| m.can_be_instantiated_only_once_per_process),
+        };
+        if !once {
+            continue;
+        }
+        let same = |b: &FmuArchive| {
+            b.description.guid == md.guid && b.description.model_name == md.model_name
+        };
+        if let Some(j) = (i + 1..archives.len()).find(|&j| same(&archives[j])) {
+            fail!(
+                Scenario,
+                "instances {} and {} both use the FMU {}, which can be instantiated only once per \
+                 process (canBeInstantiatedOnlyOncePerProcess = \"true\"): run one of them per process",
+                s.instances[i].name,
+                s.instances[j].name,
+                md.model_name
+            );
+        }
+    }
+    Ok(())
+}
+
 /// A shape as users read it: "a scalar", "an array of shape [2, 3]".
 fn shape_text(shape: &[usize]) -> String {
     if shape.is_empty() {
@@ -408,6 +449,7 @@ impl System {
             .zip(&archives)
             .map(|(i, a)| Interface::choose(&a.description, i.interface.as_deref(), &i.name))
             .collect::<Result<Vec<_>>>()?;
+        refuse_second_instances(&scenario, &archives, &interfaces)?;
         // Instantiated first: FMI 3.0 structural parameters are set in
         // Configuration Mode, and arrays that depend on them take their
         // shape from the FMU's values, which the connections, the plan and
