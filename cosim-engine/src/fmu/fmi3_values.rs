@@ -131,16 +131,15 @@ impl Api3 {
                     |x| Ok(Val::F(f64::from(x)))
                 )
             }
-            Type3::Float64 => {
-                let f = self.f.get_float64;
-                let mut buf = vec![0.0; n];
-                // SAFETY: as in `read_as`.
-                let s = unsafe { f(c, vrs.as_ptr(), vrs.len(), buf.as_mut_ptr(), n) };
-                if !super::common::succeeded(s) {
-                    return Err(("fmi3GetFloat64", s));
-                }
-                Ok(buf.into_iter().map(Val::F).collect())
-            }
+            Type3::Float64 => read_as!(
+                Some(self.f.get_float64),
+                c,
+                "fmi3GetFloat64",
+                f64,
+                vrs,
+                n,
+                |x| Ok(Val::F(x))
+            ),
             Type3::Int8 => read_as!(self.f.get_int8, c, "fmi3GetInt8", i8, vrs, n, |x| wide(
                 x.into()
             )),
@@ -285,16 +284,15 @@ impl Api3 {
                     |v| float(v).map(|x| x as f32)
                 )
             }
-            Type3::Float64 => {
-                let buf: Vec<f64> = vals.iter().map(|v| float(v).unwrap_or(f64::NAN)).collect();
-                let f = self.f.set_float64;
-                // SAFETY: as in `write_as`.
-                let s = unsafe { f(c, vrs.as_ptr(), vrs.len(), buf.as_ptr(), buf.len()) };
-                if !super::common::succeeded(s) {
-                    return Err(("fmi3SetFloat64", s));
-                }
-                Ok(())
-            }
+            Type3::Float64 => write_as!(
+                Some(self.f.set_float64),
+                c,
+                "fmi3SetFloat64",
+                f64,
+                vrs,
+                vals,
+                float
+            ),
             Type3::Int8 => write_as!(self.f.set_int8, c, "fmi3SetInt8", i8, vrs, vals, int::<i8>),
             Type3::UInt8 => write_as!(
                 self.f.set_uint8,
