@@ -606,14 +606,8 @@ impl Sweep {
         let mut out = Vec::new();
         for p in &s.fmu_paths {
             let md = &cache.open(p)?.description;
-            let once = md
-                .co_simulation
-                .as_ref()
-                .is_some_and(|c| c.can_be_instantiated_only_once_per_process)
-                || md
-                    .model_exchange
-                    .as_ref()
-                    .is_some_and(|m| m.can_be_instantiated_only_once_per_process);
+            let once =
+                md.instantiable_once_per_process(false) || md.instantiable_once_per_process(true);
             if once && !out.contains(&md.model_name) {
                 out.push(md.model_name.clone());
             }

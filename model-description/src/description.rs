@@ -151,6 +151,20 @@ pub struct ModelDescription {
 }
 
 impl ModelDescription {
+    /// `canBeInstantiatedOnlyOncePerProcess` of the interface (`me`: Model
+    /// Exchange, else Co-Simulation); false where the FMU lacks it.
+    pub fn instantiable_once_per_process(&self, me: bool) -> bool {
+        if me {
+            self.model_exchange
+                .as_ref()
+                .is_some_and(|m| m.can_be_instantiated_only_once_per_process)
+        } else {
+            self.co_simulation
+                .as_ref()
+                .is_some_and(|c| c.can_be_instantiated_only_once_per_process)
+        }
+    }
+
     /// All scalar variables in file order (index i here is ModelVariables
     /// index i + 1 in ModelStructure).
     pub fn variables(&self) -> &[ScalarVariable] {

@@ -265,17 +265,7 @@ fn refuse_second_instances(
 ) -> Result<()> {
     for (i, (a, f)) in archives.iter().zip(interfaces).enumerate() {
         let md = &a.description;
-        let once = match f {
-            Interface::CoSimulation => md
-                .co_simulation
-                .as_ref()
-                .is_some_and(|c| c.can_be_instantiated_only_once_per_process),
-            Interface::ModelExchange => md
-                .model_exchange
-                .as_ref()
-                .is_some_and(|m| m.can_be_instantiated_only_once_per_process),
-        };
-        if !once {
+        if !md.instantiable_once_per_process(*f == Interface::ModelExchange) {
             continue;
         }
         let same = |b: &FmuArchive| {
@@ -566,11 +556,7 @@ impl System {
         let multiples = step_multiples(&scenario, &mds, &interfaces, &timeline)?;
         let serial: Vec<bool> = mds
             .iter()
-            .map(|md| {
-                md.co_simulation
-                    .as_ref()
-                    .is_some_and(|c| c.can_be_instantiated_only_once_per_process)
-            })
+            .map(|md| md.instantiable_once_per_process(false))
             .collect();
         let n = serial.len();
         let mut notes = Vec::new();
@@ -662,7 +648,16 @@ impl System {
             .into_iter()
             .partition(|s| interfaces[s.inst] == Interface::ModelExchange);
         let mut groups = groups(&scenario, &plan_instances, &conns, &interfaces, &mut slaves)?;
-        for l in groups.iter().flat_map(Group::loops) {
+        let group_loops: Vec<String> = groups.iter().flat_map(Group::loops).collect();
+        if group_loops.is_empty()
+            && plan.loops.is_empty()
+            && scenario.loops != crate::loops::LoopSettings::default()
+        {
+            notes.push(
+                "[loops] changes nothing: the scenario has no algebraic loop to solve".to_string(),
+            );
+        }
+        for l in group_loops {
             notes.push(format!(
                 "algebraic loop {l}: inside a Model Exchange group, solved in every right-hand side \
                  ({}, tolerance {:e}; [loops])",
