@@ -4,12 +4,9 @@
 //! Gauss–Seidel on 1").
 
 use std::fmt::Write as _;
-use std::sync::atomic::AtomicU64;
-use std::time::Instant;
 
-use anyhow::{anyhow, Result};
+use anyhow::Result;
 use cosim_engine::scenario::{Algorithm, Overrides, Scenario};
-use cosim_engine::{Recorder, System, Verbosity};
 
 use crate::{repeat, Stat};
 
@@ -49,15 +46,7 @@ fn pairs_text(pairs: usize) -> String {
 fn timed(text: &str, algorithm: Algorithm, dir: &std::path::Path) -> Result<(f64, Vec<u8>)> {
     let mut s = Scenario::parse(text, "bench", None, &Overrides::default())?;
     s.algorithm = algorithm;
-    let mut sys = System::build(s, Verbosity::Quiet)?;
-    let csv = dir.join("algorithms.csv");
-    let mut rec = Recorder::create(&csv, &sys.columns())?;
-    let t0 = Instant::now();
-    sys.run(&mut rec, &AtomicU64::new(0))
-        .map_err(|e| anyhow!("{e}"))?;
-    let dt = t0.elapsed().as_secs_f64();
-    drop(rec);
-    sys.finish()?;
+    let (dt, csv) = crate::timed_run(s, dir)?;
     Ok((dt, std::fs::read(&csv)?))
 }
 

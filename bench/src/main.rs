@@ -215,7 +215,13 @@ fn steps_only(which: &str, k: usize, dir: &Path) -> Result<()> {
 
 /// (b) The master; returns the recorded columns.
 fn master(record: Option<Vec<&str>>, dir: &Path) -> Result<(f64, Results)> {
-    let mut sys = System::build(example1(record)?, Verbosity::Quiet)?;
+    let (dt, csv) = timed_run(example1(record)?, dir)?;
+    Ok((dt, Results::read(&csv)?))
+}
+
+/// `System::run` of `s`, timed; the results file it wrote.
+fn timed_run(s: Scenario, dir: &Path) -> Result<(f64, PathBuf)> {
+    let mut sys = System::build(s, Verbosity::Quiet)?;
     let csv = dir.join("master.csv");
     let mut rec = Recorder::create(&csv, &sys.columns())?;
     let t0 = Instant::now();
@@ -224,7 +230,7 @@ fn master(record: Option<Vec<&str>>, dir: &Path) -> Result<(f64, Results)> {
     let dt = t0.elapsed().as_secs_f64();
     drop(rec);
     sys.finish()?;
-    Ok((dt, Results::read(&csv)?))
+    Ok((dt, csv))
 }
 
 const PLANT_OUTPUTS: [&str; 13] = [

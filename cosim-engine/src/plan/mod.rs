@@ -501,6 +501,36 @@ fn instance_plan(
     actions
 }
 
+/// Output `s`, after the inputs it depends on that `set` does not hold yet.
+#[allow(clippy::too_many_arguments)]
+fn push_output(
+    actions: &mut Vec<Action>,
+    set: &mut BTreeSet<VarRef>,
+    fence: usize,
+    instances: &[PlanInstance],
+    slots: &[Slot],
+    deps: &[Vec<VarRef>],
+    source: &HashMap<VarRef, usize>,
+    s: usize,
+) {
+    for r in &deps[s] {
+        if set.insert(*r) {
+            push_set(actions, fence, instances, source, *r);
+        }
+    }
+    let slot = &slots[s];
+    push(
+        actions,
+        fence,
+        ActionKind::Get,
+        slot.var.inst,
+        slot.ty,
+        slot.vr,
+        s,
+        String::new(),
+    );
+}
+
 /// The general case: outputs in dependency order, each preceded by the
 /// inputs it needs.
 fn variable_plan(
@@ -513,22 +543,7 @@ fn variable_plan(
     let mut actions = Vec::new();
     let mut set: BTreeSet<VarRef> = BTreeSet::new();
     for &s in order {
-        for r in &deps[s] {
-            if set.insert(*r) {
-                push_set(&mut actions, 0, instances, source, *r);
-            }
-        }
-        let slot = &slots[s];
-        push(
-            &mut actions,
-            0,
-            ActionKind::Get,
-            slot.var.inst,
-            slot.ty,
-            slot.vr,
-            s,
-            String::new(),
-        );
+        push_output(&mut actions, &mut set, 0, instances, slots, deps, source, s);
     }
     set_remaining(instances, source, &mut set, &mut actions, 0);
     actions
@@ -550,27 +565,18 @@ fn loop_plan(
     let mut blocks = Vec::new();
     let mut set: BTreeSet<VarRef> = BTreeSet::new();
     let mut fence = 0;
-    let emit = |actions: &mut Vec<Action>, set: &mut BTreeSet<VarRef>, fence: usize, s: usize| {
-        for r in &deps[s] {
-            if set.insert(*r) {
-                push_set(actions, fence, instances, source, *r);
-            }
-        }
-        let slot = &slots[s];
-        push(
-            actions,
-            fence,
-            ActionKind::Get,
-            slot.var.inst,
-            slot.ty,
-            slot.vr,
-            s,
-            String::new(),
-        );
-    };
     for c in components {
         if !loops::is_loop(c, succ) {
-            emit(&mut actions, &mut set, fence, c[0]);
+            push_output(
+                &mut actions,
+                &mut set,
+                fence,
+                instances,
+                slots,
+                deps,
+                source,
+                c[0],
+            );
             continue;
         }
         let tears = loops::tear(c, succ);
@@ -602,7 +608,16 @@ fn loop_plan(
         }
         let mut ready: BTreeSet<usize> = c.iter().copied().filter(|s| indegree[s] == 0).collect();
         while let Some(s) = ready.pop_first() {
-            emit(&mut actions, &mut set, fence, s);
+            push_output(
+                &mut actions,
+                &mut set,
+                fence,
+                instances,
+                slots,
+                deps,
+                source,
+                s,
+            );
             if tears.contains(&s) {
                 continue;
             }
