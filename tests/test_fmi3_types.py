@@ -136,6 +136,8 @@ def test_an_fmi3_state_space_model_with_array_states_equals_fmpy(harness_bin, ty
     err = np.abs(xm - theirs_me["x"]).max()
     print(f"array states, ME: max |x_master - x_FMPy| = {err:.2e}")
     assert err < 1e-6
+    from conftest import readme_states
+    readme_states(f"Model Exchange to {err:.0e}".replace("e-0", "e-"))
 
 
 def scenario(tmp_path, fmu, connections):

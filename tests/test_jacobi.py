@@ -85,6 +85,8 @@ def test_libcosim_runs_the_exported_jacobi_scenario_as_the_master_does(harness_b
     print(f"Jacobi: master vs libcosim over 10 s: max |dx_P| = {dx:.1e} m, max |dtau_R| = {dtau.max():.1e} N.m")
     assert dx < 1e-9 and dtau.max() < 1e-6
     assert dtau[0] == 0.0
+    from conftest import readme_states
+    readme_states(f"agree to {dx:.0e} m")
 
 
 def test_an_fmu_instantiable_once_per_process_gets_one_instance_and_the_masters_thread(harness_bin, tmp_path):

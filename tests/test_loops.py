@@ -150,3 +150,12 @@ def test_a_loop_only_declared_costs_one_evaluation_and_changes_nothing(harness_b
     assert "5001 solves, 2.00 evaluations per exchange on average, at most 2" in line, line
     for col in ["plant.x_P", "plant.y_P", "controller.tau_R", "controller.pos_error"]:
         assert np.array_equal(loop[col], declared[col]), col
+
+
+def test_loop_settings_without_a_loop_are_said_to_change_nothing(harness_bin, gain, tmp_path):
+    path = tmp_path / "open.toml"
+    path.write_text(f'name = "open"\nstop_time = 0.1\nstep = 0.01\nconnections = ["g1.y -> g2.u"]\n'
+                    f'[[instance]]\nname = "g1"\nfmu = "{gain}"\n[[instance]]\nname = "g2"\nfmu = "{gain}"\n'
+                    '[loops]\ntolerance = 1e-12\n')
+    p = run(harness_bin, path, tmp_path)
+    assert "[loops] changes nothing: the scenario has no algebraic loop to solve" in p.stdout + p.stderr

@@ -112,3 +112,5 @@ def test_the_paper_loop_with_the_controller_at_5_ms_tracks_and_holds_its_torques
     e = r["controller.pos_error"]
     print(f"controller at 5 ms: max error after 5 s {e[r['time'] > 5].max():.4f} m")
     assert e[r["time"] > 5].max() < 0.1
+    from conftest import readme_states
+    readme_states(f"it tracks: {e[r['time'] > 5].max():.3f} m after 5 s")

@@ -59,7 +59,8 @@ fn counted(text: &str) -> (u64, System) {
 
 /// One test (the counter is global): the paper's loop, then the same with
 /// the plant declared as feeding through, an algebraic loop solved at
-/// every exchange (its solver's buffers are allocated when it is built).
+/// every exchange (its solver's buffers are allocated when it is built),
+/// then under Jacobi.
 #[test]
 fn the_step_loop_allocates_nothing() {
     // The counter sees allocations (so a zero below means something).
@@ -79,5 +80,18 @@ fn the_step_loop_allocates_nothing() {
     let (allocations, sys) = counted(&looped);
     assert_eq!(sys.loop_report().len(), 1, "{:?}", sys.loop_report());
     assert_eq!(allocations, 0, "allocations during 3000 steps with a loop");
+    sys.finish().unwrap();
+    let jacobi = text.replace(
+        "auto_connect = true",
+        "auto_connect = true\nalgorithm = \"jacobi\"",
+    );
+    assert_ne!(jacobi, text);
+    // Jacobi hands the steps to rayon's pool, which allocates when it first
+    // runs on its threads (47 here), not at every step.
+    let (allocations, sys) = counted(&jacobi);
+    assert!(
+        allocations < 300,
+        "{allocations} allocations during 3000 Jacobi steps: one per step or more"
+    );
     sys.finish().unwrap();
 }
