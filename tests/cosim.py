@@ -89,13 +89,18 @@ class Slave:
 
 
 def closed_loop(plant_fmu, ctrl_fmu, stop, step=1e-3, plant_params=None, ctrl_params=None,
-                plant_names=None, plant_instance="plant", jacobi=False):
+                plant_names=None, plant_instance="plant", jacobi=False, extrapolate=False):
     """Run the loop; returns (times, {"instance.output": values}) with a row
     per communication point and one at the stop time. `plant_names` maps
     the controller's names (x_M, ..., tau_R, tau_L) to another plant's.
     With `jacobi`, every point after the start reads all outputs of both
     before it sets any input (the controller's torques then reflect the
-    measurements of the previous point)."""
+    measurements of the previous point). With `extrapolate` (FMI 2.0),
+    the first derivatives of the connected outputs follow the values:
+    fmi2GetRealOutputDerivatives of the plant's measurements and the
+    controller's torques, fmi2SetRealInputDerivatives on the inputs they
+    feed (Gauss–Seidel: after every value, in the same order; Jacobi: read
+    with the values, set with them)."""
     names = plant_names or {}
     rename = lambda n: names.get(n, n)
     plant = Slave(plant_fmu, plant_instance, plant_params)
@@ -110,16 +115,26 @@ def closed_loop(plant_fmu, ctrl_fmu, stop, step=1e-3, plant_params=None, ctrl_pa
     try:
         for k in range(n + 1):
             t = k * step
+            rate = lambda s, vrs: s.fmu.getRealOutputDerivatives(vrs, [1] * len(vrs))
+            ramp = lambda s, vrs, v: s.fmu.setRealInputDerivatives(vrs, [1] * len(vrs), v)
             if jacobi and k > 0:
                 p_out, meas = plant.outputs(), plant.get_real(p_meas)
                 c_out, tau = ctrl.outputs(), ctrl.get_real(c_tau)
+                if extrapolate:
+                    dmeas, dtau = rate(plant, p_meas), rate(ctrl, c_tau)
                 ctrl.set_real(c_meas, meas)
                 plant.set_real(p_tau, tau)
+                if extrapolate:
+                    ramp(ctrl, c_meas, dmeas)
+                    ramp(plant, p_tau, dtau)
             else:
                 p_out = plant.outputs()
                 ctrl.set_real(c_meas, plant.get_real(p_meas))
                 c_out = ctrl.outputs()
                 plant.set_real(p_tau, ctrl.get_real(c_tau))
+                if extrapolate:
+                    ramp(ctrl, c_meas, rate(plant, p_meas))
+                    ramp(plant, p_tau, rate(ctrl, c_tau))
             rows[k] = p_out + c_out
             if k < n:
                 plant.fmu.doStep(currentCommunicationPoint=t, communicationStepSize=step)

@@ -17,6 +17,7 @@
 pub mod console;
 pub mod error;
 pub mod exchange;
+pub mod extrapolation;
 pub mod fmu;
 pub mod loops;
 pub mod me;

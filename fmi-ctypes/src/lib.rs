@@ -216,6 +216,21 @@ pub mod fmi2 {
         unsafe extern "C" fn(fmi2Component, Vrs, usize, *const fmi2String) -> fmi2StatusInt;
     pub type fmi2DoStepTYPE =
         unsafe extern "C" fn(fmi2Component, fmi2Real, fmi2Real, fmi2Boolean) -> fmi2StatusInt;
+    /// Co-Simulation input interpolation and output derivatives (§4.2.1).
+    pub type fmi2SetRealInputDerivativesTYPE = unsafe extern "C" fn(
+        fmi2Component,
+        Vrs,
+        usize,
+        *const fmi2Integer,
+        *const fmi2Real,
+    ) -> fmi2StatusInt;
+    pub type fmi2GetRealOutputDerivativesTYPE = unsafe extern "C" fn(
+        fmi2Component,
+        Vrs,
+        usize,
+        *const fmi2Integer,
+        *mut fmi2Real,
+    ) -> fmi2StatusInt;
     pub type fmi2GetFMUstateTYPE =
         unsafe extern "C" fn(fmi2Component, *mut fmi2FMUstate) -> fmi2StatusInt;
     pub type fmi2SetFMUstateTYPE =
@@ -370,6 +385,16 @@ pub mod fmi3 {
     pub type fmi3ExitConfigurationModeTYPE = unsafe extern "C" fn(fmi3Instance) -> fmi3StatusInt;
     pub type fmi3SetStringTYPE =
         unsafe extern "C" fn(fmi3Instance, Vrs, usize, *const fmi3String, usize) -> fmi3StatusInt;
+    /// `fmi3GetOutputDerivatives` (§2.2.12): values references, their
+    /// count, the orders, the values and their count.
+    pub type fmi3GetOutputDerivativesTYPE = unsafe extern "C" fn(
+        fmi3Instance,
+        Vrs,
+        usize,
+        *const i32,
+        *mut f64,
+        usize,
+    ) -> fmi3StatusInt;
     pub type fmi3DoStepTYPE = unsafe extern "C" fn(
         fmi3Instance,
         f64,

@@ -589,6 +589,88 @@ impl<M: FmuModel> Instance<M> {
         Ok(fmi2Status::OK)
     }
 
+    /// fmi2SetRealInputDerivatives (FMI 2.0 §4.2.1): first derivatives of
+    /// Real inputs, for the next step only (every rate returns to zero
+    /// when a step ends). Everything is checked before anything is written.
+    pub(crate) fn set_input_rates(
+        &mut self,
+        vrs: &[u32],
+        orders: &[i32],
+        values: &[f64],
+    ) -> CallResult {
+        if self.interface != Interface::CoSimulation {
+            return Err("input derivatives are a Co-Simulation function".into());
+        }
+        for ((&vr, &order), &x) in vrs.iter().zip(orders).zip(values) {
+            let v = self.typed(vr, BaseType::Real)?;
+            if v.input_rate.is_none() {
+                return Err(format!(
+                    "variable {} (vr {vr}) is not an interpolated Real input",
+                    v.name
+                ));
+            }
+            if order != 1 {
+                return Err(format!(
+                    "order {order} for {}: only first derivatives are interpolated",
+                    v.name
+                ));
+            }
+            if !x.is_finite() {
+                return Err(format!("derivative {x} of {} is not finite", v.name));
+            }
+        }
+        for (&vr, &x) in vrs.iter().zip(values) {
+            if let Some(set) = self.checked(vr).input_rate {
+                set(&mut self.model, x);
+            }
+        }
+        self.touch();
+        Ok(fmi2Status::OK)
+    }
+
+    /// fmi2GetRealOutputDerivatives / fmi3GetOutputDerivatives: first
+    /// derivatives of Real outputs at the current time, state, inputs and
+    /// input rates.
+    pub(crate) fn get_output_rates(
+        &mut self,
+        vrs: &[u32],
+        orders: &[i32],
+        out: &mut [f64],
+    ) -> CallResult {
+        if self.interface != Interface::CoSimulation {
+            return Err("output derivatives are a Co-Simulation function".into());
+        }
+        for (&vr, &order) in vrs.iter().zip(orders) {
+            let v = self.typed(vr, BaseType::Real)?;
+            if v.output_rate.is_none() {
+                return Err(format!(
+                    "variable {} (vr {vr}) is not a Real output with a derivative",
+                    v.name
+                ));
+            }
+            if order != 1 {
+                return Err(format!(
+                    "order {order} for {}: maxOutputDerivativeOrder is 1",
+                    v.name
+                ));
+            }
+        }
+        self.refresh_outputs();
+        let ctx = Context {
+            logger: &self.logger,
+            interface: self.interface,
+        };
+        self.model
+            .update_output_rates(&ctx, self.time)
+            .map_err(|e| e.0)?;
+        for (&vr, o) in vrs.iter().zip(out.iter_mut()) {
+            if let Some(get) = self.checked(vr).output_rate {
+                *o = get(&self.model);
+            }
+        }
+        Ok(fmi2Status::OK)
+    }
+
     /// fmi2DoStep (FMI 2.0 §4.2.2): checks the communication point and step
     /// size, then lets the model advance. The new time is `t + h` exactly.
     pub(crate) fn do_step(&mut self, t: f64, h: f64) -> CallResult {
@@ -617,6 +699,10 @@ impl<M: FmuModel> Instance<M> {
         match self.model.do_step(&ctx, t, h) {
             Ok(()) => {
                 self.time = t + h;
+                // Input derivatives hold for the step they were set for.
+                for set in &self.table.input_rates {
+                    set(&mut self.model, 0.0);
+                }
                 self.touch();
                 Ok(fmi2Status::OK)
             }

@@ -108,6 +108,13 @@ pub trait FmuModel: Clone + Serialize + DeserializeOwned + 'static {
     /// as before the call.
     fn do_step(&mut self, ctx: &Context, t: f64, h: f64) -> Result<(), ModelError>;
 
+    /// Bring every output rate ([`crate::Var::rate`]) up to date with the
+    /// current state, inputs and input rates; the layer calls it before
+    /// output derivatives are read.
+    fn update_output_rates(&mut self, _ctx: &Context, _time: f64) -> Result<(), ModelError> {
+        Err("this model has no output derivatives".into())
+    }
+
     /// Model Exchange: bring every derivative variable up to date with the
     /// current time, states and inputs; the layer calls it before a
     /// derivative is read when anything changed since.

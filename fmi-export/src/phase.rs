@@ -135,6 +135,9 @@ pub const TERMINATE: Mask = mask(&[
     ContinuousTimeMode,
 ]);
 pub const DIRECTIONAL: Mask = GET;
+/// FMI 2.0 §4.2.1: input derivatives go with the input values of the
+/// next step (or the start).
+pub const INPUT_DERIVATIVES: Mask = mask(&[InitializationMode, StepComplete]);
 pub const OUTPUT_DERIVATIVES: Mask =
     mask(&[StepComplete, StepFailed, StepCanceled, Terminated, Error]);
 pub const STATUS: Mask = mask(&[StepComplete, StepFailed, StepCanceled, Terminated]);

@@ -141,6 +141,14 @@ pub struct Var<M> {
     /// A scalar element of the [`ArrayVar`] with this index (FMI 2.0 only:
     /// FMI 3.0 declares the array itself).
     pub element_of: Option<usize>,
+    /// A Real output's first time derivative, read after
+    /// [`crate::FmuModel::update_output_rates`] (`fmi2GetRealOutputDerivatives`,
+    /// `fmi3GetOutputDerivatives`; `maxOutputDerivativeOrder="1"`).
+    pub output_rate: Option<fn(&M) -> f64>,
+    /// A Real input's first time derivative, written by
+    /// `fmi2SetRealInputDerivatives` and reset to zero after every step
+    /// (`canInterpolateInputs="true"`).
+    pub input_rate: Option<fn(&mut M, f64)>,
     pub access: Access<M>,
 }
 
@@ -166,6 +174,8 @@ impl<M> Var<M> {
             fmi3_only: false,
             event_indicator: false,
             element_of: None,
+            output_rate: None,
+            input_rate: None,
             access,
         }
     }
@@ -420,6 +430,30 @@ impl<M> Var<M> {
         let values = ty.items.iter().map(|i| f64::from(i.1));
         self.min = values.clone().reduce(f64::min);
         self.max = values.reduce(f64::max);
+        self
+    }
+
+    /// A Real output with a first time derivative, read by `rate` (see
+    /// [`Var::output_rate`]).
+    pub fn rate(mut self, rate: fn(&M) -> f64) -> Self {
+        assert!(
+            matches!(self.access, Access::Real { .. }) && self.causality == Causality::Output,
+            "{}: only a Real output has an output derivative",
+            self.name
+        );
+        self.output_rate = Some(rate);
+        self
+    }
+
+    /// A Real input that the model interpolates over a step with the time
+    /// derivative `rate` writes (see [`Var::input_rate`]).
+    pub fn interpolated(mut self, rate: fn(&mut M, f64)) -> Self {
+        assert!(
+            matches!(self.access, Access::Real { .. }) && self.causality == Causality::Input,
+            "{}: only a Real input is interpolated",
+            self.name
+        );
+        self.input_rate = Some(rate);
         self
     }
 
@@ -696,6 +730,8 @@ pub struct ModelTable<M> {
     pub(crate) segments: Vec<Segment>,
     /// The number of event indicators (`numberOfEventIndicators`).
     pub(crate) event_indicators: usize,
+    /// The interpolated inputs' rate setters (reset after every step).
+    pub(crate) input_rates: Vec<fn(&mut M, f64)>,
     /// The FMI 3.0 instantiation token, made once (it hashes the whole
     /// FMI 3.0 description; every fmi3Instantiate* compares with it).
     pub(crate) token3: std::sync::OnceLock<String>,
@@ -811,6 +847,26 @@ impl<M> ModelTable<M> {
                 v.name
             );
         }
+        // canInterpolateInputs and maxOutputDerivativeOrder speak of every
+        // Real input and output: a model gives rates to all or to none.
+        let reals = |c: Causality| {
+            vars.iter()
+                .filter(move |v| v.causality == c && matches!(v.access, Access::Real { .. }))
+        };
+        let rated = reals(Causality::Input)
+            .filter(|v| v.input_rate.is_some())
+            .count();
+        assert!(
+            rated == 0 || rated == reals(Causality::Input).count(),
+            "either every Real input is interpolated or none"
+        );
+        let rated = reals(Causality::Output)
+            .filter(|v| v.output_rate.is_some())
+            .count();
+        assert!(
+            rated == 0 || rated == reals(Causality::Output).count(),
+            "either every Real output has a rate or none"
+        );
         // The state vector: state variables in table order, each with the
         // one variable declared as its derivative.
         let mut states = Vec::new();
@@ -917,8 +973,10 @@ impl<M> ModelTable<M> {
             array_dims,
             segments,
             event_indicators: 0,
+            input_rates: Vec::new(),
             token3: std::sync::OnceLock::new(),
         };
+        table.input_rates = table.vars.iter().filter_map(|v| v.input_rate).collect();
         table.event_indicators = table.vars.iter().filter(|v| v.event_indicator).count();
         table
     }
@@ -947,6 +1005,18 @@ impl<M> ModelTable<M> {
             .iter()
             .find(|v| v.element_of == Some(k) && v.is_derivative())
             .expect("an array has elements")
+    }
+
+    /// `canInterpolateInputs` (FMI 2.0 §4.3.1): the Real inputs take first
+    /// time derivatives ([`Var::interpolated`]).
+    pub fn interpolates_inputs(&self) -> bool {
+        !self.input_rates.is_empty()
+    }
+
+    /// `maxOutputDerivativeOrder`: 1 when the Real outputs have rates
+    /// ([`Var::rate`]), else 0.
+    pub fn output_derivative_order(&self) -> u32 {
+        u32::from(self.vars.iter().any(|v| v.output_rate.is_some()))
     }
 
     /// Whether the model has structural parameters (FMI 3.0 Configuration Mode).

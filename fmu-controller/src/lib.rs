@@ -16,6 +16,7 @@ use wmr_model::controller::{
     Circle, Controller, ControllerConfig, Evaluation, Gains, Law, Line, Measurement, Target,
     Trajectory, Weights,
 };
+use wmr_model::nalgebra::DMatrix;
 use wmr_model::params::RobotParams;
 
 /// The `n_hidden` whose weights the FMI 2.0 description declares as Model
@@ -53,6 +54,15 @@ pub struct ControllerFmu {
     measurement: Measurement,
     /// The `*_D_in` inputs (used in external-trajectory mode).
     external: Target,
+    /// The inputs' time derivatives for the next step (docs/model.md §13;
+    /// set by fmi2SetRealInputDerivatives, zero after every step).
+    #[serde(default)]
+    measurement_rate: Measurement,
+    #[serde(default)]
+    external_rate: Target,
+    /// The outputs' time derivatives, as of the last read of them.
+    #[serde(default)]
+    out_rate: OutRate,
     /// Built when initialization ends.
     controller: Option<Controller>,
     weights: Option<Weights>,
@@ -70,6 +80,21 @@ pub struct ControllerFmu {
     /// Co-Simulation, where it is the guard's state of the moment.
     #[serde(default)]
     clamped_at_event: Option<bool>,
+}
+
+/// The time derivatives of [`Out`]'s Reals and of the weight norms
+/// (docs/model.md §13).
+#[derive(Debug, Clone, Copy, Default, Serialize, Deserialize)]
+struct OutRate {
+    tau: [f64; 2],
+    target: [f64; 2],
+    e: [f64; 2],
+    phi: [f64; 2],
+    pos_error: f64,
+    w: [f64; 4],
+    v: [f64; 4],
+    w_norm: f64,
+    v_norm: f64,
 }
 
 /// Outputs computed from the inputs just set and the current weights.
@@ -266,6 +291,9 @@ impl FmuModel for ControllerFmu {
             ctrl_substep: 1e-4,
             measurement: Measurement::default(),
             external: Target::default(),
+            measurement_rate: Measurement::default(),
+            external_rate: Target::default(),
+            out_rate: OutRate::default(),
             controller: None,
             weights: None,
             rates: None,
@@ -375,6 +403,49 @@ impl FmuModel for ControllerFmu {
         }
     }
 
+    /// d/dt of every Real output (docs/model.md §13) from the inputs'
+    /// rates and the weights' tuning-law rate at `time`.
+    fn update_output_rates(&mut self, ctx: &Context, time: f64) -> Result<(), ModelError> {
+        if self.controller.is_none() || self.weights.is_none() {
+            return Err("output derivatives before initialization ended".into());
+        }
+        self.update_derivatives(ctx, time);
+        let (Some(c), Some(w), Some(dw)) = (&self.controller, &self.weights, &self.rates) else {
+            return Err("the weights' rates could not be computed".into());
+        };
+        let r = c.output_rates(
+            time,
+            &self.measurement,
+            &self.measurement_rate,
+            (&self.external, &self.external_rate),
+            w,
+            dw,
+            &mut self.rate_fwd,
+        );
+        // d‖A‖/dt = ⟨A, Ȧ⟩ / ‖A‖.
+        let norm_rate = |a: &DMatrix<f64>, da: &DMatrix<f64>| {
+            let n = a.norm();
+            if n > 0.0 {
+                a.dot(da) / n
+            } else {
+                0.0
+            }
+        };
+        let (dwm, dvm) = (&dw.w, &dw.v);
+        self.out_rate = OutRate {
+            tau: [r.tau[0], r.tau[1]],
+            target: [r.target[0], r.target[1]],
+            e: [r.e[0], r.e[1]],
+            phi: [r.phi[0], r.phi[1]],
+            pos_error: r.pos_error,
+            w: [dwm[(0, 0)], dwm[(1, 0)], dwm[(0, 1)], dwm[(1, 1)]],
+            v: [dvm[(0, 0)], dvm[(1, 0)], dvm[(3, 0)], dvm[(4, 0)]],
+            w_norm: norm_rate(&w.w, dwm),
+            v_norm: norm_rate(&w.v, dvm),
+        };
+        Ok(())
+    }
+
     /// Model Exchange: where the ζ1 guard switches (docs/model.md §6, §12):
     /// ζ1 itself (the held sign flips where it crosses zero) and ζ1 ∓
     /// zeta1_min (where `h_clamped` changes). In Continuous-Time Mode the
@@ -416,11 +487,11 @@ impl FmuModel for ControllerFmu {
             return Err("controller used before initialization".into());
         };
         wmr_model::integrate::check_substeps(h, self.ctrl_substep)?;
-        if !c.advance(
+        if !c.advance_ramped(
             t,
             h,
-            &self.measurement,
-            &self.external,
+            (&self.measurement, &self.measurement_rate),
+            (&self.external, &self.external_rate),
             w,
             self.ctrl_substep,
         ) {

@@ -94,19 +94,30 @@ const PHI: &[&str] = &[
 fn measurement(name: &'static str, vr: u32, unit: &'static str, what: &'static str) -> V {
     type Get = fn(&ControllerFmu) -> f64;
     type Set = fn(&mut ControllerFmu, f64);
-    let (get, set): (Get, Set) = match name {
-        "x_M" => (|m| m.measurement.x_m, |m, v| m.measurement.x_m = v),
-        "y_M" => (|m| m.measurement.y_m, |m, v| m.measurement.y_m = v),
-        "theta" => (|m| m.measurement.theta, |m, v| m.measurement.theta = v),
-        "dx_M" => (|m| m.measurement.dx_m, |m, v| m.measurement.dx_m = v),
-        "dy_M" => (|m| m.measurement.dy_m, |m, v| m.measurement.dy_m = v),
-        "dtheta" => (|m| m.measurement.dtheta, |m, v| m.measurement.dtheta = v),
-        "dphi_R" => (|m| m.measurement.dphi_r, |m, v| m.measurement.dphi_r = v),
-        "dphi_L" => (|m| m.measurement.dphi_l, |m, v| m.measurement.dphi_l = v),
+    /// The field's value, its setter and its rate's setter.
+    macro_rules! field {
+        ($f:ident) => {
+            (
+                (|m| m.measurement.$f) as Get,
+                (|m, v| m.measurement.$f = v) as Set,
+                (|m, v| m.measurement_rate.$f = v) as Set,
+            )
+        };
+    }
+    let (get, set, rate) = match name {
+        "x_M" => field!(x_m),
+        "y_M" => field!(y_m),
+        "theta" => field!(theta),
+        "dx_M" => field!(dx_m),
+        "dy_M" => field!(dy_m),
+        "dtheta" => field!(dtheta),
+        "dphi_R" => field!(dphi_r),
+        "dphi_L" => field!(dphi_l),
         _ => unreachable!("not a measurement: {name}"),
     };
     V::real(name, vr, get)
         .input(set, 0.0)
+        .interpolated(rate)
         .unit(unit)
         .describe(what)
 }
@@ -132,103 +143,128 @@ pub static TABLE: LazyLock<ModelTable<ControllerFmu>> = LazyLock::new(|| {
                 // External trajectory (docs/model.md §5, trajectory = 2).
                 V::real("x_D_in", 8, |m| m.external.p[0])
                     .input(|m, v| m.external.p[0] = v, 0.0)
+                    .interpolated(|m, v| m.external_rate.p[0] = v)
                     .unit("m")
                     .describe("Desired x of P (used when trajectory = 2)"),
                 V::real("y_D_in", 9, |m| m.external.p[1])
                     .input(|m, v| m.external.p[1] = v, 0.0)
+                    .interpolated(|m, v| m.external_rate.p[1] = v)
                     .unit("m")
                     .describe("Desired y of P (used when trajectory = 2)"),
                 V::real("dx_D_in", 10, |m| m.external.dp[0])
                     .input(|m, v| m.external.dp[0] = v, 0.0)
+                    .interpolated(|m, v| m.external_rate.dp[0] = v)
                     .unit("m/s")
                     .describe("Desired velocity of P along x (trajectory = 2)"),
                 V::real("dy_D_in", 11, |m| m.external.dp[1])
                     .input(|m, v| m.external.dp[1] = v, 0.0)
+                    .interpolated(|m, v| m.external_rate.dp[1] = v)
                     .unit("m/s")
                     .describe("Desired velocity of P along y (trajectory = 2)"),
                 V::real("ddx_D_in", 12, |m| m.external.ddp[0])
                     .input(|m, v| m.external.ddp[0] = v, 0.0)
+                    .interpolated(|m, v| m.external_rate.ddp[0] = v)
                     .unit("m/s2")
                     .describe("Desired acceleration of P along x (trajectory = 2)"),
                 V::real("ddy_D_in", 13, |m| m.external.ddp[1])
                     .input(|m, v| m.external.ddp[1] = v, 0.0)
+                    .interpolated(|m, v| m.external_rate.ddp[1] = v)
                     .unit("m/s2")
                     .describe("Desired acceleration of P along y (trajectory = 2)"),
                 // Outputs (docs/model.md §10).
                 V::real("tau_R", 100, |m| m.out.tau[0])
                     .output_of_all()
+                    .rate(|m| m.out_rate.tau[0])
                     .unit("N.m")
                     .describe("Torque command for the right wheel (after the tau_max clip)"),
                 V::real("tau_L", 101, |m| m.out.tau[1])
                     .output_of_all()
+                    .rate(|m| m.out_rate.tau[1])
                     .unit("N.m")
                     .describe("Torque command for the left wheel (after the tau_max clip)"),
                 V::real("x_D", 102, |m| m.out.target[0])
                     .output(&[TIME, "x_D_in"])
+                    .rate(|m| m.out_rate.target[0])
                     .unit("m")
                     .describe("Desired x of P now"),
                 V::real("y_D", 103, |m| m.out.target[1])
                     .output(&[TIME, "y_D_in"])
+                    .rate(|m| m.out_rate.target[1])
                     .unit("m")
                     .describe("Desired y of P now"),
                 V::real("e_1", 104, |m| m.out.e[0])
                     .output(POSITION)
+                    .rate(|m| m.out_rate.e[0])
                     .unit("m")
                     .describe("Tracking error e = zeta - [C, 0], body x component (docs/model.md §6)"),
                 V::real("e_2", 105, |m| m.out.e[1])
                     .output(POSITION)
+                    .rate(|m| m.out_rate.e[1])
                     .unit("m")
                     .describe("Tracking error e, body y component"),
                 V::real("phi_1", 106, |m| m.out.phi[0])
                     .output(PHI)
+                    .rate(|m| m.out_rate.phi[0])
                     .unit("m/s")
                     .describe("Filtered error phi = de/dt + Lambda e, first component"),
                 V::real("phi_2", 107, |m| m.out.phi[1])
                     .output(PHI)
+                    .rate(|m| m.out_rate.phi[1])
                     .unit("m/s")
                     .describe("Filtered error phi, second component"),
                 V::real("pos_error", 108, |m| m.out.pos_error)
                     .output(POSITION)
+                    .rate(|m| m.out_rate.pos_error)
                     .unit("m")
                     .describe("Distance between P (from the measured pose) and the desired point D"),
                 V::real("W_norm", 109, |m| m.weight_norm(false))
                     .output(&[])
+                    .rate(|m| m.out_rate.w_norm)
                     .depends_on(vec!["W_hat"])
                     .describe("Frobenius norm of the output-layer weights W"),
                 V::real("V_norm", 110, |m| m.weight_norm(true))
                     .output(&[])
+                    .rate(|m| m.out_rate.v_norm)
                     .depends_on(vec!["V_hat"])
                     .describe("Frobenius norm of the hidden-layer weights V"),
                 V::real("W_1_1", 111, |m| m.out.w[0])
                     .output(&[])
+                    .rate(|m| m.out_rate.w[0])
                     .depends_on(vec!["W_hat[1,1]"])
                     .describe("Output-layer weight W[1,1] (bias row, first output)"),
                 V::real("W_2_1", 112, |m| m.out.w[1])
                     .output(&[])
+                    .rate(|m| m.out_rate.w[1])
                     .depends_on(vec!["W_hat[2,1]"])
                     .describe("Output-layer weight W[2,1] (first hidden unit, first output)"),
                 V::real("W_1_2", 113, |m| m.out.w[2])
                     .output(&[])
+                    .rate(|m| m.out_rate.w[2])
                     .depends_on(vec!["W_hat[1,2]"])
                     .describe("Output-layer weight W[1,2] (bias row, second output)"),
                 V::real("W_2_2", 114, |m| m.out.w[3])
                     .output(&[])
+                    .rate(|m| m.out_rate.w[3])
                     .depends_on(vec!["W_hat[2,2]"])
                     .describe("Output-layer weight W[2,2] (first hidden unit, second output)"),
                 V::real("V_1_1", 115, |m| m.out.v[0])
                     .output(&[])
+                    .rate(|m| m.out_rate.v[0])
                     .depends_on(vec!["V_hat[1,1]"])
                     .describe("Hidden-layer weight V[1,1] (bias input, first hidden unit)"),
                 V::real("V_2_1", 116, |m| m.out.v[1])
                     .output(&[])
+                    .rate(|m| m.out_rate.v[1])
                     .depends_on(vec!["V_hat[2,1]"])
                     .describe("Hidden-layer weight V[2,1] (dphi_R input, first hidden unit)"),
                 V::real("V_4_1", 117, |m| m.out.v[2])
                     .output(&[])
+                    .rate(|m| m.out_rate.v[2])
                     .depends_on(vec!["V_hat[4,1]"])
                     .describe("Hidden-layer weight V[4,1] (kappa_1 input, first hidden unit)"),
                 V::real("V_5_1", 118, |m| m.out.v[3])
                     .output(&[])
+                    .rate(|m| m.out_rate.v[3])
                     .depends_on(vec!["V_hat[5,1]"])
                     .describe("Hidden-layer weight V[5,1] (kappa_2 input, first hidden unit)"),
                 // The guard's event indicators (Model Exchange, docs/model.md §6, §12).

@@ -33,6 +33,13 @@ pub struct PlantFmu {
     /// The noise stream, created when initialization ends.
     noise: Option<SensorNoise>,
     input: Input,
+    /// The inputs' time derivatives for the next step (docs/model.md §13;
+    /// set by fmi2SetRealInputDerivatives, zero after every step).
+    #[serde(default)]
+    input_rate: Input,
+    /// The outputs' time derivatives, as of the last read of them.
+    #[serde(default)]
+    rates: Outputs,
     /// Built when initialization ends; parameters are frozen from then on.
     plant: Option<Plant>,
     state: State,
@@ -76,6 +83,8 @@ impl FmuModel for PlantFmu {
             noise_seed: 1,
             noise: None,
             input: Input::default(),
+            input_rate: Input::default(),
+            rates: Outputs::default(),
             plant: None,
             state: State::zeros(),
             out: Outputs::default(),
@@ -128,6 +137,23 @@ impl FmuModel for PlantFmu {
         }
     }
 
+    /// d/dt of every output (docs/model.md §13): Co-Simulation decides the
+    /// slip profile's switch by the time, as its outputs do.
+    fn update_output_rates(&mut self, _ctx: &Context, time: f64) -> Result<(), ModelError> {
+        let plant = self
+            .plant
+            .as_ref()
+            .ok_or("output derivatives before initialization ended")?;
+        self.rates = plant.output_rates(
+            time,
+            &self.state,
+            &self.input,
+            &self.input_rate,
+            plant.slip.is_on_at(time),
+        );
+        Ok(())
+    }
+
     /// ẋ = f(t, x, u) with the slip switch as it stands (docs/model.md §2–3).
     fn update_derivatives(&mut self, _ctx: &Context, time: f64) {
         self.der = match &self.plant {
@@ -164,7 +190,14 @@ impl FmuModel for PlantFmu {
             .as_ref()
             .ok_or("plant used before initialization")?;
         wmr_model::integrate::check_substeps(h, self.solver_step)?;
-        let next = plant.advance(t, h, &self.state, &self.input, self.solver_step);
+        let next = plant.advance_ramped(
+            t,
+            h,
+            &self.state,
+            &self.input,
+            &self.input_rate,
+            self.solver_step,
+        );
         if next.iter().any(|v| !v.is_finite()) {
             return Err(ModelError(format!(
                 "the state became non-finite ({:?}); inputs {:?}",

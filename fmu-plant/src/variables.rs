@@ -83,94 +83,114 @@ pub static TABLE: LazyLock<ModelTable<PlantFmu>> = LazyLock::new(|| {
             // Inputs (docs/model.md §10).
             V::real("tau_R", 0, |m| m.input.tau[0])
                 .input(|m, v| m.input.tau[0] = v, 0.0)
+                .interpolated(|m, v| m.input_rate.tau[0] = v)
                 .unit("N.m")
                 .describe("Drive torque of the right wheel"),
             V::real("tau_L", 1, |m| m.input.tau[1])
                 .input(|m, v| m.input.tau[1] = v, 0.0)
+                .interpolated(|m, v| m.input_rate.tau[1] = v)
                 .unit("N.m")
                 .describe("Drive torque of the left wheel"),
             V::real("ext_slip_R", 2, |m| m.input.ext_slip[0])
                 .input(|m, v| m.input.ext_slip[0] = v, 0.0)
+                .interpolated(|m, v| m.input_rate.ext_slip[0] = v)
                 .unit("m/s")
                 .describe("External longitudinal slip velocity of the right wheel, added to the profile"),
             V::real("ext_slip_L", 3, |m| m.input.ext_slip[1])
                 .input(|m, v| m.input.ext_slip[1] = v, 0.0)
+                .interpolated(|m, v| m.input_rate.ext_slip[1] = v)
                 .unit("m/s")
                 .describe("External longitudinal slip velocity of the left wheel, added to the profile"),
             V::real("ext_slip_lat", 4, |m| m.input.ext_slip[2])
                 .input(|m, v| m.input.ext_slip[2] = v, 0.0)
+                .interpolated(|m, v| m.input_rate.ext_slip[2] = v)
                 .unit("m/s")
                 .describe("External lateral slip velocity along the axle, added to the profile"),
             V::real("ext_tau_d_R", 5, |m| m.input.ext_tau_d[0])
                 .input(|m, v| m.input.ext_tau_d[0] = v, 0.0)
+                .interpolated(|m, v| m.input_rate.ext_tau_d[0] = v)
                 .unit("N.m")
                 .describe("External disturbance torque on the right wheel, added to the profile"),
             V::real("ext_tau_d_L", 6, |m| m.input.ext_tau_d[1])
                 .input(|m, v| m.input.ext_tau_d[1] = v, 0.0)
+                .interpolated(|m, v| m.input_rate.ext_tau_d[1] = v)
                 .unit("N.m")
                 .describe("External disturbance torque on the left wheel, added to the profile"),
             // Outputs (docs/model.md §10); none depends on the torques. The
             // five states of Model Exchange are outputs too (docs/model.md §12).
             V::real("x_M", 100, |m| m.out.x_m)
                 .output(&[])
+                .rate(|m| m.rates.x_m)
                 .state(|m, v| m.state[0] = v)
                 .nominal(1.0)
                 .unit("m")
                 .describe("x of the axle midpoint M (world frame)"),
             V::real("y_M", 101, |m| m.out.y_m)
                 .output(&[])
+                .rate(|m| m.rates.y_m)
                 .state(|m, v| m.state[1] = v)
                 .nominal(1.0)
                 .unit("m")
                 .describe("y of the axle midpoint M (world frame)"),
             V::real("theta", 102, |m| m.out.theta)
                 .output(&[])
+                .rate(|m| m.rates.theta)
                 .state(|m, v| m.state[2] = v)
                 .nominal(1.0)
                 .unit("rad")
                 .describe("Heading of the platform"),
             V::real("dx_M", 103, |m| m.out.dx_m)
                 .output(POSE_RATE)
+                .rate(|m| m.rates.dx_m)
                 .unit("m/s")
                 .describe("Velocity of M along x, including slip"),
             V::real("dy_M", 104, |m| m.out.dy_m)
                 .output(POSE_RATE)
+                .rate(|m| m.rates.dy_m)
                 .unit("m/s")
                 .describe("Velocity of M along y, including slip"),
             V::real("dtheta", 105, |m| m.out.dtheta)
                 .output(YAW_RATE)
+                .rate(|m| m.rates.dtheta)
                 .unit("rad/s")
                 .describe("Yaw rate, including slip"),
             V::real("dphi_R", 106, |m| m.out.dphi_r)
                 .output(&[])
+                .rate(|m| m.rates.dphi_r)
                 .state(|m, v| m.state[3] = v)
                 .nominal(10.0)
                 .unit("rad/s")
                 .describe("Angular velocity of the right wheel"),
             V::real("dphi_L", 107, |m| m.out.dphi_l)
                 .output(&[])
+                .rate(|m| m.rates.dphi_l)
                 .state(|m, v| m.state[4] = v)
                 .nominal(10.0)
                 .unit("rad/s")
                 .describe("Angular velocity of the left wheel"),
             V::real("x_P", 108, |m| m.out.x_p)
                 .output(&["x_M", "theta"])
+                .rate(|m| m.rates.x_p)
                 .unit("m")
                 .describe("x of the tracked point P, a distance C ahead of M"),
             V::real("y_P", 109, |m| m.out.y_p)
                 .output(&["y_M", "theta"])
+                .rate(|m| m.rates.y_p)
                 .unit("m")
                 .describe("y of the tracked point P, a distance C ahead of M"),
             V::real("slip_R", 110, |m| m.out.slip_r)
                 .output(&[TIME, "ext_slip_R"])
+                .rate(|m| m.rates.slip_r)
                 .unit("m/s")
                 .describe("Current longitudinal slip velocity of the right wheel (profile + external)"),
             V::real("slip_L", 111, |m| m.out.slip_l)
                 .output(&[TIME, "ext_slip_L"])
+                .rate(|m| m.rates.slip_l)
                 .unit("m/s")
                 .describe("Current longitudinal slip velocity of the left wheel (profile + external)"),
             V::real("slip_lat", 112, |m| m.out.slip_lat)
                 .output(&[TIME, "ext_slip_lat"])
+                .rate(|m| m.rates.slip_lat)
                 .unit("m/s")
                 .describe("Current lateral slip velocity (profile + external)"),
             // State derivatives of Model Exchange (docs/model.md §2-3, §12).

@@ -553,14 +553,6 @@ fn unsupported_functions_return_error_with_reason() {
         );
         assert!(f.log.contains("providesDirectionalDerivative"));
         assert_eq!(
-            fmi2SetRealInputDerivatives(f.c, null(), 0, null(), null()),
-            fmi2Status::Error
-        );
-        assert_eq!(
-            fmi2GetRealOutputDerivatives(f.c, null(), 0, null(), null_mut()),
-            fmi2Status::Error
-        );
-        assert_eq!(
             fmi2GetStatus(f.c, FMI2_DO_STEP_STATUS, &mut st),
             fmi2Status::Discard
         );
@@ -575,6 +567,87 @@ fn unsupported_functions_return_error_with_reason() {
         );
         assert_eq!(b, 0);
     }
+}
+
+/// fmi2GetRealOutputDerivatives gives first derivatives of the outputs
+/// (x_M's is dx_M), refuses other orders and non-outputs;
+/// fmi2SetRealInputDerivatives ramps the torques over the next step only
+/// and refuses non-inputs, other orders, NaN and the wrong state; neither
+/// belongs to Model Exchange.
+#[test]
+fn input_and_output_derivatives_follow_the_standard() {
+    let f = initialized();
+    f.set("tau_R", 4.0);
+    assert_eq!(f.step(0.0, 1e-2), fmi2Status::OK);
+    let der = |names: &[&str], order: i32| -> (fmi2Status, Vec<f64>) {
+        let vrs: Vec<u32> = names.iter().map(|n| vr(n)).collect();
+        let orders = vec![order; vrs.len()];
+        let mut out = vec![f64::NAN; vrs.len()];
+        // SAFETY: three arrays of vrs.len() elements on a live instance.
+        let s = unsafe {
+            fmi2GetRealOutputDerivatives(
+                f.c,
+                vrs.as_ptr(),
+                vrs.len(),
+                orders.as_ptr(),
+                out.as_mut_ptr(),
+            )
+        };
+        (s, out)
+    };
+    let set_rate = |names: &[&str], orders: &[i32], v: &[f64]| -> fmi2Status {
+        let vrs: Vec<u32> = names.iter().map(|n| vr(n)).collect();
+        // SAFETY: as above.
+        unsafe {
+            fmi2SetRealInputDerivatives(f.c, vrs.as_ptr(), vrs.len(), orders.as_ptr(), v.as_ptr())
+        }
+    };
+    let (s, d) = der(&["x_M", "y_M", "theta"], 1);
+    assert_eq!(s, fmi2Status::OK);
+    assert_eq!(d, vec![f.get("dx_M"), f.get("dy_M"), f.get("dtheta")]);
+    assert_eq!(der(&["x_M"], 2).0, fmi2Status::Error);
+    assert!(f
+        .log
+        .contains("order 2 for x_M: maxOutputDerivativeOrder is 1"));
+    assert_eq!(der(&["tau_R"], 1).0, fmi2Status::Error);
+    assert!(f.log.contains("not a Real output with a derivative"));
+    assert_eq!(set_rate(&["x_M"], &[1], &[1.0]), fmi2Status::Error);
+    assert!(f.log.contains("not an interpolated Real input"));
+    assert_eq!(set_rate(&["tau_R"], &[2], &[1.0]), fmi2Status::Error);
+    assert_eq!(set_rate(&["tau_R"], &[1], &[f64::NAN]), fmi2Status::Error);
+    assert!(f.log.contains("derivative NaN of tau_R is not finite"));
+    // A ramp over one step, then held again: a twin held all along
+    // differs after the ramp's step, and the next step (held in both) adds
+    // the same wheel-speed increment to both (the ramp's rate was reset).
+    let twin = initialized();
+    twin.set("tau_R", 4.0);
+    assert_eq!(twin.step(0.0, 1e-2), fmi2Status::OK);
+    assert_eq!(set_rate(&["tau_R"], &[1], &[100.0]), fmi2Status::OK);
+    assert_eq!(f.step(1e-2, 1e-2), fmi2Status::OK);
+    assert_eq!(twin.step(1e-2, 1e-2), fmi2Status::OK);
+    assert_ne!(outputs(&f), outputs(&twin), "the ramp changed the step");
+    let before = (outputs(&f), outputs(&twin));
+    assert_eq!(f.step(2e-2, 1e-2), fmi2Status::OK);
+    assert_eq!(twin.step(2e-2, 1e-2), fmi2Status::OK);
+    let inc = |a: &[f64], b: &[f64]| b[6] - a[6];
+    assert!((inc(&before.0, &outputs(&f)) - inc(&before.1, &outputs(&twin))).abs() < 1e-6);
+    // Model Exchange has neither.
+    let me = Fmu::new_model_exchange(fmu_testkit::fmi2_api!(), "plant-me");
+    me.initialize();
+    let (vrs, orders, mut out) = ([vr("x_M")], [1], [0.0]);
+    // SAFETY: one-element arrays on a live instance.
+    unsafe {
+        assert_eq!(
+            fmi2GetRealOutputDerivatives(me.c, vrs.as_ptr(), 1, orders.as_ptr(), out.as_mut_ptr()),
+            fmi2Status::Error
+        );
+    }
+    assert!(
+        me.log
+            .contains("fmi2GetRealOutputDerivatives: illegal call in state eventMode"),
+        "{}",
+        me.log.dump()
+    );
 }
 
 #[test]

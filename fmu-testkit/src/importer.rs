@@ -204,6 +204,15 @@ pub struct Exports2 {
         *const f64,
         *mut f64,
     ) -> fmi2Status,
+    pub set_real_input_derivatives: unsafe extern "C" fn(
+        fmi2Component,
+        *const u32,
+        usize,
+        *const i32,
+        *const f64,
+    ) -> fmi2Status,
+    pub get_real_output_derivatives:
+        unsafe extern "C" fn(fmi2Component, *const u32, usize, *const i32, *mut f64) -> fmi2Status,
     // Model Exchange.
     pub set_time: unsafe extern "C" fn(fmi2Component, f64) -> fmi2Status,
     pub set_continuous_states: unsafe extern "C" fn(fmi2Component, *const f64, usize) -> fmi2Status,
@@ -256,6 +265,8 @@ macro_rules! fmi2_api {
             get_real_status: fmi2GetRealStatus,
             get_boolean_status: fmi2GetBooleanStatus,
             get_directional_derivative: fmi2GetDirectionalDerivative,
+            set_real_input_derivatives: fmi2SetRealInputDerivatives,
+            get_real_output_derivatives: fmi2GetRealOutputDerivatives,
             set_time: fmi2SetTime,
             set_continuous_states: fmi2SetContinuousStates,
             get_derivatives: fmi2GetDerivatives,

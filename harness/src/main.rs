@@ -88,6 +88,10 @@ struct RunArgs {
     /// (repeatable; a single FMU's variables need no instance).
     #[arg(long = "set", value_name = "INST.VAR=VALUE")]
     set: Vec<String>,
+    /// Override the inputs between steps: hold, or linear (ramp them
+    /// with their sources' output derivatives).
+    #[arg(long, value_name = "HOW")]
+    input_extrapolation: Option<String>,
     /// A single FMU's interface: cs or me (default: Co-Simulation where
     /// the FMU has it, else Model Exchange).
     #[arg(long, value_name = "cs|me")]
@@ -271,6 +275,7 @@ fn dispatch(cli: Cli, verbosity: Verbosity) -> Result<(), Failure> {
                 rtol: args.rtol,
                 atol: args.atol,
                 max_step: args.max_step,
+                input_extrapolation: args.input_extrapolation.clone(),
             };
             let one_fmu = |p: &Path| {
                 p.extension().is_some_and(|e| e.eq_ignore_ascii_case("fmu"))

@@ -12,7 +12,10 @@ use crate::profiles::{DisturbanceProfile, Slip, SlipProfile};
 /// The plant state [x_M, y_M, θ, φ̇_R, φ̇_L] (m, m, rad, rad/s, rad/s).
 pub type State = SVector<f64, 5>;
 
-/// The plant's inputs, held constant over a communication step.
+/// The plant's inputs, held constant over a communication step unless an
+/// importer gave their time derivatives (docs/model.md §13): then each input
+/// is the ramp `u + u̇ (t − t_k)` over the step, and the same struct holds
+/// the rates.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct Input {
     /// Wheel torques [τ_R, τ_L] [N·m].
@@ -21,6 +24,22 @@ pub struct Input {
     pub ext_slip: Vector3<f64>,
     /// Additive disturbance torques [N·m].
     pub ext_tau_d: Vector2<f64>,
+}
+
+impl Input {
+    /// The ramp `self + rate · dt` (docs/model.md §13).
+    pub fn ramp(&self, rate: &Input, dt: f64) -> Input {
+        Input {
+            tau: self.tau + rate.tau * dt,
+            ext_slip: self.ext_slip + rate.ext_slip * dt,
+            ext_tau_d: self.ext_tau_d + rate.ext_tau_d * dt,
+        }
+    }
+
+    /// Every field zero (inputs held: the step of docs/model.md §3).
+    pub fn is_zero(&self) -> bool {
+        *self == Input::default()
+    }
 }
 
 /// Initial pose of the tracked point P and wheel speeds (docs/model.md §4 [choice]).
@@ -133,6 +152,14 @@ impl Plant {
         }
     }
 
+    /// [`Plant::at_time`] with the inputs' rates: an external slip that
+    /// ramps adds its rate to the slip accelerations (docs/model.md §13).
+    fn at_time_ramped(&self, t: f64, slip_on: bool, u: &Input, du: &Input) -> TimeTerms {
+        let mut tt = self.at_time(t, slip_on, u);
+        tt.slip.acceleration += du.ext_slip;
+        tt
+    }
+
     /// ẋ = f(t, x, u) with the slip profile on or off (docs/model.md §2, §3).
     pub fn derivative(&self, t: f64, x: &State, u: &Input, slip_on: bool) -> State {
         self.derivative_at(x, u, &self.at_time(t, slip_on, u))
@@ -201,10 +228,59 @@ impl Plant {
         }
     }
 
+    /// The time derivatives of [`Plant::outputs_with`] (docs/model.md §13):
+    /// d/dt of every output at `t` for state `x`, input `u` and input
+    /// rates `du` (zero: inputs held), in an [`Outputs`] of rates. Sensor
+    /// noise, one sample per communication step, has no rate.
+    pub fn output_rates(&self, t: f64, x: &State, u: &Input, du: &Input, slip_on: bool) -> Outputs {
+        let tt = self.at_time_ramped(t, slip_on, u, du);
+        let (rate, v_dot) = self.rates(x, u, &tt);
+        let RobotParams { r, b, c, .. } = self.robot;
+        let (s, a) = (tt.slip.velocity, tt.slip.acceleration);
+        let big_omega = r * (x[3] + x[4]) / 2.0 + (s[0] + s[1]) / 2.0;
+        let omega = rate[2];
+        // Ω̇ = r (v̇_R + v̇_L)/2 + χ̈ and ω̇ = μ̇ + ϑ̇ (§2 differentiated).
+        let big_omega_dot = r * (v_dot[0] + v_dot[1]) / 2.0 + (a[0] + a[1]) / 2.0;
+        let omega_dot = r * (v_dot[0] - v_dot[1]) / (2.0 * b) + (a[0] - a[1]) / (2.0 * b);
+        let (sin, cos) = x[2].sin_cos();
+        Outputs {
+            x_m: rate[0],
+            y_m: rate[1],
+            theta: omega,
+            dx_m: big_omega_dot * cos - big_omega * omega * sin - a[2] * sin - s[2] * omega * cos,
+            dy_m: big_omega_dot * sin + big_omega * omega * cos + a[2] * cos - s[2] * omega * sin,
+            dtheta: omega_dot,
+            dphi_r: v_dot[0],
+            dphi_l: v_dot[1],
+            x_p: rate[0] - c * sin * omega,
+            y_p: rate[1] + c * cos * omega,
+            slip_r: a[0],
+            slip_l: a[1],
+            slip_lat: a[2],
+        }
+    }
+
     /// Integrate from `t` over `h` with inputs held: RK4 in equal substeps
     /// of at most `max_substep`, the interval split exactly at the slip
     /// onset so that no substep straddles it.
     pub fn advance(&self, t: f64, h: f64, x: &State, u: &Input, max_substep: f64) -> State {
+        self.advance_ramped(t, h, x, u, &Input::default(), max_substep)
+    }
+
+    /// [`Plant::advance`] with the inputs ramping at the rates `du` from
+    /// their values at `t` (docs/model.md §13): each RK4 stage sees the
+    /// inputs at its own time. Rates of zero take the held-input path,
+    /// bit for bit.
+    pub fn advance_ramped(
+        &self,
+        t: f64,
+        h: f64,
+        x: &State,
+        u: &Input,
+        du: &Input,
+        max_substep: f64,
+    ) -> State {
+        let held = du.is_zero();
         let t_end = t + h;
         let mut x = *x;
         let mut seg_start = t;
@@ -230,7 +306,19 @@ impl Plant {
             };
             for k in 0..n {
                 let tk = seg_start + span * (k as f64) / (n as f64);
-                x = rk4(|tt, xx| self.derivative_at(xx, u, &terms(tt)), tk, &x, dt);
+                x = if held {
+                    rk4(|tt, xx| self.derivative_at(xx, u, &terms(tt)), tk, &x, dt)
+                } else {
+                    rk4(
+                        |tt, xx| {
+                            let ut = u.ramp(du, tt - t);
+                            self.derivative_at(xx, &ut, &self.at_time_ramped(tt, on, &ut, du))
+                        },
+                        tk,
+                        &x,
+                        dt,
+                    )
+                };
             }
             seg_start = seg_end;
         }
@@ -351,6 +439,91 @@ mod tests {
         let mid = p.advance(1.95, 0.05, &x0, &u, 1e-3);
         let two = p.advance(2.0, 0.05, &mid, &u, 1e-3);
         assert!((one - two).norm() < 1e-14, "{}", (one - two).norm());
+    }
+
+    /// Every output's rate equals a central difference along the motion
+    /// (state moved by ẋ, inputs by their rates), at points with and
+    /// without slip, with ramping inputs of every kind.
+    #[test]
+    fn output_rates_are_the_time_derivatives_of_the_outputs() {
+        let p = paper();
+        let u = Input {
+            tau: Vector2::new(4.0, -2.5),
+            ext_slip: Vector3::new(0.1, -0.2, 0.05),
+            ext_tau_d: Vector2::new(0.3, 0.1),
+        };
+        let du = Input {
+            tau: Vector2::new(-3.0, 7.0),
+            ext_slip: Vector3::new(0.4, 0.3, -0.6),
+            ext_tau_d: Vector2::new(1.0, -2.0),
+        };
+        let x = State::from([0.2, -0.4, 0.7, 3.0, -1.5]);
+        for (t, on) in [(0.7, false), (3.3, true), (11.0, true)] {
+            let rates = p.output_rates(t, &x, &u, &du, on);
+            let at = |d: f64| {
+                let ud = u.ramp(&du, d);
+                let xd = x + p.derivative_at(&x, &u, &p.at_time_ramped(t, on, &u, &du)) * d;
+                let o = p.outputs_with(t + d, &xd, &ud, on);
+                [
+                    o.x_m, o.y_m, o.theta, o.dx_m, o.dy_m, o.dtheta, o.dphi_r, o.dphi_l, o.x_p,
+                    o.y_p,
+                ]
+            };
+            let d = 1e-6;
+            let (hi, lo) = (at(d), at(-d));
+            let r = [
+                rates.x_m,
+                rates.y_m,
+                rates.theta,
+                rates.dx_m,
+                rates.dy_m,
+                rates.dtheta,
+                rates.dphi_r,
+                rates.dphi_l,
+                rates.x_p,
+                rates.y_p,
+            ];
+            for k in 0..r.len() {
+                let fd = (hi[k] - lo[k]) / (2.0 * d);
+                assert!(
+                    (fd - r[k]).abs() <= 1e-7 * (1.0 + r[k].abs()),
+                    "t = {t}, output {k}: rate {} vs central difference {fd}",
+                    r[k]
+                );
+            }
+            // The slip outputs' rates: the profile's accelerations plus the
+            // external slip's rate.
+            let s = p.slip.slip(t, on);
+            assert_eq!(rates.slip_lat, s.acceleration[2] + du.ext_slip[2]);
+        }
+    }
+
+    /// Rates of zero are the held step bit for bit; a ramp over one step is
+    /// the ramp over two half steps, the second starting where the first
+    /// ends (one input function of time, however the step is cut).
+    #[test]
+    fn a_ramped_step_is_one_input_function_of_time() {
+        let p = paper();
+        let u = Input {
+            tau: Vector2::new(4.0, 2.0),
+            ext_slip: Vector3::new(0.1, 0.0, -0.1),
+            ..Default::default()
+        };
+        let x = p.initial_state();
+        assert_eq!(
+            p.advance_ramped(1.9, 0.2, &x, &u, &Input::default(), 1e-3),
+            p.advance(1.9, 0.2, &x, &u, 1e-3)
+        );
+        let du = Input {
+            tau: Vector2::new(-20.0, 15.0),
+            ext_slip: Vector3::new(0.5, -0.5, 0.2),
+            ext_tau_d: Vector2::new(3.0, 0.0),
+        };
+        let one = p.advance_ramped(1.9, 0.2, &x, &u, &du, 1e-3);
+        let mid = p.advance_ramped(1.9, 0.1, &x, &u, &du, 1e-3);
+        let two = p.advance_ramped(2.0, 0.1, &mid, &u.ramp(&du, 0.1), &du, 1e-3);
+        assert!((one - two).norm() < 1e-12, "{}", (one - two).norm());
+        assert!((one - p.advance(1.9, 0.2, &x, &u, 1e-3)).norm() > 1e-3);
     }
 
     #[test]

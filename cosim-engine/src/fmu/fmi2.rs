@@ -82,6 +82,8 @@ fmi_functions! {
         get_string: "fmi2GetString": fmi2GetStringTYPE;
         optional:
         do_step: "fmi2DoStep": fmi2DoStepTYPE,
+        set_real_input_derivatives: "fmi2SetRealInputDerivatives": fmi2SetRealInputDerivativesTYPE,
+        get_real_output_derivatives: "fmi2GetRealOutputDerivatives": fmi2GetRealOutputDerivativesTYPE,
         get_real_status: "fmi2GetRealStatus": fmi2GetRealStatusTYPE,
         get_boolean_status: "fmi2GetBooleanStatus": fmi2GetBooleanStatusTYPE,
     }
@@ -334,6 +336,37 @@ impl Api2 {
         // SAFETY: see the impl and above.
         let s = unsafe { (self.f.set_string)(c, vr.as_ptr(), vr.len(), v.as_ptr()) };
         ("fmi2SetString", s)
+    }
+
+    /// Input derivatives of the orders `order` (§4.2.1); `None` where the
+    /// library lacks the function.
+    pub(super) fn set_input_derivatives(
+        &self,
+        c: fmi2Component,
+        vr: &[u32],
+        order: &[i32],
+        v: &[f64],
+    ) -> Option<Called> {
+        let f = self.f.set_real_input_derivatives?;
+        // SAFETY: see the impl; the three arrays have vr.len() elements
+        // (the facade checks).
+        let s = unsafe { f(c, vr.as_ptr(), vr.len(), order.as_ptr(), v.as_ptr()) };
+        Some(("fmi2SetRealInputDerivatives", s))
+    }
+
+    /// Output derivatives of the orders `order` (§4.2.1); `None` where the
+    /// library lacks the function.
+    pub(super) fn get_output_derivatives(
+        &self,
+        c: fmi2Component,
+        vr: &[u32],
+        order: &[i32],
+        out: &mut [f64],
+    ) -> Option<Called> {
+        let f = self.f.get_real_output_derivatives?;
+        // SAFETY: as above.
+        let s = unsafe { f(c, vr.as_ptr(), vr.len(), order.as_ptr(), out.as_mut_ptr()) };
+        Some(("fmi2GetRealOutputDerivatives", s))
     }
 
     /// One step; `None` for a Model Exchange instance (no fmi2DoStep).

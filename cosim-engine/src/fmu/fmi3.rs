@@ -66,6 +66,7 @@ fmi_functions! {
         instantiate: "fmi3InstantiateCoSimulation": fmi3InstantiateCoSimulationTYPE,
         do_step: "fmi3DoStep": fmi3DoStepTYPE;
         optional:
+        get_output_derivatives: "fmi3GetOutputDerivatives": fmi3GetOutputDerivativesTYPE,
     }
 }
 
@@ -489,6 +490,29 @@ impl Api3 {
             }
         }
         ("fmi3DoStep", s)
+    }
+
+    /// `fmi3GetOutputDerivatives` of scalar outputs (§2.2.12); `None`
+    /// where the library lacks it.
+    pub(crate) fn get_output_derivatives(
+        &mut self,
+        c: *mut c_void,
+        vr: &[u32],
+        order: &[i32],
+        out: &mut [f64],
+    ) -> Option<Called> {
+        let f = self.cs.and_then(|cs| cs.get_output_derivatives)?;
+        // SAFETY: a live instance; the three arrays hold vr.len() scalars.
+        Some(("fmi3GetOutputDerivatives", unsafe {
+            f(
+                c,
+                vr.as_ptr(),
+                vr.len(),
+                order.as_ptr(),
+                out.as_mut_ptr(),
+                out.len(),
+            )
+        }))
     }
 
     pub(crate) fn discarded(&self) -> Discarded {

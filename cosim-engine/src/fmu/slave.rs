@@ -63,6 +63,8 @@ pub struct Slave {
     elements: HashMap<u32, Element3>,
     /// Scratch: FMI 2.0 Integers, values of translated calls.
     ints: Vec<i32>,
+    /// Scratch: the derivative orders of a derivative call (all 1).
+    orders: Vec<i32>,
     vals: Vec<Val>,
 }
 
@@ -184,6 +186,7 @@ impl Slave {
             elements: translated_elements(&archive.description),
             excluded: archive.excluded.clone(),
             ints: Vec::new(),
+            orders: Vec::new(),
             vals: Vec::new(),
             description: archive.description.clone(),
             interface,
@@ -749,6 +752,81 @@ impl Slave {
             Api::V2(a) => a.discarded(c),
             Api::V3(a) => a.discarded(),
         }
+    }
+
+    /// Whether the view's value reference `vr` reaches the FMU as it is
+    /// (not an FMI 3.0 array element or another type the view translates).
+    pub fn is_direct(&self, vr: u32) -> bool {
+        !self.elements.contains_key(&vr)
+    }
+
+    /// The orders array of a first-derivative call on `n` variables.
+    fn first_orders(&mut self, n: usize) -> &[i32] {
+        if self.orders.len() < n {
+            self.orders.resize(n, 1);
+        }
+        &self.orders[..n]
+    }
+
+    /// First time derivatives of Real inputs for the next step
+    /// (`fmi2SetRealInputDerivatives`; the FMU says `canInterpolateInputs`).
+    /// FMI 3.0 has no such call.
+    pub fn set_input_derivatives(
+        &mut self,
+        vr: &[u32],
+        v: &[f64],
+        t: f64,
+    ) -> Result<(), CallError> {
+        const CALL: &str = "fmi2SetRealInputDerivatives";
+        Self::same_length(CALL, vr.len(), v.len(), t)?;
+        let c = self.c;
+        self.first_orders(vr.len());
+        let called = match &self.api {
+            Api::V2(a) => a.set_input_derivatives(c, vr, &self.orders[..vr.len()], v),
+            Api::V3(_) => {
+                return Err(CallError::refused(
+                    CALL,
+                    t,
+                    "refused by the master: FMI 3.0 has no input derivatives",
+                ))
+            }
+        };
+        let Some((call, s)) = called else {
+            return Err(CallError::refused(
+                CALL,
+                t,
+                "refused by the master: the FMU's library does not export it",
+            ));
+        };
+        self.check(call, s, t)
+    }
+
+    /// First time derivatives of Real outputs at the current time
+    /// (`fmi2GetRealOutputDerivatives`, `fmi3GetOutputDerivatives`; the
+    /// FMU says `maxOutputDerivativeOrder` ≥ 1).
+    pub fn get_output_derivatives(
+        &mut self,
+        vr: &[u32],
+        out: &mut [f64],
+        t: f64,
+    ) -> Result<(), CallError> {
+        let name = self.call_name("fmi2GetRealOutputDerivatives", "fmi3GetOutputDerivatives");
+        Self::same_length(name, vr.len(), out.len(), t)?;
+        let c = self.c;
+        self.first_orders(vr.len());
+        let orders = &self.orders[..vr.len()];
+        let called = match &mut self.api {
+            Api::V2(a) => a.get_output_derivatives(c, vr, orders, out),
+            Api::V3(a) => a.get_output_derivatives(c, vr, orders, out),
+        };
+        let Some((call, s)) = called else {
+            return Err(CallError::refused(
+                name,
+                t,
+                "refused by the master: the FMU's library does not export it",
+            ));
+        };
+        self.check(call, s, t)
     }
 
     /// One step. A fmi2Discard comes back as an error with status

@@ -667,4 +667,4 @@ fn set_remaining(
 }
 
 #[cfg(test)]
-mod tests;
+pub(crate) mod tests;

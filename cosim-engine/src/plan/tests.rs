@@ -3,7 +3,7 @@ use super::*;
 
 /// A model description with inputs `u*`, outputs `y*` and the given
 /// dependencies (`None` = attribute absent).
-fn md(inputs: &[&str], outputs: &[(&str, Option<&[&str]>)]) -> ModelDescription {
+pub(crate) fn md(inputs: &[&str], outputs: &[(&str, Option<&[&str]>)]) -> ModelDescription {
     let mut xml = String::from(
         "<fmiModelDescription fmiVersion=\"2.0\" modelName=\"m\" guid=\"g\">\
          <CoSimulation modelIdentifier=\"m\"/><ModelVariables>",
@@ -38,7 +38,7 @@ fn md(inputs: &[&str], outputs: &[(&str, Option<&[&str]>)]) -> ModelDescription 
     model_description::from_xml(&xml).unwrap()
 }
 
-fn conn(mds: &[(&str, &ModelDescription)], from: &str, to: &str) -> Connection {
+pub(crate) fn conn(mds: &[(&str, &ModelDescription)], from: &str, to: &str) -> Connection {
     let find = |s: &str| {
         let (i, v) = s.split_once('.').unwrap();
         let inst = mds.iter().position(|(n, _)| *n == i).unwrap();
@@ -60,7 +60,7 @@ fn conn(mds: &[(&str, &ModelDescription)], from: &str, to: &str) -> Connection {
 }
 
 /// Plan instances of these (name, description) pairs, feedthrough as declared.
-fn instances<'a>(mds: &[(&'a str, &'a ModelDescription)]) -> Vec<PlanInstance<'a>> {
+pub(crate) fn instances<'a>(mds: &[(&'a str, &'a ModelDescription)]) -> Vec<PlanInstance<'a>> {
     mds.iter()
         .map(|&(name, md)| PlanInstance {
             name,

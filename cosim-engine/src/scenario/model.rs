@@ -11,6 +11,8 @@
 //! connections = ["ctrl.tau_R -> plant.tau_R"]   # explicit, with any names
 //! record = ["ctrl.pos_error"] # optional, default: all outputs
 //! algorithm = "jacobi"        # optional, default "gauss_seidel"
+//! input_extrapolation = "linear" # optional, default "hold": inputs ramp
+//!                             # with their sources' output derivatives
 //!
 //! [[instance]]
 //! name = "plant"
@@ -150,6 +152,42 @@ pub struct ScenarioFile {
     /// The co-simulation algorithm: `"gauss_seidel"` (default) or
     /// `"jacobi"`.
     pub algorithm: Option<String>,
+    /// `"hold"` (default) or `"linear"` ([`Extrapolation`]).
+    pub input_extrapolation: Option<String>,
+}
+
+/// What a Co-Simulation input does between communication points.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Extrapolation {
+    /// Held at the value set (zero-order hold).
+    #[default]
+    Hold,
+    /// A ramp: where the source FMU gives output derivatives
+    /// (`maxOutputDerivativeOrder` ≥ 1) and the target interpolates its
+    /// inputs (FMI 2.0 `canInterpolateInputs`), the master passes the
+    /// output's first derivative as the input's (`fmi2GetRealOutputDerivatives`
+    /// → `fmi2SetRealInputDerivatives`); other connections hold.
+    Linear,
+}
+
+impl Extrapolation {
+    pub fn name(self) -> &'static str {
+        match self {
+            Extrapolation::Hold => "hold",
+            Extrapolation::Linear => "linear",
+        }
+    }
+
+    /// From the scenario's or the command line's text.
+    pub fn parse(s: &str) -> std::result::Result<Extrapolation, String> {
+        match s {
+            "hold" => Ok(Extrapolation::Hold),
+            "linear" => Ok(Extrapolation::Linear),
+            other => Err(format!(
+                "input_extrapolation {other:?} is not \"hold\" or \"linear\""
+            )),
+        }
+    }
 }
 
 /// The order of a communication point's exchange and steps.
@@ -286,6 +324,7 @@ pub struct Scenario {
     /// How algebraic loops are solved.
     pub loops: LoopSettings,
     pub algorithm: Algorithm,
+    pub input_extrapolation: Extrapolation,
     /// Keeps an extracted `.ssp` alive while its FMUs are in use.
     pub extracted: Option<std::sync::Arc<tempfile::TempDir>>,
     /// What was taken from the FMUs rather than the file (for the log).
@@ -400,6 +439,7 @@ pub struct Overrides {
     pub rtol: Option<f64>,
     pub atol: Option<f64>,
     pub max_step: Option<f64>,
+    pub input_extrapolation: Option<String>,
 }
 
 /// Folders searched for an FMU named by a relative path that is not found
@@ -664,6 +704,14 @@ impl Scenario {
                 )))
             }
         };
+        let input_extrapolation = ov
+            .input_extrapolation
+            .as_deref()
+            .or(f.input_extrapolation.as_deref())
+            .map(Extrapolation::parse)
+            .transpose()
+            .map_err(err)?
+            .unwrap_or_default();
         let record = match f.record {
             None => None,
             Some(list) => Some(
@@ -696,6 +744,7 @@ impl Scenario {
             solver,
             loops,
             algorithm,
+            input_extrapolation,
             extracted: None,
             notes,
             digest: String::new(),
@@ -708,6 +757,9 @@ impl Scenario {
                 ov.rtol.map(|r| format!("--rtol {r}")),
                 ov.atol.map(|a| format!("--atol {a}")),
                 ov.max_step.map(|h| format!("--max-step {h}")),
+                ov.input_extrapolation
+                    .as_ref()
+                    .map(|e| format!("--input-extrapolation {e}")),
             ]
             .into_iter()
             .flatten()

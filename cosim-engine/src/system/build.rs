@@ -6,11 +6,12 @@ use crate::error::{error, fail, Context, Result};
 use model_description::{BaseType, Causality, Excluded, ModelDescription, Type3};
 
 use crate::exchange::Exchanger;
+use crate::extrapolation::{Capability, Extrapolator};
 use crate::fmu::archive::FmuArchive;
 use crate::fmu::slave::{CallError, Interface, Slave, Verbosity};
 use crate::me::group::{Group, Member, Settings};
 use crate::plan::{self, Connection, PlanInstance, VarRef};
-use crate::scenario::{Endpoint, Scenario, Transform};
+use crate::scenario::{Endpoint, Extrapolation, Scenario, Transform};
 use crate::signals::SignalInput;
 use crate::timeline::Timeline;
 
@@ -692,6 +693,39 @@ impl System {
                 timeline.step_size(timeline.steps - 1)
             ));
         }
+        let extrapolator = match scenario.input_extrapolation {
+            Extrapolation::Hold => None,
+            Extrapolation::Linear => {
+                let caps: Vec<Capability> = (0..n)
+                    .map(|i| {
+                        let cs = mds[i]
+                            .co_simulation
+                            .as_ref()
+                            .filter(|_| interfaces[i] == Interface::CoSimulation);
+                        Capability {
+                            gives: cs.is_some_and(|c| c.max_output_derivative_order >= 1),
+                            takes: cs.is_some_and(|c| c.can_interpolate_inputs),
+                            every_step: multiples[i] == 1,
+                        }
+                    })
+                    .collect();
+                let x = Extrapolator::new(&plan, &caps, |i, vr| slaves[i].is_direct(vr));
+                notes.push(match &x {
+                    Some(x) => format!(
+                        "input extrapolation: {} inputs ramp with their sources' output \
+                         derivatives ({}); every other input holds",
+                        x.ramps.len(),
+                        x.ramps.join(", ")
+                    ),
+                    None => "input_extrapolation = \"linear\" changes nothing: no connection \
+                             joins an FMU that gives output derivatives \
+                             (maxOutputDerivativeOrder >= 1, stepping at every base step) to \
+                             one that interpolates its inputs (FMI 2.0 canInterpolateInputs)"
+                        .to_string(),
+                });
+                x
+            }
+        };
         let mut ex = Exchanger::new(&plan);
         // The multi-rate mask is filled in the step loop without allocating.
         ex.held.reserve(slaves.len());
@@ -702,6 +736,7 @@ impl System {
             recorded,
             timeline,
             ex,
+            extrapolator,
             groups,
             signals,
             busy: Default::default(),

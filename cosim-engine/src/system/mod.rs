@@ -16,6 +16,7 @@ use std::sync::Arc;
 use model_description::BaseType;
 
 use crate::exchange::Exchanger;
+use crate::extrapolation::Extrapolator;
 use crate::fmu::slave::Slave;
 use crate::me::group::Group;
 use crate::plan::Plan;
@@ -66,6 +67,8 @@ pub struct System {
     pub recorded: Vec<usize>,
     pub timeline: Timeline,
     ex: Exchanger,
+    /// Input extrapolation's derivative exchange, when any connection ramps.
+    extrapolator: Option<Extrapolator>,
     /// The Model Exchange instances, integrated in groups.
     pub groups: Vec<Group>,
     /// Inputs of Co-Simulation instances fed from signal tables, set at

@@ -6,6 +6,7 @@ use crate::error::{fail, Result, RunError};
 use model_description::BaseType;
 
 use crate::exchange::{call_error, Pass};
+use crate::extrapolation::RatePass;
 use crate::fmu::slave::{CallError, Discarded, Interface, DISCARD};
 use crate::me::group::Advance;
 use crate::record::{Field, Recorder};
@@ -23,25 +24,40 @@ impl System {
     /// only the reads: after an FMU has terminated, nothing is set). With
     /// `jacobi`: every output read, then the signal tables and every input
     /// set (Jacobi after the start).
+    ///
+    /// With input extrapolation, the derivatives follow the values: after
+    /// all of them (Gauss–Seidel), or with each half (Jacobi).
     fn exchange(&mut self, t: f64, outputs_only: bool, jacobi: bool) -> Result<(), RunError> {
         if jacobi && !outputs_only {
             self.ex
                 .run(&self.plan, &mut self.slaves, t, Pass::Reads, &self.busy)?;
+            self.rates(t, RatePass::Reads)?;
             self.set_signals(t)?;
-            return self
-                .ex
-                .run(&self.plan, &mut self.slaves, t, Pass::Writes, &self.busy);
+            self.ex
+                .run(&self.plan, &mut self.slaves, t, Pass::Writes, &self.busy)?;
+            return self.rates(t, RatePass::Writes);
         }
-        if !outputs_only {
-            self.set_signals(t)?;
+        if outputs_only {
+            return self.ex.run(
+                &self.plan,
+                &mut self.slaves,
+                t,
+                Pass::OutputsOnly,
+                &self.busy,
+            );
         }
-        let pass = if outputs_only {
-            Pass::OutputsOnly
-        } else {
-            Pass::All
-        };
+        self.set_signals(t)?;
         self.ex
-            .run(&self.plan, &mut self.slaves, t, pass, &self.busy)
+            .run(&self.plan, &mut self.slaves, t, Pass::All, &self.busy)?;
+        self.rates(t, RatePass::All)
+    }
+
+    /// Input extrapolation's derivative exchange at `t`, if it has one.
+    fn rates(&mut self, t: f64, pass: RatePass) -> Result<(), RunError> {
+        match &mut self.extrapolator {
+            Some(x) => x.run(&mut self.slaves, t, pass, &self.ex.held, &self.busy),
+            None => Ok(()),
+        }
     }
 
     /// The inputs fed from signal tables, at `t` (after a jump there).

@@ -211,22 +211,22 @@ macro_rules! export_fmu {
             #[no_mangle]
             pub unsafe extern "C" fn fmi2SetRealInputDerivatives(
                 c: fmi2Component,
-                _vr: *const fmi2ValueReference,
-                _n: usize,
-                _order: *const fmi2Integer,
-                _value: *const fmi2Real,
+                vr: *const fmi2ValueReference,
+                n: usize,
+                order: *const fmi2Integer,
+                value: *const fmi2Real,
             ) -> fmi2Status {
-                functions::set_real_input_derivatives::<M>(c)
+                functions::set_real_input_derivatives::<M>(c, vr, n, order, value)
             }
             #[no_mangle]
             pub unsafe extern "C" fn fmi2GetRealOutputDerivatives(
                 c: fmi2Component,
-                _vr: *const fmi2ValueReference,
-                _n: usize,
-                _order: *const fmi2Integer,
-                _value: *mut fmi2Real,
+                vr: *const fmi2ValueReference,
+                n: usize,
+                order: *const fmi2Integer,
+                value: *mut fmi2Real,
             ) -> fmi2Status {
-                functions::get_real_output_derivatives::<M>(c)
+                functions::get_real_output_derivatives::<M>(c, vr, n, order, value)
             }
             #[no_mangle]
             pub unsafe extern "C" fn fmi2DoStep(

@@ -334,23 +334,40 @@ pub unsafe fn get_directional_derivative<M: FmuModel>(c: fmi2Component) -> fmi2S
 }
 
 /// # Safety
-/// As for the guard.
-pub unsafe fn set_real_input_derivatives<M: FmuModel>(c: fmi2Component) -> fmi2Status {
+/// As for the guard; arrays must hold `n` elements.
+pub unsafe fn set_real_input_derivatives<M: FmuModel>(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    n: usize,
+    order: *const fmi2Integer,
+    value: *const f64,
+) -> fmi2Status {
     // SAFETY: the argument stated on `guarded` (this function's contract,
     // forwarded).
     unsafe {
-        guarded::<M>(c, "fmi2SetRealInputDerivatives", phase::SET, |_| {
-            Err(
-            "not supported (canInterpolateInputs=\"false\"): inputs are held constant over a step"
-                .into(),
+        guarded::<M>(
+            c,
+            "fmi2SetRealInputDerivatives",
+            phase::INPUT_DERIVATIVES,
+            |inst| {
+                let vr = slice(vr, n, "vr")?;
+                let order = slice(order, n, "order")?;
+                let value = slice(value, n, "value")?;
+                inst.set_input_rates(vr, order, value)
+            },
         )
-        })
     }
 }
 
 /// # Safety
-/// As for the guard.
-pub unsafe fn get_real_output_derivatives<M: FmuModel>(c: fmi2Component) -> fmi2Status {
+/// As for the guard; arrays must hold `n` elements.
+pub unsafe fn get_real_output_derivatives<M: FmuModel>(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    n: usize,
+    order: *const fmi2Integer,
+    value: *mut f64,
+) -> fmi2Status {
     // SAFETY: the argument stated on `guarded` (this function's contract,
     // forwarded).
     unsafe {
@@ -358,7 +375,12 @@ pub unsafe fn get_real_output_derivatives<M: FmuModel>(c: fmi2Component) -> fmi2
             c,
             "fmi2GetRealOutputDerivatives",
             phase::OUTPUT_DERIVATIVES,
-            |_| Err("not supported (maxOutputDerivativeOrder=\"0\")".into()),
+            |inst| {
+                let vr = slice(vr, n, "vr")?;
+                let order = slice(order, n, "order")?;
+                let out = slice_mut(value, n, "value")?;
+                inst.get_output_rates(vr, order, out)
+            },
         )
     }
 }

@@ -310,8 +310,8 @@ macro_rules! export_fmu3 {
                 functions::unsupported::<M>(c, "fmi3EnterStepMode", "not supported (hasEventMode=\"false\": the instance is in step mode after initialization)")
             }
             #[no_mangle]
-            pub unsafe extern "C" fn fmi3GetOutputDerivatives(c: fmi3Instance, _vr: Vr, _n: usize, _o: *const i32, _v: *mut f64, _nv: usize) -> fmi3Status {
-                functions::unsupported::<M>(c, "fmi3GetOutputDerivatives", "not supported (maxOutputDerivativeOrder=\"0\")")
+            pub unsafe extern "C" fn fmi3GetOutputDerivatives(c: fmi3Instance, vr: Vr, n: usize, o: *const i32, v: *mut f64, nv: usize) -> fmi3Status {
+                functions::get_output_derivatives::<M>(c, vr, n, o, v, nv)
             }
             #[no_mangle]
             pub unsafe extern "C" fn fmi3DoStep(

@@ -245,6 +245,36 @@ fn scalar_count(n_vr: usize, n_values: usize) -> Result<(), String> {
     }
 }
 
+/// `fmi3GetOutputDerivatives` (FMI 3.0 §2.2.12): first derivatives of
+/// scalar Real outputs (the same checks as FMI 2.0's
+/// fmi2GetRealOutputDerivatives).
+///
+/// # Safety
+/// As for the guard; arrays must hold their counts.
+pub unsafe fn get_output_derivatives<M: FmuModel>(
+    c: fmi3Instance,
+    vrs: *const u32,
+    n_vr: usize,
+    orders: *const i32,
+    values: *mut f64,
+    n_values: usize,
+) -> fmi3Status {
+    // SAFETY: forwarded contract; arrays through `slice`/`slice_mut`.
+    unsafe {
+        guarded::<M>(
+            c,
+            "fmi3GetOutputDerivatives",
+            phase::OUTPUT_DERIVATIVES,
+            |inst| {
+                scalar_count(n_vr, n_values)?;
+                let vrs = slice(vrs, n_vr, "valueReferences")?;
+                let orders = slice(orders, n_vr, "orders")?;
+                inst.get_output_rates(vrs, orders, slice_mut(values, n_values, "values")?)
+            },
+        )
+    }
+}
+
 /// `fmi3EnterConfigurationMode`: from Instantiated, if the model has
 /// structural parameters.
 ///

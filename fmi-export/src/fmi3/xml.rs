@@ -204,6 +204,7 @@ fn build<M>(table: &ModelTable<M>, token: &str) -> ModelDescription3 {
             can_get_and_set_fmu_state: true,
             can_serialize_fmu_state: true,
             can_handle_variable_communication_step_size: true,
+            max_output_derivative_order: table.output_derivative_order(),
             ..Default::default()
         }),
         unit_definitions: Some(UnitDefinitions3 { units }),

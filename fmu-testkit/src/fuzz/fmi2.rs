@@ -456,19 +456,47 @@ pub fn run<M: FmuModel>(api: &Exports2, sequences: u64, seed: u64, interface: In
                         );
                     }
                     _ => {
-                        let mut out = [0.0; 2];
-                        status(
-                            &mut report,
-                            (api.get_directional_derivative)(
+                        // Derivatives: directional (refused), input
+                        // derivatives of random variables, orders and
+                        // values (NaN, inf among them), output derivatives.
+                        let vrs = pick(&mut rng, &real_vrs);
+                        let orders: Vec<i32> =
+                            vrs.iter().map(|_| rng.below(4) as i32 - 1).collect();
+                        let mut vals: Vec<f64> = vrs.iter().map(|_| rng.real()).collect();
+                        let (vp, op) = if rng.chance(5) && !vrs.is_empty() {
+                            (null(), null())
+                        } else {
+                            (vrs.as_ptr(), orders.as_ptr())
+                        };
+                        let s = match rng.below(3) {
+                            0 => {
+                                let mut out = [0.0; 2];
+                                (api.get_directional_derivative)(
+                                    c,
+                                    [0u32].as_ptr(),
+                                    1,
+                                    [1u32].as_ptr(),
+                                    1,
+                                    [1.0].as_ptr(),
+                                    out.as_mut_ptr(),
+                                )
+                            }
+                            1 => (api.set_real_input_derivatives)(
                                 c,
-                                [0u32].as_ptr(),
-                                1,
-                                [1u32].as_ptr(),
-                                1,
-                                [1.0].as_ptr(),
-                                out.as_mut_ptr(),
+                                vp,
+                                vrs.len(),
+                                op,
+                                vals.as_ptr(),
                             ),
-                        );
+                            _ => (api.get_real_output_derivatives)(
+                                c,
+                                vp,
+                                vrs.len(),
+                                op,
+                                vals.as_mut_ptr(),
+                            ),
+                        };
+                        status(&mut report, s);
                     }
                 }
             }

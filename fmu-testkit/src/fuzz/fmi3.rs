@@ -62,6 +62,8 @@ pub struct Exports3 {
     pub get_boolean: unsafe extern "C" fn(fmi3Instance, Vr, usize, *mut fmi3Boolean, usize) -> S,
     pub set_boolean: unsafe extern "C" fn(fmi3Instance, Vr, usize, *const fmi3Boolean, usize) -> S,
     pub get_float32: unsafe extern "C" fn(fmi3Instance, Vr, usize, *mut f32, usize) -> S,
+    pub get_output_derivatives:
+        unsafe extern "C" fn(fmi3Instance, Vr, usize, *const i32, *mut f64, usize) -> S,
     pub get_number_of_variable_dependencies:
         unsafe extern "C" fn(fmi3Instance, u32, *mut usize) -> S,
     pub get_variable_dependencies: unsafe extern "C" fn(
@@ -139,6 +141,7 @@ macro_rules! fmi3_api {
             get_boolean: fmi3GetBoolean,
             set_boolean: fmi3SetBoolean,
             get_float32: fmi3GetFloat32,
+            get_output_derivatives: fmi3GetOutputDerivatives,
             get_number_of_variable_dependencies: fmi3GetNumberOfVariableDependencies,
             get_variable_dependencies: fmi3GetVariableDependencies,
             get_fmu_state: fmi3GetFMUState,
@@ -267,7 +270,7 @@ pub fn run<M: FmuModel>(api: &Exports3, sequences: u64, seed: u64, interface: In
             }
             // SAFETY: as above.
             unsafe {
-                match rng.below(26) {
+                match rng.below(27) {
                     0 | 1 => {
                         let start = if rng.chance(80) { 0.0 } else { rng.real() };
                         let stop = if rng.chance(50) { 40.0 } else { rng.real() };
@@ -635,6 +638,26 @@ pub fn run<M: FmuModel>(api: &Exports3, sequences: u64, seed: u64, interface: In
                         if status(&mut report, (api.reset)(c)) == fmi2Status::OK {
                             time = 0.0;
                         }
+                    }
+                    25 => {
+                        // Output derivatives of random variables and
+                        // orders, nValues right or wrong.
+                        let vrs = pick(&mut rng, &reals);
+                        let orders: Vec<i32> =
+                            vrs.iter().map(|_| rng.below(4) as i32 - 1).collect();
+                        let nv = vrs.len() + usize::from(rng.chance(10));
+                        let mut out = vec![0.0; nv];
+                        status(
+                            &mut report,
+                            (api.get_output_derivatives)(
+                                c,
+                                vrs.as_ptr(),
+                                vrs.len(),
+                                orders.as_ptr(),
+                                out.as_mut_ptr(),
+                                nv,
+                            ),
+                        );
                     }
                     _ => {
                         status(&mut report, (api.terminate)(c));

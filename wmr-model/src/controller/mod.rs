@@ -5,6 +5,7 @@
 pub mod errors;
 pub mod law;
 pub mod nn;
+pub mod rates;
 pub mod trajectory;
 
 use nalgebra::{Matrix2, Vector2};
@@ -262,6 +263,23 @@ impl Controller {
         weights: &mut Weights,
         max_substep: f64,
     ) -> bool {
+        let held = (&Measurement::default(), &Target::default());
+        self.advance_ramped(t, h, (m, held.0), (ext, held.1), weights, max_substep)
+    }
+
+    /// [`Controller::advance`] with the measurement and the external target
+    /// ramping at the rates an importer gave (docs/model.md §13): each RK4
+    /// stage sees them at its own time. Rates of zero take the held path,
+    /// bit for bit.
+    pub fn advance_ramped(
+        &mut self,
+        t: f64,
+        h: f64,
+        (m, dm): (&Measurement, &Measurement),
+        (ext, dext): (&Target, &Target),
+        weights: &mut Weights,
+        max_substep: f64,
+    ) -> bool {
         if self.config.law != Law::NeuralNetwork {
             return true;
         }
@@ -270,8 +288,15 @@ impl Controller {
         let (config, scratch) = (&self.config, &mut self.scratch);
         let trig = m.theta.sin_cos();
         let alpha = config.gains.alpha;
+        let held = dm.is_zero() && dext.is_zero();
         let stage = |tt: f64| {
-            let (x, phi) = config.stage_terms(tt, m, trig, ext);
+            let (x, phi) = if held {
+                config.stage_terms(tt, m, trig, ext)
+            } else {
+                let mt = m.ramp(dm, tt - t);
+                let trig = mt.theta.sin_cos();
+                config.stage_terms(tt, &mt, trig, &ext.ramp(dext, tt - t))
+            };
             nn::StageInput::new(&x, &phi, alpha)
         };
         let mut end: Option<(u64, nn::StageInput)> = None;

@@ -11,6 +11,23 @@ pub struct Target {
     pub ddp: Vector2<f64>,
 }
 
+impl Target {
+    /// The ramp `self + rate · dt` of an external target whose inputs an
+    /// importer gave rates for (docs/model.md §13).
+    pub fn ramp(&self, rate: &Target, dt: f64) -> Target {
+        Target {
+            p: self.p + rate.p * dt,
+            dp: self.dp + rate.dp * dt,
+            ddp: self.ddp + rate.ddp * dt,
+        }
+    }
+
+    /// Every field zero.
+    pub fn is_zero(&self) -> bool {
+        *self == Target::default()
+    }
+}
+
 /// `trajectory` = 0: the line of Example 1, `x_D = x0 + vx t`, `y_D = y0 + vy t`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Line {
@@ -93,6 +110,29 @@ impl Trajectory {
             Trajectory::External => *external,
         }
     }
+
+    /// d/dt of [`Trajectory::at`] (docs/model.md §13): the velocity, the
+    /// acceleration and the jerk of the target; in external mode the rates
+    /// an importer gave for the `*_D_in` inputs (zero where none).
+    pub fn rate_at(&self, t: f64, external_rate: &Target) -> Target {
+        match self {
+            Trajectory::Line(l) => Target {
+                p: Vector2::new(l.vx, l.vy),
+                ..Default::default()
+            },
+            Trajectory::Circle(c) => {
+                let d = c.at(t);
+                let (s, co) = (c.w * t).sin_cos();
+                let rw3 = c.radius * c.w * c.w * c.w;
+                Target {
+                    p: d.dp,
+                    dp: d.ddp,
+                    ddp: Vector2::new(-rw3 * s, -rw3 * co),
+                }
+            }
+            Trajectory::External => *external_rate,
+        }
+    }
 }
 
 #[cfg(test)]
@@ -111,6 +151,22 @@ mod tests {
         for t in [0.0, 1.3, 17.0] {
             check(&|t| Line::default().at(t), t);
             check(&|t| Circle::default().at(t), t);
+        }
+        // The rates: the same central differences of every field.
+        for tr in [
+            Trajectory::Line(Line::default()),
+            Trajectory::Circle(Circle::default()),
+        ] {
+            for t in [0.0, 1.3, 17.0] {
+                let (a, b, r) = (
+                    tr.at(t - d, &Target::default()),
+                    tr.at(t + d, &Target::default()),
+                    tr.rate_at(t, &Target::default()),
+                );
+                assert!(((b.p - a.p) / (2.0 * d) - r.p).norm() < 1e-8);
+                assert!(((b.dp - a.dp) / (2.0 * d) - r.dp).norm() < 1e-8);
+                assert!(((b.ddp - a.ddp) / (2.0 * d) - r.ddp).norm() < 1e-8);
+            }
         }
         let c = Circle::default().at(0.0);
         assert_eq!(

@@ -324,6 +324,12 @@ pub struct HarnessRun {
     /// `jacobi` (absent: Gauss–Seidel).
     #[serde(rename = "@algorithm", skip_serializing_if = "Option::is_none")]
     pub algorithm: Option<String>,
+    /// `linear` (absent: inputs held).
+    #[serde(
+        rename = "@inputExtrapolation",
+        skip_serializing_if = "Option::is_none"
+    )]
+    pub input_extrapolation: Option<String>,
     #[serde(
         rename = "harness:Instance",
         alias = "Instance",

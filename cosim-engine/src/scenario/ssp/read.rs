@@ -181,6 +181,7 @@ pub fn scenario_of(
         // The export refuses scenarios that set them.
         loops: None,
         algorithm: run.and_then(|r| r.algorithm.clone()),
+        input_extrapolation: run.and_then(|r| r.input_extrapolation.clone()),
     };
     Scenario::from_file(file, origin, Some(dir), ov)
 }

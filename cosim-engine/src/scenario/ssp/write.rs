@@ -7,7 +7,7 @@ use crate::error::{Context, Result};
 use model_description::{BaseType, Causality, ModelDescription};
 
 use super::format::*;
-use crate::scenario::model::{Algorithm, Endpoint, Scenario, Value};
+use crate::scenario::model::{Algorithm, Endpoint, Extrapolation, Scenario, Value};
 
 /// The SSD unit definition of an FMU unit, from the FMU's UnitDefinitions.
 fn unit_definition(md: &ModelDescription, name: &str) -> Option<Unit> {
@@ -234,6 +234,8 @@ pub fn ssd_of(
                             max_step: s.solver.max_step,
                             algorithm: (s.algorithm != Algorithm::GaussSeidel)
                                 .then(|| s.algorithm.name().to_string()),
+                            input_extrapolation: (s.input_extrapolation != Extrapolation::Hold)
+                                .then(|| s.input_extrapolation.name().to_string()),
                             instances: s
                                 .instances
                                 .iter()
