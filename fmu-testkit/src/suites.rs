@@ -63,6 +63,16 @@ pub fn rss_kib() -> Option<u64> {
     (words.next() == Some("kB")).then_some(kib)
 }
 
+/// The name the test harness gives test `f` of the module at
+/// `module_path` (`module_path!()` at the test: the crate's name, then the
+/// modules, of which the harness drops the first).
+pub fn test_path(module_path: &str, f: &str) -> String {
+    match module_path.split_once("::") {
+        Some((_, modules)) => format!("{modules}::{f}"),
+        None => f.to_string(),
+    }
+}
+
 /// Run `body` as the only test of a process of its own: the resident
 /// memory a test measures is the whole process's, and fuzzers or thread
 /// tests running beside it in the same test binary would make the figure
@@ -308,7 +318,10 @@ macro_rules! robustness_tests {
         #[test]
         fn ten_thousand_instance_cycles_keep_resident_memory_flat() {
             $crate::in_own_process(
-                "ten_thousand_instance_cycles_keep_resident_memory_flat",
+                &$crate::test_path(
+                    module_path!(),
+                    "ten_thousand_instance_cycles_keep_resident_memory_flat",
+                ),
                 || {
                     for interface in [
                         $crate::fmi_export::Interface::CoSimulation,
@@ -354,7 +367,10 @@ macro_rules! robustness_tests {
         #[test]
         fn fmi3_instance_cycles_keep_memory_flat_and_threads_match_serial_runs() {
             $crate::in_own_process(
-                "fmi3_instance_cycles_keep_memory_flat_and_threads_match_serial_runs",
+                &$crate::test_path(
+                    module_path!(),
+                    "fmi3_instance_cycles_keep_memory_flat_and_threads_match_serial_runs",
+                ),
                 || {
                     let api = $crate::fmi3_api!();
                     for interface in [

@@ -8,8 +8,8 @@
 //! - `demo`: the main job (the paper's examples)
 //! - `bench`: the benchmark table of PERFORMANCE.md
 
+mod debian;
 mod fmu;
-mod libclang;
 mod python;
 mod zig;
 
@@ -63,8 +63,16 @@ pub fn run(cmd: &mut Command) -> Result<()> {
     Ok(())
 }
 
+/// Cargo, with the system's zstd for rust-fmi's zip where Debian's
+/// libzstd-dev is there ([`debian`]). Every build of xtask goes through
+/// this, so that no two of them differ in zstd-sys's environment (which
+/// would rebuild it).
 pub fn cargo() -> Command {
-    Command::new(std::env::var("CARGO").unwrap_or_else(|_| "cargo".into()))
+    let mut cmd = Command::new(std::env::var("CARGO").unwrap_or_else(|_| "cargo".into()));
+    if debian::ensure().libzstd {
+        cmd.env("ZSTD_SYS_USE_PKG_CONFIG", "1");
+    }
+    cmd
 }
 
 /// Everything CI runs. The FMUs are packaged before the Rust tests because
@@ -79,16 +87,21 @@ fn test() -> Result<()> {
 /// The phases of [`test`], each timed. One feature set ([`features`]) and
 /// one profile (release) for every build, so nothing is built twice.
 fn test_phases(phases: &mut Phases) -> Result<()> {
+    // pip waits on the network and the disk, the builds on the cores: the
+    // venvs (the tests' and cargo-zigbuild's) are made while they run.
+    let venv = std::thread::spawn(python::venv);
+    let zig = std::thread::spawn(zig::venv);
+    let features = phases.time("Debian packages", || Ok(features()))?;
     phases.time("rustfmt", || {
         run(cargo().args(["fmt", "--all", "--", "--check"]))
     })?;
-    // pip waits on the network and the disk, the builds on the cores: the
-    // venv is made while they run.
-    let venv = std::thread::spawn(python::venv);
-    let features = phases.time("libclang", || Ok(features()))?;
+    // In the release profile, the profile of every other build here: the
+    // build scripts (and their runs) and the proc macros it compiles are
+    // the release build's, made once for both. The lints are the same.
     phases.time("clippy", || {
         run(cargo().args([
             "clippy",
+            "--release",
             "--workspace",
             "--all-targets",
             "--features",
@@ -99,6 +112,9 @@ fn test_phases(phases: &mut Phases) -> Result<()> {
         ]))
     })?;
     let fmus = phases.time("package the FMUs", || {
+        // Its venv first (packaging would make it, under its lock).
+        zig.join()
+            .unwrap_or_else(|_| Err(anyhow::anyhow!("the zig venv's set-up panicked")))?;
         fmu::package_all(fmu::Build::Portable)
     })?;
     let fmu_dir = root().join("target/fmu");
@@ -176,7 +192,7 @@ pub fn features() -> String {
     static FEATURES: std::sync::OnceLock<String> = std::sync::OnceLock::new();
     FEATURES
         .get_or_init(|| {
-            if libclang::ensure() {
+            if debian::ensure().libclang {
                 "harness/rust-fmi".into()
             } else {
                 say!(

@@ -15,7 +15,7 @@ use crate::{root, run};
 const PACKAGES: &[&str] = &["cargo-zigbuild==0.24.0", "ziglang==0.17.0"];
 
 /// The venv with cargo-zigbuild and zig (via the `ziglang` package).
-fn venv() -> Result<PathBuf> {
+pub fn venv() -> Result<PathBuf> {
     let venv = root().join("target/zigbuild");
     let python = bin(&venv, "python");
     let stamp = venv.join(".installed");

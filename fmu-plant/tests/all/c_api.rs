@@ -1,7 +1,7 @@
 //! The plant's exported C functions called in-process through raw pointers:
 //! the life cycle, illegal sequences, bad arguments, FMU state round trips.
 //! Over 700 lines on purpose: one test file for the plant's C boundary, so
-//! that one `cargo test --test c_api` checks all of it.
+//! that one `cargo test --test all c_api::` checks all of it.
 
 use std::ffi::{c_char, CString};
 use std::ptr::{null, null_mut};
