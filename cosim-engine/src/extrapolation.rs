@@ -70,6 +70,8 @@ pub enum RatePass {
 pub struct Extrapolator {
     actions: Vec<RateAction>,
     rates: Vec<f64>,
+    /// Per slot: its rate is read (it feeds a ramp).
+    used: Vec<bool>,
     /// The connections that ramp, `source -> target` (for the run log).
     pub ramps: Vec<String>,
 }
@@ -150,8 +152,14 @@ impl Extrapolator {
         Some(Extrapolator {
             actions: ordered,
             rates: vec![0.0; plan.slots.len()],
+            used,
             ramps,
         })
+    }
+
+    /// The rate of slot `s` as last read, if it feeds a ramp.
+    pub fn rate(&self, s: usize) -> Option<f64> {
+        self.used[s].then(|| self.rates[s])
     }
 
     /// The derivative exchange at `t`; a Set on an instance that `held`

@@ -385,6 +385,13 @@ pub mod fmi3 {
     pub type fmi3ExitConfigurationModeTYPE = unsafe extern "C" fn(fmi3Instance) -> fmi3StatusInt;
     pub type fmi3SetStringTYPE =
         unsafe extern "C" fn(fmi3Instance, Vrs, usize, *const fmi3String, usize) -> fmi3StatusInt;
+    /// FMU states (§2.2.10): get (into a new or a given state), set, free.
+    pub type fmi3GetFMUStateTYPE =
+        unsafe extern "C" fn(fmi3Instance, *mut fmi3FMUState) -> fmi3StatusInt;
+    pub type fmi3SetFMUStateTYPE =
+        unsafe extern "C" fn(fmi3Instance, fmi3FMUState) -> fmi3StatusInt;
+    pub type fmi3FreeFMUStateTYPE =
+        unsafe extern "C" fn(fmi3Instance, *mut fmi3FMUState) -> fmi3StatusInt;
     /// `fmi3GetOutputDerivatives` (§2.2.12): values references, their
     /// count, the orders, the values and their count.
     pub type fmi3GetOutputDerivativesTYPE = unsafe extern "C" fn(

@@ -349,6 +349,7 @@ pub(crate) fn run_with(
         }
     };
     let loops = system.loop_report();
+    let steps = system.step_stats;
     system.finish()?;
     let elapsed = started.elapsed().as_secs_f64();
     match &summary.ending {
@@ -371,6 +372,9 @@ pub(crate) fn run_with(
             summary.steps as f64 / elapsed,
             summary.rows
         );
+        if let Some(st) = &steps {
+            cosim_engine::say!("{name}: {}", st.line());
+        }
         for line in &loops {
             cosim_engine::say!("{name}: {line}");
         }

@@ -84,6 +84,9 @@ fmi_functions! {
         do_step: "fmi2DoStep": fmi2DoStepTYPE,
         set_real_input_derivatives: "fmi2SetRealInputDerivatives": fmi2SetRealInputDerivativesTYPE,
         get_real_output_derivatives: "fmi2GetRealOutputDerivatives": fmi2GetRealOutputDerivativesTYPE,
+        get_fmu_state: "fmi2GetFMUstate": fmi2GetFMUstateTYPE,
+        set_fmu_state: "fmi2SetFMUstate": fmi2SetFMUstateTYPE,
+        free_fmu_state: "fmi2FreeFMUstate": fmi2FreeFMUstateTYPE,
         get_real_status: "fmi2GetRealStatus": fmi2GetRealStatusTYPE,
         get_boolean_status: "fmi2GetBooleanStatus": fmi2GetBooleanStatusTYPE,
     }
@@ -367,6 +370,28 @@ impl Api2 {
         // SAFETY: as above.
         let s = unsafe { f(c, vr.as_ptr(), vr.len(), order.as_ptr(), out.as_mut_ptr()) };
         Some(("fmi2GetRealOutputDerivatives", s))
+    }
+
+    /// The instance's state into `*state` (a new one when it is NULL, else
+    /// overwritten: FMI 2.0 §2.1.8); `None` without the function.
+    pub(super) fn get_state(&self, c: fmi2Component, state: &mut fmi2FMUstate) -> Option<Called> {
+        let f = self.f.get_fmu_state?;
+        // SAFETY: see the impl; `state` is NULL or a state of this instance.
+        Some(("fmi2GetFMUstate", unsafe { f(c, state) }))
+    }
+
+    /// Back to `state` (one `get_state` gave).
+    pub(super) fn set_state(&self, c: fmi2Component, state: fmi2FMUstate) -> Option<Called> {
+        let f = self.f.set_fmu_state?;
+        // SAFETY: as above.
+        Some(("fmi2SetFMUstate", unsafe { f(c, state) }))
+    }
+
+    /// Free `*state` (NULL after).
+    pub(super) fn free_state(&self, c: fmi2Component, state: &mut fmi2FMUstate) -> Option<Called> {
+        let f = self.f.free_fmu_state?;
+        // SAFETY: as above.
+        Some(("fmi2FreeFMUstate", unsafe { f(c, state) }))
     }
 
     /// One step; `None` for a Model Exchange instance (no fmi2DoStep).

@@ -57,6 +57,10 @@ fmi_functions! {
         set_uint32: "fmi3SetUInt32": fmi3SetUInt32TYPE,
         get_binary: "fmi3GetBinary": fmi3GetBinaryTYPE,
         set_binary: "fmi3SetBinary": fmi3SetBinaryTYPE,
+        // Rollback (canGetAndSetFMUState).
+        get_fmu_state: "fmi3GetFMUState": fmi3GetFMUStateTYPE,
+        set_fmu_state: "fmi3SetFMUState": fmi3SetFMUStateTYPE,
+        free_fmu_state: "fmi3FreeFMUState": fmi3FreeFMUStateTYPE,
     }
 }
 
@@ -490,6 +494,28 @@ impl Api3 {
             }
         }
         ("fmi3DoStep", s)
+    }
+
+    /// The instance's state into `*state` (new when NULL, else
+    /// overwritten); `None` without the function.
+    pub(crate) fn get_state(&self, c: *mut c_void, state: &mut *mut c_void) -> Option<Called> {
+        let f = self.f.get_fmu_state?;
+        // SAFETY: a live instance; `state` is NULL or one of its states.
+        Some(("fmi3GetFMUState", unsafe { f(c, state) }))
+    }
+
+    /// Back to `state`.
+    pub(crate) fn set_state(&self, c: *mut c_void, state: *mut c_void) -> Option<Called> {
+        let f = self.f.set_fmu_state?;
+        // SAFETY: as above.
+        Some(("fmi3SetFMUState", unsafe { f(c, state) }))
+    }
+
+    /// Free `*state` (NULL after).
+    pub(crate) fn free_state(&self, c: *mut c_void, state: &mut *mut c_void) -> Option<Called> {
+        let f = self.f.free_fmu_state?;
+        // SAFETY: as above.
+        Some(("fmi3FreeFMUState", unsafe { f(c, state) }))
     }
 
     /// `fmi3GetOutputDerivatives` of scalar outputs (§2.2.12); `None`

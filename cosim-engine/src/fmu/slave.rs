@@ -65,6 +65,9 @@ pub struct Slave {
     ints: Vec<i32>,
     /// Scratch: the derivative orders of a derivative call (all 1).
     orders: Vec<i32>,
+    /// The state [`Slave::save_state`] took last (NULL: none), overwritten
+    /// by the next save and freed with the instance.
+    saved: *mut std::ffi::c_void,
     vals: Vec<Val>,
 }
 
@@ -187,6 +190,7 @@ impl Slave {
             excluded: archive.excluded.clone(),
             ints: Vec::new(),
             orders: Vec::new(),
+            saved: std::ptr::null_mut(),
             vals: Vec::new(),
             description: archive.description.clone(),
             interface,
@@ -829,6 +833,52 @@ impl Slave {
         self.check(call, s, t)
     }
 
+    /// Save the instance's state (fmi2GetFMUstate / fmi3GetFMUState into
+    /// the one state it keeps): what [`Slave::restore_state`] goes back to.
+    pub fn save_state(&mut self, t: f64) -> Result<(), CallError> {
+        let c = self.c;
+        let mut state = self.saved;
+        let called = match &self.api {
+            Api::V2(a) => a.get_state(c, &mut state),
+            Api::V3(a) => a.get_state(c, &mut state),
+        };
+        let Some((call, s)) = called else {
+            return Err(CallError::refused(
+                self.call_name("fmi2GetFMUstate", "fmi3GetFMUState"),
+                t,
+                "refused by the master: the FMU's library does not export it",
+            ));
+        };
+        self.check(call, s, t)?;
+        self.saved = state;
+        Ok(())
+    }
+
+    /// Back to the state [`Slave::save_state`] saved last.
+    pub fn restore_state(&mut self, t: f64) -> Result<(), CallError> {
+        let name = self.call_name("fmi2SetFMUstate", "fmi3SetFMUState");
+        if self.saved.is_null() {
+            return Err(CallError::refused(
+                name,
+                t,
+                "refused by the master: no state saved",
+            ));
+        }
+        let (c, state) = (self.c, self.saved);
+        let called = match &self.api {
+            Api::V2(a) => a.set_state(c, state),
+            Api::V3(a) => a.set_state(c, state),
+        };
+        let Some((call, s)) = called else {
+            return Err(CallError::refused(
+                name,
+                t,
+                "refused by the master: the FMU's library does not export it",
+            ));
+        };
+        self.check(call, s, t)
+    }
+
     /// One step. A fmi2Discard comes back as an error with status
     /// [`DISCARD`]; ask [`Slave::discarded`] what it means. (FMI 3.0: a
     /// step after which the FMU asks to terminate comes back the same way.)
@@ -1026,6 +1076,13 @@ impl Drop for Slave {
         // After fmi2Fatal no call is allowed, not even fmi2FreeInstance
         // (FMI 2.0 §2.1.3); the instance is leaked deliberately.
         if !self.fatal {
+            if !self.saved.is_null() {
+                let (c, mut state) = (self.c, self.saved);
+                let _ = match &self.api {
+                    Api::V2(a) => a.free_state(c, &mut state),
+                    Api::V3(a) => a.free_state(c, &mut state),
+                };
+            }
             match &self.api {
                 // SAFETY: the live instance, not used again.
                 Api::V2(a) => unsafe { a.free_instance(self.c) },

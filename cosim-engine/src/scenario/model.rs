@@ -13,6 +13,8 @@
 //! algorithm = "jacobi"        # optional, default "gauss_seidel"
 //! input_extrapolation = "linear" # optional, default "hold": inputs ramp
 //!                             # with their sources' output derivatives
+//! step_control = { tol = 1e-4 } # optional: error-controlled steps (`step`
+//!                             # is the first; min_step, max_step)
 //!
 //! [[instance]]
 //! name = "plant"
@@ -154,6 +156,35 @@ pub struct ScenarioFile {
     pub algorithm: Option<String>,
     /// `"hold"` (default) or `"linear"` ([`Extrapolation`]).
     pub input_extrapolation: Option<String>,
+    /// Error-controlled communication steps ([`StepControl`]).
+    pub step_control: Option<StepControlSpec>,
+}
+
+/// `step_control = { tol = …, min_step = …, max_step = … }`.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StepControlSpec {
+    pub tol: f64,
+    pub min_step: Option<f64>,
+    pub max_step: Option<f64>,
+}
+
+/// Error-controlled communication steps: after a step the master compares
+/// every coupling output (a Real output that feeds an input) with what its
+/// input assumed over the step — the value held at the step's start, or
+/// its ramp with input extrapolation — and rejects the step, rolls every
+/// instance back (FMU states) and retries smaller when the scaled
+/// difference |y − ŷ| / (1 + |y|) exceeds `tol`; the next step follows from
+/// it (a first-order estimate when held, second-order when ramped).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StepControl {
+    pub tol: f64,
+    /// The smallest step: one that still misses `tol` there is accepted
+    /// and counted (default: the first step / 1000).
+    pub min_step: f64,
+    /// The largest step (default: the recording interval, on whose points
+    /// the steps land).
+    pub max_step: f64,
 }
 
 /// What a Co-Simulation input does between communication points.
@@ -325,6 +356,7 @@ pub struct Scenario {
     pub loops: LoopSettings,
     pub algorithm: Algorithm,
     pub input_extrapolation: Extrapolation,
+    pub step_control: Option<StepControl>,
     /// Keeps an extracted `.ssp` alive while its FMUs are in use.
     pub extracted: Option<std::sync::Arc<tempfile::TempDir>>,
     /// What was taken from the FMUs rather than the file (for the log).
@@ -704,6 +736,28 @@ impl Scenario {
                 )))
             }
         };
+        let step_control = match f.step_control {
+            None => None,
+            Some(sc) => {
+                let max_step = sc.max_step.unwrap_or(record_interval.unwrap_or(step));
+                let min_step = sc.min_step.unwrap_or(step / 1000.0);
+                if !(sc.tol.is_finite() && sc.tol > 0.0) {
+                    return Err(err(format!("step_control tol {} must be positive", sc.tol)));
+                }
+                let ordered = min_step > 0.0 && min_step <= step && step <= max_step;
+                if !(ordered && min_step.is_finite() && max_step.is_finite()) {
+                    return Err(err(format!(
+                        "step_control needs 0 < min_step <= step <= max_step (min_step \
+                         {min_step}, step {step}, max_step {max_step})"
+                    )));
+                }
+                Some(StepControl {
+                    tol: sc.tol,
+                    min_step,
+                    max_step,
+                })
+            }
+        };
         let input_extrapolation = ov
             .input_extrapolation
             .as_deref()
@@ -745,6 +799,7 @@ impl Scenario {
             loops,
             algorithm,
             input_extrapolation,
+            step_control,
             extracted: None,
             notes,
             digest: String::new(),

@@ -555,6 +555,9 @@ impl System {
             }
         }
         let multiples = step_multiples(&scenario, &mds, &interfaces, &timeline)?;
+        if scenario.step_control.is_some() {
+            check_step_control(&scenario, &mds, &interfaces, &multiples)?;
+        }
         let serial: Vec<bool> = mds
             .iter()
             .map(|md| md.instantiable_once_per_process(false))
@@ -726,6 +729,17 @@ impl System {
                 x
             }
         };
+        if let Some(sc) = &scenario.step_control {
+            notes.push(format!(
+                "step control: tolerance {:e} on the coupling outputs, steps from {} s between {} \
+                 s and {} s, landing on every recorded row ({} s)",
+                sc.tol,
+                scenario.step,
+                sc.min_step,
+                sc.max_step,
+                scenario.record_interval.unwrap_or(scenario.step)
+            ));
+        }
         let mut ex = Exchanger::new(&plan);
         // The multi-rate mask is filled in the step loop without allocating.
         ex.held.reserve(slaves.len());
@@ -742,9 +756,62 @@ impl System {
             busy: Default::default(),
             interrupt: Default::default(),
             notes,
+            step_stats: None,
             multiples,
             serial,
             stepped: vec![Ok(()); n],
         })
     }
+}
+
+/// What error-controlled steps need of a scenario (they roll every
+/// Co-Simulation instance back after a rejected step and change its size).
+fn check_step_control(
+    scenario: &Scenario,
+    mds: &[&ModelDescription],
+    interfaces: &[Interface],
+    multiples: &[u64],
+) -> Result<()> {
+    if scenario.algorithm != crate::scenario::Algorithm::GaussSeidel {
+        fail!(
+            Scenario,
+            "step_control runs Gauss-Seidel steps only; remove algorithm = \"jacobi\""
+        );
+    }
+    for (k, (i, md)) in scenario.instances.iter().zip(mds).enumerate() {
+        if interfaces[k] == Interface::ModelExchange {
+            fail!(
+                Scenario,
+                "step_control: instance {} runs as Model Exchange, whose steps its integrator \
+                 controls already; step control applies to Co-Simulation scenarios",
+                i.name
+            );
+        }
+        if multiples[k] > 1 {
+            fail!(
+                Scenario,
+                "step_control: instance {} has step_multiple = {}; the two do not combine",
+                i.name,
+                multiples[k]
+            );
+        }
+        let cs = md.co_simulation.as_ref().expect("a Co-Simulation instance");
+        if !cs.can_get_and_set_fmu_state {
+            fail!(
+                Scenario,
+                "step_control rolls a rejected step back with the FMU state functions, but \
+                 instance {} declares canGetAndSetFMUstate=\"false\"; run it with fixed steps",
+                i.name
+            );
+        }
+        if !cs.can_handle_variable_communication_step_size {
+            fail!(
+                Scenario,
+                "step_control changes the step size, but instance {} declares \
+                 canHandleVariableCommunicationStepSize=\"false\"",
+                i.name
+            );
+        }
+    }
+    Ok(())
 }

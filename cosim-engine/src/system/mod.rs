@@ -8,6 +8,7 @@
 mod build;
 mod run;
 mod schedule;
+mod step_control;
 mod values;
 
 use std::sync::atomic::AtomicBool;
@@ -25,6 +26,7 @@ use crate::signals::SignalInput;
 use crate::timeline::Timeline;
 
 pub use build::{resolved_connections, NamedConnection};
+pub use step_control::StepStats;
 
 /// How a run that did not fail ended.
 #[derive(Debug, Clone, PartialEq)]
@@ -79,6 +81,8 @@ pub struct System {
     pub busy: Arc<std::sync::atomic::AtomicUsize>,
     /// Set (by a signal handler) to stop after the step that is running.
     pub interrupt: Arc<AtomicBool>,
+    /// What the controlled steps did, after a run with `step_control`.
+    pub step_stats: Option<StepStats>,
     /// What the run will do differently from what its settings may make
     /// one expect (settings that change nothing, a shorter last step), one
     /// line each, for the log.

@@ -15,8 +15,19 @@ use super::schedule::own_step;
 use super::{record_every, Ending, Summary, System};
 use crate::scenario::Algorithm;
 
+/// The error of writing the results at `t`.
+pub(super) fn io_error(t: f64, e: std::io::Error) -> RunError {
+    RunError {
+        instance: "(master)".into(),
+        call: "write results",
+        time: t,
+        problem: e.to_string(),
+        log: vec![],
+    }
+}
+
 impl System {
-    fn error(&self, inst: usize, e: CallError, problem: String) -> RunError {
+    pub(super) fn error(&self, inst: usize, e: CallError, problem: String) -> RunError {
         call_error(&self.slaves[inst], e, problem)
     }
 
@@ -27,7 +38,12 @@ impl System {
     ///
     /// With input extrapolation, the derivatives follow the values: after
     /// all of them (Gauss–Seidel), or with each half (Jacobi).
-    fn exchange(&mut self, t: f64, outputs_only: bool, jacobi: bool) -> Result<(), RunError> {
+    pub(super) fn exchange(
+        &mut self,
+        t: f64,
+        outputs_only: bool,
+        jacobi: bool,
+    ) -> Result<(), RunError> {
         if jacobi && !outputs_only {
             self.ex
                 .run(&self.plan, &mut self.slaves, t, Pass::Reads, &self.busy)?;
@@ -106,7 +122,39 @@ impl System {
         }
     }
 
-    fn record(&self, rec: &mut Recorder, t: f64) -> std::io::Result<()> {
+    /// Instance `i` returned fmi2Discard and says it has terminated at
+    /// `ts`: a last row of the outputs there (unless the last row, at
+    /// `last_row`, is at that time), and the run ends cleanly.
+    #[allow(clippy::too_many_arguments)]
+    pub(super) fn ended_by(
+        &mut self,
+        rec: &mut Recorder,
+        progress: &AtomicU64,
+        i: usize,
+        ts: f64,
+        steps: u64,
+        mut rows: u64,
+        last_row: f64,
+    ) -> Result<Summary, RunError> {
+        if ts != last_row {
+            self.exchange(ts, true, false)?;
+            self.record(rec, ts).map_err(|e| io_error(ts, e))?;
+            rows += 1;
+        }
+        rec.flush().map_err(|e| io_error(ts, e))?;
+        progress.store(steps, Ordering::Relaxed);
+        Ok(Summary {
+            steps,
+            rows,
+            end_time: ts,
+            ending: Ending::Terminated {
+                instance: self.slaves[i].name.clone(),
+                how: self.slaves[i].terminated_how(),
+            },
+        })
+    }
+
+    pub(super) fn record(&self, rec: &mut Recorder, t: f64) -> std::io::Result<()> {
         rec.row(
             t,
             self.recorded.iter().map(|&s| {
@@ -131,15 +179,11 @@ impl System {
     /// with a last row at the time reached; so does a closed stdout or
     /// stderr ([`crate::console::output_closed`]).
     pub fn run(&mut self, rec: &mut Recorder, progress: &AtomicU64) -> Result<Summary, RunError> {
+        if let Some(sc) = self.scenario.step_control {
+            return self.run_controlled(rec, progress, sc);
+        }
         let tl = self.timeline;
         let every = record_every(self.scenario.record_interval, tl.step);
-        let io_error = |t: f64, e: std::io::Error| RunError {
-            instance: "(master)".into(),
-            call: "write results",
-            time: t,
-            problem: e.to_string(),
-            log: vec![],
-        };
         let mut rows = 0;
         if !self.groups.is_empty() {
             // The ME instances are in Event Mode after initialization: their
@@ -209,22 +253,7 @@ impl System {
                     Discarded::Terminated {
                         last_successful_time: ts,
                     } => {
-                        if ts != last_row {
-                            self.exchange(ts, true, false)?;
-                            self.record(rec, ts).map_err(|e| io_error(ts, e))?;
-                            rows += 1;
-                        }
-                        rec.flush().map_err(|e| io_error(ts, e))?;
-                        progress.store(k + 1, Ordering::Relaxed);
-                        return Ok(Summary {
-                            steps: k + 1,
-                            rows,
-                            end_time: ts,
-                            ending: Ending::Terminated {
-                                instance: self.slaves[i].name.clone(),
-                                how: self.slaves[i].terminated_how(),
-                            },
-                        });
+                        return self.ended_by(rec, progress, i, ts, k + 1, rows, last_row);
                     }
                     Discarded::NotTerminated {
                         last_successful_time,
@@ -238,8 +267,9 @@ impl System {
                             e,
                             format!(
                                 "returned {status} for the step from t = {t} s to {} s without \
-                                 terminating ({flag} is false){reached}; the master does not \
-                                 repeat steps with a smaller size",
+                                 terminating ({flag} is false){reached}; with fixed steps the \
+                                 master does not repeat a step smaller (step_control does, \
+                                 for FMUs that can roll back)",
                                 t + hk
                             ),
                         ));
@@ -289,19 +319,12 @@ impl System {
         mut rows: u64,
         last_row: f64,
     ) -> Result<Summary, RunError> {
-        let io_error = |e: std::io::Error| RunError {
-            instance: "(master)".into(),
-            call: "write results",
-            time,
-            problem: e.to_string(),
-            log: vec![],
-        };
         if time != last_row {
             self.exchange(time, true, false)?;
-            self.record(rec, time).map_err(io_error)?;
+            self.record(rec, time).map_err(|e| io_error(time, e))?;
             rows += 1;
         }
-        rec.flush().map_err(io_error)?;
+        rec.flush().map_err(|e| io_error(time, e))?;
         progress.store(steps, Ordering::Relaxed);
         let inst = self.groups[group].members()[member].inst;
         Ok(Summary {

@@ -182,6 +182,8 @@ pub fn scenario_of(
         loops: None,
         algorithm: run.and_then(|r| r.algorithm.clone()),
         input_extrapolation: run.and_then(|r| r.input_extrapolation.clone()),
+        // The export refuses scenarios that set it.
+        step_control: None,
     };
     Scenario::from_file(file, origin, Some(dir), ov)
 }

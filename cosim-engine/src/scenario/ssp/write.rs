@@ -304,6 +304,13 @@ pub fn write_archive(
              carry it yet; export it with the default settings"
         );
     }
+    if s.step_control.is_some() {
+        crate::error::fail!(
+            Scenario,
+            "the scenario sets step_control: the SSP export does not carry it yet; export it \
+             with fixed steps"
+        );
+    }
     let mut names: Vec<String> = Vec::new();
     let mut files: Vec<(String, &PathBuf)> = Vec::new();
     for p in &s.fmu_paths {
