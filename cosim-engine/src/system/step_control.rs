@@ -136,6 +136,9 @@ impl System {
                     .map_err(|e| self.error(i, e, "could not save its state".into()))?;
             }
             let mut h_try = h;
+            // No growth right after a rejection (the retried size was found
+            // by shrinking; Hairer & Wanner's facmax = 1).
+            let mut retried = false;
             let lands = loop {
                 // A step that would end within a smallest step of the next
                 // row ends on it (no sliver of a step is left before it).
@@ -201,7 +204,12 @@ impl System {
                     stats.forced += u64::from(ratio > 1.0);
                     stats.smallest = stats.smallest.min(h_try);
                     stats.largest = stats.largest.max(h_try);
-                    h = (h_try * step_factor(ratio)).clamp(sc.min_step, sc.max_step);
+                    let grow = if retried {
+                        step_factor(ratio).min(1.0)
+                    } else {
+                        step_factor(ratio)
+                    };
+                    h = (h_try * grow).clamp(sc.min_step, sc.max_step);
                     t = t_new;
                     break lands;
                 }
@@ -216,6 +224,7 @@ impl System {
                         self.error(i, e, "could not go back to its saved state".into())
                     })?;
                 }
+                retried = true;
                 let shrink = if discarded.is_some() {
                     0.25
                 } else {

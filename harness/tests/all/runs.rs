@@ -103,6 +103,72 @@ fn a_terminating_discard_ends_the_run_cleanly_at_the_last_successful_time() {
     );
 }
 
+/// Step control retries an fmi2Discard that is not a termination at a
+/// quarter of the step (the gain's mode 7 refuses steps over 3 ms), rolling
+/// back through the FMU state, and lands on every row; an FMU that
+/// discards every step is an error once min_step is reached.
+#[test]
+fn step_control_retries_a_discarded_step_smaller() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let rollback = [(
+        r#"canHandleVariableCommunicationStepSize="true""#,
+        r#"canHandleVariableCommunicationStepSize="true" canGetAndSetFMUstate="true""#,
+    )];
+    let g = gain_fmu(
+        d,
+        "gain",
+        &Gain {
+            xml_replace: &rollback,
+            ..Gain::default()
+        },
+    );
+    let run = |params: &str, name: &str| {
+        let s = scenario(
+            d,
+            &format!("{name}.toml"),
+            &format!(
+                "stop_time = 0.2\nstep = 0.01\nstep_control = {{ tol = 1e-3, min_step = 1e-4 }}\n\
+                 [[instance]]\nname = \"g\"\nfmu = \"{}\"\nparameters = {{ {params} }}\n",
+                g.display()
+            ),
+        );
+        let out = d.join(name);
+        let o = harness(
+            &[
+                "run",
+                s.to_str().unwrap(),
+                "--out",
+                out.to_str().unwrap(),
+                "--no-plots",
+            ],
+            d,
+        );
+        (o, out)
+    };
+    let (o, out) = run("mode = 7, fail_time = 0.003, u = 1.0", "retry");
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(0), "{err}");
+    let r = Results::read(&out.join("results.csv")).unwrap();
+    assert_eq!(r.time().len(), 21, "a row every 10 ms");
+    let line = err
+        .lines()
+        .find(|l| l.contains("steps accepted"))
+        .unwrap_or_else(|| panic!("{err}"));
+    // The first step, 10 ms, is refused, the 2.5 ms retry taken; no step
+    // over the 3 ms it takes is accepted.
+    assert!(line.contains("to 2.5000e-3 s)"), "{line}");
+    assert!(!line.contains(" 0 retried"), "{line}");
+    // Every step discarded: an error at min_step.
+    let (o, _) = run("mode = 6, fail_time = 0.05, u = 1.0", "always");
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(3), "{err}");
+    assert!(
+        err.contains("step_control's min_step is 0.0001 s: the step cannot be retried smaller"),
+        "{err}"
+    );
+}
+
 /// A run of Example 1 long enough to be stopped by a signal (4000 s,
 /// a row every 0.5 s), started in `d` with its output in `out` and the
 /// temporary folder `tmp`; returns once three rows are in the CSV (the

@@ -5,7 +5,11 @@
  * on the instance is written to $GAIN_AFTER_FATAL), 4 = fmi2DoStep never
  * returns, 5 = the FMU finishes: fmi2DoStep returns fmi2Discard halfway
  * through the step and fmi2GetBooleanStatus(fmi2Terminated) says true (as
- * the Reference-FMUs' Stair does), 6 = fmi2Discard without terminating.
+ * the Reference-FMUs' Stair does), 6 = fmi2Discard without terminating,
+ * 7 = fmi2Discard without terminating for every step longer than fail_time
+ * (seconds here), the others taken. fmi2GetFMUstate / fmi2SetFMUstate /
+ * fmi2FreeFMUstate copy the whole instance (gain.xml leaves
+ * canGetAndSetFMUstate out: a test that rolls back declares it).
  * Strings: parameter `label` and output `label_out` (= label), input
  * `text_in` and output `echo` (= text_in, direct feedthrough); a local
  * `steps` counts the steps; the Enumeration parameter `scale` (VR 10, items
@@ -196,6 +200,24 @@ EXPORT fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], 
     return fmi2OK;
 }
 
+EXPORT fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *s) { CALLED(c);
+    if (!s) return fmi2Error;
+    if (!*s) *s = malloc(sizeof(Gain));
+    if (!*s) return fmi2Error;
+    memcpy(*s, c, sizeof(Gain));
+    return fmi2OK;
+}
+EXPORT fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate s) { CALLED(c);
+    if (!s) return fmi2Error;
+    memcpy(c, s, sizeof(Gain));
+    return fmi2OK;
+}
+EXPORT fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *s) { CALLED(c);
+    (void)c;
+    if (s) { free(*s); *s = NULL; }
+    return fmi2OK;
+}
+
 EXPORT fmi2Status fmi2GetBooleanStatus(fmi2Component c, int kind, fmi2Boolean *v) { CALLED(c);
     if (kind != 3) return fmi2Discard;
     *v = ((Gain *)c)->terminated;
@@ -226,6 +248,10 @@ EXPORT fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolea
                      "fatal at t = %g", t);
         g->fatal = 1;
         return fmi2Fatal;
+    }
+    if (g->mode == 7 && h > g->fail_time * (1 + 1e-12)) {
+        g->time = t;
+        return fmi2Discard;
     }
     if ((g->mode == 5 || g->mode == 6) && t + 0.5 * h >= g->fail_time) {
         g->time = t + 0.5 * h;
