@@ -122,6 +122,23 @@ impl System {
         }
     }
 
+    /// Instance `i`'s step result: `None` when it was taken; for an
+    /// fmi2Discard, the error and what the FMU says it means; any other
+    /// failure is the run's error.
+    pub(super) fn discard_of(
+        &mut self,
+        i: usize,
+        stepped: Result<(), CallError>,
+    ) -> Result<Option<(CallError, Discarded)>, RunError> {
+        let Err(e) = stepped else {
+            return Ok(None);
+        };
+        if e.status != DISCARD {
+            return Err(self.error(i, e, format!("returned {}", e.status_name())));
+        }
+        Ok(Some((e, self.slaves[i].discarded())))
+    }
+
     /// Instance `i` returned fmi2Discard and says it has terminated at
     /// `ts`: a last row of the outputs there (unless the last row, at
     /// `last_row`, is at that time), and the run ends cleanly.
@@ -243,13 +260,10 @@ impl System {
                 } else {
                     self.slaves[i].do_step(t, hk)
                 };
-                let Err(e) = stepped else {
+                let Some((e, discarded)) = self.discard_of(i, stepped)? else {
                     continue;
                 };
-                if e.status != DISCARD {
-                    return Err(self.error(i, e, format!("returned {}", e.status_name())));
-                }
-                match self.slaves[i].discarded() {
+                match discarded {
                     Discarded::Terminated {
                         last_successful_time: ts,
                     } => {

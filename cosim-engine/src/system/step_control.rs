@@ -15,7 +15,7 @@
 use std::sync::atomic::{AtomicU64, Ordering};
 
 use crate::error::RunError;
-use crate::fmu::slave::{Discarded, DISCARD};
+use crate::fmu::slave::Discarded;
 use crate::plan::ActionKind;
 use crate::record::Recorder;
 use crate::scenario::StepControl;
@@ -149,13 +149,11 @@ impl System {
                 let mut discarded = None;
                 for i in 0..self.slaves.len() {
                     self.busy.store(i + 1, Ordering::Relaxed);
-                    let Err(e) = self.slaves[i].do_step(t, h_try) else {
+                    let stepped = self.slaves[i].do_step(t, h_try);
+                    let Some((_, how)) = self.discard_of(i, stepped)? else {
                         continue;
                     };
-                    if e.status != DISCARD {
-                        return Err(self.error(i, e, format!("returned {}", e.status_name())));
-                    }
-                    match self.slaves[i].discarded() {
+                    match how {
                         Discarded::Terminated {
                             last_successful_time: ts,
                         } => {
