@@ -54,7 +54,7 @@ def test_readme_results_table_is_what_the_code_produces(harness_bin, plant_fmu, 
     assert p.returncode == 0, p.stderr
     report = (tmp_path / "report.md").read_text()
     readme = (ROOT / "README.md").read_text()
-    for name in ("results-table", "claims"):
+    for name in ("results-table", "claims", "coupling"):
         fresh = block(report, name)
         assert fresh.count("\n") >= 2, f"the report's {name} block is empty"
         assert block(readme, name) == fresh, f"README's {name} is stale: run `cargo xtask demo`"

@@ -38,5 +38,5 @@ pub use fmu::archive::{ArchiveCache, FmuArchive};
 pub use fmu::slave::{Interface, Slave, Verbosity};
 pub use me::group::Group;
 pub use record::{Recorder, Results};
-pub use scenario::{Endpoint, MetricsSpec, Overrides, Scenario, Value};
+pub use scenario::{Endpoint, MetricsSpec, Overrides, Scenario, StepControl, Value};
 pub use system::{Ending, Summary, System};

@@ -8,6 +8,7 @@
 #![deny(clippy::undocumented_unsafe_blocks)]
 
 pub mod builtin;
+pub mod coupling;
 pub mod inspect;
 pub mod metrics;
 pub mod outdir;

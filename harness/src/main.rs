@@ -20,7 +20,7 @@ use cosim_engine::RunError;
 use cosim_engine::Verbosity;
 use cosim_engine::{Overrides, Scenario};
 use harness::report;
-use harness::{builtin, plot};
+use harness::{builtin, coupling, plot};
 
 mod run;
 use run::{builtin_scenario, run, run_with, sweep_all, RunOptions};
@@ -512,6 +512,43 @@ fn dispatch(cli: Cli, verbosity: Verbosity) -> Result<(), Failure> {
                 r.label = "NN, continuous time".to_string();
                 continuous.push(r);
             }
+            // The coupling study, against Example 1's continuous loop.
+            let reference = continuous
+                .iter()
+                .find(|c| c.example == "example1")
+                .map(|c| &c.results)
+                .ok_or_else(|| anyhow!("the continuous loop of example 1 did not run"))?;
+            let mut points = Vec::new();
+            for (k, stepping) in coupling::RUNS.into_iter().enumerate() {
+                let (step, ramp) = match stepping {
+                    coupling::Stepping::Fixed(h, ramp) => (h, ramp),
+                    coupling::Stepping::Controlled(_) => (0.001, true),
+                };
+                let ov = Overrides {
+                    stop_time: Some(coupling::STOP),
+                    step: Some(step),
+                    record_interval: Some(0.01),
+                    input_extrapolation: Some(if ramp { "linear" } else { "hold" }.into()),
+                    ..Default::default()
+                };
+                let mut scenario = builtin_scenario("example1-nn", &ov)?;
+                if let coupling::Stepping::Controlled(tol) = stepping {
+                    scenario.step_control = Some(cosim_engine::StepControl {
+                        tol,
+                        min_step: 1e-6,
+                        max_step: 0.01,
+                    });
+                }
+                scenario.name = format!("coupling-{k}");
+                let dir = out.join("coupling").join(&scenario.name);
+                let r = run(scenario, &dir, verbosity, true, false)?;
+                points.push(coupling::Point {
+                    stepping,
+                    steps: r.steps,
+                    error: coupling::max_gap(&r.results, reference),
+                });
+            }
+            let coupling_text = coupling::section(&points, &out)?;
             let sweeps = if no_sweep {
                 None
             } else {
@@ -547,7 +584,7 @@ fn dispatch(cli: Cli, verbosity: Verbosity) -> Result<(), Failure> {
                 sweeps.elapsed = started.elapsed().as_secs_f64();
                 Some(sweeps)
             };
-            let text = report::write(&out, &runs, &continuous, sweeps.as_ref())
+            let text = report::write(&out, &runs, &continuous, &coupling_text, sweeps.as_ref())
                 .context("writing the report")?;
             if !quiet {
                 cosim_engine::say_out!("{}", report::table(&runs));

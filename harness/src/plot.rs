@@ -23,7 +23,8 @@ pub struct Series {
 
 /// A chart: title, axis labels, lines; `equal` keeps one metre the same
 /// length on both axes (for paths in the plane); `log_y` puts the values on
-/// a logarithmic axis (errors of millimetres beside decimetres).
+/// a logarithmic axis (errors of millimetres beside decimetres), `log_x`
+/// with it the abscissae too (error against the number of steps).
 #[derive(Default)]
 pub struct Chart {
     pub title: String,
@@ -32,6 +33,7 @@ pub struct Chart {
     pub series: Vec<Series>,
     pub equal: bool,
     pub log_y: bool,
+    pub log_x: bool,
 }
 
 /// The Okabe–Ito palette (distinguishable with the common colour-vision
@@ -99,6 +101,21 @@ fn range(vals: impl Iterator<Item = f64>) -> (f64, f64) {
     (lo - pad, hi + pad)
 }
 
+/// The range of the positive finite values on a log axis, half a
+/// decade-ish of margin (1.5×) on each side; 1e-6 to 1 without any.
+fn positive_range(vals: impl Iterator<Item = f64>) -> (f64, f64) {
+    let (lo, hi) = vals
+        .filter(|v| v.is_finite() && *v > 0.0)
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+            (a.min(v), b.max(v))
+        });
+    if lo.is_finite() {
+        (lo / 1.5, hi * 1.5)
+    } else {
+        (1e-6, 1.0)
+    }
+}
+
 fn draw<DB: DrawingBackend>(area: DrawingArea<DB, Shift>, chart: &Chart) -> Result<()>
 where
     DB::ErrorType: 'static,
@@ -108,20 +125,13 @@ where
     let (plot, legend) = area.split_horizontally(w.saturating_sub(LEGEND_WIDTH));
     let (mut x0, mut x1) = range(chart.series.iter().flat_map(|s| s.xs.iter().copied()));
     if chart.log_y {
-        let positive = chart
-            .series
-            .iter()
-            .flat_map(|s| s.ys.iter().copied())
-            .filter(|v| v.is_finite() && *v > 0.0);
-        let (lo, hi) = positive.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
-            (a.min(v), b.max(v))
-        });
-        let (lo, hi) = if lo.is_finite() {
-            (lo / 1.5, hi * 1.5)
+        let (lo, hi) = positive_range(chart.series.iter().flat_map(|s| s.ys.iter().copied()));
+        if chart.log_x {
+            let (a, b) = positive_range(chart.series.iter().flat_map(|s| s.xs.iter().copied()));
+            draw_on(&plot, chart, (a..b).log_scale(), (lo..hi).log_scale(), true)?;
         } else {
-            (1e-6, 1.0)
-        };
-        draw_on(&plot, chart, x0..x1, (lo..hi).log_scale(), true)?;
+            draw_on(&plot, chart, x0..x1, (lo..hi).log_scale(), true)?;
+        }
     } else {
         let (mut y0, mut y1) = range(chart.series.iter().flat_map(|s| s.ys.iter().copied()));
         if chart.equal {
@@ -179,16 +189,19 @@ where
 }
 
 /// The axes and lines of `chart` in `area` on the given coordinates.
-fn draw_on<DB, Y>(
+fn draw_on<DB, X, Y>(
     area: &DrawingArea<DB, Shift>,
     chart: &Chart,
-    x: std::ops::Range<f64>,
+    x: X,
     y: Y,
     log_y: bool,
 ) -> Result<()>
 where
     DB: DrawingBackend,
     DB::ErrorType: 'static,
+    X: plotters::coord::ranged1d::AsRangedCoord<Value = f64>,
+    <X as plotters::coord::ranged1d::AsRangedCoord>::CoordDescType:
+        plotters::coord::ranged1d::ValueFormatter<f64>,
     Y: plotters::coord::ranged1d::AsRangedCoord<Value = f64>,
     <Y as plotters::coord::ranged1d::AsRangedCoord>::CoordDescType:
         plotters::coord::ranged1d::ValueFormatter<f64>,
@@ -205,12 +218,21 @@ where
     } else {
         chart.y_label.clone()
     };
-    ctx.configure_mesh()
-        .x_desc(&chart.x_label)
+    let x_label = if chart.log_x {
+        format!("{} (log scale)", chart.x_label)
+    } else {
+        chart.x_label.clone()
+    };
+    let whole = |v: &f64| format!("{v:.0}");
+    let mut mesh = ctx.configure_mesh();
+    mesh.x_desc(&x_label)
         .y_desc(&y_label)
-        .label_style(("sans-serif", 14))
-        .draw()
-        .map_err(|e| anyhow!("{e:?}"))?;
+        .label_style(("sans-serif", 14));
+    if chart.log_x {
+        // A log axis labels every minor tick otherwise, over each other.
+        mesh.x_labels(4).x_label_formatter(&whole);
+    }
+    mesh.draw().map_err(|e| anyhow!("{e:?}"))?;
     for (i, s) in chart.series.iter().enumerate() {
         let (color, dash) = line_style(i);
         let style = color.stroke_width(2);
@@ -393,6 +415,7 @@ pub fn run_plots(r: &Results, dir: &Path, title: &str) -> Result<Vec<PathBuf>> {
             series: plane,
             equal: true,
             log_y: false,
+            log_x: false,
         };
         out.push(write(&c, dir, "trajectory")?);
     }
@@ -438,6 +461,7 @@ pub fn run_plots(r: &Results, dir: &Path, title: &str) -> Result<Vec<PathBuf>> {
             series: torques,
             equal: false,
             log_y: false,
+            log_x: false,
         };
         out.push(write(&c, dir, "torques")?);
     }
@@ -457,6 +481,7 @@ pub fn run_plots(r: &Results, dir: &Path, title: &str) -> Result<Vec<PathBuf>> {
             series: weights,
             equal: false,
             log_y: false,
+            log_x: false,
         };
         out.push(write(&c, dir, "weights")?);
     }
@@ -480,6 +505,7 @@ pub fn run_plots(r: &Results, dir: &Path, title: &str) -> Result<Vec<PathBuf>> {
             series: all,
             equal: false,
             log_y: false,
+            log_x: false,
         };
         out.push(write(&c, dir, "all")?);
     }

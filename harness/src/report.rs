@@ -170,6 +170,9 @@ pub struct RunRecord {
     pub results: Results,
     pub metrics: Option<Metrics>,
     pub provenance: Provenance,
+    /// The communication steps the run took (accepted ones, with step
+    /// control).
+    pub steps: u64,
 }
 
 /// The metrics as a Markdown table. The peak torque is the largest |τ| of
@@ -322,6 +325,7 @@ fn comparison(dir: &Path, example: &str, runs: &[&RunRecord]) -> Result<Vec<Stri
                 series: plane,
                 equal: true,
                 log_y: false,
+                log_x: false,
             },
         ),
         (
@@ -334,6 +338,7 @@ fn comparison(dir: &Path, example: &str, runs: &[&RunRecord]) -> Result<Vec<Stri
                 equal: false,
                 // Millimetres (NN) beside decimetres (FL).
                 log_y: true,
+                log_x: false,
             },
         ),
         (
@@ -345,6 +350,7 @@ fn comparison(dir: &Path, example: &str, runs: &[&RunRecord]) -> Result<Vec<Stri
                 series: comps,
                 equal: false,
                 log_y: false,
+                log_x: false,
             },
         ),
     ];
@@ -459,10 +465,13 @@ pub fn fingerprint(table: &str, definitions: &[&str]) -> String {
 }
 
 /// Write `dir/report.md`; returns its text.
+/// `coupling`: the coupling study's section ([`crate::coupling::section`]),
+/// after the continuous loop's.
 pub fn write(
     dir: &Path,
     runs: &[RunRecord],
     continuous: &[RunRecord],
+    coupling: &str,
     sweeps: Option<&Sweeps>,
 ) -> Result<String> {
     let mut s = String::from("# Results: the paper's examples\n\n");
@@ -509,6 +518,7 @@ pub fn write(
         s += &block("sweep-summary", &sw.summary_block(&results_table));
     }
     s += &continuous_section(runs, continuous);
+    s += coupling;
     s += "\n## Figures\n\n";
     for ex in &examples {
         let group: Vec<&RunRecord> = runs.iter().filter(|r| r.example == *ex).collect();

@@ -402,6 +402,7 @@ pub(crate) fn run_with(
         results,
         metrics,
         provenance,
+        steps: summary.steps,
     };
     let report_text = report::run_report(&record);
     std::fs::write(out.join("report.md"), &report_text).context("writing report.md")?;

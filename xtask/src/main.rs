@@ -248,10 +248,12 @@ fn demo() -> Result<()> {
     let text = splice_blocks(&std::fs::read_to_string(&readme)?, &report);
     std::fs::write(&readme, text)?;
     std::fs::create_dir_all(root().join("docs"))?;
-    std::fs::copy(
-        root().join("results/example2-trajectory.png"),
-        root().join("docs/example2-trajectory.png"),
-    )?;
+    for figure in ["example2-trajectory.png", "coupling-error.png"] {
+        std::fs::copy(
+            root().join("results").join(figure),
+            root().join("docs").join(figure),
+        )?;
+    }
     Ok(())
 }
 

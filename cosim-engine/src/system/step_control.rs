@@ -236,7 +236,9 @@ impl System {
                 row_k += 1;
                 last_row = t;
             }
-            progress.store(stats.accepted, Ordering::Relaxed);
+            // In first steps' worth of time reached: the progress bar's
+            // total, and the watchdog's time, are the fixed steps'.
+            progress.store(((t - t0) / self.scenario.step) as u64, Ordering::Relaxed);
             let halt = self.interrupt.load(Ordering::Relaxed) || crate::console::output_closed();
             if halt && t < stop {
                 if !lands {
