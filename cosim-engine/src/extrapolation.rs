@@ -35,7 +35,8 @@ struct RateAction {
     /// Set: per input, its connection's gain (a linear transformation's
     /// offset has no rate).
     gains: Vec<f64>,
-    /// Set: `instance.variable` of each input (for error messages).
+    /// `instance.variable` of each input (Set) or output (Get), for error
+    /// messages.
     targets: Vec<String>,
     buf: Vec<f64>,
 }
@@ -140,6 +141,7 @@ impl Extrapolator {
                     if used[slot] {
                         act.vrs.push(vr);
                         act.slots.push(slot);
+                        act.targets.push(plan.slots[slot].name.clone());
                     }
                 }
                 if !act.vrs.is_empty() {
@@ -193,15 +195,14 @@ impl Extrapolator {
                 slave.set_input_derivatives(&a.vrs, &a.buf, t)
             };
             if let Err(e) = r {
-                let what = if get {
-                    format!("the derivatives of {} outputs", a.vrs.len())
-                } else {
-                    a.targets.join(", ")
-                };
                 return Err(call_error(
                     slave,
                     e,
-                    format!("returned {} ({what})", e.status_name()),
+                    format!(
+                        "returned {} (the derivatives of {})",
+                        e.status_name(),
+                        a.targets.join(", ")
+                    ),
                 ));
             }
             if get {
@@ -218,10 +219,7 @@ impl Extrapolator {
                         return Err(call_error(
                             slave,
                             e,
-                            format!(
-                                "returned a non-finite derivative {v} (value reference {})",
-                                a.vrs[k]
-                            ),
+                            format!("returned a non-finite derivative of {} = {v}", a.targets[k]),
                         ));
                     }
                     self.rates[slot] = v;

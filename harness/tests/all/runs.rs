@@ -169,6 +169,52 @@ fn step_control_retries_a_discarded_step_smaller() {
     );
 }
 
+/// An FMU that declares output derivatives and interpolated inputs but
+/// exports neither function: input extrapolation stops the run at the
+/// first exchange, naming the call and the variables, instead of holding
+/// the inputs without a word.
+#[test]
+fn declared_but_missing_derivative_functions_are_an_error() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let claims = [(
+        r#"canHandleVariableCommunicationStepSize="true""#,
+        r#"canHandleVariableCommunicationStepSize="true" canInterpolateInputs="true" maxOutputDerivativeOrder="1""#,
+    )];
+    let g = gain_fmu(
+        d,
+        "gain",
+        &Gain {
+            xml_replace: &claims,
+            ..Gain::default()
+        },
+    );
+    let s = scenario(
+        d,
+        "chain.toml",
+        &format!(
+            "stop_time = 0.1\nstep = 0.01\ninput_extrapolation = \"linear\"\n\
+             connections = [\"g1.y -> g2.u\"]\n\
+             [[instance]]\nname = \"g1\"\nfmu = \"{0}\"\nparameters = {{ u = 1.0 }}\n\
+             [[instance]]\nname = \"g2\"\nfmu = \"{0}\"\n",
+            g.display()
+        ),
+    );
+    let out = d.join("out");
+    let o = harness(
+        &["run", s.to_str().unwrap(), "--out", out.to_str().unwrap(), "--no-plots"],
+        d,
+    );
+    let err = stderr(&o);
+    assert_ne!(o.status.code(), Some(0), "{err}");
+    assert!(
+        err.contains("fmi2GetRealOutputDerivatives")
+            && err.contains("does not export it")
+            && err.contains("the derivatives of g1.y"),
+        "{err}"
+    );
+}
+
 /// A run of Example 1 long enough to be stopped by a signal (4000 s,
 /// a row every 0.5 s), started in `d` with its output in `out` and the
 /// temporary folder `tmp`; returns once three rows are in the CSV (the
