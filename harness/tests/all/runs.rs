@@ -202,7 +202,13 @@ fn declared_but_missing_derivative_functions_are_an_error() {
     );
     let out = d.join("out");
     let o = harness(
-        &["run", s.to_str().unwrap(), "--out", out.to_str().unwrap(), "--no-plots"],
+        &[
+            "run",
+            s.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--no-plots",
+        ],
         d,
     );
     let err = stderr(&o);
