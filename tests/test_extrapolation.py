@@ -180,7 +180,9 @@ def test_extrapolation_against_the_continuous_loop(harness_bin, plant_fmu, tmp_p
     print(f"before the onset, 1 ms / 0.5 ms: hold {hold_ratio:.2f}, linear {ramp_ratio:.2f}")
     assert 1.7 < hold_ratio < 2.3 and 3.4 < ramp_ratio < 4.8, (hold_ratio, ramp_ratio)
     mm = lambda h, how, k=0: f"{rows[h, how][k] * 1e3:.2f}"
-    readme_states(f"| 1 ms | {mm(0.001, 'hold')} | {mm(0.001, 'linear')} | {mm(0.001, 'hold', 1)} | "
-                  f"{mm(0.001, 'linear', 1)} |")
-    readme_states(f"| 10 ms | {mm(0.01, 'hold')} | {mm(0.01, 'linear')} | {mm(0.01, 'hold', 1)} | "
-                  f"{mm(0.01, 'linear', 1)} |")
+    for h in (0.0005, 0.001, 0.005, 0.01):
+        readme_states(f"| {h * 1e3:g} ms | {mm(h, 'hold')} | {mm(h, 'linear')} | {mm(h, 'hold', 1)} | "
+                      f"{mm(h, 'linear', 1)} |")
+    readme_states(f"divides it by {hold_ratio:.1f} held, by {ramp_ratio:.1f} ramped")
+    readme_states(f"({rows[0.01, 'linear'][0] * 1e3:.1f} mm against {mm(0.001, 'hold')} mm)")
+    readme_states(f"before the onset only ({rows[0.005, 'linear'][1] * 1e3:.1f} against {mm(0.001, 'hold', 1)} mm)")

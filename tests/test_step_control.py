@@ -91,6 +91,7 @@ def test_step_control_against_the_continuous_loop(harness_bin, plant_fmu, tmp_pa
     for name, n, e in table:
         readme_states(f"| {name} | {n} | {e * 1e3:.3f} |")
     readme_states(f"within {errors[2] * 1e6:.1f} µm of the continuous loop in {table[-1][1]:,} steps")
+    readme_states(f"is {table[1][2] * 1e3:.3f} mm away after {table[1][1]:,}")
 
 
 def test_what_step_control_cannot_do_is_refused(harness_bin, plant_fmu, tmp_path):

@@ -21,15 +21,27 @@ fn run_gain(
     args: &[&str],
 ) -> (std::process::Output, std::path::PathBuf) {
     let g = gain_fmu(dir, "gain", &Gain::default());
-    let s = scenario(
+    run_text(
         dir,
-        "s.toml",
+        "out",
         &format!(
             "{extra}\n[[instance]]\nname = \"g\"\nfmu = \"{}\"\nparameters = {{ {params} }}\n",
             g.display()
         ),
-    );
-    let out = dir.join("out");
+        args,
+    )
+}
+
+/// `harness run` of the scenario `text` (written to `dir/<name>.toml`)
+/// into `dir/<name>`, with `args`.
+fn run_text(
+    dir: &Path,
+    name: &str,
+    text: &str,
+    args: &[&str],
+) -> (std::process::Output, std::path::PathBuf) {
+    let s = scenario(dir, &format!("{name}.toml"), text);
+    let out = dir.join(name);
     let mut a = vec!["run", s.to_str().unwrap(), "--out", out.to_str().unwrap()];
     a.extend_from_slice(args);
     (harness(&a, dir), out)
@@ -124,27 +136,12 @@ fn step_control_retries_a_discarded_step_smaller() {
         },
     );
     let run = |params: &str, name: &str| {
-        let s = scenario(
-            d,
-            &format!("{name}.toml"),
-            &format!(
-                "stop_time = 0.2\nstep = 0.01\nstep_control = {{ tol = 1e-3, min_step = 1e-4 }}\n\
-                 [[instance]]\nname = \"g\"\nfmu = \"{}\"\nparameters = {{ {params} }}\n",
-                g.display()
-            ),
+        let text = format!(
+            "stop_time = 0.2\nstep = 0.01\nstep_control = {{ tol = 1e-3, min_step = 1e-4 }}\n\
+             [[instance]]\nname = \"g\"\nfmu = \"{}\"\nparameters = {{ {params} }}\n",
+            g.display()
         );
-        let out = d.join(name);
-        let o = harness(
-            &[
-                "run",
-                s.to_str().unwrap(),
-                "--out",
-                out.to_str().unwrap(),
-                "--no-plots",
-            ],
-            d,
-        );
-        (o, out)
+        run_text(d, name, &text, &["--no-plots"])
     };
     let (o, out) = run("mode = 7, fail_time = 0.003, u = 1.0", "retry");
     let err = stderr(&o);
@@ -189,28 +186,14 @@ fn declared_but_missing_derivative_functions_are_an_error() {
             ..Gain::default()
         },
     );
-    let s = scenario(
-        d,
-        "chain.toml",
-        &format!(
-            "stop_time = 0.1\nstep = 0.01\ninput_extrapolation = \"linear\"\n\
-             connections = [\"g1.y -> g2.u\"]\n\
-             [[instance]]\nname = \"g1\"\nfmu = \"{0}\"\nparameters = {{ u = 1.0 }}\n\
-             [[instance]]\nname = \"g2\"\nfmu = \"{0}\"\n",
-            g.display()
-        ),
+    let text = format!(
+        "stop_time = 0.1\nstep = 0.01\ninput_extrapolation = \"linear\"\n\
+         connections = [\"g1.y -> g2.u\"]\n\
+         [[instance]]\nname = \"g1\"\nfmu = \"{0}\"\nparameters = {{ u = 1.0 }}\n\
+         [[instance]]\nname = \"g2\"\nfmu = \"{0}\"\n",
+        g.display()
     );
-    let out = d.join("out");
-    let o = harness(
-        &[
-            "run",
-            s.to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-            "--no-plots",
-        ],
-        d,
-    );
+    let (o, _) = run_text(d, "chain", &text, &["--no-plots"]);
     let err = stderr(&o);
     assert_ne!(o.status.code(), Some(0), "{err}");
     assert!(
