@@ -39,7 +39,7 @@ unsafe impl GlobalAlloc for Counting {
 static GLOBAL: Counting = Counting;
 
 /// Allocations while `System::run` runs `text` (3 s of it), and the
-/// system after the run.
+/// system after the run (with fixed steps: 3000 of them).
 fn counted(text: &str) -> (u64, System) {
     let ov = Overrides {
         stop_time: Some(3.0),
@@ -53,14 +53,16 @@ fn counted(text: &str) -> (u64, System) {
     COUNTING.store(true, Ordering::SeqCst);
     let summary = sys.run(&mut rec, &progress).unwrap();
     COUNTING.store(false, Ordering::SeqCst);
-    assert_eq!(summary.steps, 3000);
+    if sys.scenario.step_control.is_none() {
+        assert_eq!(summary.steps, 3000);
+    }
     (ALLOCATIONS.swap(0, Ordering::SeqCst), sys)
 }
 
 /// One test (the counter is global): the paper's loop, then the same with
 /// the plant declared as feeding through, an algebraic loop solved at
 /// every exchange (its solver's buffers are allocated when it is built),
-/// then under Jacobi.
+/// then under Jacobi, with input extrapolation, and with step control.
 #[test]
 fn the_step_loop_allocates_nothing() {
     // The counter sees allocations (so a zero below means something).
@@ -92,6 +94,30 @@ fn the_step_loop_allocates_nothing() {
     assert!(
         allocations < 300,
         "{allocations} allocations during 3000 Jacobi steps: one per step or more"
+    );
+    sys.finish().unwrap();
+    let linear = text.replace(
+        "auto_connect = true",
+        "auto_connect = true\ninput_extrapolation = \"linear\"",
+    );
+    assert_ne!(linear, text);
+    let (allocations, sys) = counted(&linear);
+    assert_eq!(
+        allocations, 0,
+        "allocations during 3000 steps with ramped inputs"
+    );
+    sys.finish().unwrap();
+    // Step control: its buffers are sized when the system is built.
+    let controlled = linear.replace(
+        "auto_connect = true",
+        "auto_connect = true\nstep_control = { tol = 1e-4, min_step = 1e-6 }",
+    );
+    let (allocations, sys) = counted(&controlled);
+    let steps = sys.step_stats.expect("step control ran").accepted;
+    assert!(steps > 100, "{steps}");
+    assert_eq!(
+        allocations, 0,
+        "allocations during {steps} controlled steps"
     );
     sys.finish().unwrap();
 }

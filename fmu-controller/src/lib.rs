@@ -16,7 +16,7 @@ use wmr_model::controller::{
     Circle, Controller, ControllerConfig, Evaluation, Gains, Law, Line, Measurement, Target,
     Trajectory, Weights,
 };
-use wmr_model::nalgebra::DMatrix;
+use wmr_model::nalgebra::{DMatrix, Vector2};
 use wmr_model::params::RobotParams;
 
 /// The `n_hidden` whose weights the FMI 2.0 description declares as Model
@@ -82,17 +82,47 @@ pub struct ControllerFmu {
     clamped_at_event: Option<bool>,
 }
 
-/// The time derivatives of [`Out`]'s Reals and of the weight norms
-/// (docs/model.md §13).
+/// The Real outputs of docs/model.md §10 the laws compute: their values
+/// in [`Out`], their time derivatives in [`OutRate`] (§13).
 #[derive(Debug, Clone, Copy, Default, Serialize, Deserialize)]
-struct OutRate {
+struct Reals {
     tau: [f64; 2],
     target: [f64; 2],
     e: [f64; 2],
     phi: [f64; 2],
     pos_error: f64,
+    /// The weights shown as outputs (W_1_1 … V_5_1).
     w: [f64; 4],
     v: [f64; 4],
+}
+
+impl Reals {
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        tau: &Vector2<f64>,
+        target: &Vector2<f64>,
+        e: &Vector2<f64>,
+        phi: &Vector2<f64>,
+        pos_error: f64,
+        w: &DMatrix<f64>,
+        v: &DMatrix<f64>,
+    ) -> Reals {
+        Reals {
+            tau: [tau[0], tau[1]],
+            target: [target[0], target[1]],
+            e: [e[0], e[1]],
+            phi: [phi[0], phi[1]],
+            pos_error,
+            w: [w[(0, 0)], w[(1, 0)], w[(0, 1)], w[(1, 1)]],
+            v: [v[(0, 0)], v[(1, 0)], v[(3, 0)], v[(4, 0)]],
+        }
+    }
+}
+
+/// The time derivatives of the outputs (docs/model.md §13).
+#[derive(Debug, Clone, Copy, Default, Serialize, Deserialize)]
+struct OutRate {
+    reals: Reals,
     w_norm: f64,
     v_norm: f64,
 }
@@ -100,13 +130,7 @@ struct OutRate {
 /// Outputs computed from the inputs just set and the current weights.
 #[derive(Debug, Clone, Copy, Default, Serialize, Deserialize)]
 struct Out {
-    tau: [f64; 2],
-    target: [f64; 2],
-    e: [f64; 2],
-    phi: [f64; 2],
-    pos_error: f64,
-    w: [f64; 4],
-    v: [f64; 4],
+    reals: Reals,
     h_clamped: bool,
     /// ζ1 (docs/model.md §6), watched by the guard's event indicators.
     zeta1: f64,
@@ -252,17 +276,19 @@ impl ControllerFmu {
 
 impl Out {
     fn of(ev: &Evaluation, weights: &Weights) -> Out {
-        let (w, v) = (&weights.w, &weights.v);
+        let ec = &ev.ec;
         Out {
-            tau: [ev.tau[0], ev.tau[1]],
-            target: [ev.target.p[0], ev.target.p[1]],
-            e: [ev.ec.e[0], ev.ec.e[1]],
-            phi: [ev.ec.phi[0], ev.ec.phi[1]],
-            pos_error: ev.pos_error,
-            w: [w[(0, 0)], w[(1, 0)], w[(0, 1)], w[(1, 1)]],
-            v: [v[(0, 0)], v[(1, 0)], v[(3, 0)], v[(4, 0)]],
-            h_clamped: ev.ec.clamped,
-            zeta1: ev.ec.zeta[0],
+            reals: Reals::new(
+                &ev.tau,
+                &ev.target.p,
+                &ec.e,
+                &ec.phi,
+                ev.pos_error,
+                &weights.w,
+                &weights.v,
+            ),
+            h_clamped: ec.clamped,
+            zeta1: ec.zeta[0],
         }
     }
 }
@@ -431,17 +457,10 @@ impl FmuModel for ControllerFmu {
                 0.0
             }
         };
-        let (dwm, dvm) = (&dw.w, &dw.v);
         self.out_rate = OutRate {
-            tau: [r.tau[0], r.tau[1]],
-            target: [r.target[0], r.target[1]],
-            e: [r.e[0], r.e[1]],
-            phi: [r.phi[0], r.phi[1]],
-            pos_error: r.pos_error,
-            w: [dwm[(0, 0)], dwm[(1, 0)], dwm[(0, 1)], dwm[(1, 1)]],
-            v: [dvm[(0, 0)], dvm[(1, 0)], dvm[(3, 0)], dvm[(4, 0)]],
-            w_norm: norm_rate(&w.w, dwm),
-            v_norm: norm_rate(&w.v, dvm),
+            reals: Reals::new(&r.tau, &r.target, &r.e, &r.phi, r.pos_error, &dw.w, &dw.v),
+            w_norm: norm_rate(&w.w, &dw.w),
+            v_norm: norm_rate(&w.v, &dw.v),
         };
         Ok(())
     }

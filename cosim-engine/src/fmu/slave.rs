@@ -764,6 +764,12 @@ impl Slave {
         !self.elements.contains_key(&vr)
     }
 
+    /// Size the derivative calls' scratch for batches of up to `n`
+    /// variables before a run, so that the step loop allocates nothing.
+    pub fn prepare_derivative_calls(&mut self, n: usize) {
+        self.first_orders(n);
+    }
+
     /// The orders array of a first-derivative call on `n` variables.
     fn first_orders(&mut self, n: usize) -> &[i32] {
         if self.orders.len() < n {

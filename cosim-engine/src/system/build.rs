@@ -713,6 +713,12 @@ impl System {
                     })
                     .collect();
                 let x = Extrapolator::new(&plan, &caps, |i, vr| slaves[i].is_direct(vr));
+                if x.is_some() {
+                    for s in &mut slaves {
+                        let n = s.description.variables().len();
+                        s.prepare_derivative_calls(n);
+                    }
+                }
                 notes.push(match &x {
                     Some(x) => format!(
                         "input extrapolation: {} inputs ramp with their sources' output \
@@ -740,6 +746,10 @@ impl System {
                 scenario.record_interval.unwrap_or(scenario.step)
             ));
         }
+        let coupling = match scenario.step_control {
+            Some(_) => super::step_control::coupling_slots(&plan),
+            None => Vec::new(),
+        };
         let mut ex = Exchanger::new(&plan);
         // The multi-rate mask is filled in the step loop without allocating.
         ex.held.reserve(slaves.len());
@@ -757,6 +767,8 @@ impl System {
             interrupt: Default::default(),
             notes,
             step_stats: None,
+            coupling_start: vec![(0.0, None); coupling.len()],
+            coupling,
             multiples,
             serial,
             stepped: vec![Ok(()); n],

@@ -83,6 +83,10 @@ pub struct System {
     pub interrupt: Arc<AtomicBool>,
     /// What the controlled steps did, after a run with `step_control`.
     pub step_stats: Option<StepStats>,
+    /// Step control: the coupling outputs' slots, and their values and
+    /// rates at a step's start (buffers sized when built).
+    coupling: Vec<usize>,
+    coupling_start: Vec<(f64, Option<f64>)>,
     /// What the run will do differently from what its settings may make
     /// one expect (settings that change nothing, a shorter last step), one
     /// line each, for the log.

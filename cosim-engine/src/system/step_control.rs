@@ -61,9 +61,8 @@ pub fn step_factor(ratio: f64) -> f64 {
 }
 
 /// The coupling outputs: each slot that feeds a Real input, once.
-fn coupling_slots(system: &System) -> Vec<usize> {
-    let mut slots: Vec<usize> = system
-        .plan
+pub(super) fn coupling_slots(plan: &crate::plan::Plan) -> Vec<usize> {
+    let mut slots: Vec<usize> = plan
         .actions
         .iter()
         .filter(|a| a.kind == ActionKind::Set && a.ty == BaseType::Real)
@@ -110,8 +109,9 @@ impl System {
     ) -> Result<Summary, RunError> {
         let (t0, stop) = (self.timeline.start, self.timeline.stop);
         let every = self.scenario.record_interval.unwrap_or(self.scenario.step);
-        let slots = coupling_slots(self);
-        let mut start = vec![(0.0, None); slots.len()];
+        // Sized when the system was built: the loop allocates nothing.
+        let slots = std::mem::take(&mut self.coupling);
+        let mut start = std::mem::take(&mut self.coupling_start);
         let mut stats = StepStats {
             smallest: f64::INFINITY,
             ..Default::default()
