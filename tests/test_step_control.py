@@ -116,6 +116,11 @@ def test_what_step_control_cannot_do_is_refused(harness_bin, plant_fmu, tmp_path
         p.write_text(base.replace(*change))
         err = run(harness_bin, plant_fmu.parent, tmp_path, p, "bad", ok=False)
         assert message in err, (change, err)
+    # A max_step beyond the rows is said, not silently capped.
+    p = tmp_path / "long.toml"
+    p.write_text(base.replace("min_step = 1e-6", "min_step = 1e-6, max_step = 0.05"))
+    _, log = run(harness_bin, plant_fmu.parent, tmp_path, p, "long", "--stop", "0.1")
+    assert "max_step 0.05 s is longer than the recording interval 0.01 s" in log, log
     # SSP has no place for it.
     p = subprocess.run([str(harness_bin), "export-ssp", str(SCENARIO), "--out", str(tmp_path / "x.ssp")],
                        capture_output=True, text=True, env={**os.environ, "WMR_FMU_DIR": str(plant_fmu.parent)})

@@ -745,6 +745,15 @@ impl System {
                 sc.max_step,
                 scenario.record_interval.unwrap_or(scenario.step)
             ));
+            let every = scenario.record_interval.unwrap_or(scenario.step);
+            if sc.max_step > every {
+                notes.push(format!(
+                    "step_control's max_step {} s is longer than the recording interval {every} \
+                     s: the steps land on every row, so none is longer than {every} s (record \
+                     less often for longer steps)",
+                    sc.max_step
+                ));
+            }
         }
         let coupling = match scenario.step_control {
             Some(_) => super::step_control::coupling_slots(&plan),
