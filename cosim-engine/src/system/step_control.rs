@@ -60,6 +60,40 @@ pub fn step_factor(ratio: f64) -> f64 {
     }
 }
 
+/// The step tried from `t` when `h` is asked for (see [`propose`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(super) struct Proposed {
+    pub h: f64,
+    /// The step ends on the next row.
+    pub lands: bool,
+    /// No smaller step can be tried.
+    pub at_min: bool,
+}
+
+/// The step to try from `t` when `h` is asked for, the next row is at
+/// `next_row` and `rejected` is the step last rejected from `t` (infinite
+/// at the first try). A step that would end within a smallest step of the
+/// row ends on it (no sliver of a step is left before it), unless that is
+/// no shorter than the rejected step: a retry shrunk by less than the
+/// smallest step would be lengthened back to the step just rejected, and
+/// be retried for ever. It then ends a smallest step short of the row; a
+/// row less than two smallest steps away leaves no shorter step, and the
+/// landing one is the smallest.
+pub(super) fn propose(t: f64, h: f64, next_row: f64, min_step: f64, rejected: f64) -> Proposed {
+    let left = next_row - t;
+    let smallest = |h: f64| h <= min_step * (1.0 + 1e-9);
+    let (h, lands, at_min) = if h <= left - min_step {
+        (h, false, smallest(h))
+    } else if left < rejected {
+        (left, true, smallest(h))
+    } else if left < 2.0 * min_step {
+        (left, true, true)
+    } else {
+        (left - min_step, false, smallest(left - min_step))
+    };
+    Proposed { h, lands, at_min }
+}
+
 /// The coupling outputs: each slot that feeds a Real input, once.
 pub(super) fn coupling_slots(plan: &crate::plan::Plan) -> Vec<usize> {
     let mut slots: Vec<usize> = plan
@@ -138,18 +172,17 @@ impl System {
             let mut h_try = h;
             // No growth right after a rejection (the retried size was found
             // by shrinking; Hairer & Wanner's facmax = 1).
-            let mut retried = false;
+            let mut rejected = f64::INFINITY;
             let lands = loop {
-                // A step that would end within a smallest step of the next
-                // row ends on it (no sliver of a step is left before it).
-                let lands = h_try > (next_row - t) - sc.min_step;
-                if lands {
-                    h_try = next_row - t;
-                }
+                let Proposed {
+                    h: h_step,
+                    lands,
+                    at_min,
+                } = propose(t, h_try, next_row, sc.min_step, rejected);
                 let mut discarded = None;
                 for i in 0..self.slaves.len() {
                     self.busy.store(i + 1, Ordering::Relaxed);
-                    let stepped = self.slaves[i].do_step(t, h_try);
+                    let stepped = self.slaves[i].do_step(t, h_step);
                     let Some((_, how)) = self.discard_of(i, stepped)? else {
                         continue;
                     };
@@ -174,8 +207,7 @@ impl System {
                         }
                     }
                 }
-                let at_min = h_try <= sc.min_step * (1.0 + 1e-9);
-                let t_new = if lands { next_row } else { t + h_try };
+                let t_new = if lands { next_row } else { t + h_step };
                 let ratio = if let Some(i) = discarded {
                     if at_min {
                         let (status, flag) = self.slaves[i].discarded_how();
@@ -184,7 +216,7 @@ impl System {
                             call: "step control",
                             time: t,
                             problem: format!(
-                                "a step of {h_try} s from t = {t} s returned {status} \
+                                "a step of {h_step} s from t = {t} s returned {status} \
                                  without terminating ({flag} is false), and step_control's \
                                  min_step is {} s: the step cannot be retried smaller",
                                 sc.min_step
@@ -195,19 +227,19 @@ impl System {
                     f64::INFINITY
                 } else {
                     self.exchange(t_new, false, false)?;
-                    self.coupling_error(&slots, &start, h_try, sc.tol)
+                    self.coupling_error(&slots, &start, h_step, sc.tol)
                 };
                 if discarded.is_none() && (ratio <= 1.0 || at_min) {
                     stats.accepted += 1;
                     stats.forced += u64::from(ratio > 1.0);
-                    stats.smallest = stats.smallest.min(h_try);
-                    stats.largest = stats.largest.max(h_try);
-                    let grow = if retried {
+                    stats.smallest = stats.smallest.min(h_step);
+                    stats.largest = stats.largest.max(h_step);
+                    let grow = if rejected.is_finite() {
                         step_factor(ratio).min(1.0)
                     } else {
                         step_factor(ratio)
                     };
-                    h = (h_try * grow).clamp(sc.min_step, sc.max_step);
+                    h = (h_step * grow).clamp(sc.min_step, sc.max_step);
                     t = t_new;
                     break lands;
                 }
@@ -222,13 +254,13 @@ impl System {
                         self.error(i, e, "could not go back to its saved state".into())
                     })?;
                 }
-                retried = true;
+                rejected = h_step;
                 let shrink = if discarded.is_some() {
                     0.25
                 } else {
                     step_factor(ratio)
                 };
-                h_try = (h_try * shrink).max(sc.min_step);
+                h_try = (h_step * shrink).max(sc.min_step);
             };
             if lands {
                 self.record(rec, t).map_err(|e| io_error(t, e))?;
@@ -268,7 +300,46 @@ impl System {
 
 #[cfg(test)]
 mod tests {
-    use super::step_factor;
+    use super::{propose, step_factor, Proposed};
+
+    #[test]
+    fn a_rejected_step_is_retried_shorter_even_where_it_lands_on_a_row() {
+        let inf = f64::INFINITY;
+        let p = |h, rejected| propose(0.0, h, 1e-5, 1e-6, rejected);
+        // Far from the row: the step asked for.
+        assert_eq!(
+            p(4e-6, inf),
+            Proposed {
+                h: 4e-6,
+                lands: false,
+                at_min: false
+            }
+        );
+        // Within a smallest step of it: lengthened to land.
+        let first = p(9.5e-6, inf);
+        assert!(first.lands && !first.at_min && first.h == 1e-5, "{first:?}");
+        // That rejected, a retry shrunk by less than min_step would land on
+        // the row again, the step just rejected (it was retried for ever):
+        // it ends a smallest step short of the row instead.
+        let retry = p(9.3e-6, 1e-5);
+        assert!(!retry.lands && !retry.at_min, "{retry:?}");
+        assert!((retry.h - 9e-6).abs() < 1e-18, "{retry:?}");
+        // A row between one and two smallest steps away: the landing step
+        // is the smallest once rejected, and accepted as such.
+        let q = |h, rejected| propose(0.0, h, 1.5e-6, 1e-6, rejected);
+        let first = q(1.2e-6, inf);
+        assert!(
+            first.lands && !first.at_min && first.h == 1.5e-6,
+            "{first:?}"
+        );
+        let retry = q(1e-6, 1.5e-6);
+        assert!(
+            retry.lands && retry.at_min && retry.h == 1.5e-6,
+            "{retry:?}"
+        );
+        // The smallest step asked for is the smallest, landed or not.
+        assert!(q(1e-6, inf).at_min && p(1e-6, inf).at_min);
+    }
 
     #[test]
     fn the_next_step_grows_and_shrinks_within_bounds() {
