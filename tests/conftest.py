@@ -55,3 +55,25 @@ def readme_states(text):
     readme = (ROOT / "README.md").read_text()
     flat = " ".join(readme.split())
     assert text in flat, f"README.md does not state {text!r}: update it with the figure this test measured"
+
+
+@pytest.fixture(scope="session")
+def cofmupy_python() -> pathlib.Path:
+    """The Python of CoFmuPy's venv (`cargo xtask test` makes it in
+    target/cofmupy and passes it in WMR_COFMUPY_PYTHON)."""
+    path = pathlib.Path(os.environ.get("WMR_COFMUPY_PYTHON", ROOT / "target" / "cofmupy" / "bin" / "python"))
+    if not path.is_file():
+        pytest.fail(f"{path} does not exist: `cargo xtask test` makes CoFmuPy's venv")
+    return path
+
+
+def cofmupy(python, specs):
+    """CoFmuPy's runs (tests/cofmupy_run.py) of `specs`, in one process:
+    for each, its times, outputs and fmi*DoStep count."""
+    import json
+    import subprocess
+
+    p = subprocess.run([str(python), str(ROOT / "tests" / "cofmupy_run.py"), json.dumps(specs)],
+                       capture_output=True, text=True, timeout=600)
+    assert p.returncode == 0, p.stderr
+    return json.loads(p.stdout.strip().splitlines()[-1])

@@ -4,6 +4,7 @@ group), against their closed-form fixed point; a nonlinear loop against
 scipy's root; a loop that has no solution, named with its residual."""
 
 import math
+import re
 import pathlib
 import shutil
 import subprocess
@@ -13,6 +14,7 @@ import pytest
 
 import types_fmus
 import results
+from conftest import cofmupy, readme_states
 from test_fmi3_types import columns
 
 SCENARIOS = pathlib.Path(__file__).resolve().parents[1] / "harness" / "scenarios" / "loops"
@@ -159,3 +161,49 @@ def test_loop_settings_without_a_loop_are_said_to_change_nothing(harness_bin, ga
                     '[loops]\ntolerance = 1e-12\n')
     p = run(harness_bin, path, tmp_path)
     assert "[loops] changes nothing: the scenario has no algebraic loop to solve" in p.stdout + p.stderr
+
+
+def test_two_gains_beside_cofmupy(harness_bin, cofmupy_python, tmp_path):
+    """The two gains against their fixed point, ours (Newton, the default)
+    beside CoFmuPy's Jacobi and Gauss–Seidel, iterative and not: the
+    largest error over 1 s (steps of 10 ms) and the evaluations (ours) or
+    fmi3DoStep calls per FMU (CoFmuPy's) per step. The scenario's loop gain
+    a1·a2 = −1.5 makes every fixed-point iteration diverge; a2 = −0.5
+    (−0.25) lets it converge."""
+    # CoFmuPy iterates only with FMU states (typed.h has them; this build
+    # declares them).
+    fmu = types_fmus.build("loopgain3", tmp_path / "rollback", rollback=True)
+    table = {}
+    for a2 in (-3.0, -0.5):
+        s = pair(tmp_path, fmu, "a = 0.5, b = 1.0, w = 2.0", f"a = {a2}, b = 0.25, w = 2.0")
+        p = run(harness_bin, s, tmp_path)
+        r = columns(tmp_path / "o" / "results.csv")
+        t = np.array([float(x) for x in r["time"]])
+        want = lambda t: (0.5 * (0.25 + np.sin(2 * t)) + 1.0 + np.sin(2 * t)) / (1 - 0.5 * a2)  # noqa: E731
+        e = np.abs(np.array([float(x) for x in r["g1.y"]]) - want(t)).max()
+        line = next(x for x in (p.stdout + p.stderr).splitlines() if "solves," in x)
+        n = float(re.search(r"([0-9.]+) evaluations per exchange", line)[1])
+        table[("ours, newton", a2)] = (e, n)
+        variants = [(m, it) for m in ("jacobi", "gauss_seidel") for it in (False, True)]
+        specs = [{"fmus": [{"id": "g1", "path": str(fmu), "initialization": dict(a=0.5, b=1.0, w=2.0)},
+                           {"id": "g2", "path": str(fmu), "initialization": dict(a=a2, b=0.25, w=2.0)}],
+                  "connections": [["g1", "y", "g2", "u"], ["g2", "y", "g1", "u"]],
+                  "method": m, "iterative": it, "step": 0.01, "stop": 1.0, "outputs": [["g1", "y"]]}
+                 for m, it in variants]
+        for (m, it), c in zip(variants, cofmupy(cofmupy_python, specs)):
+            e = np.abs(np.array(c["outputs"]["g1.y"]) - want(np.array(c["time"]))).max()
+            name = f"CoFmuPy {m.replace('_', '-')}{', iterative' if it else ''}"
+            table[(name, a2)] = (e, c["do_steps"] / c["steps"] / 2)
+    for (name, a2), (e, n) in table.items():
+        print(f"| {name} | {a2 * 0.5:g} | {e:.2e} | {n:.2f} |")
+    for a2 in (-3.0, -0.5):
+        assert table[("ours, newton", a2)][0] < 1e-12
+    # Diverging, and said by nobody: CoFmuPy runs on for its ten
+    # iterations at most and proceeds.
+    for name in ("CoFmuPy jacobi, iterative", "CoFmuPy gauss-seidel, iterative"):
+        assert table[(name, -3.0)][0] > 1e6 and table[(name, -3.0)][1] == 10.0
+        # Converging: to its absolute tolerance of 1e-3.
+        assert 1e-5 < table[(name, -0.5)][0] < 1e-3 * 1.5, table[(name, -0.5)]
+    for (name, a2), (e, n) in table.items():
+        shown = "< 1e-12" if name.startswith("ours") else f"{e:.1e}"
+        readme_states(f"| {name} | {a2 * 0.5:g} | {shown} | {n:.2f} |")

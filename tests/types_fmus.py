@@ -88,16 +88,21 @@ MODELS = {
 }
 
 
-def description(name):
+def description(name, rollback=False):
+    """The model description of MODELS[name]; `rollback` declares the FMU
+    state functions typed.h has (canGetAndSetFMUState), which by default it
+    leaves out: tests of what a master refuses to an FMU that cannot roll
+    back build it without."""
     m = MODELS[name]
+    state = ' canGetAndSetFMUState="true"' if rollback else ""
     ident = name
     lines = [
         '<?xml version="1.0" encoding="UTF-8"?>',
         f'<fmiModelDescription fmiVersion="3.0" modelName={quoteattr(name)} '
         f'instantiationToken="{m["guid"]}" description={quoteattr(m["description"])} '
         'generationTool="wmr-fmu tests (hand-written C)">',
-        f'  <ModelExchange modelIdentifier="{ident}"/>',
-        f'  <CoSimulation modelIdentifier="{ident}" canHandleVariableCommunicationStepSize="true"/>',
+        f'  <ModelExchange modelIdentifier="{ident}"{state}/>',
+        f'  <CoSimulation modelIdentifier="{ident}" canHandleVariableCommunicationStepSize="true"{state}/>',
         '  <TypeDefinitions>',
         '    <EnumerationType name="Color"><Item name="red" value="1"/><Item name="green" value="2"/>'
         '<Item name="blue" value="3"/></EnumerationType>',
@@ -193,8 +198,9 @@ def _c_string(text):
     return '"' + "".join(f"\\x{ord(c):02x}" for c in text) + '"'
 
 
-def build(name, out_dir):
-    """Compile tests/fmus/fmi3/<base>.c and package <out_dir>/<name>.fmu."""
+def build(name, out_dir, rollback=False):
+    """Compile tests/fmus/fmi3/<base>.c and package <out_dir>/<name>.fmu
+    (declaring canGetAndSetFMUState with `rollback`)."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     base = name.removesuffix("3")
@@ -216,7 +222,7 @@ def build(name, out_dir):
     )
     fmu = out_dir / f"{name}.fmu"
     with zipfile.ZipFile(fmu, "w") as z:
-        z.writestr("modelDescription.xml", description(name))
+        z.writestr("modelDescription.xml", description(name, rollback))
         z.write(so, f"binaries/x86_64-linux/{name}.so")
     return fmu
 

@@ -8,6 +8,7 @@
 //! - `demo`: the main job (the paper's examples)
 //! - `bench`: the benchmark table of PERFORMANCE.md
 
+mod cofmupy;
 mod debian;
 mod fmu;
 mod python;
@@ -88,8 +89,10 @@ fn test() -> Result<()> {
 /// one profile (release) for every build, so nothing is built twice.
 fn test_phases(phases: &mut Phases) -> Result<()> {
     // pip waits on the network and the disk, the builds on the cores: the
-    // venvs (the tests' and cargo-zigbuild's) are made while they run.
+    // venvs (the tests', CoFmuPy's and cargo-zigbuild's) are made while
+    // they run.
     let venv = std::thread::spawn(python::venv);
+    let cofmupy = std::thread::spawn(cofmupy::venv);
     let zig = std::thread::spawn(zig::venv);
     let features = phases.time("Debian packages", || Ok(features()))?;
     phases.time("rustfmt", || {
@@ -151,6 +154,11 @@ fn test_phases(phases: &mut Phases) -> Result<()> {
         venv.join()
             .unwrap_or_else(|_| Err(anyhow::anyhow!("the venv's set-up panicked")))
     })?;
+    let cofmupy = phases.time("CoFmuPy venv (the rest)", || {
+        cofmupy
+            .join()
+            .unwrap_or_else(|_| Err(anyhow::anyhow!("the CoFmuPy venv's set-up panicked")))
+    })?;
     let mut pytest = Command::new(python::bin(&venv, "python"));
     pytest.env("WMR_HARNESS", release_bin("harness")).env(
         "WMR_CONTINUOUS_REFERENCE",
@@ -161,7 +169,8 @@ fn test_phases(phases: &mut Phases) -> Result<()> {
     let workers = std::thread::available_parallelism().map_or(1, |n| n.get().min(4));
     pytest
         .args(["-m", "pytest", "-q", "-n", &workers.to_string(), "tests"])
-        .env("WMR_FMU_DIR", &fmu_dir);
+        .env("WMR_FMU_DIR", &fmu_dir)
+        .env("WMR_COFMUPY_PYTHON", &cofmupy);
     for f in &fmus {
         let var = if f.fmi3 { "WMR_FMU3_" } else { "WMR_FMU_" };
         pytest.env(format!("{var}{}", f.identifier.to_uppercase()), &f.path);

@@ -9,7 +9,8 @@
  * Co-Simulation integrates the states with classical Runge-Kutta
  * (N_SUB substeps per fmi3DoStep). Each call checks its value references,
  * their types and the number of values against the table, and refuses a
- * set of anything but inputs and parameters. The functions not written
+ * set of anything but inputs and parameters. fmi3GetFMUState and
+ * fmi3SetFMUState copy the instance. The functions not written
  * here are generated as stubs returning fmi3Error (types_fmus.py). */
 #include <math.h>
 #include <stdbool.h>
@@ -162,6 +163,47 @@ FMI3_Export fmi3Instance fmi3InstantiateScheduledExecution(fmi3String name, fmi3
 }
 
 FMI3_Export void fmi3FreeInstance(fmi3Instance c) { free(c); }
+
+/* The FMU state is a copy of the whole instance (it holds no pointers of
+ * its own: the environment and logger stay the importer's). A model
+ * declares canGetAndSetFMUState only where a test builds it so
+ * (types_fmus.build(…, rollback=True)). */
+FMI3_Export fmi3Status fmi3GetFMUState(fmi3Instance c, fmi3FMUState *state) {
+    Model *m = c;
+    if (!m || !state) return fmi3Error;
+    Model *s = *state ? (Model *)*state : malloc(sizeof(Model));
+    if (!s) {
+        logf_(m, fmi3Error, "fmi3GetFMUState: out of memory");
+        return fmi3Error;
+    }
+    memcpy(s, m, sizeof(Model));
+    *state = s;
+    return fmi3OK;
+}
+
+FMI3_Export fmi3Status fmi3SetFMUState(fmi3Instance c, fmi3FMUState state) {
+    Model *m = c;
+    if (!m) return fmi3Error;
+    if (!state) {
+        logf_(m, fmi3Error, "fmi3SetFMUState: the state is NULL");
+        return fmi3Error;
+    }
+    fmi3InstanceEnvironment env = m->env;
+    fmi3LogMessageCallback log = m->log;
+    memcpy(m, state, sizeof(Model));
+    m->env = env;
+    m->log = log;
+    return fmi3OK;
+}
+
+FMI3_Export fmi3Status fmi3FreeFMUState(fmi3Instance c, fmi3FMUState *state) {
+    (void)c;
+    if (state) {
+        free(*state);
+        *state = NULL;
+    }
+    return fmi3OK;
+}
 
 FMI3_Export fmi3Status fmi3EnterConfigurationMode(fmi3Instance c) {
     Model *m = c;
