@@ -305,8 +305,24 @@ fn bench(extra: &[String]) -> Result<()> {
         .arg(root().join("target/fmu"))
         .arg("--python")
         .arg(python::bin(&venv, "python"))
-        .args(extra))
+        .args(extra))?;
+    // The accuracy tables beside CoFmuPy (README, *Beside CoFmuPy*) are
+    // measured by the tests that check them: run with their output shown.
+    say!("xtask: the two-mass oscillator and the two gains, ours beside CoFmuPy");
+    run(Command::new(python::bin(&venv, "python"))
+        .args(["-m", "pytest", "-q", "-s", "-p", "no:cacheprovider"])
+        .args(PEER_TABLES)
+        .current_dir(root())
+        .env("WMR_HARNESS", release_bin("harness"))
+        .env("WMR_COFMUPY_PYTHON", cofmupy::venv()?))
 }
+
+/// The tests that print the tables beside CoFmuPy.
+const PEER_TABLES: &[&str] = &[
+    "tests/test_oscillator.py::test_ours_beside_cofmupy_against_the_exact_solution",
+    "tests/test_oscillator.py::test_step_control_lands_on_the_rows_and_tightens_with_the_tolerance",
+    "tests/test_loops.py::test_two_gains_beside_cofmupy",
+];
 
 #[cfg(test)]
 mod tests {
