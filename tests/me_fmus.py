@@ -242,13 +242,14 @@ def description3(name):
     return "\n".join(lines) + "\n"
 
 
-def stubs3(framework=SRC / "fmi3_me.h"):
+def stubs3(framework=SRC / "fmi3_me.h", *models):
     """C definitions of every FMI 3.0 function the framework (fmi3_me.h by
-    default) does not implement, from the standard's fmi3FunctionTypes.h:
-    each logs that it is not supported and returns fmi3Error. Functions a
-    framework defines through its NUMERIC(Type, …) macro count as done."""
+    default) and the model files `models` do not implement, from the
+    standard's fmi3FunctionTypes.h: each logs that it is not supported and
+    returns fmi3Error. Functions a framework defines through its
+    NUMERIC(Type, …) macro count as done."""
     types = (HEADERS / "fmi3FunctionTypes.h").read_text()
-    text = Path(framework).read_text()
+    text = "\n".join(Path(f).read_text() for f in (framework, *models))
     done = set(re.findall(r"^\w[\w ]*\*?\s*(fmi3\w+)\(", text, re.M))
     for t in re.findall(r"^NUMERIC\((\w+),", text, re.M):
         done |= {f"fmi3Get{t}", f"fmi3Set{t}"}

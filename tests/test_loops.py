@@ -115,6 +115,35 @@ def test_bad_loop_settings_are_refused(harness_bin, gain, tmp_path, loops, needl
     assert p.returncode == 1 and needle in p.stderr, p.stderr
 
 
+@pytest.mark.parametrize("params", ["a = -3.0, b = 0.25, w = 2.0", "a = -0.8, b = 0.3"])
+def test_the_jacobian_from_directional_derivatives(harness_bin, tmp_path, params):
+    # The same loops (linear, and through tanh) with FMUs that declare and
+    # provide fmi3GetDirectionalDerivative: the Jacobian is their chain
+    # rule along the loop, once (Broyden keeps it), saving the first
+    # exchange's finite-difference evaluation; the answers equal the
+    # finite-difference runs' to the loop's tolerance. A wrong derivative costs iterations, never
+    # the answer: convergence is judged by the residual.
+    first = "a = 0.5, b = 1.0, w = 2.0" if "w" in params else "a = 2.0, b = 1.0, nl = 1.0, w = 3.0"
+    runs = {}
+    for name, kw in [("fd", {}), ("exact", dict(directional=True)),
+                     ("wrong", dict(directional=True, defines=["DD_WRONG"]))]:
+        fmu = types_fmus.build("loopgain3", tmp_path / name, **kw)
+        d = tmp_path / f"run-{name}"
+        d.mkdir()
+        p = run(harness_bin, pair(d, fmu, first, params), d)
+        r = columns(d / "o" / "results.csv")
+        line = next(x for x in (p.stdout + p.stderr).splitlines() if "solves," in x)
+        runs[name] = (np.array([float(x) for x in r["g1.y"]]), line)
+    fd, exact, wrong = runs["fd"], runs["exact"], runs["wrong"]
+    assert "Jacobians from directional derivatives" not in fd[1], fd[1]
+    assert "(1 Jacobians from directional derivatives)" in exact[1], exact[1]
+    most = lambda line: int(re.search(r"at most (\d+)", line)[1])  # noqa: E731
+    assert most(exact[1]) == most(fd[1]) - 1, (exact[1], fd[1])
+    assert most(wrong[1]) > most(exact[1]), wrong[1]
+    # Equal to the loop's tolerance (1e-10; the linear loop to rounding).
+    assert np.abs(exact[0] - fd[0]).max() < 1e-10 and np.abs(wrong[0] - fd[0]).max() < 1e-10
+
+
 def test_the_two_gains_scenario_file_runs_as_documented(harness_bin, gain, tmp_path):
     shutil.copy(SCENARIOS / "two-gains.toml", tmp_path / "two-gains.toml")
     shutil.copy(gain, tmp_path / "loopgain3.fmu")

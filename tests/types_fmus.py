@@ -88,13 +88,16 @@ MODELS = {
 }
 
 
-def description(name, rollback=False):
+def description(name, rollback=False, directional=False):
     """The model description of MODELS[name]; `rollback` declares the FMU
     state functions typed.h has (canGetAndSetFMUState), which by default it
     leaves out: tests of what a master refuses to an FMU that cannot roll
-    back build it without."""
+    back build it without. `directional` declares the directional
+    derivatives of a model that has them (loopgain.c)."""
     m = MODELS[name]
     state = ' canGetAndSetFMUState="true"' if rollback else ""
+    if directional:
+        state += ' providesDirectionalDerivatives="true"'
     ident = name
     lines = [
         '<?xml version="1.0" encoding="UTF-8"?>',
@@ -198,9 +201,10 @@ def _c_string(text):
     return '"' + "".join(f"\\x{ord(c):02x}" for c in text) + '"'
 
 
-def build(name, out_dir, rollback=False):
-    """Compile tests/fmus/fmi3/<base>.c and package <out_dir>/<name>.fmu
-    (declaring canGetAndSetFMUState with `rollback`)."""
+def build(name, out_dir, rollback=False, directional=False, defines=()):
+    """Compile tests/fmus/fmi3/<base>.c (with the C macros `defines`) and
+    package <out_dir>/<name>.fmu (declaring canGetAndSetFMUState with
+    `rollback`, providesDirectionalDerivatives with `directional`)."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     base = name.removesuffix("3")
@@ -213,16 +217,17 @@ def build(name, out_dir, rollback=False):
     (gen / "vars_table.h").write_text(table)
     (gen / "start.h").write_text(start)
     source = gen / f"{name}.c"
-    source.write_text(f'#include "{base}.c"\n\n{stubs3(SRC / "typed.h")}')
+    source.write_text(f'#include "{base}.c"\n\n{stubs3(SRC / "typed.h", SRC / f"{base}.c")}')
     so = gen / f"{name}.so"
     subprocess.run(
         ["cc", "-shared", "-fPIC", "-O2", "-Wall", "-Wextra", "-Werror", "-fvisibility=hidden",
+         *(f"-D{d}" for d in defines),
          "-I", str(gen), "-I", str(HEADERS), "-I", str(SRC), "-o", str(so), str(source), "-lm"],
         check=True,
     )
     fmu = out_dir / f"{name}.fmu"
     with zipfile.ZipFile(fmu, "w") as z:
-        z.writestr("modelDescription.xml", description(name, rollback))
+        z.writestr("modelDescription.xml", description(name, rollback, directional))
         z.write(so, f"binaries/x86_64-linux/{name}.so")
     return fmu
 

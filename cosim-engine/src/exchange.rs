@@ -11,7 +11,7 @@ use model_description::BaseType;
 
 use crate::error::RunError;
 use crate::fmu::slave::{CallError, Slave};
-use crate::loops::{Failure, LoopSolver, LoopStats};
+use crate::loops::{Failure, LoopSolver, LoopStats, Request};
 use crate::plan::{ActionKind, Plan};
 
 /// Which of a plan's actions an exchange carries out.
@@ -51,6 +51,62 @@ pub struct Exchanger {
     /// Per instance: its inputs hold at this exchange (multi-rate: it is
     /// between steps of its own), so its Sets are skipped. Empty: none.
     pub held: Vec<bool>,
+    /// Per action: for a Get of Reals inside a loop, the inputs of its
+    /// instance set before it in the loop, whose directional derivatives
+    /// give the loop's Jacobian ([`Exchanger::loop_jacobian`]).
+    knowns: Vec<Option<Knowns>>,
+    /// Per slot: its derivative along one tear (the Jacobian's pass).
+    sens: Vec<f64>,
+    /// Scratch of the directional-derivative calls (the largest sizes).
+    seed: Vec<f64>,
+    out: Vec<f64>,
+}
+
+/// The inputs a Get inside a loop differentiates its outputs by: their
+/// value references and, for each, the slot it is set from and the gain
+/// of its connection.
+struct Knowns {
+    vrs: Vec<u32>,
+    sources: Vec<(usize, f64)>,
+}
+
+/// Each loop Get's [`Knowns`]: the Real inputs of its instance set in the
+/// loop before it (an input set twice counts as last set).
+fn loop_knowns(plan: &Plan) -> Vec<Option<Knowns>> {
+    let mut knowns: Vec<Option<Knowns>> = plan.actions.iter().map(|_| None).collect();
+    for b in plan.loops.iter().filter(|b| b.real) {
+        for (i, get) in plan.actions.iter().enumerate().take(b.end).skip(b.start) {
+            if get.kind != ActionKind::Get || get.ty != BaseType::Real {
+                continue;
+            }
+            let mut k = Knowns {
+                vrs: Vec::new(),
+                sources: Vec::new(),
+            };
+            for a in &plan.actions[b.start..i] {
+                if a.kind != ActionKind::Set || a.ty != BaseType::Real || a.inst != get.inst {
+                    continue;
+                }
+                for (j, (&vr, &src)) in a.vrs.iter().zip(&a.slots).enumerate() {
+                    let gain = a
+                        .transforms
+                        .get(j)
+                        .copied()
+                        .flatten()
+                        .map_or(1.0, |(g, _)| g);
+                    match k.vrs.iter().position(|&v| v == vr) {
+                        Some(p) => k.sources[p] = (src, gain),
+                        None => {
+                            k.vrs.push(vr);
+                            k.sources.push((src, gain));
+                        }
+                    }
+                }
+            }
+            knowns[i] = Some(k);
+        }
+    }
+    knowns
 }
 
 /// The error of a call on `slave`, with its last log lines.
@@ -90,8 +146,25 @@ impl Exchanger {
                 }
             })
             .collect();
+        let knowns = loop_knowns(plan);
+        let widest = |f: fn(&Knowns, &crate::plan::Action) -> usize| {
+            knowns
+                .iter()
+                .zip(&plan.actions)
+                .filter_map(|(k, a)| k.as_ref().map(|k| f(k, a)))
+                .max()
+                .unwrap_or(0)
+        };
+        let (seed, out) = (
+            vec![0.0; widest(|k, _| k.vrs.len())],
+            vec![0.0; widest(|_, a| a.vrs.len())],
+        );
         Exchanger {
             buffers,
+            knowns,
+            sens: vec![0.0; plan.slots.len()],
+            seed,
+            out,
             values: vec![0.0; plan.slots.len()],
             texts,
             solvers: plan
@@ -157,17 +230,29 @@ impl Exchanger {
         for (x, &s) in solver.guess_mut().iter_mut().zip(&b.tears) {
             *x = self.values[s];
         }
-        let r = solver.solve(&b.settings, b.real, |x, g| {
-            for (v, &s) in x.iter().zip(&b.tears) {
-                self.values[s] = *v;
+        let exact = b.real
+            && plan.actions[b.start..b.end]
+                .iter()
+                .filter(|a| a.kind == ActionKind::Get)
+                .all(|a| slaves[a.inst].provides_directional_derivatives());
+        let r = solver.solve_with(&b.settings, b.real, |request| match request {
+            Request::Evaluate { x, g } => {
+                for (v, &s) in x.iter().zip(&b.tears) {
+                    self.values[s] = *v;
+                }
+                for i in b.start..b.end {
+                    self.act(plan, i, slaves, t, busy)?;
+                }
+                for (v, &s) in g.iter_mut().zip(&b.tears) {
+                    *v = self.values[s];
+                }
+                Ok(true)
             }
-            for i in b.start..b.end {
-                self.act(plan, i, slaves, t, busy)?;
+            Request::Jacobian(jac) if exact => {
+                self.loop_jacobian(plan, l, slaves, t, busy, jac)?;
+                Ok(true)
             }
-            for (v, &s) in g.iter_mut().zip(&b.tears) {
-                *v = self.values[s];
-            }
-            Ok(())
+            Request::Jacobian(_) => Ok(false),
         });
         self.solvers[l] = solver;
         match r {
@@ -191,6 +276,86 @@ impl Exchanger {
                 log: Vec::new(),
             }),
         }
+    }
+
+    /// The Jacobian of loop `l`'s map G (torn outputs in, torn outputs
+    /// out; row-major) at the inputs last set, from its FMUs' directional
+    /// derivatives: for each tear, its unit seed carried through the loop's
+    /// actions in their order — a Set passes its source slot's derivative
+    /// (times the connection's gain) to the input, a Get asks its FMU
+    /// ∂outputs/∂inputs · (those inputs' derivatives) — the chain rule along
+    /// the evaluation that [`Exchanger::solve`] repeats. One call per Get
+    /// and tear instead of one loop evaluation per tear.
+    fn loop_jacobian(
+        &mut self,
+        plan: &Plan,
+        l: usize,
+        slaves: &mut [Slave],
+        t: f64,
+        busy: &AtomicUsize,
+        jac: &mut [f64],
+    ) -> Result<(), RunError> {
+        let b = &plan.loops[l];
+        let n = b.tears.len();
+        for j in 0..n {
+            for i in b.start..b.end {
+                for &s in &plan.actions[i].slots {
+                    self.sens[s] = 0.0;
+                }
+            }
+            for (k, &s) in b.tears.iter().enumerate() {
+                self.sens[s] = if k == j { 1.0 } else { 0.0 };
+            }
+            for i in b.start..b.end {
+                let a = &plan.actions[i];
+                let Some(k) = &self.knowns[i] else {
+                    continue;
+                };
+                let out = &mut self.out[..a.vrs.len()];
+                if self.held.get(a.inst) == Some(&true) || k.vrs.is_empty() {
+                    out.fill(0.0);
+                } else {
+                    let seed = &mut self.seed[..k.vrs.len()];
+                    for (d, &(src, gain)) in seed.iter_mut().zip(&k.sources) {
+                        *d = gain * self.sens[src];
+                    }
+                    busy.store(a.inst + 1, Ordering::Relaxed);
+                    let slave = &mut slaves[a.inst];
+                    if let Err(e) = slave.directional_derivative(&a.vrs, &k.vrs, seed, out, t) {
+                        return Err(call_error(
+                            slave,
+                            e,
+                            format!(
+                                "returned {} for the algebraic loop's Jacobian",
+                                e.status_name()
+                            ),
+                        ));
+                    }
+                    if let Some(v) = out.iter().find(|v| !v.is_finite()) {
+                        let e = CallError::refused(
+                            slave.call_name(
+                                "fmi2GetDirectionalDerivative",
+                                "fmi3GetDirectionalDerivative",
+                            ),
+                            t,
+                            "a non-finite derivative",
+                        );
+                        return Err(call_error(
+                            slave,
+                            e,
+                            format!("returned a non-finite derivative {v} for the algebraic loop's Jacobian"),
+                        ));
+                    }
+                }
+                for (&s, &d) in a.slots.iter().zip(out.iter()) {
+                    self.sens[s] = d;
+                }
+            }
+            for (r, &s) in b.tears.iter().enumerate() {
+                jac[r * n + j] = self.sens[s];
+            }
+        }
+        Ok(())
     }
 
     /// What each loop of the plan took so far.

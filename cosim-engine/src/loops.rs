@@ -205,6 +205,14 @@ pub enum Failure<E> {
     NotConverged(NotConverged),
 }
 
+/// What the solver asks of the loop.
+pub enum Request<'a> {
+    /// Set the guess `x`, return G(x) in `g`.
+    Evaluate { x: &'a [f64], g: &'a mut [f64] },
+    /// G's Jacobian at the x last evaluated, row-major.
+    Jacobian(&'a mut [f64]),
+}
+
 /// Counts over a run, for the log.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct LoopStats {
@@ -215,6 +223,9 @@ pub struct LoopStats {
     pub most: u32,
     /// Solves that fell back from Newton to the fixed point.
     pub fallbacks: u64,
+    /// Jacobians from the FMUs' directional derivatives (each instead of
+    /// one evaluation per tear).
+    pub exact_jacobians: u64,
 }
 
 /// One line for the run's log: a loop and what solving it took, `per`
@@ -229,6 +240,12 @@ pub fn report(described: &str, st: &LoopStats, per: &str) -> String {
         st.evaluations as f64 / st.solves as f64,
         st.most
     );
+    if st.exact_jacobians > 0 {
+        line += &format!(
+            " ({} Jacobians from directional derivatives)",
+            st.exact_jacobians
+        );
+    }
     if st.fallbacks > 0 {
         line += &format!(
             " ({} fell back from Newton to the fixed point)",
@@ -339,16 +356,38 @@ impl LoopSolver {
     /// Solve x = G(x) from the guess in [`LoopSolver::guess_mut`];
     /// `eval(x, g)` sets the guess and returns G(x) in `g`. On success the
     /// last evaluation was at the accepted x (the FMUs hold its inputs)
-    /// and the number of evaluations is returned.
+    /// and the number of evaluations is returned. The Jacobian is by
+    /// finite differences ([`LoopSolver::solve_with`] takes an exact one).
     pub fn solve<E>(
         &mut self,
         s: &LoopSettings,
         real: bool,
         mut eval: impl FnMut(&[f64], &mut [f64]) -> Result<(), E>,
     ) -> Result<u32, Failure<E>> {
+        self.solve_with(s, real, |r| match r {
+            Request::Evaluate { x, g } => eval(x, g).map(|()| true),
+            Request::Jacobian(_) => Ok(false),
+        })
+    }
+
+    /// [`LoopSolver::solve`] with `f` answering both requests: an
+    /// evaluation, and G's Jacobian at the x last evaluated (row-major,
+    /// ∂Gᵢ/∂xⱼ at i·n + j), or `Ok(false)` where there is none (the
+    /// columns are then forward differences, one evaluation each).
+    pub fn solve_with<E>(
+        &mut self,
+        s: &LoopSettings,
+        real: bool,
+        mut f: impl FnMut(Request<'_>) -> Result<bool, E>,
+    ) -> Result<u32, Failure<E>> {
+        macro_rules! eval {
+            ($x:expr, $g:expr) => {
+                f(Request::Evaluate { x: $x, g: $g }).map(|_| ())
+            };
+        }
         let n = self.x.len();
         let mut evals = 0u32;
-        eval(&self.x, &mut self.g).map_err(Failure::Eval)?;
+        eval!(&self.x, &mut self.g).map_err(Failure::Eval)?;
         evals += 1;
         let newton = real && s.method == LoopMethod::Newton;
         let mut fixed_point = !newton;
@@ -373,7 +412,7 @@ impl LoopSolver {
             iterations += 1;
             if iterations == 2 && !self.skip_substitution {
                 self.x.copy_from_slice(&self.g);
-                eval(&self.x, &mut self.g).map_err(Failure::Eval)?;
+                eval!(&self.x, &mut self.g).map_err(Failure::Eval)?;
                 evals += 1;
                 for i in 0..n {
                     self.r[i] = self.g[i] - self.x[i];
@@ -387,9 +426,17 @@ impl LoopSolver {
                 for i in 0..n {
                     self.x[i] += w * self.r[i];
                 }
-                eval(&self.x, &mut self.g).map_err(Failure::Eval)?;
+                eval!(&self.x, &mut self.g).map_err(Failure::Eval)?;
                 evals += 1;
                 continue;
+            }
+            if !self.have_jacobian && f(Request::Jacobian(&mut self.jac)).map_err(Failure::Eval)? {
+                // F = G − x.
+                for i in 0..n {
+                    self.jac[i * n + i] -= 1.0;
+                }
+                self.stats.exact_jacobians += 1;
+                self.have_jacobian = true;
             }
             if !self.have_jacobian {
                 // F's Jacobian by forward differences, column by column.
@@ -397,7 +444,7 @@ impl LoopSolver {
                     self.xp.copy_from_slice(&self.x);
                     let h = f64::EPSILON.sqrt() * self.x[j].abs().max(1.0);
                     self.xp[j] += h;
-                    eval(&self.xp, &mut self.gp).map_err(Failure::Eval)?;
+                    eval!(&self.xp, &mut self.gp).map_err(Failure::Eval)?;
                     evals += 1;
                     for i in 0..n {
                         let fp = self.gp[i] - self.xp[i];
@@ -423,7 +470,7 @@ impl LoopSolver {
             for i in 0..n {
                 self.xp[i] = self.x[i] + self.dx[i];
             }
-            eval(&self.xp, &mut self.gp).map_err(Failure::Eval)?;
+            eval!(&self.xp, &mut self.gp).map_err(Failure::Eval)?;
             evals += 1;
             // Broyden's update of the Jacobian with the step taken:
             // J += ((F(x+dx) − F(x)) − J·dx) · dxᵀ / (dxᵀ·dx).
@@ -521,6 +568,46 @@ mod tests {
             Ok::<(), ()>(())
         });
         assert!((g[0] - want).abs() < 1e-12);
+    }
+
+    /// Two tears, x = A·x + c: with the Jacobian handed over (A), the
+    /// first solve is G(x0), a substitution step and one Newton step; by
+    /// forward differences two more evaluations (its columns) and here a
+    /// second Newton step (differences are not exact).
+    #[test]
+    fn an_exact_jacobian_replaces_the_finite_difference_columns() {
+        let (a, c) = ([[0.2, -1.5], [0.7, 0.1]], [1.0, -2.0]);
+        let g = |x: &[f64], out: &mut [f64]| {
+            for i in 0..2 {
+                out[i] = a[i][0] * x[0] + a[i][1] * x[1] + c[i];
+            }
+        };
+        let mut exact = LoopSolver::new(2);
+        let n_exact = exact
+            .solve_with(&LoopSettings::default(), true, |r| {
+                match r {
+                    Request::Evaluate { x, g: out } => g(x, out),
+                    Request::Jacobian(j) => {
+                        j.copy_from_slice(&[a[0][0], a[0][1], a[1][0], a[1][1]])
+                    }
+                }
+                Ok::<bool, ()>(true)
+            })
+            .unwrap();
+        let mut fd = LoopSolver::new(2);
+        let n_fd = fd
+            .solve(&LoopSettings::default(), true, |x, out| {
+                g(x, out);
+                Ok::<(), ()>(())
+            })
+            .unwrap();
+        assert_eq!((n_exact, n_fd), (3, 6));
+        assert_eq!(exact.stats.exact_jacobians, 1);
+        assert_eq!(fd.stats.exact_jacobians, 0);
+        // The fixed point: (I − A) x = c.
+        let det = (1.0 - a[0][0]) * (1.0 - a[1][1]) - a[0][1] * a[1][0];
+        let x0 = ((1.0 - a[1][1]) * c[0] + a[0][1] * c[1]) / det;
+        assert!((exact.x[0] - x0).abs() < 1e-12 && (fd.x[0] - x0).abs() < 1e-9);
     }
 
     #[test]

@@ -231,6 +231,18 @@ pub mod fmi2 {
         *const fmi2Integer,
         *mut fmi2Real,
     ) -> fmi2StatusInt;
+    /// `fmi2GetDirectionalDerivative` (§2.1.9): the unknowns' value
+    /// references and count, the knowns' and their count, the knowns'
+    /// seed, the unknowns' sensitivities.
+    pub type fmi2GetDirectionalDerivativeTYPE = unsafe extern "C" fn(
+        fmi2Component,
+        Vrs,
+        usize,
+        Vrs,
+        usize,
+        *const fmi2Real,
+        *mut fmi2Real,
+    ) -> fmi2StatusInt;
     pub type fmi2GetFMUstateTYPE =
         unsafe extern "C" fn(fmi2Component, *mut fmi2FMUstate) -> fmi2StatusInt;
     pub type fmi2SetFMUstateTYPE =
@@ -392,6 +404,20 @@ pub mod fmi3 {
         unsafe extern "C" fn(fmi3Instance, fmi3FMUState) -> fmi3StatusInt;
     pub type fmi3FreeFMUStateTYPE =
         unsafe extern "C" fn(fmi3Instance, *mut fmi3FMUState) -> fmi3StatusInt;
+    /// `fmi3GetDirectionalDerivative` (§2.2.11): the unknowns and their
+    /// count, the knowns and theirs, the seed and its length, the
+    /// sensitivities and their length.
+    pub type fmi3GetDirectionalDerivativeTYPE = unsafe extern "C" fn(
+        fmi3Instance,
+        Vrs,
+        usize,
+        Vrs,
+        usize,
+        *const f64,
+        usize,
+        *mut f64,
+        usize,
+    ) -> fmi3StatusInt;
     /// `fmi3GetOutputDerivatives` (§2.2.12): values references, their
     /// count, the orders, the values and their count.
     pub type fmi3GetOutputDerivativesTYPE = unsafe extern "C" fn(

@@ -84,6 +84,7 @@ fmi_functions! {
         do_step: "fmi2DoStep": fmi2DoStepTYPE,
         set_real_input_derivatives: "fmi2SetRealInputDerivatives": fmi2SetRealInputDerivativesTYPE,
         get_real_output_derivatives: "fmi2GetRealOutputDerivatives": fmi2GetRealOutputDerivativesTYPE,
+        get_directional_derivative: "fmi2GetDirectionalDerivative": fmi2GetDirectionalDerivativeTYPE,
         get_fmu_state: "fmi2GetFMUstate": fmi2GetFMUstateTYPE,
         set_fmu_state: "fmi2SetFMUstate": fmi2SetFMUstateTYPE,
         free_fmu_state: "fmi2FreeFMUstate": fmi2FreeFMUstateTYPE,
@@ -370,6 +371,33 @@ impl Api2 {
         // SAFETY: as above.
         let s = unsafe { f(c, vr.as_ptr(), vr.len(), order.as_ptr(), out.as_mut_ptr()) };
         Some(("fmi2GetRealOutputDerivatives", s))
+    }
+
+    /// ∂unknowns/∂knowns · seed (§2.1.9); `None` where the library lacks
+    /// the function.
+    pub(super) fn directional_derivative(
+        &self,
+        c: fmi2Component,
+        unknowns: &[u32],
+        knowns: &[u32],
+        seed: &[f64],
+        out: &mut [f64],
+    ) -> Option<Called> {
+        let f = self.f.get_directional_derivative?;
+        // SAFETY: see the impl; `seed` has knowns.len() elements and `out`
+        // unknowns.len() (the facade checks).
+        let s = unsafe {
+            f(
+                c,
+                unknowns.as_ptr(),
+                unknowns.len(),
+                knowns.as_ptr(),
+                knowns.len(),
+                seed.as_ptr(),
+                out.as_mut_ptr(),
+            )
+        };
+        Some(("fmi2GetDirectionalDerivative", s))
     }
 
     /// The instance's state into `*state` (a new one when it is NULL, else

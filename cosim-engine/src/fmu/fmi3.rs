@@ -57,6 +57,7 @@ fmi_functions! {
         set_uint32: "fmi3SetUInt32": fmi3SetUInt32TYPE,
         get_binary: "fmi3GetBinary": fmi3GetBinaryTYPE,
         set_binary: "fmi3SetBinary": fmi3SetBinaryTYPE,
+        get_directional_derivative: "fmi3GetDirectionalDerivative": fmi3GetDirectionalDerivativeTYPE,
         // Rollback (canGetAndSetFMUState).
         get_fmu_state: "fmi3GetFMUState": fmi3GetFMUStateTYPE,
         set_fmu_state: "fmi3SetFMUState": fmi3SetFMUStateTYPE,
@@ -516,6 +517,34 @@ impl Api3 {
         let f = self.f.free_fmu_state?;
         // SAFETY: as above.
         Some(("fmi3FreeFMUState", unsafe { f(c, state) }))
+    }
+
+    /// ∂unknowns/∂knowns · seed of scalar Float64 variables (§2.2.11);
+    /// `None` where the library lacks the function.
+    pub(crate) fn directional_derivative(
+        &self,
+        c: *mut c_void,
+        unknowns: &[u32],
+        knowns: &[u32],
+        seed: &[f64],
+        out: &mut [f64],
+    ) -> Option<Called> {
+        let f = self.f.get_directional_derivative?;
+        // SAFETY: a live instance; `seed` holds knowns.len() scalars and
+        // `out` unknowns.len() (the facade checks).
+        Some(("fmi3GetDirectionalDerivative", unsafe {
+            f(
+                c,
+                unknowns.as_ptr(),
+                unknowns.len(),
+                knowns.as_ptr(),
+                knowns.len(),
+                seed.as_ptr(),
+                seed.len(),
+                out.as_mut_ptr(),
+                out.len(),
+            )
+        }))
     }
 
     /// `fmi3GetOutputDerivatives` of scalar outputs (§2.2.12); `None`

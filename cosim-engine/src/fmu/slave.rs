@@ -839,6 +839,69 @@ impl Slave {
         self.check(call, s, t)
     }
 
+    /// Whether the instance's interface declares directional derivatives
+    /// (`providesDirectionalDerivative(s)`) and its library exports the
+    /// call: the loop solver then builds its Jacobian from them.
+    pub fn provides_directional_derivatives(&self) -> bool {
+        let declared = match self.interface {
+            Interface::CoSimulation => self
+                .description
+                .co_simulation
+                .as_ref()
+                .is_some_and(|c| c.provides_directional_derivative),
+            Interface::ModelExchange => self
+                .description
+                .model_exchange
+                .as_ref()
+                .is_some_and(|m| m.provides_directional_derivative),
+        };
+        declared
+            && match &self.api {
+                Api::V2(a) => a.f.get_directional_derivative.is_some(),
+                Api::V3(a) => a.f.get_directional_derivative.is_some(),
+            }
+    }
+
+    /// ∂unknowns/∂knowns · seed at the instance's current inputs and states
+    /// (`fmi2GetDirectionalDerivative`, `fmi3GetDirectionalDerivative`):
+    /// Real scalars only (an FMI 3.0 array element or a translated type is
+    /// refused).
+    pub fn directional_derivative(
+        &mut self,
+        unknowns: &[u32],
+        knowns: &[u32],
+        seed: &[f64],
+        out: &mut [f64],
+        t: f64,
+    ) -> Result<(), CallError> {
+        let name = self.call_name(
+            "fmi2GetDirectionalDerivative",
+            "fmi3GetDirectionalDerivative",
+        );
+        Self::same_length(name, knowns.len(), seed.len(), t)?;
+        Self::same_length(name, unknowns.len(), out.len(), t)?;
+        if self.translated(unknowns) || self.translated(knowns) {
+            return Err(CallError::refused(
+                name,
+                t,
+                "refused by the master: only scalar Float64 variables have directional derivatives here",
+            ));
+        }
+        let c = self.c;
+        let called = match &self.api {
+            Api::V2(a) => a.directional_derivative(c, unknowns, knowns, seed, out),
+            Api::V3(a) => a.directional_derivative(c, unknowns, knowns, seed, out),
+        };
+        let Some((call, s)) = called else {
+            return Err(CallError::refused(
+                name,
+                t,
+                "refused by the master: the FMU's library does not export it",
+            ));
+        };
+        self.check(call, s, t)
+    }
+
     /// Save the instance's state (fmi2GetFMUstate / fmi3GetFMUState into
     /// the one state it keeps): what [`Slave::restore_state`] goes back to.
     pub fn save_state(&mut self, t: f64) -> Result<(), CallError> {
