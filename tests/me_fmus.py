@@ -120,8 +120,9 @@ MODELS = {
 }
 
 
-def description(name):
+def description(name, directional=False):
     m = MODELS[name]
+    dd = ' providesDirectionalDerivative="true"' if directional else ""
     vars_ = m["variables"]
     index = {v[0]: k + 1 for k, v in enumerate(vars_)}
     n_real = sum(1 for v in vars_ if v[1] == "Real")
@@ -130,7 +131,7 @@ def description(name):
         f'<fmiModelDescription fmiVersion="2.0" modelName={quoteattr(name)} guid="{m["guid"]}"'
         f' description={quoteattr(m["description"])} generationTool="wmr-fmu tests (hand-written C)"'
         f' numberOfEventIndicators="{m["indicators"]}">',
-        f'  <ModelExchange modelIdentifier="{name}" completedIntegratorStepNotNeeded="true"/>',
+        f'  <ModelExchange modelIdentifier="{name}" completedIntegratorStepNotNeeded="true"{dd}/>',
     ]
     exp = " ".join(f'{k}="{v!r}"' for k, v in m["experiment"].items())
     lines.append(f"  <DefaultExperiment {exp}/>")
@@ -266,9 +267,11 @@ def stubs3(framework=SRC / "fmi3_me.h", *models):
     return "\n".join(out)
 
 
-def build(name, out_dir, fmi3=False):
+def build(name, out_dir, fmi3=False, directional=False):
     """Compile tests/fmus/me/<name>.c and package <out_dir>/<name>.fmu (FMI
-    2.0) or <out_dir>/<name>3.fmu (FMI 3.0)."""
+    2.0) or <out_dir>/<name>3.fmu (FMI 3.0); `directional` (FMI 2.0, a
+    model that has them: gain.c) builds and declares its directional
+    derivatives."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     so = out_dir / f"{name}{'3' if fmi3 else ''}.so"
@@ -278,12 +281,13 @@ def build(name, out_dir, fmi3=False):
         source.write_text(f'#define FMI3\n#include "{name}.c"\n\n{stubs3()}')
     subprocess.run(
         ["cc", "-shared", "-fPIC", "-O2", "-Wall", "-Wextra", "-Werror", "-fvisibility=hidden",
+         *(["-DMODEL_DIRECTIONAL"] if directional else []),
          "-I", str(HEADERS), "-I", str(SRC), "-o", str(so), str(source), "-lm"],
         check=True,
     )
     fmu = out_dir / f"{name}{'3' if fmi3 else ''}.fmu"
     with zipfile.ZipFile(fmu, "w") as z:
-        z.writestr("modelDescription.xml", description3(name) if fmi3 else description(name))
+        z.writestr("modelDescription.xml", description3(name) if fmi3 else description(name, directional))
         z.write(so, f"binaries/{'x86_64-linux' if fmi3 else 'linux64'}/{name}.so")
     return fmu
 

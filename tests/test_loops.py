@@ -12,6 +12,7 @@ import subprocess
 import numpy as np
 import pytest
 
+import me_fmus
 import types_fmus
 import results
 from conftest import cofmupy, readme_states
@@ -142,6 +143,30 @@ def test_the_jacobian_from_directional_derivatives(harness_bin, tmp_path, params
     assert most(wrong[1]) > most(exact[1]), wrong[1]
     # Equal to the loop's tolerance (1e-10; the linear loop to rounding).
     assert np.abs(exact[0] - fd[0]).max() < 1e-10 and np.abs(wrong[0] - fd[0]).max() < 1e-10
+
+
+def test_the_jacobian_from_fmi2_directional_derivatives_in_a_model_exchange_group(harness_bin, tmp_path):
+    # FMI 2.0 Model Exchange gains y = k·u + x (x' = −x, x(0) = 1) in a
+    # loop, in one group: the loop is solved at every exchange and every
+    # right-hand side, with fmi2GetDirectionalDerivative where declared.
+    runs = {}
+    for name, directional in [("fd", False), ("exact", True)]:
+        fmu = me_fmus.build("gain", tmp_path / name, directional=directional)
+        d = tmp_path / f"run-{name}"
+        d.mkdir()
+        p = run(harness_bin, pair(d, fmu, "k = 0.5", "k = -3.0", interface="me"), d)
+        r = columns(d / "o" / "results.csv")
+        lines = [x for x in (p.stdout + p.stderr).splitlines() if "solves," in x]
+        runs[name] = (np.array([float(x) for x in r["g1.y"]]), np.array([float(x) for x in r["g2.y"]]), lines)
+    (y1, y2, fd), (e1, e2, exact) = runs["fd"], runs["exact"]
+    assert len(fd) == len(exact) == 2, (fd, exact)
+    assert not any("directional" in x for x in fd)
+    assert all("(1 Jacobians from directional derivatives)" in x and "at most 3" in x for x in exact), exact
+    assert all("at most 4" in x for x in fd), fd
+    assert np.abs(e1 - y1).max() < 1e-10 and np.abs(e2 - y2).max() < 1e-10
+    # y1 = 0.5·y2 + x, y2 = −3·y1 + x: y2 = −3·y1 + (y1 − 0.5·y2), so
+    # 1.5·y2 = −2·y1.
+    assert np.abs(1.5 * e2 + 2 * e1).max() < 1e-9
 
 
 def test_the_two_gains_scenario_file_runs_as_documented(harness_bin, gain, tmp_path):

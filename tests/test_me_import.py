@@ -17,6 +17,7 @@ from fmpy import simulate_fmu
 from fmpy.validation import validate_fmu
 
 import me_fmus
+import results
 from conftest import ROOT
 from test_model_exchange import CONTINUOUS_TOLERANCE_M, monolithic
 
@@ -287,6 +288,31 @@ def test_a_lying_fmu_gets_a_clear_error_never_a_silent_run(me_dir, harness_bin, 
     assert rc == code, err
     assert message in err, err
     assert "panicked" not in err
+
+
+def test_outputs_only_recorded_are_read_at_the_rows_only(me_dir, harness_bin, tmp_path):
+    # The gain alone, 100 steps, a row every 10: its outputs feed nothing,
+    # so the master reads them at the 11 rows (and once as the run starts,
+    # for the initial event iteration's values), not at every step; the
+    # rows are those of a run recording every step.
+    rows = {}
+    for every, name in [(0.1, "sparse"), (0.01, "dense")]:
+        trace = tmp_path / f"{name}.txt"
+        scenario = tmp_path / f"{name}.toml"
+        scenario.write_text(single(me_dir, "gain", 0.01, extra=f"stop_time = 1.0\nrecord_interval = {every}"))
+        p = subprocess.run([str(harness_bin), "run", str(scenario), "--no-plots", "--out", str(tmp_path / name)],
+                           capture_output=True, text=True, env=dict(os.environ, ME_TRACE=str(trace)))
+        assert p.returncode == 0, p.stderr
+        rows[name] = results.read(tmp_path / name / "results.csv")
+        calls = trace.read_text().split()
+        reads = calls.count("fmi2GetReal")
+        if name == "sparse":
+            assert len(rows[name]["time"]) == 11 and reads <= 12, reads
+        else:
+            assert reads >= 101, reads
+    dense = {k: v[::10] for k, v in rows["dense"].items()}
+    for k, v in rows["sparse"].items():
+        assert np.array_equal(v, dense[k]), k
 
 
 @pytest.mark.parametrize("mode,message", [

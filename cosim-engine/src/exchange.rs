@@ -26,6 +26,9 @@ pub enum Pass {
     Reads,
     /// Jacobi's second half: every input set, then the probes read.
     Writes,
+    /// The record-only reads alone (a row at a time whose exchange skipped
+    /// them).
+    RecordOnly,
 }
 
 /// Scratch buffers of one planned call.
@@ -51,6 +54,13 @@ pub struct Exchanger {
     /// Per instance: its inputs hold at this exchange (multi-rate: it is
     /// between steps of its own), so its Sets are skipped. Empty: none.
     pub held: Vec<bool>,
+    /// Whether this exchange is at a recorded row: between rows the
+    /// record-only reads ([`crate::plan::Action::record_only`]) are
+    /// skipped. True unless the stepping loop says otherwise.
+    pub rows: bool,
+    /// The time of the last exchange that did the record-only reads (a
+    /// row elsewhere first does them: [`Exchanger::record_reads_at`]).
+    rows_at: f64,
     /// Per action: for a Get of Reals inside a loop, the inputs of its
     /// instance set before it in the loop, whose directional derivatives
     /// give the loop's Jacobian ([`Exchanger::loop_jacobian`]).
@@ -165,6 +175,8 @@ impl Exchanger {
             sens: vec![0.0; plan.slots.len()],
             seed,
             out,
+            rows: true,
+            rows_at: f64::NAN,
             values: vec![0.0; plan.slots.len()],
             texts,
             solvers: plan
@@ -203,7 +215,8 @@ impl Exchanger {
                         Pass::OutputsOnly => !set,
                         Pass::Reads => !set && !a.probes,
                         Pass::Writes => set || a.probes,
-                    };
+                        Pass::RecordOnly => a.record_only,
+                    } && (self.rows || !a.record_only);
                     if wanted {
                         self.act(plan, i, slaves, t, busy)?;
                     }
@@ -211,7 +224,28 @@ impl Exchanger {
                 }
             }
         }
+        if pass != Pass::Reads {
+            self.rows_at = if self.rows { t } else { f64::NAN };
+        }
         Ok(())
+    }
+
+    /// Make the record-only slots hold their values at `t` for a row: read
+    /// now unless the exchange at `t` read them.
+    pub fn record_reads_at(
+        &mut self,
+        plan: &Plan,
+        slaves: &mut [Slave],
+        t: f64,
+        busy: &AtomicUsize,
+    ) -> Result<(), RunError> {
+        if self.rows_at == t {
+            return Ok(());
+        }
+        let rows = std::mem::replace(&mut self.rows, true);
+        let r = self.run(plan, slaves, t, Pass::RecordOnly, busy);
+        self.rows = rows;
+        r
     }
 
     /// Solve loop `l` of the plan: its torn outputs' slots hold the first

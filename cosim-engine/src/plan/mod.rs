@@ -76,6 +76,9 @@ pub struct Action {
     pub targets: Vec<String>,
     /// A Get of probes (after every Set of the exchange).
     pub probes: bool,
+    /// A Get of outputs only recorded (no input reads them): carried out
+    /// only at the exchanges of a recorded row ([`Plan::split_record_reads`]).
+    pub record_only: bool,
     /// Set of Reals: per input, its connection's (gain, offset), if any
     /// (empty when no input of the action has one).
     pub transforms: Vec<Option<(f64, f64)>>,
@@ -281,6 +284,58 @@ impl Plan {
         self.actions.retain(|a| !a.vrs.is_empty());
     }
 
+    /// Mark the reads of outputs that only the recorder uses (no input is
+    /// set from them, not a loop's) as record-only, splitting a Get of both
+    /// kinds in two in its place, the coupling part first: a record-only
+    /// value, read where it was, is the same value, and it is not read at
+    /// the exchanges between rows, where nothing uses it.
+    pub fn split_record_reads(&mut self) {
+        let mut coupled = vec![false; self.slots.len()];
+        for a in self.actions.iter().filter(|a| a.kind == ActionKind::Set) {
+            for &s in &a.slots {
+                coupled[s] = true;
+            }
+        }
+        for b in &self.loops {
+            for &s in b.tears.iter().chain(&b.members) {
+                coupled[s] = true;
+            }
+        }
+        let old = std::mem::take(&mut self.actions);
+        // The new index of each old action, and of the end.
+        let mut moved = Vec::with_capacity(old.len() + 1);
+        for a in old {
+            moved.push(self.actions.len());
+            if a.kind != ActionKind::Get || a.slots.iter().all(|&s| coupled[s]) {
+                self.actions.push(a);
+                continue;
+            }
+            let mut parts = [a.clone(), a];
+            for (part, want) in parts.iter_mut().zip([true, false]) {
+                let keep: Vec<bool> = part.slots.iter().map(|&s| coupled[s] == want).collect();
+                let mut k = keep.iter();
+                part.vrs.retain(|_| *k.next().expect("one flag per value"));
+                let mut k = keep.iter();
+                part.slots
+                    .retain(|_| *k.next().expect("one flag per value"));
+                let mut k = keep.iter();
+                part.targets
+                    .retain(|_| *k.next().expect("one flag per value"));
+                part.record_only = !want;
+            }
+            let [coupling, record] = parts;
+            if !coupling.vrs.is_empty() {
+                self.actions.push(coupling);
+            }
+            self.actions.push(record);
+        }
+        moved.push(self.actions.len());
+        for b in &mut self.loops {
+            b.start = moved[b.start];
+            b.end = moved[b.end];
+        }
+    }
+
     /// The scenario's settings for every loop of the plan.
     pub fn set_loop_settings(&mut self, s: LoopSettings) {
         for b in &mut self.loops {
@@ -334,6 +389,7 @@ impl Plan {
                 slots: vec![slot],
                 targets: vec![String::new()],
                 probes: true,
+                record_only: false,
                 transforms: Vec::new(),
             });
         }
@@ -437,6 +493,7 @@ fn push(
         slots: vec![slot],
         targets: vec![target],
         probes: false,
+        record_only: false,
         transforms: Vec::new(),
     });
 }

@@ -144,6 +144,56 @@ fn unused_outputs_are_not_read() {
     assert_eq!(vrs.len(), 2, "values and slots stay paired");
 }
 
+/// A Get of a coupling output and a recorded-only one is split in its
+/// place: the coupling part first, the record-only part (read at rows
+/// only) right after it; a loop's block moves with the actions before it.
+#[test]
+fn record_only_reads_are_split_off_in_place() {
+    let ctrl = md(&["x"], &[("tau", Some(&["x"])), ("norm", Some(&[]))]);
+    let plant = md(&["tau"], &[("x", Some(&[])), ("spare", Some(&[]))]);
+    let mds = [("ctrl", &ctrl), ("plant", &plant)];
+    let inst = instances(&mds);
+    let c = [
+        conn(&mds, "plant.x", "ctrl.x"),
+        conn(&mds, "ctrl.tau", "plant.tau"),
+    ];
+    let mut p = plan(&inst, &c).unwrap();
+    let norm = p.slot("ctrl.norm").unwrap();
+    let spare = p.slot("plant.spare").unwrap();
+    p.drop_unused_reads(&[norm, spare]);
+    p.split_record_reads();
+    assert_eq!(
+        describe(&p, &["ctrl", "plant"]),
+        vec![
+            "Get plant [\"plant.x\"]",
+            "Get plant [\"plant.spare\"]",
+            "Set ctrl [\"plant.x\"]",
+            "Get ctrl [\"ctrl.tau\"]",
+            "Get ctrl [\"ctrl.norm\"]",
+            "Set plant [\"ctrl.tau\"]",
+        ]
+    );
+    let only: Vec<bool> = p.actions.iter().map(|a| a.record_only).collect();
+    assert_eq!(only, [false, true, false, false, true, false]);
+    // A loop: its members are never record-only, and its block keeps its
+    // actions.
+    let g = md(&["u"], &[("y", Some(&["u"])), ("z", Some(&[]))]);
+    let mds = [("g1", &g), ("g2", &g)];
+    let inst = instances(&mds);
+    let c = [conn(&mds, "g1.y", "g2.u"), conn(&mds, "g2.y", "g1.u")];
+    let mut p = plan(&inst, &c).unwrap();
+    let z = p.slot("g1.z").unwrap();
+    p.drop_unused_reads(&[z]);
+    let block: Vec<String> = {
+        let b = &p.loops[0];
+        describe(&p, &["g1", "g2"])[b.start..b.end].to_vec()
+    };
+    p.split_record_reads();
+    let b = &p.loops[0];
+    assert_eq!(describe(&p, &["g1", "g2"])[b.start..b.end].to_vec(), block);
+    assert!(p.actions.iter().any(|a| a.record_only && a.slots == [z]));
+}
+
 /// Two feedthrough outputs feeding each other: one block, torn at one of
 /// them, after a read of the torn output (the first guess); the block's
 /// actions repeat each input's Set.

@@ -513,6 +513,7 @@ impl System {
             }
         };
         plan.drop_unused_reads(&recorded);
+        plan.split_record_reads();
         let timeline = Timeline::new(scenario.start_time, scenario.stop_time, scenario.step)
             .map_err(|e| error!(Scenario, "{}: {e}", scenario.name))?;
         let every = record_every(scenario.record_interval, timeline.step);

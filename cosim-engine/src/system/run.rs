@@ -155,7 +155,7 @@ impl System {
     ) -> Result<Summary, RunError> {
         if ts != last_row {
             self.exchange(ts, true, false)?;
-            self.record(rec, ts).map_err(|e| io_error(ts, e))?;
+            self.record(rec, ts)?;
             rows += 1;
         }
         rec.flush().map_err(|e| io_error(ts, e))?;
@@ -171,7 +171,15 @@ impl System {
         })
     }
 
-    pub(super) fn record(&self, rec: &mut Recorder, t: f64) -> std::io::Result<()> {
+    /// A row at `t`; the record-only outputs read first where the exchange
+    /// at `t` skipped them. An FMU's error reading them is a run error.
+    pub(super) fn record(&mut self, rec: &mut Recorder, t: f64) -> Result<(), RunError> {
+        self.ex
+            .record_reads_at(&self.plan, &mut self.slaves, t, &self.busy)?;
+        self.write_row(rec, t).map_err(|e| io_error(t, e))
+    }
+
+    fn write_row(&self, rec: &mut Recorder, t: f64) -> std::io::Result<()> {
         rec.row(
             t,
             self.recorded.iter().map(|&s| {
@@ -227,13 +235,17 @@ impl System {
                     .held
                     .extend(self.multiples.iter().map(|&m| k % m != 0));
             }
-            self.exchange(t, false, jacobi && k > 0)?;
+            // The record-only outputs are read at the rows only.
+            self.ex.rows = k % every == 0;
+            let exchanged = self.exchange(t, false, jacobi && k > 0);
+            self.ex.rows = true;
+            exchanged?;
             for g in self.groups.iter_mut().filter(|g| g.fed_from_outside) {
                 g.inputs_changed();
             }
             let mut last_row = f64::NAN;
             if k % every == 0 {
-                self.record(rec, t).map_err(|e| io_error(t, e))?;
+                self.record(rec, t)?;
                 rows += 1;
                 last_row = t;
             }
@@ -295,7 +307,7 @@ impl System {
             if stop && k + 1 < tl.steps {
                 let t = tl.time(k + 1);
                 self.exchange(t, false, jacobi)?;
-                self.record(rec, t).map_err(|e| io_error(t, e))?;
+                self.record(rec, t)?;
                 rec.flush().map_err(|e| io_error(t, e))?;
                 return Ok(Summary {
                     steps: k + 1,
@@ -309,7 +321,7 @@ impl System {
         // Every instance has reached the stop time.
         self.ex.held.clear();
         self.exchange(t1, false, jacobi && tl.steps > 0)?;
-        self.record(rec, t1).map_err(|e| io_error(t1, e))?;
+        self.record(rec, t1)?;
         rec.flush().map_err(|e| io_error(t1, e))?;
         Ok(Summary {
             steps: tl.steps,
@@ -335,7 +347,7 @@ impl System {
     ) -> Result<Summary, RunError> {
         if time != last_row {
             self.exchange(time, true, false)?;
-            self.record(rec, time).map_err(|e| io_error(time, e))?;
+            self.record(rec, time)?;
             rows += 1;
         }
         rec.flush().map_err(|e| io_error(time, e))?;

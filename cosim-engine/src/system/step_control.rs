@@ -153,7 +153,7 @@ impl System {
         let (mut t, mut h) = (t0, self.scenario.step.min(sc.max_step));
         let (mut rows, mut row_k, mut last_row) = (0u64, 1u64, t0);
         self.exchange(t, false, false)?;
-        self.record(rec, t).map_err(|e| io_error(t, e))?;
+        self.record(rec, t)?;
         rows += 1;
         while t < stop {
             let next_row = (t0 + row_k as f64 * every).min(stop);
@@ -226,7 +226,10 @@ impl System {
                     }
                     f64::INFINITY
                 } else {
-                    self.exchange(t_new, false, false)?;
+                    self.ex.rows = lands;
+                    let exchanged = self.exchange(t_new, false, false);
+                    self.ex.rows = true;
+                    exchanged?;
                     self.coupling_error(&slots, &start, h_step, sc.tol)
                 };
                 if discarded.is_none() && (ratio <= 1.0 || at_min) {
@@ -263,7 +266,7 @@ impl System {
                 h_try = (h_step * shrink).max(sc.min_step);
             };
             if lands {
-                self.record(rec, t).map_err(|e| io_error(t, e))?;
+                self.record(rec, t)?;
                 rows += 1;
                 row_k += 1;
                 last_row = t;
@@ -274,7 +277,7 @@ impl System {
             let halt = self.interrupt.load(Ordering::Relaxed) || crate::console::output_closed();
             if halt && t < stop {
                 if !lands {
-                    self.record(rec, t).map_err(|e| io_error(t, e))?;
+                    self.record(rec, t)?;
                     rows += 1;
                 }
                 rec.flush().map_err(|e| io_error(t, e))?;

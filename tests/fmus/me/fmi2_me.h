@@ -74,6 +74,12 @@ static void start(Model *m);
 static void compute(Model *m);
 static void indicators(Model *m, double *z);
 static void event(Model *m, EventInfo *info);
+#ifdef MODEL_DIRECTIONAL
+/* A model built with MODEL_DIRECTIONAL gives its partial derivatives:
+ * df = ∂(unknowns a)/∂(knowns b) · dv at the current values. */
+static fmi2Status directional(Model *m, const fmi2ValueReference a[], size_t na, const fmi2ValueReference b[],
+                              size_t nb, const fmi2Real dv[], fmi2Real df[]);
+#endif
 
 FMI2_Export const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
 FMI2_Export const char *fmi2GetVersion(void) { return fmi2Version; }
@@ -145,6 +151,7 @@ FMI2_Export fmi2Status fmi2Reset(fmi2Component c) {
 FMI2_Export fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n,
                                    fmi2Real v[]) {
     Model *m = c;
+    trace_("fmi2GetReal");
     if (n > 0 && m->mode != INSTANTIATED) compute(m);
     for (size_t k = 0; k < n; k++) {
         if (vr[k] >= N_REAL) { logf_(m, fmi2Error, "fmi2GetReal: unknown value reference"); return fmi2Error; }
@@ -223,8 +230,19 @@ FMI2_Export fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate 
 FMI2_Export fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate s, fmi2Byte b[], size_t n) { (void)s; (void)b; (void)n; return unsupported(c, "fmi2SerializeFMUstate is not supported"); }
 FMI2_Export fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte b[], size_t n, fmi2FMUstate *s) { (void)s; (void)b; (void)n; return unsupported(c, "fmi2DeSerializeFMUstate is not supported"); }
 FMI2_Export fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference a[], size_t na, const fmi2ValueReference b[], size_t nb, const fmi2Real dv[], fmi2Real df[]) {
+#ifdef MODEL_DIRECTIONAL
+    Model *m = c;
+    trace_("fmi2GetDirectionalDerivative");
+    CHECK_MODE(m, m->mode != INSTANTIATED, "fmi2GetDirectionalDerivative");
+    if ((na && (!a || !df)) || (nb && (!b || !dv))) {
+        logf_(m, fmi2Error, "fmi2GetDirectionalDerivative: a NULL array");
+        return fmi2Error;
+    }
+    return directional(m, a, na, b, nb, dv, df);
+#else
     (void)a; (void)na; (void)b; (void)nb; (void)dv; (void)df;
     return unsupported(c, "fmi2GetDirectionalDerivative is not supported");
+#endif
 }
 
 FMI2_Export fmi2Status fmi2EnterEventMode(fmi2Component c) {

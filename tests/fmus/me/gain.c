@@ -28,3 +28,32 @@ static void compute(Model *m) {
 
 static void indicators(Model *m, double *z) { (void)m; (void)z; }
 static void event(Model *m, EventInfo *info) { (void)m; (void)info; }
+
+#ifdef MODEL_DIRECTIONAL
+/* ∂y/∂u = k, ∂y/∂x = 1, ∂der(x)/∂x = −1 (∂y/∂n, an Integer, is not a
+ * derivative): me_fmus.build("gain", …, directional=True) declares them. */
+static fmi2Status directional(Model *m, const fmi2ValueReference a[], size_t na, const fmi2ValueReference b[],
+                              size_t nb, const fmi2Real dv[], fmi2Real df[]) {
+    for (size_t i = 0; i < na; i++) {
+        if (a[i] != 1 && a[i] != 4) {
+            logf_(m, fmi2Error, "fmi2GetDirectionalDerivative: an unknown other than y or der(x)");
+            return fmi2Error;
+        }
+        double s = 0.0;
+        for (size_t k = 0; k < nb; k++) {
+            double p;
+            if (b[k] == 0) {
+                p = a[i] == 1 ? m->r[2] : 0.0;
+            } else if (b[k] == 3) {
+                p = a[i] == 1 ? 1.0 : -1.0;
+            } else {
+                logf_(m, fmi2Error, "fmi2GetDirectionalDerivative: a known other than u or x");
+                return fmi2Error;
+            }
+            s += p * dv[k];
+        }
+        df[i] = s;
+    }
+    return fmi2OK;
+}
+#endif
