@@ -84,6 +84,21 @@ pub struct Action {
     pub transforms: Vec<Option<(f64, f64)>>,
 }
 
+impl Action {
+    /// Keep the values whose flag in `keep` (one per value) is set: value
+    /// references, slots and targets stay paired.
+    fn keep(&mut self, keep: &[bool]) {
+        retain_flagged(&mut self.vrs, keep);
+        retain_flagged(&mut self.slots, keep);
+        retain_flagged(&mut self.targets, keep);
+    }
+}
+
+fn retain_flagged<T>(list: &mut Vec<T>, keep: &[bool]) {
+    let mut k = keep.iter();
+    list.retain(|_| *k.next().expect("one flag per value"));
+}
+
 /// Everything the stepping loop needs, computed once before the run.
 #[derive(Debug, Clone)]
 pub struct Plan {
@@ -262,12 +277,7 @@ impl Plan {
             .filter(|a| a.kind == ActionKind::Get)
         {
             let keep: Vec<bool> = a.slots.iter().map(|&s| used[s]).collect();
-            let mut k = keep.iter();
-            a.vrs.retain(|_| *k.next().expect("one flag per value"));
-            let mut k = keep.iter();
-            a.slots.retain(|_| *k.next().expect("one flag per value"));
-            let mut k = keep.iter();
-            a.targets.retain(|_| *k.next().expect("one flag per value"));
+            a.keep(&keep);
         }
         // A loop's block keeps its place among the actions that are left.
         let mut kept_before = Vec::with_capacity(self.actions.len() + 1);
@@ -313,14 +323,7 @@ impl Plan {
             let mut parts = [a.clone(), a];
             for (part, want) in parts.iter_mut().zip([true, false]) {
                 let keep: Vec<bool> = part.slots.iter().map(|&s| coupled[s] == want).collect();
-                let mut k = keep.iter();
-                part.vrs.retain(|_| *k.next().expect("one flag per value"));
-                let mut k = keep.iter();
-                part.slots
-                    .retain(|_| *k.next().expect("one flag per value"));
-                let mut k = keep.iter();
-                part.targets
-                    .retain(|_| *k.next().expect("one flag per value"));
+                part.keep(&keep);
                 part.record_only = !want;
             }
             let [coupling, record] = parts;

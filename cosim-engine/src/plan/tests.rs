@@ -110,19 +110,24 @@ fn plant_without_feedthrough_feeds_first_and_torques_are_set_last() {
     );
 }
 
-/// Outputs nobody reads (not connected, not recorded) are not read;
-/// recording one keeps its read.
-#[test]
-fn unused_outputs_are_not_read() {
+/// The paper's loop in miniature with an output of each side that feeds
+/// nothing (ctrl.norm, plant.spare).
+fn ctrl_plant_with_spares() -> Plan {
     let ctrl = md(&["x"], &[("tau", Some(&["x"])), ("norm", Some(&[]))]);
     let plant = md(&["tau"], &[("x", Some(&[])), ("spare", Some(&[]))]);
     let mds = [("ctrl", &ctrl), ("plant", &plant)];
-    let inst = instances(&mds);
     let c = [
         conn(&mds, "plant.x", "ctrl.x"),
         conn(&mds, "ctrl.tau", "plant.tau"),
     ];
-    let mut p = plan(&inst, &c).unwrap();
+    plan(&instances(&mds), &c).unwrap()
+}
+
+/// Outputs nobody reads (not connected, not recorded) are not read;
+/// recording one keeps its read.
+#[test]
+fn unused_outputs_are_not_read() {
+    let mut p = ctrl_plant_with_spares();
     let mut q = p.clone();
     p.drop_unused_reads(&[]);
     assert_eq!(
@@ -149,15 +154,7 @@ fn unused_outputs_are_not_read() {
 /// only) right after it; a loop's block moves with the actions before it.
 #[test]
 fn record_only_reads_are_split_off_in_place() {
-    let ctrl = md(&["x"], &[("tau", Some(&["x"])), ("norm", Some(&[]))]);
-    let plant = md(&["tau"], &[("x", Some(&[])), ("spare", Some(&[]))]);
-    let mds = [("ctrl", &ctrl), ("plant", &plant)];
-    let inst = instances(&mds);
-    let c = [
-        conn(&mds, "plant.x", "ctrl.x"),
-        conn(&mds, "ctrl.tau", "plant.tau"),
-    ];
-    let mut p = plan(&inst, &c).unwrap();
+    let mut p = ctrl_plant_with_spares();
     let norm = p.slot("ctrl.norm").unwrap();
     let spare = p.slot("plant.spare").unwrap();
     p.drop_unused_reads(&[norm, spare]);
