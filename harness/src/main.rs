@@ -542,10 +542,19 @@ fn dispatch(cli: Cli, verbosity: Verbosity) -> Result<(), Failure> {
                 scenario.name = format!("coupling-{k}");
                 let dir = out.join("coupling").join(&scenario.name);
                 let r = run(scenario, &dir, verbosity, true, false)?;
+                let error = coupling::max_gap(&r.results, reference);
+                if error.is_nan() {
+                    return Err(anyhow!(
+                        "the coupling study's run {} ({}) has rows the continuous loop has                          not, or lacks plant.x_P/y_P: no distance to report",
+                        k,
+                        stepping.label()
+                    )
+                    .into());
+                }
                 points.push(coupling::Point {
                     stepping,
                     steps: r.steps,
-                    error: coupling::max_gap(&r.results, reference),
+                    error,
                 });
             }
             let coupling_text = coupling::section(&points, &out)?;

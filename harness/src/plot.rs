@@ -123,25 +123,30 @@ where
     area.fill(&WHITE).map_err(|e| anyhow!("{e:?}"))?;
     let (w, _) = area.dim_in_pixel();
     let (plot, legend) = area.split_horizontally(w.saturating_sub(LEGEND_WIDTH));
-    let (mut x0, mut x1) = range(chart.series.iter().flat_map(|s| s.xs.iter().copied()));
-    if chart.log_y {
-        let (lo, hi) = positive_range(chart.series.iter().flat_map(|s| s.ys.iter().copied()));
-        if chart.log_x {
-            let (a, b) = positive_range(chart.series.iter().flat_map(|s| s.xs.iter().copied()));
-            draw_on(&plot, chart, (a..b).log_scale(), (lo..hi).log_scale(), true)?;
-        } else {
-            draw_on(&plot, chart, x0..x1, (lo..hi).log_scale(), true)?;
+    let xs = || chart.series.iter().flat_map(|s| s.xs.iter().copied());
+    let ys = || chart.series.iter().flat_map(|s| s.ys.iter().copied());
+    let log = |(lo, hi): (f64, f64)| (lo..hi).log_scale();
+    let (mut x0, mut x1) = range(xs());
+    let (mut y0, mut y1) = range(ys());
+    match (chart.log_x, chart.log_y) {
+        (true, true) => draw_on(
+            &plot,
+            chart,
+            log(positive_range(xs())),
+            log(positive_range(ys())),
+        )?,
+        (true, false) => draw_on(&plot, chart, log(positive_range(xs())), y0..y1)?,
+        (false, true) => draw_on(&plot, chart, x0..x1, log(positive_range(ys())))?,
+        (false, false) => {
+            if chart.equal {
+                let (w, h) = plot.dim_in_pixel();
+                let scale = ((x1 - x0) / w as f64).max((y1 - y0) / h as f64);
+                let (cx, cy) = ((x0 + x1) / 2.0, (y0 + y1) / 2.0);
+                (x0, x1) = (cx - scale * w as f64 / 2.0, cx + scale * w as f64 / 2.0);
+                (y0, y1) = (cy - scale * h as f64 / 2.0, cy + scale * h as f64 / 2.0);
+            }
+            draw_on(&plot, chart, x0..x1, y0..y1)?;
         }
-    } else {
-        let (mut y0, mut y1) = range(chart.series.iter().flat_map(|s| s.ys.iter().copied()));
-        if chart.equal {
-            let (w, h) = plot.dim_in_pixel();
-            let scale = ((x1 - x0) / w as f64).max((y1 - y0) / h as f64);
-            let (cx, cy) = ((x0 + x1) / 2.0, (y0 + y1) / 2.0);
-            (x0, x1) = (cx - scale * w as f64 / 2.0, cx + scale * w as f64 / 2.0);
-            (y0, y1) = (cy - scale * h as f64 / 2.0, cy + scale * h as f64 / 2.0);
-        }
-        draw_on(&plot, chart, x0..x1, y0..y1, false)?;
     }
     // The legend, beside the data rather than over it.
     for (i, s) in chart.series.iter().enumerate() {
@@ -169,7 +174,7 @@ where
     }
     // Samples that could not be drawn are said, not hidden.
     let gaps = left_out(chart);
-    let why = if chart.log_y {
+    let why = if chart.log_x || chart.log_y {
         "≤ 0 or not finite"
     } else {
         "not finite"
@@ -189,13 +194,7 @@ where
 }
 
 /// The axes and lines of `chart` in `area` on the given coordinates.
-fn draw_on<DB, X, Y>(
-    area: &DrawingArea<DB, Shift>,
-    chart: &Chart,
-    x: X,
-    y: Y,
-    log_y: bool,
-) -> Result<()>
+fn draw_on<DB, X, Y>(area: &DrawingArea<DB, Shift>, chart: &Chart, x: X, y: Y) -> Result<()>
 where
     DB: DrawingBackend,
     DB::ErrorType: 'static,
@@ -213,7 +212,7 @@ where
         .y_label_area_size(70)
         .build_cartesian_2d(x, y)
         .map_err(|e| anyhow!("{e:?}"))?;
-    let y_label = if log_y {
+    let y_label = if chart.log_y {
         format!("{} (log scale)", chart.y_label)
     } else {
         chart.y_label.clone()
@@ -236,7 +235,7 @@ where
     for (i, s) in chart.series.iter().enumerate() {
         let (color, dash) = line_style(i);
         let style = color.stroke_width(2);
-        for pts in pieces(&thin(&s.xs, &s.ys), log_y).0 {
+        for pts in pieces(&thin(&s.xs, &s.ys), chart.log_x, chart.log_y).0 {
             match dash {
                 None => ctx
                     .draw_series(LineSeries::new(pts, style))
@@ -253,16 +252,16 @@ where
 }
 
 /// The stretches of a line that can be drawn: samples that are not finite
-/// (or, on a log axis, not positive) are left out and the line is broken
+/// (or, on a log axis, not positive there) are left out and the line is broken
 /// there instead of joining its neighbours across the gap (which drew a
 /// slip of about −1.5 as a line at the axis floor). Also returns how many
 /// samples were left out.
-pub fn pieces(pts: &[(f64, f64)], log_y: bool) -> (Vec<Vec<(f64, f64)>>, usize) {
+pub fn pieces(pts: &[(f64, f64)], log_x: bool, log_y: bool) -> (Vec<Vec<(f64, f64)>>, usize) {
     let mut out: Vec<Vec<(f64, f64)>> = Vec::new();
     let mut dropped = 0;
     let mut open = false;
     for &(x, y) in pts {
-        if x.is_finite() && y.is_finite() && (!log_y || y > 0.0) {
+        if x.is_finite() && y.is_finite() && (!log_x || x > 0.0) && (!log_y || y > 0.0) {
             if !open {
                 out.push(Vec::new());
                 open = true;
@@ -283,7 +282,7 @@ pub fn left_out(chart: &Chart) -> Vec<(String, usize)> {
         .iter()
         .map(|s| {
             let pts: Vec<(f64, f64)> = s.xs.iter().copied().zip(s.ys.iter().copied()).collect();
-            (s.label.clone(), pieces(&pts, chart.log_y).1)
+            (s.label.clone(), pieces(&pts, chart.log_x, chart.log_y).1)
         })
         .filter(|(_, n)| *n > 0)
         .collect()
@@ -804,7 +803,7 @@ mod tests {
             .enumerate()
             .map(|(k, y)| (k as f64, *y))
             .collect();
-        let (parts, dropped) = pieces(&pts, true);
+        let (parts, dropped) = pieces(&pts, false, true);
         assert_eq!(dropped, 4);
         assert_eq!(
             parts,
@@ -814,7 +813,7 @@ mod tests {
                 vec![(7.0, 4.0)]
             ]
         );
-        let (parts, dropped) = pieces(&pts, false);
+        let (parts, dropped) = pieces(&pts, false, false);
         assert_eq!((parts.len(), dropped), (2, 1));
         let chart = Chart {
             log_y: true,
@@ -826,5 +825,14 @@ mod tests {
             ..Default::default()
         };
         assert_eq!(left_out(&chart), vec![("slip_R".to_string(), 4)]);
+        // A log x axis leaves out the abscissae ≤ 0 (here the first, at
+        // x = 0), on its own as well as with a log y axis.
+        assert_eq!(pieces(&pts, true, false).1, 2);
+        assert_eq!(pieces(&pts, true, true).1, 5);
+        let mut log_x = chart;
+        (log_x.log_x, log_x.log_y) = (true, false);
+        assert_eq!(left_out(&log_x), vec![("slip_R".to_string(), 2)]);
+        let dir = tempfile::tempdir().unwrap();
+        assert!(write(&log_x, dir.path(), "log-x").unwrap().is_file());
     }
 }
