@@ -56,7 +56,8 @@ pub struct Exchanger {
     pub held: Vec<bool>,
     /// Whether this exchange is at a recorded row: between rows the
     /// record-only reads ([`crate::plan::Action::record_only`]) are
-    /// skipped. True unless the stepping loop says otherwise.
+    /// skipped. True (a group's exchanger reads everything) unless the
+    /// system's exchange says otherwise.
     pub rows: bool,
     /// The time of the last exchange that did the record-only reads (a
     /// row elsewhere first does them: [`Exchanger::record_reads_at`]).
@@ -242,10 +243,8 @@ impl Exchanger {
         if self.rows_at == t {
             return Ok(());
         }
-        let rows = std::mem::replace(&mut self.rows, true);
-        let r = self.run(plan, slaves, t, Pass::RecordOnly, busy);
-        self.rows = rows;
-        r
+        self.rows = true;
+        self.run(plan, slaves, t, Pass::RecordOnly, busy)
     }
 
     /// Solve loop `l` of the plan: its torn outputs' slots hold the first

@@ -37,13 +37,17 @@ impl System {
     /// set (Jacobi after the start).
     ///
     /// With input extrapolation, the derivatives follow the values: after
-    /// all of them (Gauss–Seidel), or with each half (Jacobi).
+    /// all of them (Gauss–Seidel), or with each half (Jacobi). `row`: a row
+    /// is recorded at `t`, so the outputs only recorded are read too (in
+    /// their place in the plan); between rows they are not.
     pub(super) fn exchange(
         &mut self,
         t: f64,
         outputs_only: bool,
         jacobi: bool,
+        row: bool,
     ) -> Result<(), RunError> {
+        self.ex.rows = row;
         if jacobi && !outputs_only {
             self.ex
                 .run(&self.plan, &mut self.slaves, t, Pass::Reads, &self.busy)?;
@@ -154,7 +158,7 @@ impl System {
         last_row: f64,
     ) -> Result<Summary, RunError> {
         if ts != last_row {
-            self.exchange(ts, true, false)?;
+            self.exchange(ts, true, false, true)?;
             self.record(rec, ts)?;
             rows += 1;
         }
@@ -214,7 +218,7 @@ impl System {
             // The ME instances are in Event Mode after initialization: their
             // inputs from outside first, then the initial event iteration.
             let t0 = tl.time(0);
-            self.exchange(t0, false, false)?;
+            self.exchange(t0, false, false, false)?;
             for g in 0..self.groups.len() {
                 if let Advance::Terminated { member, time } =
                     self.groups[g].initialize(&mut self.slaves, &self.busy)?
@@ -235,11 +239,7 @@ impl System {
                     .held
                     .extend(self.multiples.iter().map(|&m| k % m != 0));
             }
-            // The record-only outputs are read at the rows only.
-            self.ex.rows = k % every == 0;
-            let exchanged = self.exchange(t, false, jacobi && k > 0);
-            self.ex.rows = true;
-            exchanged?;
+            self.exchange(t, false, jacobi && k > 0, k % every == 0)?;
             for g in self.groups.iter_mut().filter(|g| g.fed_from_outside) {
                 g.inputs_changed();
             }
@@ -306,7 +306,7 @@ impl System {
             let stop = self.interrupt.load(Ordering::Relaxed) || crate::console::output_closed();
             if stop && k + 1 < tl.steps {
                 let t = tl.time(k + 1);
-                self.exchange(t, false, jacobi)?;
+                self.exchange(t, false, jacobi, true)?;
                 self.record(rec, t)?;
                 rec.flush().map_err(|e| io_error(t, e))?;
                 return Ok(Summary {
@@ -320,7 +320,7 @@ impl System {
         let t1 = tl.stop;
         // Every instance has reached the stop time.
         self.ex.held.clear();
-        self.exchange(t1, false, jacobi && tl.steps > 0)?;
+        self.exchange(t1, false, jacobi && tl.steps > 0, true)?;
         self.record(rec, t1)?;
         rec.flush().map_err(|e| io_error(t1, e))?;
         Ok(Summary {
@@ -346,7 +346,7 @@ impl System {
         last_row: f64,
     ) -> Result<Summary, RunError> {
         if time != last_row {
-            self.exchange(time, true, false)?;
+            self.exchange(time, true, false, true)?;
             self.record(rec, time)?;
             rows += 1;
         }

@@ -108,19 +108,13 @@ pub(super) fn coupling_slots(plan: &crate::plan::Plan) -> Vec<usize> {
 }
 
 impl System {
-    /// The error ratio of a step of `h` (see [`step_factor`]): `start` holds
-    /// each coupling output's value and rate (if it ramps) at the step's
-    /// start, the exchange the values at its end.
-    fn coupling_error(
-        &self,
-        slots: &[usize],
-        start: &[(f64, Option<f64>)],
-        h: f64,
-        tol: f64,
-    ) -> f64 {
-        slots
+    /// The error ratio of a step of `h` (see [`step_factor`]):
+    /// `coupling_start` holds each coupling output's value and rate (if it
+    /// ramps) at the step's start, the exchange the values at its end.
+    fn coupling_error(&self, h: f64, tol: f64) -> f64 {
+        self.coupling
             .iter()
-            .zip(start)
+            .zip(&self.coupling_start)
             .map(|(&s, &(y0, rate))| {
                 let y = self.ex.values[s];
                 let predicted = y0 + rate.unwrap_or(0.0) * h;
@@ -143,21 +137,20 @@ impl System {
     ) -> Result<Summary, RunError> {
         let (t0, stop) = (self.timeline.start, self.timeline.stop);
         let every = self.scenario.record_interval.unwrap_or(self.scenario.step);
-        // Sized when the system was built: the loop allocates nothing.
-        let slots = std::mem::take(&mut self.coupling);
-        let mut start = std::mem::take(&mut self.coupling_start);
+        // The coupling buffers were sized when the system was built: the
+        // loop allocates nothing.
         let mut stats = StepStats {
             smallest: f64::INFINITY,
             ..Default::default()
         };
         let (mut t, mut h) = (t0, self.scenario.step.min(sc.max_step));
         let (mut rows, mut row_k, mut last_row) = (0u64, 1u64, t0);
-        self.exchange(t, false, false)?;
+        self.exchange(t, false, false, true)?;
         self.record(rec, t)?;
         rows += 1;
         while t < stop {
             let next_row = (t0 + row_k as f64 * every).min(stop);
-            for (v, &s) in start.iter_mut().zip(&slots) {
+            for (v, &s) in self.coupling_start.iter_mut().zip(&self.coupling) {
                 *v = (
                     self.ex.values[s],
                     self.extrapolator.as_ref().and_then(|x| x.rate(s)),
@@ -226,11 +219,8 @@ impl System {
                     }
                     f64::INFINITY
                 } else {
-                    self.ex.rows = lands;
-                    let exchanged = self.exchange(t_new, false, false);
-                    self.ex.rows = true;
-                    exchanged?;
-                    self.coupling_error(&slots, &start, h_step, sc.tol)
+                    self.exchange(t_new, false, false, lands)?;
+                    self.coupling_error(h_step, sc.tol)
                 };
                 if discarded.is_none() && (ratio <= 1.0 || at_min) {
                     stats.accepted += 1;
