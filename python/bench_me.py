@@ -37,7 +37,12 @@ def master(harness, toml, tmp, *args):
         raise RuntimeError(p.stderr)
     m = re.search(r"(\d+) steps, (\d+) right-hand sides", p.stderr)
     res = np.genfromtxt(out / "results.csv", delimiter=",", names=True)
-    return dt, int(m.group(2)), int(m.group(1)), res
+    # The Jacobian's columns (implicit methods) and directional-derivative calls.
+    j = re.search(r"(\d+) Jacobian columns (from directional derivatives \((\d+) calls\)|by differences)",
+                  p.stderr)
+    jac = "–" if j is None else (f"{j.group(1)} exact, {j.group(3)} calls" if j.group(3)
+                                 else f"{j.group(1)} by differences")
+    return dt, int(m.group(2)), int(m.group(1)), res, jac
 
 
 def plant_toml(fmu_dir, solver, rtol):
@@ -77,21 +82,22 @@ def main():
     tmp = pathlib.Path(tempfile.mkdtemp(prefix="bench-me-"))
     md = ["\n## Model Exchange: the master's integrators and FMPy on the same FMUs\n"]
     # --- the plant alone -------------------------------------------------
-    _, _, _, ref = master(harness, plant_toml(fmu_dir, "tsit45", 1e-13), tmp)
+    _, _, _, ref, _ = master(harness, plant_toml(fmu_dir, "tsit45", 1e-13), tmp)
     grid = ref["time_s"]
     md.append(f"The plant FMU alone in Model Exchange (torques {TAU['tau_R']}/{TAU['tau_L']} N·m, slip and "
               f"disturbance on, slip onset a time event at 2 s), {STOP:g} s, rows every 10 ms. Error: max |ΔP| "
               "against the master's Tsitouras 5(4) at rtol 1e-13.\n")
-    md.append("| tool | rtol | time | right-hand sides | max error of P [m] |\n|---|---|---|---|---|")
+    md.append("| tool | rtol | time | right-hand sides | Jacobian columns, directional-derivative calls | "
+              "max error of P [m] |\n|---|---|---|---|---|---|")
     for rtol in (1e-6, 1e-8, 1e-10):
         for solver in ("bdf", "tsit45"):
-            dt, rhs, _, r = master(harness, plant_toml(fmu_dir, solver, rtol), tmp)
+            dt, rhs, _, r, jac = master(harness, plant_toml(fmu_dir, solver, rtol), tmp)
             err = np.hypot(r["plantx_P_m"] - ref["plantx_P_m"], r["planty_P_m"] - ref["planty_P_m"]).max()
-            md.append(f"| master, {solver} | {rtol:g} | {dt:.3f} s | {rhs} | {err:.1e} |")
+            md.append(f"| master, {solver} | {rtol:g} | {dt:.3f} s | {rhs} | {jac} | {err:.1e} |")
         dt, rhs, r = fmpy_plant(fmu_dir / "wmr_plant.fmu", rtol)
         err = np.hypot(at_grid(r["time"], r["x_P"], grid) - ref["plantx_P_m"],
                        at_grid(r["time"], r["y_P"], grid) - ref["planty_P_m"]).max()
-        md.append(f"| FMPy simulate_fmu (CVode BDF) | {rtol:g} | {dt:.3f} s | {rhs} | {err:.1e} |")
+        md.append(f"| FMPy simulate_fmu (CVode BDF) | {rtol:g} | {dt:.3f} s | {rhs} | CVode's own | {err:.1e} |")
     # --- the closed loop -------------------------------------------------
     out = tmp / "reference.csv"
     subprocess.run([str(reference_bin), "--example", "1", "--law", "0", "--stop", "40", "--interval", "0.01",
@@ -106,15 +112,16 @@ def main():
               "`tests/me_loop.py`: FMPy's FMU2Model for both FMUs under scipy's solve_ivp (one RHS = both FMUs). "
               "Error: max |ΔP| against the monolithic continuous-time reference (wmr-model, Dormand–Prince at "
               "1e-12), rows every 10 ms.\n")
-    md.append("| tool | rtol | time | right-hand sides | max error of P [m] |\n|---|---|---|---|---|")
+    md.append("| tool | rtol | time | right-hand sides | Jacobian columns, directional-derivative calls | "
+              "max error of P [m] |\n|---|---|---|---|---|---|")
     from me_loop import continuous_loop
     for rtol in (1e-6, 1e-8, 1e-10):
         for solver in ("tsit45", "bdf"):
             toml = scenario.replace('solver = "tsit45"', f'solver = "{solver}"').replace("rtol = 1e-10",
                                                                                       f"rtol = {rtol}")
-            dt, rhs, _, r = master(harness, toml, tmp)
+            dt, rhs, _, r, jac = master(harness, toml, tmp)
             err = np.hypot(r["plantx_P_m"] - rx, r["planty_P_m"] - ry).max()
-            md.append(f"| master, {solver} | {rtol:g} | {dt:.3f} s | {rhs} | {err:.1e} |")
+            md.append(f"| master, {solver} | {rtol:g} | {dt:.3f} s | {rhs} | {jac} | {err:.1e} |")
         for method in ("DOP853", "LSODA"):
             t0 = time.perf_counter()
             rows, nfev = continuous_loop(fmu_dir / "wmr_plant.fmu", fmu_dir / "wmr_controller.fmu", 40.0, lgrid,
@@ -122,7 +129,8 @@ def main():
             dt = time.perf_counter() - t0
             _, k = np.unique(rows[:, 0], return_index=True)
             err = np.hypot(rows[k, 1] - rx, rows[k, 2] - ry).max()
-            md.append(f"| FMPy FMU2Model + scipy {method} | {rtol:g} | {dt:.3f} s | {nfev} | {err:.1e} |")
+            md.append(f"| FMPy FMU2Model + scipy {method} | {rtol:g} | {dt:.3f} s | {nfev} | "
+                      f"{'–' if method == 'DOP853' else 'by differences'} | {err:.1e} |")
     print("\n".join(md))
 
 

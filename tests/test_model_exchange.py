@@ -19,7 +19,7 @@ from fmpy.validation import validate_fmu
 import reference_model as ref
 import results
 from conftest import ROOT, readme_states
-from me_loop import MEInstance, continuous_loop
+from me_loop import ME3Instance, MEInstance, continuous_loop
 
 PLANT_STATES = ["x_M", "y_M", "theta", "dphi_R", "dphi_L"]
 
@@ -56,6 +56,8 @@ def test_plant_states_derivatives_and_dependencies(plant_fmu):
     assert float(by_name["dphi_R"].nominal) == 10.0
     out_deps = {u.variable.name: {k.name for k in u.dependencies} for u in md.outputs}
     assert out_deps["x_P"] == {"x_M", "theta"}
+    # An output that is a state depends on that state (docs/model.md §14).
+    assert out_deps["x_M"] == {"x_M"} and out_deps["dphi_L"] == {"dphi_L"}
 
 
 def test_controller_states_are_the_weights_for_the_declared_network(controller_fmu):
@@ -270,3 +272,67 @@ def test_the_zeta1_guard_switches_at_located_events_in_model_exchange(controller
         cs = simulate_fmu(str(controller_fmu), **dict(kw, fmi_type="CoSimulation", step_size=h))
         away = np.all([np.abs(t - te) > 0.01 for te in (1.5, 2.0, 2.5)], axis=0) & (t < 3.9)
         assert np.abs(tau[away] - np.interp(t[away] + h, cs["time"], cs["tau_R"])).max() < 1e-9
+
+
+@pytest.mark.parametrize("which", ["plant-fmi2", "plant-fmi3", "controller-fmi2"])
+def test_directional_derivatives_equal_central_differences_in_fmpy(plant_fmu, plant_fmu3, controller_fmu, which):
+    """FMPy's fmi2/fmi3GetDirectionalDerivative of every state derivative
+    and output, one known (state or input) at a time, against
+    fourth-order central differences of FMPy's own reads, at random points
+    (docs/model.md §14). The controller's measurement stays a few metres
+    from the line's start, away from h's singularity."""
+    fmu, fmi3 = {"plant-fmi2": (plant_fmu, False), "plant-fmi3": (plant_fmu3, True),
+                 "controller-fmi2": (controller_fmu, False)}[which]
+    md = read_model_description(str(fmu))
+    if fmi3:
+        # FMPy 0.3.32 reads FMI 3.0's providesDirectionalDerivatives under
+        # FMI 2.0's singular name and so always reports False: the file says.
+        import xml.etree.ElementTree as ET
+        import zipfile
+        root = ET.fromstring(zipfile.ZipFile(fmu).read("modelDescription.xml"))
+        assert all(root.find(e).get("providesDirectionalDerivatives") == "true"
+                   for e in ("ModelExchange", "CoSimulation"))
+    else:
+        assert md.modelExchange.providesDirectionalDerivative and md.coSimulation.providesDirectionalDerivative
+    inst = (ME3Instance if fmi3 else MEInstance)(fmu, "dd", {})
+    inst.event_iteration()
+    states = [d.variable.derivative.name for d in md.derivatives]
+    inputs = [v.name for v in md.modelVariables if v.causality == "input" and v.type in ("Real", "Float64")]
+    unknowns = inst.refs([d.variable.name for d in md.derivatives] + [u.variable.name for u in md.outputs
+                                                                      if u.variable.type in ("Real", "Float64")])
+    rng = np.random.default_rng(14)
+    scale = 3.0 if which.startswith("plant") else 1.0
+    worst = 0.0
+    for _ in range(3):
+        x0 = inst.get_states() + rng.uniform(-0.5, 0.5, len(states))
+        inst.set_states(x0)
+        inst.set(inst.refs(inputs), list(rng.uniform(-scale, scale, len(inputs))))
+        for known in states + inputs:
+            kvr = inst.refs([known])
+            if fmi3:
+                dd = np.array(inst.fmu.getDirectionalDerivative(unknowns, kvr, [1.0], len(unknowns)))
+            else:
+                dd = np.array(inst.fmu.getDirectionalDerivative(unknowns, kvr, [1.0]))
+
+            def at(e):
+                if known in states:
+                    x = x0.copy()
+                    x[states.index(known)] += e
+                    inst.set_states(x)
+                else:
+                    v0 = inst.get(kvr)[0]
+                    inst.set(kvr, [v0 + e])
+                values = np.array(inst.get(unknowns))
+                if known in states:
+                    inst.set_states(x0)
+                else:
+                    inst.set(kvr, [v0])
+                return values
+
+            e = 1e-3
+            fd = (8 * (at(e) - at(-e)) - (at(2 * e) - at(-2 * e))) / (12 * e)
+            err = np.abs(dd - fd) / (1 + np.abs(dd))
+            assert np.all(err <= 1e-7), (known, dd, fd)
+            worst = max(worst, err.max())
+    inst.terminate()
+    print(f"{which}: worst relative difference {worst:.1e}")

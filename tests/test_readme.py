@@ -158,7 +158,7 @@ def test_every_model_reference_names_a_section_of_docs_model_md():
     import re
     model = (ROOT / "docs" / "model.md").read_text()
     sections = set(re.findall(r"^## (\d+)\.", model, re.M))
-    assert sections == {str(k) for k in range(1, 14)}, sections
+    assert sections == {str(k) for k in range(1, 15)}, sections
     cited, stale = set(), []
     for path in ROOT.rglob("*"):
         if any(p in path.parts for p in ("target", ".venv", ".git", "results")) or not path.is_file():

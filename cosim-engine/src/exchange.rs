@@ -99,12 +99,7 @@ fn loop_knowns(plan: &Plan) -> Vec<Option<Knowns>> {
                     continue;
                 }
                 for (j, (&vr, &src)) in a.vrs.iter().zip(&a.slots).enumerate() {
-                    let gain = a
-                        .transforms
-                        .get(j)
-                        .copied()
-                        .flatten()
-                        .map_or(1.0, |(g, _)| g);
+                    let gain = a.gain(j);
                     match k.vrs.iter().position(|&v| v == vr) {
                         Some(p) => k.sources[p] = (src, gain),
                         None => {
@@ -118,6 +113,37 @@ fn loop_knowns(plan: &Plan) -> Vec<Option<Knowns>> {
         }
     }
     knowns
+}
+
+/// `slave`'s directional derivative of `unknowns` along `seed` over
+/// `knowns` into `out`, every value checked to be finite; `purpose` (what
+/// the master wanted it for) goes into an error's message.
+pub(crate) fn directional(
+    slave: &mut Slave,
+    (unknowns, knowns, seed, out): (&[u32], &[u32], &[f64], &mut [f64]),
+    t: f64,
+    purpose: &str,
+) -> Result<(), RunError> {
+    if let Err(e) = slave.directional_derivative(unknowns, knowns, seed, out, t) {
+        return Err(call_error(
+            slave,
+            e,
+            format!("returned {} for {purpose}", e.status_name()),
+        ));
+    }
+    if let Some(v) = out.iter().find(|v| !v.is_finite()) {
+        let call = slave.call_name(
+            "fmi2GetDirectionalDerivative",
+            "fmi3GetDirectionalDerivative",
+        );
+        let e = CallError::refused(call, t, "a non-finite derivative");
+        return Err(call_error(
+            slave,
+            e,
+            format!("returned a non-finite derivative {v} for {purpose}"),
+        ));
+    }
+    Ok(())
 }
 
 /// The error of a call on `slave`, with its last log lines.
@@ -353,32 +379,12 @@ impl Exchanger {
                         *d = gain * self.sens[src];
                     }
                     busy.store(a.inst + 1, Ordering::Relaxed);
-                    let slave = &mut slaves[a.inst];
-                    if let Err(e) = slave.directional_derivative(&a.vrs, &k.vrs, seed, out, t) {
-                        return Err(call_error(
-                            slave,
-                            e,
-                            format!(
-                                "returned {} for the algebraic loop's Jacobian",
-                                e.status_name()
-                            ),
-                        ));
-                    }
-                    if let Some(v) = out.iter().find(|v| !v.is_finite()) {
-                        let e = CallError::refused(
-                            slave.call_name(
-                                "fmi2GetDirectionalDerivative",
-                                "fmi3GetDirectionalDerivative",
-                            ),
-                            t,
-                            "a non-finite derivative",
-                        );
-                        return Err(call_error(
-                            slave,
-                            e,
-                            format!("returned a non-finite derivative {v} for the algebraic loop's Jacobian"),
-                        ));
-                    }
+                    directional(
+                        &mut slaves[a.inst],
+                        (&a.vrs, &k.vrs, seed, out),
+                        t,
+                        "the algebraic loop's Jacobian",
+                    )?;
                 }
                 for (&s, &d) in a.slots.iter().zip(out.iter()) {
                     self.sens[s] = d;

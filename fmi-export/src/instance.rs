@@ -51,6 +51,10 @@ pub struct Instance<M: FmuModel> {
     /// The FMU states this instance handed out and has not freed yet: a
     /// state pointer is recognised by membership here, never by reading it.
     states: Vec<*mut StateBox<M>>,
+    /// The seed of the last directional derivative, kept for the next (a
+    /// copy of the model made once; see `directional`).
+    pub(crate) tangent_seed: Option<M>,
+    pub(crate) tangent_scratch: crate::seed::Scratch<M>,
 }
 
 /// The variables of the first value references of a get or set call, kept
@@ -111,6 +115,8 @@ impl<M: FmuModel> Instance<M> {
             resource_dir,
             strings: Vec::new(),
             states: Vec::new(),
+            tangent_seed: None,
+            tangent_scratch: Default::default(),
         }
     }
 
@@ -262,7 +268,7 @@ impl<M: FmuModel> Instance<M> {
         format!("unknown value reference {vr}")
     }
 
-    fn refresh_outputs(&mut self) {
+    pub(crate) fn refresh_outputs(&mut self) {
         if self.outputs_stale {
             let ctx = Context {
                 logger: &self.logger,
@@ -273,7 +279,7 @@ impl<M: FmuModel> Instance<M> {
         }
     }
 
-    fn refresh_derivatives(&mut self) {
+    pub(crate) fn refresh_derivatives(&mut self) {
         self.refresh_outputs();
         if self.derivatives_stale {
             let ctx = Context {
@@ -762,6 +768,15 @@ impl<M: FmuModel> Instance<M> {
     /// or write it.
     fn for_each_state(
         &mut self,
+        f: impl FnMut(&mut M, usize, StateRef<M>) -> Result<(), String>,
+    ) -> CallResult {
+        Self::states_of(&mut self.model, f)
+    }
+
+    /// [`Instance::for_each_state`] on any model value (the directional
+    /// derivatives visit the states of a seed, a copy of the model).
+    pub(crate) fn states_of(
+        model: &mut M,
         mut f: impl FnMut(&mut M, usize, StateRef<M>) -> Result<(), String>,
     ) -> CallResult {
         let table = M::table();
@@ -769,19 +784,15 @@ impl<M: FmuModel> Instance<M> {
         for seg in &table.segments {
             match *seg {
                 Segment::Scalar(s, d) => {
-                    f(
-                        &mut self.model,
-                        n,
-                        StateRef::Scalar(&table.vars[s], &table.vars[d]),
-                    )?;
+                    f(model, n, StateRef::Scalar(&table.vars[s], &table.vars[d]))?;
                     n += 1;
                 }
                 Segment::Array(k) => {
-                    let (rows, cols) = table.array_shape(k, &self.model);
+                    let (rows, cols) = table.array_shape(k, model);
                     let a = &table.arrays[k];
                     for i in 0..rows {
                         for j in 0..cols {
-                            f(&mut self.model, n, StateRef::Element(a, i, j))?;
+                            f(model, n, StateRef::Element(a, i, j))?;
                             n += 1;
                         }
                     }
@@ -1068,13 +1079,13 @@ impl<M: FmuModel> Instance<M> {
 }
 
 /// One element of the state vector (see `Instance::for_each_state`).
-enum StateRef<M: 'static> {
+pub(crate) enum StateRef<M: 'static> {
     Scalar(&'static Var<M>, &'static Var<M>),
     Element(&'static crate::table::ArrayVar<M>, usize, usize),
 }
 
 impl<M> StateRef<M> {
-    fn name(&self) -> String {
+    pub(crate) fn name(&self) -> String {
         match self {
             StateRef::Scalar(s, _) => s.name.to_string(),
             StateRef::Element(a, i, j) => format!("{}[{},{}]", a.name, i + 1, j + 1),
@@ -1102,7 +1113,7 @@ impl<M> StateRef<M> {
         }
     }
 
-    fn set(&self, m: &mut M, x: f64) {
+    pub(crate) fn set(&self, m: &mut M, x: f64) {
         match *self {
             StateRef::Scalar(s, _) => {
                 if let Some(set) = &s.state {

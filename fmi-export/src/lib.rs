@@ -22,6 +22,7 @@
 
 pub mod describe;
 mod description_common;
+mod directional;
 /// The C types of both FMI versions (the `fmi-ctypes` crate, shared with
 /// the importer).
 pub use fmi_ctypes as ffi;
@@ -33,6 +34,7 @@ mod instance;
 pub mod logger;
 mod model;
 pub mod phase;
+mod seed;
 #[doc(hidden)]
 pub mod shared;
 mod snapshot;
@@ -40,7 +42,7 @@ mod table;
 
 pub use describe::{write_description, write_description3_with, write_description_with};
 pub use instance::{Instance, TIME_TOLERANCE};
-pub use model::{Context, EventUpdate, FmuModel, Interface, ModelError};
+pub use model::{Context, EventUpdate, FmuModel, Interface, ModelError, Wanted};
 pub use model_description;
 pub use phase::Phase;
 pub use snapshot::{FORMAT_VERSION as STATE_FORMAT_VERSION, MAGIC as STATE_MAGIC_BYTES};

@@ -50,6 +50,16 @@ pub struct EventUpdate {
     pub nominals_of_continuous_states_changed: bool,
 }
 
+/// The kinds of unknown a directional-derivative call asks for
+/// ([`FmuModel::tangent`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Wanted {
+    /// Some output.
+    pub outputs: bool,
+    /// Some state derivative (Model Exchange).
+    pub derivatives: bool,
+}
+
 /// What a model sees of its instance while it computes: the interface and
 /// logging.
 pub struct Context<'a> {
@@ -113,6 +123,30 @@ pub trait FmuModel: Clone + Serialize + DeserializeOwned + 'static {
     /// output derivatives are read.
     fn update_output_rates(&mut self, _ctx: &Context, _time: f64) -> Result<(), ModelError> {
         Err("this model has no output derivatives".into())
+    }
+
+    /// Directional derivatives (`fmi2GetDirectionalDerivative`,
+    /// `fmi3GetDirectionalDerivative`), where the table declares them
+    /// ([`ModelTable::with_directional_derivatives`]): `seed` is a copy of
+    /// `self` (made at an earlier call, so only these fields are current)
+    /// whose continuous states (Model Exchange) and Real inputs hold the
+    /// seed of the knowns, written by the table's setters, zero where the
+    /// call seeds nothing. Read only those from it; write into it, where
+    /// the table's getters read them, the derivative in that direction of
+    /// every output and (Model Exchange) every state derivative `wanted`
+    /// at `time` and `self`'s states and inputs. `self`'s outputs and derivatives are up to date. Exact
+    /// derivatives of the equations, not differences: an importer's Newton
+    /// iteration and linearization rely on them.
+    /// `wanted` says which kinds of unknown the call asked for: a model may
+    /// skip the others (their fields are then not read).
+    fn tangent(
+        &self,
+        _ctx: &Context,
+        _time: f64,
+        _seed: &mut Self,
+        _wanted: Wanted,
+    ) -> Result<(), ModelError> {
+        Err("this model has no directional derivatives".into())
     }
 
     /// Model Exchange: bring every derivative variable up to date with the

@@ -735,6 +735,9 @@ pub struct ModelTable<M> {
     /// The FMI 3.0 instantiation token, made once (it hashes the whole
     /// FMI 3.0 description; every fmi3Instantiate* compares with it).
     pub(crate) token3: std::sync::OnceLock<String>,
+    /// The model computes directional derivatives (`FmuModel::tangent`):
+    /// both descriptions declare them and the functions give them.
+    pub directional_derivatives: bool,
 }
 
 /// Value reference → variable index: a dense array when the value
@@ -893,6 +896,17 @@ impl<M> ModelTable<M> {
                 states.push((i, ders[0]));
             }
         }
+        // An output that is a continuous state depends on itself (the
+        // state is its known): derived here, not declared by every model.
+        for v in &mut vars {
+            if v.state.is_some() && v.causality == Causality::Output {
+                if let Some(deps) = &mut v.depends_on {
+                    if !deps.contains(&v.name) {
+                        deps.insert(0, v.name);
+                    }
+                }
+            }
+        }
         for v in &vars {
             if let Some(s) = v.derivative_of {
                 let j = *names
@@ -975,10 +989,19 @@ impl<M> ModelTable<M> {
             event_indicators: 0,
             input_rates: Vec::new(),
             token3: std::sync::OnceLock::new(),
+            directional_derivatives: false,
         };
         table.input_rates = table.vars.iter().filter_map(|v| v.input_rate).collect();
         table.event_indicators = table.vars.iter().filter(|v| v.event_indicator).count();
         table
+    }
+
+    /// Declare that the model computes directional derivatives
+    /// (`FmuModel::tangent`), for every output and state derivative with
+    /// respect to the inputs and states it depends on.
+    pub fn with_directional_derivatives(mut self) -> Self {
+        self.directional_derivatives = true;
+        self
     }
 
     /// The number of continuous states.

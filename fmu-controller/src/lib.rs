@@ -10,7 +10,7 @@
 
 mod variables;
 
-use fmi_export::{Context, EventUpdate, FmuModel, Interface, ModelError, ModelTable};
+use fmi_export::{Context, EventUpdate, FmuModel, Interface, ModelError, ModelTable, Wanted};
 use serde::{Deserialize, Serialize};
 use wmr_model::controller::{
     Circle, Controller, ControllerConfig, Evaluation, Gains, Law, Line, Measurement, Target,
@@ -80,6 +80,11 @@ pub struct ControllerFmu {
     /// Co-Simulation, where it is the guard's state of the moment.
     #[serde(default)]
     clamped_at_event: Option<bool>,
+    /// Set only in a directional derivative's seed: the norms' derivatives
+    /// ⟨A, δA⟩/‖A‖, which the `W_norm`, `V_norm` outputs then read (they
+    /// are computed when read, and a seed's weights are the seeds).
+    #[serde(skip)]
+    norm_tangents: Option<[f64; 2]>,
 }
 
 /// The Real outputs of docs/model.md §10 the laws compute: their values
@@ -150,6 +155,9 @@ impl ControllerFmu {
     /// outputs W_norm and V_norm: 72 squares a master that does not read
     /// them need not pay for at every step).
     fn weight_norm(&self, v: bool) -> f64 {
+        if let Some(n) = self.norm_tangents {
+            return n[usize::from(v)];
+        }
         self.weights
             .as_ref()
             .map_or(0.0, |w| if v { w.v.norm() } else { w.w.norm() })
@@ -194,6 +202,16 @@ impl ControllerFmu {
             self.w_init_max,
             self.seed as u64,
         ))
+    }
+}
+
+/// d‖A‖ = ⟨A, δA⟩ / ‖A‖ (zero at A = 0, where the norm has no derivative).
+fn norm_rate(a: &DMatrix<f64>, da: &DMatrix<f64>) -> f64 {
+    let n = a.norm();
+    if n > 0.0 {
+        a.dot(da) / n
+    } else {
+        0.0
     }
 }
 
@@ -327,6 +345,7 @@ impl FmuModel for ControllerFmu {
             out: Out::default(),
             warned_clamp: false,
             clamped_at_event: None,
+            norm_tangents: None,
         }
     }
 
@@ -448,20 +467,46 @@ impl FmuModel for ControllerFmu {
             dw,
             &mut self.rate_fwd,
         );
-        // d‖A‖/dt = ⟨A, Ȧ⟩ / ‖A‖.
-        let norm_rate = |a: &DMatrix<f64>, da: &DMatrix<f64>| {
-            let n = a.norm();
-            if n > 0.0 {
-                a.dot(da) / n
-            } else {
-                0.0
-            }
-        };
         self.out_rate = OutRate {
             reals: Reals::new(&r.tau, &r.target, &r.e, &r.phi, r.pos_error, &dw.w, &dw.v),
             w_norm: norm_rate(&w.w, &dw.w),
             v_norm: norm_rate(&w.v, &dw.v),
         };
+        Ok(())
+    }
+
+    /// The directional derivatives of docs/model.md §14
+    /// ([`Controller::tangent`]): the seed's measurement, external target
+    /// and weights in; its outputs, the norms' derivatives and the tuning
+    /// law's derivative out, where the table's getters read them.
+    fn tangent(
+        &self,
+        _ctx: &Context,
+        time: f64,
+        seed: &mut Self,
+        wanted: Wanted,
+    ) -> Result<(), ModelError> {
+        let (Some(c), Some(w)) = (&self.controller, &self.weights) else {
+            return Err("directional derivatives before initialization ended".into());
+        };
+        let dw = seed.weights.take().ok_or("the seed has no weights")?;
+        let moving = (&self.measurement, &seed.measurement);
+        let target = (&self.external, &seed.external);
+        if wanted.outputs {
+            // The seed's forward-pass buffers serve as scratch (sized once).
+            let r = c.outputs_tangent(time, moving, target, w, &dw, &mut seed.rate_fwd);
+            seed.out.reals = Reals::new(&r.tau, &r.target, &r.e, &r.phi, r.pos_error, &dw.w, &dw.v);
+            seed.norm_tangents = Some([norm_rate(&w.w, &dw.w), norm_rate(&w.v, &dw.v)]);
+        }
+        if wanted.derivatives {
+            let mut d_rate = match seed.rates.take() {
+                Some(r) if r.w.shape() == w.w.shape() && r.v.shape() == w.v.shape() => r,
+                _ => w.clone(),
+            };
+            c.rates_tangent(time, moving, target, w, &dw, &mut d_rate);
+            seed.rates = Some(d_rate);
+        }
+        seed.weights = Some(dw);
         Ok(())
     }
 

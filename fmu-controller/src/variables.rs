@@ -218,52 +218,52 @@ pub static TABLE: LazyLock<ModelTable<ControllerFmu>> = LazyLock::new(|| {
                     .unit("m")
                     .describe("Distance between P (from the measured pose) and the desired point D"),
                 V::real("W_norm", 109, |m| m.weight_norm(false))
-                    .output(&[])
+                    .output(&["W_hat"])
                     .rate(|m| m.out_rate.w_norm)
                     .depends_on(vec!["W_hat"])
                     .describe("Frobenius norm of the output-layer weights W"),
                 V::real("V_norm", 110, |m| m.weight_norm(true))
-                    .output(&[])
+                    .output(&["V_hat"])
                     .rate(|m| m.out_rate.v_norm)
                     .depends_on(vec!["V_hat"])
                     .describe("Frobenius norm of the hidden-layer weights V"),
                 V::real("W_1_1", 111, |m| m.out.reals.w[0])
-                    .output(&[])
+                    .output(&["W_hat[1,1]"])
                     .rate(|m| m.out_rate.reals.w[0])
                     .depends_on(vec!["W_hat[1,1]"])
                     .describe("Output-layer weight W[1,1] (bias row, first output)"),
                 V::real("W_2_1", 112, |m| m.out.reals.w[1])
-                    .output(&[])
+                    .output(&["W_hat[2,1]"])
                     .rate(|m| m.out_rate.reals.w[1])
                     .depends_on(vec!["W_hat[2,1]"])
                     .describe("Output-layer weight W[2,1] (first hidden unit, first output)"),
                 V::real("W_1_2", 113, |m| m.out.reals.w[2])
-                    .output(&[])
+                    .output(&["W_hat[1,2]"])
                     .rate(|m| m.out_rate.reals.w[2])
                     .depends_on(vec!["W_hat[1,2]"])
                     .describe("Output-layer weight W[1,2] (bias row, second output)"),
                 V::real("W_2_2", 114, |m| m.out.reals.w[3])
-                    .output(&[])
+                    .output(&["W_hat[2,2]"])
                     .rate(|m| m.out_rate.reals.w[3])
                     .depends_on(vec!["W_hat[2,2]"])
                     .describe("Output-layer weight W[2,2] (first hidden unit, second output)"),
                 V::real("V_1_1", 115, |m| m.out.reals.v[0])
-                    .output(&[])
+                    .output(&["V_hat[1,1]"])
                     .rate(|m| m.out_rate.reals.v[0])
                     .depends_on(vec!["V_hat[1,1]"])
                     .describe("Hidden-layer weight V[1,1] (bias input, first hidden unit)"),
                 V::real("V_2_1", 116, |m| m.out.reals.v[1])
-                    .output(&[])
+                    .output(&["V_hat[2,1]"])
                     .rate(|m| m.out_rate.reals.v[1])
                     .depends_on(vec!["V_hat[2,1]"])
                     .describe("Hidden-layer weight V[2,1] (dphi_R input, first hidden unit)"),
                 V::real("V_4_1", 117, |m| m.out.reals.v[2])
-                    .output(&[])
+                    .output(&["V_hat[4,1]"])
                     .rate(|m| m.out_rate.reals.v[2])
                     .depends_on(vec!["V_hat[4,1]"])
                     .describe("Hidden-layer weight V[4,1] (kappa_1 input, first hidden unit)"),
                 V::real("V_5_1", 118, |m| m.out.reals.v[3])
-                    .output(&[])
+                    .output(&["V_hat[5,1]"])
                     .rate(|m| m.out_rate.reals.v[3])
                     .depends_on(vec!["V_hat[5,1]"])
                     .describe("Hidden-layer weight V[5,1] (kappa_2 input, first hidden unit)"),
@@ -407,4 +407,5 @@ pub static TABLE: LazyLock<ModelTable<ControllerFmu>> = LazyLock::new(|| {
         .collect(),
         weight_arrays(),
     )
+    .with_directional_derivatives()
 });

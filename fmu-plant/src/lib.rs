@@ -9,7 +9,7 @@
 
 mod variables;
 
-use fmi_export::{Context, EventUpdate, FmuModel, Interface, ModelError, ModelTable};
+use fmi_export::{Context, EventUpdate, FmuModel, Interface, ModelError, ModelTable, Wanted};
 use serde::{Deserialize, Serialize};
 use wmr_model::noise::SensorNoise;
 use wmr_model::params::RobotParams;
@@ -163,6 +163,39 @@ impl FmuModel for PlantFmu {
                 p.derivative(time, &p.initial_state(), &self.input, p.slip.is_on_at(time))
             }
         };
+    }
+
+    /// The directional derivatives of docs/model.md §14 ([`Plant::tangent`]):
+    /// the seed's states and inputs in, its derivatives and outputs out,
+    /// with the slip switch as the outputs use it (Model Exchange's
+    /// discrete state, Co-Simulation's time). Sensor noise is additive and
+    /// has no derivative.
+    fn tangent(
+        &self,
+        ctx: &Context,
+        time: f64,
+        seed: &mut Self,
+        _wanted: Wanted,
+    ) -> Result<(), ModelError> {
+        let plant = self
+            .plant
+            .as_ref()
+            .ok_or("directional derivatives before initialization ended")?;
+        let slip_on = match ctx.interface() {
+            Interface::ModelExchange => self.slip_on,
+            Interface::CoSimulation => plant.slip.is_on_at(time),
+        };
+        let (der, out) = plant.tangent(
+            time,
+            &self.state,
+            &self.input,
+            slip_on,
+            &seed.state,
+            &seed.input,
+        );
+        seed.der = der;
+        seed.out = out;
+        Ok(())
     }
 
     /// The slip onset, while it lies ahead.

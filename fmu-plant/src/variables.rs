@@ -286,4 +286,5 @@ pub static TABLE: LazyLock<ModelTable<PlantFmu>> = LazyLock::new(|| {
         .flatten()
         .collect(),
     )
+    .with_directional_derivatives()
 });

@@ -7,6 +7,7 @@
 #![deny(unsafe_op_in_unsafe_fn)]
 #![deny(clippy::undocumented_unsafe_blocks)]
 
+pub mod directional;
 pub mod fuzz;
 pub mod importer;
 pub mod suites;

@@ -435,13 +435,18 @@ macro_rules! no_alloc_test {
     ($model:ty) => {
         struct Counting;
 
-        static COUNTING: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+        std::thread_local! {
+            /// Set on the test's own thread while it counts: the test
+            /// harness's other threads (its timer, its output capture)
+            /// allocate as they please, more so on a loaded machine.
+            static COUNTING: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+        }
         static ALLOCATIONS: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
 
         // SAFETY: forwards to the system allocator unchanged; only counts.
         unsafe impl std::alloc::GlobalAlloc for Counting {
             unsafe fn alloc(&self, layout: std::alloc::Layout) -> *mut u8 {
-                if COUNTING.load(std::sync::atomic::Ordering::Relaxed) {
+                if COUNTING.try_with(|c| c.get()).unwrap_or(false) {
                     ALLOCATIONS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
                 }
                 // SAFETY: the caller's layout, forwarded.
@@ -457,7 +462,7 @@ macro_rules! no_alloc_test {
                 layout: std::alloc::Layout,
                 new: usize,
             ) -> *mut u8 {
-                if COUNTING.load(std::sync::atomic::Ordering::Relaxed) {
+                if COUNTING.try_with(|c| c.get()).unwrap_or(false) {
                     ALLOCATIONS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
                 }
                 // SAFETY: forwarded; `ptr` came from `alloc` above.
@@ -510,16 +515,16 @@ macro_rules! no_alloc_test {
                 assert_eq!(step(k), (ok, ok, ok), "{}", f.log.dump());
             }
             // The counter sees allocations (so a zero below means something).
-            COUNTING.store(true, Ordering::SeqCst);
+            COUNTING.with(|c| c.set(true));
             drop(std::hint::black_box(vec![1u8; 16]));
-            COUNTING.store(false, Ordering::SeqCst);
+            COUNTING.with(|c| c.set(false));
             assert_eq!(ALLOCATIONS.swap(0, Ordering::SeqCst), 1);
             let mut statuses = Vec::with_capacity(1000);
-            COUNTING.store(true, Ordering::SeqCst);
+            COUNTING.with(|c| c.set(true));
             for k in 100..1100 {
                 statuses.push(step(k));
             }
-            COUNTING.store(false, Ordering::SeqCst);
+            COUNTING.with(|c| c.set(false));
             let n = ALLOCATIONS.load(Ordering::SeqCst);
             let ok = $crate::fmi_export::ffi::fmi2Status::OK;
             assert!(

@@ -247,7 +247,7 @@ fn group_line(system: &System, g: &cosim_engine::Group) -> String {
     let st = g.stats();
     let s = g.settings;
     format!(
-        "Model Exchange {}: {} (rtol {:e}, atol {:e}{}), {} steps, {} right-hand sides, {} restarts; \
+        "Model Exchange {}: {} (rtol {:e}, atol {:e}{}), {} steps, {} right-hand sides{}, {} restarts; \
          events: {} time, {} state, {} step",
         group_names(system, g),
         s.method.name(),
@@ -256,6 +256,14 @@ fn group_line(system: &System, g: &cosim_engine::Group) -> String {
         s.max_step.map_or(String::new(), |h| format!(", max_step {h}")),
         st.steps,
         st.rhs,
+        match (s.method.is_explicit(), g.exact_jacobian()) {
+            (true, _) => String::new(),
+            (false, true) => format!(
+                ", {} Jacobian columns from directional derivatives ({} calls)",
+                st.products, st.directional
+            ),
+            (false, false) => format!(", {} Jacobian columns by differences", st.products),
+        },
         st.restarts,
         st.time_events,
         st.state_events,

@@ -260,6 +260,66 @@ impl Plant {
         }
     }
 
+    /// The directional derivative of ẋ = f(t, x, u) and of the outputs
+    /// (docs/model.md §14): for a seed `dx` of the states and `du` of the
+    /// inputs, ∂f/∂x·dx + ∂f/∂u·du and the same of every output, at `t`,
+    /// `x`, `u` with the slip switch as given. Each line differentiates
+    /// the line of [`Plant::rates`] and [`Plant::outputs_with`] it follows
+    /// (forward mode by hand): the profiles depend on the time alone, an
+    /// external slip adds to the slip velocities and an external torque to
+    /// the disturbance, so only they carry the inputs' seeds.
+    pub fn tangent(
+        &self,
+        t: f64,
+        x: &State,
+        u: &Input,
+        slip_on: bool,
+        dx: &State,
+        du: &Input,
+    ) -> (State, Outputs) {
+        let tt = self.at_time(t, slip_on, u);
+        let s = tt.slip.velocity;
+        let ds = du.ext_slip;
+        let RobotParams { r, b, c, .. } = self.robot;
+        let (theta, v, dtheta, dv) = (x[2], [x[3], x[4]], dx[2], [dx[3], dx[4]]);
+        // Ω = r (v_R + v_L)/2 + χ̇ and ω = μ + ϑ (§2), and their tangents.
+        let big_omega = r * (v[0] + v[1]) / 2.0 + (s[0] + s[1]) / 2.0;
+        let omega = r * (v[0] - v[1]) / (2.0 * b) + (s[0] - s[1]) / (2.0 * b);
+        let d_big_omega = r * (dv[0] + dv[1]) / 2.0 + (ds[0] + ds[1]) / 2.0;
+        let d_omega = r * (dv[0] - dv[1]) / (2.0 * b) + (ds[0] - ds[1]) / (2.0 * b);
+        let (eta, d_eta) = (s[2], ds[2]);
+        let (sin, cos) = theta.sin_cos();
+        let d_pose = Vector3::new(
+            d_big_omega * cos - big_omega * sin * dtheta - d_eta * sin - eta * cos * dtheta,
+            d_big_omega * sin + big_omega * cos * dtheta + d_eta * cos - eta * sin * dtheta,
+            d_omega,
+        );
+        // v̇ = M⁻¹ (τ − B v − Q γ̈ − Cη − G η̈ − τ_d) (§3): Q γ̈ and G η̈
+        // depend on the time alone.
+        let d = &self.dynamics;
+        let d_b_v =
+            (Vector2::new(v[1], -v[0]) * d_omega + Vector2::new(dv[1], -dv[0]) * omega) * d.b_coeff;
+        let d_c_eta = Vector2::new(1.0, 1.0) * (d.c_eta_coeff * (d_omega * eta + omega * d_eta));
+        let d_v_dot = d.mass_inv * (du.tau - d_b_v - d_c_eta - du.ext_tau_d);
+        let der = State::from([d_pose[0], d_pose[1], d_pose[2], d_v_dot[0], d_v_dot[1]]);
+        let out = Outputs {
+            x_m: dx[0],
+            y_m: dx[1],
+            theta: dtheta,
+            dx_m: d_pose[0],
+            dy_m: d_pose[1],
+            dtheta: d_pose[2],
+            dphi_r: dv[0],
+            dphi_l: dv[1],
+            x_p: dx[0] - c * sin * dtheta,
+            y_p: dx[1] + c * cos * dtheta,
+            slip_r: ds[0],
+            slip_l: ds[1],
+            slip_lat: ds[2],
+        };
+        (der, out)
+    }
+
     /// Integrate from `t` over `h` with inputs held: RK4 in equal substeps
     /// of at most `max_substep`, the interval split exactly at the slip
     /// onset so that no substep straddles it.
@@ -495,6 +555,70 @@ mod tests {
             // external slip's rate.
             let s = p.slip.slip(t, on);
             assert_eq!(rates.slip_lat, s.acceleration[2] + du.ext_slip[2]);
+        }
+    }
+
+    /// The outputs of [`Plant::outputs_with`] as an array (the tangent
+    /// tests compare them all).
+    fn all(o: &Outputs) -> [f64; 13] {
+        [
+            o.x_m, o.y_m, o.theta, o.dx_m, o.dy_m, o.dtheta, o.dphi_r, o.dphi_l, o.x_p, o.y_p,
+            o.slip_r, o.slip_l, o.slip_lat,
+        ]
+    }
+
+    /// The directional derivatives equal central differences of ẋ and of
+    /// every output at 200 random points, states, inputs and seeds (slip
+    /// on and off), to 1e-7 relative (docs/model.md §14).
+    #[test]
+    fn tangents_are_the_directional_derivatives() {
+        use rand_chacha::ChaCha8Rng;
+        use rand_core::{RngCore, SeedableRng};
+        let p = paper();
+        let mut rng = ChaCha8Rng::seed_from_u64(14);
+        let mut draw =
+            |scale: f64| ((rng.next_u64() >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 2.0 * scale;
+        for k in 0..200 {
+            let t = 0.5 + draw(1.0).abs() * 10.0;
+            let on = k % 2 == 0;
+            let x = State::from([draw(2.0), draw(2.0), draw(4.0), draw(20.0), draw(20.0)]);
+            let u = Input {
+                tau: Vector2::new(draw(5.0), draw(5.0)),
+                ext_slip: Vector3::new(draw(0.5), draw(0.5), draw(0.5)),
+                ext_tau_d: Vector2::new(draw(1.0), draw(1.0)),
+            };
+            let dx = State::from([draw(1.0), draw(1.0), draw(1.0), draw(1.0), draw(1.0)]);
+            let du = Input {
+                tau: Vector2::new(draw(1.0), draw(1.0)),
+                ext_slip: Vector3::new(draw(1.0), draw(1.0), draw(1.0)),
+                ext_tau_d: Vector2::new(draw(1.0), draw(1.0)),
+            };
+            let (der, out) = p.tangent(t, &x, &u, on, &dx, &du);
+            let at = |e: f64| {
+                let (xe, ue) = (x + dx * e, u.ramp(&du, e));
+                (
+                    p.derivative(t, &xe, &ue, on),
+                    all(&p.outputs_with(t, &xe, &ue, on)),
+                )
+            };
+            let e = 1e-6;
+            let ((f_hi, o_hi), (f_lo, o_lo)) = (at(e), at(-e));
+            let close = |exact: f64, fd: f64, what: &str| {
+                assert!(
+                    (exact - fd).abs() <= 1e-7 * (1.0 + exact.abs()),
+                    "point {k}, {what}: tangent {exact} vs central difference {fd}"
+                );
+            };
+            for i in 0..5 {
+                close(der[i], (f_hi[i] - f_lo[i]) / (2.0 * e), &format!("der {i}"));
+            }
+            for (i, exact) in all(&out).into_iter().enumerate() {
+                close(
+                    exact,
+                    (o_hi[i] - o_lo[i]) / (2.0 * e),
+                    &format!("output {i}"),
+                );
+            }
         }
     }
 

@@ -862,6 +862,22 @@ impl Slave {
             }
     }
 
+    /// The value references of the continuous states and of their
+    /// derivatives, in the order of the state vector (the ModelStructure's
+    /// Derivatives), where each is a scalar the directional-derivative call
+    /// takes; `None` where one is missing or an FMI 3.0 array element.
+    pub fn state_value_references(&self) -> Option<(Vec<u32>, Vec<u32>)> {
+        let md = &self.description;
+        let (mut states, mut ders) = (Vec::new(), Vec::new());
+        for u in md.model_structure.derivatives() {
+            let der = md.variable_by_index(u.index)?;
+            let state = md.variable_by_index(der.real.as_ref()?.derivative?)?;
+            states.push(state.value_reference);
+            ders.push(der.value_reference);
+        }
+        (!self.translated(&states) && !self.translated(&ders)).then_some((states, ders))
+    }
+
     /// ∂unknowns/∂knowns · seed at the instance's current inputs and states
     /// (`fmi2GetDirectionalDerivative`, `fmi3GetDirectionalDerivative`):
     /// Real scalars only (an FMI 3.0 array element or a translated type is

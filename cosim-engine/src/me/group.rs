@@ -35,6 +35,7 @@ use super::solver::{
     at_stop, master_error, solver_failed, Engine, Eqn, InitFn, JacFn, Problem, RhsFn, Solver,
     EXPLICIT_STEP_LIMIT, LS, M, V,
 };
+use super::tangent::Tangents;
 
 /// Rounds of `fmi2NewDiscreteStates` at one event before the master gives
 /// up (an FMU that always asks for another round is an event storm).
@@ -76,6 +77,12 @@ pub struct Statistics {
     /// Integrator (re)starts: the first, after every event, after inputs
     /// from outside the group changed.
     pub restarts: u64,
+    /// Directional-derivative calls for the implicit solvers' Jacobian
+    /// (zero where it comes from finite differences, counted in `rhs`).
+    pub directional: u64,
+    /// Jacobian-vector products the implicit solvers asked for (one per
+    /// column of each Jacobian they form).
+    pub products: u64,
 }
 
 /// The integrator settings of a group, defaults resolved.
@@ -191,6 +198,9 @@ pub struct Group {
     /// Inputs of members are set from outside the group: a restart is due
     /// after every exchange at a communication point.
     pub fed_from_outside: bool,
+    /// The Jacobian from the members' directional derivatives, where all
+    /// of them provide them ([`Group::use_directional_derivatives`]).
+    tangents: Option<Tangents>,
 }
 
 /// The group's view of the instances during one call, shared by the
@@ -202,8 +212,14 @@ struct Bridge<'a> {
     busy: &'a AtomicUsize,
     error: Option<RunError>,
     rhs: u64,
+    /// Jacobian-vector products made ([`Statistics::products`]).
+    products: u64,
     /// f(t, x) at the last Jacobian base point, for finite differences.
     base: (f64, Vec<f64>, Vec<f64>),
+    /// The exact Jacobian's products, where the members provide them.
+    tangents: Option<&'a mut Tangents>,
+    /// The time and states the members were last put at ([`Bridge::set_point`]).
+    point: (f64, Vec<f64>),
     scratch: Vec<f64>,
     /// Where the running segment of integration began: held signals take
     /// their value after a change there, and before one at its end.
@@ -304,6 +320,8 @@ impl Bridge<'_> {
     /// Put every member at time `t` and states `x`, then exchange the
     /// connections inside the group.
     fn set_point(&mut self, t: f64, x: &[f64]) -> Result<(), RunError> {
+        // Not at any point until the exchange below is done.
+        self.point.0 = f64::NAN;
         for (m, &off) in self.layout.members.iter().zip(&self.layout.xoff) {
             let s = &mut self.slaves[m.inst];
             s.set_time(t).map_err(|e| status(s, e))?;
@@ -320,7 +338,14 @@ impl Bridge<'_> {
             sig.set(s, t, after_event).map_err(|e| status(s, e))?;
         }
         self.ex
-            .run(&self.layout.plan, self.slaves, t, Pass::All, self.busy)
+            .run(&self.layout.plan, self.slaves, t, Pass::All, self.busy)?;
+        // Only the exact Jacobian asks where the members are.
+        if self.tangents.is_some() {
+            self.point.0 = t;
+            self.point.1.clear();
+            self.point.1.extend_from_slice(x);
+        }
+        Ok(())
     }
 
     fn derivatives(&mut self, t: f64, x: &[f64], dx: &mut [f64]) -> Result<(), RunError> {
@@ -354,6 +379,11 @@ impl Bridge<'_> {
     /// directional derivatives are optional and rarely provided); f at the
     /// base point is reused across the columns of one Jacobian.
     fn jac_mul(&mut self, t: f64, x: &[f64], v: &[f64], out: &mut [f64]) {
+        self.products += 1;
+        if self.tangents.is_some() {
+            self.jac_mul_exact(t, x, v, out);
+            return;
+        }
         let vnorm = v.iter().fold(0.0_f64, |a, b| a.max(b.abs()));
         if vnorm == 0.0 {
             out.fill(0.0);
@@ -378,6 +408,35 @@ impl Bridge<'_> {
             *o = (*o - f) / delta;
         }
         self.scratch = xp;
+    }
+
+    /// J·v from the members' directional derivatives at (t, x) (the
+    /// members put there first unless they are): exact, no right-hand
+    /// side. On a failure the error is kept and NaN returned.
+    fn jac_mul_exact(&mut self, t: f64, x: &[f64], v: &[f64], out: &mut [f64]) {
+        let nx = self.layout.nx;
+        out[nx..].fill(0.0);
+        if self.error.is_none() {
+            let at = self.point.0 == t && self.point.1 == x;
+            let r = if at { Ok(()) } else { self.set_point(t, x) };
+            let r = r.and_then(|()| match self.tangents.as_deref_mut() {
+                Some(tg) => tg.jac_mul(
+                    &self.layout.plan,
+                    self.slaves,
+                    t,
+                    &v[..nx],
+                    &mut out[..nx],
+                    self.busy,
+                ),
+                None => Ok(()),
+            });
+            if let Err(e) = r {
+                self.error = Some(e);
+            }
+        }
+        if self.error.is_some() {
+            out.fill(f64::NAN);
+        }
     }
 
     /// The event iteration at `t` (members in Event Mode): rounds of
@@ -724,7 +783,70 @@ impl Group {
                 events: Vec::new(),
             },
             fed_from_outside: false,
+            tangents: None,
         }
+    }
+
+    /// Take the implicit solvers' Jacobian from the members' directional
+    /// derivatives where every member declares and exports them (scalar
+    /// states) and the group's exchange has no algebraic loop; finite
+    /// differences otherwise. Whether it does.
+    pub fn use_directional_derivatives(&mut self, slaves: &[Slave]) -> bool {
+        let l = &self.layout;
+        let members: Vec<(usize, usize, usize)> = l
+            .members
+            .iter()
+            .zip(&l.xoff)
+            .map(|(m, &off)| (m.inst, m.nx, off))
+            .collect();
+        self.tangents = Tangents::new(&members, &l.plan, slaves);
+        self.tangents.is_some()
+    }
+
+    /// Whether the Jacobian comes from directional derivatives.
+    pub fn exact_jacobian(&self) -> bool {
+        self.tangents.is_some()
+    }
+
+    /// ∂ẋ/∂x of the group at its current time and states (after
+    /// [`Group::initialize`] or [`Group::advance`]), row-major nx × nx,
+    /// column by column through the products the implicit solvers use:
+    /// from the directional derivatives where the group has them and
+    /// `exact` asks for them, by forward differences otherwise. The
+    /// members are left at the group's point.
+    pub fn jacobian(
+        &mut self,
+        slaves: &mut [Slave],
+        busy: &AtomicUsize,
+        exact: bool,
+    ) -> Result<Vec<f64>, RunError> {
+        let nx = self.layout.nx;
+        self.with_slaves(slaves, busy, |bridge, _, st, _| {
+            let mut b = bridge.borrow_mut();
+            let kept = if exact { None } else { b.tangents.take() };
+            let (t, x) = (st.t, st.y.clone());
+            let (mut v, mut col) = (vec![0.0; x.len()], vec![0.0; x.len()]);
+            let mut jac = vec![0.0; nx * nx];
+            let mut result = Ok(());
+            for j in 0..nx {
+                v.fill(0.0);
+                v[j] = 1.0;
+                b.jac_mul(t, &x, &v, &mut col);
+                if let Some(e) = b.error.take() {
+                    result = Err(e);
+                    break;
+                }
+                for i in 0..nx {
+                    jac[i * nx + j] = col[i];
+                }
+            }
+            if kept.is_some() {
+                b.tangents = kept;
+            }
+            result?;
+            b.set_point(t, &x)?;
+            Ok(jac)
+        })
     }
 
     pub fn members(&self) -> &[Member] {
@@ -751,7 +873,10 @@ impl Group {
     }
 
     pub fn stats(&self) -> Statistics {
-        self.st.stats
+        Statistics {
+            directional: self.tangents.as_ref().map_or(0, |t| t.calls),
+            ..self.st.stats
+        }
     }
 
     /// The events handled so far (the first [`EVENT_LOG`]).
@@ -772,6 +897,7 @@ impl Group {
     fn bridge<'a>(
         layout: &'a Layout,
         ex: &'a mut Exchanger,
+        tangents: Option<&'a mut Tangents>,
         slaves: &'a mut [Slave],
         busy: &'a AtomicUsize,
     ) -> RefCell<Bridge<'a>> {
@@ -782,7 +908,10 @@ impl Group {
             busy,
             error: None,
             rhs: 0,
+            products: 0,
             base: (f64::NAN, Vec::new(), Vec::new()),
+            tangents,
+            point: (f64::NAN, Vec::new()),
             scratch: Vec::new(),
             seg_start: f64::NEG_INFINITY,
         })
@@ -803,9 +932,10 @@ impl Group {
             settings,
             st,
             slot,
+            tangents,
             ..
         } = self;
-        let bridge = Self::bridge(layout, ex, slaves, busy);
+        let bridge = Self::bridge(layout, ex, tangents.as_mut(), slaves, busy);
         slot.store(
             &bridge as *const RefCell<Bridge> as *mut c_void,
             std::sync::atomic::Ordering::Release,
@@ -813,7 +943,10 @@ impl Group {
         let clear = ClearOnDrop(slot);
         let r = f(&bridge, slot, st, settings);
         drop(clear);
-        st.stats.rhs += bridge.borrow().rhs;
+        let b = bridge.borrow();
+        st.stats.rhs += b.rhs;
+        st.stats.products += b.products;
+        drop(b);
         r
     }
 

@@ -5,5 +5,6 @@
 
 pub mod group;
 mod solver;
+mod tangent;
 
 pub use solver::EXPLICIT_STEP_LIMIT;

@@ -85,6 +85,16 @@ pub struct Action {
 }
 
 impl Action {
+    /// A Set's gain on its `j`th input (1 without a transform): what a
+    /// derivative along the connection is multiplied by.
+    pub fn gain(&self, j: usize) -> f64 {
+        self.transforms
+            .get(j)
+            .copied()
+            .flatten()
+            .map_or(1.0, |(g, _)| g)
+    }
+
     /// Keep the values whose flag in `keep` (one per value) is set: value
     /// references, slots and targets stay paired.
     fn keep(&mut self, keep: &[bool]) {

@@ -399,6 +399,7 @@ fn groups(
             max_step: s.solver.max_step,
         };
         let mut g = Group::new(members, gplan, settings, s.start_time);
+        g.use_directional_derivatives(slaves);
         g.fed_from_outside = conns
             .iter()
             .any(|c| inside.contains(&c.to.inst) && !inside.contains(&c.from.inst));

@@ -7,4 +7,5 @@ mod support;
 
 mod closed_loop;
 mod foreign_handles;
+mod jacobian;
 mod values;

@@ -319,16 +319,32 @@ fmi2_name!(serialize_fmu_state = serialize_fmu_state_as("fmi2SerializeFMUstate";
 fmi2_name!(deserialize_fmu_state = deserialize_fmu_state_as("fmi2DeSerializeFMUstate"; c: fmi2Component, bytes: *const fmi2Byte, size: usize, state: *mut fmi2FMUstate));
 
 /// # Safety
-/// As for the guard.
-pub unsafe fn get_directional_derivative<M: FmuModel>(c: fmi2Component) -> fmi2Status {
+/// As for the guard; `unknown` and `dv_unknown` must hold `n_unknown`
+/// elements, `known` and `dv_known` `n_known`.
+pub unsafe fn get_directional_derivative<M: FmuModel>(
+    c: fmi2Component,
+    unknown: *const fmi2ValueReference,
+    n_unknown: usize,
+    known: *const fmi2ValueReference,
+    n_known: usize,
+    dv_known: *const f64,
+    dv_unknown: *mut f64,
+) -> fmi2Status {
     // SAFETY: the argument stated on `guarded` (this function's contract,
-    // forwarded).
+    // forwarded); the arrays through `slice`/`slice_mut`.
     unsafe {
         guarded::<M>(
             c,
             "fmi2GetDirectionalDerivative",
             phase::DIRECTIONAL,
-            |_| Err("not supported (providesDirectionalDerivative=\"false\")".into()),
+            |inst| {
+                inst.directional_derivative(
+                    slice(unknown, n_unknown, "vUnknown_ref")?,
+                    slice(known, n_known, "vKnown_ref")?,
+                    slice(dv_known, n_known, "dvKnown")?,
+                    slice_mut(dv_unknown, n_unknown, "dvUnknown")?,
+                )
+            },
         )
     }
 }

@@ -142,7 +142,7 @@ fn build<M>(table: &ModelTable<M>, guid: &str) -> md::ModelDescription {
             can_not_use_memory_management_functions: true,
             can_get_and_set_fmu_state: true,
             can_serialize_fmu_state: true,
-            provides_directional_derivative: false,
+            provides_directional_derivative: table.directional_derivatives,
         }),
         co_simulation: Some(md::CoSimulation {
             model_identifier: info.model_identifier.into(),
@@ -155,7 +155,7 @@ fn build<M>(table: &ModelTable<M>, guid: &str) -> md::ModelDescription {
             can_not_use_memory_management_functions: true,
             can_get_and_set_fmu_state: true,
             can_serialize_fmu_state: true,
-            provides_directional_derivative: false,
+            provides_directional_derivative: table.directional_derivatives,
         }),
         unit_definitions: (!units.is_empty()).then_some(md::UnitDefinitions { units }),
         log_categories: Some(md::LogCategories {

@@ -226,8 +226,8 @@ macro_rules! export_fmu3 {
                 $crate::shared::deserialize_fmu_state_as::<M>("fmi3DeserializeFMUState", c, bytes.cast(), size, s)
             }
             #[no_mangle]
-            pub unsafe extern "C" fn fmi3GetDirectionalDerivative(c: fmi3Instance, _u: Vr, _nu: usize, _k: Vr, _nk: usize, _s: *const f64, _ns: usize, _out: *mut f64, _no: usize) -> fmi3Status {
-                functions::unsupported::<M>(c, "fmi3GetDirectionalDerivative", "not supported (providesDirectionalDerivatives=\"false\")")
+            pub unsafe extern "C" fn fmi3GetDirectionalDerivative(c: fmi3Instance, u: Vr, nu: usize, k: Vr, nk: usize, s: *const f64, ns: usize, out: *mut f64, no: usize) -> fmi3Status {
+                functions::get_directional_derivative::<M>(c, (u, nu), (k, nk), (s, ns), (out, no))
             }
             #[no_mangle]
             pub unsafe extern "C" fn fmi3GetAdjointDerivative(c: fmi3Instance, _u: Vr, _nu: usize, _k: Vr, _nk: usize, _s: *const f64, _ns: usize, _out: *mut f64, _no: usize) -> fmi3Status {

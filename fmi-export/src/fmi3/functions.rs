@@ -234,6 +234,37 @@ pub unsafe fn unsupported<M: FmuModel>(
     unsafe { guarded::<M>(c, func, phase::ANY, |_| Err(why.into())) }
 }
 
+/// `fmi3GetDirectionalDerivative` (FMI 3.0 §2.2.11): one seed per known
+/// value, one sensitivity per unknown value (an array counts its
+/// elements; the instance checks the counts).
+///
+/// # Safety
+/// As for the guard; each array must hold the count paired with it.
+pub unsafe fn get_directional_derivative<M: FmuModel>(
+    c: fmi3Instance,
+    (unknowns, n_unknowns): (*const u32, usize),
+    (knowns, n_knowns): (*const u32, usize),
+    (seed, n_seed): (*const f64, usize),
+    (sensitivity, n_sensitivity): (*mut f64, usize),
+) -> fmi3Status {
+    // SAFETY: forwarded contract; arrays through `slice`/`slice_mut`.
+    unsafe {
+        guarded::<M>(
+            c,
+            "fmi3GetDirectionalDerivative",
+            phase::DIRECTIONAL,
+            |inst| {
+                inst.directional_derivative(
+                    slice(unknowns, n_unknowns, "unknowns")?,
+                    slice(knowns, n_knowns, "knowns")?,
+                    slice(seed, n_seed, "seed")?,
+                    slice_mut(sensitivity, n_sensitivity, "sensitivity")?,
+                )
+            },
+        )
+    }
+}
+
 /// Scalars only: `nValues` must equal `nValueReferences`.
 fn scalar_count(n_vr: usize, n_values: usize) -> Result<(), String> {
     if n_vr == n_values {

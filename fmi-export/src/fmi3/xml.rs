@@ -197,12 +197,14 @@ fn build<M>(table: &ModelTable<M>, token: &str) -> ModelDescription3 {
             model_identifier: info.model_identifier.into(),
             can_get_and_set_fmu_state: true,
             can_serialize_fmu_state: true,
+            provides_directional_derivatives: table.directional_derivatives,
             ..Default::default()
         }),
         co_simulation: Some(CoSimulation3 {
             model_identifier: info.model_identifier.into(),
             can_get_and_set_fmu_state: true,
             can_serialize_fmu_state: true,
+            provides_directional_derivatives: table.directional_derivatives,
             can_handle_variable_communication_step_size: true,
             max_output_derivative_order: table.output_derivative_order(),
             ..Default::default()

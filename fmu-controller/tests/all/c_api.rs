@@ -439,3 +439,31 @@ fn the_state_round_trips_after_n_hidden_changes_in_initialization_mode() {
     let w = fmu.get("W_norm");
     assert!(w.is_finite() && w > 0.0);
 }
+
+/// Both laws, both interfaces, both versions: every column of the
+/// directional derivatives against central differences at random
+/// points, undeclared dependencies exactly zero, bad calls refused
+/// (docs/model.md §14; fmu_testkit::directional). The robot stays a few
+/// metres from the line's start, away from h's singularity.
+#[test]
+fn directional_derivatives_are_exact_in_both_versions_and_interfaces() {
+    use fmu_testkit::directional::{check_directional, Instance3};
+    for law in [0, 1] {
+        let mut me = TestInstance::<ControllerFmu>::new_model_exchange(
+            fmu_testkit::fmi2_api!(),
+            "controller-dd",
+        );
+        me.set_int("law", law);
+        me.initialize();
+        me.enter_continuous_time();
+        check_directional::<ControllerFmu>(&mut me, true, false, 4, 1.0);
+        let mut cs = new();
+        cs.set_int("law", law);
+        cs.initialize();
+        check_directional::<ControllerFmu>(&mut cs, false, false, 4, 1.0);
+    }
+    for me in [true, false] {
+        let mut f3 = Instance3::initialized::<ControllerFmu>(fmu_testkit::fmi3_api!(), me);
+        check_directional::<ControllerFmu>(&mut f3, me, true, 4, 1.0);
+    }
+}

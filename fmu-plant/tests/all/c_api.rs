@@ -542,16 +542,11 @@ fn debug_logging_categories_are_honoured() {
 }
 
 #[test]
-fn unsupported_functions_return_error_with_reason() {
+fn status_functions_report_the_last_step() {
     let f = initialized();
     let mut v = 0.0;
     let mut st = fmi2Status::OK;
     unsafe {
-        assert_eq!(
-            fmi2GetDirectionalDerivative(f.c, null(), 0, null(), 0, null(), null_mut()),
-            fmi2Status::Error
-        );
-        assert!(f.log.contains("providesDirectionalDerivative"));
         assert_eq!(
             fmi2GetStatus(f.c, FMI2_DO_STEP_STATUS, &mut st),
             fmi2Status::Discard
@@ -1021,4 +1016,54 @@ fn model_exchange_refuses_event_mode_twice_and_time_going_back() {
         assert_eq!((fmu.api.enter_event_mode)(fmu.c), fmi2Status::OK);
         assert_eq!((fmu.api.set_time)(fmu.c, 0.25), fmi2Status::Error);
     }
+}
+
+// ---- Directional derivatives (docs/model.md §14) ----
+
+/// Both interfaces of both versions: every column against central
+/// differences at random points, undeclared dependencies exactly zero,
+/// bad calls refused (fmu_testkit::directional).
+#[test]
+fn directional_derivatives_are_exact_in_both_versions_and_interfaces() {
+    use fmu_testkit::directional::{check_directional, Instance3};
+    let mut me = model_exchange();
+    me.initialize();
+    me.enter_continuous_time();
+    check_directional::<PlantFmu>(&mut me, true, false, 20, 3.0);
+    let mut cs = initialized();
+    assert_eq!(cs.step(0.0, 2.5), fmi2Status::OK, "{}", cs.log.dump());
+    check_directional::<PlantFmu>(&mut cs, false, false, 20, 3.0);
+    for me in [true, false] {
+        let mut f3 = Instance3::initialized::<PlantFmu>(fmu_testkit::fmi3_api!(), me);
+        check_directional::<PlantFmu>(&mut f3, me, true, 20, 3.0);
+    }
+}
+
+/// In Initialization Mode the initial unknowns are not offered: refused
+/// with the reason.
+#[test]
+fn directional_derivatives_wait_for_initialization_to_end() {
+    let f = new();
+    let mut out = [7.0];
+    unsafe {
+        assert_eq!(
+            fmi2SetupExperiment(f.c, 0, 0.0, 0.0, 0, 0.0),
+            fmi2Status::OK
+        );
+        assert_eq!(fmi2EnterInitializationMode(f.c), fmi2Status::OK);
+        assert_eq!(
+            fmi2GetDirectionalDerivative(
+                f.c,
+                [vr("dx_M")].as_ptr(),
+                1,
+                [vr("ext_slip_R")].as_ptr(),
+                1,
+                [1.0].as_ptr(),
+                out.as_mut_ptr()
+            ),
+            fmi2Status::Error
+        );
+    }
+    assert_eq!(out, [7.0]);
+    assert!(f.log.contains("after initialization"), "{}", f.log.dump());
 }

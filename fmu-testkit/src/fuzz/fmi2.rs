@@ -456,7 +456,7 @@ pub fn run<M: FmuModel>(api: &Exports2, sequences: u64, seed: u64, interface: In
                         );
                     }
                     _ => {
-                        // Derivatives: directional (refused), input
+                        // Derivatives: directional, input
                         // derivatives of random variables, orders and
                         // values (NaN, inf among them), output derivatives.
                         let vrs = pick(&mut rng, &real_vrs);
@@ -470,14 +470,18 @@ pub fn run<M: FmuModel>(api: &Exports2, sequences: u64, seed: u64, interface: In
                         };
                         let s = match rng.below(3) {
                             0 => {
-                                let mut out = [0.0; 2];
+                                // Random unknowns and knowns (any Real:
+                                // the FMU sorts out which may be which),
+                                // seeds NaN and inf among them.
+                                let unknowns = pick(&mut rng, &real_vrs);
+                                let mut out = vec![0.0; unknowns.len()];
                                 (api.get_directional_derivative)(
                                     c,
-                                    [0u32].as_ptr(),
-                                    1,
-                                    [1u32].as_ptr(),
-                                    1,
-                                    [1.0].as_ptr(),
+                                    unknowns.as_ptr(),
+                                    unknowns.len(),
+                                    vrs.as_ptr(),
+                                    vrs.len(),
+                                    vals.as_ptr(),
                                     out.as_mut_ptr(),
                                 )
                             }

@@ -64,6 +64,18 @@ pub struct Exports3 {
     pub get_float32: unsafe extern "C" fn(fmi3Instance, Vr, usize, *mut f32, usize) -> S,
     pub get_output_derivatives:
         unsafe extern "C" fn(fmi3Instance, Vr, usize, *const i32, *mut f64, usize) -> S,
+    #[allow(clippy::type_complexity)]
+    pub get_directional_derivative: unsafe extern "C" fn(
+        fmi3Instance,
+        Vr,
+        usize,
+        Vr,
+        usize,
+        *const f64,
+        usize,
+        *mut f64,
+        usize,
+    ) -> S,
     pub get_number_of_variable_dependencies:
         unsafe extern "C" fn(fmi3Instance, u32, *mut usize) -> S,
     pub get_variable_dependencies: unsafe extern "C" fn(
@@ -142,6 +154,7 @@ macro_rules! fmi3_api {
             set_boolean: fmi3SetBoolean,
             get_float32: fmi3GetFloat32,
             get_output_derivatives: fmi3GetOutputDerivatives,
+            get_directional_derivative: fmi3GetDirectionalDerivative,
             get_number_of_variable_dependencies: fmi3GetNumberOfVariableDependencies,
             get_variable_dependencies: fmi3GetVariableDependencies,
             get_fmu_state: fmi3GetFMUState,
@@ -270,7 +283,7 @@ pub fn run<M: FmuModel>(api: &Exports3, sequences: u64, seed: u64, interface: In
             }
             // SAFETY: as above.
             unsafe {
-                match rng.below(27) {
+                match rng.below(28) {
                     0 | 1 => {
                         let start = if rng.chance(80) { 0.0 } else { rng.real() };
                         let stop = if rng.chance(50) { 40.0 } else { rng.real() };
@@ -656,6 +669,30 @@ pub fn run<M: FmuModel>(api: &Exports3, sequences: u64, seed: u64, interface: In
                                 orders.as_ptr(),
                                 out.as_mut_ptr(),
                                 nv,
+                            ),
+                        );
+                    }
+                    26 => {
+                        // Directional derivatives of random Reals along
+                        // random Reals, seeds NaN and inf among them,
+                        // nSeed and nSensitivity right or wrong.
+                        let unknowns = pick(&mut rng, &reals);
+                        let knowns = pick(&mut rng, &reals);
+                        let seed: Vec<f64> = knowns.iter().map(|_| rng.real()).collect();
+                        let ns = unknowns.len() + usize::from(rng.chance(10));
+                        let mut out = vec![0.0; ns];
+                        status(
+                            &mut report,
+                            (api.get_directional_derivative)(
+                                c,
+                                unknowns.as_ptr(),
+                                unknowns.len(),
+                                knowns.as_ptr(),
+                                knowns.len(),
+                                seed.as_ptr(),
+                                seed.len(),
+                                out.as_mut_ptr(),
+                                ns,
                             ),
                         );
                     }

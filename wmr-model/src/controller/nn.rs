@@ -660,6 +660,65 @@ impl Weights {
     }
 }
 
+impl Weights {
+    /// The directional derivative of the tuning law (docs/model.md §7,
+    /// §14): how dŴ/dt and dV̂/dt move when the weights move by `dw`, x̄ by
+    /// `dx` and φ by `dphi`, into `out` (shaped like `self`). Plain loops
+    /// over the equations, differentiated line by line (with
+    /// d sig = σ′ dz and d σ′ = σ′ (1 − 2 sig) dz); not on the hot path
+    /// (an importer's Jacobian asks for it), checked against differences
+    /// of [`Weights::derivative`].
+    #[allow(clippy::too_many_arguments)]
+    pub fn derivative_tangent(
+        &self,
+        dw: &Weights,
+        x: &Xbar,
+        dx: &[f64; 5],
+        phi: &Vector2<f64>,
+        dphi: &Vector2<f64>,
+        (h1, h2, alpha): (f64, f64, f64),
+        out: &mut Weights,
+    ) {
+        let norm = phi.norm();
+        let dnorm = if norm > 0.0 {
+            phi.dot(dphi) / norm
+        } else {
+            0.0
+        };
+        let (damp, ddamp) = (alpha * norm, alpha * dnorm);
+        let (w, v, dwm, dvm) = (&self.w, &self.v, &dw.w, &dw.v);
+        // The bias row: H1 (φᵀ − α ‖φ‖ Ŵ_0).
+        for k in 0..2 {
+            out.w[(0, k)] = h1 * (dphi[k] - (ddamp * w[(0, k)] + damp * dwm[(0, k)]));
+        }
+        for j in 0..self.n_hidden() {
+            let z: f64 = (0..5).map(|i| v[(i, j)] * x[i]).sum();
+            let dz: f64 = (0..5).map(|i| dvm[(i, j)] * x[i] + v[(i, j)] * dx[i]).sum();
+            let s = sig(z);
+            let d = s * (1.0 - s);
+            let (ds, dd) = (d * dz, d * (1.0 - 2.0 * s) * dz);
+            // Ŵ's hidden rows: H1 ((σ̂ − σ̂′ z) φᵀ − α ‖φ‖ Ŵ).
+            let (a, da) = (s - d * z, ds - dd * z - d * dz);
+            for k in 0..2 {
+                out.w[(j + 1, k)] = h1
+                    * (da * phi[k] + a * dphi[k]
+                        - (ddamp * w[(j + 1, k)] + damp * dwm[(j + 1, k)]));
+            }
+            // V̂: H2 (x̄ g_j − α ‖φ‖ V̂) with g_j = (Ŵ_{j+1} · φ) σ̂′_j.
+            let wphi = w[(j + 1, 0)] * phi[0] + w[(j + 1, 1)] * phi[1];
+            let dwphi = dwm[(j + 1, 0)] * phi[0]
+                + w[(j + 1, 0)] * dphi[0]
+                + dwm[(j + 1, 1)] * phi[1]
+                + w[(j + 1, 1)] * dphi[1];
+            let (g, dg) = (wphi * d, dwphi * d + wphi * dd);
+            for i in 0..5 {
+                out.v[(i, j)] =
+                    h2 * (dx[i] * g + x[i] * dg - (ddamp * v[(i, j)] + damp * dvm[(i, j)]));
+            }
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

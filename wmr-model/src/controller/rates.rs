@@ -152,9 +152,29 @@ impl Controller {
         w_rate: &Weights,
         fwd: &mut Forward,
     ) -> OutputRates {
+        let dtarget = self.config.trajectory.rate_at(t, dext);
+        self.output_tangent(t, m, dm, (ext, &dtarget), weights, w_rate, fwd)
+    }
+
+    /// The outputs' derivative along any direction: the measurement moving
+    /// by `dm`, the target by `dtarget` and the weights by `dw` (the time
+    /// derivative is the direction of the inputs' and the target's rates
+    /// and the tuning law; a directional derivative any seed, docs/model.md
+    /// §14). `fwd` holds the forward pass after.
+    #[allow(clippy::too_many_arguments)]
+    pub fn output_tangent(
+        &self,
+        t: f64,
+        m: &Measurement,
+        dm: &Measurement,
+        (ext, dtarget): (&Target, &Target),
+        weights: &Weights,
+        w_rate: &Weights,
+        fwd: &mut Forward,
+    ) -> OutputRates {
         let c = &self.config;
         let target = c.trajectory.at(t, ext);
-        let dtarget = c.trajectory.rate_at(t, dext);
+        let dtarget = *dtarget;
         let ec = ErrorCoordinates::new(&c.robot, &c.gains.lambda, c.guard(), m, &target);
         let cr = coordinate_rates(
             &c.robot,
@@ -233,6 +253,79 @@ impl Controller {
     }
 }
 
+impl Controller {
+    /// The directional derivative of the outputs and of the tuning law at
+    /// `t` (docs/model.md §14): the measurement moving by `dm`, the
+    /// external target by `dext` (seeds of the inputs; a built-in
+    /// trajectory does not move with them) and the weights by `dw`; the
+    /// tuning law's into `out`. `fwd` holds the forward pass after.
+    #[allow(clippy::too_many_arguments)]
+    pub fn tangent(
+        &self,
+        t: f64,
+        moving: (&Measurement, &Measurement),
+        target: (&Target, &Target),
+        weights: &Weights,
+        dw: &Weights,
+        fwd: &mut Forward,
+        out: &mut Weights,
+    ) -> OutputRates {
+        self.rates_tangent(t, moving, target, weights, dw, out);
+        self.outputs_tangent(t, moving, target, weights, dw, fwd)
+    }
+
+    /// The outputs' part of [`Controller::tangent`].
+    pub fn outputs_tangent(
+        &self,
+        t: f64,
+        (m, dm): (&Measurement, &Measurement),
+        (ext, dext): (&Target, &Target),
+        weights: &Weights,
+        dw: &Weights,
+        fwd: &mut Forward,
+    ) -> OutputRates {
+        let dtarget = self.config.trajectory.tangent(dext);
+        self.output_tangent(t, m, dm, (ext, &dtarget), weights, dw, fwd)
+    }
+
+    /// The tuning law's part of [`Controller::tangent`], into `out`. Law 1
+    /// learns nothing: its weight rates stay zero, and so do their
+    /// derivatives.
+    pub fn rates_tangent(
+        &self,
+        t: f64,
+        (m, dm): (&Measurement, &Measurement),
+        (ext, dext): (&Target, &Target),
+        weights: &Weights,
+        dw: &Weights,
+        out: &mut Weights,
+    ) {
+        let c = &self.config;
+        if c.law == Law::FeedbackLinearization {
+            out.w.fill(0.0);
+            out.v.fill(0.0);
+            return;
+        }
+        let dtarget = c.trajectory.tangent(dext);
+        let target = c.trajectory.at(t, ext);
+        let ec = ErrorCoordinates::new(&c.robot, &c.gains.lambda, c.guard(), m, &target);
+        let cr = coordinate_rates(
+            &c.robot,
+            &c.gains.lambda,
+            c.guard(),
+            &ec,
+            m,
+            dm,
+            &target,
+            &dtarget,
+        );
+        let x = super::nn::xbar(&m.wheels(), &ec.kappa);
+        let dx = [0.0, dm.dphi_r, dm.dphi_l, cr.kappa[0], cr.kappa[1]];
+        let g = &c.gains;
+        weights.derivative_tangent(dw, &x, &dx, &ec.phi, &cr.phi, (g.h1, g.h2, g.alpha), out);
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -266,6 +359,133 @@ mod tests {
             ddp: Vector2::new(u(), u()),
         }
     }
+    /// Every case of the checks below: both laws, the three trajectories,
+    /// with and without the torque clip.
+    fn each_case(mut f: impl FnMut(Law, Trajectory, f64)) {
+        for law in [Law::NeuralNetwork, Law::FeedbackLinearization] {
+            for traj in [
+                Trajectory::Line(Line::default()),
+                Trajectory::Circle(Circle::default()),
+                Trajectory::External,
+            ] {
+                for tau_max in [0.0, 40.0] {
+                    f(law, traj, tau_max);
+                }
+            }
+        }
+    }
+
+    /// A random point of a run and a random direction: the robot within a
+    /// few metres of the target, moving at robot speeds, the guard's floor
+    /// small or large, its side free (Co-Simulation) or held (Model
+    /// Exchange) when `held_side` may be.
+    struct Point {
+        cfg: ControllerConfig,
+        t: f64,
+        ext: Target,
+        dext: Target,
+        m: Measurement,
+        dm: Measurement,
+        weights: Weights,
+    }
+
+    fn random_point(
+        rng: &mut ChaCha8Rng,
+        (law, traj, tau_max): (Law, Trajectory, f64),
+        held_side: bool,
+    ) -> Point {
+        let coin = |rng: &mut ChaCha8Rng| uniform(rng, 0.0, 1.0) < 0.5;
+        let cfg = ControllerConfig {
+            law,
+            trajectory: traj,
+            zeta1_min: if coin(rng) { 0.05 } else { 4.0 },
+            zeta1_side: (held_side && coin(rng)).then_some(-1.0),
+            tau_max,
+            ..Default::default()
+        };
+        let t = uniform(rng, 0.0, 30.0);
+        let (ext, dext) = (target(rng, 3.0), target(rng, 1.0));
+        let d = cfg.trajectory.at(t, &ext);
+        let mut m = measurement(rng, 1.5);
+        m.x_m += d.p[0];
+        m.y_m += d.p[1];
+        let dm = measurement(rng, 1.0);
+        let mut weights = Weights::init(6, -1.0, 1.0, rng.next_u64());
+        weights.w *= 3.0;
+        Point {
+            cfg,
+            t,
+            ext,
+            dext,
+            m,
+            dm,
+            weights,
+        }
+    }
+
+    /// The guard (its floor or its sign) or the clip switching within the
+    /// widest difference, or a point near h's singularity (|ζ1| < 0.3 m
+    /// unguarded, where the higher derivatives swamp every difference
+    /// quotient): such points are skipped.
+    fn near_a_switch(cfg: &ControllerConfig, at: &mut dyn FnMut(f64) -> Evaluation) -> bool {
+        let (mid, hi, lo) = (at(0.0), at(2e-4), at(-2e-4));
+        let switches = |a: f64, b: f64| a.signum() != b.signum();
+        let guard = |e: &Evaluation| e.ec.zeta[0].abs() - cfg.zeta1_min;
+        let clip = |e: &Evaluation, k: usize| e.tau[k].abs() - cfg.tau_max;
+        switches(guard(&hi), guard(&lo))
+            || switches(hi.ec.zeta[0], lo.ec.zeta[0])
+            || (cfg.tau_max > 0.0 && (0..2).any(|k| switches(clip(&hi, k), clip(&lo, k))))
+            || (!mid.ec.clamped && mid.ec.zeta[0].abs() < 0.3)
+    }
+
+    /// Fourth-order central differences (Richardson on steps d and 2d)
+    /// for d from 1e-4 down to 1e-7: the distance of the closest to
+    /// `exact` (a wrong derivative agrees with none; a right one with the
+    /// difference whose truncation and round-off are both small).
+    fn closest_difference(f: &mut dyn FnMut(f64) -> f64, exact: f64) -> f64 {
+        [1e-4, 1e-5, 1e-6, 1e-7]
+            .iter()
+            .map(|&d| (8.0 * (f(d) - f(-d)) - (f(2.0 * d) - f(-2.0 * d))) / (12.0 * d))
+            .map(|fd| (fd - exact).abs())
+            .fold(f64::INFINITY, f64::min)
+    }
+
+    /// The outputs of [`OutputRates`], each with how an evaluation gives it.
+    type Output = (
+        &'static str,
+        fn(&OutputRates) -> f64,
+        fn(&Evaluation) -> f64,
+    );
+    const OUTPUTS: [Output; 9] = [
+        ("tau_R", |r| r.tau[0], |e| e.tau[0]),
+        ("tau_L", |r| r.tau[1], |e| e.tau[1]),
+        ("x_D", |r| r.target[0], |e| e.target.p[0]),
+        ("y_D", |r| r.target[1], |e| e.target.p[1]),
+        ("e_1", |r| r.e[0], |e| e.ec.e[0]),
+        ("e_2", |r| r.e[1], |e| e.ec.e[1]),
+        ("phi_1", |r| r.phi[0], |e| e.ec.phi[0]),
+        ("phi_2", |r| r.phi[1], |e| e.ec.phi[1]),
+        ("pos_error", |r| r.pos_error, |e| e.pos_error),
+    ];
+
+    /// Every output of `derivative` against the differences of `at`, to
+    /// 1e-7 of the torques' scale (they reach hundreds of N·m).
+    fn check_outputs(
+        derivative: &OutputRates,
+        at: &mut dyn FnMut(f64) -> Evaluation,
+        what: &dyn Fn() -> String,
+    ) {
+        let size = at(0.0).tau.abs().max() + 1.0;
+        for (name, of, f) in OUTPUTS {
+            let exact = of(derivative);
+            let err = closest_difference(&mut |d| f(&at(d)), exact);
+            assert!(
+                err <= 1e-7 * (exact.abs() + size),
+                "{}: d{name} = {exact}, off by {err} from every difference",
+                what()
+            );
+        }
+    }
 
     /// Each output's rate against a central difference along a motion in
     /// which every input ramps at its rate and the weights move at their
@@ -275,127 +495,134 @@ mod tests {
     fn output_rates_are_the_time_derivatives_of_the_outputs() {
         let mut rng = ChaCha8Rng::seed_from_u64(7);
         let mut checked = 0;
-        for law in [Law::NeuralNetwork, Law::FeedbackLinearization] {
-            for traj in [
-                Trajectory::Line(Line::default()),
-                Trajectory::Circle(Circle::default()),
-                Trajectory::External,
-            ] {
-                for tau_max in [0.0, 40.0] {
-                    for _ in 0..200 {
-                        checked += check_point(&mut rng, law, traj, tau_max);
-                    }
-                }
+        each_case(|law, traj, tau_max| {
+            for _ in 0..200 {
+                checked += check_rates(&mut rng, (law, traj, tau_max));
             }
-        }
-        // Points within two difference steps of the guard's or the clip's
-        // switch, and points near h's singularity (|ζ1| < 0.3 m unguarded,
-        // where the rates' own higher derivatives swamp any difference
-        // quotient), are skipped.
+        });
+        // Points near a switch or h's singularity are skipped.
         assert!(checked > 1500, "{checked} points checked");
     }
 
-    fn check_point(rng: &mut ChaCha8Rng, law: Law, traj: Trajectory, tau_max: f64) -> usize {
-        let cfg = ControllerConfig {
-            law,
-            trajectory: traj,
-            zeta1_min: if uniform(rng, 0.0, 1.0) < 0.5 {
-                0.05
-            } else {
-                4.0
-            },
-            tau_max,
-            ..Default::default()
-        };
-        let mut ctl = Controller::new(cfg);
-        let t = uniform(rng, 0.0, 30.0);
-        let (ext, dext) = (target(rng, 3.0), target(rng, 1.0));
-        // The robot within a few metres of the target, moving at robot
-        // speeds, as in a run.
-        let d = cfg.trajectory.at(t, &ext);
-        let mut m = measurement(rng, 1.5);
-        m.x_m += d.p[0];
-        m.y_m += d.p[1];
-        let dm = measurement(rng, 1.0);
-        let mut weights = Weights::init(6, -1.0, 1.0, rng.next_u64());
-        weights.w *= 3.0;
-        let w_rate = match law {
-            Law::NeuralNetwork => ctl.weight_rate(t, &m, &ext, &weights),
+    fn check_rates(rng: &mut ChaCha8Rng, case: (Law, Trajectory, f64)) -> usize {
+        let p = random_point(rng, case, false);
+        let mut ctl = Controller::new(p.cfg);
+        let w_rate = match p.cfg.law {
+            Law::NeuralNetwork => ctl.weight_rate(p.t, &p.m, &p.ext, &p.weights),
             Law::FeedbackLinearization => Weights {
-                w: weights.w.map(|_| 0.0),
-                v: weights.v.map(|_| 0.0),
+                w: p.weights.w.map(|_| 0.0),
+                v: p.weights.v.map(|_| 0.0),
             },
         };
         let rates = ctl.output_rates(
-            t,
-            &m,
-            &dm,
-            (&ext, &dext),
-            &weights,
+            p.t,
+            &p.m,
+            &p.dm,
+            (&p.ext, &p.dext),
+            &p.weights,
             &w_rate,
             &mut Forward::default(),
         );
         let mut at = |dt: f64| {
             let w = Weights {
-                w: &weights.w + &w_rate.w * dt,
-                v: &weights.v + &w_rate.v * dt,
+                w: &p.weights.w + &w_rate.w * dt,
+                v: &p.weights.v + &w_rate.v * dt,
             };
-            ctl.evaluate(t + dt, &m.ramp(&dm, dt), &ext.ramp(&dext, dt), &w)
+            ctl.evaluate(p.t + dt, &p.m.ramp(&p.dm, dt), &p.ext.ramp(&p.dext, dt), &w)
         };
-        let mid = at(0.0);
-        // The guard or the clip switching within the widest difference, or
-        // a point near h's singularity (|ζ1| < 0.3 m unguarded, where the
-        // higher derivatives swamp every difference quotient): skipped.
-        let widest = 2e-4;
-        let (hi, lo) = (at(widest), at(-widest));
-        let switches = |a: f64, b: f64| a.signum() != b.signum();
-        let guard = |e: &Evaluation| e.ec.zeta[0].abs() - cfg.zeta1_min;
-        let clip = |e: &Evaluation, k: usize| e.tau[k].abs() - tau_max;
-        if switches(guard(&hi), guard(&lo))
-            || (tau_max > 0.0 && (0..2).any(|k| switches(clip(&hi, k), clip(&lo, k))))
-            || (!mid.ec.clamped && mid.ec.zeta[0].abs() < 0.3)
-        {
+        if near_a_switch(&p.cfg, &mut at) {
             return 0;
         }
-        // Fourth-order central differences (Richardson on steps d and 2d)
-        // for d from 1e-4 s down to 1e-7 s: the closest of them must agree
-        // (a wrong rate agrees with none; a right one with the difference
-        // whose truncation and round-off are both small).
-        let steps = [1e-4, 1e-5, 1e-6, 1e-7];
-        let evals: Vec<[Evaluation; 4]> = steps
-            .iter()
-            .map(|&d| [at(d), at(-d), at(2.0 * d), at(-2.0 * d)])
-            .collect();
-        type Output = (&'static str, f64, fn(&Evaluation) -> f64);
-        let outputs: [Output; 9] = [
-            ("tau_R", rates.tau[0], |e| e.tau[0]),
-            ("tau_L", rates.tau[1], |e| e.tau[1]),
-            ("x_D", rates.target[0], |e| e.target.p[0]),
-            ("y_D", rates.target[1], |e| e.target.p[1]),
-            ("e_1", rates.e[0], |e| e.ec.e[0]),
-            ("e_2", rates.e[1], |e| e.ec.e[1]),
-            ("phi_1", rates.phi[0], |e| e.ec.phi[0]),
-            ("phi_2", rates.phi[1], |e| e.ec.phi[1]),
-            ("pos_error", rates.pos_error, |e| e.pos_error),
-        ];
-        // The scale of a difference's round-off: the torques reach
-        // hundreds of N·m.
-        let size = mid.tau.abs().max() + 1.0;
-        for (name, rate, f) in outputs {
-            let fds: Vec<f64> = steps
-                .iter()
-                .zip(&evals)
-                .map(|(d, [a, b, a2, b2])| (8.0 * (f(a) - f(b)) - (f(a2) - f(b2))) / (12.0 * d))
-                .collect();
-            let best = fds
-                .iter()
-                .map(|fd| (fd - rate).abs())
-                .fold(f64::INFINITY, f64::min);
-            assert!(
-                best <= 1e-7 * (rate.abs() + size),
-                "{law:?} {traj:?} tau_max {tau_max} at t = {t}: d{name}/dt = {rate}, fourth-order \
-                 central differences {fds:?}"
-            );
+        check_outputs(&rates, &mut at, &|| format!("{case:?} at t = {}", p.t));
+        1
+    }
+
+    /// The directional derivatives (docs/model.md §14) against differences
+    /// along a direction in the measurement, the external target and the
+    /// weights at a fixed time: every output and every element of the
+    /// tuning law's rate, both laws, three trajectories, guard on and off
+    /// (held side too, as in Model Exchange), the clip.
+    #[test]
+    fn tangents_are_the_directional_derivatives() {
+        let mut rng = ChaCha8Rng::seed_from_u64(14);
+        let mut checked = 0;
+        each_case(|law, traj, tau_max| {
+            for _ in 0..60 {
+                checked += check_tangent(&mut rng, (law, traj, tau_max));
+            }
+        });
+        assert!(checked > 450, "{checked} points checked");
+    }
+
+    fn check_tangent(rng: &mut ChaCha8Rng, case: (Law, Trajectory, f64)) -> usize {
+        let p = random_point(rng, case, true);
+        let mut ctl = Controller::new(p.cfg);
+        let dw = Weights::init(6, -1.0, 1.0, rng.next_u64());
+        let mut d_rate = p.weights.clone();
+        let tangent = ctl.tangent(
+            p.t,
+            (&p.m, &p.dm),
+            (&p.ext, &p.dext),
+            &p.weights,
+            &dw,
+            &mut Forward::default(),
+            &mut d_rate,
+        );
+        let moved = |e: f64| {
+            (
+                p.m.ramp(&p.dm, e),
+                p.ext.ramp(&p.dext, e),
+                Weights {
+                    w: &p.weights.w + &dw.w * e,
+                    v: &p.weights.v + &dw.v * e,
+                },
+            )
+        };
+        let mut at = |e: f64| {
+            let (me, xe, we) = moved(e);
+            ctl.evaluate(p.t, &me, &xe, &we)
+        };
+        if near_a_switch(&p.cfg, &mut at) {
+            return 0;
+        }
+        check_outputs(&tangent, &mut at, &|| format!("{case:?}"));
+        // The tuning law's rate, element by element.
+        let rate = |e: f64| {
+            let (me, xe, we) = moved(e);
+            match p.cfg.law {
+                Law::NeuralNetwork => ctl.weight_rate(p.t, &me, &xe, &we),
+                Law::FeedbackLinearization => Weights {
+                    w: we.w.map(|_| 0.0),
+                    v: we.v.map(|_| 0.0),
+                },
+            }
+        };
+        let base = rate(0.0);
+        let scale = 1.0 + base.w.abs().max().max(base.v.abs().max());
+        let mut cache: Vec<(u64, Weights)> = Vec::new();
+        for (of_v, exact) in [(false, &d_rate.w), (true, &d_rate.v)] {
+            for (k, &ex) in exact.iter().enumerate() {
+                let mut f = |e: f64| {
+                    let r = match cache.iter().position(|(b, _)| *b == e.to_bits()) {
+                        Some(i) => &cache[i].1,
+                        None => {
+                            cache.push((e.to_bits(), rate(e)));
+                            &cache[cache.len() - 1].1
+                        }
+                    };
+                    if of_v {
+                        r.v[k]
+                    } else {
+                        r.w[k]
+                    }
+                };
+                let err = closest_difference(&mut f, ex);
+                assert!(
+                    err <= 1e-7 * (ex.abs() + scale),
+                    "{case:?}: d(rate of {} [{k}]) = {ex}, off by {err}",
+                    if of_v { "V" } else { "W" }
+                );
+            }
         }
         1
     }

@@ -111,6 +111,16 @@ impl Trajectory {
         }
     }
 
+    /// How the target moves with the inputs alone (a directional
+    /// derivative, no time seed): the external target's seed, or nothing
+    /// for a built-in trajectory, which depends on the time only.
+    pub fn tangent(&self, external_seed: &Target) -> Target {
+        match self {
+            Trajectory::External => *external_seed,
+            _ => Target::default(),
+        }
+    }
+
     /// d/dt of [`Trajectory::at`] (docs/model.md §13): the velocity, the
     /// acceleration and the jerk of the target; in external mode the rates
     /// an importer gave for the `*_D_in` inputs (zero where none).
