@@ -37,6 +37,7 @@ pub use error::{Error, Result, RunError};
 pub use fmu::archive::{ArchiveCache, FmuArchive};
 pub use fmu::slave::{Interface, Slave, Verbosity};
 pub use me::group::Group;
+pub use me::{Linearization, VarId};
 pub use record::{Recorder, Results};
 pub use scenario::{Endpoint, MetricsSpec, Overrides, Scenario, StepControl, Value};
 pub use system::{Ending, Summary, System};

@@ -10,6 +10,7 @@
 pub mod builtin;
 pub mod coupling;
 pub mod inspect;
+pub mod linearize;
 pub mod metrics;
 pub mod outdir;
 pub mod plot;

@@ -120,6 +120,28 @@ struct RunArgs {
 enum Command {
     /// Run a scenario: results.csv, plots and report.md in the output folder.
     Run(Box<RunArgs>),
+    /// Simulate a scenario to a time and linearize a Model Exchange group
+    /// there: A, B, C, D (rows and columns named) as CSV and JSON, with the
+    /// eigenvalues of A, in the output folder.
+    Linearize {
+        /// The scenario (TOML or SSP), with at least one `interface = "me"` instance.
+        scenario: PathBuf,
+        /// The time to linearize at (the run stops there).
+        #[arg(long, value_name = "SECONDS")]
+        at: f64,
+        /// Output folder (default: results/linearize-<name>).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Which Model Exchange group (0-based, in the order of the run log).
+        #[arg(long, default_value_t = 0)]
+        group: usize,
+        /// Central differences even where the FMUs give directional derivatives.
+        #[arg(long)]
+        differences: bool,
+        /// Override a parameter: instance.variable=value (repeatable).
+        #[arg(long = "set", value_name = "INST.VAR=VALUE")]
+        set: Vec<String>,
+    },
     /// List the built-in scenarios.
     ListBuiltins,
     /// Show the variables, capabilities and model structure of an FMU.
@@ -330,6 +352,64 @@ fn dispatch(cli: Cli, verbosity: Verbosity) -> Result<(), Failure> {
                     cosim_engine::say_out!("{}", report::summary_table(&record.results));
                 }
                 cosim_engine::say_out!("results in {}", out.display());
+            }
+        }
+        Command::Linearize {
+            scenario,
+            at,
+            out,
+            group,
+            differences,
+            set,
+        } => {
+            if !(at.is_finite() && at > 0.0) {
+                return Err(Failure::Input(anyhow!(
+                    "--at {at}: the time to linearize at must be finite and after the start"
+                )));
+            }
+            let ov = Overrides {
+                stop_time: Some(at),
+                set,
+                ..Default::default()
+            };
+            let s = Scenario::load(&scenario, &ov)?;
+            let out = out.unwrap_or_else(|| PathBuf::from(format!("results/linearize-{}", s.name)));
+            let done = harness::linearize::linearize(s, &out, group, !differences)?;
+            let [states, inputs, outputs] = &done.names;
+            if !quiet {
+                cosim_engine::say_out!(
+                    "linearized at t = {} s by {}: {} states, {} inputs, {} outputs; wrote A.csv, \
+                     B.csv, C.csv, D.csv and linearization.json to {}",
+                    done.lin.time,
+                    if done.lin.exact {
+                        "directional derivatives"
+                    } else {
+                        "central differences"
+                    },
+                    states.len(),
+                    inputs.len(),
+                    outputs.len(),
+                    out.display()
+                );
+                match &done.eigenvalues {
+                    Some(ev) => {
+                        let ev: Vec<String> = ev
+                            .iter()
+                            .map(|(re, im)| {
+                                if *im == 0.0 {
+                                    format!("{re:.6e}")
+                                } else {
+                                    format!("{re:.6e}{im:+.6e}i")
+                                }
+                            })
+                            .collect();
+                        cosim_engine::say_out!("eigenvalues of A: {}", ev.join(", "));
+                    }
+                    None => cosim_engine::say_out!(
+                        "eigenvalues of A: not found (the eigenvalue decomposition did not \
+                         converge; the matrices are written)"
+                    ),
+                }
             }
         }
         Command::ExportSsp {

@@ -31,6 +31,7 @@ use crate::plan::Plan;
 use crate::scenario::Method;
 use crate::signals::SignalInput;
 
+use super::linear::{Linearization, VarId};
 use super::solver::{
     at_stop, master_error, solver_failed, Engine, Eqn, InitFn, JacFn, Problem, RhsFn, Solver,
     EXPLICIT_STEP_LIMIT, LS, M, V,
@@ -806,6 +807,182 @@ impl Group {
     /// Whether the Jacobian comes from directional derivatives.
     pub fn exact_jacobian(&self) -> bool {
         self.tangents.is_some()
+    }
+
+    /// The group linearized at its current time and states (after
+    /// [`Group::initialize`] or [`Group::advance`]): see
+    /// [`Linearization`]. `exact` asks for directional derivatives, which
+    /// a group whose members all provide them gives (else central
+    /// differences). The members are left at the group's point, their
+    /// inputs as they were. An FMI 3.0 member whose states are array
+    /// elements is refused with the reason.
+    pub fn linearize(
+        &mut self,
+        slaves: &mut [Slave],
+        busy: &AtomicUsize,
+        exact: bool,
+    ) -> Result<Linearization, RunError> {
+        let (t, nx) = (self.st.t, self.layout.nx);
+        let mut states = Vec::with_capacity(nx);
+        let (mut free, mut outs) = (Vec::new(), Vec::new());
+        for m in &self.layout.members {
+            let s = &slaves[m.inst];
+            let Some((sv, _)) = s.state_value_references() else {
+                return Err(master_error(
+                    "linearization",
+                    t,
+                    format!(
+                        "the states of {} are not all scalar variables (FMI 3.0 array \
+                         elements): not linearized",
+                        s.name
+                    ),
+                ));
+            };
+            states.extend(sv.iter().map(|&vr| (m.inst, vr)));
+            let set_here = |vr: u32| {
+                self.layout.plan.actions.iter().any(|a| {
+                    a.kind == crate::plan::ActionKind::Set
+                        && a.inst == m.inst
+                        && a.vrs.contains(&vr)
+                }) || self
+                    .layout
+                    .signals
+                    .iter()
+                    .any(|g| g.inst == m.inst && g.vr == vr)
+            };
+            let real = |v: &&model_description::ScalarVariable, c: model_description::Causality| {
+                v.causality() == c
+                    && v.base_type() == Some(model_description::BaseType::Real)
+                    && s.is_direct(v.value_reference)
+            };
+            let vars = s.description.variables();
+            free.push(
+                vars.iter()
+                    .filter(|v| real(v, model_description::Causality::Input))
+                    .map(|v| v.value_reference)
+                    .filter(|&vr| !set_here(vr))
+                    .collect::<Vec<u32>>(),
+            );
+            outs.push(
+                vars.iter()
+                    .filter(|v| real(v, model_description::Causality::Output))
+                    .map(|v| v.value_reference)
+                    .collect::<Vec<u32>>(),
+            );
+        }
+        let stack = |lists: &[Vec<u32>]| -> Vec<VarId> {
+            self.layout
+                .members
+                .iter()
+                .zip(lists)
+                .flat_map(|(m, l)| l.iter().map(move |&vr| (m.inst, vr)))
+                .collect()
+        };
+        let (inputs, outputs) = (stack(&free), stack(&outs));
+        let exact = exact && self.tangents.is_some();
+        if let (true, Some(tg)) = (exact, self.tangents.as_mut()) {
+            tg.linear(free, outs);
+        }
+        let x = self.st.y[..nx].to_vec();
+        let (nu, ny) = (inputs.len(), outputs.len());
+        self.with_slaves(slaves, busy, |bridge, _, _, _| {
+            let mut b = bridge.borrow_mut();
+            let mut u0 = vec![0.0; nu];
+            for (k, &(inst, vr)) in inputs.iter().enumerate() {
+                let s = &mut b.slaves[inst];
+                s.get_real(&[vr], &mut u0[k..k + 1], t)
+                    .map_err(|e| status(s, e))?;
+            }
+            let (mut a, mut bm, mut c, mut d) = (
+                vec![0.0; nx * nx],
+                vec![0.0; nx * nu],
+                vec![0.0; ny * nx],
+                vec![0.0; ny * nu],
+            );
+            if exact {
+                b.set_point(t, &x)?;
+                let Bridge {
+                    slaves,
+                    layout,
+                    tangents,
+                    busy,
+                    ..
+                } = &mut *b;
+                let tg = tangents.as_deref_mut().expect("exact: the group has them");
+                let (mut v, mut du) = (vec![0.0; nx], vec![0.0; nu]);
+                let (mut dx, mut y) = (vec![0.0; nx], vec![0.0; ny]);
+                for j in 0..nx + nu {
+                    v.fill(0.0);
+                    du.fill(0.0);
+                    if j < nx {
+                        v[j] = 1.0;
+                    } else {
+                        du[j - nx] = 1.0;
+                    }
+                    tg.linear_mul(&layout.plan, slaves, t, (&v, &du), (&mut dx, &mut y), busy)?;
+                    for i in 0..nx {
+                        if j < nx {
+                            a[i * nx + j] = dx[i];
+                        } else {
+                            bm[i * nu + j - nx] = dx[i];
+                        }
+                    }
+                    for i in 0..ny {
+                        if j < nx {
+                            c[i * nx + j] = y[i];
+                        } else {
+                            d[i * nu + j - nx] = y[i];
+                        }
+                    }
+                }
+            } else {
+                let z0: Vec<f64> = x.iter().chain(&u0).copied().collect();
+                let mut dx = vec![0.0; nx.max(1)];
+                let jac = super::linear::central_columns(&z0, nx + ny, |z, out| {
+                    for (k, &(inst, vr)) in inputs.iter().enumerate() {
+                        let s = &mut b.slaves[inst];
+                        s.set_real(&[vr], &[z[nx + k]], t)
+                            .map_err(|e| status(s, e))?;
+                    }
+                    b.derivatives(t, &z[..nx], &mut dx)?;
+                    out[..nx].copy_from_slice(&dx[..nx]);
+                    for (k, &(inst, vr)) in outputs.iter().enumerate() {
+                        let s = &mut b.slaves[inst];
+                        s.get_real(&[vr], &mut out[nx + k..nx + k + 1], t)
+                            .map_err(|e| status(s, e))?;
+                    }
+                    Ok::<(), RunError>(())
+                })?;
+                let n = nx + nu;
+                for i in 0..nx + ny {
+                    for j in 0..n {
+                        let v = jac[i * n + j];
+                        match (i < nx, j < nx) {
+                            (true, true) => a[i * nx + j] = v,
+                            (true, false) => bm[i * nu + j - nx] = v,
+                            (false, true) => c[(i - nx) * nx + j] = v,
+                            (false, false) => d[(i - nx) * nu + j - nx] = v,
+                        }
+                    }
+                }
+                for (k, &(inst, vr)) in inputs.iter().enumerate() {
+                    let s = &mut b.slaves[inst];
+                    s.set_real(&[vr], &[u0[k]], t).map_err(|e| status(s, e))?;
+                }
+                b.set_point(t, &x)?;
+            }
+            Ok(Linearization {
+                time: t,
+                states,
+                inputs,
+                outputs,
+                a,
+                b: bm,
+                c,
+                d,
+                exact,
+            })
+        })
     }
 
     /// ∂ẋ/∂x of the group at its current time and states (after

@@ -4,7 +4,10 @@
 //! errors as the master's).
 
 pub mod group;
+mod linear;
 mod solver;
 mod tangent;
+
+pub use linear::{Linearization, VarId};
 
 pub use solver::EXPLICIT_STEP_LIMIT;

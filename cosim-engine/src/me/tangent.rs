@@ -42,6 +42,10 @@ struct MemberVrs {
     ders: Vec<u32>,
     /// Every Real input the exchange sets on it.
     fed: Vec<Fed>,
+    /// For a linearization: its inputs from outside the group (seeded
+    /// directly) and its outputs (read), set by [`Tangents::linear`].
+    free: Vec<u32>,
+    outs: Vec<u32>,
 }
 
 /// A Get of Reals the exchange feeds inputs from: the member it reads,
@@ -97,6 +101,8 @@ impl Tangents {
                 states,
                 ders,
                 fed: Vec::new(),
+                free: Vec::new(),
+                outs: Vec::new(),
             });
         }
         let member_of = |inst: usize| out.iter().position(|m| m.inst == inst);
@@ -152,8 +158,9 @@ impl Tangents {
     }
 
     /// Fill `knowns` and `seed` with member `k`'s states (seeded from `v`)
-    /// and the inputs `fed` (seeded from the slots).
-    fn knowns_of(&mut self, k: usize, fed: Option<&[Fed]>, v: &[f64]) {
+    /// and the inputs `fed` (seeded from the slots), and its free inputs
+    /// seeded from `du` (its part, in [`Tangents::linear`]'s order).
+    fn knowns_of(&mut self, k: usize, fed: Option<&[Fed]>, v: &[f64], du: Option<&[f64]>) {
         let m = &self.members[k];
         let fed = fed.unwrap_or(&m.fed);
         self.knowns.clear();
@@ -165,6 +172,62 @@ impl Tangents {
             self.knowns.push(f.vr);
             self.seed.push(f.gain * self.sens[f.slot]);
         }
+        if let Some(du) = du {
+            self.knowns.extend_from_slice(&m.free);
+            self.seed.extend_from_slice(du);
+        }
+    }
+
+    /// Prepare [`Tangents::linear_mul`]: each member's free inputs and
+    /// its outputs (value references, in member order).
+    pub(super) fn linear(&mut self, free: Vec<Vec<u32>>, outs: Vec<Vec<u32>>) {
+        for ((m, f), o) in self.members.iter_mut().zip(free).zip(outs) {
+            m.free = f;
+            m.outs = o;
+        }
+        let widest = self
+            .members
+            .iter()
+            .map(|m| m.states.len() + m.fed.len() + m.free.len())
+            .max()
+            .unwrap_or(0);
+        let longest = self.members.iter().map(|m| m.outs.len()).max().unwrap_or(0);
+        self.knowns.reserve(widest);
+        self.seed.reserve(widest);
+        if self.out.len() < longest {
+            self.out.resize(longest, 0.0);
+        }
+    }
+
+    /// The linearization's product: the states moving by `v`, the free
+    /// inputs by `du` (stacked by member), into the derivatives' `out`
+    /// and the outputs' `y` (stacked by member) — A v + B du and
+    /// C v + D du.
+    #[allow(clippy::too_many_arguments)]
+    pub(super) fn linear_mul(
+        &mut self,
+        plan: &Plan,
+        slaves: &mut [Slave],
+        t: f64,
+        (v, du): (&[f64], &[f64]),
+        (out, y): (&mut [f64], &mut [f64]),
+        busy: &AtomicUsize,
+    ) -> Result<(), RunError> {
+        self.products(plan, slaves, t, v, Some(du), out, busy)?;
+        let (mut uoff, mut yoff) = (0, 0);
+        for k in 0..self.members.len() {
+            let nu = self.members[k].free.len();
+            self.knowns_of(k, None, v, Some(&du[uoff..uoff + nu]));
+            uoff += nu;
+            let outs = std::mem::take(&mut self.members[k].outs);
+            let n = outs.len();
+            let r = self.call(slaves, k, &outs, n, t, busy, "the linearization (outputs)");
+            self.members[k].outs = outs;
+            r?;
+            y[yoff..yoff + n].copy_from_slice(&self.out[..n]);
+            yoff += n;
+        }
+        Ok(())
     }
 
     /// J·v at the point the members are at (states, time and the group's
@@ -178,11 +241,35 @@ impl Tangents {
         out: &mut [f64],
         busy: &AtomicUsize,
     ) -> Result<(), RunError> {
+        self.products(plan, slaves, t, v, None, out, busy)
+    }
+
+    /// The pass of [`Tangents::jac_mul`], the free inputs seeded from
+    /// `du` where given (stacked by member).
+    #[allow(clippy::too_many_arguments)]
+    fn products(
+        &mut self,
+        plan: &Plan,
+        slaves: &mut [Slave],
+        t: f64,
+        v: &[f64],
+        du: Option<&[f64]>,
+        out: &mut [f64],
+        busy: &AtomicUsize,
+    ) -> Result<(), RunError> {
+        // Each member's part of `du`.
+        let part = |members: &[MemberVrs], k: usize| {
+            du.map(|du| {
+                let off: usize = members[..k].iter().map(|m| m.free.len()).sum();
+                &du[off..off + members[k].free.len()]
+            })
+        };
         self.sens.fill(0.0);
         for g in 0..self.gets.len() {
             let (action, k) = (self.gets[g].action, self.gets[g].member);
             let fed = std::mem::take(&mut self.gets[g].fed);
-            self.knowns_of(k, Some(&fed), v);
+            let dk = part(&self.members, k);
+            self.knowns_of(k, Some(&fed), v, dk);
             self.gets[g].fed = fed;
             let a = &plan.actions[action];
             let n = a.vrs.len();
@@ -200,7 +287,8 @@ impl Tangents {
             }
         }
         for k in 0..self.members.len() {
-            self.knowns_of(k, None, v);
+            let dk = part(&self.members, k);
+            self.knowns_of(k, None, v, dk);
             let ders = std::mem::take(&mut self.members[k].ders);
             let r = self.call(
                 slaves,

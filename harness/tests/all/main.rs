@@ -6,6 +6,7 @@
 mod support;
 
 mod bad_fmus;
+mod linearize;
 mod master;
 mod runs;
 mod rust_fmi;
