@@ -40,6 +40,8 @@ def master(harness, toml, tmp, *args):
     # The Jacobian's columns (implicit methods) and directional-derivative calls.
     j = re.search(r"(\d+) Jacobian columns (from directional derivatives \((\d+) calls\)|by differences)",
                   p.stderr)
+    if j is None and re.search(r": (bdf|esdirk34|tr_bdf2) \(", p.stderr):
+        raise RuntimeError(f"an implicit solver's run logged no Jacobian columns: {p.stderr}")
     jac = "–" if j is None else (f"{j.group(1)} exact, {j.group(3)} calls" if j.group(3)
                                  else f"{j.group(1)} by differences")
     return dt, int(m.group(2)), int(m.group(1)), res, jac

@@ -420,16 +420,19 @@ impl Bridge<'_> {
         if self.error.is_none() {
             let at = self.point.0 == t && self.point.1 == x;
             let r = if at { Ok(()) } else { self.set_point(t, x) };
-            let r = r.and_then(|()| match self.tangents.as_deref_mut() {
-                Some(tg) => tg.jac_mul(
+            let r = r.and_then(|()| {
+                let tg = self
+                    .tangents
+                    .as_deref_mut()
+                    .expect("called with tangents only");
+                tg.jac_mul(
                     &self.layout.plan,
                     self.slaves,
                     t,
                     &v[..nx],
                     &mut out[..nx],
                     self.busy,
-                ),
-                None => Ok(()),
+                )
             });
             if let Err(e) = r {
                 self.error = Some(e);
@@ -851,11 +854,27 @@ impl Group {
                     .any(|g| g.inst == m.inst && g.vr == vr)
             };
             let real = |v: &&model_description::ScalarVariable, c: model_description::Causality| {
-                v.causality() == c
-                    && v.base_type() == Some(model_description::BaseType::Real)
-                    && s.is_direct(v.value_reference)
+                v.causality() == c && v.base_type() == Some(model_description::BaseType::Real)
             };
             let vars = s.description.variables();
+            // An input or output the view translates (an FMI 3.0 array
+            // element, a Float32) has no directional derivative here:
+            // refused by name rather than left out of B, C or D.
+            if let Some(v) = vars.iter().find(|v| {
+                (real(v, model_description::Causality::Input)
+                    || real(v, model_description::Causality::Output))
+                    && !s.is_direct(v.value_reference)
+            }) {
+                return Err(master_error(
+                    "linearization",
+                    t,
+                    format!(
+                        "{}.{} is an FMI 3.0 array element or a Float32: only scalar Float64 \
+                         inputs and outputs are linearized",
+                        s.name, v.name
+                    ),
+                ));
+            }
             free.push(
                 vars.iter()
                     .filter(|v| real(v, model_description::Causality::Input))

@@ -199,6 +199,13 @@ fn the_closed_loop_linearization_equals_central_differences() {
     let ev = json["eigenvalues"].as_array().expect("eigenvalues found");
     assert_eq!(ev.len(), 77);
     assert!(ev.iter().all(|z| z[0].as_f64().unwrap() < 0.0), "{ev:?}");
+    // The README's figures: the slowest at −0.050, and 50 (V̂'s weights)
+    // equal at −1.589.
+    let re: Vec<f64> = ev.iter().map(|z| z[0].as_f64().unwrap()).collect();
+    let slowest = re.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    assert!((slowest + 0.050).abs() < 5e-4, "slowest {slowest}");
+    let equal = re.iter().filter(|r| (**r + 1.589).abs() < 5e-4).count();
+    assert_eq!(equal, 50, "{re:?}");
     println!("closed loop at 1.5 s: worst difference {worst:.1e} of the largest entry");
 }
 

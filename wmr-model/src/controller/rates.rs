@@ -359,6 +359,23 @@ mod tests {
             ddp: Vector2::new(u(), u()),
         }
     }
+    /// The weights' rate as the integration uses it: the tuning law, or
+    /// zero for law 1, which learns nothing.
+    fn tuning_rate(
+        ctl: &Controller,
+        t: f64,
+        (m, ext): (&Measurement, &Target),
+        w: &Weights,
+    ) -> Weights {
+        match ctl.config.law {
+            Law::NeuralNetwork => ctl.weight_rate(t, m, ext, w),
+            Law::FeedbackLinearization => Weights {
+                w: w.w.map(|_| 0.0),
+                v: w.v.map(|_| 0.0),
+            },
+        }
+    }
+
     /// Every case of the checks below: both laws, the three trajectories,
     /// with and without the torque clip.
     fn each_case(mut f: impl FnMut(Law, Trajectory, f64)) {
@@ -507,13 +524,7 @@ mod tests {
     fn check_rates(rng: &mut ChaCha8Rng, case: (Law, Trajectory, f64)) -> usize {
         let p = random_point(rng, case, false);
         let mut ctl = Controller::new(p.cfg);
-        let w_rate = match p.cfg.law {
-            Law::NeuralNetwork => ctl.weight_rate(p.t, &p.m, &p.ext, &p.weights),
-            Law::FeedbackLinearization => Weights {
-                w: p.weights.w.map(|_| 0.0),
-                v: p.weights.v.map(|_| 0.0),
-            },
-        };
+        let w_rate = tuning_rate(&ctl, p.t, (&p.m, &p.ext), &p.weights);
         let rates = ctl.output_rates(
             p.t,
             &p.m,
@@ -589,13 +600,7 @@ mod tests {
         // The tuning law's rate, element by element.
         let rate = |e: f64| {
             let (me, xe, we) = moved(e);
-            match p.cfg.law {
-                Law::NeuralNetwork => ctl.weight_rate(p.t, &me, &xe, &we),
-                Law::FeedbackLinearization => Weights {
-                    w: we.w.map(|_| 0.0),
-                    v: we.v.map(|_| 0.0),
-                },
-            }
+            tuning_rate(&ctl, p.t, (&me, &xe), &we)
         };
         let base = rate(0.0);
         let scale = 1.0 + base.w.abs().max().max(base.v.abs().max());
