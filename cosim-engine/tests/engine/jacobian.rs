@@ -98,3 +98,21 @@ fn the_plant_alone_group_jacobian_is_exact() {
     assert_eq!(n, 5);
     compare(&exact, &fd, n, "plant");
 }
+
+/// The FMI 3.0 plant (scalar states): its directional derivatives reach
+/// the solver through fmi3GetDirectionalDerivative, the states' value
+/// references through the FMI 3.0 description's derivative indices.
+#[test]
+fn the_fmi3_plant_group_jacobian_is_exact() {
+    let dir = tempfile::tempdir().unwrap();
+    let fmu = crate::support::our_fmu("fmi3/wmr_plant");
+    let text = format!(
+        "name = \"plant3\"\nstop_time = 1.0\nstep = 0.01\n[[instance]]\nname = \"plant\"\n\
+         fmu = \"{}\"\ninterface = \"me\"\n\
+         parameters = {{ slip_profile = 1, disturbance_profile = 1, tau_R = 6.0, tau_L = 5.0 }}\n",
+        fmu.display()
+    );
+    let (exact, fd, n, _) = jacobians(dir.path(), &text, "bdf");
+    assert_eq!(n, 5);
+    compare(&exact, &fd, n, "FMI 3.0 plant");
+}
