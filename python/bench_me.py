@@ -73,6 +73,17 @@ def fmpy_plant(fmu, rtol):
     return dt, calls[0], r
 
 
+# The master's rtol ladder for comparisons at equal accuracy.
+LADDER = (1e-5, 3e-6, 1e-6, 3e-7, 1e-7, 3e-8, 1e-8, 3e-9, 1e-9, 3e-10, 1e-10)
+
+
+def cheapest(runs, err):
+    """The run (rhs, rtol, error, label) with the fewest right-hand sides
+    whose error is at most `err`, or None."""
+    ok = [r for r in runs if r[2] <= err]
+    return min(ok) if ok else None
+
+
 def at_grid(times, values, grid):
     """Values at the grid times (FMPy repeats an event time: the first row)."""
     t, idx = np.unique(times, return_index=True)
@@ -91,6 +102,7 @@ def main():
               "against the master's Tsitouras 5(4) at rtol 1e-13.\n")
     md.append("| tool | rtol | time | right-hand sides | Jacobian columns, directional-derivative calls | "
               "max error of P [m] |\n|---|---|---|---|---|---|")
+    cvode = []
     for rtol in (1e-6, 1e-8, 1e-10):
         for solver in ("bdf", "tsit45"):
             dt, rhs, _, r, jac = master(harness, plant_toml(fmu_dir, solver, rtol), tmp)
@@ -100,6 +112,26 @@ def main():
         err = np.hypot(at_grid(r["time"], r["x_P"], grid) - ref["plantx_P_m"],
                        at_grid(r["time"], r["y_P"], grid) - ref["planty_P_m"]).max()
         md.append(f"| FMPy simulate_fmu (CVode BDF) | {rtol:g} | {dt:.3f} s | {rhs} | CVode's own | {err:.1e} |")
+        cvode.append((rtol, rhs, err))
+    # At equal accuracy: for each CVode run, the master's cheapest run (bdf
+    # or tsit45 over the rtol ladder) that is at least as accurate.
+    ladder = []
+    for solver in ("bdf", "tsit45"):
+        for rtol in LADDER:
+            _, rhs, _, r, _ = master(harness, plant_toml(fmu_dir, solver, rtol), tmp)
+            err = np.hypot(r["plantx_P_m"] - ref["plantx_P_m"], r["planty_P_m"] - ref["planty_P_m"]).max()
+            ladder.append((rhs, rtol, err, solver))
+    md.append("\nAt equal accuracy: for each CVode run, the master's run with the fewest right-hand sides that "
+              f"is at least as accurate (bdf and tsit45 at rtol {', '.join(f'{r:g}' for r in LADDER)}).\n")
+    md.append("| CVode rtol | CVode right-hand sides | CVode error [m] | master run | master right-hand sides | "
+              "master error [m] | master / CVode |\n|---|---|---|---|---|---|---|")
+    for rtol, rhs, err in cvode:
+        best = cheapest(ladder, err)
+        if best is None:
+            md.append(f"| {rtol:g} | {rhs} | {err:.1e} | none as accurate | – | – | – |")
+        else:
+            md.append(f"| {rtol:g} | {rhs} | {err:.1e} | {best[3]} at rtol {best[1]:g} | {best[0]} | "
+                      f"{best[2]:.1e} | {best[0] / rhs:.2f} |")
     # --- the closed loop -------------------------------------------------
     out = tmp / "reference.csv"
     subprocess.run([str(reference_bin), "--example", "1", "--law", "0", "--stop", "40", "--interval", "0.01",
@@ -117,13 +149,18 @@ def main():
     md.append("| tool | rtol | time | right-hand sides | Jacobian columns, directional-derivative calls | "
               "max error of P [m] |\n|---|---|---|---|---|---|")
     from me_loop import continuous_loop
+
+    def loop(solver, rtol):
+        toml = scenario.replace('solver = "tsit45"', f'solver = "{solver}"').replace("rtol = 1e-10", f"rtol = {rtol}")
+        dt, rhs, _, r, jac = master(harness, toml, tmp)
+        return dt, rhs, jac, np.hypot(r["plantx_P_m"] - rx, r["planty_P_m"] - ry).max()
+    bdf = []
     for rtol in (1e-6, 1e-8, 1e-10):
         for solver in ("tsit45", "bdf"):
-            toml = scenario.replace('solver = "tsit45"', f'solver = "{solver}"').replace("rtol = 1e-10",
-                                                                                      f"rtol = {rtol}")
-            dt, rhs, _, r, jac = master(harness, toml, tmp)
-            err = np.hypot(r["plantx_P_m"] - rx, r["planty_P_m"] - ry).max()
+            dt, rhs, jac, err = loop(solver, rtol)
             md.append(f"| master, {solver} | {rtol:g} | {dt:.3f} s | {rhs} | {jac} | {err:.1e} |")
+            if solver == "bdf":
+                bdf.append((rtol, rhs, err))
         for method in ("DOP853", "LSODA"):
             t0 = time.perf_counter()
             rows, nfev = continuous_loop(fmu_dir / "wmr_plant.fmu", fmu_dir / "wmr_controller.fmu", 40.0, lgrid,
@@ -133,6 +170,20 @@ def main():
             err = np.hypot(rows[k, 1] - rx, rows[k, 2] - ry).max()
             md.append(f"| FMPy FMU2Model + scipy {method} | {rtol:g} | {dt:.3f} s | {nfev} | "
                       f"{'–' if method == 'DOP853' else 'by differences'} | {err:.1e} |")
+    # At equal accuracy: each bdf run against tsit45's cheapest run that is
+    # at least as accurate.
+    ladder = [(rhs, rtol, err, "tsit45") for rtol in LADDER for _, rhs, _, err in [loop("tsit45", rtol)]]
+    md.append("\nAt equal accuracy: each bdf run against the tsit45 run with the fewest right-hand sides that is at "
+              f"least as accurate (rtol {', '.join(f'{r:g}' for r in LADDER)}).\n")
+    md.append("| bdf rtol | bdf right-hand sides | bdf error [m] | tsit45 rtol | tsit45 right-hand sides | "
+              "tsit45 error [m] | bdf / tsit45 |\n|---|---|---|---|---|---|---|")
+    for rtol, rhs, err in bdf:
+        best = cheapest(ladder, err)
+        if best is None:
+            md.append(f"| {rtol:g} | {rhs} | {err:.1e} | none as accurate | – | – | – |")
+        else:
+            md.append(f"| {rtol:g} | {rhs} | {err:.1e} | {best[1]:g} | {best[0]} | {best[2]:.1e} | "
+                      f"{rhs / best[0]:.2f} |")
     print("\n".join(md))
 
 

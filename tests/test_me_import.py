@@ -114,17 +114,23 @@ def test_the_sdirk_methods_solve_robertson_as_bdf_does(me_dir, harness_bin, tmp_
     # Regression: esdirk34 and tr_bdf2 failed on Robertson at every rtol
     # ("Exceeded maximum number of nonlinear solver failures (50)" at
     # t = 0.025): diffsol counts Newton failures over the whole solve, not
-    # per step. They now solve it and agree with bdf.
+    # per step. They now solve it, and bdf at the same rtol, to the
+    # accuracy their order gives against bdf at rtol 1e-12 (free-running:
+    # no step ends at the 1 s communication points; measured worst
+    # 7.4e-4 / 1.7e-6 / 7.6e-8 relative at 1e-4 / 1e-8 / 1e-10, tr_bdf2 the
+    # second-order one).
     toml = for_version(SCENARIOS / "robertson.toml", "2.0")
     rows = {}
+    for s, r in ((solver, rtol), ("bdf", rtol), ("bdf", "1e-12")):
+        _, err, res, _ = run_master(harness_bin, tmp_path, f"rob-{s}-{r}", toml, "--solver", s,
+                                    "--rtol", r, fmu_dir=me_dir)
+        rows[s, r] = res[-1]
+    ref = rows["bdf", "1e-12"]
+    tol = {"1e-4": 3e-3, "1e-8": 5e-6, "1e-10": 3e-7}[rtol]
     for s in (solver, "bdf"):
-        _, err, res, _ = run_master(harness_bin, tmp_path, f"rob-{s}-{rtol}", toml, "--solver", s,
-                                    "--rtol", rtol, fmu_dir=me_dir)
-        rows[s] = res[-1]
-    tol = {"1e-4": 1e-3, "1e-8": 1e-6, "1e-10": 1e-7}[rtol]
-    for v in ("my1", "my3"):
-        assert abs(rows[solver][v] - rows["bdf"][v]) / abs(rows["bdf"][v]) < tol, (v, rows)
-    assert abs(rows[solver]["my2"] - rows["bdf"]["my2"]) / rows["bdf"]["my2"] < 10 * tol
+        for v in ("my1", "my3"):
+            assert abs(rows[s, rtol][v] - ref[v]) / abs(ref[v]) < tol, (s, v, rows)
+        assert abs(rows[s, rtol]["my2"] - ref["my2"]) / ref["my2"] < 10 * tol, (s, rows)
 
 
 @pytest.mark.parametrize("solver", ["esdirk34", "tr_bdf2"])
@@ -266,6 +272,41 @@ def test_the_plant_alone_in_model_exchange_shows_no_slip_at_its_onset_row(plant_
     for step, (at, after) in rows.items():
         assert at == 0.0, (step, at)
         assert abs(after) > 0.01, (step, after)
+
+
+def test_a_group_no_one_feeds_runs_free_and_one_fed_from_outside_stops_at_every_point(plant_fmu, harness_bin,
+                                                                                      tmp_path):
+    # Free-running (issue 27): the plant alone has no input from outside its
+    # group, so the integrator steps past the 10 ms rows and interpolates
+    # them; a stop at every point took 7 847 right-hand sides at rtol 1e-6
+    # (PERFORMANCE.md, 2026-12-22), 6 000 for tsit45 at every rtol.
+    def plant(solver, rtol):
+        return (f'name = "plant-me"\nstop_time = 10.0\nstep = 0.01\nsolver = "{solver}"\nrtol = {rtol}\n'
+                f'[[instance]]\nname = "plant"\nfmu = "{plant_fmu}"\ninterface = "me"\n'
+                f'parameters = {{ slip_profile = 1, disturbance_profile = 1, tau_R = 6.0, tau_L = 5.0 }}\n')
+    _, _, ref, _ = run_master(harness_bin, tmp_path, "ref", plant("tsit45", 1e-13))
+    for solver, rtol, most_rhs, tol in (("bdf", 1e-6, 300, 1e-3), ("bdf", 1e-10, 900, 2e-6),
+                                        ("tsit45", 1e-6, 500, 2e-4)):
+        _, err, res, events = run_master(harness_bin, tmp_path, f"{solver}-{rtol}", plant(solver, rtol))
+        assert "free-running" in err, err
+        _, steps, rhs = group_line(err)
+        assert rhs <= most_rhs and steps < 1000, (solver, rtol, steps, rhs)  # 1000 points
+        # Every row on its point, the slip onset a time event hit exactly.
+        assert np.array_equal(res["time_s"], ref["time_s"]) and len(res) == 1001
+        assert events.size == 1 and events["kind"] == "time" and events["time_s"] == 2.0
+        d = np.hypot(res["plantx_P_m"] - ref["plantx_P_m"], res["planty_P_m"] - ref["planty_P_m"]).max()
+        print(f"plant alone, {solver} at rtol {rtol:g}: {steps} steps, {rhs} right-hand sides, max |dP| {d:.1e} m")
+        assert d < tol, (solver, rtol, d)
+    # The row at the onset still shows no slip (the left limit).
+    k = int(np.flatnonzero(res["time_s"] == 2.0)[0])
+    col = next(n for n in res.dtype.names if n.startswith("plantslip_R"))
+    assert res[col][k] == 0.0 and res[col][k + 1] != 0.0
+    # The plant fed by the Co-Simulation controller stops at every point.
+    _, err, res, _ = run_master(harness_bin, tmp_path, "mixed", SCENARIOS / "example1-me-plant.toml",
+                                "--stop", "0.5", fmu_dir=plant_fmu.parent)
+    assert "a stop at every communication point: fed from outside the group" in err, err
+    _, steps, _ = group_line(err)
+    assert steps >= 500, err
 
 
 @pytest.mark.parametrize("mode,versions,code,message", [
@@ -440,8 +481,14 @@ def test_misbehaving_me_fmus_fail_clearly_and_keep_the_results(me_dir, harness_b
     if mode in (2, 6, 8):
         call = "fmi3UpdateDiscreteStates" if fmi == "3.0" else "fmi2NewDiscreteStates"
         assert call in err, err
-    # The rows before the failure are kept (t_fail = 0.5, chattering at t = 1).
-    assert res is not None and res["time_s"][-1] >= 0.49
+    # The rows before the failure are kept (t_fail = 0.5, chattering at t =
+    # 1): every communication point the integrator passed. A NaN (mode 1)
+    # comes from an evaluation inside a step that started before 0.5, and
+    # free-running the step that fails may start up to one step (here
+    # about 0.07 s) before the failure.
+    assert res is not None and res["time_s"][-1] >= (0.4 if mode == 1 else 0.49)
+    last = float(re.search(r"results up to t = (\S+) kept", err).group(1))
+    assert last == res["time_s"][-1], err
 
 
 def test_a_step_event_from_completed_integrator_step_is_handled(me_dir, harness_bin, tmp_path, fmi):

@@ -18,6 +18,8 @@ type Shared = Arc<Mutex<BufWriter<std::fs::File>>>;
 /// so that a watchdog or a timer can flush the rows so far.
 pub struct Recorder {
     out: Shared,
+    /// The time of the last row written (NaN before the first).
+    last: f64,
 }
 
 /// A handle that flushes a recorder from another thread.
@@ -116,6 +118,7 @@ impl Recorder {
         writeln!(out, "{}", header.join(","))?;
         Ok(Recorder {
             out: Arc::new(Mutex::new(out)),
+            last: f64::NAN,
         })
     }
 
@@ -154,6 +157,7 @@ impl Recorder {
             .out
             .lock()
             .map_err(|_| std::io::Error::other("results writer poisoned"))?;
+        self.last = t;
         write_number(&mut *out, t)?;
         for v in values {
             out.write_all(b",")?;
@@ -163,6 +167,11 @@ impl Recorder {
             }
         }
         out.write_all(b"\n")
+    }
+
+    /// The time of the last row written; `None` before the first.
+    pub fn last_time(&self) -> Option<f64> {
+        (!self.last.is_nan()).then_some(self.last)
     }
 
     pub fn flush(&mut self) -> std::io::Result<()> {

@@ -247,13 +247,18 @@ fn group_line(system: &System, g: &cosim_engine::Group) -> String {
     let st = g.stats();
     let s = g.settings;
     format!(
-        "Model Exchange {}: {} (rtol {:e}, atol {:e}{}), {} steps, {} right-hand sides{}, {} restarts; \
-         events: {} time, {} state, {} step",
+        "Model Exchange {}: {} (rtol {:e}, atol {:e}{}, {}), {} steps, {} right-hand sides{}, {} \
+         restarts; events: {} time, {} state, {} step",
         group_names(system, g),
         s.method.name(),
         s.rtol,
         s.atol,
-        s.max_step.map_or(String::new(), |h| format!(", max_step {h}")),
+        s.max_step
+            .map_or(String::new(), |h| format!(", max_step {h}")),
+        match s.free_until {
+            Some(_) => "free-running",
+            None => "a stop at every communication point: fed from outside the group",
+        },
         st.steps,
         st.rhs,
         match (s.method.is_explicit(), g.exact_jacobian()) {
@@ -337,6 +342,7 @@ pub(crate) fn run_with(
     let result = system.run(&mut rec, &counter);
     watching.store(true, Ordering::Relaxed);
     progress.stop();
+    let last_row = rec.last_time();
     drop(rec);
     write_events(&system, out)?;
     if !quiet {
@@ -348,11 +354,14 @@ pub(crate) fn run_with(
         Ok(s) => s,
         Err(e) => {
             drop(system);
-            cosim_engine::say!(
-                "harness: results up to t = {} kept in {}",
-                e.time,
-                csv.display()
-            );
+            // The last row, not the failure's time: free-running Model
+            // Exchange fails inside a step past the last row it showed.
+            match last_row {
+                Some(t) => {
+                    cosim_engine::say!("harness: results up to t = {t} kept in {}", csv.display())
+                }
+                None => cosim_engine::say!("harness: no results rows before the failure"),
+            }
             return Err(Failure::Run(e));
         }
     };

@@ -9,6 +9,11 @@
 //! iteration (`fmi2NewDiscreteStates` until no member needs another round,
 //! capped) and a restart of the integrator.
 //!
+//! A group no one outside it feeds runs free ([`Settings::free_until`]):
+//! its integrator steps past communication points, which are shown from
+//! the dense output; a group fed from outside stops at every point, where
+//! its held inputs may jump (README, "Model Exchange and FMI 3.0 FMUs").
+//!
 //! The FMUs are called only from inside [`Group::initialize`] and
 //! [`Group::advance`], which borrow the system's instances for the call:
 //! the integrator and its closures live no longer than that.
@@ -37,6 +42,8 @@ use super::solver::{
     EXPLICIT_STEP_LIMIT, LS, M, V,
 };
 use super::tangent::Tangents;
+
+mod free;
 
 /// Rounds of `fmi2NewDiscreteStates` at one event before the master gives
 /// up (an FMU that always asks for another round is an event storm).
@@ -94,6 +101,12 @@ pub struct Settings {
     /// Multiplied by each state's nominal value.
     pub atol: f64,
     pub max_step: Option<f64>,
+    /// Free-running up to this time (the run's stop): the integrator steps
+    /// past communication points and the members are shown each point's
+    /// states from its dense output. Only for a group no one outside it
+    /// feeds (`None`: every communication point is a stop, where inputs
+    /// from outside may jump).
+    pub free_until: Option<f64>,
 }
 
 /// One handled event, for the events log (`events.csv`).
@@ -188,6 +201,34 @@ struct Integration {
     /// Time and count of the latest cluster of state events.
     zeno: (f64, u32),
     events: Vec<EventRecord>,
+    /// Free-running: the integrator has stepped past the communication
+    /// point the members are shown (`shown`), and this is to be done at
+    /// `t` when the points reach it.
+    ahead: Option<Outcome>,
+    /// The time and states the members are shown while `ahead`.
+    shown: (f64, Vec<f64>),
+    /// Scratch for the dense output (made from the solver's first state).
+    v: Option<V>,
+}
+
+impl Integration {
+    /// The members' next time event, or the signal tables' next.
+    fn next_time_event(&self) -> Option<f64> {
+        match (self.next_event, self.input_events.get(self.input_next)) {
+            (Some(a), Some(&b)) => Some(a.min(b)),
+            (a, b) => a.or(b.copied()),
+        }
+    }
+
+    /// The time and states the members were left at by the last call: a
+    /// communication point's from the dense output while the integrator
+    /// is ahead of it, else the integration's own.
+    fn point(&self) -> (f64, &[f64]) {
+        match self.ahead {
+            Some(_) => (self.shown.0, &self.shown.1),
+            None => (self.t, &self.y),
+        }
+    }
 }
 
 pub struct Group {
@@ -443,6 +484,22 @@ impl Bridge<'_> {
         }
     }
 
+    /// fmi2CompletedIntegratorStep of every member at `t` (where the
+    /// members are): whether one asks for a step event, and the first that
+    /// asks to terminate.
+    fn complete(&mut self, t: f64) -> Result<(bool, Option<usize>), RunError> {
+        let mut step_event = false;
+        for (k, m) in self.layout.members.iter().enumerate() {
+            let s = &mut self.slaves[m.inst];
+            let (event, terminate) = s.completed_integrator_step(t).map_err(|e| status(s, e))?;
+            if terminate {
+                return Ok((step_event, Some(k)));
+            }
+            step_event |= event;
+        }
+        Ok((step_event, None))
+    }
+
     /// The event iteration at `t` (members in Event Mode): rounds of
     /// fmi2NewDiscreteStates, with the group's exchange after each, until
     /// no member asks for another; then Continuous-Time Mode, the states,
@@ -543,6 +600,9 @@ impl Bridge<'_> {
 enum SegmentEnd {
     /// At the segment's stop time.
     Reached,
+    /// Free-running: the first accepted step that reached or passed the
+    /// communication point (`until`), with no event in it.
+    Passed,
     /// A state or step event at the current time (states set in the FMUs).
     Event(EventKind),
     Terminated(usize),
@@ -555,14 +615,26 @@ enum EventKind {
     Step,
 }
 
+/// What is to be done at the integration's time once the communication
+/// points reach it.
+#[derive(Clone, Copy, PartialEq)]
+enum Outcome {
+    /// Nothing: integrate on.
+    Continue,
+    Event(EventKind),
+    Terminated(usize),
+}
+
 /// Step `solver` from `st.t` to `t_stop` (in chunks of `max_step`), checking
-/// each accepted step for state and step events.
+/// each accepted step for state and step events; free-running, only until
+/// the first step that reaches `until`.
 fn run_segment<'p, Eqn, S>(
     solver: &mut S,
     bridge: &RefCell<Bridge>,
     st: &mut Integration,
     settings: &Settings,
     t_stop: f64,
+    until: Option<f64>,
 ) -> Result<SegmentEnd, RunError>
 where
     Eqn: OdeEquations<T = f64, V = V> + 'p,
@@ -574,7 +646,15 @@ where
     let mut zm = std::mem::take(&mut st.z_mid);
     z.resize(st.z.len(), 0.0);
     zm.resize(st.z.len(), 0.0);
-    let end = step_loop(solver, bridge, st, settings, t_stop, &mut z, &mut zm);
+    let end = step_loop(
+        solver,
+        bridge,
+        st,
+        settings,
+        (t_stop, until),
+        &mut z,
+        &mut zm,
+    );
     st.z_new = z;
     st.z_mid = zm;
     end
@@ -586,7 +666,7 @@ fn step_loop<'p, Eqn, S>(
     bridge: &RefCell<Bridge>,
     st: &mut Integration,
     settings: &Settings,
-    t_stop: f64,
+    (t_stop, until): (f64, Option<f64>),
     z: &mut Vec<f64>,
     zm: &mut [f64],
 ) -> Result<SegmentEnd, RunError>
@@ -667,23 +747,28 @@ where
                 }
             }
             drop(b);
-            if hi < t_new {
-                solver
-                    .state_mut_back(hi)
-                    .map_err(|e| solver_failed(method, hi, e))?;
-            }
+            // The states at the event from the dense output; the solver
+            // stays at its step's end (a free-running group may still show
+            // communication points before the event from the same step)
+            // and starts afresh after the event iteration.
             st.t = hi;
-            st.y.copy_from_slice(solver.state().y.as_slice());
+            if hi < t_new {
+                let mut v = st.v.take().unwrap_or_else(|| solver.state().y.clone());
+                let r = solver.interpolate_inplace(hi, &mut v);
+                st.y.copy_from_slice(v.as_slice());
+                st.v = Some(v);
+                r.map_err(|e| solver_failed(method, hi, e))?;
+            } else {
+                st.y.copy_from_slice(solver.state().y.as_slice());
+            }
             let mut b = bridge.borrow_mut();
             b.set_point(hi, &st.y)?;
             b.indicators(hi, &mut st.z)?;
             // The step that ends at the event is an accepted integrator
             // step (FMI 2.0 §3.2.2, FMI 3.0 §3.2.1): completed before
-            // Event Mode is entered.
-            for (k, m) in b.layout.members.iter().enumerate() {
-                let s = &mut b.slaves[m.inst];
-                let (_, terminate) = s.completed_integrator_step(hi).map_err(|e| status(s, e))?;
-                if terminate {
+            // Event Mode is entered (free-running, by the caller).
+            if until.is_none() {
+                if let Some(k) = b.complete(hi)?.1 {
                     return Ok(SegmentEnd::Terminated(k));
                 }
             }
@@ -692,19 +777,12 @@ where
         st.t = t_new;
         st.y.copy_from_slice(solver.state().y.as_slice());
         std::mem::swap(&mut st.z, z);
-        let mut step_event = false;
-        for (k, m) in b.layout.members.iter().enumerate() {
-            let s = &mut b.slaves[m.inst];
-            let (event, terminate) = s
-                .completed_integrator_step(t_new)
-                .map_err(|e| status(s, e))?;
-            if terminate {
-                return Ok(SegmentEnd::Terminated(k));
+        if until.is_none() {
+            match b.complete(t_new)? {
+                (_, Some(k)) => return Ok(SegmentEnd::Terminated(k)),
+                (true, None) => return Ok(SegmentEnd::Event(EventKind::Step)),
+                (false, None) => {}
             }
-            step_event |= event;
-        }
-        if step_event {
-            return Ok(SegmentEnd::Event(EventKind::Step));
         }
         drop(b);
         if r == OdeSolverStopReason::TstopReached {
@@ -719,6 +797,9 @@ where
                     return Ok(SegmentEnd::Reached);
                 }
             }
+        }
+        if until.is_some_and(|u| t_new >= u) {
+            return Ok(SegmentEnd::Passed);
         }
     }
 }
@@ -785,6 +866,9 @@ impl Group {
                 stats: Statistics::default(),
                 zeno: (f64::NEG_INFINITY, 0),
                 events: Vec::new(),
+                ahead: None,
+                shown: (t0, vec![0.0; n]),
+                v: None,
             },
             fed_from_outside: false,
             tangents: None,
@@ -825,7 +909,7 @@ impl Group {
         busy: &AtomicUsize,
         exact: bool,
     ) -> Result<Linearization, RunError> {
-        let (t, nx) = (self.st.t, self.layout.nx);
+        let (t, nx) = (self.st.point().0, self.layout.nx);
         let mut states = Vec::with_capacity(nx);
         let (mut free, mut outs) = (Vec::new(), Vec::new());
         for m in &self.layout.members {
@@ -902,7 +986,7 @@ impl Group {
         if let (true, Some(tg)) = (exact, self.tangents.as_mut()) {
             tg.linear(free, outs);
         }
-        let x = self.st.y[..nx].to_vec();
+        let x = self.st.point().1[..nx].to_vec();
         let (nu, ny) = (inputs.len(), outputs.len());
         self.with_slaves(slaves, busy, |bridge, _, _, _| {
             let mut b = bridge.borrow_mut();
@@ -1020,7 +1104,8 @@ impl Group {
         self.with_slaves(slaves, busy, |bridge, _, st, _| {
             let mut b = bridge.borrow_mut();
             let kept = if exact { None } else { b.tangents.take() };
-            let (t, x) = (st.t, st.y.clone());
+            let (t, x) = st.point();
+            let (t, x) = (t, x.to_vec());
             let (mut v, mut col) = (vec![0.0; x.len()], vec![0.0; x.len()]);
             let mut jac = vec![0.0; nx * nx];
             let mut result = Ok(());
@@ -1082,7 +1167,7 @@ impl Group {
 
     /// The continuous states of the whole group, stacked by member.
     pub fn states(&self) -> &[f64] {
-        &self.st.y[..self.layout.nx]
+        &self.st.point().1[..self.layout.nx]
     }
 
     /// Inputs from outside the group were set: the integrator restarts.
@@ -1183,6 +1268,9 @@ impl Group {
         settings: &Settings,
         t1: f64,
     ) -> Result<Advance, RunError> {
+        if let Some(stop) = settings.free_until {
+            return Self::advance_free(bridge, slot, st, settings, t1, stop.max(t1));
+        }
         // A time event at a communication point itself is handled at the
         // start of the next step: the exchange there sees the values just
         // before it (the left limit), as a Co-Simulation FMU reports them at
@@ -1190,91 +1278,113 @@ impl Group {
         // on (at the stop time, it never comes).
         let start = st.t;
         loop {
-            // The members' next time event, or the signal tables' next.
-            let next_event = match (st.next_event, st.input_events.get(st.input_next)) {
-                (Some(a), Some(&b)) => Some(a.min(b)),
-                (a, b) => a.or(b.copied()),
-            };
+            let next_event = st.next_time_event();
             let deferred = next_event.filter(|&te| te <= start);
             if st.t >= t1 && deferred.is_none() {
                 break;
             }
             let time_event = deferred.or(next_event.filter(|&te| te < t1));
-            bridge.borrow_mut().seg_start = st.t;
-            let t_stop = time_event.unwrap_or(t1);
-            // A stretch too short for an integrator step (a time event a
-            // rounding error away from a communication point): the states
-            // stay, the time moves.
-            let end = if t_stop - st.t > 16.0 * f64::EPSILON * t_stop.abs().max(1.0) {
-                Self::segment(bridge, slot, st, settings, t_stop)?
-            } else {
-                st.t = st.t.max(t_stop);
-                let mut b = bridge.borrow_mut();
-                b.set_point(st.t, &st.y)?;
-                SegmentEnd::Reached
-            };
+            let (end, t_stop) = Self::stretch(bridge, slot, st, settings, time_event, t1, None)?;
             let kind = match end {
                 SegmentEnd::Terminated(member) => {
                     return Ok(Advance::Terminated { member, time: st.t })
                 }
                 SegmentEnd::Event(kind) => kind,
-                SegmentEnd::Reached if time_event.is_some() => EventKind::Time,
-                SegmentEnd::Reached => continue,
+                SegmentEnd::Reached if time_event == Some(t_stop) => EventKind::Time,
+                SegmentEnd::Reached | SegmentEnd::Passed => continue,
             };
-            let t = st.t;
-            if st.events.len() < EVENT_LOG {
-                st.events.push(EventRecord {
-                    time: t,
-                    kind: match kind {
-                        EventKind::Time => "time",
-                        EventKind::State => "state",
-                        EventKind::Step => "step",
-                    },
-                });
-            }
-            match kind {
-                EventKind::Time => st.stats.time_events += 1,
-                EventKind::Step => st.stats.step_events += 1,
-                EventKind::State => {
-                    st.stats.state_events += 1;
-                    if t - st.zeno.0 < ZENO_WINDOW {
-                        st.zeno.1 += 1;
-                    } else {
-                        st.zeno = (t, 1);
-                    }
-                    if st.zeno.1 > ZENO_EVENTS {
-                        return Err(master_error(
-                            "event handling",
-                            t,
-                            format!(
-                                "{ZENO_EVENTS} state events within {ZENO_WINDOW} s of t = {} s: \
-                                 the event indicators keep changing sign right after each event \
-                                 (the state event does not converge)",
-                                st.zeno.0
-                            ),
-                        ));
-                    }
-                }
-            }
-            while st
-                .input_events
-                .get(st.input_next)
-                .is_some_and(|&te| te <= t)
-            {
-                st.input_next += 1;
-            }
-            let mut b = bridge.borrow_mut();
-            for m in &b.layout.members {
-                let s = &mut b.slaves[m.inst];
-                s.enter_event_mode(t).map_err(|e| status(s, e))?;
-            }
-            // The event iteration sees the held inputs after a change at t.
-            b.seg_start = t;
-            if let Some(member) = b.iterate(st, settings.atol, t, false)? {
-                return Ok(Advance::Terminated { member, time: t });
+            if let Some(member) = Self::handle_event(bridge, st, settings, kind)? {
+                return Ok(Advance::Terminated { member, time: st.t });
             }
         }
         Ok(Advance::Reached)
+    }
+
+    /// One segment of integration from the group's time to the time event
+    /// or else to `t_end`; free-running, only until the first step past
+    /// `until`. The segment's end and its stop time.
+    fn stretch(
+        bridge: &RefCell<Bridge>,
+        slot: &BridgeSlot,
+        st: &mut Integration,
+        settings: &Settings,
+        time_event: Option<f64>,
+        t_end: f64,
+        until: Option<f64>,
+    ) -> Result<(SegmentEnd, f64), RunError> {
+        bridge.borrow_mut().seg_start = st.t;
+        let t_stop = time_event.unwrap_or(t_end);
+        // A stretch too short for an integrator step (a time event a
+        // rounding error away from a communication point): the states
+        // stay, the time moves.
+        if t_stop - st.t > 16.0 * f64::EPSILON * t_stop.abs().max(1.0) {
+            let end = Self::segment(bridge, slot, st, settings, t_stop, until)?;
+            return Ok((end, t_stop));
+        }
+        st.t = st.t.max(t_stop);
+        bridge.borrow_mut().set_point(st.t, &st.y)?;
+        Ok((SegmentEnd::Reached, t_stop))
+    }
+
+    /// An event at the integration's time: logged and counted, the members
+    /// in Event Mode and through the event iteration. The member that asked
+    /// to terminate, if one did.
+    fn handle_event(
+        bridge: &RefCell<Bridge>,
+        st: &mut Integration,
+        settings: &Settings,
+        kind: EventKind,
+    ) -> Result<Option<usize>, RunError> {
+        let t = st.t;
+        if st.events.len() < EVENT_LOG {
+            st.events.push(EventRecord {
+                time: t,
+                kind: match kind {
+                    EventKind::Time => "time",
+                    EventKind::State => "state",
+                    EventKind::Step => "step",
+                },
+            });
+        }
+        match kind {
+            EventKind::Time => st.stats.time_events += 1,
+            EventKind::Step => st.stats.step_events += 1,
+            EventKind::State => {
+                st.stats.state_events += 1;
+                if t - st.zeno.0 < ZENO_WINDOW {
+                    st.zeno.1 += 1;
+                } else {
+                    st.zeno = (t, 1);
+                }
+                if st.zeno.1 > ZENO_EVENTS {
+                    return Err(master_error(
+                        "event handling",
+                        t,
+                        format!(
+                            "{ZENO_EVENTS} state events within {ZENO_WINDOW} s of t = {} s: \
+                             the event indicators keep changing sign right after each event \
+                             (the state event does not converge)",
+                            st.zeno.0
+                        ),
+                    ));
+                }
+            }
+        }
+        while st
+            .input_events
+            .get(st.input_next)
+            .is_some_and(|&te| te <= t)
+        {
+            st.input_next += 1;
+        }
+        let mut b = bridge.borrow_mut();
+        for m in &b.layout.members {
+            let s = &mut b.slaves[m.inst];
+            s.enter_event_mode(t).map_err(|e| status(s, e))?;
+        }
+        // The event iteration sees the held inputs after a change at t.
+        b.seg_start = t;
+        b.iterate(st, settings.atol, t, false)
     }
 
     /// The problem and a solver for it, started at the group's time and
@@ -1367,6 +1477,7 @@ impl Group {
         st: &mut Integration,
         settings: &Settings,
         t_stop: f64,
+        until: Option<f64>,
     ) -> Result<SegmentEnd, RunError> {
         if st.restart {
             // Indicators as they are now (inputs from outside may have
@@ -1375,7 +1486,9 @@ impl Group {
             b.set_point(st.t, &st.y)?;
             b.indicators(st.t, &mut st.z)?;
         }
-        let span = t_stop - st.t;
+        // The first step's guess: the stretch to the stop, or free-running
+        // to the communication point.
+        let span = until.map_or(t_stop, |u| u.min(t_stop)) - st.t;
         let h0 = settings.max_step.map_or(span, |h| h.min(span));
         if st.engine.is_none() || st.rebuild {
             st.engine = None;
@@ -1387,10 +1500,11 @@ impl Group {
         let engine = st.engine.take().expect("made above");
         let restart = std::mem::take(&mut st.restart);
         let mut engine = engine;
+        let stop = (t_stop, until);
         let end = match &mut *engine.solver {
-            Solver::Bdf(s) => Self::step_with(s, bridge, st, settings, t_stop, restart, h0),
-            Solver::Sdirk(s) => Self::step_with(s, bridge, st, settings, t_stop, restart, h0),
-            Solver::Explicit(s) => Self::step_with(s, bridge, st, settings, t_stop, restart, h0),
+            Solver::Bdf(s) => Self::step_with(s, bridge, st, settings, stop, restart, h0),
+            Solver::Sdirk(s) => Self::step_with(s, bridge, st, settings, stop, restart, h0),
+            Solver::Explicit(s) => Self::step_with(s, bridge, st, settings, stop, restart, h0),
         };
         st.engine = Some(engine);
         end
@@ -1403,7 +1517,7 @@ impl Group {
         bridge: &RefCell<Bridge>,
         st: &mut Integration,
         settings: &Settings,
-        t_stop: f64,
+        (t_stop, until): (f64, Option<f64>),
         restart: bool,
         h0: f64,
     ) -> Result<SegmentEnd, RunError>
@@ -1425,7 +1539,7 @@ impl Group {
             *s.t = st.t;
             *s.h = if h > 0.0 { h } else { h0 };
         }
-        run_segment(solver, bridge, st, settings, t_stop)
+        run_segment(solver, bridge, st, settings, t_stop, until)
     }
 }
 

@@ -55,6 +55,32 @@ pub(super) struct Engine {
     pub(super) problem: std::ptr::NonNull<Problem>,
 }
 
+impl Engine {
+    /// The solver's current states.
+    pub(super) fn y(&self) -> &V {
+        use diffsol::OdeSolverMethod;
+        match &*self.solver {
+            Solver::Bdf(s) => s.state().y,
+            Solver::Sdirk(s) => s.state().y,
+            Solver::Explicit(s) => s.state().y,
+        }
+    }
+
+    /// The states at `t` within the last step, from the dense output.
+    pub(super) fn interpolate(
+        &self,
+        t: f64,
+        y: &mut V,
+    ) -> Result<(), diffsol::error::DiffsolError> {
+        use diffsol::OdeSolverMethod;
+        match &*self.solver {
+            Solver::Bdf(s) => s.interpolate_inplace(t, y),
+            Solver::Sdirk(s) => s.interpolate_inplace(t, y),
+            Solver::Explicit(s) => s.interpolate_inplace(t, y),
+        }
+    }
+}
+
 impl Drop for Engine {
     fn drop(&mut self) {
         // SAFETY: the solver is dropped exactly once, here, before the

@@ -392,17 +392,19 @@ fn groups(
             .filter(|t| t.is_finite() && *t > 0.0)
             .reduce(f64::min);
         let rtol = s.solver.rtol.or(tolerance).unwrap_or(1e-6);
+        let fed_from_outside = conns
+            .iter()
+            .any(|c| inside.contains(&c.to.inst) && !inside.contains(&c.from.inst));
         let settings = Settings {
             method: s.solver.method,
             rtol,
             atol: s.solver.atol.unwrap_or(rtol),
             max_step: s.solver.max_step,
+            free_until: (!fed_from_outside).then_some(s.stop_time),
         };
         let mut g = Group::new(members, gplan, settings, s.start_time);
         g.use_directional_derivatives(slaves);
-        g.fed_from_outside = conns
-            .iter()
-            .any(|c| inside.contains(&c.to.inst) && !inside.contains(&c.from.inst));
+        g.fed_from_outside = fed_from_outside;
         out.push(g);
     }
     Ok(out)

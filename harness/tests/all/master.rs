@@ -462,10 +462,16 @@ fn an_fmu_failing_at_one_second_stops_the_run_cleanly_keeping_rows_to_one_second
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     let g = gain_fmu(d, "gain", &Gain::default());
-    for (mode, needle) in [
-        (1, "returned error"),
-        (2, "non-finite output g.y = NaN"),
-        (3, "returned fatal"),
+    // The message names the last row kept (mode 2's NaN output at t = 1 is
+    // not recorded: the rows end at 0.99).
+    for (mode, needle, kept) in [
+        (1, "returned error", "results up to t = 1 kept"),
+        (
+            2,
+            "non-finite output g.y = NaN",
+            "results up to t = 0.99 kept",
+        ),
+        (3, "returned fatal", "results up to t = 1 kept"),
     ] {
         let s = one_gain(d, &g, "", &format!("mode = {mode}, u = 1.5"));
         let out_dir = d.join(format!("out{mode}"));
@@ -479,12 +485,7 @@ fn an_fmu_failing_at_one_second_stops_the_run_cleanly_keeping_rows_to_one_second
             ],
             d,
             3,
-            &[
-                "instance g failed",
-                "at t = 1",
-                needle,
-                "results up to t = 1",
-            ],
+            &["instance g failed", "at t = 1", needle, kept],
         );
         let r = Results::read(&out_dir.join("results.csv")).unwrap();
         let last = *r.time().last().unwrap();
