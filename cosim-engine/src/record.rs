@@ -20,6 +20,11 @@ pub struct Recorder {
     out: Shared,
     /// The time of the last row written (NaN before the first).
     last: f64,
+    /// The rows as [`Results::read`] would read the file back (a run's
+    /// results file only): the report needs no second pass over the file.
+    kept: Option<Results>,
+    /// Per column of `kept`: whether a field did not read as a number.
+    is_text: Vec<bool>,
 }
 
 /// A handle that flushes a recorder from another thread.
@@ -88,11 +93,54 @@ fn write_text(out: &mut impl Write, t: &[u8]) -> std::io::Result<()> {
 impl Recorder {
     /// Create the file and write the header.
     pub fn create(path: &Path, columns: &[(String, Option<String>)]) -> Result<Recorder> {
-        Self::create_with_header(
+        let mut rec = Self::create_with_header(
             path,
             "time [s]",
             columns.iter().map(|(n, u)| header_name(n, u.as_deref())),
-        )
+        )?;
+        let width = columns.len() + 1;
+        rec.kept = Some(Results {
+            names: std::iter::once("time".to_string())
+                .chain(columns.iter().map(|(n, _)| n.clone()))
+                .collect(),
+            units: std::iter::once(Some("s".to_string()))
+                .chain(
+                    columns
+                        .iter()
+                        .map(|(_, u)| u.as_deref().filter(|u| !u.is_empty()).map(display_unit)),
+                )
+                .collect(),
+            columns: vec![Vec::new(); width],
+            texts: vec![None; width],
+        });
+        rec.is_text = vec![false; width];
+        Ok(rec)
+    }
+
+    /// Room for `rows` kept rows, so that recording them allocates nothing.
+    pub fn reserve(&mut self, rows: usize) {
+        if let Some(k) = &mut self.kept {
+            for (c, col) in k.columns.iter_mut().enumerate() {
+                if !self.is_text[c] {
+                    col.reserve(rows);
+                }
+            }
+        }
+    }
+
+    /// The rows written so far, as [`Results::read`] reads the file (the
+    /// numbers bit for bit: the file holds their shortest round-trip
+    /// text); `None` for a recorder that keeps none (`create_plain`).
+    pub fn take_results(&mut self) -> Option<Results> {
+        let mut r = self.kept.take()?;
+        for (c, text) in self.is_text.iter().enumerate() {
+            if *text {
+                r.columns[c].fill(f64::NAN);
+            } else {
+                r.texts[c] = None;
+            }
+        }
+        Some(r)
     }
 
     /// Create the file with the plain names of an FMI cross-check result
@@ -119,6 +167,8 @@ impl Recorder {
         Ok(Recorder {
             out: Arc::new(Mutex::new(out)),
             last: f64::NAN,
+            kept: None,
+            is_text: Vec::new(),
         })
     }
 
@@ -159,11 +209,17 @@ impl Recorder {
             .map_err(|_| std::io::Error::other("results writer poisoned"))?;
         self.last = t;
         write_number(&mut *out, t)?;
-        for v in values {
+        if let Some(k) = &mut self.kept {
+            k.columns[0].push(t);
+        }
+        for (c, v) in (1..).zip(values) {
             out.write_all(b",")?;
             match v {
                 Field::Num(x) => write_number(&mut *out, x)?,
                 Field::Text(b) => write_text(&mut *out, b)?,
+            }
+            if let Some(k) = &mut self.kept {
+                keep(k, &mut self.is_text[c], c, v);
             }
         }
         out.write_all(b"\n")
@@ -179,6 +235,29 @@ impl Recorder {
             .lock()
             .map_err(|_| std::io::Error::other("results writer poisoned"))?
             .flush()
+    }
+}
+
+/// One field into the kept results of column `c` as the file reads back: a
+/// text that parses as a number is that number (as in [`Results::read`]),
+/// any other makes the column a text column.
+fn keep(k: &mut Results, is_text: &mut bool, c: usize, v: Field) {
+    match v {
+        // The file's "NaN" reads back as the one quiet NaN.
+        Field::Num(x) => k.columns[c].push(if x.is_nan() { f64::NAN } else { x }),
+        Field::Text(b) => {
+            let text = String::from_utf8_lossy(b);
+            match text.parse::<f64>() {
+                Ok(x) => k.columns[c].push(x),
+                Err(_) => {
+                    *is_text = true;
+                    k.columns[c].push(f64::NAN);
+                }
+            }
+            k.texts[c]
+                .get_or_insert_with(Vec::new)
+                .push(text.into_owned());
+        }
     }
 }
 
@@ -419,5 +498,47 @@ mod tests {
         );
         assert_eq!(r.column("a.x").unwrap(), &[1.5, 2.0]);
         assert!(r.is_numeric(2) && !r.is_numeric(1));
+    }
+
+    /// The rows kept in memory equal the file read back, bit for bit: the
+    /// report is made from them instead of a second pass over the file.
+    #[test]
+    fn the_kept_rows_are_the_file_read_back() {
+        let d = tempfile::tempdir().unwrap();
+        let p = d.path().join("r.csv");
+        let cols = [
+            ("a.s".to_string(), None),
+            ("a.n".to_string(), None),
+            ("a.x".to_string(), Some("N.m".to_string())),
+            ("a.y".to_string(), Some(String::new())),
+        ];
+        let mut rec = Recorder::create(&p, &cols).unwrap();
+        let nums = [0.1 + 0.2, 2.2250738585072014e-308, f64::NAN, -0.0, 1e300];
+        for (k, &x) in nums.iter().enumerate() {
+            let s = format!("say \"{k}\", twice");
+            let n = k.to_string();
+            rec.row(
+                k as f64 * 0.001,
+                [
+                    Field::Text(s.as_bytes()),
+                    Field::Text(n.as_bytes()),
+                    Field::Num(x),
+                    Field::Num(-x),
+                ]
+                .into_iter(),
+            )
+            .unwrap();
+        }
+        let kept = rec.take_results().unwrap();
+        drop(rec);
+        let read = Results::read(&p).unwrap();
+        assert_eq!((&kept.names, &kept.units), (&read.names, &read.units));
+        assert_eq!(kept.texts, read.texts);
+        for (a, b) in kept.columns.iter().zip(&read.columns) {
+            let bits = |c: &[f64]| c.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(a), bits(b));
+        }
+        // A String column whose values all read as numbers is numbers.
+        assert!(!kept.is_numeric(1) && kept.is_numeric(2));
     }
 }

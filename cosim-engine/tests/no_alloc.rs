@@ -7,7 +7,6 @@ mod support;
 use std::alloc::{GlobalAlloc, Layout, System as Sys};
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 
-use cosim_engine::record::Recorder;
 use cosim_engine::scenario::{Overrides, Scenario};
 use cosim_engine::slave::Verbosity;
 use cosim_engine::system::System;
@@ -48,7 +47,7 @@ fn counted(text: &str) -> (u64, System) {
     let s = Scenario::parse(text, "example1-nn", None, &ov).unwrap();
     let mut sys = System::build(s, Verbosity::Quiet).unwrap();
     let dir = tempfile::tempdir().unwrap();
-    let mut rec = Recorder::create(&dir.path().join("r.csv"), &sys.columns()).unwrap();
+    let mut rec = sys.recorder(&dir.path().join("r.csv")).unwrap();
     let progress = AtomicU64::new(0);
     COUNTING.store(true, Ordering::SeqCst);
     let summary = sys.run(&mut rec, &progress).unwrap();

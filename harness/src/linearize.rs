@@ -10,7 +10,7 @@ use std::sync::atomic::AtomicU64;
 
 use anyhow::{bail, Context, Result};
 use cosim_engine::{Linearization, VarId};
-use cosim_engine::{Recorder, Scenario, System, Verbosity};
+use cosim_engine::{Scenario, System, Verbosity};
 use serde::Serialize;
 
 /// What `linearization.json` holds.
@@ -100,7 +100,8 @@ pub fn linearize(scenario: Scenario, out: &Path, group: usize, exact: bool) -> R
         );
     }
     let csv_path = out.join("results.csv");
-    let mut rec = Recorder::create(&csv_path, &system.columns())
+    let mut rec = system
+        .recorder(&csv_path)
         .with_context(|| format!("cannot write {}", csv_path.display()))?;
     let summary = system.run(&mut rec, &AtomicU64::new(0))?;
     drop(rec);

@@ -318,7 +318,7 @@ pub(crate) fn run_with(
     let _out = harness::outdir::prepare(out)?;
     let total = system.timeline.steps;
     let csv = out.join("results.csv");
-    let mut rec = Recorder::create(&csv, &system.columns())?;
+    let mut rec = system.recorder(&csv)?;
     rec.flush_every(Duration::from_secs(1));
     let counter = Arc::new(AtomicU64::new(0));
     let progress = Progress::start(counter.clone(), total, name.clone(), quiet);
@@ -343,6 +343,7 @@ pub(crate) fn run_with(
     watching.store(true, Ordering::Relaxed);
     progress.stop();
     let last_row = rec.last_time();
+    let kept = rec.take_results();
     drop(rec);
     write_events(&system, out)?;
     if !quiet {
@@ -396,7 +397,11 @@ pub(crate) fn run_with(
             cosim_engine::say!("{name}: {line}");
         }
     }
-    let results = Results::read(&csv)?;
+    // The rows as the file reads back, kept as they were written.
+    let results = match kept {
+        Some(r) => r,
+        None => Results::read(&csv)?,
+    };
     if opts.cross_check_csv {
         let path = out.join(format!("{name}_out.csv"));
         write_cross_check_csv(&results, &path)?;

@@ -32,10 +32,10 @@ use rayon::prelude::*;
 use serde::Deserialize;
 
 use crate::metrics::Metrics;
+use cosim_engine::Results;
 use cosim_engine::System;
 use cosim_engine::Verbosity;
 use cosim_engine::{Endpoint, MetricsSpec, Overrides, Scenario, Value};
-use cosim_engine::{Recorder, Results};
 
 mod findings;
 
@@ -460,14 +460,18 @@ impl Sweep {
             let mut sys = System::build_with(s, Verbosity::Quiet, cache).map_err(|e| e.report())?;
             let dir = tempfile::tempdir().map_err(|e| e.to_string())?;
             let csv = dir.path().join("run.csv");
-            let mut rec = Recorder::create(&csv, &sys.columns()).map_err(|e| e.to_string())?;
+            let mut rec = sys.recorder(&csv).map_err(|e| e.to_string())?;
             let r = sys.run(&mut rec, &AtomicU64::new(0));
+            let kept = rec.take_results();
             drop(rec);
             match r {
                 Ok(_) => sys.finish().map_err(|e| e.report())?,
                 Err(e) => return Err(e.to_string()),
             }
-            let results = Results::read(&csv).map_err(|e| e.to_string())?;
+            let results = match kept {
+                Some(r) => r,
+                None => Results::read(&csv).map_err(|e| e.to_string())?,
+            };
             let mut metrics = Metrics::compute(&results, m).map_err(|e| e.to_string())?;
             // A run that diverged is a failure, not a point of good (or of
             // any) tracking: its NaN would drop out of every mean and max.

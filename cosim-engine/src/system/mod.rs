@@ -21,6 +21,7 @@ use crate::extrapolation::Extrapolator;
 use crate::fmu::slave::Slave;
 use crate::me::group::Group;
 use crate::plan::Plan;
+use crate::record::Recorder;
 use crate::scenario::Scenario;
 use crate::signals::SignalInput;
 use crate::timeline::Timeline;
@@ -124,6 +125,16 @@ pub const MAX_RESULTS_BYTES: f64 = 16e9;
 const BYTES_PER_VALUE: f64 = 25.0;
 
 impl System {
+    /// A recorder for this system's results at `path`: its columns, and
+    /// room kept for every row it will record (so that recording allocates
+    /// nothing while the run steps).
+    pub fn recorder(&self, path: &std::path::Path) -> crate::error::Result<Recorder> {
+        let mut rec = Recorder::create(path, &self.columns())?;
+        let every = record_every(self.scenario.record_interval, self.timeline.step);
+        rec.reserve(usize::try_from(self.timeline.steps / every + 2).unwrap_or(usize::MAX));
+        Ok(rec)
+    }
+
     /// Whether recorded column `k` holds text (a String variable).
     pub fn is_text_column(&self, k: usize) -> bool {
         self.plan.slots[self.recorded[k]].ty == BaseType::String
