@@ -27,6 +27,24 @@ fn mean(v: impl Iterator<Item = f64>) -> f64 {
 }
 
 impl Metrics {
+    /// Without a `[metrics]` table: use the first `*.pos_error` column and the
+    /// `*.tau_R`/`*.tau_L` columns if there are any; no metrics otherwise.
+    pub fn by_default(r: &Results) -> Result<Option<Metrics>> {
+        let Some((error, _)) = r.find("pos_error") else {
+            return Ok(None);
+        };
+        let torques = ["tau_R", "tau_L"]
+            .iter()
+            .filter_map(|s| r.find(s).map(|(n, _)| n.to_string()))
+            .collect();
+        let spec = MetricsSpec {
+            error: error.to_string(),
+            torques,
+            finals: vec![],
+        };
+        Metrics::compute(r, &spec).map(Some)
+    }
+
     /// Check before a run that every column the spec names will be
     /// recorded (`names`: the recorded columns, `instance.variable`).
     pub fn check(spec: &MetricsSpec, names: &[String]) -> Result<()> {

@@ -414,7 +414,7 @@ pub(crate) fn run_with(
     }
     let metrics = match &metrics_spec {
         Some(spec) => Some(Metrics::compute(&results, spec)?),
-        None => default_metrics(&results)?,
+        None => Metrics::by_default(&results)?,
     };
     let record = RunRecord {
         example: name.clone(),
@@ -473,22 +473,4 @@ fn write_cross_check_csv(r: &Results, path: &Path) -> Result<()> {
     }
     rec.flush()?;
     Ok(())
-}
-
-/// Without a `[metrics]` table: use the first `*.pos_error` column and the
-/// `*.tau_R`/`*.tau_L` columns if there are any; no metrics otherwise.
-fn default_metrics(r: &Results) -> Result<Option<Metrics>> {
-    let Some((error, _)) = r.find("pos_error") else {
-        return Ok(None);
-    };
-    let torques = ["tau_R", "tau_L"]
-        .iter()
-        .filter_map(|s| r.find(s).map(|(n, _)| n.to_string()))
-        .collect();
-    let spec = cosim_engine::MetricsSpec {
-        error: error.to_string(),
-        torques,
-        finals: vec![],
-    };
-    Metrics::compute(r, &spec).map(Some)
 }

@@ -1,0 +1,46 @@
+"""The Python package (issue 28): `python/` built into a wheel with maturin,
+installed into a fresh venv (no editable install, nothing of the source
+tree on sys.path) with only numpy and pytest beside it, and the package's
+own suite (python/tests) run there against the CLI built for this run."""
+
+import os
+import pathlib
+import shutil
+import subprocess
+import sys
+
+import me_fmus
+from conftest import ROOT, fmu_path
+
+
+def test_the_wheel_installs_into_a_fresh_venv_and_passes_its_own_tests(tmp_path, harness_bin):
+    # The paper's FMUs go inside the package (the folder is ignored by git).
+    fmus = ROOT / "python" / "wmr_fmu" / "fmus"
+    (fmus / "fmi3").mkdir(parents=True, exist_ok=True)
+    for name in ("wmr_plant", "wmr_controller"):
+        shutil.copyfile(fmu_path(name), fmus / f"{name}.fmu")
+        shutil.copyfile(fmu_path(name, fmi3=True), fmus / "fmi3" / f"{name}.fmu")
+    wheels = tmp_path / "wheels"
+    maturin = pathlib.Path(sys.executable).with_name("maturin")
+    p = subprocess.run([str(maturin), "build", "--release", "-m", str(ROOT / "python" / "Cargo.toml"),
+                        "-o", str(wheels)], capture_output=True, text=True, cwd=ROOT)
+    assert p.returncode == 0, p.stderr[-3000:]
+    (wheel,) = wheels.glob("wmr_fmu-*-cp39-abi3-*.whl")
+    venv = tmp_path / "venv"
+    subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True)
+    py = venv / "bin" / "python"
+    pins = [line.strip() for line in (ROOT / "tests" / "requirements.txt").read_text().splitlines()
+            if line.startswith(("numpy==", "pytest=="))]
+    p = subprocess.run([str(py), "-m", "pip", "install", "-q", str(wheel), *pins], capture_output=True, text=True)
+    assert p.returncode == 0, p.stderr[-3000:]
+    test_fmus = tmp_path / "test-fmus"
+    test_fmus.mkdir()
+    me_fmus.build("misbehaving", test_fmus)
+    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "WMR_FMU_DIR")}
+    env.update(WMR_HARNESS=str(harness_bin), WMR_SCENARIOS=str(ROOT / "harness" / "scenarios"),
+               WMR_TEST_FMUS=str(test_fmus), WMR_SOURCE=str(ROOT))
+    p = subprocess.run([str(py), "-m", "pytest", "-q", "-p", "no:cacheprovider", "--import-mode=importlib",
+                        str(ROOT / "python" / "tests")], capture_output=True, text=True, cwd=tmp_path, env=env)
+    print(p.stdout[-2000:])
+    assert p.returncode == 0, p.stdout[-6000:] + p.stderr[-2000:]
+    assert " passed" in p.stdout and "failed" not in p.stdout
