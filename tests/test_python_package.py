@@ -1,6 +1,7 @@
 """The Python package (issue 28): `python/` built into a wheel with maturin,
 installed into a fresh venv (no editable install, nothing of the source
-tree on sys.path) with only numpy and pytest beside it, and the package's
+tree on sys.path) with only numpy, pytest and FMPy (to compare with)
+beside it, and the package's
 own suite (python/tests) run there against the CLI built for this run."""
 
 import os
@@ -30,12 +31,13 @@ def test_the_wheel_installs_into_a_fresh_venv_and_passes_its_own_tests(tmp_path,
     subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True)
     py = venv / "bin" / "python"
     pins = [line.strip() for line in (ROOT / "tests" / "requirements.txt").read_text().splitlines()
-            if line.startswith(("numpy==", "pytest=="))]
+            if line.startswith(("numpy==", "pytest==", "fmpy=="))]
     p = subprocess.run([str(py), "-m", "pip", "install", "-q", str(wheel), *pins], capture_output=True, text=True)
     assert p.returncode == 0, p.stderr[-3000:]
     test_fmus = tmp_path / "test-fmus"
     test_fmus.mkdir()
-    me_fmus.build("misbehaving", test_fmus)
+    for model in ("misbehaving", "vanderpol"):
+        me_fmus.build(model, test_fmus)
     env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "WMR_FMU_DIR")}
     env.update(WMR_HARNESS=str(harness_bin), WMR_SCENARIOS=str(ROOT / "harness" / "scenarios"),
                WMR_TEST_FMUS=str(test_fmus), WMR_SOURCE=str(ROOT))

@@ -44,6 +44,8 @@ pub struct Timeline {
     pub full: u64,
     /// Number of steps in all (`full`, or `full + 1` with a short last one).
     pub steps: u64,
+    /// Steps as differences of the grid's times ([`Timeline::step_size`]).
+    pub grid_steps: bool,
 }
 
 /// Relative slack for "h divides the span" (a span of 40 s at 1 ms is
@@ -92,6 +94,7 @@ impl Timeline {
             step,
             full,
             steps,
+            grid_steps: false,
         })
     }
 
@@ -100,11 +103,14 @@ impl Timeline {
         self.start + k as f64 * self.step
     }
 
-    /// The size of step `k`: `step`, or the remainder up to the stop time
-    /// for the last, shorter one.
+    /// The size of step `k`: `step` (with `grid_steps`, the difference of
+    /// the grid's times t_{k+1} − t_k, as FMPy computes it), or the
+    /// remainder up to the stop time for the last, shorter one.
     pub fn step_size(&self, k: u64) -> f64 {
         if k >= self.full {
             self.stop - self.time(k)
+        } else if self.grid_steps {
+            self.end_of(k) - self.time(k)
         } else {
             self.step
         }
@@ -131,6 +137,25 @@ impl Timeline {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// FMPy's step sizes: t_{k+1} − t_k, which differs from the step in the
+    /// last bits (0.3 − 0.2 is 0.09999999999999998); the last, shorter step
+    /// is the same either way.
+    #[test]
+    fn grid_steps_are_the_differences_of_the_grid_times() {
+        let t = Timeline {
+            grid_steps: true,
+            ..Timeline::new(0.0, 1.05, 0.1).unwrap()
+        };
+        assert_eq!(t.step_size(2), 0.30000000000000004 - 0.2);
+        assert_ne!(t.step_size(2), 0.1);
+        for k in 0..t.steps {
+            assert_eq!(t.step_size(k), t.end_of(k) - t.time(k));
+        }
+        let plain = Timeline::new(0.0, 1.05, 0.1).unwrap();
+        assert_eq!(plain.step_size(2), 0.1);
+        assert_eq!(t.step_size(t.steps - 1), plain.step_size(t.steps - 1));
+    }
 
     #[test]
     fn exact_and_short_last_steps() {

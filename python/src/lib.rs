@@ -131,9 +131,12 @@ enum Source {
 /// Run a scenario and return its results as a dict (`names`, `units`,
 /// `columns` as bytes of native f64 or lists of str, `summary`, `events`,
 /// `notes`, `metrics`, `interrupted`). `text` is a scenario's TOML (with
-/// `base`, the folder its relative paths start from); otherwise `path`.
+/// `base`, the folder its relative paths start from); otherwise `path`
+/// (one FMU's with its `interface` and `inputs` table, as `harness run`'s
+/// `--interface` and `--input`). `grid_steps`: each step's size as FMPy
+/// computes it ([`Scenario::grid_steps`]).
 #[pyfunction]
-#[pyo3(signature = (path=None, text=None, base=None, origin="scenario", overrides=None, record=None, progress=None))]
+#[pyo3(signature = (path=None, text=None, base=None, origin="scenario", overrides=None, record=None, progress=None, interface=None, inputs=None, grid_steps=false))]
 #[allow(clippy::too_many_arguments)]
 fn run(
     py: Python<'_>,
@@ -144,6 +147,9 @@ fn run(
     overrides: Option<&Bound<'_, PyDict>>,
     record: Option<Vec<String>>,
     progress: Option<Bound<'_, PyAny>>,
+    interface: Option<&str>,
+    inputs: Option<PathBuf>,
+    grid_steps: bool,
 ) -> PyResult<Py<PyDict>> {
     let ov = overrides_of(overrides)?;
     let mut scenario = match (path, text) {
@@ -151,7 +157,12 @@ fn run(
             let one_fmu = p.extension().is_some_and(|e| e.eq_ignore_ascii_case("fmu"))
                 || p.join("modelDescription.xml").is_file();
             if one_fmu {
-                Scenario::of_fmu(&p, None, None, &ov)
+                Scenario::of_fmu(&p, interface, inputs.as_deref(), &ov)
+            } else if interface.is_some() || inputs.is_some() {
+                return Err(ScenarioError::new_err(
+                    "an interface and an input table are a single FMU's; a scenario gives each \
+                     instance its own",
+                ));
             } else {
                 Scenario::load(&p, &ov)
             }
@@ -168,6 +179,7 @@ fn run(
             .map_err(|e| engine_error(&e))?;
         scenario.record = Some(ends);
     }
+    scenario.grid_steps = grid_steps;
     let metrics_spec = scenario.metrics.clone();
     let interrupt = Arc::new(AtomicBool::new(false));
     let (counter, total) = (AtomicU64::new(0), AtomicU64::new(0));

@@ -20,16 +20,21 @@ failure), all :class:`WmrFmuError`, with the engine's messages.
 """
 
 import json
+import math
 import os
 import pathlib
+import re
 import sys
+import tempfile
+import xml.etree.ElementTree as ET
+import zipfile
 
 import numpy as np
 
 from . import _native
 from ._native import FmuError, ScenarioError, SimulationError, WmrFmuError
 
-__all__ = ["simulate", "builtin", "builtins", "fmus", "Result", "Builtin",
+__all__ = ["simulate", "simulate_fmu", "builtin", "builtins", "fmus", "Result", "Builtin",
            "WmrFmuError", "ScenarioError", "FmuError", "SimulationError"]
 
 _FMUS = pathlib.Path(__file__).resolve().parent / "fmus"
@@ -184,3 +189,147 @@ def simulate(scenario, stop_time=None, step=None, set=None, record=None, solver=
         if bar is not None:
             bar.close()
     return _result(d)
+
+
+def _description(filename):
+    """The root element of an FMU's modelDescription.xml (a .fmu or a
+    folder)."""
+    p = pathlib.Path(filename)
+    try:
+        if p.is_dir():
+            return ET.parse(p / "modelDescription.xml").getroot()
+        with zipfile.ZipFile(p) as z:
+            return ET.fromstring(z.read("modelDescription.xml"))
+    except (OSError, KeyError, zipfile.BadZipFile, ET.ParseError) as e:
+        raise FmuError(f"{p}: no readable modelDescription.xml ({e})") from None
+
+
+def _auto_interval(t):
+    """FMPy's `auto_interval`: a round interval that divides t into 500 to
+    1000 steps (fmpy.util)."""
+    h = 10 ** (round(math.log10(t)) - 3)
+    n = t / h
+    if n >= 2500:
+        h *= 5
+    elif n >= 2000:
+        h *= 4
+    elif n >= 1000:
+        h *= 2
+    elif n <= 200:
+        h /= 5
+    elif n <= 500:
+        h /= 2
+    return h
+
+
+_UNSUPPORTED = ("validate", "solver", "record_events", "apply_default_start_values", "debug_logging", "visible",
+                "logger", "fmi_call_logger", "step_finished", "model_description", "fmu_instance",
+                "set_input_derivatives", "remote_platform", "early_return_allowed", "use_event_mode",
+                "initialize", "terminate", "fmu_state", "set_stop_time", "timeout")
+
+
+def simulate_fmu(filename, start_time=None, stop_time=None, step_size=None, output_interval=None,
+                 start_values=None, input=None, output=None, fmi_type=None, relative_tolerance=None,
+                 **fmpy_options):
+    """One FMU with the names and meanings of ``fmpy.simulate_fmu``: an FMPy
+    user changes the import. Returns a structured array with ``time`` and
+    the recorded variables' plain names (FMPy's layout).
+
+    - ``start_time``/``stop_time``: else the DefaultExperiment's, else 0 and
+      start + 1 s.
+    - ``output_interval``: the rows' interval. Co-Simulation steps at it
+      (default: the FMU's ``fixedInternalStepSize`` or DefaultExperiment
+      ``stepSize``, doubled until at most 1000 steps, else FMPy's
+      ``auto_interval``); Model Exchange records at it (default: FMPy's
+      ``step_size`` rule, 10^(round(log10 span) − 3), doubled likewise).
+    - ``start_values``: ``{name: value}``; ``input``: a structured array
+      with ``time`` and one field per input, interpolated as FMPy does;
+      ``output``: the variables to record (default: every output).
+    - ``fmi_type``: ``"CoSimulation"`` or ``"ModelExchange"`` (default: CS
+      where the FMU has it); ``relative_tolerance``: the Model Exchange
+      integrator's (default the DefaultExperiment's, else 1e-5 as FMPy).
+
+    Where it differs from FMPy: Model Exchange is integrated by the
+    master's BDF (``step_size`` and ``solver`` do not apply; the result
+    agrees with CVode within the tolerance) and the rows at an event are
+    not doubled (FMPy's ``record_events``); every value is a float64 (FMPy
+    keeps Integer and Boolean types). FMPy's options for its own machinery
+    (``fmi_call_logger``, ``fmu_instance``, ``remote_platform`` …) are
+    refused by name.
+    """
+    bad = sorted(set(fmpy_options) - {"solver", "validate", "record_events"})
+    if bad:
+        raise ScenarioError(f"simulate_fmu does not take {', '.join(bad)} (FMPy's options for its own machinery; "
+                            f"wmr_fmu runs the FMU in its Rust master)")
+    md = _description(filename)
+    de = md.find("DefaultExperiment")
+    dattr = (lambda k: float(de.get(k)) if de is not None and de.get(k) is not None else None)
+    has_cs, has_me = md.find("CoSimulation") is not None, md.find("ModelExchange") is not None
+    if fmi_type is None:
+        fmi_type = "CoSimulation" if has_cs else "ModelExchange"
+    if fmi_type not in ("CoSimulation", "ModelExchange"):
+        raise ScenarioError(f'fmi_type must be "CoSimulation" or "ModelExchange", not {fmi_type!r}')
+    start = float(start_time) if start_time is not None else (dattr("startTime") or 0.0)
+    stop = float(stop_time) if stop_time is not None else (dattr("stopTime") if dattr("stopTime") is not None
+                                                           else start + 1.0)
+    span = stop - start
+    if output_interval is None:
+        if fmi_type == "CoSimulation":
+            cs = md.find("CoSimulation")
+            fixed = cs.get("fixedInternalStepSize") if cs is not None else None
+            output_interval = float(fixed) if fixed is not None else dattr("stepSize")
+        else:
+            output_interval = float(step_size) if step_size is not None else 10 ** (round(math.log10(span)) - 3)
+        if output_interval is not None:
+            while span / output_interval > 1000:
+                output_interval *= 2
+        else:
+            output_interval = _auto_interval(span)
+    output_interval = float(output_interval)
+    rtol = relative_tolerance if relative_tolerance is not None else (dattr("tolerance") or 1e-5)
+    values = [f"{k}={_value_text(v)}" for k, v in (start_values or {}).items()]
+    instance = re.sub(r"[^\w]", "_", pathlib.Path(filename).stem) if not pathlib.Path(filename).is_dir() else \
+        re.sub(r"[^\w]", "_", pathlib.Path(filename).name)
+    if output is not None:
+        # FMPy records in the model description's order, whatever the order asked.
+        order = {v.get("name"): k for k, v in enumerate(md.find("ModelVariables") or [])}
+        missing = [n for n in output if n not in order]
+        if missing:
+            raise ScenarioError(f"output: the FMU has no variable {', '.join(map(repr, missing))}")
+        output = sorted(output, key=order.get)
+    kw = dict(overrides=dict(start_time=start, stop_time=stop, step=output_interval, record_interval=output_interval,
+                             set=values, rtol=float(rtol) if fmi_type == "ModelExchange" else None),
+              record=[f"{instance}.{n}" for n in output] if output is not None else None,
+              interface="me" if fmi_type == "ModelExchange" else "cs", path=os.fspath(filename),
+              grid_steps=True)
+    with tempfile.TemporaryDirectory(prefix="wmr-fmu-input-") as tmp:
+        if input is not None:
+            kw["inputs"] = _input_table(input, pathlib.Path(tmp) / "input.csv")
+        d = _native.run(**kw)
+    r = _result(d)
+    plain = [n.split(".", 1)[1] if n.startswith(instance + ".") else n for n in r.dtype.names]
+    out = np.asarray(r).copy()
+    out.dtype.names = plain
+    return out
+
+
+def _value_text(v):
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, float):
+        return repr(v)
+    return str(v)
+
+
+def _input_table(signals, path):
+    """FMPy's ``input`` array as the master's signal table (a CSV with
+    ``time`` and one column per input, every value's shortest repr, which
+    reads back bit for bit)."""
+    names = signals.dtype.names
+    if not names or names[0] != "time":
+        raise ScenarioError("input: a structured array whose first field is 'time' (FMPy's layout)")
+    with open(path, "w") as f:
+        f.write(",".join(names) + "\n")
+        for row in signals:
+            f.write(",".join(repr(float(x)) for x in row) + "\n")
+    return str(path)

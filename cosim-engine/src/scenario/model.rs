@@ -366,6 +366,11 @@ pub struct Scenario {
     pub digest: String,
     /// The command-line overrides applied to the source, as given.
     pub overrides: Vec<String>,
+    /// How each fixed step's size is computed: the step itself (false, the
+    /// master's), or the difference of the grid's times t_{k+1} − t_k,
+    /// which is what FMPy's `simulate_fmu` passes to doStep (the two differ
+    /// in the last bits; the Python package's `simulate_fmu` sets it).
+    pub grid_steps: bool,
 }
 
 /// The integration methods of Model Exchange instances (diffsol's).
@@ -820,6 +825,7 @@ impl Scenario {
             .flatten()
             .chain(ov.set.iter().map(|s| format!("--set {s}")))
             .collect(),
+            grid_steps: false,
         })
     }
 }

@@ -517,8 +517,11 @@ impl System {
         };
         plan.drop_unused_reads(&recorded);
         plan.split_record_reads();
-        let timeline = Timeline::new(scenario.start_time, scenario.stop_time, scenario.step)
-            .map_err(|e| error!(Scenario, "{}: {e}", scenario.name))?;
+        let timeline = Timeline {
+            grid_steps: scenario.grid_steps,
+            ..Timeline::new(scenario.start_time, scenario.stop_time, scenario.step)
+                .map_err(|e| error!(Scenario, "{}: {e}", scenario.name))?
+        };
         let every = record_every(scenario.record_interval, timeline.step);
         let rows = (timeline.steps / every + 2) as f64;
         let bytes = rows * (recorded.len() + 1) as f64 * BYTES_PER_VALUE;
