@@ -341,6 +341,85 @@ fn toml_of_json(json: &str) -> PyResult<String> {
     toml::to_string(&v).map_err(|e| ScenarioError::new_err(format!("scenario dict: {e}")))
 }
 
+/// Write a scenario (its TOML text, relative paths from `base`) as an SSP
+/// archive at `out`, as `harness export-ssp` does.
+#[pyfunction]
+#[pyo3(signature = (text, base, out))]
+fn export_ssp(py: Python<'_>, text: &str, base: Option<PathBuf>, out: PathBuf) -> PyResult<()> {
+    py.detach(|| {
+        let s = Scenario::parse(text, "scenario", base.as_deref(), &Overrides::default())?;
+        let (archives, connections) = cosim_engine::system::resolved_connections(&s)?;
+        let mds: Vec<_> = archives.iter().map(|a| &a.description).collect();
+        cosim_engine::scenario::ssp::write_archive(&out, &s, &mds, &connections)
+    })
+    .map_err(|e| engine_error(&e))
+}
+
+/// Run a sweep (its TOML text, as `harness sweep` reads it; a relative
+/// base from `dir`) on `workers` threads (0: every core) without the GIL:
+/// the parameter names, then one row per run of the parameters' values,
+/// the metrics and the failure's message (empty for a run that worked).
+#[pyfunction]
+#[pyo3(signature = (text, dir, workers))]
+fn sweep(
+    py: Python<'_>,
+    text: &str,
+    dir: Option<PathBuf>,
+    workers: usize,
+) -> PyResult<(Vec<String>, Vec<String>, Vec<SweepRow>)> {
+    let sw = harness::sweep::Sweep::parse(text, "sweep", dir.as_deref())
+        .map_err(|e| ScenarioError::new_err(format!("{e:#}")))?;
+    let done = AtomicU64::new(0);
+    let rows = py
+        .detach(|| sw.run_all(workers, &done))
+        .map_err(|e| ScenarioError::new_err(format!("{e:#}")))?;
+    let finals: Vec<String> = rows
+        .iter()
+        .find_map(|r| r.outcome.as_ref().ok())
+        .map(|m| m.finals.iter().map(|(n, _)| n.clone()).collect())
+        .unwrap_or_default();
+    let out = rows
+        .iter()
+        .map(|r| {
+            let params = r.run.sets.iter().map(|(_, v)| value_of(v)).collect();
+            match &r.outcome {
+                Ok(m) => {
+                    let mut ms = vec![
+                        m.final_error,
+                        m.max_error_after_5s,
+                        m.rms_error_after_10s,
+                        m.max_abs_torque,
+                    ];
+                    ms.extend(m.finals.iter().map(|(_, v)| *v));
+                    (params, ms, String::new())
+                }
+                Err(e) => (params, vec![f64::NAN; 4 + finals.len()], e.clone()),
+            }
+        })
+        .collect();
+    Ok((sw.parameter_names(), finals, out))
+}
+
+/// A sweep's row: parameter values, metrics, the failure (or "").
+type SweepRow = (Vec<SweepValue>, Vec<f64>, String);
+
+/// A swept parameter's value as Python takes it.
+#[derive(IntoPyObject)]
+enum SweepValue {
+    Float(f64),
+    Text(String),
+}
+
+fn value_of(v: &cosim_engine::Value) -> SweepValue {
+    use cosim_engine::Value as V;
+    match v {
+        V::Bool(b) => SweepValue::Float(f64::from(u8::from(*b))),
+        V::Int(i) => SweepValue::Float(*i as f64),
+        V::Float(x) => SweepValue::Float(*x),
+        V::Text(t) => SweepValue::Text(t.clone()),
+    }
+}
+
 #[pymodule]
 fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     let py = m.py();
@@ -348,6 +427,8 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(builtin_text, m)?)?;
     m.add_function(wrap_pyfunction!(builtin_names, m)?)?;
     m.add_function(wrap_pyfunction!(toml_of_json, m)?)?;
+    m.add_function(wrap_pyfunction!(export_ssp, m)?)?;
+    m.add_function(wrap_pyfunction!(sweep, m)?)?;
     m.add("WmrFmuError", py.get_type::<WmrFmuError>())?;
     m.add("ScenarioError", py.get_type::<ScenarioError>())?;
     m.add("FmuError", py.get_type::<FmuError>())?;

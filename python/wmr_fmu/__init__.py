@@ -34,7 +34,7 @@ import numpy as np
 from . import _native
 from ._native import FmuError, ScenarioError, SimulationError, WmrFmuError
 
-__all__ = ["simulate", "simulate_fmu", "builtin", "builtins", "fmus", "Result", "Builtin",
+__all__ = ["simulate", "simulate_fmu", "sweep", "Scenario", "builtin", "builtins", "fmus", "Result", "Builtin",
            "WmrFmuError", "ScenarioError", "FmuError", "SimulationError"]
 
 _FMUS = pathlib.Path(__file__).resolve().parent / "fmus"
@@ -149,6 +149,135 @@ def _progress_callback(progress):
     return cb
 
 
+class Scenario:
+    """A scenario built in Python, in the scenario TOML's layout (README
+    "Scenarios"): instances, connections, parameters, the interface and the
+    integrator; :func:`simulate` and :func:`sweep` take it, ``to_toml()``
+    writes the file `harness run` reads and ``to_ssp(path)`` an SSP
+    archive (with the FMUs inside) for OMSimulator and other SSP tools.
+
+    >>> s = wmr_fmu.Scenario("loop", stop_time=10, step=0.001, auto_connect=True)
+    >>> s.add("plant", wmr_fmu.fmus.plant(), slip_profile=1)
+    >>> s.add("controller", wmr_fmu.fmus.controller(), law=0)
+    >>> r = wmr_fmu.simulate(s)
+    """
+
+    def __init__(self, name="scenario", **settings):
+        self.settings = {"name": name, **settings}
+        self.instances = []
+        self.connections = []
+
+    def add(self, name, fmu, interface=None, **parameters):
+        """An instance of ``fmu`` (a path) named ``name``, with its
+        parameters; ``interface`` is ``"cs"`` or ``"me"``."""
+        inst = {"name": name, "fmu": os.fspath(fmu)}
+        if interface is not None:
+            inst["interface"] = interface
+        if parameters:
+            inst["parameters"] = dict(parameters)
+        self.instances.append(inst)
+        return self
+
+    def connect(self, source, target, gain=None, offset=None):
+        """``source`` (``instance.output``) feeds ``target``
+        (``instance.input``), optionally times ``gain`` plus ``offset``."""
+        if gain is None and offset is None:
+            self.connections.append(f"{source} -> {target}")
+        else:
+            c = {"from": source, "to": target}
+            if gain is not None:
+                c["gain"] = float(gain)
+            if offset is not None:
+                c["offset"] = float(offset)
+            self.connections.append(c)
+        return self
+
+    def set(self, variable, value):
+        """A parameter or start value, ``instance.variable``."""
+        inst, var = variable.split(".", 1)
+        for i in self.instances:
+            if i["name"] == inst:
+                i.setdefault("parameters", {})[var] = value
+                return self
+        raise ScenarioError(f"set {variable}: no instance {inst!r} (add it first)")
+
+    def solver(self, method=None, rtol=None, atol=None, max_step=None):
+        """The Model Exchange integrator: ``bdf``, ``esdirk34``, ``tr_bdf2``
+        or ``tsit45``, and its tolerances."""
+        for k, v in (("solver", method), ("rtol", rtol), ("atol", atol), ("max_step", max_step)):
+            if v is not None:
+                self.settings[k] = v
+        return self
+
+    def metrics(self, error, torques=(), finals=()):
+        """The report's and the sweep's metrics: the tracking error's column
+        (``instance.variable``), the torques' and the columns whose final
+        values are reported."""
+        self.settings["metrics"] = {"error": error, "torques": list(torques), "finals": list(finals)}
+        return self
+
+    def to_dict(self):
+        d = dict(self.settings)
+        d["instance"] = [dict(i) for i in self.instances]
+        if self.connections:
+            d["connections"] = [c for c in self.connections if isinstance(c, str)] or None
+            tables = [c for c in self.connections if isinstance(c, dict)]
+            if tables:
+                d["connection"] = tables
+        return {k: v for k, v in d.items() if v is not None}
+
+    def to_toml(self, path=None):
+        """The scenario as TOML text (written to ``path`` if given)."""
+        text = _native.toml_of_json(json.dumps(self.to_dict()))
+        if path is not None:
+            pathlib.Path(path).write_text(text)
+        return text
+
+    def to_ssp(self, path):
+        """The scenario as an SSP archive at ``path`` (its FMUs inside)."""
+        _native.export_ssp(self.to_toml(), os.getcwd(), os.fspath(path))
+        return pathlib.Path(path)
+
+
+def sweep(scenario, grid, workers=0, stop_time=None):
+    """Run ``scenario`` once per point of ``grid`` (``{"instance.variable":
+    [values…]}``, the first key varying slowest) on ``workers`` threads (0:
+    every core), in this process: the engine's sweep, as `harness sweep`
+    runs it. Returns a structured array, one row per run: the parameters'
+    values, the metrics (``final_error``, ``max_error_after_5s``,
+    ``rms_error_after_10s``, ``max_abs_torque`` and the scenario's final
+    values) and ``error`` (empty where the run worked). The scenario needs
+    metrics (a ``[metrics]`` table, as the built-ins have)."""
+    with tempfile.TemporaryDirectory(prefix="wmr-fmu-sweep-") as tmp:
+        if isinstance(scenario, Builtin):
+            # Its FMUs (relative names) are this package's.
+            base = str(pathlib.Path(tmp) / f"{scenario.name}.toml")
+            pathlib.Path(base).write_text(re.sub(r'^fmu = "([^"/]+\.fmu)"',
+                                                 lambda m: f"fmu = {json.dumps(str(_FMUS / m.group(1)))}",
+                                                 scenario.text, flags=re.M))
+        elif isinstance(scenario, (Scenario, dict)):
+            d = scenario.to_dict() if isinstance(scenario, Scenario) else scenario
+            base = str(pathlib.Path(tmp) / "base.toml")
+            pathlib.Path(base).write_text(_native.toml_of_json(json.dumps(d)))
+        elif isinstance(scenario, (str, os.PathLike)):
+            base = str(pathlib.Path(scenario).resolve())
+        else:
+            raise ScenarioError(f"a scenario is a path, a dict, a Scenario or wmr_fmu.builtin(...), "
+                                f"not {type(scenario).__name__}")
+        spec = {"name": "python-sweep", "base": base, "grid": {k: list(v) for k, v in grid.items()}}
+        if stop_time is not None:
+            spec["stop_time"] = float(stop_time)
+        names, finals, rows = _native.sweep(_native.toml_of_json(json.dumps(spec)), os.getcwd(), int(workers))
+    metrics = ["final_error", "max_error_after_5s", "rms_error_after_10s", "max_abs_torque", *finals]
+    first = rows[0][0] if rows else [0.0] * len(names)
+    dtype = ([(n, object if isinstance(v, str) else np.float64) for n, v in zip(names, first)]
+             + [(m, np.float64) for m in metrics] + [("error", object)])
+    out = np.empty(len(rows), dtype=dtype)
+    for k, (params, ms, err) in enumerate(rows):
+        out[k] = (*params, *ms, err)
+    return out
+
+
 def simulate(scenario, stop_time=None, step=None, set=None, record=None, solver=None, rtol=None,
              progress=False, *, start_time=None, record_interval=None, atol=None, max_step=None):
     """Run ``scenario`` in-process and return its rows as a :class:`Result`.
@@ -172,8 +301,9 @@ def simulate(scenario, stop_time=None, step=None, set=None, record=None, solver=
               progress=_progress_callback(progress))
     if isinstance(scenario, Builtin):
         kw.update(text=scenario.text, base=str(_FMUS), origin=f"built-in {scenario.name}")
-    elif isinstance(scenario, dict):
-        kw.update(text=_native.toml_of_json(json.dumps(scenario)), base=os.getcwd(), origin="scenario dict")
+    elif isinstance(scenario, (dict, Scenario)):
+        d = scenario.to_dict() if isinstance(scenario, Scenario) else scenario
+        kw.update(text=_native.toml_of_json(json.dumps(d)), base=os.getcwd(), origin="scenario dict")
     elif isinstance(scenario, (str, os.PathLike)):
         kw.update(path=os.fspath(scenario))
     else:
