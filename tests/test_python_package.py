@@ -12,6 +12,7 @@ import sys
 
 import me_fmus
 from conftest import ROOT, fmu_path
+from test_readme import snippet
 
 
 def test_the_wheel_installs_into_a_fresh_venv_and_passes_its_own_tests(tmp_path, harness_bin):
@@ -31,7 +32,7 @@ def test_the_wheel_installs_into_a_fresh_venv_and_passes_its_own_tests(tmp_path,
     subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True)
     py = venv / "bin" / "python"
     pins = [line.strip() for line in (ROOT / "tests" / "requirements.txt").read_text().splitlines()
-            if line.startswith(("numpy==", "pytest==", "fmpy=="))]
+            if line.startswith(("numpy==", "pytest==", "fmpy=="))] + ["matplotlib==3.11.2"]
     p = subprocess.run([str(py), "-m", "pip", "install", "-q", str(wheel), *pins], capture_output=True, text=True)
     assert p.returncode == 0, p.stderr[-3000:]
     test_fmus = tmp_path / "test-fmus"
@@ -46,3 +47,14 @@ def test_the_wheel_installs_into_a_fresh_venv_and_passes_its_own_tests(tmp_path,
     print(p.stdout[-2000:])
     assert p.returncode == 0, p.stdout[-6000:] + p.stderr[-2000:]
     assert " passed" in p.stdout and "failed" not in p.stdout
+    # The README's "From Python" example, as a user runs it after `pip install`.
+    p = subprocess.run([str(py), "-c", snippet("from-python")], capture_output=True, text=True, cwd=tmp_path,
+                       env=env)
+    assert p.returncode == 0, p.stderr[-3000:]
+    assert p.stdout.strip() == snippet("from-python-output").strip(), p.stdout
+    assert (tmp_path / "from-python.png").stat().st_size > 5000
+    # The stubs and the typed marker are in the wheel.
+    import zipfile
+    names = zipfile.ZipFile(wheel).namelist()
+    assert {"wmr_fmu/__init__.pyi", "wmr_fmu/py.typed", "wmr_fmu/fmus/wmr_plant.fmu",
+            "wmr_fmu/fmus/fmi3/wmr_controller.fmu"} <= set(names), names

@@ -17,7 +17,9 @@ type Shared = Arc<Mutex<BufWriter<std::fs::File>>>;
 /// Writes result rows. The writer is shared (behind an uncontended mutex)
 /// so that a watchdog or a timer can flush the rows so far.
 pub struct Recorder {
-    out: Shared,
+    /// The file; `None` for a recorder that only keeps the rows
+    /// ([`Recorder::in_memory`]).
+    out: Option<Shared>,
     /// The time of the last row written (NaN before the first).
     last: f64,
     /// The rows as [`Results::read`] would read the file back (a run's
@@ -29,13 +31,13 @@ pub struct Recorder {
 
 /// A handle that flushes a recorder from another thread.
 #[derive(Clone)]
-pub struct Flusher(Shared);
+pub struct Flusher(Option<Shared>);
 
 impl Flusher {
     /// Flush complete rows (a row is written under the lock, so a flush
     /// never ends inside one).
     pub fn flush(&self) {
-        if let Ok(mut w) = self.0.try_lock() {
+        if let Some(Ok(mut w)) = self.0.as_ref().map(|w| w.try_lock()) {
             let _ = w.flush();
         }
     }
@@ -93,11 +95,30 @@ fn write_text(out: &mut impl Write, t: &[u8]) -> std::io::Result<()> {
 impl Recorder {
     /// Create the file and write the header.
     pub fn create(path: &Path, columns: &[(String, Option<String>)]) -> Result<Recorder> {
-        let mut rec = Self::create_with_header(
+        let rec = Self::create_with_header(
             path,
             "time [s]",
             columns.iter().map(|(n, u)| header_name(n, u.as_deref())),
         )?;
+        Ok(rec.keeping(columns))
+    }
+
+    /// A recorder that keeps the rows in memory only (no file, nothing
+    /// formatted): [`Recorder::take_results`] gives them as a file written
+    /// by [`Recorder::create`] would read back.
+    pub fn in_memory(columns: &[(String, Option<String>)]) -> Recorder {
+        Recorder {
+            out: None,
+            last: f64::NAN,
+            kept: None,
+            is_text: Vec::new(),
+        }
+        .keeping(columns)
+    }
+
+    /// This recorder, keeping its rows for [`Recorder::take_results`].
+    fn keeping(mut self, columns: &[(String, Option<String>)]) -> Recorder {
+        let rec = &mut self;
         let width = columns.len() + 1;
         rec.kept = Some(Results {
             names: std::iter::once("time".to_string())
@@ -114,7 +135,7 @@ impl Recorder {
             texts: vec![None; width],
         });
         rec.is_text = vec![false; width];
-        Ok(rec)
+        self
     }
 
     /// Room for `rows` kept rows, so that recording them allocates nothing.
@@ -165,7 +186,7 @@ impl Recorder {
         header.extend(names.map(|n| csv_name(&n)));
         writeln!(out, "{}", header.join(","))?;
         Ok(Recorder {
-            out: Arc::new(Mutex::new(out)),
+            out: Some(Arc::new(Mutex::new(out))),
             last: f64::NAN,
             kept: None,
             is_text: Vec::new(),
@@ -180,7 +201,8 @@ impl Recorder {
     /// Flush complete rows every `period` of wall time from a background
     /// thread, which ends by itself once the recorder is dropped.
     pub fn flush_every(&self, period: Duration) {
-        let weak: Weak<Mutex<BufWriter<std::fs::File>>> = Arc::downgrade(&self.out);
+        let Some(out) = &self.out else { return };
+        let weak: Weak<Mutex<BufWriter<std::fs::File>>> = Arc::downgrade(out);
         let tick = Duration::from_millis(50).min(period);
         std::thread::spawn(move || {
             let mut waited = Duration::ZERO;
@@ -190,7 +212,7 @@ impl Recorder {
                 let Some(out) = weak.upgrade() else { return };
                 if waited >= period {
                     waited = Duration::ZERO;
-                    Flusher(out).flush();
+                    Flusher(Some(out)).flush();
                 }
             }
         });
@@ -203,15 +225,23 @@ impl Recorder {
         t: f64,
         values: impl Iterator<Item = Field<'a>>,
     ) -> std::io::Result<()> {
-        let mut out = self
-            .out
-            .lock()
-            .map_err(|_| std::io::Error::other("results writer poisoned"))?;
         self.last = t;
-        write_number(&mut *out, t)?;
         if let Some(k) = &mut self.kept {
             k.columns[0].push(t);
         }
+        let Some(out) = &self.out else {
+            // Kept only: nothing to format.
+            if let Some(k) = &mut self.kept {
+                for (c, v) in (1..).zip(values) {
+                    keep(k, &mut self.is_text[c], c, v);
+                }
+            }
+            return Ok(());
+        };
+        let mut out = out
+            .lock()
+            .map_err(|_| std::io::Error::other("results writer poisoned"))?;
+        write_number(&mut *out, t)?;
         for (c, v) in (1..).zip(values) {
             out.write_all(b",")?;
             match v {
@@ -231,10 +261,13 @@ impl Recorder {
     }
 
     pub fn flush(&mut self) -> std::io::Result<()> {
-        self.out
-            .lock()
-            .map_err(|_| std::io::Error::other("results writer poisoned"))?
-            .flush()
+        match &self.out {
+            Some(out) => out
+                .lock()
+                .map_err(|_| std::io::Error::other("results writer poisoned"))?
+                .flush(),
+            None => Ok(()),
+        }
     }
 }
 
@@ -263,7 +296,7 @@ fn keep(k: &mut Results, is_text: &mut bool, c: usize, v: Field) {
 
 impl Drop for Recorder {
     fn drop(&mut self) {
-        if let Ok(mut w) = self.out.lock() {
+        if let Some(Ok(mut w)) = self.out.as_ref().map(|w| w.lock()) {
             let _ = w.flush();
         }
     }
@@ -540,5 +573,30 @@ mod tests {
         }
         // A String column whose values all read as numbers is numbers.
         assert!(!kept.is_numeric(1) && kept.is_numeric(2));
+        // Kept only, without a file: the same.
+        let mut mem = Recorder::in_memory(&cols);
+        for (k, &x) in nums.iter().enumerate() {
+            let s = format!("say \"{k}\", twice");
+            let n = k.to_string();
+            let row = [
+                Field::Text(s.as_bytes()),
+                Field::Text(n.as_bytes()),
+                Field::Num(x),
+                Field::Num(-x),
+            ];
+            mem.row(k as f64 * 0.001, row.into_iter()).unwrap();
+        }
+        let mem = mem.take_results().unwrap();
+        assert_eq!(
+            (&mem.names, &mem.units, &mem.texts),
+            (&read.names, &read.units, &read.texts)
+        );
+        let bits = |r: &Results| {
+            r.columns
+                .iter()
+                .map(|c| c.iter().map(|x| x.to_bits()).collect::<Vec<_>>())
+                .collect::<Vec<_>>()
+        };
+        assert_eq!(bits(&mem), bits(&read));
     }
 }

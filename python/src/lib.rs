@@ -97,8 +97,7 @@ fn execute(
     notes.extend(system.notes.iter().cloned());
     system.interrupt = interrupt;
     total.store(system.timeline.steps, Ordering::Relaxed);
-    let dir = tempfile::tempdir()?;
-    let mut rec = system.recorder(&dir.path().join("results.csv"))?;
+    let mut rec = system.memory_recorder();
     let outcome = system.run(&mut rec, counter);
     let results = rec.take_results();
     drop(rec);

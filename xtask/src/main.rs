@@ -12,6 +12,7 @@ mod cofmupy;
 mod debian;
 mod fmu;
 mod python;
+mod wheel;
 mod zig;
 
 use anyhow::{bail, Context, Result};
@@ -296,7 +297,7 @@ fn splice_blocks(into: &str, from: &str) -> String {
 /// The benchmarks: package, build the bench binary in release, run it with
 /// the venv's Python for the FMPy and libcosim rows.
 fn bench(extra: &[String]) -> Result<()> {
-    fmu::package_all(fmu::Build::Portable)?;
+    let fmus = fmu::package_all(fmu::Build::Portable)?;
     let venv = python::venv()?;
     // Packaging built the bench and the master (the Model Exchange section
     // runs it) with the other release binaries.
@@ -314,7 +315,13 @@ fn bench(extra: &[String]) -> Result<()> {
         .args(PEER_TABLES)
         .current_dir(root())
         .env("WMR_HARNESS", release_bin("harness"))
-        .env("WMR_COFMUPY_PYTHON", cofmupy::venv()?))
+        .env("WMR_COFMUPY_PYTHON", cofmupy::venv()?))?;
+    // The Python package beside FMPy on the same work (README "From Python").
+    say!("xtask: wmr_fmu (the master from Python) beside FMPy");
+    let wheel_venv = wheel::venv(&venv, &fmus)?;
+    run(Command::new(python::bin(&wheel_venv, "python"))
+        .arg(root().join("python/bench_python.py"))
+        .current_dir(std::env::temp_dir()))
 }
 
 /// The tests that print the tables beside CoFmuPy.

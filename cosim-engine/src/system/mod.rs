@@ -130,9 +130,23 @@ impl System {
     /// nothing while the run steps).
     pub fn recorder(&self, path: &std::path::Path) -> crate::error::Result<Recorder> {
         let mut rec = Recorder::create(path, &self.columns())?;
-        let every = record_every(self.scenario.record_interval, self.timeline.step);
-        rec.reserve(usize::try_from(self.timeline.steps / every + 2).unwrap_or(usize::MAX));
+        rec.reserve(self.rows_expected());
         Ok(rec)
+    }
+
+    /// A recorder that keeps this system's rows in memory only (no file),
+    /// with room for every row.
+    pub fn memory_recorder(&self) -> Recorder {
+        let mut rec = Recorder::in_memory(&self.columns());
+        rec.reserve(self.rows_expected());
+        rec
+    }
+
+    /// The rows a run records at most (the start, every recorded step, the
+    /// stop).
+    fn rows_expected(&self) -> usize {
+        let every = record_every(self.scenario.record_interval, self.timeline.step);
+        usize::try_from(self.timeline.steps / every + 2).unwrap_or(usize::MAX)
     }
 
     /// Whether recorded column `k` holds text (a String variable).

@@ -1,0 +1,66 @@
+# Type stubs of the wmr_fmu package (the functions are documented in
+# __init__.py; the native module's are private).
+import os
+from typing import Any, Callable, Dict, Iterable, List, Mapping, Optional, Sequence, Tuple, Union
+
+import numpy as np
+
+PathLike = Union[str, os.PathLike]
+Value = Union[float, int, bool, str]
+
+class WmrFmuError(Exception): ...
+class ScenarioError(WmrFmuError): ...
+class FmuError(WmrFmuError): ...
+class SimulationError(WmrFmuError):
+    result: "Result"
+
+class Result(np.ndarray):
+    units: Dict[str, Optional[str]]
+    summary: Optional[Dict[str, Any]]
+    events: List[Tuple[float, str]]
+    metrics: Optional[Dict[str, Any]]
+    notes: List[str]
+
+class Builtin:
+    name: str
+    text: str
+    def __init__(self, name: str) -> None: ...
+
+class Scenario:
+    settings: Dict[str, Any]
+    instances: List[Dict[str, Any]]
+    connections: List[Union[str, Dict[str, Any]]]
+    def __init__(self, name: str = ..., **settings: Any) -> None: ...
+    def add(self, name: str, fmu: PathLike, interface: Optional[str] = ..., **parameters: Value) -> "Scenario": ...
+    def connect(self, source: str, target: str, gain: Optional[float] = ...,
+                offset: Optional[float] = ...) -> "Scenario": ...
+    def set(self, variable: str, value: Value) -> "Scenario": ...
+    def solver(self, method: Optional[str] = ..., rtol: Optional[float] = ..., atol: Optional[float] = ...,
+               max_step: Optional[float] = ...) -> "Scenario": ...
+    def metrics(self, error: str, torques: Iterable[str] = ..., finals: Iterable[str] = ...) -> "Scenario": ...
+    def to_dict(self) -> Dict[str, Any]: ...
+    def to_toml(self, path: Optional[PathLike] = ...) -> str: ...
+    def to_ssp(self, path: PathLike) -> os.PathLike: ...
+
+ScenarioLike = Union[PathLike, Mapping[str, Any], Scenario, Builtin]
+
+class _Fmus:
+    def plant(self, fmi: str = ...) -> os.PathLike: ...
+    def controller(self, fmi: str = ...) -> os.PathLike: ...
+
+fmus: _Fmus
+
+def builtin(name: str) -> Builtin: ...
+def builtins() -> List[str]: ...
+def simulate(scenario: ScenarioLike, stop_time: Optional[float] = ..., step: Optional[float] = ...,
+             set: Union[Mapping[str, Value], Sequence[str], None] = ..., record: Optional[Sequence[str]] = ...,
+             solver: Optional[str] = ..., rtol: Optional[float] = ..., progress: bool = ..., *,
+             start_time: Optional[float] = ..., record_interval: Optional[float] = ...,
+             atol: Optional[float] = ..., max_step: Optional[float] = ...) -> Result: ...
+def simulate_fmu(filename: PathLike, start_time: Optional[float] = ..., stop_time: Optional[float] = ...,
+                 step_size: Optional[float] = ..., output_interval: Optional[float] = ...,
+                 start_values: Optional[Mapping[str, Value]] = ..., input: Optional[np.ndarray] = ...,
+                 output: Optional[Sequence[str]] = ..., fmi_type: Optional[str] = ...,
+                 relative_tolerance: Optional[float] = ..., **fmpy_options: Any) -> np.ndarray: ...
+def sweep(scenario: ScenarioLike, grid: Mapping[str, Sequence[Value]], workers: int = ...,
+          stop_time: Optional[float] = ...) -> np.ndarray: ...
