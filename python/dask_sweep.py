@@ -1,44 +1,32 @@
 #!/usr/bin/env python3
 """Run a `harness sweep` on a Dask cluster: one task per run, each task runs
-the Rust master binary for that run (`harness sweep FILE --run K`), the rows
-are gathered in run order and written as the same CSV `harness sweep` writes.
+that run of the sweep in the worker's own process through the `wmr_fmu`
+package (README "From Python"; no master process per run), the rows are
+gathered in run order and written as the same CSV `harness sweep` writes.
 
     python python/dask_sweep.py harness/sweeps/slip-disturbance.toml --out sweep.csv
     python python/dask_sweep.py SWEEP.toml --out sweep.csv --scheduler tcp://scheduler:8786
 
 Without --scheduler a LocalCluster with one single-threaded worker process
-per core is started. With a real cluster, every worker must see the harness
-binary, the sweep file and the FMUs under the same paths (a shared file
-system, or the same checkout built on every node); WMR_FMU_DIR is passed to
-the tasks as the client sees it.
+per core is started. With a real cluster, every worker needs `wmr_fmu`
+installed (`pip install ./python`) and the sweep file and any FMUs it names
+under the same paths; the FMUs a built-in scenario names (wmr_plant.fmu,
+wmr_controller.fmu) are looked for in WMR_FMU_DIR, which is passed to the
+tasks as the client sees it (default: the FMUs inside the package).
 """
 
 import argparse
 import os
 import pathlib
-import subprocess
 import sys
 
-ROOT = pathlib.Path(__file__).resolve().parents[1]
 
-
-def harness_output(harness, args, env=None):
-    p = subprocess.run([str(harness), "-q", *args], capture_output=True, text=True, env=env)
-    if p.returncode != 0:
-        raise RuntimeError(f"harness {' '.join(args)} failed ({p.returncode}): {p.stderr.strip()}")
-    return p.stdout.strip()
-
-
-def run_one(harness, sweep, index, fmu_dir):
+def run_one(sweep, index, fmu_dir):
     """A Dask task: one run of the sweep, its CSV row."""
-    env = dict(os.environ)
+    import wmr_fmu
     if fmu_dir:
-        env["WMR_FMU_DIR"] = fmu_dir
-    return harness_output(harness, ["sweep", sweep, "--run", str(index)], env)
-
-
-def sweep_args(sweep):
-    return ["--builtin"] if sweep == "builtin" else [str(pathlib.Path(sweep).resolve())]
+        os.environ["WMR_FMU_DIR"] = fmu_dir
+    return wmr_fmu.sweep_file_run(sweep, index)
 
 
 def main(argv=None):
@@ -47,17 +35,14 @@ def main(argv=None):
     ap.add_argument("--out", required=True, help="the CSV file to write")
     ap.add_argument("--scheduler", help="address of a running Dask scheduler (default: a LocalCluster)")
     ap.add_argument("--workers", type=int, default=os.cpu_count(), help="LocalCluster worker processes")
-    ap.add_argument("--harness", default=os.environ.get("WMR_HARNESS", str(ROOT / "target" / "release" / "harness")))
     args = ap.parse_args(argv)
 
+    import wmr_fmu
     from dask.distributed import Client, LocalCluster
 
-    harness = str(pathlib.Path(args.harness).resolve())
-    spec = sweep_args(args.sweep)
-    n = int(harness_output(harness, ["sweep", *spec, "--count"]))
-    header = harness_output(harness, ["sweep", *spec, "--header"])
-    fmu_dir = os.environ.get("WMR_FMU_DIR", str(ROOT / "target" / "fmu"))
-    sweep_arg = spec[0]
+    sweep = None if args.sweep == "builtin" else str(pathlib.Path(args.sweep).resolve())
+    n, header = wmr_fmu.sweep_file_plan(sweep)
+    fmu_dir = os.environ.get("WMR_FMU_DIR", str(wmr_fmu.fmus.plant().parent))
     if args.scheduler:
         client = Client(args.scheduler)
         cluster = None
@@ -65,7 +50,7 @@ def main(argv=None):
         cluster = LocalCluster(n_workers=args.workers, threads_per_worker=1, processes=True, dashboard_address=None)
         client = Client(cluster)
     try:
-        futures = client.map(run_one, [harness] * n, [sweep_arg] * n, range(n), [fmu_dir] * n, pure=False)
+        futures = client.map(run_one, [sweep] * n, range(n), [fmu_dir] * n, pure=False)
         rows = client.gather(futures)
     finally:
         client.close()

@@ -77,3 +77,10 @@ def cofmupy(python, specs):
                        capture_output=True, text=True, timeout=600)
     assert p.returncode == 0, p.stderr
     return json.loads(p.stdout.strip().splitlines()[-1])
+
+
+def pytest_collection_modifyitems(session, config, items):
+    """The test that builds and installs the Python package (minutes: cargo,
+    a fresh venv) first, so that with pytest-xdist it runs beside the rest
+    instead of after it."""
+    items.sort(key=lambda item: item.nodeid.split("::")[0] != "tests/test_python_package.py")

@@ -1,6 +1,7 @@
 """The Python package (issue 28): `python/` built into a wheel with maturin,
 installed into a fresh venv (no editable install, nothing of the source
-tree on sys.path) with only numpy, pytest and FMPy (to compare with)
+tree on sys.path) with only numpy, pytest, FMPy (to compare with),
+matplotlib (the README's example) and Dask (the distributed sweep)
 beside it, and the package's
 own suite (python/tests) run there against the CLI built for this run."""
 
@@ -22,17 +23,18 @@ def test_the_wheel_installs_into_a_fresh_venv_and_passes_its_own_tests(tmp_path,
     for name in ("wmr_plant", "wmr_controller"):
         shutil.copyfile(fmu_path(name), fmus / f"{name}.fmu")
         shutil.copyfile(fmu_path(name, fmi3=True), fmus / "fmi3" / f"{name}.fmu")
-    wheels = tmp_path / "wheels"
-    maturin = pathlib.Path(sys.executable).with_name("maturin")
-    p = subprocess.run([str(maturin), "build", "--release", "-m", str(ROOT / "python" / "Cargo.toml"),
-                        "-o", str(wheels)], capture_output=True, text=True, cwd=ROOT)
-    assert p.returncode == 0, p.stderr[-3000:]
-    (wheel,) = wheels.glob("wmr_fmu-*-cp39-abi3-*.whl")
     venv = tmp_path / "venv"
     subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True)
     py = venv / "bin" / "python"
+    # The wheel as `pip install ./python` builds it (PEP 517: pip fetches
+    # maturin into an isolated build environment, which runs cargo).
+    wheels = tmp_path / "wheels"
+    p = subprocess.run([str(py), "-m", "pip", "wheel", "-q", "--no-deps", "-w", str(wheels), str(ROOT / "python")],
+                       capture_output=True, text=True, cwd=tmp_path)
+    assert p.returncode == 0, p.stderr[-3000:]
+    (wheel,) = wheels.glob("wmr_fmu-*-cp39-abi3-*.whl")
     pins = [line.strip() for line in (ROOT / "tests" / "requirements.txt").read_text().splitlines()
-            if line.startswith(("numpy==", "pytest==", "fmpy=="))] + ["matplotlib==3.11.2"]
+            if line.startswith(("numpy==", "pytest==", "fmpy==", "dask[distributed]=="))] + ["matplotlib==3.11.2"]
     p = subprocess.run([str(py), "-m", "pip", "install", "-q", str(wheel), *pins], capture_output=True, text=True)
     assert p.returncode == 0, p.stderr[-3000:]
     test_fmus = tmp_path / "test-fmus"

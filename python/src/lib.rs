@@ -399,6 +399,37 @@ fn sweep(
     Ok((sw.parameter_names(), finals, out))
 }
 
+/// A sweep file (`path`, or None for the built-in sweep) for a
+/// distributed sweep: its number of runs and its CSV header, as
+/// `harness sweep --count` and `--header` print them.
+#[pyfunction]
+#[pyo3(signature = (path=None))]
+fn sweep_file_plan(path: Option<PathBuf>) -> PyResult<(usize, String)> {
+    let sw = sweep_file(path.as_deref())?;
+    Ok((sw.runs().len(), sw.header()))
+}
+
+/// Run `index` of a sweep file (None: the built-in sweep) in this process,
+/// without the GIL: its CSV row, as `harness sweep --run K` prints it.
+#[pyfunction]
+#[pyo3(signature = (path, index))]
+fn sweep_file_run(py: Python<'_>, path: Option<PathBuf>, index: usize) -> PyResult<String> {
+    let sw = sweep_file(path.as_deref())?;
+    let runs = sw.runs();
+    let run = runs.get(index).ok_or_else(|| {
+        ScenarioError::new_err(format!("run {index}: the sweep has {} runs", runs.len()))
+    })?;
+    Ok(py.detach(|| sw.row_text(&sw.execute(run))))
+}
+
+fn sweep_file(path: Option<&std::path::Path>) -> PyResult<harness::sweep::Sweep> {
+    match path {
+        Some(p) => harness::sweep::Sweep::load(p),
+        None => harness::sweep::Sweep::parse(harness::sweep::BUILTIN, "built-in sweep", None),
+    }
+    .map_err(|e| ScenarioError::new_err(format!("{e:#}")))
+}
+
 /// A sweep's row: parameter values, metrics, the failure (or "").
 type SweepRow = (Vec<SweepValue>, Vec<f64>, String);
 
@@ -428,6 +459,8 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(toml_of_json, m)?)?;
     m.add_function(wrap_pyfunction!(export_ssp, m)?)?;
     m.add_function(wrap_pyfunction!(sweep, m)?)?;
+    m.add_function(wrap_pyfunction!(sweep_file_plan, m)?)?;
+    m.add_function(wrap_pyfunction!(sweep_file_run, m)?)?;
     m.add("WmrFmuError", py.get_type::<WmrFmuError>())?;
     m.add("ScenarioError", py.get_type::<ScenarioError>())?;
     m.add("FmuError", py.get_type::<FmuError>())?;

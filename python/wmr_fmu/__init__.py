@@ -34,7 +34,7 @@ import numpy as np
 from . import _native
 from ._native import FmuError, ScenarioError, SimulationError, WmrFmuError
 
-__all__ = ["simulate", "simulate_fmu", "sweep", "Scenario", "builtin", "builtins", "fmus", "Result", "Builtin",
+__all__ = ["simulate", "simulate_fmu", "sweep", "sweep_file_plan", "sweep_file_run", "Scenario", "builtin", "builtins", "fmus", "Result", "Builtin",
            "WmrFmuError", "ScenarioError", "FmuError", "SimulationError"]
 
 _FMUS = pathlib.Path(__file__).resolve().parent / "fmus"
@@ -276,6 +276,20 @@ def sweep(scenario, grid, workers=0, stop_time=None):
     for k, (params, ms, err) in enumerate(rows):
         out[k] = (*params, *ms, err)
     return out
+
+
+def sweep_file_plan(path=None):
+    """A sweep file's (`harness sweep`'s TOML; None: the built-in sweep)
+    number of runs and CSV header, for distributing its runs (the Dask
+    example, python/dask_sweep.py)."""
+    return _native.sweep_file_plan(None if path is None else os.fspath(path))
+
+
+def sweep_file_run(path, index):
+    """Run ``index`` of a sweep file (None: the built-in sweep) in this
+    process: its CSV row, exactly as ``harness sweep FILE --run K`` prints
+    it (FMUs named without a folder are looked for in ``$WMR_FMU_DIR``)."""
+    return _native.sweep_file_run(None if path is None else os.fspath(path), int(index))
 
 
 def simulate(scenario, stop_time=None, step=None, set=None, record=None, solver=None, rtol=None,
