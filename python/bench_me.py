@@ -84,6 +84,18 @@ def cheapest(runs, err):
     return min(ok) if ok else None
 
 
+def equal_accuracy(md, runs, ladder, ratio):
+    """A row per run of ``runs`` ((rtol, rhs, error)): the ladder's cheapest
+    run at least as accurate, and ``ratio(run's rhs, that run's rhs)``."""
+    for rtol, rhs, err in runs:
+        best = cheapest(ladder, err)
+        if best is None:
+            md.append(f"| {rtol:g} | {rhs} | {err:.1e} | none as accurate | – | – | – |")
+        else:
+            md.append(f"| {rtol:g} | {rhs} | {err:.1e} | {best[3]} at rtol {best[1]:g} | {best[0]} | "
+                      f"{best[2]:.1e} | {ratio(rhs, best[0]):.2f} |")
+
+
 def at_grid(times, values, grid):
     """Values at the grid times (FMPy repeats an event time: the first row)."""
     t, idx = np.unique(times, return_index=True)
@@ -125,13 +137,7 @@ def main():
               f"is at least as accurate (bdf and tsit45 at rtol {', '.join(f'{r:g}' for r in LADDER)}).\n")
     md.append("| CVode rtol | CVode right-hand sides | CVode error [m] | master run | master right-hand sides | "
               "master error [m] | master / CVode |\n|---|---|---|---|---|---|---|")
-    for rtol, rhs, err in cvode:
-        best = cheapest(ladder, err)
-        if best is None:
-            md.append(f"| {rtol:g} | {rhs} | {err:.1e} | none as accurate | – | – | – |")
-        else:
-            md.append(f"| {rtol:g} | {rhs} | {err:.1e} | {best[3]} at rtol {best[1]:g} | {best[0]} | "
-                      f"{best[2]:.1e} | {best[0] / rhs:.2f} |")
+    equal_accuracy(md, cvode, ladder, lambda theirs, ours: ours / theirs)
     # --- the closed loop -------------------------------------------------
     out = tmp / "reference.csv"
     subprocess.run([str(reference_bin), "--example", "1", "--law", "0", "--stop", "40", "--interval", "0.01",
@@ -175,15 +181,9 @@ def main():
     ladder = [(rhs, rtol, err, "tsit45") for rtol in LADDER for _, rhs, _, err in [loop("tsit45", rtol)]]
     md.append("\nAt equal accuracy: each bdf run against the tsit45 run with the fewest right-hand sides that is at "
               f"least as accurate (rtol {', '.join(f'{r:g}' for r in LADDER)}).\n")
-    md.append("| bdf rtol | bdf right-hand sides | bdf error [m] | tsit45 rtol | tsit45 right-hand sides | "
+    md.append("| bdf rtol | bdf right-hand sides | bdf error [m] | tsit45 run | tsit45 right-hand sides | "
               "tsit45 error [m] | bdf / tsit45 |\n|---|---|---|---|---|---|---|")
-    for rtol, rhs, err in bdf:
-        best = cheapest(ladder, err)
-        if best is None:
-            md.append(f"| {rtol:g} | {rhs} | {err:.1e} | none as accurate | – | – | – |")
-        else:
-            md.append(f"| {rtol:g} | {rhs} | {err:.1e} | {best[1]:g} | {best[0]} | {best[2]:.1e} | "
-                      f"{rhs / best[0]:.2f} |")
+    equal_accuracy(md, bdf, ladder, lambda bdf_rhs, tsit_rhs: bdf_rhs / tsit_rhs)
     print("\n".join(md))
 
 

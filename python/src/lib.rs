@@ -119,14 +119,6 @@ fn execute(
     })
 }
 
-/// Where a scenario comes from.
-#[derive(FromPyObject)]
-enum Source {
-    /// A TOML or SSP file, or one FMU.
-    #[pyo3(transparent)]
-    Path(PathBuf),
-}
-
 /// Run a scenario and return its results as a dict (`names`, `units`,
 /// `columns` as bytes of native f64 or lists of str, `summary`, `events`,
 /// `notes`, `metrics`, `interrupted`). `text` is a scenario's TOML (with
@@ -139,7 +131,7 @@ enum Source {
 #[allow(clippy::too_many_arguments)]
 fn run(
     py: Python<'_>,
-    path: Option<Source>,
+    path: Option<PathBuf>,
     text: Option<&str>,
     base: Option<PathBuf>,
     origin: &str,
@@ -152,7 +144,7 @@ fn run(
 ) -> PyResult<Py<PyDict>> {
     let ov = overrides_of(overrides)?;
     let mut scenario = match (path, text) {
-        (Some(Source::Path(p)), None) => {
+        (Some(p), None) => {
             let one_fmu = p.extension().is_some_and(|e| e.eq_ignore_ascii_case("fmu"))
                 || p.join("modelDescription.xml").is_file();
             if one_fmu {
@@ -320,6 +312,12 @@ fn put_results(py: Python<'_>, out: &Bound<'_, PyDict>, r: &Results) -> PyResult
     out.set_item("columns", cols)
 }
 
+/// The instance name of an FMU run alone (`instance.variable` columns).
+#[pyfunction]
+fn fmu_instance_name(path: PathBuf) -> String {
+    Scenario::instance_name_of(&path)
+}
+
 /// A built-in scenario's TOML text (`harness list-builtins`), or None.
 #[pyfunction]
 fn builtin_text(name: &str) -> Option<&'static str> {
@@ -455,6 +453,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     let py = m.py();
     m.add_function(wrap_pyfunction!(run, m)?)?;
     m.add_function(wrap_pyfunction!(builtin_text, m)?)?;
+    m.add_function(wrap_pyfunction!(fmu_instance_name, m)?)?;
     m.add_function(wrap_pyfunction!(builtin_names, m)?)?;
     m.add_function(wrap_pyfunction!(toml_of_json, m)?)?;
     m.add_function(wrap_pyfunction!(export_ssp, m)?)?;

@@ -76,6 +76,18 @@ def test_a_third_party_model_exchange_fmu_agrees_with_cvode():
 
 
 def test_options_of_fmpys_own_machinery_are_refused_by_name():
+    # Accepted only where they ask for what the master does.
+    with pytest.raises(wmr_fmu.ScenarioError, match="solver='Euler'"):
+        wmr_fmu.simulate_fmu(str(wmr_fmu.fmus.plant()), solver="Euler")
+    with pytest.raises(wmr_fmu.ScenarioError, match="record_events=True"):
+        wmr_fmu.simulate_fmu(str(wmr_fmu.fmus.plant()), record_events=True)
+    with pytest.raises(wmr_fmu.ScenarioError, match="validate=False"):
+        wmr_fmu.simulate_fmu(str(wmr_fmu.fmus.plant()), validate=False)
+    with pytest.raises(wmr_fmu.ScenarioError, match="relative_tolerance"):
+        wmr_fmu.simulate_fmu(str(wmr_fmu.fmus.plant()), relative_tolerance=1e-6)
+    ok = wmr_fmu.simulate_fmu(str(wmr_fmu.fmus.plant()), stop_time=0.1, solver="CVode", record_events=False,
+                              validate=True)
+    assert len(ok) > 1
     with pytest.raises(wmr_fmu.ScenarioError, match="fmi_call_logger"):
         wmr_fmu.simulate_fmu(str(wmr_fmu.fmus.plant()), fmi_call_logger=print)
     with pytest.raises(wmr_fmu.ScenarioError, match="tau_Q"):

@@ -158,5 +158,9 @@ def test_ctrl_c_stops_after_the_running_step_with_the_rows_so_far():
 
 
 def test_progress_draws_without_tqdm(capsys):
-    r = wmr_fmu.simulate(wmr_fmu.builtin("example1-nn"), stop_time=2, progress=True)
-    assert len(r) == 201
+    # tqdm is not in the test venv: the bar is a line on stderr, redrawn
+    # every 50 ms while the run goes, its last figure the steps reached.
+    r = wmr_fmu.simulate(wmr_fmu.builtin("example1-nn"), stop_time=20, progress=True)
+    assert len(r) == 2001
+    err = capsys.readouterr().err
+    assert "/20000 steps (" in err, err

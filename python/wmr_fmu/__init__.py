@@ -394,17 +394,31 @@ def simulate_fmu(filename, start_time=None, stop_time=None, step_size=None, outp
       integrator's (default the DefaultExperiment's, else 1e-5 as FMPy).
 
     Where it differs from FMPy: Model Exchange is integrated by the
-    master's BDF (``step_size`` and ``solver`` do not apply; the result
-    agrees with CVode within the tolerance) and the rows at an event are
-    not doubled (FMPy's ``record_events``); every value is a float64 (FMPy
-    keeps Integer and Boolean types). FMPy's options for its own machinery
-    (``fmi_call_logger``, ``fmu_instance``, ``remote_platform`` …) are
-    refused by name.
+    master's error-controlled BDF (``step_size`` sets only the default
+    output interval; ``solver`` may be FMPy's ``"CVode"`` only; the result
+    agrees with CVode within the tolerance); the rows at an event are not
+    doubled (``record_events=True`` is refused, FMPy's default is not
+    applied); ``validate=False`` is refused (the master always checks);
+    every value is a float64 (FMPy keeps Integer and Boolean types). FMPy's
+    options for its own machinery (``fmi_call_logger``, ``fmu_instance``,
+    ``remote_platform`` …) are refused by name.
     """
     bad = sorted(set(fmpy_options) - {"solver", "validate", "record_events"})
     if bad:
         raise ScenarioError(f"simulate_fmu does not take {', '.join(bad)} (FMPy's options for its own machinery; "
                             f"wmr_fmu runs the FMU in its Rust master)")
+    # Accepted only where the master does what they ask: FMPy's default
+    # solver (an error-controlled integrator; the master's BDF stands in),
+    # rows at events not doubled, start values always checked.
+    if fmpy_options.get("solver", "CVode") != "CVode":
+        raise ScenarioError(f"solver={fmpy_options['solver']!r}: Model Exchange is integrated by the master's "
+                            "error-controlled BDF (FMPy's 'CVode' stands for it); a fixed-step 'Euler' is not offered")
+    if fmpy_options.get("record_events") is True:
+        raise ScenarioError("record_events=True: the master records one row per output point and does not double "
+                            "the rows at events (pass record_events=False)")
+    if fmpy_options.get("validate") is False:
+        raise ScenarioError("validate=False: the master always checks the FMU and the start values "
+                            "(an unknown start value is an error)")
     md = _description(filename)
     de = md.find("DefaultExperiment")
     dattr = (lambda k: float(de.get(k)) if de is not None and de.get(k) is not None else None)
@@ -430,10 +444,12 @@ def simulate_fmu(filename, start_time=None, stop_time=None, step_size=None, outp
         else:
             output_interval = _auto_interval(span)
     output_interval = float(output_interval)
+    if relative_tolerance is not None and fmi_type == "CoSimulation":
+        raise ScenarioError("relative_tolerance applies to Model Exchange here: the master gives a Co-Simulation "
+                            "FMU no tolerance (FMPy passes it to fmi2SetupExperiment)")
     rtol = relative_tolerance if relative_tolerance is not None else (dattr("tolerance") or 1e-5)
     values = [f"{k}={_value_text(v)}" for k, v in (start_values or {}).items()]
-    instance = re.sub(r"[^\w]", "_", pathlib.Path(filename).stem) if not pathlib.Path(filename).is_dir() else \
-        re.sub(r"[^\w]", "_", pathlib.Path(filename).name)
+    instance = _native.fmu_instance_name(os.fspath(filename))
     if output is not None:
         # FMPy records in the model description's order, whatever the order asked.
         order = {v.get("name"): k for k, v in enumerate(md.find("ModelVariables") or [])}

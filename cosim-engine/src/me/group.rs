@@ -237,9 +237,6 @@ pub struct Group {
     ex: Exchanger,
     pub settings: Settings,
     st: Integration,
-    /// Inputs of members are set from outside the group: a restart is due
-    /// after every exchange at a communication point.
-    pub fed_from_outside: bool,
     /// The Jacobian from the members' directional derivatives, where all
     /// of them provide them ([`Group::use_directional_derivatives`]).
     tangents: Option<Tangents>,
@@ -870,7 +867,6 @@ impl Group {
                 shown: (t0, vec![0.0; n]),
                 v: None,
             },
-            fed_from_outside: false,
             tangents: None,
         }
     }
@@ -1168,6 +1164,14 @@ impl Group {
     /// The continuous states of the whole group, stacked by member.
     pub fn states(&self) -> &[f64] {
         &self.st.point().1[..self.layout.nx]
+    }
+
+    /// Whether inputs of members are set from outside the group (then it
+    /// stops at every communication point, and a restart is due after
+    /// every exchange there); the other groups run free
+    /// ([`Settings::free_until`]).
+    pub fn fed_from_outside(&self) -> bool {
+        self.settings.free_until.is_none()
     }
 
     /// Inputs from outside the group were set: the integrator restarts.

@@ -15,6 +15,23 @@ pub use model::*;
 use crate::error::{Context, Result};
 
 impl Scenario {
+    /// The instance name [`Scenario::of_fmu`] gives an FMU run alone: its
+    /// file's stem, each character that is not alphanumeric or `_` made `_`.
+    pub fn instance_name_of(path: &Path) -> String {
+        path.file_stem()
+            .and_then(|s| s.to_str())
+            .unwrap_or("fmu")
+            .chars()
+            .map(|c| {
+                if c.is_alphanumeric() || c == '_' {
+                    c
+                } else {
+                    '_'
+                }
+            })
+            .collect()
+    }
+
     /// One FMU run alone, as `fmpy simulate` runs it: an instance named for
     /// the file (its stem, dots made underscores), Co-Simulation where the
     /// FMU has it else Model Exchange (`interface` chooses), start, stop and
@@ -30,19 +47,7 @@ impl Scenario {
     ) -> Result<Scenario> {
         let origin = path.display().to_string();
         let md = crate::fmu::archive::read_description(path)?;
-        let name: String = path
-            .file_stem()
-            .and_then(|s| s.to_str())
-            .unwrap_or("fmu")
-            .chars()
-            .map(|c| {
-                if c.is_alphanumeric() || c == '_' {
-                    c
-                } else {
-                    '_'
-                }
-            })
-            .collect();
+        let name = Self::instance_name_of(path);
         let absolute = std::path::absolute(path).with_context(|| origin.clone())?;
         let mut text = format!("name = {}\n", toml::Value::String(name.clone()));
         let de = md.default_experiment.as_ref();

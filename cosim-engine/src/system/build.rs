@@ -404,7 +404,6 @@ fn groups(
         };
         let mut g = Group::new(members, gplan, settings, s.start_time);
         g.use_directional_derivatives(slaves);
-        g.fed_from_outside = fed_from_outside;
         out.push(g);
     }
     Ok(out)

@@ -240,7 +240,7 @@ impl System {
                     .extend(self.multiples.iter().map(|&m| k % m != 0));
             }
             self.exchange(t, false, jacobi && k > 0, k % every == 0)?;
-            for g in self.groups.iter_mut().filter(|g| g.fed_from_outside) {
+            for g in self.groups.iter_mut().filter(|g| g.fed_from_outside()) {
                 g.inputs_changed();
             }
             let mut last_row = f64::NAN;
