@@ -1,9 +1,11 @@
-"""The Python package (issue 28): `python/` built into a wheel with maturin,
-installed into a fresh venv (no editable install, nothing of the source
-tree on sys.path) with only numpy, pytest, FMPy (to compare with),
-matplotlib (the README's example) and Dask (the distributed sweep)
-beside it, and the package's
-own suite (python/tests) run there against the CLI built for this run."""
+"""The Python package (issue 28): the wheel users install (`cargo xtask
+wheel`: abi3, its native module linked for glibc 2.17 like the FMUs, passed
+in WMR_WHEEL) installed into a fresh venv (no editable install, nothing of
+the source tree on sys.path) with only numpy, pytest, FMPy (to compare
+with), matplotlib (the README's example) and Dask (the distributed sweep)
+beside it, and the package's own suite (python/tests) run there against the
+CLI built for this run; and the wheel `pip install ./python` builds, which
+must give the same results."""
 
 import os
 import pathlib
@@ -12,6 +14,7 @@ import subprocess
 import sys
 
 import me_fmus
+import pytest
 from conftest import ROOT, fmu_path
 from test_readme import snippet
 
@@ -32,7 +35,15 @@ def test_the_wheel_installs_into_a_fresh_venv_and_passes_its_own_tests(tmp_path,
     p = subprocess.run([str(py), "-m", "pip", "wheel", "-q", "--no-deps", "-w", str(wheels), str(ROOT / "python")],
                        capture_output=True, text=True, cwd=tmp_path)
     assert p.returncode == 0, p.stderr[-3000:]
-    (wheel,) = wheels.glob("wmr_fmu-*-cp39-abi3-*.whl")
+    (built_by_pip,) = wheels.glob("wmr_fmu-*-cp39-abi3-*.whl")
+    # The wheel to ship: for every CPython >= 3.9 on Linux x86-64 with glibc
+    # 2.17 or newer (xtask/tests/packaging.rs checks its symbol versions).
+    if "WMR_WHEEL" not in os.environ:
+        pytest.fail("WMR_WHEEL is not set: run `cargo xtask wheel` and set it to the wheel it wrote")
+    wheel = pathlib.Path(os.environ["WMR_WHEEL"])
+    assert wheel.name.startswith("wmr_fmu-") and wheel.name.endswith(
+        ("-cp39-abi3-manylinux_2_17_x86_64.manylinux2014_x86_64.whl", "-cp39-abi3-manylinux2014_x86_64.whl",
+         "-cp39-abi3-manylinux_2_17_x86_64.whl")), wheel.name
     pins = [line.strip() for line in (ROOT / "tests" / "requirements.txt").read_text().splitlines()
             if line.startswith(("numpy==", "pytest==", "fmpy==", "dask[distributed]=="))] + ["matplotlib==3.11.2"]
     p = subprocess.run([str(py), "-m", "pip", "install", "-q", str(wheel), *pins], capture_output=True, text=True)
@@ -60,3 +71,16 @@ def test_the_wheel_installs_into_a_fresh_venv_and_passes_its_own_tests(tmp_path,
     names = zipfile.ZipFile(wheel).namelist()
     assert {"wmr_fmu/__init__.pyi", "wmr_fmu/py.typed", "wmr_fmu/fmus/wmr_plant.fmu",
             "wmr_fmu/fmus/fmi3/wmr_controller.fmu"} <= set(names), names
+
+    # pip's own build gives the same results as the shipped wheel.
+    run = ("import sys, numpy, wmr_fmu; r = wmr_fmu.simulate(wmr_fmu.builtin('example1-nn'), stop_time=1.0); "
+           "numpy.save(sys.argv[1], r)")
+    subprocess.run([str(py), "-c", run, str(tmp_path / "shipped.npy")], check=True, cwd=tmp_path, env=env)
+    p = subprocess.run([str(py), "-m", "pip", "install", "-q", "--force-reinstall", "--no-deps", str(built_by_pip)],
+                       capture_output=True, text=True)
+    assert p.returncode == 0, p.stderr[-3000:]
+    subprocess.run([str(py), "-c", run, str(tmp_path / "pip.npy")], check=True, cwd=tmp_path, env=env)
+    import numpy
+    shipped, by_pip = numpy.load(tmp_path / "shipped.npy"), numpy.load(tmp_path / "pip.npy")
+    assert len(shipped) > 50 and shipped.dtype == by_pip.dtype
+    assert shipped.tobytes() == by_pip.tobytes()

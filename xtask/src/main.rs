@@ -7,11 +7,17 @@
 //!   the Python suite in a venv it creates itself
 //! - `demo`: the main job (the paper's examples)
 //! - `bench`: the benchmark table of PERFORMANCE.md
+//! - `wheel`: the Python package's wheel for glibc 2.17 with the FMUs
+//!   inside, in `target/wheels/` ([`wheel`])
+//! - `unify`: check that the wheel's build resolves its shared dependencies'
+//!   features as the release build does ([`unify`])
 
 mod cofmupy;
 mod debian;
 mod fmu;
+mod lint;
 mod python;
+mod unify;
 mod wheel;
 mod zig;
 
@@ -37,8 +43,15 @@ fn main() -> Result<()> {
         Some("test") => test(),
         Some("demo") => demo(),
         Some("bench") => bench(&args[1..]),
+        Some("unify") => unify::check(&features()),
+        Some("wheel") => {
+            let fmus = fmu::package_all(fmu::Build::Portable)?;
+            let wheel = wheel::build(&python::venv()?, &fmus)?;
+            say!("xtask: wrote {}", wheel.display());
+            Ok(())
+        }
         _ => {
-            say!("usage: cargo xtask <fmu [--native]|test|demo|bench [--repeat N]>");
+            say!("usage: cargo xtask <fmu [--native]|test|demo|bench [--repeat N]|unify|wheel>");
             std::process::exit(2);
         }
     }
@@ -69,10 +82,17 @@ pub fn run(cmd: &mut Command) -> Result<()> {
 /// libzstd-dev is there ([`debian`]). Every build of xtask goes through
 /// this, so that no two of them differ in zstd-sys's environment (which
 /// would rebuild it).
+///
+/// Every one of them also compiles the workspace's own crates under
+/// clippy, warnings denied ([`lint`]), when clippy is installed: the lints
+/// need no build of their own, and no two builds differ in their compiler.
 pub fn cargo() -> Command {
     let mut cmd = Command::new(std::env::var("CARGO").unwrap_or_else(|_| "cargo".into()));
     if debian::ensure().libzstd {
         cmd.env("ZSTD_SYS_USE_PKG_CONFIG", "1");
+    }
+    if let Some(driver) = lint::driver() {
+        lint::apply(&mut cmd, &driver);
     }
     cmd
 }
@@ -96,23 +116,25 @@ fn test_phases(phases: &mut Phases) -> Result<()> {
     let cofmupy = std::thread::spawn(cofmupy::venv);
     let zig = std::thread::spawn(zig::venv);
     let features = phases.time("Debian packages", || Ok(features()))?;
+    // Before any build: a drifted dependency would be compiled twice.
+    phases.time("feature unification", || unify::check(&features))?;
     phases.time("rustfmt", || {
         run(cargo().args(["fmt", "--all", "--", "--check"]))
     })?;
-    // In the release profile, the profile of every other build here: the
-    // build scripts (and their runs) and the proc macros it compiles are
-    // the release build's, made once for both. The lints are the same.
-    phases.time("clippy", || {
+    // The lints are compiled in ([`lint`]): one release build of the whole
+    // workspace and every target (the tests, the examples), linted as it
+    // is compiled; packaging, the tests and the wheel find it built.
+    if lint::driver().is_none() {
+        bail!("clippy is not installed for this toolchain (`rustup component add clippy`): CI lints every crate");
+    }
+    phases.time("build and lint", || {
         run(cargo().args([
-            "clippy",
+            "build",
             "--release",
             "--workspace",
             "--all-targets",
             "--features",
             &features,
-            "--",
-            "-D",
-            "warnings",
         ]))
     })?;
     let fmus = phases.time("package the FMUs", || {
@@ -122,14 +144,20 @@ fn test_phases(phases: &mut Phases) -> Result<()> {
         fmu::package_all(fmu::Build::Portable)
     })?;
     let fmu_dir = root().join("target/fmu");
-    // `cargo test` also builds the examples (the C life cycle below). In
-    // the release profile, with the release binaries' feature set: the
-    // tests reuse every dependency packaging built, and the Python suite
-    // runs the binaries the Rust tests ran.
+    let venv = phases.time("Python venv (the rest)", || {
+        venv.join()
+            .unwrap_or_else(|_| Err(anyhow::anyhow!("the venv's set-up panicked")))
+    })?;
+    // Before the Rust tests, which check its native module's glibc symbols
+    // as they check the FMUs'.
+    let wheel = phases.time("the wheel", || wheel::build(&venv, &fmus))?;
+    // Built by the first build (the examples too: the C life cycle below).
+    // The Python suite runs the binaries the Rust tests ran.
     phases.time("Rust tests", || {
         run(cargo()
             .args(["test", "--release", "--workspace", "--features", &features])
-            .env("WMR_FMU_DIR", &fmu_dir))
+            .env("WMR_FMU_DIR", &fmu_dir)
+            .env("WMR_WHEEL", &wheel))
     })?;
     // One memcheck run of the C life cycle (no host but the FMU's own symbols).
     phases.time("memcheck", || {
@@ -151,10 +179,6 @@ fn test_phases(phases: &mut Phases) -> Result<()> {
     // the Model Exchange loop with the monolithic continuous-time reference.
     // Built by packaging already: this only checks that nothing changed.
     phases.time("release binaries", build_release_bins)?;
-    let venv = phases.time("Python venv (the rest)", || {
-        venv.join()
-            .unwrap_or_else(|_| Err(anyhow::anyhow!("the venv's set-up panicked")))
-    })?;
     let cofmupy = phases.time("CoFmuPy venv (the rest)", || {
         cofmupy
             .join()
@@ -168,9 +192,16 @@ fn test_phases(phases: &mut Phases) -> Result<()> {
     // On every core (pytest-xdist; at most four workers, each of which
     // builds its own session fixtures).
     let workers = std::thread::available_parallelism().map_or(1, |n| n.get().min(4));
+    // The wheel's cargo build (tests/test_python_package.py) compiles the
+    // workspace's crates with the same driver as every build above, so
+    // that it finds them built.
+    if let Some(driver) = lint::driver() {
+        lint::apply(&mut pytest, &driver);
+    }
     pytest
         .args(["-m", "pytest", "-q", "-n", &workers.to_string(), "tests"])
         .env("WMR_FMU_DIR", &fmu_dir)
+        .env("WMR_WHEEL", &wheel)
         .env("WMR_COFMUPY_PYTHON", &cofmupy);
     for f in &fmus {
         let var = if f.fmi3 { "WMR_FMU3_" } else { "WMR_FMU_" };
@@ -187,11 +218,14 @@ fn test_phases(phases: &mut Phases) -> Result<()> {
 pub fn build_release_bins() -> Result<()> {
     let mut cmd = cargo();
     cmd.args(["build", "--release", "--bins", "--features", &features()]);
-    for p in ["fmu-plant", "fmu-controller", "harness", "wmr-bench"] {
+    for p in RELEASE_PACKAGES {
         cmd.args(["-p", p]);
     }
     run(&mut cmd)
 }
+
+/// The packages whose binaries [`build_release_bins`] builds.
+pub const RELEASE_PACKAGES: &[&str] = &["fmu-plant", "fmu-controller", "harness", "wmr-bench"];
 
 /// The one feature set of every build of `cargo xtask test`, `demo` and
 /// `bench` (cargo builds a crate once per feature set, so two sets would

@@ -255,6 +255,101 @@ fn packaged_binaries_load_on_glibc_2_17_and_export_only_the_fmi_api() {
     }
 }
 
+/// The Python package's wheel (`cargo xtask wheel`, passed in WMR_WHEEL by
+/// `cargo xtask test`; else the one in target/wheels).
+fn wheel() -> PathBuf {
+    if let Some(w) = std::env::var_os("WMR_WHEEL") {
+        return PathBuf::from(w);
+    }
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../target/wheels");
+    std::fs::read_dir(&dir)
+        .unwrap_or_else(|e| panic!("{}: {e}; run `cargo xtask wheel` first", dir.display()))
+        .map(|e| e.unwrap().path())
+        .find(|p| p.extension().is_some_and(|x| x == "whl"))
+        .unwrap_or_else(|| {
+            panic!(
+                "no wheel in {}; run `cargo xtask wheel` first",
+                dir.display()
+            )
+        })
+}
+
+/// The wheel is what its name promises: abi3 from CPython 3.9, manylinux2014
+/// (glibc 2.17, the FMUs' baseline); its native module needs nothing newer
+/// than glibc 2.17 and nothing beyond the C runtime (an abi3 extension
+/// takes Python's symbols from the interpreter that loads it), and it
+/// carries the FMUs it was built with.
+#[test]
+fn the_wheel_is_abi3_and_its_native_module_loads_on_glibc_2_17() {
+    let wheel = wheel();
+    let name = wheel.file_name().unwrap().to_string_lossy().into_owned();
+    assert!(
+        name.contains("-cp39-abi3-") && name.contains("manylinux2014_x86_64"),
+        "{name}: not an abi3 manylinux2014 wheel"
+    );
+    let mut zip = zip::ZipArchive::new(std::fs::File::open(&wheel).unwrap()).unwrap();
+    let names: Vec<String> = zip.file_names().map(str::to_string).collect();
+    for fmu in [
+        "wmr_fmu/fmus/wmr_plant.fmu",
+        "wmr_fmu/fmus/fmi3/wmr_controller.fmu",
+    ] {
+        assert!(
+            names.iter().any(|n| n == fmu),
+            "{name} lacks {fmu}: {names:?}"
+        );
+    }
+    let module = names
+        .iter()
+        .find(|n| n.starts_with("wmr_fmu/_native") && n.ends_with(".abi3.so"))
+        .unwrap_or_else(|| panic!("{name} has no wmr_fmu/_native*.abi3.so: {names:?}"))
+        .clone();
+    let mut bytes = Vec::new();
+    zip.by_name(&module)
+        .unwrap()
+        .read_to_end(&mut bytes)
+        .unwrap();
+    let elf = goblin::elf::Elf::parse(&bytes).unwrap();
+    let what = format!("{name}: {module}");
+    for lib in &elf.libraries {
+        assert!(
+            ALLOWED_LIBRARIES.contains(lib),
+            "{what} needs {lib}, which is not part of the C runtime"
+        );
+    }
+    let mut newest = (0, 0);
+    for need in elf.verneed.iter().flat_map(|v| v.iter()) {
+        for aux in need.iter() {
+            let version = elf.dynstrtab.get_at(aux.vna_name).unwrap_or("?");
+            assert_ne!(
+                version, "GLIBC_PRIVATE",
+                "{what} needs GLIBC_PRIVATE symbols"
+            );
+            if let Some(v) = glibc_version(version) {
+                assert!(
+                    v <= NEWEST_GLIBC,
+                    "{what} needs {version}, newer than GLIBC_2.17"
+                );
+                newest = newest.max(v);
+            }
+        }
+    }
+    assert!(newest > (2, 0), "{what}: no glibc symbol versions read");
+    let exported: Vec<&str> = elf
+        .dynsyms
+        .iter()
+        .filter(|s| s.st_shndx != 0 && s.st_bind() != goblin::elf::sym::STB_LOCAL)
+        .filter_map(|s| elf.dynstrtab.get_at(s.st_name))
+        .collect();
+    assert!(
+        exported.contains(&"PyInit__native"),
+        "{what} does not export PyInit__native"
+    );
+    eprintln!(
+        "{what}: newest glibc symbol version GLIBC_{}.{}",
+        newest.0, newest.1
+    );
+}
+
 /// The README states the libraries' sizes between `<!-- library-sizes -->`
 /// markers, in MB; each must be within 2 % of what was packaged (a
 /// figure typed by hand and never checked went stale before).
