@@ -1,8 +1,15 @@
 //! Records the commit the master is built from, for the reports'
 //! provenance block.
 
+/// `git` without the optional locks: `git status` would otherwise refresh
+/// the index, whose change (watched below) made every later build run this
+/// script again and recompile the harness (twice per CI run, 35 s).
 fn git(args: &[&str]) -> Option<String> {
-    let out = std::process::Command::new("git").args(args).output().ok()?;
+    let out = std::process::Command::new("git")
+        .args(args)
+        .env("GIT_OPTIONAL_LOCKS", "0")
+        .output()
+        .ok()?;
     out.status
         .success()
         .then(|| String::from_utf8_lossy(&out.stdout).trim().to_string())

@@ -41,9 +41,9 @@ def test_the_wheel_installs_into_a_fresh_venv_and_passes_its_own_tests(tmp_path,
     if "WMR_WHEEL" not in os.environ:
         pytest.fail("WMR_WHEEL is not set: run `cargo xtask wheel` and set it to the wheel it wrote")
     wheel = pathlib.Path(os.environ["WMR_WHEEL"])
-    assert wheel.name.startswith("wmr_fmu-") and wheel.name.endswith(
-        ("-cp39-abi3-manylinux_2_17_x86_64.manylinux2014_x86_64.whl", "-cp39-abi3-manylinux2014_x86_64.whl",
-         "-cp39-abi3-manylinux_2_17_x86_64.whl")), wheel.name
+    tags = wheel.name.removesuffix(".whl").split("-")[2:]
+    assert wheel.name.startswith("wmr_fmu-") and tags[:2] == ["cp39", "abi3"], wheel.name
+    assert "manylinux2014_x86_64" in tags[2].split("."), wheel.name
     pins = [line.strip() for line in (ROOT / "tests" / "requirements.txt").read_text().splitlines()
             if line.startswith(("numpy==", "pytest==", "fmpy==", "dask[distributed]=="))] + ["matplotlib==3.11.2"]
     p = subprocess.run([str(py), "-m", "pip", "install", "-q", str(wheel), *pins], capture_output=True, text=True)

@@ -82,18 +82,22 @@ struct Done {
     outcome: Result<Summary, RunError>,
     events: Vec<(f64, &'static str)>,
     notes: Vec<String>,
+    /// What the FMUs logged (each instance's last lines, kept by the
+    /// engine; nothing is printed from a Python run).
+    log: Vec<String>,
     finish: Result<(), Error>,
 }
 
 /// Build and run `scenario` on this thread, the results kept in memory.
 fn execute(
     scenario: Scenario,
+    verbosity: Verbosity,
     interrupt: Arc<AtomicBool>,
     counter: &AtomicU64,
     total: &AtomicU64,
 ) -> Result<Done, Error> {
     let mut notes = scenario.notes.clone();
-    let mut system = System::build(scenario, Verbosity::Quiet)?;
+    let mut system = System::build(scenario, verbosity)?;
     notes.extend(system.notes.iter().cloned());
     system.interrupt = interrupt;
     total.store(system.timeline.steps, Ordering::Relaxed);
@@ -106,6 +110,7 @@ fn execute(
         .iter()
         .flat_map(|g| g.events().iter().map(|e| (e.time, e.kind)))
         .collect();
+    let log = system.slaves.iter().flat_map(|s| s.log_tail()).collect();
     let finish = match outcome {
         Ok(_) => system.finish(),
         Err(_) => Ok(()),
@@ -115,19 +120,22 @@ fn execute(
         outcome,
         events,
         notes,
+        log,
         finish,
     })
 }
 
 /// Run a scenario and return its results as a dict (`names`, `units`,
 /// `columns` as bytes of native f64 or lists of str, `summary`, `events`,
-/// `notes`, `metrics`, `interrupted`). `text` is a scenario's TOML (with
+/// `notes`, `log`, `metrics`, `interrupted`). `text` is a scenario's TOML (with
 /// `base`, the folder its relative paths start from); otherwise `path`
 /// (one FMU's with its `interface` and `inputs` table, as `harness run`'s
 /// `--interface` and `--input`). `grid_steps`: each step's size as FMPy
-/// computes it ([`Scenario::grid_steps`]).
+/// computes it ([`Scenario::grid_steps`]). `debug_logging`: the FMUs'
+/// debug logging on and every message printed, as `harness run -v`
+/// (otherwise nothing is printed; the messages are in `log` either way).
 #[pyfunction]
-#[pyo3(signature = (path=None, text=None, base=None, origin="scenario", overrides=None, record=None, progress=None, interface=None, inputs=None, grid_steps=false))]
+#[pyo3(signature = (path=None, text=None, base=None, origin="scenario", overrides=None, record=None, progress=None, interface=None, inputs=None, grid_steps=false, debug_logging=false))]
 #[allow(clippy::too_many_arguments)]
 fn run(
     py: Python<'_>,
@@ -141,6 +149,7 @@ fn run(
     interface: Option<&str>,
     inputs: Option<PathBuf>,
     grid_steps: bool,
+    debug_logging: bool,
 ) -> PyResult<Py<PyDict>> {
     let ov = overrides_of(overrides)?;
     let mut scenario = match (path, text) {
@@ -177,7 +186,13 @@ fn run(
     let mut interrupted_by = None;
     let done = std::thread::scope(|s| {
         let flag = interrupt.clone();
-        let worker = s.spawn(|| execute(scenario, flag, &counter, &total));
+        let verbosity = if debug_logging {
+            Verbosity::Debug
+        } else {
+            Verbosity::Quiet
+        };
+        let (done, steps) = (&counter, &total);
+        let worker = s.spawn(move || execute(scenario, verbosity, flag, done, steps));
         while !worker.is_finished() {
             py.detach(|| std::thread::sleep(Duration::from_millis(50)));
             if let Err(e) = py.check_signals() {
@@ -212,6 +227,7 @@ fn run(
     }
     out.set_item("events", &done.events)?;
     out.set_item("notes", &done.notes)?;
+    out.set_item("log", &done.log)?;
     let summary = match &done.outcome {
         Ok(s) => {
             let d = PyDict::new(py);

@@ -94,3 +94,11 @@ def test_options_of_fmpys_own_machinery_are_refused_by_name():
         wmr_fmu.simulate_fmu(str(wmr_fmu.fmus.plant()), start_values={"tau_Q": 1.0})
     with pytest.raises(wmr_fmu.FmuError):
         wmr_fmu.simulate_fmu(str(TEST_FMUS / "nothing.fmu"))
+
+
+def test_debug_logging_prints_the_fmus_messages_as_fmpys_does(capfd):
+    quiet = wmr_fmu.simulate_fmu(str(wmr_fmu.fmus.plant()), stop_time=0.1)
+    assert "initial state" not in capfd.readouterr().err
+    loud = wmr_fmu.simulate_fmu(str(wmr_fmu.fmus.plant()), stop_time=0.1, debug_logging=True)
+    assert "initial state" in capfd.readouterr().err
+    assert loud.tobytes() == quiet.tobytes()

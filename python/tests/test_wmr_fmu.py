@@ -122,6 +122,17 @@ def test_errors_are_the_package_exceptions_with_the_engines_messages(tmp_path):
     assert issubclass(wmr_fmu.FmuError, wmr_fmu.WmrFmuError)
 
 
+def test_the_fmus_messages_are_on_the_result_and_printed_only_with_debug_logging(capfd):
+    quiet = wmr_fmu.simulate(wmr_fmu.builtin("example1-nn"), stop_time=0.05)
+    loud = wmr_fmu.simulate(wmr_fmu.builtin("example1-nn"), stop_time=0.05, debug_logging=True)
+    printed = capfd.readouterr().err
+    assert not any("initial state" in line for line in quiet.log), quiet.log
+    mine = [line for line in loud.log if line.startswith("[plant]") and "initial state" in line]
+    assert len(mine) == 1, loud.log
+    assert mine[0] in printed
+    assert loud.tobytes() == quiet.tobytes()
+
+
 def test_two_threads_run_two_simulations_at_once():
     # The GIL is released while the engine runs: the two runs overlap in
     # time (with the GIL held, the second could start only after the first).

@@ -49,11 +49,15 @@ class Result(np.ndarray):
     - ``events``: the Model Exchange events handled, (time, kind) pairs,
     - ``metrics``: the report's metrics (final error, max |τ| …) or None,
     - ``notes``: what the run does differently from what its settings may
-      make one expect (the lines `harness run` prints).
+      make one expect (the lines `harness run` prints),
+    - ``log``: what the FMUs logged, ``"[instance] status (category):
+      message"``, each instance's last 200 lines in order, instance by
+      instance (nothing is printed: `harness run` prints the warnings and
+      errors among them).
     """
 
     def __array_finalize__(self, obj):
-        for a in ("units", "summary", "events", "metrics", "notes"):
+        for a in ("units", "summary", "events", "metrics", "notes", "log"):
             setattr(self, a, getattr(obj, a, None))
 
 
@@ -72,6 +76,7 @@ def _result(d):
     r.events = list(d.get("events") or [])
     r.metrics = d.get("metrics")
     r.notes = list(d.get("notes") or [])
+    r.log = list(d.get("log") or [])
     return r
 
 
@@ -293,7 +298,8 @@ def sweep_file_run(path, index):
 
 
 def simulate(scenario, stop_time=None, step=None, set=None, record=None, solver=None, rtol=None,
-             progress=False, *, start_time=None, record_interval=None, atol=None, max_step=None):
+             progress=False, *, start_time=None, record_interval=None, atol=None, max_step=None,
+             debug_logging=False):
     """Run ``scenario`` in-process and return its rows as a :class:`Result`.
 
     ``scenario``: a path (TOML, ``.ssp``/``.ssd``, or one ``.fmu`` run alone
@@ -305,6 +311,9 @@ def simulate(scenario, stop_time=None, step=None, set=None, record=None, solver=
     ``"instance.variable=value"``), ``record`` (the variables to record),
     ``solver``/``rtol``/``atol``/``max_step`` (Model Exchange), and
     ``progress=True`` draws a progress bar (tqdm if installed).
+    ``debug_logging=True`` switches the FMUs' debug logging on and prints
+    every message they log (as `harness run -v`); either way the messages
+    are on the result's ``log``.
     """
     if isinstance(set, dict):
         set = [f"{k}={v}" for k, v in set.items()]
@@ -312,7 +321,7 @@ def simulate(scenario, stop_time=None, step=None, set=None, record=None, solver=
               set=list(set) if set is not None else None, solver=solver, rtol=rtol, atol=atol,
               max_step=max_step)
     kw = dict(overrides=ov, record=list(record) if record is not None else None,
-              progress=_progress_callback(progress))
+              progress=_progress_callback(progress), debug_logging=bool(debug_logging))
     if isinstance(scenario, Builtin):
         kw.update(text=scenario.text, base=str(_FMUS), origin=f"built-in {scenario.name}")
     elif isinstance(scenario, (dict, Scenario)):
@@ -366,7 +375,7 @@ def _auto_interval(t):
     return h
 
 
-_UNSUPPORTED = ("validate", "solver", "record_events", "apply_default_start_values", "debug_logging", "visible",
+_UNSUPPORTED = ("validate", "solver", "record_events", "apply_default_start_values", "visible",
                 "logger", "fmi_call_logger", "step_finished", "model_description", "fmu_instance",
                 "set_input_derivatives", "remote_platform", "early_return_allowed", "use_event_mode",
                 "initialize", "terminate", "fmu_state", "set_stop_time", "timeout")
@@ -399,11 +408,12 @@ def simulate_fmu(filename, start_time=None, stop_time=None, step_size=None, outp
     agrees with CVode within the tolerance); the rows at an event are not
     doubled (``record_events=True`` is refused, FMPy's default is not
     applied); ``validate=False`` is refused (the master always checks);
-    every value is a float64 (FMPy keeps Integer and Boolean types). FMPy's
-    options for its own machinery (``fmi_call_logger``, ``fmu_instance``,
+    every value is a float64 (FMPy keeps Integer and Boolean types).
+    ``debug_logging=True`` switches the FMU's debug logging on and prints its
+    messages, as FMPy's does. FMPy's options for its own machinery (``fmi_call_logger``, ``fmu_instance``,
     ``remote_platform`` …) are refused by name.
     """
-    bad = sorted(set(fmpy_options) - {"solver", "validate", "record_events"})
+    bad = sorted(set(fmpy_options) - {"solver", "validate", "record_events", "debug_logging"})
     if bad:
         raise ScenarioError(f"simulate_fmu does not take {', '.join(bad)} (FMPy's options for its own machinery; "
                             f"wmr_fmu runs the FMU in its Rust master)")
@@ -461,7 +471,7 @@ def simulate_fmu(filename, start_time=None, stop_time=None, step_size=None, outp
                              set=values, rtol=float(rtol) if fmi_type == "ModelExchange" else None),
               record=[f"{instance}.{n}" for n in output] if output is not None else None,
               interface="me" if fmi_type == "ModelExchange" else "cs", path=os.fspath(filename),
-              grid_steps=True)
+              grid_steps=True, debug_logging=bool(fmpy_options.get("debug_logging", False)))
     with tempfile.TemporaryDirectory(prefix="wmr-fmu-input-") as tmp:
         if input is not None:
             kw["inputs"] = _input_table(input, pathlib.Path(tmp) / "input.csv")

@@ -20,6 +20,7 @@ class Result(np.ndarray):
     events: List[Tuple[float, str]]
     metrics: Optional[Dict[str, Any]]
     notes: List[str]
+    log: List[str]
 
 class Builtin:
     name: str
@@ -56,7 +57,8 @@ def simulate(scenario: ScenarioLike, stop_time: Optional[float] = ..., step: Opt
              set: Union[Mapping[str, Value], Sequence[str], None] = ..., record: Optional[Sequence[str]] = ...,
              solver: Optional[str] = ..., rtol: Optional[float] = ..., progress: bool = ..., *,
              start_time: Optional[float] = ..., record_interval: Optional[float] = ...,
-             atol: Optional[float] = ..., max_step: Optional[float] = ...) -> Result: ...
+             atol: Optional[float] = ..., max_step: Optional[float] = ...,
+             debug_logging: bool = ...) -> Result: ...
 def simulate_fmu(filename: PathLike, start_time: Optional[float] = ..., stop_time: Optional[float] = ...,
                  step_size: Optional[float] = ..., output_interval: Optional[float] = ...,
                  start_values: Optional[Mapping[str, Value]] = ..., input: Optional[np.ndarray] = ...,

@@ -199,7 +199,15 @@ fn test_phases(phases: &mut Phases) -> Result<()> {
         lint::apply(&mut pytest, &driver);
     }
     pytest
-        .args(["-m", "pytest", "-q", "-n", &workers.to_string(), "tests"])
+        .args([
+            "-m",
+            "pytest",
+            "-q",
+            "--durations=12",
+            "-n",
+            &workers.to_string(),
+            "tests",
+        ])
         .env("WMR_FMU_DIR", &fmu_dir)
         .env("WMR_WHEEL", &wheel)
         .env("WMR_COFMUPY_PYTHON", &cofmupy);
