@@ -1,7 +1,7 @@
 """Every recorded value of the main job's six runs (the four built-ins and
 the two constant-weight runs) has the same IEEE-754 bits as on commit
 3f2bbab, the state before the model step was optimised and before
-the FMU binaries were built for glibc 2.17 with cargo-zigbuild:
+the FMU binaries were linked for glibc 2.17 with zig:
 the reference digests in tests/reference/builtin-digests.json were made from
 that commit's native build. The digests are of parsed values, so the CSV
 number format may change; a single bit of a single result may not."""

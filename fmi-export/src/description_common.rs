@@ -32,7 +32,7 @@ pub fn base_unit(unit: &str) -> Option<md::BaseUnit> {
 
 /// How the binary beside this description was built, as `xtask` tells the
 /// describe program (`WMR_FMU_BUILD`), e.g. "x86_64-linux-gnu, glibc 2.17
-/// (cargo-zigbuild)"; a plain development build says so.
+/// symbol versions (linked by zig)"; a plain development build says so.
 pub fn build_info() -> String {
     std::env::var("WMR_FMU_BUILD").unwrap_or_else(|_| "native development build".into())
 }

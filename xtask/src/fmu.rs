@@ -5,22 +5,20 @@ use anyhow::{bail, Context, Result};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
-use crate::{cargo, root, run};
+use crate::{root, run};
 
-/// One FMU crate: its package, its model identifier (= library name).
+/// One FMU crate: its model identifier (= library name); its package is
+/// among [`crate::RELEASE_PACKAGES`].
 pub struct FmuCrate {
-    pub package: &'static str,
     pub identifier: &'static str,
 }
 
 /// Every FMU this workspace ships.
 pub const FMUS: &[FmuCrate] = &[
     FmuCrate {
-        package: "fmu-plant",
         identifier: "wmr_plant",
     },
     FmuCrate {
-        package: "fmu-controller",
         identifier: "wmr_controller",
     },
 ];
@@ -68,16 +66,38 @@ fn shared_library_name(identifier: &str) -> String {
 /// How the FMU binaries are built.
 #[derive(Clone, Copy, PartialEq, Eq, Debug)]
 pub enum Build {
-    /// For glibc 2.17 and later with cargo-zigbuild (the default: the FMUs
-    /// load on every Linux x86-64 an FMI user still runs).
+    /// For glibc 2.17 and later, linked by zig (xtask/link-gcc.sh; the
+    /// default: the FMUs load on every Linux x86-64 an FMI user still runs).
     Portable,
-    /// Against this machine's glibc (`--native`, for development).
+    /// Whatever the build linked, without making zig's venv or checking the
+    /// glibc baseline (`--native`, for development).
     Native,
 }
 
-/// The Rust target triple of the portable build: x86-64 Linux with glibc
-/// 2.17 symbol versions (CentOS/RHEL 7, the manylinux2014 baseline).
-pub const PORTABLE_TARGET: &str = "x86_64-unknown-linux-gnu.2.17";
+/// The newest glibc symbol version a portable library may need: 2.17
+/// (CentOS/RHEL 7, the manylinux2014 baseline).
+pub const PORTABLE_GLIBC: (u32, u32) = (2, 17);
+
+/// The newest `GLIBC_x.y` symbol version the shared library `path` needs
+/// ((0, 0) for none).
+pub fn newest_glibc(path: &Path) -> Result<(u32, u32)> {
+    let bytes = std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
+    let elf = goblin::elf::Elf::parse(&bytes)
+        .with_context(|| format!("{} is not an ELF library", path.display()))?;
+    let mut newest = (0, 0);
+    for need in elf.verneed.iter().flat_map(|v| v.iter()) {
+        for aux in need.iter() {
+            let name = elf.dynstrtab.get_at(aux.vna_name).unwrap_or("");
+            if let Some(v) = name.strip_prefix("GLIBC_") {
+                let mut parts = v.split('.').map(|p| p.parse::<u32>().ok());
+                if let Some(Some(major)) = parts.next() {
+                    newest = newest.max((major, parts.next().flatten().unwrap_or(0)));
+                }
+            }
+        }
+    }
+    Ok(newest)
+}
 
 impl Build {
     /// From `cargo xtask fmu [--native]`.
@@ -93,12 +113,12 @@ impl Build {
     fn describe(self) -> (&'static str, &'static str) {
         match self {
             Build::Portable => (
-                "x86_64-linux-gnu, glibc 2.17 symbol versions (cargo-zigbuild)",
+                "x86_64-linux-gnu, glibc 2.17 symbol versions (linked by zig)",
                 "Linux x86-64 with glibc 2.17 or newer: RHEL/CentOS 7 and later, \
                  Ubuntu 14.04 and later, Debian 8 and later, SLES 12 and later",
             ),
             Build::Native => (
-                "native development build against the build machine's glibc",
+                "development build, not checked for the glibc 2.17 baseline",
                 "Linux x86-64 with the build machine's glibc or newer",
             ),
         }
@@ -151,36 +171,45 @@ fn write_replacing(
 
 fn package_all_locked(how: Build) -> Result<Vec<Packaged>> {
     let (build_info, loads_on) = how.describe();
-    // The describe programs (which write the model descriptions) run here,
-    // so they are always native; they are built with the master's release
-    // binaries in one command (one feature resolution, one build of the
-    // dependencies they share).
-    let mut libs = cargo();
-    libs.args(["build", "--release", "--lib"]);
-    for f in FMUS {
-        libs.args(["-p", f.package]);
+    // One build: the FMU libraries come out of the release binaries' build
+    // (the describe programs, which write the model descriptions, depend
+    // on them), linked by xtask/link-gcc.sh — with zig against glibc 2.17 once
+    // zig's venv is there, which is made first.
+    if how == Build::Portable {
+        crate::zig::venv()?;
     }
     crate::build_release_bins()?;
     let target = root().join("target");
-    let lib_dir = match how {
-        Build::Native => {
-            run(&mut libs)?;
-            target.join("release")
+    let lib_dir = target.join("release");
+    if how == Build::Portable {
+        for f in FMUS {
+            let lib = lib_dir.join(shared_library_name(f.identifier));
+            if newest_glibc(&lib)? > PORTABLE_GLIBC {
+                // Linked before the venv existed (a plain `cargo build`):
+                // without its output cargo links it again, now with zig.
+                crate::say!(
+                    "xtask: {} was linked without zig; linking it again",
+                    lib.display()
+                );
+                for stale in [
+                    lib.clone(),
+                    lib_dir.join("deps").join(shared_library_name(f.identifier)),
+                ] {
+                    let _ = std::fs::remove_file(stale);
+                }
+                crate::build_release_bins()?;
+                let newest = newest_glibc(&lib)?;
+                if newest > PORTABLE_GLIBC {
+                    bail!(
+                        "{} needs GLIBC_{}.{} (newer than 2.17) although xtask/link-gcc.sh linked it with zig",
+                        lib.display(),
+                        newest.0,
+                        newest.1
+                    );
+                }
+            }
         }
-        Build::Portable => {
-            crate::zig::build(&[
-                "--release",
-                "--lib",
-                "-p",
-                "fmu-plant",
-                "-p",
-                "fmu-controller",
-                "--target",
-                PORTABLE_TARGET,
-            ])?;
-            target.join("x86_64-unknown-linux-gnu/release")
-        }
-    };
+    }
     let out_dir = target.join("fmu");
     // The same binary, which exports both APIs, goes into both FMUs.
     let mut packaged = Vec::new();

@@ -1,8 +1,8 @@
 //! `cargo xtask <task>` (alias in `.cargo/config.toml`):
 //!
-//! - `fmu [--native]`: build the release cdylibs (for glibc 2.17 with
-//!   cargo-zigbuild, or `--native` against this machine's glibc) and write
-//!   `target/fmu/<id>.fmu`
+//! - `fmu [--native]`: build the release cdylibs (linked by zig for glibc
+//!   2.17: xtask/link-gcc.sh; `--native` packages them as linked, unchecked)
+//!   and write `target/fmu/<id>.fmu`
 //! - `test`: everything CI runs — fmt, clippy, Rust tests, packaging,
 //!   the Python suite in a venv it creates itself
 //! - `demo`: the main job (the paper's examples)
@@ -110,12 +110,18 @@ fn test() -> Result<()> {
 /// one profile (release) for every build, so nothing is built twice.
 fn test_phases(phases: &mut Phases) -> Result<()> {
     // pip waits on the network and the disk, the builds on the cores: the
-    // venvs (the tests', CoFmuPy's and cargo-zigbuild's) are made while
+    // venvs (the tests', CoFmuPy's and zig's) are made while
     // they run.
     let venv = std::thread::spawn(python::venv);
     let cofmupy = std::thread::spawn(cofmupy::venv);
     let zig = std::thread::spawn(zig::venv);
     let features = phases.time("Debian packages", || Ok(features()))?;
+    // Before the first build: it links the FMUs' binaries with zig
+    // (xtask/link-gcc.sh).
+    phases.time("zig venv", || {
+        zig.join()
+            .unwrap_or_else(|_| Err(anyhow::anyhow!("the zig venv's set-up panicked")))
+    })?;
     // Before any build: a drifted dependency would be compiled twice.
     phases.time("feature unification", || unify::check(&features))?;
     phases.time("rustfmt", || {
@@ -138,9 +144,6 @@ fn test_phases(phases: &mut Phases) -> Result<()> {
         ]))
     })?;
     let fmus = phases.time("package the FMUs", || {
-        // Its venv first (packaging would make it, under its lock).
-        zig.join()
-            .unwrap_or_else(|_| Err(anyhow::anyhow!("the zig venv's set-up panicked")))?;
         fmu::package_all(fmu::Build::Portable)
     })?;
     let fmu_dir = root().join("target/fmu");

@@ -8,9 +8,9 @@
 //!
 //! Only the final link needs the old glibc: the Rust code compiles as in
 //! every other build (so maturin's cargo finds the dependencies built) and
-//! zig links the extension module ([`linker`]), as cargo-zigbuild links the
-//! FMUs; maturin's own audit then refuses the manylinux2014 tag if a symbol
-//! is newer.
+//! zig links the extension module (`xtask/link-gcc.sh`, as it links the FMUs);
+//! maturin's own audit then refuses the manylinux2014 tag if a symbol is
+//! newer.
 
 use anyhow::{Context, Result};
 use std::path::{Path, PathBuf};
@@ -33,6 +33,8 @@ pub fn build(test_venv: &Path, fmus: &[Packaged]) -> Result<PathBuf> {
     }
     let wheels = root().join("target/wheels");
     let _ = std::fs::remove_dir_all(&wheels);
+    // xtask/link-gcc.sh links the module with zig once its venv is there.
+    crate::zig::venv()?;
     let mut maturin = Command::new(bin(test_venv, "maturin"));
     // Our crates compiled as every other build compiles them (crate::lint).
     if let Some(driver) = crate::lint::driver() {
@@ -49,42 +51,11 @@ pub fn build(test_venv: &Path, fmus: &[Packaged]) -> Result<PathBuf> {
         .arg("-m")
         .arg(root().join("python/Cargo.toml"))
         .arg("-o")
-        .arg(&wheels)
-        // rustc's arguments for the extension crate alone.
-        .arg("--")
-        .arg("-C")
-        .arg(format!("linker={}", linker()?.display())))?;
+        .arg(&wheels))?;
     std::fs::read_dir(&wheels)?
         .filter_map(|e| e.ok().map(|e| e.path()))
         .find(|p| p.extension().is_some_and(|e| e == "whl"))
         .context("maturin wrote no wheel")
-}
-
-/// A C compiler driver that links for x86-64 Linux with glibc 2.17 symbol
-/// versions: zig's, through the pinned cargo-zigbuild of the FMU build
-/// (which passes rustc's linker arguments on as zig understands them), as
-/// a script in its venv.
-fn linker() -> Result<PathBuf> {
-    let venv = crate::zig::venv()?;
-    let script = venv.join("link-glibc-2.17.sh");
-    let text = format!(
-        "#!/bin/sh\n\
-         # Written by `cargo xtask` (xtask/src/wheel.rs): the wheel's linker.\n\
-         export CARGO_ZIGBUILD_ZIG_COMMAND='{python}'\n\
-         export CARGO_ZIGBUILD_ZIG_COMMAND_ARGS='-m ziglang'\n\
-         exec '{zigbuild}' zig cc -- -g -fno-sanitize=all -target x86_64-linux-gnu.2.17 \"$@\"\n",
-        python = bin(&venv, "python").display(),
-        zigbuild = bin(&venv, "cargo-zigbuild").display(),
-    );
-    if std::fs::read_to_string(&script).ok().as_deref() != Some(text.as_str()) {
-        std::fs::write(&script, text)?;
-    }
-    #[cfg(unix)]
-    {
-        use std::os::unix::fs::PermissionsExt;
-        std::fs::set_permissions(&script, std::fs::Permissions::from_mode(0o755))?;
-    }
-    Ok(script)
 }
 
 /// The wheel installed into the bench's venv beside numpy and FMPy; the

@@ -1,10 +1,12 @@
-//! cargo-zigbuild for the portable FMU binaries: zig's C toolchain links
+//! zig for the shipped libraries (the FMUs' binaries, the wheel's native
+//! module): `xtask/link-gcc.sh`, the workspace's linker, runs cargo-zigbuild's
+//! `zig cc` from this venv for them, and zig's C toolchain links
 //! against the symbol versions of an old glibc (2.17), so the FMUs load on
 //! old Linux distributions, using the Rust target already installed. Both
 //! tools come from PyPI, pinned, in a venv of their own (`target/zigbuild`),
 //! which is created the first time.
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 use std::path::PathBuf;
 use std::process::Command;
 
@@ -31,18 +33,4 @@ pub fn venv() -> Result<PathBuf> {
         std::fs::write(&stamp, &wanted)?;
     }
     Ok(venv)
-}
-
-/// `cargo zigbuild <args>` with the venv's tools first on the PATH (so that
-/// cargo-zigbuild finds zig as `python -m ziglang`).
-pub fn build(args: &[&str]) -> Result<()> {
-    let venv = venv()?;
-    let path = std::env::var_os("PATH").unwrap_or_default();
-    let mut dirs = vec![venv.join("bin")];
-    dirs.extend(std::env::split_paths(&path));
-    let path = std::env::join_paths(dirs).context("PATH")?;
-    run(Command::new(bin(&venv, "cargo-zigbuild"))
-        .arg("zigbuild")
-        .args(args)
-        .env("PATH", path))
 }
