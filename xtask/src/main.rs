@@ -222,13 +222,22 @@ fn test_phases(phases: &mut Phases) -> Result<()> {
 }
 
 /// Every native release binary — the FMUs' describe programs, the master,
-/// the bench and the continuous reference — built by one command with one
-/// feature set: packaging builds them, and the Python suite, the main job
-/// and the bench find them built (`cargo xtask demo` after `cargo xtask
-/// test` builds nothing).
+/// the bench and the continuous reference — and the FMUs' libraries, built
+/// by one command with one feature set: packaging builds them, and the
+/// Python suite, the main job and the bench find them built (`cargo xtask
+/// demo` after `cargo xtask test` builds nothing).
 pub fn build_release_bins() -> Result<()> {
     let mut cmd = cargo();
-    cmd.args(["build", "--release", "--bins", "--features", &features()]);
+    // The libraries too: the FMUs' binaries are packaged from where cargo
+    // puts a requested library (a dependency's is left in `deps/` only).
+    cmd.args([
+        "build",
+        "--release",
+        "--bins",
+        "--lib",
+        "--features",
+        &features(),
+    ]);
     for p in RELEASE_PACKAGES {
         cmd.args(["-p", p]);
     }
