@@ -83,7 +83,7 @@ struct Done {
     events: Vec<(f64, &'static str)>,
     notes: Vec<String>,
     /// What the FMUs logged (each instance's last lines, kept by the
-    /// engine; nothing is printed from a Python run).
+    /// engine).
     log: Vec<String>,
     finish: Result<(), Error>,
 }
@@ -133,7 +133,8 @@ fn execute(
 /// `--interface` and `--input`). `grid_steps`: each step's size as FMPy
 /// computes it ([`Scenario::grid_steps`]). `debug_logging`: the FMUs'
 /// debug logging on and every message printed, as `harness run -v`
-/// (otherwise nothing is printed; the messages are in `log` either way).
+/// (otherwise their warnings and errors are printed, as `harness run`
+/// prints them; every message is in `log` either way).
 #[pyfunction]
 #[pyo3(signature = (path=None, text=None, base=None, origin="scenario", overrides=None, record=None, progress=None, interface=None, inputs=None, grid_steps=false, debug_logging=false))]
 #[allow(clippy::too_many_arguments)]
@@ -186,10 +187,12 @@ fn run(
     let mut interrupted_by = None;
     let done = std::thread::scope(|s| {
         let flag = interrupt.clone();
+        // As `harness run`: the FMUs' warnings and errors printed (as
+        // FMPy's logger prints them), everything with debug logging.
         let verbosity = if debug_logging {
             Verbosity::Debug
         } else {
-            Verbosity::Quiet
+            Verbosity::Normal
         };
         let (done, steps) = (&counter, &total);
         let worker = s.spawn(move || execute(scenario, verbosity, flag, done, steps));

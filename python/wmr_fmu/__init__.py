@@ -52,8 +52,8 @@ class Result(np.ndarray):
       make one expect (the lines `harness run` prints),
     - ``log``: what the FMUs logged, ``"[instance] status (category):
       message"``, each instance's last 200 lines in order, instance by
-      instance (nothing is printed: `harness run` prints the warnings and
-      errors among them).
+      instance (the warnings and errors among them are also printed, as
+      `harness run` and FMPy's logger print them).
     """
 
     def __array_finalize__(self, obj):
@@ -311,9 +311,10 @@ def simulate(scenario, stop_time=None, step=None, set=None, record=None, solver=
     ``"instance.variable=value"``), ``record`` (the variables to record),
     ``solver``/``rtol``/``atol``/``max_step`` (Model Exchange), and
     ``progress=True`` draws a progress bar (tqdm if installed).
-    ``debug_logging=True`` switches the FMUs' debug logging on and prints
-    every message they log (as `harness run -v`); either way the messages
-    are on the result's ``log``.
+    The FMUs' warnings and errors are printed on stderr (as `harness run`
+    prints them); ``debug_logging=True`` switches the FMUs' debug logging on
+    and prints every message they log (as `harness run -v`); either way the
+    messages are on the result's ``log``.
     """
     if isinstance(set, dict):
         set = [f"{k}={v}" for k, v in set.items()]
@@ -373,12 +374,6 @@ def _auto_interval(t):
     elif n <= 500:
         h /= 2
     return h
-
-
-_UNSUPPORTED = ("validate", "solver", "record_events", "apply_default_start_values", "visible",
-                "logger", "fmi_call_logger", "step_finished", "model_description", "fmu_instance",
-                "set_input_derivatives", "remote_platform", "early_return_allowed", "use_event_mode",
-                "initialize", "terminate", "fmu_state", "set_stop_time", "timeout")
 
 
 def simulate_fmu(filename, start_time=None, stop_time=None, step_size=None, output_interval=None,

@@ -190,6 +190,43 @@ fn glibc_version(name: &str) -> Option<(u32, u32)> {
     Some((parts.next()??, parts.next().flatten().unwrap_or(0)))
 }
 
+/// Assert that the shared library `elf` (named `what` in messages) needs
+/// nothing beyond the C runtime and no glibc symbol version newer than
+/// 2.17 (nor GLIBC_PRIVATE); the newest version it needs.
+fn assert_loads_on_glibc_2_17(elf: &goblin::elf::Elf, what: &str) -> (u32, u32) {
+    for lib in &elf.libraries {
+        assert!(
+            ALLOWED_LIBRARIES.contains(lib),
+            "{what} needs {lib}, which is not part of the C runtime"
+        );
+    }
+    let mut newest = (0, 0);
+    for need in elf.verneed.iter().flat_map(|v| v.iter()) {
+        for aux in need.iter() {
+            let name = elf.dynstrtab.get_at(aux.vna_name).unwrap_or("?");
+            assert_ne!(name, "GLIBC_PRIVATE", "{what} needs GLIBC_PRIVATE symbols");
+            if let Some(v) = glibc_version(name) {
+                assert!(
+                    v <= NEWEST_GLIBC,
+                    "{what} needs {name}, newer than GLIBC_2.17"
+                );
+                newest = newest.max(v);
+            }
+        }
+    }
+    newest
+}
+
+/// The names of the symbols `elf` exports (defined, not local).
+fn exported<'a>(elf: &'a goblin::elf::Elf) -> Vec<&'a str> {
+    elf.dynsyms
+        .iter()
+        .filter(|s| s.st_shndx != 0 && s.st_bind() != goblin::elf::sym::STB_LOCAL)
+        .filter_map(|s| elf.dynstrtab.get_at(s.st_name))
+        .filter(|n| !n.is_empty())
+        .collect()
+}
+
 #[test]
 fn packaged_binaries_load_on_glibc_2_17_and_export_only_the_fmi_api() {
     let libs = libraries();
@@ -197,43 +234,14 @@ fn packaged_binaries_load_on_glibc_2_17_and_export_only_the_fmi_api() {
     for (fmu, entry, bytes) in &libs {
         let elf = goblin::elf::Elf::parse(bytes).unwrap();
         let what = format!("{fmu}: {entry}");
-        for lib in &elf.libraries {
-            assert!(
-                ALLOWED_LIBRARIES.contains(lib),
-                "{what} needs {lib}, which is not part of the C runtime"
-            );
-        }
-        let mut newest = (0, 0);
-        if let Some(verneed) = &elf.verneed {
-            for need in verneed.iter() {
-                for aux in need.iter() {
-                    let name = elf.dynstrtab.get_at(aux.vna_name).unwrap_or("?");
-                    if name == "GLIBC_PRIVATE" {
-                        panic!("{what} needs GLIBC_PRIVATE symbols");
-                    }
-                    if let Some(v) = glibc_version(name) {
-                        assert!(
-                            v <= NEWEST_GLIBC,
-                            "{what} needs {name}, newer than GLIBC_2.17"
-                        );
-                        newest = newest.max(v);
-                    }
-                }
-            }
-        }
+        let newest = assert_loads_on_glibc_2_17(&elf, &what);
         eprintln!(
             "{what}: newest glibc symbol version GLIBC_{}.{}, {} bytes",
             newest.0,
             newest.1,
             bytes.len()
         );
-        let exported: Vec<&str> = elf
-            .dynsyms
-            .iter()
-            .filter(|s| s.st_shndx != 0 && s.st_bind() != goblin::elf::sym::STB_LOCAL)
-            .filter_map(|s| elf.dynstrtab.get_at(s.st_name))
-            .filter(|n| !n.is_empty())
-            .collect();
+        let exported = exported(&elf);
         // One binary serves the FMI 2.0 and the FMI 3.0 FMU: both APIs,
         // complete, and nothing else.
         for name in FMI2_API.iter().chain(FMI3_API) {
@@ -310,38 +318,10 @@ fn the_wheel_is_abi3_and_its_native_module_loads_on_glibc_2_17() {
         .unwrap();
     let elf = goblin::elf::Elf::parse(&bytes).unwrap();
     let what = format!("{name}: {module}");
-    for lib in &elf.libraries {
-        assert!(
-            ALLOWED_LIBRARIES.contains(lib),
-            "{what} needs {lib}, which is not part of the C runtime"
-        );
-    }
-    let mut newest = (0, 0);
-    for need in elf.verneed.iter().flat_map(|v| v.iter()) {
-        for aux in need.iter() {
-            let version = elf.dynstrtab.get_at(aux.vna_name).unwrap_or("?");
-            assert_ne!(
-                version, "GLIBC_PRIVATE",
-                "{what} needs GLIBC_PRIVATE symbols"
-            );
-            if let Some(v) = glibc_version(version) {
-                assert!(
-                    v <= NEWEST_GLIBC,
-                    "{what} needs {version}, newer than GLIBC_2.17"
-                );
-                newest = newest.max(v);
-            }
-        }
-    }
+    let newest = assert_loads_on_glibc_2_17(&elf, &what);
     assert!(newest > (2, 0), "{what}: no glibc symbol versions read");
-    let exported: Vec<&str> = elf
-        .dynsyms
-        .iter()
-        .filter(|s| s.st_shndx != 0 && s.st_bind() != goblin::elf::sym::STB_LOCAL)
-        .filter_map(|s| elf.dynstrtab.get_at(s.st_name))
-        .collect();
     assert!(
-        exported.contains(&"PyInit__native"),
+        exported(&elf).contains(&"PyInit__native"),
         "{what} does not export PyInit__native"
     );
     eprintln!(
